@@ -1,0 +1,172 @@
+"""Engines step every arm of a model through a block of ticks (the hot path).
+
+The model decides *when* things happen (exposure windows, resets, attention, embodiment
+changes); an engine does *what* happens at each tick, for all agents at once and synchronously:
+every agent perceives what its model did on the previous tick, and all updates are committed
+together, so the result does not depend on the order of the agents.
+
+:class:`ReferenceEngine` is the readable one: one :class:`~culture_sim.alice.imitator.Imitator`
+per arm, stepped in plain Python. The compiled engine (:mod:`culture_sim.alice.kernels`) must
+produce the same numbers bit for bit; the tests compare them.
+
+The control arrays an engine reads from the model (set between blocks):
+
+``mode[i]``
+    ``IDLE`` (waits for its first percept), ``SCRIPTED`` (performs ``script[i]``), ``LEARN``
+    (ALICE step with exploration), ``EXPLOIT`` (ALICE step, library actions only).
+``attend[i]``
+    Index of the agent it perceives (-1: none).
+``start[i]``
+    First tick of its first exposure window; a script plays ``script[i][(t - start) % T]``.
+``lengths[i, :n_joints[i]]``
+    Current segment lengths.
+``u_offset[i]``
+    Where its random proposals start in the tick's row of uniforms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..alice.generators import GENERATORS, digits_to_actions
+from ..alice.imitator import Imitator, make_percept
+from ..alice.library import pose
+from ..rabit.arm import angle_table
+
+__all__ = ["IDLE", "SCRIPTED", "LEARN", "EXPLOIT", "Block", "ReferenceEngine"]
+
+IDLE, SCRIPTED, LEARN, EXPLOIT = 0, 1, 2, 3
+
+
+@dataclass
+class Block:
+    """What every agent did at each tick of a block (``B`` ticks, ``N`` agents).
+
+    Attributes:
+        actions: ``(B, N, n_max)`` executed actions in degrees (zero-padded; zero when idle).
+        states: ``(B, N, n_max)`` states after the action.
+        tips: ``(B, N, 2)`` tip positions after the action.
+        errors: ``(B, N, 4)`` ``error, error_action, error_state, error_effect`` (NaN when the
+            agent did not imitate).
+    """
+
+    actions: np.ndarray
+    states: np.ndarray
+    tips: np.ndarray
+    errors: np.ndarray
+
+
+class ReferenceEngine:
+    """Plain-Python engine: clear, slow, and the definition the compiled engine must match."""
+
+    name = "reference"
+
+    def __init__(self, model):
+        self.model = model
+        n, nmax = model.n_agents, model.n_max
+        self.step = model.step_deg
+        self.cos, self.sin = angle_table(self.step)
+        self.state = np.zeros((n, nmax), dtype=np.int64)
+        self.prev_action = np.zeros((n, nmax), dtype=np.int64)
+        self.prev_state = np.zeros((n, nmax), dtype=np.int64)
+        self.prev_effect = np.zeros((n, 2))
+        self.imitators: dict[int, Imitator] = {}
+        for i, spec in enumerate(model.specs):
+            if not spec.is_demonstrator:
+                self.imitators[i] = Imitator(spec.alice, spec.lengths, self.step)
+
+    # --- control between blocks -------------------------------------------------------
+    def reset(self, idx) -> None:
+        """Put arms back in the outstretched initial state."""
+        for i in np.atleast_1d(idx):
+            self.state[i] = 0
+            if i in self.imitators:
+                self.imitators[i].reset()
+
+    def set_lengths(self, idx) -> None:
+        """Take the arms' current lengths from the model (embodiment change)."""
+        m = self.model
+        for i in np.atleast_1d(idx):
+            if i in self.imitators:
+                self.imitators[i].set_lengths(m.lengths[i, : m.n_joints[i]])
+
+    def state_of(self, i: int) -> np.ndarray:
+        """Current state of arm ``i``."""
+        return self.state[i, : self.model.n_joints[i]].copy()
+
+    def library_counts(self, idx) -> tuple[np.ndarray, np.ndarray]:
+        """``(keys, actions)`` of each arm's library (zero for demonstrators)."""
+        idx = np.atleast_1d(idx)
+        keys = np.zeros(len(idx), dtype=np.int64)
+        acts = np.zeros(len(idx), dtype=np.int64)
+        for j, i in enumerate(idx):
+            imi = self.imitators.get(int(i))
+            if imi is not None:
+                keys[j] = len(imi.library)
+                acts[j] = imi.library.n_actions
+        return keys, acts
+
+    # --- the hot path ---------------------------------------------------------------
+    def run(self, t0: int, t1: int, uniforms: np.ndarray) -> Block:
+        """Step all agents through ticks ``t0 .. t1 - 1``.
+
+        Args:
+            t0: First tick.
+            t1: One past the last tick.
+            uniforms: ``(t1 - t0, U)`` uniforms in ``[0, 1)`` for the random proposals.
+        """
+        m = self.model
+        n, nmax, b = m.n_agents, m.n_max, t1 - t0
+        out = Block(np.zeros((b, n, nmax), np.int64), np.zeros((b, n, nmax), np.int64),
+                    np.zeros((b, n, 2)), np.full((b, n, 4), np.nan))
+        for k in range(b):
+            t = t0 + k
+            new_action = np.zeros_like(self.prev_action)
+            new_effect = np.zeros_like(self.prev_effect)
+            for i in range(n):
+                nj = int(m.n_joints[i])
+                lengths = tuple(m.lengths[i, :nj].tolist())
+                st = self.state[i, :nj].tolist()
+                mode = m.mode[i]
+                if mode == IDLE:
+                    action = [0] * nj
+                elif mode == SCRIPTED:
+                    script = m.script[i]
+                    action = script[(t - m.start[i]) % len(script)].tolist()
+                else:
+                    action, errors = self._imitate(i, t, uniforms[k], mode == LEARN)
+                    out.errors[k, i] = errors
+                before = pose(lengths, st, self.cos, self.sin, self.step)[-1]
+                after_state = [(s + a) % 360 for s, a in zip(st, action, strict=True)]
+                after = pose(lengths, after_state, self.cos, self.sin, self.step)[-1]
+                new_action[i, :nj] = action
+                self.state[i, :nj] = after_state
+                new_effect[i] = (after[0] - before[0], after[1] - before[1])
+                out.tips[k, i] = after
+            self.prev_action = new_action
+            self.prev_state = self.state.copy()
+            self.prev_effect = new_effect
+            out.actions[k] = new_action
+            out.states[k] = self.state
+        return out
+
+    def _imitate(self, i: int, t: int, u_row: np.ndarray, explore: bool):
+        m = self.model
+        j = int(m.attend[i])
+        nj, nm = int(m.n_joints[i]), int(m.n_joints[j])
+        p = make_percept(m.lengths[j, :nm], self.prev_action[j, :nm], self.prev_state[j, :nm],
+                         self.prev_effect[j], m.spans_of(j), self.cos, self.sin, self.step)
+        imi = self.imitators[i]
+        settings = imi.settings
+        mech = GENERATORS[settings.generator]
+        if settings.generator == "random":
+            lo = int(m.u_offset[i])
+            digits = digits_to_actions(u_row[lo: lo + settings.proposals * nj], nj)
+        else:
+            digits = mech.propose(m.agent_rng(i), nj, settings.proposals)
+        proposals = (digits * self.step).tolist()
+        imi.state = tuple(self.state[i, :nj].tolist())
+        action, errors = imi.step(p, proposals, explore=explore)
+        return list(action), errors

@@ -1,0 +1,487 @@
+"""CultureModel: ALICE arms on an observation graph, as a Mesa model (§7, §8).
+
+The observation graph is a ``networkx.DiGraph`` over agent ids: an edge ``u -> v`` means *v
+observes u*. Agents with a scripted behaviour are demonstrators; all others are ALICE
+imitators. Two protocols (ALICE_SPEC §7):
+
+``concurrent`` (default)
+    Every agent updates synchronously each tick and perceives what its model did on the
+    previous tick. An agent at graph distance ``d`` from the nearest demonstrator starts its
+    exposure windows ``d`` ticks after the demonstrator's, so each window sees one whole
+    performance. Agents no demonstrator reaches (rings) start at tick 0 and see their model
+    at rest first.
+``generational``
+    Transmission chains and trees (DAGs): generation ``g`` learns for ``exposures`` exposures
+    from generation ``g - 1``'s *demonstration exposure*, one extra exposure in which ``g - 1``
+    imitates its own model with exploration off.
+
+Typical use::
+
+    model = CultureModel(specs, graph, exposures=10, rng=7)
+    result = model.run()
+    result.exposures   # one dict per agent x exposure (the columns of exposures.csv)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import mesa
+import networkx as nx
+import numpy as np
+
+from .. import measures
+from ..alice.generators import GENERATORS
+from ..rabit.metrics import metric_spans
+from .agents import AgentSpec, ArmAgent
+from .engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, ReferenceEngine
+
+__all__ = ["CultureModel", "RunResult", "EXPOSURE_COLUMNS"]
+
+#: Per agent x exposure columns produced by the model (the runner prepends run columns).
+EXPOSURE_COLUMNS = [
+    "agent", "generation", "model", "role", "n_joints", "lengths", "exposure",
+    "error", "error_action", "error_state", "error_effect",
+    "library_keys", "library_actions", "distinct_actions",
+    "trace_distance_to_model", "shape_disparity_to_model", "action_identity_to_model",
+    "trace_distance_to_origin", "shape_disparity_to_origin", "action_identity_to_origin",
+    "action_edit_distance_to_origin",
+]
+
+
+@lru_cache(maxsize=4096)
+def _spans(lengths: tuple[float, ...], step: int) -> np.ndarray:
+    return metric_spans(lengths, step)
+
+
+@dataclass
+class RunResult:
+    """Everything one run produced.
+
+    Attributes:
+        exposures: One dict per agent x exposure, keys :data:`EXPOSURE_COLUMNS`.
+        summary: Run-level measures (``n_agents``, ``n_edges``, ``converged_tick``,
+            ``traditions``, ``diversity_shannon``, ``diversity_simpson``, ``consensus``).
+        ticks: Per-tick records (``agent, exposure, tick, action, state, tip_x, tip_y, error``)
+            as a dict of columns when the model recorded ticks, else ``None``.
+        behaviours: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure.
+    """
+
+    exposures: list[dict]
+    summary: dict
+    ticks: dict | None = None
+    behaviours: dict = field(default_factory=dict)
+
+
+class CultureModel(mesa.Model):
+    """Rabit arms imitating each other over an observation graph.
+
+    Args:
+        agents: The arms, in order (demonstrators have a ``behaviour``).
+        graph: Observation graph over the agents' ids (``u -> v``: v observes u); default a
+            chain in the order given.
+        exposures: Learning exposures (per generation in the generational protocol).
+        protocol: ``concurrent`` or ``generational``.
+        ticks_per_exposure: Window length where no demonstrator fixes it.
+        step: Joint angle step in degrees.
+        record_ticks: Keep the per-tick table.
+        engine: ``fast`` (compiled), ``reference`` (plain Python) or ``auto`` (fast when every
+            imitator uses a built-in generating mechanism).
+        max_period: Longest period that counts as a stable behaviour for convergence.
+        rng: Seed or ``numpy.random.Generator``; the only source of randomness.
+    """
+
+    def __init__(self, agents: Sequence[AgentSpec], graph: nx.DiGraph | None = None, *,
+                 exposures: int = 10, protocol: str = "concurrent",
+                 ticks_per_exposure: int = 72, step: int = 10, record_ticks: bool = False,
+                 engine: str = "auto", max_period: int = 1, rng=None):
+        super().__init__(rng=rng)
+        if protocol not in ("concurrent", "generational"):
+            raise ValueError(f"protocol must be 'concurrent' or 'generational', got {protocol!r}")
+        if exposures < 1:
+            raise ValueError(f"exposures must be >= 1, got {exposures}")
+        self.specs = list(agents)
+        self.protocol = protocol
+        self.exposures = int(exposures)
+        self.step_deg = int(step)
+        self.record_ticks = record_ticks
+        self.max_period = int(max_period)
+        ids = [s.id for s in self.specs]
+        if len(set(ids)) != len(ids):
+            dup = sorted({i for i in ids if ids.count(i) > 1})
+            raise ValueError(f"duplicate agent ids: {dup}")
+        self.index = {a: i for i, a in enumerate(ids)}
+        self.graph = self._check_graph(graph, ids)
+        self._check_specs()
+
+        n = len(self.specs)
+        self.n_agents = n
+        self.n_joints = np.array([len(s.lengths) for s in self.specs], dtype=np.int64)
+        self.n_max = int(self.n_joints.max())
+        self.lengths = np.zeros((n, self.n_max))
+        for i, s in enumerate(self.specs):
+            self.lengths[i, : len(s.lengths)] = s.lengths
+        self.demonstrators = [i for i, s in enumerate(self.specs) if s.is_demonstrator]
+        lens = {len(self.specs[i].behaviour) for i in self.demonstrators}
+        if len(lens) > 1:
+            raise ValueError("all demonstrators' behaviours must have the same length "
+                             f"(one exposure); got lengths {sorted(lens)}")
+        self.T = lens.pop() if lens else int(ticks_per_exposure)
+        self.generation = self._generations()
+        self._models = [sorted(self.index[u] for u in self.graph.predecessors(a))
+                        for a in ids]
+        self._weights = [np.array([self.graph.edges[ids[j], a].get("weight", 1.0)
+                                   for j in self._models[i]], dtype=float)
+                         for i, a in enumerate(ids)]
+
+        # Control arrays read by the engine.
+        self.mode = np.full(n, IDLE, dtype=np.int64)
+        self.attend = np.full(n, -1, dtype=np.int64)
+        self.start = np.zeros(n, dtype=np.int64)
+        self.script: list[np.ndarray | None] = [s.behaviour for s in self.specs]
+        self.u_offset = np.zeros(n, dtype=np.int64)
+        total = 0
+        for i, s in enumerate(self.specs):
+            if not s.is_demonstrator and s.alice.generator == "random":
+                self.u_offset[i] = total
+                total += s.alice.proposals * len(s.lengths)
+        self.n_uniforms = total
+        self._agent_seed = int(self.rng.integers(2**63))
+        self._agent_rngs: dict[int, np.random.Generator] = {}
+
+        self.arms = [ArmAgent(self, s, i) for i, s in enumerate(self.specs)]
+        for a in self.arms:
+            a.generation = self.generation[a.index]
+        self.engine = self._make_engine(engine)
+        self.datacollector = mesa.DataCollector(tables={"exposures": EXPOSURE_COLUMNS})
+        self.tick = 0
+        self._plan()
+
+    # --- set-up -----------------------------------------------------------------------
+    def _check_graph(self, graph, ids) -> nx.DiGraph:
+        if graph is None:
+            graph = nx.DiGraph()
+            graph.add_nodes_from(ids)
+            graph.add_edges_from(zip(ids, ids[1:], strict=False))
+        if not isinstance(graph, nx.DiGraph):
+            raise TypeError("graph must be a networkx.DiGraph (u -> v: v observes u)")
+        unknown = sorted(set(map(str, graph.nodes)) - set(ids))
+        if unknown:
+            raise ValueError(f"graph names unknown agents: {unknown[:5]}")
+        g = nx.DiGraph()
+        g.add_nodes_from(ids)
+        g.add_edges_from((str(u), str(v), d) for u, v, d in graph.edges(data=True) if u != v)
+        return g
+
+    def _check_specs(self) -> None:
+        for s in self.specs:
+            if s.is_demonstrator:
+                b = np.asarray(s.behaviour)
+                if b.ndim != 2 or b.shape[1] != len(s.lengths) or len(b) == 0:
+                    raise ValueError(f"agent {s.id}: behaviour actions must have "
+                                     f"{len(s.lengths)} joint changes each")
+                if not np.all(np.isin(b, (-self.step_deg, 0, self.step_deg))):
+                    raise ValueError(f"agent {s.id}: behaviour values must be in "
+                                     f"{{-{self.step_deg}, 0, {self.step_deg}}}")
+            elif self.graph.in_degree(s.id) == 0:
+                raise ValueError(f"imitator {s.id} observes nobody: give it an in-edge "
+                                 "(u -> v means v observes u)")
+            if s.schedule is not None:
+                for e in range(self.exposures):
+                    lengths = s.schedule.lengths_at(e, s.lengths)
+                    if len(lengths) != len(s.lengths) or min(lengths) <= 0:
+                        raise ValueError(f"agent {s.id}: the embodiment schedule gives "
+                                         f"lengths {list(lengths)} at exposure {e}; it must "
+                                         "keep the joint count and positive lengths")
+
+    def _generations(self) -> list[int | None]:
+        ids = [s.id for s in self.specs]
+        dist = nx.multi_source_dijkstra_path_length(
+            self.graph, [ids[i] for i in self.demonstrators], weight=lambda u, v, d: 1
+        ) if self.demonstrators else {}
+        gens = [dist.get(a) for a in ids]
+        if self.protocol == "generational":
+            if not self.demonstrators:
+                raise ValueError("the generational protocol needs at least one demonstrator")
+            if not nx.is_directed_acyclic_graph(self.graph):
+                cycle = [u for u, _ in nx.find_cycle(self.graph)]
+                raise ValueError("the generational protocol needs a graph without cycles; "
+                                 f"found the cycle {' -> '.join(cycle + cycle[:1])}")
+            lost = [a for a, g in zip(ids, gens, strict=True) if g is None]
+            if lost:
+                raise ValueError("in the generational protocol every imitator needs a path "
+                                 f"from a demonstrator; none reaches {lost[:5]}")
+        return gens
+
+    def _make_engine(self, engine: str):
+        builtin = all(s.alice.generator in ("random", "exhaustive")
+                      for s in self.specs if not s.is_demonstrator)
+        if engine == "auto":
+            engine = "fast" if builtin else "reference"
+        if engine == "reference":
+            return ReferenceEngine(self)
+        if engine == "fast":
+            if not builtin:
+                raise ValueError("the fast engine runs the built-in generating mechanisms "
+                                 "only; use engine='reference' for registered ones")
+            try:
+                from ..alice.kernels import FastEngine
+            except ImportError:  # the compiled engine is optional until it lands
+                return ReferenceEngine(self)
+            return FastEngine(self)
+        raise ValueError(f"engine must be 'auto', 'fast' or 'reference', got {engine!r}")
+
+    def spans_of(self, i: int) -> np.ndarray:
+        """``(span_action, span_state, span_effect)`` of arm ``i``'s current embodiment."""
+        return _spans(tuple(self.lengths[i, : self.n_joints[i]].tolist()), self.step_deg)
+
+    def agent_rng(self, i: int) -> np.random.Generator:
+        """Arm ``i``'s own generator, for registered generating mechanisms."""
+        if i not in self._agent_rngs:
+            self._agent_rngs[i] = np.random.default_rng([self._agent_seed, i])
+        return self._agent_rngs[i]
+
+    # --- the schedule of a run ----------------------------------------------------------
+    def _plan(self) -> None:
+        """Lay out the stages of the run: (first tick, ticks, {agent: (mode, start, windows)})."""
+        n, T, E = self.n_agents, self.T, self.exposures
+        self.stages: list[tuple[int, int, dict]] = []
+        if self.protocol == "concurrent":
+            plan = {}
+            for i in range(n):
+                d = self.generation[i] or 0
+                role = SCRIPTED if self.specs[i].is_demonstrator else LEARN
+                plan[i] = (role, d, E)
+            depth = max((self.generation[i] or 0) for i in range(n))
+            self.stages.append((0, depth + E * T, plan))
+        else:
+            t0 = 0
+            for g in range(1, max(self.generation) + 1):
+                plan = {}
+                for i in range(n):
+                    if self.generation[i] == g - 1:
+                        plan[i] = (SCRIPTED, t0, E if g == 1 else 0)
+                    elif self.generation[i] == g:
+                        plan[i] = (LEARN, t0 + 1, E + 1)
+                self.stages.append((t0, 1 + (E + 1) * T, plan))
+                t0 += 1 + (E + 1) * T
+        self.total_ticks = sum(s[1] for s in self.stages)
+        self._stage = -1
+        self._imitator_idx = np.array([i for i in range(n) if not self.specs[i].is_demonstrator],
+                                      dtype=np.int64)
+        self._convergence = measures.ConvergenceDetector(len(self._imitator_idx),
+                                                         self.max_period, T)
+
+    def _enter_stage(self, k: int) -> None:
+        t0, _, plan = self.stages[k]
+        self._stage, self._plan_now = k, plan
+        self.mode[:] = IDLE
+        self.attend[:] = -1
+        n, nmax, T = self.n_agents, self.n_max, self.T
+        self._window = np.full(n, -1, dtype=np.int64)
+        self._beh = np.zeros((n, T, nmax), dtype=np.int64)
+        self._seen = np.zeros((n, T, nmax), dtype=np.int64)
+        self._err = np.zeros((n, 4))
+        self._last_actions = np.zeros((n, nmax), dtype=np.int64)
+        for i, (mode, start, _) in plan.items():
+            self.start[i] = start
+            if mode == SCRIPTED and self.script[i] is None:
+                raise RuntimeError(f"agent {self.specs[i].id} has no demonstration to perform")
+        end = t0 + self.stages[k][1]
+        self._stage_end = end
+        self._events = sorted({t for _, start, _ in plan.values()
+                               for t in range(start, end + 1, T)} | {end})
+
+    def _handle_events(self, t: int) -> None:
+        """Window boundaries at tick ``t``: close the old window, open the next one."""
+        T, E = self.T, self.exposures
+        for i, (mode, start, windows) in self._plan_now.items():
+            if t < start or (t - start) % T:
+                continue
+            e = (t - start) // T
+            if 0 < e <= windows:
+                self._close_window(i, e - 1, mode)
+            if t >= self._stage_end:
+                continue
+            if mode == SCRIPTED:
+                self.mode[i] = SCRIPTED
+                self.engine.reset([i])
+                continue
+            self._window[i] = e
+            exploit = self.protocol == "generational" and e == E
+            s = self.specs[i]
+            if s.schedule is not None:
+                new = s.schedule.lengths_at(min(e, E - 1), s.lengths)
+                if tuple(self.lengths[i, : len(new)]) != tuple(new):
+                    self.lengths[i, : len(new)] = new
+                    self.engine.set_lengths([i])
+            if s.alice.synchronize or e == 0 or exploit:
+                self.engine.reset([i])
+            self.mode[i] = EXPLOIT if exploit else LEARN
+            self.attend[i] = self._choose_model(i)
+            self._err[i] = 0.0
+
+    def _choose_model(self, i: int) -> int:
+        models = self._models[i]
+        if len(models) == 1:
+            return models[0]
+        w = self._weights[i]
+        k = int(np.searchsorted(np.cumsum(w) / w.sum(), self.rng.random(), side="right"))
+        return models[min(k, len(models) - 1)]
+
+    # --- stepping -----------------------------------------------------------------------
+    def step(self) -> None:
+        """Advance one tick (use :meth:`run` to run a whole experiment fast)."""
+        self._advance(self.tick + 1)
+
+    def run(self) -> RunResult:
+        """Run every stage to the end and return the records."""
+        self._advance(self.total_ticks)
+        self.running = False
+        return self.result()
+
+    def _advance(self, until: int) -> None:
+        until = min(until, self.total_ticks)
+        while self.tick < until:
+            if self._stage < 0 or self.tick >= sum(s[1] for s in self.stages[: self._stage + 1]):
+                self._enter_stage(self._stage + 1)
+            if self.tick in self._events:
+                self._handle_events(self.tick)
+            t1 = min([e for e in self._events if e > self.tick] + [until])
+            uniforms = self.rng.random((t1 - self.tick, self.n_uniforms))
+            block = self.engine.run(self.tick, t1, uniforms)
+            self._record(self.tick, block)
+            self.tick = t1
+            stage_end = sum(s[1] for s in self.stages[: self._stage + 1])
+            if self.tick == stage_end:
+                self._handle_events(self.tick)
+
+    def _record(self, t0: int, block: Block) -> None:
+        """Fold a block's ticks into the open windows (and the tick table)."""
+        b = block.actions.shape[0]
+        ticks = t0 + np.arange(b)
+        active = np.array(sorted(i for i in self._plan_now if self.mode[i] != IDLE),
+                          dtype=np.int64)
+        if active.size == 0:
+            return
+        start = self.start[active]
+        offset = (ticks[:, None] - start[None, :]) % self.T          # (B, A)
+        windows = np.array([self._plan_now[i][2] for i in active])
+        live = (ticks[:, None] >= start[None, :]) & (
+            (ticks[:, None] - start[None, :]) // self.T < windows[None, :])
+        acts = block.actions[:, active]                                # (B, A, nmax)
+        prev = np.concatenate([self._last_actions[None], block.actions[:-1]])
+        seen = prev[:, np.maximum(self.attend[active], 0)]
+        rows = np.broadcast_to(active, offset.shape)
+        self._beh[rows[live], offset[live]] = acts[live]
+        self._seen[rows[live], offset[live]] = seen[live]
+        err = np.where(np.isnan(block.errors[:, active]), 0.0, block.errors[:, active])
+        self._err[active] += (err * live[..., None]).sum(axis=0)
+        self._last_actions = block.actions[-1].copy()
+        codes = measures.action_codes(block.actions[:, self._imitator_idx], self.step_deg)
+        self._convergence.update(t0, codes)
+        if self.record_ticks:
+            self._ticks_chunks.append((t0, active, live, block, start.copy()))
+
+    def _close_window(self, i: int, e: int, mode: int) -> None:
+        s, nj, T = self.specs[i], int(self.n_joints[i]), self.T
+        behaviour = self._beh[i, :, :nj].copy()
+        lengths = tuple(self.lengths[i, :nj].tolist())
+        keys, acts = self.engine.library_counts([i])
+        model = None if self.attend[i] < 0 else int(self.attend[i])
+        row = {
+            "agent": s.id,
+            "generation": self.generation[i],
+            "model": None if model is None else self.specs[model].id,
+            "role": "demonstrator" if s.is_demonstrator else "imitator",
+            "n_joints": nj,
+            "lengths": "|".join(f"{x:g}" for x in lengths),
+            "exposure": e,
+        }
+        if mode == SCRIPTED:
+            row.update(error=None, error_action=None, error_state=None, error_effect=None,
+                       library_keys=None, library_actions=None)
+        else:
+            err = self._err[i] / T
+            row.update(error=err[0], error_action=err[1], error_state=err[2],
+                       error_effect=err[3], library_keys=int(keys[0]),
+                       library_actions=int(acts[0]))
+        row["distinct_actions"] = int(len(np.unique(behaviour, axis=0)))
+        origin = self._origin_of(i)
+        mj = int(self.n_joints[model]) if model is not None else 0
+        row.update(measures.fidelity(
+            behaviour, lengths,
+            None if model is None else self._seen[i, :, :mj].copy(),
+            None if model is None else tuple(self.lengths[model, :mj].tolist()),
+            None if origin is None else self.specs[origin].behaviour,
+            None if origin is None else self.specs[origin].lengths,
+            self.step_deg,
+        ))
+        self.datacollector.add_table_row("exposures", row)
+        self._behaviours[s.id] = (lengths, behaviour)
+        if self.protocol == "generational" and e == self.exposures:
+            self.script[i] = behaviour
+
+    def _origin_of(self, i: int) -> int | None:
+        if self.specs[i].is_demonstrator or self.generation[i] is None:
+            return None
+        # the nearest demonstrator upstream (ties: the first in agent order)
+        g = self.graph
+        ids = [s.id for s in self.specs]
+        for j in self.demonstrators:
+            try:
+                if nx.shortest_path_length(g, ids[j], ids[i]) == self.generation[i]:
+                    return j
+            except nx.NetworkXNoPath:
+                continue
+        return None
+
+    # --- results ------------------------------------------------------------------------
+    @property
+    def _behaviours(self) -> dict:
+        if not hasattr(self, "_behaviours_store"):
+            self._behaviours_store = {}
+        return self._behaviours_store
+
+    @property
+    def _ticks_chunks(self) -> list:
+        if not hasattr(self, "_ticks_store"):
+            self._ticks_store = []
+        return self._ticks_store
+
+    def result(self) -> RunResult:
+        """The records of the run so far."""
+        df_rows = self.datacollector.tables["exposures"]
+        rows = [dict(zip(EXPOSURE_COLUMNS, vals, strict=True))
+                for vals in zip(*(df_rows[c] for c in EXPOSURE_COLUMNS), strict=True)]
+        summary = {"n_agents": self.n_agents, "n_edges": self.graph.number_of_edges(),
+                   "converged_tick": self._convergence.converged_tick}
+        last = {a: b for a, b in self._behaviours.items()}
+        summary.update(measures.emergence(
+            [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]))
+        return RunResult(rows, summary, self._tick_table(), last)
+
+    def _tick_table(self) -> dict | None:
+        if not self.record_ticks:
+            return None
+        cols = {k: [] for k in ("agent", "exposure", "tick", "action", "state",
+                                "tip_x", "tip_y", "error")}
+        for t0, active, live, block, starts in self._ticks_chunks:
+            for k in range(block.actions.shape[0]):
+                for a_pos, i in enumerate(active):
+                    if not live[k, a_pos]:
+                        continue
+                    nj = int(self.n_joints[i])
+                    t = t0 + k
+                    cols["agent"].append(self.specs[i].id)
+                    cols["exposure"].append(int((t - starts[a_pos]) // self.T))
+                    cols["tick"].append(t)
+                    cols["action"].append("|".join(map(str, block.actions[k, i, :nj])))
+                    cols["state"].append("|".join(map(str, block.states[k, i, :nj])))
+                    cols["tip_x"].append(float(block.tips[k, i, 0]))
+                    cols["tip_y"].append(float(block.tips[k, i, 1]))
+                    e = block.errors[k, i, 0]
+                    cols["error"].append(None if np.isnan(e) else float(e))
+        return cols
