@@ -101,7 +101,8 @@ def test_angles_wrap_at_360(a, k):
         s = arm.apply(s, action)
         assert np.all((0 <= s) & (s < 360))
     assert s.tolist() == list(state)
-    assert np.allclose(forward_kinematics(lengths, np.asarray(state) + 360), arm.joint_positions(state))
+    turned = forward_kinematics(lengths, np.asarray(state) + 360)
+    assert np.allclose(turned, arm.joint_positions(state))
 
 
 def test_effect_and_trace():

@@ -72,6 +72,8 @@ class ReferenceEngine:
         self.prev_action = np.zeros((n, nmax), dtype=np.int64)
         self.prev_state = np.zeros((n, nmax), dtype=np.int64)
         self.prev_effect = np.zeros((n, 2))
+        #: The order agents are visited in within a tick; any order gives the same results.
+        self.order = list(range(n))
         self.imitators: dict[int, Imitator] = {}
         for i, spec in enumerate(model.specs):
             if not spec.is_demonstrator:
@@ -125,7 +127,7 @@ class ReferenceEngine:
             t = t0 + k
             new_action = np.zeros_like(self.prev_action)
             new_effect = np.zeros_like(self.prev_effect)
-            for i in range(n):
+            for i in self.order:
                 nj = int(m.n_joints[i])
                 lengths = tuple(m.lengths[i, :nj].tolist())
                 st = self.state[i, :nj].tolist()

@@ -33,7 +33,6 @@ import networkx as nx
 import numpy as np
 
 from .. import measures
-from ..alice.generators import GENERATORS
 from ..rabit.metrics import metric_spans
 from .agents import AgentSpec, ArmAgent
 from .engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, ReferenceEngine

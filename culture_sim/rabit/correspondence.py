@@ -14,7 +14,7 @@ Examples:
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -27,7 +27,7 @@ def joint_ratio(n_a: int, n_b: int) -> int:
     return int((2 * big + small) // (2 * small))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _pairs(n_a: int, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     if n_a < 1 or n_b < 1:
         raise ValueError(f"joint counts must be >= 1, got {n_a} and {n_b}")

@@ -1,0 +1,150 @@
+"""The paper's qualitative results and the model's guarantees, on seeded runs."""
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from culture_sim import CultureModel
+from culture_sim.alice import AliceSettings
+from culture_sim.model import AgentSpec, ArmAgent
+from culture_sim.rabit.behaviour import resolve_behaviour
+
+PAPER_METRIC = {"action": 1, "state": 1}          # §7: 1/2 action + 1/2 state
+
+
+def section7_curve(engine="auto", **settings):
+    """Mean error per exposure over 10 runs of the §7 setting (ALICE_SPEC §9)."""
+    alice = AliceSettings.of({"metric": PAPER_METRIC, "looseness": 0.1, **settings})
+    curves = []
+    for seed in range(10):
+        arms = [AgentSpec("model0", (20, 20, 20), resolve_behaviour("paper.c")),
+                AgentSpec("imitator0", (20, 20, 20), alice=alice)]
+        result = CultureModel(arms, exposures=10, rng=seed, engine=engine).run()
+        curves.append([r["error"] for r in result.exposures if r["agent"] == "imitator0"])
+    return np.mean(curves, axis=0)
+
+
+@pytest.fixture(scope="module")
+def loose_sync():
+    return section7_curve()
+
+
+def test_loose_matching_beats_exact(loose_sync):           # §7.1
+    ratio = loose_sync / section7_curve(looseness=0.0)
+    assert np.all(ratio < 1)
+    assert ratio[-3:].mean() < ratio[:3].mean()             # the ratio trends down
+
+
+def test_synchronisation_beats_none(loose_sync):           # §7.2
+    ratio = loose_sync / section7_curve(synchronize=False)
+    assert ratio[0] == pytest.approx(1.0)                   # same seed, no reset yet
+    assert np.all(ratio[1:] < 1)
+    assert ratio[-3:].mean() < ratio[1:4].mean()
+
+
+def test_proprioceptive_keys_are_slower_early(loose_sync):  # §7.3
+    ratio = section7_curve(proprioception=True) / loose_sync
+    assert np.all(ratio[:3] > 1)
+
+
+def chain(lengths, behaviour, exposures, seed, protocol="concurrent"):
+    alice = AliceSettings.of({"metric": {"action": 1}, "looseness": 0.1})
+    arms = [AgentSpec("model0", lengths[0], resolve_behaviour(behaviour))]
+    arms += [AgentSpec(f"imitator{k}", L, alice=alice) for k, L in enumerate(lengths[1:])]
+    return CultureModel(arms, exposures=exposures, rng=seed, protocol=protocol).run()
+
+
+@pytest.mark.parametrize("protocol", ["concurrent", "generational"])
+def test_chain_3_6_3_transmits_the_original_actions(protocol):   # §8.1, Fig. 11
+    for seed in range(3):
+        result = chain([(20, 20, 20), (10,) * 6, (20, 20, 20)], "paper.a", 30, seed, protocol)
+        lengths, actions = result.behaviours["imitator1"]
+        origin = resolve_behaviour("paper.a")
+        assert np.array_equal(actions, origin), f"seed {seed}"
+
+
+def ring(n, lengths, seed, exposures=40):
+    alice = AliceSettings.of({"metric": {"action": 1}, "synchronize": False})
+    arms = [AgentSpec(f"a{i}", lengths, alice=alice) for i in range(n)]
+    ids = [a.id for a in arms]
+    graph = nx.DiGraph([(ids[i - 1], ids[i]) for i in range(n)])   # each observes the one before
+    return CultureModel(arms, graph, exposures=exposures, rng=seed).run()
+
+
+def test_ring_of_six_converges_to_one_shared_repeated_action():  # §8.2, Fig. 13
+    converged = 0
+    for seed in range(6):
+        result = ring(6, (15, 15, 15, 15), seed)
+        if result.summary["converged_tick"] is None:
+            continue
+        converged += 1
+        last = {tuple(actions[-1]) for _, actions in result.behaviours.values()}
+        assert len(last) == 1, f"seed {seed}: arms repeat different actions {last}"
+        for _, actions in result.behaviours.values():
+            assert len(np.unique(actions[-10:], axis=0)) == 1
+    assert converged >= 3
+
+
+def test_same_seed_same_bits_other_seed_other_run():
+    a = chain([(20, 20, 20), (30, 30), (20, 20, 20)], "paper.b", 3, seed=11)
+    b = chain([(20, 20, 20), (30, 30), (20, 20, 20)], "paper.b", 3, seed=11)
+    c = chain([(20, 20, 20), (30, 30), (20, 20, 20)], "paper.b", 3, seed=12)
+    assert a.exposures == b.exposures
+    assert a.exposures != c.exposures
+
+
+def test_results_do_not_depend_on_the_order_agents_are_stepped():
+    def run(reverse):
+        alice = AliceSettings.of({"metric": PAPER_METRIC})
+        arms = [AgentSpec("model0", (20, 20, 20), resolve_behaviour("paper.c"))]
+        arms += [AgentSpec(f"i{k}", (20, 20, 20), alice=alice) for k in range(4)]
+        model = CultureModel(arms, exposures=2, rng=5, engine="reference")
+        if reverse:
+            model.engine.order.reverse()
+        return model.run().exposures
+    assert run(False) == run(True)
+
+
+def test_agents_are_mesa_agents_and_exposures_are_collected():
+    result_model = CultureModel(
+        [AgentSpec("m", (20, 20, 20), resolve_behaviour("paper.d")),
+         AgentSpec("i", (10, 10, 10), alice=AliceSettings())], exposures=2, rng=0)
+    assert all(isinstance(a, ArmAgent) for a in result_model.agents)
+    assert [a.role for a in result_model.arms] == ["demonstrator", "imitator"]
+    result_model.run()
+    df = result_model.datacollector.get_table_dataframe("exposures")
+    assert len(df) == 4 and set(df["exposure"]) == {0, 1}
+    assert result_model.arms[1].library_size[0] >= 1
+
+
+def test_chain_depth_lags_and_generations():
+    result = chain([(20, 20, 20), (20, 20, 20), (20, 20, 20)], "paper.a", 2, seed=0)
+    gens = {r["agent"]: r["generation"] for r in result.exposures}
+    assert gens == {"model0": 0, "imitator0": 1, "imitator1": 2}
+    models = {r["agent"]: r["model"] for r in result.exposures}
+    assert models["imitator1"] == "imitator0"
+
+
+def test_embodiment_schedule_changes_lengths_at_exposure_boundaries():
+    from culture_sim.model import EmbodimentSchedule
+    arms = [AgentSpec("m", (20, 20, 20), resolve_behaviour("paper.d")),
+            AgentSpec("i", (10, 10, 10), alice=AliceSettings(),
+                      schedule=EmbodimentSchedule(every=2, add=1, until=(20, 20, 20)))]
+    rows = CultureModel(arms, exposures=6, rng=0).run().exposures
+    seen = [r["lengths"] for r in rows if r["agent"] == "i"]
+    assert seen == ["10|10|10", "10|10|10", "11|11|11", "11|11|11", "12|12|12", "12|12|12"]
+
+
+def test_invalid_populations_are_refused():
+    alice = AliceSettings()
+    with pytest.raises(ValueError, match="duplicate"):
+        CultureModel([AgentSpec("a", (1,), np.array([[10]])), AgentSpec("a", (1,))])
+    with pytest.raises(ValueError, match="observes nobody"):
+        CultureModel([AgentSpec("a", (1,), np.array([[10]])), AgentSpec("b", (1,), alice=alice)],
+                     nx.DiGraph([("b", "a")]))
+    cyc = nx.DiGraph([("m", "a"), ("a", "b"), ("b", "a")])
+    with pytest.raises(ValueError, match="cycle"):
+        CultureModel([AgentSpec("m", (1,), np.array([[10]])), AgentSpec("a", (1,)),
+                      AgentSpec("b", (1,))], cyc, protocol="generational")
+    with pytest.raises(ValueError, match="joint changes"):
+        CultureModel([AgentSpec("m", (1, 1), np.array([[10]])), AgentSpec("a", (1,))])
