@@ -1,0 +1,31 @@
+"""The scenario layer: YAML scenario files -> validated settings -> run specifications.
+
+Typical use::
+
+    from culture_sim.scenario import load_scenario, expand_runs, execute_run
+    scenario = load_scenario("scenarios/chain.yaml", overrides=["replicates=2"])
+    for spec in expand_runs(scenario):
+        records = execute_run(spec)     # RunRecords(exposures, run, ticks)
+
+Imports are lazy so that ``culture-sim --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+__all__ = ["load_scenario", "ScenarioError", "Scenario", "RunSpec", "RunRecords",
+           "expand_runs", "build_model", "execute_run", "json_schema", "build_graph"]
+
+_WHERE = {
+    "load_scenario": "load", "ScenarioError": "errors", "Scenario": "schema",
+    "json_schema": "schema", "RunSpec": "build", "RunRecords": "build",
+    "expand_runs": "build", "build_model": "build", "execute_run": "build",
+    "build_graph": "graphs",
+}
+
+
+def __getattr__(name):
+    if name in _WHERE:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    raise AttributeError(f"module 'culture_sim.scenario' has no attribute {name!r}")

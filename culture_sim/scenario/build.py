@@ -1,0 +1,485 @@
+"""From a validated scenario to run specifications, models and records.
+
+:func:`expand_runs` lays out the runs of a scenario (the full sweep grid in the scenario's
+order, then the replicates of each point) as small picklable :class:`RunSpec` s;
+:func:`build_model` turns one into a :class:`~culture_sim.model.CultureModel`;
+:func:`execute_run` builds, runs and returns its :class:`RunRecords` (what the batch runner
+writes to CSV).
+
+Seeds: run ``(point, replicate)`` gets the first 63 bits of
+``SeedSequence(seed, spawn_key=(*key(point), replicate))``, ``key(point)`` being four 32-bit
+words of the sha256 of the point's ``path -> value`` pairs (sorted by path). Adding a
+replicate or a sweep value (or reordering the sweep) never changes an existing run's seed.
+The run's seed seeds the model; the random embodiment layout of a population uses
+``[seed, 1]``, a random graph generator ``[seed, 2]`` (truncated to 32 bits for networkx).
+
+Examples:
+    >>> from culture_sim.scenario import load_scenario
+    >>> runs = expand_runs(load_scenario("embedded:quickstart"))
+    >>> runs[0].run_id, runs[0].replicate, runs[0].point
+    (0, 0, {})
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ScenarioError, format_path
+from .graphs import build_graph
+from .load import parse_path, set_path, validate_data
+from .schema import Scenario
+
+__all__ = ["RunSpec", "RunRecords", "expand_runs", "build_model", "execute_run",
+           "check_scenario", "derive_seed", "resolve_point", "build_parts", "RUN_FIELDS",
+           "MAX_ACTIONS"]
+
+#: runs.csv fields that come from a run (after run_id, replicate, seed, swept columns, status,
+#: message, wall_s).
+RUN_FIELDS = ["n_agents", "n_edges", "converged_tick", "traditions", "diversity_shannon",
+              "diversity_simpson", "consensus"]
+#: Longest behaviour (actions per exposure) a scenario may give.
+MAX_ACTIONS = 100_000
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a scenario (small and picklable).
+
+    Attributes:
+        run_id: Position in the grid (sweep points in grid order, then replicates).
+        replicate: Replicate number within the point (0-based).
+        seed: The run's seed (see the module docstring).
+        point: Swept dotted path -> value, in the scenario's sweep order.
+        scenario: The resolved scenario content (plain data) for this point.
+    """
+
+    run_id: int
+    replicate: int
+    seed: int
+    point: dict
+    scenario: dict
+
+
+@dataclass
+class RunRecords:
+    """What one run produced, ready for the CSV writers.
+
+    Attributes:
+        exposures: One dict per agent x exposure, keys ``EXPOSURE_COLUMNS`` in order.
+        run: The runs.csv fields after the run columns (:data:`RUN_FIELDS`).
+        ticks: One dict per agent x tick (``agent, exposure, tick, action, state, tip_x,
+            tip_y, error``) when the scenario asks for ``output.ticks``, else ``None``.
+    """
+
+    exposures: list[dict]
+    run: dict
+    ticks: list[dict] | None
+
+
+# --- seeds and points -------------------------------------------------------------------------
+def _point_key(point: dict) -> tuple[int, ...]:
+    text = json.dumps(sorted(point.items()), sort_keys=True, separators=(",", ":"))
+    digest = hashlib.sha256(text.encode()).digest()
+    return tuple(int.from_bytes(digest[4 * k: 4 * k + 4], "little") for k in range(4))
+
+
+def derive_seed(master: int, point: dict, replicate: int) -> int:
+    """The seed of replicate ``replicate`` of sweep point ``point``.
+
+    Examples:
+        >>> derive_seed(7, {}, 0) == derive_seed(7, {}, 0) != derive_seed(7, {}, 1)
+        True
+    """
+    ss = np.random.SeedSequence(int(master), spawn_key=(*_point_key(point), int(replicate)))
+    return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def _points(scenario: Scenario) -> list[dict]:
+    paths = list(scenario.sweep)
+    return [dict(zip(paths, values, strict=True))
+            for values in itertools.product(*(scenario.sweep[p] for p in paths))]
+
+
+def resolve_point(scenario: Scenario, point: dict) -> Scenario:
+    """The scenario with one sweep point's values set, validated (sweep emptied).
+
+    Raises:
+        ScenarioError: A sweep path that does not exist or a value the schema refuses, named
+            ``sweep["path"][k]``.
+    """
+    from .load import check_path
+
+    raw = copy.deepcopy(scenario._raw if scenario._raw is not None
+                        else scenario.model_dump(mode="json", exclude_unset=True))
+    raw.pop("sweep", None)
+    for path, value in point.items():
+        k = scenario.sweep[path].index(value)
+        where = format_path(("sweep", path, k))
+        try:
+            parts = parse_path(path)
+        except ValueError as e:
+            raise ScenarioError(format_path(("sweep", path)), str(e)) from None
+        problem = check_path(parts)
+        if problem:
+            raise ScenarioError(format_path(("sweep", path)), problem)
+        try:
+            set_path(raw, parts, copy.deepcopy(value))
+        except ScenarioError as e:
+            raise ScenarioError(format_path(("sweep", path)), e.expected, e.got) from None
+        try:
+            validate_data(raw)
+        except ScenarioError as e:
+            raise ScenarioError(where, f"{e.expected} (at {e.path or 'the top level'})",
+                                e.got) from None
+    sc = validate_data(raw)
+    base = Path(scenario.source).parent if scenario.source else Path.cwd()
+    if sc.graph.kind == "file" and not Path(sc.graph.path).is_absolute():
+        sc = sc.model_copy(update={"graph": sc.graph.model_copy(
+            update={"path": str((base / sc.graph.path).resolve())})})
+    sc._source, sc._sha256 = scenario._source, scenario._sha256
+    return sc
+
+
+def expand_runs(scenario: Scenario) -> list[RunSpec]:
+    """Every run of ``scenario``: sweep points in grid order, then replicates.
+
+    ``run_id = point_index * replicates + replicate``.
+    """
+    cached = scenario._runs_cache
+    if cached is not None:
+        return list(cached)
+    runs = []
+    for p_idx, point in enumerate(_points(scenario)):
+        content = resolve_point(scenario, point).model_dump(mode="json")
+        for r in range(scenario.replicates):
+            runs.append(RunSpec(run_id=p_idx * scenario.replicates + r, replicate=r,
+                                seed=derive_seed(scenario.seed, point, r), point=dict(point),
+                                scenario=content))
+    scenario._runs_cache = tuple(runs)
+    return list(runs)
+
+
+# --- agents -------------------------------------------------------------------------------------
+def _shares(size: int, shares: list[float]) -> list[int]:
+    """Largest-remainder counts (ties: the embodiment listed first)."""
+    total = sum(shares)
+    exact = [size * s / total for s in shares]
+    counts = [int(np.floor(x)) for x in exact]
+    order = sorted(range(len(shares)), key=lambda j: (-(exact[j] - counts[j]), j))
+    for j in order[: size - sum(counts)]:
+        counts[j] += 1
+    return counts
+
+
+def _layout(pop: dict, seed: int) -> list[int]:
+    """Embodiment index of each node of a population."""
+    counts = _shares(pop["size"], [e["share"] for e in pop["embodiments"]])
+    if pop["assign"] == "alternate":
+        slots = sorted(((k + 0.5) / c, j) for j, c in enumerate(counts) for k in range(c))
+        return [j for _, j in slots]
+    layout = [j for j, c in enumerate(counts) for _ in range(c)]
+    if pop["assign"] == "random":
+        layout = np.random.default_rng([seed, 1]).permutation(layout).tolist()
+    return layout
+
+
+def _merge_alice(base: dict, *overrides: dict | None) -> dict:
+    out = copy.deepcopy(base)
+    for o in overrides:
+        for k, v in (o or {}).items():
+            if v is not None:
+                out[k] = copy.deepcopy(v)
+    return out
+
+
+def _to_schedule(block, n_joints: int, path: str):
+    from ..model.agents import EmbodimentSchedule
+
+    if block is None:
+        return None
+    if isinstance(block, list):
+        changes = []
+        for k, c in enumerate(block):
+            if len(c["lengths"]) != n_joints:
+                raise ScenarioError(f"{path}[{k}].lengths",
+                                    f"{n_joints} segment lengths (the arm's joint count)",
+                                    str(len(c["lengths"])))
+            changes.append((int(c["exposure"]), tuple(float(x) for x in c["lengths"])))
+        return EmbodimentSchedule(changes=tuple(changes))
+
+    def rule(b, p):
+        if b is None:
+            return None
+        if b.get("until") is not None and len(b["until"]) != n_joints:
+            raise ScenarioError(f"{p}.until", f"{n_joints} segment lengths (the arm's joint "
+                                "count)", str(len(b["until"])))
+        if b.get("until") is not None and b["add"] == 0:
+            raise ScenarioError(f"{p}.add", "a non-zero change when until is given", "0")
+        return EmbodimentSchedule(every=int(b["every"]), add=float(b["add"]),
+                                  until=None if b.get("until") is None
+                                  else tuple(float(x) for x in b["until"]),
+                                  start=int(b.get("start") or 0),
+                                  then=rule(b.get("then"), f"{p}.then"))
+
+    return rule(block, path)
+
+
+def _check_rule_direction(block, lengths, path: str) -> None:
+    """A rule's ``add`` must move every segment towards ``until``."""
+    current = list(lengths)
+    p = path
+    while isinstance(block, dict):
+        until = block.get("until")
+        if until is not None:
+            add = block["add"]
+            wrong = [i for i, (a, b) in enumerate(zip(current, until, strict=True))
+                     if (b - a) * add < 0]
+            if wrong:
+                raise ScenarioError(f"{p}.add", f"a change towards until {until} from "
+                                    f"{current}", repr(add))
+            current = list(until)
+        block = block.get("then")
+        p += ".then"
+
+
+def _behaviour(text: str, lengths: list[float], step: int, path: str) -> np.ndarray:
+    from ..rabit.behaviour import BehaviourError, resolve_behaviour
+
+    try:
+        actions = resolve_behaviour(text, max_actions=MAX_ACTIONS)
+    except BehaviourError as e:
+        got = None
+        if e.position < len(text):
+            got = repr(text[max(0, e.position - 10): e.position + 10]) + \
+                f" at character {e.position}"
+        raise ScenarioError(path, f"a behaviour in the paper's notation or a name: "
+                            f"{e.expected}" + ("" if got else f" (at character {e.position})"),
+                            got) from None
+    n = len(lengths)
+    if actions.shape[1] != n:
+        raise ScenarioError(path, f"actions of {n} joint changes (one per segment of lengths "
+                            f"{[float(x) for x in lengths]})",
+                            f"actions of {actions.shape[1]}")
+    bad = np.flatnonzero(~np.all(np.isin(actions, (-step, 0, step)), axis=1))
+    if bad.size:
+        k = int(bad[0])
+        raise ScenarioError(path, f"joint changes in {{-{step}, 0, {step}}} (the step)",
+                            f"action {k} = {actions[k].tolist()}")
+    return actions
+
+
+@dataclass
+class _Parts:
+    specs: list
+    graph: object
+    paths: list[str]  # the field path of each agent
+
+
+def build_parts(sc: Scenario, seed: int) -> _Parts:
+    """The agents (``AgentSpec`` s) and observation graph of one run, checked.
+
+    Raises:
+        ScenarioError: A problem only the whole scenario shows (behaviour vs arm, edges vs
+            ids, protocol vs graph, imitators observing nobody, ...).
+    """
+    from ..alice.generators import GENERATORS
+    from ..alice.settings import AliceSettings
+    from ..model.agents import AgentSpec
+
+    data = sc.model_dump(mode="json")
+    step = data["step"]
+    base_alice = data["alice"]
+    if base_alice["generator"] not in GENERATORS:
+        raise ScenarioError("alice.generator", f"one of {', '.join(sorted(GENERATORS))}",
+                            repr(base_alice["generator"]))
+
+    entries = []  # (path, id, lengths, behaviour_text, behaviour_path, alice, schedule, spath)
+    if data["agents"] is not None:
+        seen: dict[str, int] = {}
+        for i, a in enumerate(data["agents"]):
+            p = f"agents[{i}]"
+            if a["id"] in seen:
+                raise ScenarioError(f"{p}.id", f"a unique agent id (agents[{seen[a['id']]}] "
+                                    "has it already)", repr(a["id"]))
+            seen[a["id"]] = i
+            if a["behaviour"] is not None and a["alice"] is not None:
+                raise ScenarioError(f"{p}.alice", "no alice settings on a demonstrator (it "
+                                    "performs its behaviour and does not learn)")
+            if a["behaviour"] is not None and a["embodiment_schedule"] is not None:
+                raise ScenarioError(f"{p}.embodiment_schedule", "no embodiment schedule on a "
+                                    "demonstrator (schedules change learners)")
+            entries.append((p, a["id"], a["lengths"], a["behaviour"], f"{p}.behaviour",
+                            (a["alice"], f"{p}.alice"), a["embodiment_schedule"],
+                            f"{p}.embodiment_schedule"))
+    else:
+        pop = data["population"]
+        layout = _layout(pop, seed)
+        demos: dict[int, tuple[int, dict]] = {}
+        for k, d in enumerate(pop["demonstrators"]):
+            if d["node"] >= pop["size"]:
+                raise ScenarioError(f"population.demonstrators[{k}].node",
+                                    f"a node below the population size {pop['size']}",
+                                    str(d["node"]))
+            if d["node"] in demos:
+                raise ScenarioError(f"population.demonstrators[{k}].node", "a node not "
+                                    f"already given (demonstrators[{demos[d['node']][0]}])",
+                                    str(d["node"]))
+            demos[d["node"]] = (k, d)
+        for node in range(pop["size"]):
+            p = f"population (node {node})"
+            lengths = pop["embodiments"][layout[node]]["lengths"]
+            beh, bpath = None, p
+            if node in demos:
+                k, d = demos[node]
+                lengths = d["lengths"] or lengths
+                beh, bpath = d["behaviour"], f"population.demonstrators[{k}].behaviour"
+                p = f"population.demonstrators[{k}]"
+            entries.append((p, str(node), lengths, beh, bpath,
+                            (pop["alice"], "population.alice"), None, ""))
+
+    specs, paths = [], []
+    first_len: tuple[int, str] | None = None
+    for p, aid, lengths, beh, bpath, (alice_o, apath), sched, spath in entries:
+        if beh is not None:
+            actions = _behaviour(beh, lengths, step, bpath)
+            if first_len is None:
+                first_len = (len(actions), bpath)
+            elif len(actions) != first_len[0]:
+                raise ScenarioError(bpath, f"{first_len[0]} actions like {first_len[1]} (every "
+                                    "demonstrator performs one exposure in the same time)",
+                                    f"{len(actions)} actions")
+            specs.append(AgentSpec(aid, tuple(float(x) for x in lengths), actions))
+        else:
+            merged = _merge_alice(base_alice, alice_o)
+            if merged["generator"] not in GENERATORS:
+                raise ScenarioError(f"{apath}.generator",
+                                    f"one of {', '.join(sorted(GENERATORS))}",
+                                    repr(merged["generator"]))
+            try:
+                settings = AliceSettings.of(merged)
+            except ValueError as e:
+                raise ScenarioError(apath, f"valid ALICE settings ({e})") from None
+            schedule = _to_schedule(sched, len(lengths), spath)
+            if isinstance(sched, dict):
+                _check_rule_direction(sched, lengths, spath)
+            if schedule is not None:
+                for e in range(sc.exposures):
+                    now = schedule.lengths_at(e, lengths)
+                    if min(now) <= 0:
+                        raise ScenarioError(spath, "segment lengths that stay > 0",
+                                            f"{list(now)} at exposure {e}")
+            specs.append(AgentSpec(aid, tuple(float(x) for x in lengths), alice=settings,
+                                   schedule=schedule))
+        paths.append(p)
+
+    ids = [s.id for s in specs]
+    graph = build_graph(data["graph"], ids, int(np.random.default_rng([seed, 2]).integers(2**31)))
+    _check_graph(sc, specs, paths, graph)
+    return _Parts(specs, graph, paths)
+
+
+def _check_graph(sc: Scenario, specs, paths, graph) -> None:
+    import networkx as nx
+
+    for s, p in zip(specs, paths, strict=True):
+        if not s.is_demonstrator and graph.in_degree(s.id) == 0:
+            raise ScenarioError("graph", f"an in-edge for imitator {s.id!r} ({p}): it "
+                                "observes nobody (u -> v means v observes u)")
+    if sc.protocol == "generational":
+        demos = [s.id for s in specs if s.is_demonstrator]
+        if not demos:
+            raise ScenarioError("protocol", "a demonstrator for the generational protocol "
+                                "(an agent with a behaviour), or protocol: concurrent")
+        if not nx.is_directed_acyclic_graph(graph):
+            cycle = [u for u, _ in nx.find_cycle(graph)]
+            raise ScenarioError("graph", "a graph without cycles for the generational "
+                                "protocol (or protocol: concurrent)",
+                                "the cycle " + " -> ".join(cycle + cycle[:1]))
+        reached = set(demos)
+        for d in demos:
+            reached |= nx.descendants(graph, d)
+        for s, p in zip(specs, paths, strict=True):
+            if s.id not in reached:
+                raise ScenarioError("graph", f"a path from a demonstrator to imitator {s.id!r} "
+                                    f"({p}) for the generational protocol")
+
+
+def _structure_depends_on_seed(sc: Scenario) -> bool:
+    if sc.population is not None and sc.population.assign == "random" \
+            and len(sc.population.embodiments) > 1:
+        return True
+    return sc.graph.kind == "generator" and sc.graph.seed is None
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """Build every run's agents and graph once (no model) so that problems show at load time.
+
+    Runs whose structure cannot differ (no random layout or graph) are checked once per point.
+    """
+    runs = expand_runs(scenario)
+    done: set = set()
+    for spec in runs:
+        sc = Scenario.model_validate(spec.scenario)
+        key = json.dumps(spec.scenario, sort_keys=True)
+        if _structure_depends_on_seed(sc):
+            key += f"#{spec.seed}"
+        if key in done:
+            continue
+        done.add(key)
+        try:
+            build_parts(sc, spec.seed)
+        except ScenarioError as e:
+            if spec.point:
+                # name the sweep point only when the scenario without the sweep is fine
+                build_parts(resolve_point(scenario, {}), spec.seed)
+                where = ", ".join(f"{k}={v!r}" for k, v in spec.point.items())
+                raise ScenarioError(e.path, f"{e.expected} (at the sweep point {where})",
+                                    e.got) from None
+            raise
+
+
+# --- models and runs ----------------------------------------------------------------------------
+def build_model(spec: RunSpec, *, record_ticks: bool | None = None):
+    """The :class:`~culture_sim.model.CultureModel` of one run.
+
+    Args:
+        spec: The run.
+        record_ticks: Override the scenario's ``output.ticks`` (e.g. to replay a run's traces).
+    """
+    from ..model.model import CultureModel
+
+    sc = Scenario.model_validate(spec.scenario)
+    parts = build_parts(sc, spec.seed)
+    return CultureModel(
+        parts.specs, parts.graph, exposures=sc.exposures, protocol=sc.protocol,
+        ticks_per_exposure=sc.ticks_per_exposure, step=sc.step,
+        record_ticks=sc.output.ticks if record_ticks is None else record_ticks,
+        engine=sc.engine, max_period=sc.max_period, rng=spec.seed)
+
+
+def _plain(v):
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecords:
+    """Build and run one run; return its records."""
+    from ..model.model import EXPOSURE_COLUMNS
+
+    result = build_model(spec, record_ticks=record_ticks).run()
+    exposures = [{c: _plain(row.get(c)) for c in EXPOSURE_COLUMNS} for row in result.exposures]
+    run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
+    ticks = None
+    if result.ticks is not None:
+        cols = list(result.ticks)
+        ticks = [dict(zip(cols, (_plain(v) for v in vals), strict=True))
+                 for vals in zip(*(result.ticks[c] for c in cols), strict=True)]
+    return RunRecords(exposures, run, ticks)

@@ -1,0 +1,230 @@
+"""Observation graphs from a scenario's ``graph:`` block.
+
+Every builder returns a ``networkx.DiGraph`` over agent ids in which an edge ``u -> v`` means
+*v observes u*. Undirected sources (networkx generators, undirected GraphML, ``undirected:
+true``) become mutual observation: both directions. Edge attribute ``weight`` (default 1) is
+the attention probability weight of the model.
+
+Examples:
+    >>> g = build_graph({"kind": "ring"}, ["a", "b", "c"])
+    >>> sorted(g.edges)
+    [('a', 'b'), ('b', 'c'), ('c', 'a')]
+    >>> g = build_graph({"kind": "generator", "name": "cycle_graph"}, ["x", "y", "z"])
+    >>> g.number_of_edges()
+    6
+"""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+
+import networkx as nx
+
+from .errors import ScenarioError
+
+__all__ = ["build_graph", "GENERATOR_ALLOW_LIST", "generator_params", "read_graph_file"]
+
+#: networkx generators a scenario may name. Each is called with ``n`` = the number of agents
+#: (as keyword), ``seed`` when it takes one, and the scenario's ``params``.
+GENERATOR_ALLOW_LIST = (
+    "watts_strogatz_graph", "newman_watts_strogatz_graph", "connected_watts_strogatz_graph",
+    "barabasi_albert_graph", "dual_barabasi_albert_graph", "extended_barabasi_albert_graph",
+    "powerlaw_cluster_graph", "erdos_renyi_graph", "gnp_random_graph", "fast_gnp_random_graph",
+    "gnm_random_graph", "dense_gnm_random_graph", "random_regular_graph", "random_labeled_tree",
+    "random_powerlaw_tree", "random_geometric_graph", "cycle_graph", "path_graph",
+    "complete_graph", "wheel_graph", "circulant_graph", "gn_graph", "gnr_graph", "gnc_graph",
+    "scale_free_graph", "random_k_out_graph",
+)
+_NOT_PARAMS = {"n", "seed", "create_using", "backend", "backend_kwargs", "initial_graph", "pos",
+               "kernel", "pos_name"}
+
+
+def generator_params(name: str) -> list[str]:
+    """The parameters a scenario may give the generator ``name``."""
+    sig = inspect.signature(getattr(nx, name))
+    return [p for p, v in sig.parameters.items()
+            if p not in _NOT_PARAMS and v.kind not in (v.VAR_KEYWORD, v.VAR_POSITIONAL)]
+
+
+def _add_undirected(out: nx.DiGraph, u, v, d: dict) -> None:
+    out.add_edge(u, v, **d)
+    out.add_edge(v, u, **d)
+
+
+def _relabel(g: nx.Graph, ids: list[str], path: str, what: str) -> nx.DiGraph:
+    """A generator's nodes, in sorted order, become the agents in scenario order."""
+    nodes = list(g.nodes)
+    if len(nodes) != len(ids):
+        raise ScenarioError(path, f"a graph of {len(ids)} nodes (one per agent)",
+                            f"{what} with {len(nodes)} nodes")
+    try:
+        nodes = sorted(nodes)
+    except TypeError:
+        pass
+    mapping = dict(zip(nodes, ids, strict=True))
+    out = nx.DiGraph()
+    out.add_nodes_from(ids)
+    for u, v, d in g.edges(data=True):
+        if u == v:
+            continue
+        d = {"weight": float(d["weight"])} if "weight" in d else {}
+        if g.is_directed():
+            out.add_edge(mapping[u], mapping[v], **d)
+        else:
+            _add_undirected(out, mapping[u], mapping[v], d)
+    return out
+
+
+def _generator(block: dict, ids: list[str], seed: int | None) -> nx.DiGraph:
+    name = block["name"]
+    if name not in GENERATOR_ALLOW_LIST or not hasattr(nx, name):
+        raise ScenarioError("graph.name", "a networkx generator from the allow-list ("
+                            + ", ".join(GENERATOR_ALLOW_LIST) + ")", repr(name))
+    allowed = generator_params(name)
+    params = dict(block.get("params") or {})
+    for key, value in params.items():
+        if key not in allowed:
+            raise ScenarioError(f"graph.params.{key}",
+                                f"a parameter of {name} ({', '.join(allowed) or 'none'})",
+                                repr(key))
+        if not isinstance(value, int | float | bool | str | list):
+            raise ScenarioError(f"graph.params.{key}", "a number, boolean, string or list",
+                                type(value).__name__)
+    sig = inspect.signature(getattr(nx, name)).parameters
+    kwargs = dict(params)
+    kwargs["n"] = len(ids)
+    if "seed" in sig:
+        kwargs["seed"] = block.get("seed") if block.get("seed") is not None else seed
+    try:
+        g = getattr(nx, name)(**kwargs)
+    except (nx.NetworkXException, ValueError, TypeError, ZeroDivisionError) as e:
+        missing = [p for p in allowed if sig[p].default is inspect.Parameter.empty
+                   and p not in params]
+        hint = f" (required: {', '.join(missing)})" if missing else ""
+        raise ScenarioError("graph.params", f"parameters {name} accepts{hint}",
+                            f"networkx said: {e}") from None
+    if g.is_multigraph():
+        g = nx.DiGraph(g) if g.is_directed() else nx.Graph(g)
+    return _relabel(g, ids, "graph", f"{name}")
+
+
+def read_graph_file(path: str, fmt: str = "auto", undirected: bool = False) -> nx.DiGraph:
+    """Read a GraphML or edge-list file into an observation DiGraph over string node names."""
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError("graph.path", "an existing GraphML or edge-list file", repr(path))
+    if fmt == "auto":
+        fmt = "graphml" if p.suffix.lower() in (".graphml", ".xml") else "edgelist"
+    out = nx.DiGraph()
+    if fmt == "graphml":
+        try:
+            g = nx.read_graphml(p)
+        except Exception as e:  # noqa: BLE001 - any parse problem is a scenario error
+            raise ScenarioError("graph.path", "a readable GraphML file",
+                                f"{type(e).__name__}: {e}") from None
+        out.add_nodes_from(str(n) for n in g.nodes)
+        for u, v, d in g.edges(data=True):
+            w = {"weight": float(d["weight"])} if "weight" in d else {}
+            if g.is_directed() and not undirected:
+                out.add_edge(str(u), str(v), **w)
+            else:
+                _add_undirected(out, str(u), str(v), w)
+        return out
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError("graph.path", "a UTF-8 edge-list file", repr(path)) from None
+    for lineno, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        parts = line.replace(",", " ").split()
+        if len(parts) not in (2, 3):
+            raise ScenarioError(f"graph.path (line {lineno})", "'u v' or 'u v weight'",
+                                repr(line))
+        d = {}
+        if len(parts) == 3:
+            try:
+                d["weight"] = float(parts[2])
+            except ValueError:
+                raise ScenarioError(f"graph.path (line {lineno})", "a numeric weight",
+                                    repr(parts[2])) from None
+        if undirected:
+            _add_undirected(out, parts[0], parts[1], d)
+        else:
+            out.add_edge(parts[0], parts[1], **d)
+    return out
+
+
+def _agent_ref(value, ids: set, path: str, id_list: list[str]) -> str:
+    if isinstance(value, bool) or not isinstance(value, str | int):
+        raise ScenarioError(path, "an agent id", repr(value))
+    name = str(value)
+    if name not in ids:
+        shown = ", ".join(id_list[:8]) + (", ..." if len(id_list) > 8 else "")
+        raise ScenarioError(path, f"an agent id (one of: {shown})", repr(value))
+    return name
+
+
+def build_graph(block: dict, ids: list[str], seed: int | None = None) -> nx.DiGraph:
+    """The observation graph described by a ``graph:`` block (plain data) over ``ids``.
+
+    Args:
+        block: The scenario's graph block (``kind`` and its keys).
+        ids: Agent ids in scenario order.
+        seed: Seed for random generators that the block does not seed itself.
+
+    Raises:
+        ScenarioError: An unknown agent, generator, parameter or file (paths start ``graph``).
+    """
+    kind = block.get("kind", "chain")
+    g = nx.DiGraph()
+    g.add_nodes_from(ids)
+    idset = set(ids)
+    if kind == "chain":
+        g.add_edges_from(zip(ids, ids[1:], strict=False))
+    elif kind == "ring":
+        if len(ids) > 1:
+            g.add_edges_from(zip(ids[-1:] + ids[:-1], ids, strict=True))
+    elif kind == "star":
+        center = block.get("center")
+        center = ids[0] if center is None else _agent_ref(center, idset, "graph.center", ids)
+        for a in ids:
+            if a != center:
+                g.add_edge(center, a)
+                if block.get("mutual"):
+                    g.add_edge(a, center)
+    elif kind == "complete":
+        g.add_edges_from((u, v) for u in ids for v in ids if u != v)
+    elif kind == "edges":
+        for k, edge in enumerate(block["edges"]):
+            u = _agent_ref(edge[0], idset, f"graph.edges[{k}][0]", ids)
+            v = _agent_ref(edge[1], idset, f"graph.edges[{k}][1]", ids)
+            if u == v:
+                raise ScenarioError(f"graph.edges[{k}]", "an edge between two different agents",
+                                    repr(edge))
+            d = {}
+            if len(edge) == 3:
+                w = edge[2]
+                if isinstance(w, bool) or not isinstance(w, int | float) or not w > 0:
+                    raise ScenarioError(f"graph.edges[{k}][2]", "a weight > 0", repr(w))
+                d["weight"] = float(w)
+            if block.get("undirected"):
+                _add_undirected(g, u, v, d)
+            else:
+                g.add_edge(u, v, **d)
+    elif kind == "generator":
+        g = _generator(block, ids, seed)
+    elif kind == "file":
+        read = read_graph_file(block["path"], block.get("format", "auto"),
+                               bool(block.get("undirected")))
+        unknown = [n for n in read.nodes if n not in idset]
+        if unknown:
+            shown = ", ".join(ids[:8]) + (", ..." if len(ids) > 8 else "")
+            raise ScenarioError("graph.path", f"node names that are agent ids ({shown})",
+                                f"the unknown node {unknown[0]!r}")
+        g.add_edges_from((u, v, d) for u, v, d in read.edges(data=True) if u != v)
+    else:  # the schema refuses other kinds
+        raise ScenarioError("graph.kind", "a known graph kind", repr(kind))
+    return g

@@ -1,0 +1,344 @@
+"""The scenario file, as pydantic v2 models (every key, its type and its default).
+
+Every model forbids unknown keys. ``culture-sim schema`` prints :func:`json_schema`, the JSON
+Schema generated from these models, for editors. Structural checks that need more than one
+field (behaviours against their arm, edges against the agent ids, the protocol against the
+graph) are in :mod:`culture_sim.scenario.build`, run by :func:`~culture_sim.scenario.load_scenario`
+before anything runs.
+
+Examples:
+    >>> s = Scenario.model_validate({"name": "x", "agents": [
+    ...     {"id": "m", "lengths": [20, 20, 20], "behaviour": "paper.c"},
+    ...     {"id": "i", "lengths": [20, 20, 20]}]})
+    >>> s.graph.kind, s.alice.looseness, s.replicates
+    ('chain', 0.1, 1)
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    PrivateAttr,
+    Tag,
+    model_validator,
+)
+
+__all__ = [
+    "Scenario", "AgentEntry", "AliceBlock", "AliceOverride", "MetricBlock", "ScheduleRule",
+    "ScheduleChange", "Population", "Embodiment", "Demonstrator", "OutputBlock",
+    "ChainGraph", "RingGraph", "StarGraph", "CompleteGraph", "EdgesGraph", "GeneratorGraph",
+    "FileGraph", "json_schema", "UNION_TAGS", "MAX_BEHAVIOUR_CHARS",
+]
+
+#: Longest behaviour string accepted (the notation is compact: the paper's are < 40 chars).
+MAX_BEHAVIOUR_CHARS = 10_000
+
+Length = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Lengths = Annotated[list[Length], Field(min_length=1, max_length=64)]
+AgentId = Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[^\s]+$")]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, validate_default=True)
+
+
+# --- ALICE settings ------------------------------------------------------------------------
+class MetricBlock(_Strict):
+    """Weights of the action, state and effect metrics (normalised to sum 1 by the model)."""
+
+    action: float = Field(1.0, ge=0, allow_inf_nan=False)
+    state: float = Field(0.0, ge=0, allow_inf_nan=False)
+    effect: float = Field(0.0, ge=0, allow_inf_nan=False)
+
+    @model_validator(mode="after")
+    def _not_all_zero(self):
+        if self.action + self.state + self.effect <= 0:
+            raise ValueError("at least one metric weight > 0")
+        return self
+
+
+class AliceBlock(_Strict):
+    """Settings of every imitator (``alice:``); an agent's own ``alice:`` overrides keys."""
+
+    metric: MetricBlock = Field(default_factory=MetricBlock,
+                                description="weights of the action / state / effect metrics")
+    looseness: float = Field(0.1, ge=0, le=1, description="loose matching threshold tau "
+                             "(0 = exact matching; the paper's 10 % margin is 0.1)")
+    proprioception: bool = Field(False, description="keys also hold the imitator's own state")
+    synchronize: bool = Field(True, description="reset to the initial pose at each exposure")
+    proposals: int = Field(1, ge=1, le=1000, description="actions proposed per tick")
+    generator: str = Field("random", description="generating mechanism: random | exhaustive "
+                           "| a registered name")
+
+
+class AliceOverride(_Strict):
+    """Per-agent ALICE settings over the scenario's ``alice:``.
+
+    Keys given here replace the scenario's values (``metric`` as a whole); ``null`` keeps
+    the scenario's value.
+    """
+
+    metric: MetricBlock | None = None
+    looseness: float | None = Field(None, ge=0, le=1)
+    proprioception: bool | None = None
+    synchronize: bool | None = None
+    proposals: int | None = Field(None, ge=1, le=1000)
+    generator: str | None = None
+
+
+# --- embodiment schedules --------------------------------------------------------------------
+class ScheduleRule(_Strict):
+    """A rule changing every segment length by ``add`` every ``every`` exposures.
+
+    Changes start after ``start`` exposures (``add`` < 0 shrinks) and stop when the lengths
+    reach ``until``; then optionally a second rule (``then``) starts from there, e.g. shrink
+    to ``[10,10,10]`` then regrow to ``[20,20,20]``.
+    """
+
+    every: int = Field(..., ge=1)
+    add: float = Field(..., allow_inf_nan=False)
+    until: Lengths | None = None
+    start: int = Field(0, ge=0)
+    then: ScheduleRule | None = None
+
+
+class ScheduleChange(_Strict):
+    """From learning exposure ``exposure`` (0-based) on, the arm has ``lengths``."""
+
+    exposure: int = Field(..., ge=0)
+    lengths: Lengths
+
+
+def _schedule_tag(v: Any) -> str | None:
+    if isinstance(v, list):
+        return "~changes"
+    if isinstance(v, dict) or isinstance(v, ScheduleRule):
+        return "~rule"
+    return None
+
+
+Schedule = Annotated[
+    Annotated[ScheduleRule, Tag("~rule")] | Annotated[list[ScheduleChange], Tag("~changes")],
+    Discriminator(_schedule_tag, custom_error_type="schedule",
+                  custom_error_message="expected a rule {every, add, until, start, then} or a "
+                                       "list of {exposure, lengths}"),
+]
+
+
+# --- agents and populations ------------------------------------------------------------------
+class AgentEntry(_Strict):
+    """One arm. With a ``behaviour`` it is a demonstrator, else an ALICE imitator."""
+
+    id: AgentId
+    lengths: Lengths
+    behaviour: str | None = Field(None, max_length=MAX_BEHAVIOUR_CHARS,
+                                  description="the paper's notation or paper.a .. paper.d, "
+                                              "paper.fig12")
+    alice: AliceOverride | None = None
+    embodiment_schedule: Schedule | None = None
+
+
+class Embodiment(_Strict):
+    """A share of the population with these segment lengths."""
+
+    lengths: Lengths
+    share: float = Field(1.0, gt=0, allow_inf_nan=False)
+
+
+class Demonstrator(_Strict):
+    """Node ``node`` (0-based) of the population performs ``behaviour``."""
+
+    node: int = Field(..., ge=0)
+    behaviour: str = Field(..., max_length=MAX_BEHAVIOUR_CHARS)
+    lengths: Lengths | None = Field(None, description="default: the node's embodiment")
+
+
+class Population(_Strict):
+    """A generated population: agents ``"0"`` .. ``"size-1"`` (their graph node numbers)."""
+
+    size: int = Field(..., ge=1, le=1_000_000)
+    embodiments: Annotated[list[Embodiment], Field(min_length=1)]
+    demonstrators: list[Demonstrator] = Field(default_factory=list)
+    assign: Literal["random", "blocks", "alternate"] = Field(
+        "random", description="how embodiments are laid on nodes: random (shuffled per run), "
+        "blocks (in the order listed) or alternate (round robin)")
+    alice: AliceOverride | None = Field(None, description="ALICE settings of the population's "
+                                        "imitators (over the scenario's alice)")
+
+
+# --- graphs -----------------------------------------------------------------------------------
+class ChainGraph(_Strict):
+    """Each agent observes the previous one, in the order listed."""
+
+    kind: Literal["chain"] = "chain"
+
+
+class RingGraph(_Strict):
+    """Each agent observes the one before it; the first observes the last."""
+
+    kind: Literal["ring"] = "ring"
+
+
+class StarGraph(_Strict):
+    """Every other agent observes the centre (``mutual``: the centre observes them too)."""
+
+    kind: Literal["star"] = "star"
+    center: str | None = Field(None, description="agent id; default the first agent")
+    mutual: bool = False
+
+
+class CompleteGraph(_Strict):
+    """Every agent observes every other."""
+
+    kind: Literal["complete"] = "complete"
+
+
+Edge = Annotated[list[Any], Field(min_length=2, max_length=3)]
+
+
+class EdgesGraph(_Strict):
+    """Explicit edges ``[u, v]`` or ``[u, v, weight]``: v observes u."""
+
+    kind: Literal["edges"] = "edges"
+    edges: Annotated[list[Edge], Field(min_length=1)]
+    undirected: bool = Field(False, description="each edge also the other way")
+
+
+class GeneratorGraph(_Strict):
+    """A networkx generator from the allow-list, called with ``n`` = the number of agents.
+
+    Undirected edges mean mutual observation. Random generators get ``seed`` (default:
+    derived from the run's seed, so replicates differ).
+    """
+
+    kind: Literal["generator"] = "generator"
+    name: str
+    params: dict[str, Any] = Field(default_factory=dict)
+    seed: int | None = None
+
+
+class FileGraph(_Strict):
+    """A GraphML or edge-list file (relative to the scenario file); ``u -> v`` = v observes u.
+
+    Edge lists hold ``u v`` or ``u v weight`` per line (``#`` comments); node names are agent
+    ids. GraphML keeps its own directedness; undirected means mutual observation.
+    """
+
+    kind: Literal["file"] = "file"
+    path: str
+    format: Literal["auto", "graphml", "edgelist"] = "auto"
+    undirected: bool = Field(False, description="edge lists only: edges both ways")
+
+
+GRAPH_KINDS = ("chain", "ring", "star", "complete", "edges", "generator", "file")
+
+
+def _graph_tag(v: Any) -> str | None:
+    kind = v.get("kind", "chain") if isinstance(v, dict) else getattr(v, "kind", None)
+    return f"~{kind}" if kind in GRAPH_KINDS else None
+
+
+Graph = Annotated[
+    Annotated[ChainGraph, Tag("~chain")] | Annotated[RingGraph, Tag("~ring")]
+    | Annotated[StarGraph, Tag("~star")] | Annotated[CompleteGraph, Tag("~complete")]
+    | Annotated[EdgesGraph, Tag("~edges")] | Annotated[GeneratorGraph, Tag("~generator")]
+    | Annotated[FileGraph, Tag("~file")],
+    Discriminator(_graph_tag, custom_error_type="graph_kind",
+                  custom_error_message="expected a mapping whose kind is one of "
+                                       + ", ".join(GRAPH_KINDS)),
+]
+
+#: Tags pydantic inserts in error locations for the unions above (dropped from field paths).
+UNION_TAGS = frozenset({"~rule", "~changes"} | {f"~{k}" for k in GRAPH_KINDS})
+
+
+class OutputBlock(_Strict):
+    """What the run writes besides exposures.csv and runs.csv."""
+
+    ticks: bool = Field(False, description="also write ticks.csv (one row per agent x tick)")
+    figures: bool = Field(True, description="draw figures/ at the end of the run")
+
+
+# --- the scenario -----------------------------------------------------------------------------
+class Scenario(_Strict):
+    """A scenario file."""
+
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", max_length=100)
+    description: str = ""
+    seed: int = Field(0, ge=0, description="master seed (replicate seeds via SeedSequence)")
+    replicates: int = Field(1, ge=1, le=100_000)
+    exposures: int = Field(10, ge=1, le=100_000,
+                           description="learning exposures (per generation if generational)")
+    protocol: Literal["concurrent", "generational"] = "concurrent"
+    ticks_per_exposure: int = Field(72, ge=1, le=1_000_000,
+                                    description="only where no demonstrator fixes it")
+    step: int = Field(10, ge=1, le=180, description="joint angle step, degrees (divides 360)")
+    engine: Literal["auto", "fast", "reference"] = "auto"
+    max_period: int = Field(1, ge=1, le=1000,
+                            description="longest period counted as a stable behaviour")
+    agents: list[AgentEntry] | None = Field(None, min_length=1)
+    population: Population | None = None
+    graph: Graph = Field(default_factory=ChainGraph)
+    alice: AliceBlock = Field(default_factory=AliceBlock)
+    sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
+        default_factory=dict, description="dotted path -> values; the full grid is run")
+    output: OutputBlock = Field(default_factory=OutputBlock)
+
+    # Where the scenario came from (set by load_scenario).
+    _source: str | None = PrivateAttr(None)
+    _sha256: str | None = PrivateAttr(None)
+    _raw: dict | None = PrivateAttr(None)
+    _runs_cache: tuple | None = PrivateAttr(None)
+
+    @model_validator(mode="after")
+    def _agents_or_population(self):
+        if (self.agents is None) == (self.population is None):
+            raise ValueError("either agents (a list) or population (a mapping), not both")
+        if 360 % self.step:
+            raise ValueError(f"step must divide 360, got {self.step}")
+        return self
+
+    @property
+    def source(self) -> str | None:
+        """The scenario file's path (``None`` when built from a mapping)."""
+        return self._source
+
+    @property
+    def sha256(self) -> str | None:
+        """sha256 of the scenario file's bytes."""
+        return self._sha256
+
+    @property
+    def sweep_paths(self) -> list[str]:
+        """The swept dotted paths, in the scenario's order (the extra CSV columns)."""
+        return list(self.sweep)
+
+    def resolved(self) -> dict:
+        """The content with every default filled in, as plain data."""
+        return self.model_dump(mode="json")
+
+    @property
+    def n_points(self) -> int:
+        """Number of sweep points (1 without a sweep)."""
+        n = 1
+        for values in self.sweep.values():
+            n *= len(values)
+        return n
+
+    @property
+    def n_runs(self) -> int:
+        """Sweep points x replicates."""
+        return self.n_points * self.replicates
+
+
+def json_schema() -> dict:
+    """The JSON Schema of scenario files."""
+    schema = Scenario.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "culture_sim scenario"
+    return schema
