@@ -10,10 +10,6 @@ Examples:
     0.0
 """
 
-from .rabit.arm import Arm, forward_kinematics
-from .rabit.behaviour import parse_behaviour
-from .rabit.metrics import action_metric, effect_metric, state_metric
-
 __version__ = "0.1.0"
 
 __all__ = [
@@ -29,9 +25,17 @@ __all__ = [
 ]
 
 
+_RABIT = {"Arm": "arm", "forward_kinematics": "arm", "parse_behaviour": "behaviour",
+          "action_metric": "metrics", "effect_metric": "metrics", "state_metric": "metrics"}
+
+
 def __getattr__(name):
-    # The Mesa model and the scenario layer import heavy libraries; load them on first use so
-    # that `culture-sim --help` and the mathematics stay fast to import.
+    # Everything is loaded on first use (even numpy takes ~0.3 s to import), so that
+    # `culture-sim --help` stays fast.
+    if name in _RABIT:
+        import importlib
+
+        return getattr(importlib.import_module(f".rabit.{_RABIT[name]}", __name__), name)
     if name == "CultureModel":
         from .model.model import CultureModel
 
