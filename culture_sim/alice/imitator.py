@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 
 from ..rabit.arm import angle_table
-from .library import CorrespondenceLibrary, Percept, effect_distance, pose, posed_distance
+from .library import CorrespondenceLibrary, Key, Percept, effect_distance, pose, posed_distance
 from .settings import AliceSettings
 
 __all__ = ["Imitator", "make_percept", "evaluate"]
@@ -90,6 +90,13 @@ class Imitator:
                                             self.step_deg),
                                        pose(self.lengths, turned, self.cos, self.sin,
                                             self.step_deg))
+        # The own-state distance poses both states with the current lengths (ALICE_SPEC §4:
+        # mu_state(Li, Si; Li, k_own)), so keys' own poses follow an embodiment change.
+        keys = self.library.keys
+        for n, k in enumerate(keys):
+            if k.own_state is not None:
+                keys[n] = Key(k.percept, k.own_state,
+                              pose(self.lengths, k.own_state, self.cos, self.sin, self.step_deg))
 
     def reset(self) -> None:
         """Back to the outstretched initial state (synchronisation)."""
