@@ -1,0 +1,248 @@
+"""The ``culture-sim`` command line.
+
+::
+
+    culture-sim run [SCENARIO.yaml] [--out DIR] [--workers N] [--scheduler ADDRESS]
+                    [--scheduler-file FILE] [--resume] [--set PATH=VALUE ...] [--quiet]
+    culture-sim validate SCENARIO.yaml [--set PATH=VALUE ...]
+    culture-sim schema
+    culture-sim plot DIR
+    culture-sim view SCENARIO.yaml [--port PORT]
+    culture-sim reproduce [--out DIR] [--quick]
+
+Exit codes (CONTRACT.md): 0 success; 1 some runs failed (the others were written); 2 the
+scenario or the command line is invalid (nothing written, no traceback). Heavy libraries are
+imported inside the command that needs them, so ``culture-sim --help`` is quick.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+__all__ = ["main", "build_parser"]
+
+EXIT_OK, EXIT_FAILED_RUNS, EXIT_INVALID = 0, 1, 2
+
+
+class CommandError(Exception):
+    """An invalid command line or environment (exit code 2)."""
+
+
+def _error(message: str) -> int:
+    print(f"culture-sim: error: {message}", file=sys.stderr)
+    return EXIT_INVALID
+
+
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
+                   help="override one value before validation, e.g. alice.looseness=0.2 "
+                        "(the value is read as YAML; repeatable)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``culture-sim``."""
+    parser = argparse.ArgumentParser(
+        prog="culture-sim",
+        description="ALICE imitation and cultural transmission among Rabit arms.",
+        epilog="Exit codes: 0 success, 1 some runs failed, 2 invalid scenario or command line.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"culture-sim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run every replicate of every sweep point",
+                       description="Run a scenario; write exposures.csv, runs.csv (ticks.csv), "
+                                   "manifest.json and figures/ into the results folder.")
+    p.add_argument("scenario", nargs="?", default=None,
+                   help="scenario file (default: the embedded quickstart, a 3-2-3 chain)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="results folder (default reports/<scenario name>/)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a Dask cluster (tcp://host:8786; needs the [dask] extra)")
+    p.add_argument("--scheduler-file", default=None, metavar="FILE",
+                   help="a Dask scheduler file, instead of --scheduler")
+    p.add_argument("--resume", action="store_true",
+                   help="complete an interrupted results folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    _add_set(p)
+
+    p = sub.add_parser("validate", help="check a scenario and print what it would run")
+    p.add_argument("scenario", help="scenario file")
+    _add_set(p)
+
+    sub.add_parser("schema", help="print the JSON Schema of scenario files")
+
+    p = sub.add_parser("plot", help="(re)draw the figures of a results folder")
+    p.add_argument("dir", help="a results folder written by culture-sim run")
+
+    p = sub.add_parser("view", help="watch a scenario's model learn in the browser")
+    p.add_argument("scenario", help="scenario file")
+    p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (default 8765)")
+
+    p = sub.add_parser("reproduce", help="rerun the paper's experiments")
+    p.add_argument("--out", default=None, metavar="DIR", help="where to write the results")
+    p.add_argument("--quick", action="store_true", help="fewer runs, for a quick check")
+    return parser
+
+
+# --- commands -------------------------------------------------------------------------------
+def _load(path: str | None, overrides: list[str]):
+    from .scenario.load import EMBEDDED_DEFAULT, load_scenario
+
+    return load_scenario(path or EMBEDDED_DEFAULT, overrides)
+
+
+def _cmd_run(args) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise CommandError("--workers: expected an integer >= 1")
+    if args.scheduler and args.scheduler_file:
+        raise CommandError("give --scheduler or --scheduler-file, not both")
+    scenario = _load(args.scenario, args.overrides)
+    try:
+        from .batch.runner import run_scenario
+    except ModuleNotFoundError as e:
+        if e.name and e.name.startswith("culture_sim"):
+            raise CommandError("the batch runner (culture_sim.batch.runner) is not installed "
+                               "in this version") from None
+        raise
+    from .batch.records import BatchError
+
+    try:
+        summary = run_scenario(scenario, out_dir=args.out, workers=args.workers,
+                               scheduler=args.scheduler, scheduler_file=args.scheduler_file,
+                               resume=args.resume, progress=False if args.quiet else None,
+                               plots=scenario.output.figures)
+    except BatchError as e:
+        raise CommandError(str(e)) from None
+    if not args.quiet:
+        print(summary.table() if hasattr(summary, "table") else summary)
+    return int(getattr(summary, "exit_code", EXIT_OK))
+
+
+def describe(scenario) -> str:
+    """What a scenario would run, followed by its content with every default filled in."""
+    import yaml
+
+    from .scenario.build import build_parts, expand_runs
+    from .scenario.schema import Scenario
+
+    runs = expand_runs(scenario)
+    first = build_parts(Scenario.model_validate(runs[0].scenario), runs[0].seed)
+    n_demo = sum(s.is_demonstrator for s in first.specs)
+    lines = [
+        f"scenario {scenario.name}: valid" + (f" ({scenario.source})" if scenario.source else ""),
+        f"  runs: {len(runs)} = {scenario.n_points} sweep point(s) x {scenario.replicates} "
+        "replicate(s)",
+        f"  agents: {len(first.specs)} ({n_demo} demonstrator(s)), observation edges: "
+        f"{first.graph.number_of_edges()} ({scenario.graph.kind})",
+        f"  protocol: {scenario.protocol}, exposures: {scenario.exposures}",
+    ]
+    if scenario.sweep:
+        lines.append("  sweep (full grid, in order):")
+        lines += [f"    {p}: {v}" for p, v in scenario.sweep.items()]
+    shown = runs[:3]
+    for r in shown:
+        point = ", ".join(f"{k}={v!r}" for k, v in r.point.items()) or "-"
+        lines.append(f"  run {r.run_id}: replicate {r.replicate}, seed {r.seed}, point {point}")
+    if len(runs) > len(shown):
+        lines.append(f"  ... {len(runs) - len(shown)} more runs")
+    lines.append("")
+    lines.append("# resolved scenario (every default shown)")
+    lines.append(yaml.safe_dump(scenario.resolved(), sort_keys=False,
+                                default_flow_style=None, width=100).rstrip())
+    return "\n".join(lines)
+
+
+def _cmd_validate(args) -> int:
+    scenario = _load(args.scenario, args.overrides)
+    print(describe(scenario))
+    return EXIT_OK
+
+
+def _cmd_schema(args) -> int:
+    import json
+
+    from .scenario.schema import json_schema
+
+    print(json.dumps(json_schema(), indent=2))
+    return EXIT_OK
+
+
+def _cmd_plot(args) -> int:
+    from pathlib import Path
+
+    out = Path(args.dir)
+    if not (out / "exposures.csv").is_file():
+        raise CommandError(f"{out}: expected a results folder with exposures.csv "
+                           "(written by culture-sim run)")
+    from .plots import plot_results
+
+    written = plot_results(out)
+    for path in written:
+        print(path)
+    return EXIT_OK
+
+
+def _lazy(module: str, what: str):
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as e:
+        if e.name and (module == e.name or module.startswith(e.name + ".")):
+            raise CommandError(f"{what} ({module}) is not available in this version") from None
+        raise CommandError(f"{what} needs the package {e.name!r}, which is not installed") \
+            from None
+
+
+def _cmd_view(args) -> int:
+    if not 0 < args.port < 65536:
+        raise CommandError("--port: expected a port number in 1..65535")
+    _load(args.scenario, [])  # an invalid scenario exits 2 before any server starts
+    app = _lazy("culture_sim.viz.app", "the browser view")
+    result = app.serve(args.scenario, host="127.0.0.1", port=args.port)
+    return int(result) if isinstance(result, int) else EXIT_OK
+
+
+def _cmd_reproduce(args) -> int:
+    mod = _lazy("culture_sim.reproduce", "the paper reproduction")
+    argv = (["--out", args.out] if args.out else []) + (["--quick"] if args.quick else [])
+    result = mod.main(argv)
+    return int(result) if isinstance(result, int) else EXIT_OK
+
+
+_COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema,
+             "plot": _cmd_plot, "view": _cmd_view, "reproduce": _cmd_reproduce}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_INVALID
+    from .scenario.errors import ScenarioError
+
+    try:
+        return _COMMANDS[args.command](args)
+    except ScenarioError as e:
+        return _error(f"invalid scenario\n{e}")
+    except CommandError as e:
+        return _error(str(e))
+    except BrokenPipeError:  # e.g. `culture-sim schema | head`: the reader has gone
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
+    except KeyboardInterrupt:
+        print("culture-sim: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001 - no traceback for users; CULTURE_SIM_DEBUG shows it
+        if os.environ.get("CULTURE_SIM_DEBUG"):
+            raise
+        return _error(f"{type(e).__name__}: {e} (set CULTURE_SIM_DEBUG=1 for the traceback)")
+
