@@ -1,0 +1,626 @@
+"""Figures: drawing primitives on any matplotlib Axes, and the figures of a results folder.
+
+Drawing primitives (plain data in, nothing returned; no pyplot, so they are safe off the main
+thread and in the browser view): :func:`draw_workspace`, :func:`draw_arm` (an arm in a pose),
+:func:`draw_trace` / :func:`draw_traces` (paint traces), :func:`graph_layout` and
+:func:`draw_graph` (the observation graph, an arrow ``u -> v`` for *v observes u*, i.e. the
+direction of transmission).
+
+Results-folder figures are registered functions. :func:`plot_results` loads the tables of a
+folder once into a :class:`Results` (pandas DataFrames of ``exposures.csv``, ``runs.csv``,
+``ticks.csv`` if present, plus ``manifest.json``) and calls every registered figure; each
+returns a ``matplotlib.figure.Figure`` or ``None`` when it does not apply, and is saved as
+``figures/<name>.png``. Built in here: ``learning_curves``, ``traces``, ``network``.
+
+Adding a figure from another module (studies, the paper's figures)::
+
+    from culture_sim.plots import figure, new_figure
+
+    @figure("looseness_ratio")
+    def looseness_ratio(results):            # results: culture_sim.plots.Results
+        if "alice.looseness" not in results.swept:
+            return None                      # not applicable to this folder
+        fig, ax = new_figure()
+        ...                                  # draw from results.exposures (a DataFrame)
+        return fig
+
+A figure is drawn when its module has been imported. ``plot_results`` imports the modules
+listed in :data:`FIGURE_MODULES` (add yours there: a one-line edit; a module that does not
+exist is skipped) before drawing. A figure that raises is reported and skipped; the others are
+still drawn.
+
+Traces: drawn from ``ticks.csv`` when the run wrote it (``output.ticks: true``); otherwise the
+first run is *replayed* from the manifest's resolved scenario with its seed (runs are
+deterministic, so the replay is that run) and only its last exposures are drawn.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "FIGURES", "FIGURE_MODULES", "Results", "figure", "new_figure", "load_results",
+    "plot_results", "draw_workspace", "draw_arm", "draw_trace", "draw_traces", "graph_layout",
+    "draw_graph", "agent_color", "last_exposure_traces",
+]
+
+#: Registered results-folder figures, name -> function(results) -> Figure | None.
+FIGURES: dict[str, Callable] = {}
+#: Modules imported by :func:`plot_results` so that their ``@figure`` functions register.
+FIGURE_MODULES: list[str] = [
+    "culture_sim.studies.figures",
+    "culture_sim.reproduce.figures",
+]
+#: Agents drawn individually at most (beyond, curves are pooled over imitators).
+MAX_AGENT_PANELS = 12
+PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+           "#7f7f7f", "#bcbd22", "#17becf"]
+
+
+def figure(name: str):
+    """Register ``fn(results) -> Figure | None`` as the results figure ``figures/name.png``."""
+    if not name or "/" in name or name.startswith("."):
+        raise ValueError(f"a figure name is a plain file name, got {name!r}")
+
+    def register(fn):
+        FIGURES[name] = fn
+        return fn
+
+    return register
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, *, width: float | None = None,
+               height: float | None = None, **kwargs):
+    """A ``Figure`` (no pyplot) and its Axes, sized by the grid."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width or 3.6 * ncols + 0.6, height or 2.8 * nrows + 0.6),
+                 layout="constrained")
+    axes = fig.subplots(nrows, ncols, **kwargs)
+    return fig, axes
+
+
+def agent_color(k: int) -> str:
+    """The k-th colour of the palette (cycling)."""
+    return PALETTE[k % len(PALETTE)]
+
+
+# --- drawing primitives -----------------------------------------------------------------------
+def draw_workspace(ax, reach: float, *, margin: float = 1.08) -> None:
+    """An equal-aspect square workspace for an arm of total length ``reach``, reach circle."""
+    from matplotlib.patches import Circle
+
+    r = float(reach) * margin
+    ax.add_patch(Circle((0, 0), reach, fill=False, ls=":", lw=0.6, color="0.75"))
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def draw_arm(ax, lengths: Sequence[float], state: Sequence[float], *, color="0.2",
+             linewidth: float = 2.0, joint_size: float = 12, alpha: float = 1.0) -> None:
+    """The arm with ``lengths`` posed in ``state`` (degrees): base at the origin, tip in red."""
+    from .rabit.arm import forward_kinematics
+
+    pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)])
+    ax.plot(pts[:, 0], pts[:, 1], "-", color=color, lw=linewidth, alpha=alpha,
+            solid_capstyle="round", zorder=4)
+    ax.scatter(pts[:-1, 0], pts[:-1, 1], s=joint_size, color=color, alpha=alpha, zorder=5)
+    ax.scatter(pts[-1:, 0], pts[-1:, 1], s=joint_size * 1.5, color="#d62728", alpha=alpha,
+               zorder=6)
+
+
+def draw_trace(ax, points, *, color="C0", alpha: float = 1.0, linewidth: float = 1.3,
+               label: str | None = None) -> None:
+    """One paint trace: tip positions ``(k, 2)`` joined in order (start marked by a dot)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(points) == 0:
+        return
+    ax.plot(points[:, 0], points[:, 1], "-", color=color, alpha=alpha, lw=linewidth,
+            label=label, zorder=3)
+    ax.plot(points[:1, 0], points[:1, 1], "o", color=color, alpha=alpha, ms=3, zorder=3)
+
+
+def draw_traces(ax, traces: Sequence, *, color="C0", oldest_alpha: float = 0.15,
+                linewidth: float = 1.3) -> None:
+    """Several traces, oldest first; older ones fade (as in the paper's Figs. 8-9)."""
+    k = len(traces)
+    for j, pts in enumerate(traces):
+        alpha = 1.0 if k == 1 else oldest_alpha + (1 - oldest_alpha) * j / (k - 1)
+        draw_trace(ax, pts, color=color, alpha=alpha,
+                   linewidth=linewidth if j == k - 1 else 0.8 * linewidth)
+
+
+def graph_layout(graph, generations: Mapping | None = None, *, seed: int = 0,
+                 spring_limit: int = 300) -> dict:
+    """Node positions, computed once per graph and cheaply for large ones.
+
+    Columns by generation for DAGs whose nodes all have one, a seeded spring layout up to
+    ``spring_limit`` nodes, else a circle in node order (linear time).
+    """
+    import networkx as nx
+
+    nodes = list(graph.nodes)
+    n = len(nodes)
+    if n == 0:
+        return {}
+    if (generations and nx.is_directed_acyclic_graph(graph)
+            and all(generations.get(v) is not None for v in nodes) and n <= 5000):
+        cols: dict[int, list] = {}
+        for v in nodes:
+            cols.setdefault(int(generations[v]), []).append(v)
+        pos = {}
+        for g, members in cols.items():
+            ys = np.linspace(0.5, -0.5, len(members)) if len(members) > 1 else [0.0]
+            pos.update({v: np.array([float(g), float(y)])
+                        for v, y in zip(members, ys, strict=True)})
+        return pos
+    if n <= spring_limit:
+        return nx.spring_layout(graph.to_undirected(as_view=True), seed=seed)
+    angles = 2 * np.pi * np.arange(n) / n
+    return {v: np.array([np.cos(a), np.sin(a)]) for v, a in zip(nodes, angles, strict=True)}
+
+
+def draw_graph(ax, graph, pos: Mapping, *, node_colors: Mapping | None = None,
+               edge_colors: Mapping | None = None, edge_widths: Mapping | None = None,
+               labels: bool | None = None, highlight: Sequence = ()) -> None:
+    """The observation graph: an arrow ``u -> v`` when v observes u (transmission u to v).
+
+    Arrows are one ``quiver`` call and nodes one ``scatter``, so large graphs draw quickly.
+
+    Args:
+        ax: The Axes.
+        graph: A ``networkx.DiGraph``.
+        pos: ``{node: (x, y)}`` (e.g. :func:`graph_layout`).
+        node_colors: ``{node: colour}`` (default grey).
+        edge_colors: ``{(u, v): colour}`` (default the colour of ``u``, the source).
+        edge_widths: ``{(u, v): relative width}`` (e.g. how often v attended to u).
+        labels: Write node names (default: up to 30 nodes).
+        highlight: Nodes ringed in black.
+    """
+    from matplotlib.colors import to_rgba
+
+    nodes = list(graph.nodes)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_aspect("equal", adjustable="box")
+    for side in ax.spines.values():
+        side.set_visible(False)
+    if not nodes:
+        return
+    node_colors = node_colors or {}
+    xy = np.array([pos[v] for v in nodes], dtype=float)
+    span = float(np.ptp(xy, axis=0).max()) or 1.0
+    size = float(np.clip(3000 / len(nodes), 4, 260))
+    radius = span * 0.012 * np.sqrt(size / 60)
+    edges = list(graph.edges)
+    if edges:
+        src = np.array([pos[u] for u, _ in edges], dtype=float)
+        dst = np.array([pos[v] for _, v in edges], dtype=float)
+        d = dst - src
+        length = np.hypot(d[:, 0], d[:, 1])
+        unit = d / np.where(length > 0, length, 1)[:, None]
+        shrink = np.minimum(radius * 1.6, 0.45 * length)[:, None]
+        start, vec = src + unit * shrink, d - 2 * unit * shrink
+        alpha = 0.85 if len(edges) < 2000 else 0.35
+        cols = [to_rgba((edge_colors or {}).get(e, node_colors.get(e[0], "0.55")), alpha)
+                for e in edges]
+        base = 0.005 if len(nodes) < 100 else 0.0015
+        widths = np.array([(edge_widths or {}).get(e, 1.0) for e in edges], dtype=float)
+        if edge_widths:
+            widths = 0.4 + 1.6 * widths / max(widths.max(), 1e-12)
+        for w in np.unique(widths):  # quiver takes one width per call
+            m = widths == w
+            ax.quiver(start[m, 0], start[m, 1], vec[m, 0], vec[m, 1],
+                      color=[c for c, k in zip(cols, m, strict=True) if k], angles="xy",
+                      scale_units="xy", scale=1, width=base * w, headwidth=4, headlength=5,
+                      headaxislength=4.5, zorder=1)
+    ax.scatter(xy[:, 0], xy[:, 1], s=size, zorder=2, linewidths=0,
+               c=[node_colors.get(v, "0.55") for v in nodes])
+    marked = [v for v in highlight if v in pos]
+    if marked:
+        hxy = np.array([pos[v] for v in marked], dtype=float)
+        ax.scatter(hxy[:, 0], hxy[:, 1], s=max(2.2 * size, 40), facecolors="none",
+                   edgecolors="black", linewidths=1.0, zorder=3)
+    if labels is None:
+        labels = len(nodes) <= 30
+    if labels:
+        for v, (x, y) in zip(nodes, xy, strict=True):
+            ax.annotate(str(v), (x, y), xytext=(0, 7), textcoords="offset points",
+                        ha="center", fontsize=7, zorder=4)
+    pad = 0.12 * span
+    ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
+    ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
+
+
+# --- the results of a folder ------------------------------------------------------------------
+@dataclass
+class Results:
+    """The tables of a results folder, loaded once for every figure.
+
+    Attributes:
+        out_dir: The folder.
+        exposures: ``exposures.csv`` (``agent`` and ``model`` as strings).
+        runs: ``runs.csv``.
+        ticks: ``ticks.csv`` or ``None``.
+        manifest: ``manifest.json`` or ``None``.
+    """
+
+    out_dir: Path
+    exposures: object
+    runs: object
+    ticks: object | None = None
+    manifest: dict | None = None
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def content(self) -> dict | None:
+        """The resolved scenario recorded in the manifest."""
+        if not self.manifest:
+            return None
+        scen = self.manifest.get("scenario") or {}
+        return scen.get("content") if isinstance(scen, dict) else None
+
+    @property
+    def swept(self) -> list[str]:
+        """The swept columns (between ``seed`` and ``agent`` in exposures.csv)."""
+        cols = list(self.exposures.columns)
+        try:
+            return cols[cols.index("seed") + 1: cols.index("agent")]
+        except ValueError:
+            return []
+
+    @property
+    def learning_exposures(self) -> int | None:
+        """Learning exposures per generation (the scenario's ``exposures``), if known."""
+        c = self.content
+        return int(c["exposures"]) if c and "exposures" in c else None
+
+    def points(self) -> list[tuple]:
+        """The sweep points present, in run order (one ``()`` without a sweep)."""
+        if not self.swept:
+            return [()]
+        df = self.exposures.sort_values("run_id")
+        seen: list[tuple] = []
+        for key in df[self.swept].itertuples(index=False, name=None):
+            if key not in seen:
+                seen.append(key)
+        return seen
+
+    def point_label(self, key: tuple) -> str:
+        """``alice.looseness=0.1`` (or ``all runs``)."""
+        return ", ".join(f"{p}={v}" for p, v in zip(self.swept, key, strict=True)) or "all runs"
+
+    def of_point(self, key: tuple):
+        """The exposures rows of one sweep point."""
+        df = self.exposures
+        for p, v in zip(self.swept, key, strict=True):
+            df = df[df[p] == v] if not _isnan(v) else df[df[p].isna()]
+        return df
+
+
+def _isnan(v) -> bool:
+    try:
+        return bool(np.isnan(v))
+    except TypeError:
+        return False
+
+
+def load_results(out_dir: str | Path) -> Results:
+    """Read the tables of a results folder."""
+    import pandas as pd
+
+    out = Path(out_dir)
+    dtypes = {"agent": str, "model": str, "lengths": str}
+    exposures = pd.read_csv(out / "exposures.csv", dtype=dtypes, keep_default_na=True)
+    runs = pd.read_csv(out / "runs.csv") if (out / "runs.csv").is_file() else pd.DataFrame()
+    ticks = None
+    if (out / "ticks.csv").is_file():
+        ticks = pd.read_csv(out / "ticks.csv", dtype={"agent": str, "action": str,
+                                                       "state": str})
+    manifest = None
+    if (out / "manifest.json").is_file():
+        try:
+            manifest = json.loads((out / "manifest.json").read_text())
+        except (OSError, ValueError):
+            manifest = None
+    return Results(out, exposures, runs, ticks, manifest)
+
+
+def plot_results(out_dir: str | Path, names: Sequence[str] | None = None) -> list[Path]:
+    """Draw every applicable registered figure into ``out_dir/figures/*.png``.
+
+    Args:
+        out_dir: A results folder (with at least ``exposures.csv``).
+        names: Only these figures (default: all registered).
+
+    Returns:
+        The files written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    for mod in FIGURE_MODULES:
+        try:
+            importlib.import_module(mod)
+        except ModuleNotFoundError as e:
+            if not (e.name and mod.startswith(e.name)):
+                raise
+    results = load_results(out_dir)
+    folder = Path(out_dir) / "figures"
+    written = []
+    for name, fn in list(FIGURES.items()):
+        if names is not None and name not in names:
+            continue
+        try:
+            fig = fn(results)
+        except Exception as e:  # noqa: BLE001 - one broken figure must not hide the others
+            print(f"culture-sim: figure {name!r} failed: {type(e).__name__}: {e}",
+                  file=sys.stderr)
+            continue
+        if fig is None:
+            continue
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=120)
+        written.append(path)
+    return written
+
+
+# --- built-in figures -------------------------------------------------------------------------
+def _learning_rows(res: Results):
+    df = res.exposures
+    df = df[(df["role"] == "imitator") & df["error"].notna()]
+    e = res.learning_exposures
+    if e is not None:
+        df = df[df["exposure"] < e]  # leave out the generational demonstration exposure
+    return df
+
+
+@figure("learning_curves")
+def learning_curves(res: Results):
+    """Mean error per exposure of each imitator, mean and std over replicates per sweep point.
+
+    Individual runs are drawn faint when there is one point; with several points a lower panel
+    shows each point's mean over the first point's (the paper's ratio panel).
+    """
+    df = _learning_rows(res)
+    if df.empty:
+        return None
+    agents = list(dict.fromkeys(df.sort_values(["run_id"])["agent"]))
+    pooled = len(agents) > MAX_AGENT_PANELS
+    if pooled:  # many imitators: the mean over imitators of each run
+        df = df.groupby(["run_id", "replicate", *res.swept, "exposure"], dropna=False,
+                        as_index=False)["error"].mean()
+        df["agent"] = f"all {len(agents)} imitators (mean)"
+        agents = [df["agent"].iloc[0]]
+    points = res.points()
+    ratio = len(points) > 1
+    ncols = min(len(agents), 3)
+    nrows = -(-len(agents) // ncols)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3.8 * ncols + 0.6, (2.9 + (1.3 if ratio else 0)) * nrows + 0.5),
+                 layout="constrained")
+    grid = fig.add_gridspec(nrows * (2 if ratio else 1), ncols,
+                            height_ratios=[3, 1.3] * nrows if ratio else None)
+    for k, agent in enumerate(agents):
+        r, c = divmod(k, ncols)
+        ax = fig.add_subplot(grid[r * (2 if ratio else 1), c])
+        ax_ratio = fig.add_subplot(grid[r * 2 + 1, c], sharex=ax) if ratio else None
+        means = []
+        for j, key in enumerate(points):
+            sub = res.of_point(key) if not pooled else _pooled_point(res, df, key)
+            sub = sub[sub["agent"] == agent] if not pooled else sub
+            if sub.empty:
+                means.append(None)
+                continue
+            table = sub.pivot_table(index="exposure", columns="run_id", values="error")
+            mean, std = table.mean(axis=1), table.std(axis=1, ddof=0)
+            color = agent_color(j)
+            if len(points) == 1:
+                for col in table.columns:
+                    ax.plot(table.index, table[col], color=color, alpha=0.15, lw=0.7)
+            ax.plot(mean.index, mean.values, color=color, lw=1.8,
+                    label=f"{res.point_label(key)} (n={table.shape[1]})")
+            ax.fill_between(mean.index, (mean - std).values, (mean + std).values,
+                            color=color, alpha=0.2, lw=0)
+            means.append(mean)
+        title = agent
+        if not pooled:
+            meta = res.exposures[res.exposures["agent"] == agent].iloc[0]
+            title = f"{agent} [{meta['lengths']}]"
+            if not _isnan(meta.get("generation", np.nan)):
+                title += f", generation {int(meta['generation'])}"
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("mean error per exposure")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize=7, loc="upper right")
+        if ratio:
+            base = means[0]
+            for j, m in enumerate(means[1:], 1):
+                if m is None or base is None:
+                    continue
+                q = (m / base.replace(0, np.nan)).dropna()
+                ax_ratio.plot(q.index, q.values, color=agent_color(j), lw=1.4)
+            ax_ratio.axhline(1.0, color="0.4", lw=0.8, ls="--")
+            ax_ratio.set_ylabel("ratio to\nfirst point", fontsize=8)
+            ax_ratio.set_xlabel("exposure")
+            ax_ratio.grid(alpha=0.3)
+        else:
+            ax.set_xlabel("exposure")
+    fig.suptitle(_title(res, "learning curves (mean ± std over replicates)"), fontsize=10)
+    return fig
+
+
+def _pooled_point(res: Results, df, key: tuple):
+    for p, v in zip(res.swept, key, strict=True):
+        df = df[df[p] == v] if not _isnan(v) else df[df[p].isna()]
+    return df
+
+
+def _title(res: Results, what: str) -> str:
+    c = res.content
+    return f"{c['name']}: {what}" if c and "name" in c else what
+
+
+def _first_run_spec(res: Results):
+    c = res.content
+    if not c:
+        return None
+    from .scenario.build import expand_runs
+    from .scenario.schema import Scenario
+
+    sc = Scenario.model_validate(c)
+    src = (res.manifest.get("scenario") or {}).get("path")
+    if src:
+        sc._source = str(Path(src).resolve())
+    first = int(res.exposures["run_id"].min())
+    return next((s for s in expand_runs(sc) if s.run_id == first), None)
+
+
+def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
+    """The first run's last recorded exposure of each agent.
+
+    Returns ``(run_id, {agent: (lengths, tips (k, 2), final state)})``, from ticks.csv or by
+    replaying the run.
+    """
+    if "traces" in res._cache:
+        return res._cache["traces"]
+    ticks, run_id = res.ticks, int(res.exposures["run_id"].min())
+    if ticks is None or ticks.empty:
+        spec = _first_run_spec(res)
+        if spec is None:
+            return None
+        import pandas as pd
+
+        from .scenario.build import execute_run
+
+        records = execute_run(spec, record_ticks=True)
+        ticks = pd.DataFrame(records.ticks)
+        ticks["run_id"] = spec.run_id
+        run_id = spec.run_id
+    ticks = ticks[ticks["run_id"] == run_id]
+    meta = res.exposures[res.exposures["run_id"] == run_id].drop_duplicates("agent")
+    lengths = {a: [float(x) for x in str(ln).split("|")]
+               for a, ln in zip(meta["agent"], meta["lengths"], strict=True)}
+    out = {}
+    for agent, rows in ticks.groupby("agent", sort=False):
+        rows = rows.sort_values("tick")
+        last = rows[rows["exposure"] == rows["exposure"].max()]
+        before = rows[rows["tick"] < last["tick"].min()]
+        ln = lengths.get(agent)
+        if ln is None:
+            continue
+        start = (np.array([[before["tip_x"].iloc[-1], before["tip_y"].iloc[-1]]])
+                 if len(before) else np.array([[sum(ln), 0.0]]))
+        if len(before) and res.content and res.content.get("alice", {}).get("synchronize"):
+            start = np.array([[sum(ln), 0.0]])
+        pts = np.vstack([start, last[["tip_x", "tip_y"]].to_numpy(float)])
+        state = [int(x) for x in str(last["state"].iloc[-1]).split("|")]
+        out[agent] = (ln, pts, state)
+    res._cache["traces"] = (run_id, out)
+    return res._cache["traces"]
+
+
+@figure("traces")
+def traces(res: Results):
+    """The paint trace of each agent's last exposure in the first run (demonstrators first)."""
+    got = last_exposure_traces(res)
+    if not got or not got[1]:
+        return None
+    run_id, tr = got
+    meta = res.exposures[res.exposures["run_id"] == run_id].drop_duplicates("agent")
+    order = sorted(tr, key=lambda a: (
+        0 if (meta.loc[meta["agent"] == a, "role"] == "demonstrator").any() else 1,
+        _generation(meta, a), a))
+    order = order[:MAX_AGENT_PANELS]
+    ncols = min(len(order), 4)
+    nrows = -(-len(order) // ncols)
+    fig, axes = new_figure(nrows, ncols, width=3.0 * ncols + 0.4, height=3.1 * nrows + 0.4,
+                           squeeze=False)
+    for ax in axes.ravel()[len(order):]:
+        ax.set_visible(False)
+    for k, agent in enumerate(order):
+        ax = axes.ravel()[k]
+        ln, pts, state = tr[agent]
+        draw_workspace(ax, sum(ln))
+        draw_trace(ax, pts, color=agent_color(k))
+        draw_arm(ax, ln, state, alpha=0.6)
+        m = meta[meta["agent"] == agent].iloc[0]
+        ax.set_title(f"{agent} ({m['role']}, {m['lengths']})", fontsize=8)
+    fig.suptitle(_title(res, f"traces of the last exposure, run {run_id}"), fontsize=10)
+    return fig
+
+
+def _generation(meta, agent) -> float:
+    g = meta.loc[meta["agent"] == agent, "generation"]
+    return float(g.iloc[0]) if len(g) and not _isnan(g.iloc[0]) else 1e9
+
+
+@figure("network")
+def network(res: Results):
+    """The observation graph of the first run, arrows in the direction of transmission.
+
+    An arrow ``u -> v`` means v observes u; widths show how often v attended to u, colours the
+    joint count; demonstrators are ringed.
+    """
+    import networkx as nx
+
+    df = res.exposures
+    run_id = int(df["run_id"].min())
+    first = df[df["run_id"] == run_id]
+    graph = None
+    spec = None
+    try:
+        spec = _first_run_spec(res)
+    except Exception:  # noqa: BLE001 - fall back on the attention records
+        spec = None
+    if spec is not None:
+        from .scenario.build import build_parts
+        from .scenario.schema import Scenario
+
+        graph = build_parts(Scenario.model_validate(spec.scenario), spec.seed).graph
+    if graph is None:  # who attended to whom, from the records
+        graph = nx.DiGraph()
+        graph.add_nodes_from(first["agent"].unique())
+        graph.add_edges_from((m, a) for a, m in zip(first["agent"], first["model"], strict=True)
+                             if isinstance(m, str) and m and m != "nan")
+    counts = first.dropna(subset=["model"]).groupby(["model", "agent"]).size()
+    widths = {(u, v): float(counts.get((u, v), 0)) + 0.5 for u, v in graph.edges}
+    meta = first.drop_duplicates("agent").set_index("agent")
+    joints = sorted(meta["n_joints"].unique())
+    jcolor = {j: agent_color(k) for k, j in enumerate(joints)}
+    colors = {a: jcolor[meta.loc[a, "n_joints"]] for a in graph.nodes if a in meta.index}
+    demos = [a for a in graph.nodes if a in meta.index and meta.loc[a, "role"] == "demonstrator"]
+    gens = {a: (None if _isnan(meta.loc[a, "generation"]) else int(meta.loc[a, "generation"]))
+            for a in graph.nodes if a in meta.index}
+    pos = graph_layout(graph, gens)
+    xy = np.array(list(pos.values()), dtype=float).reshape(-1, 2)
+    extent = np.ptp(xy, axis=0) if len(xy) else np.ones(2)
+    flat = extent[1] < 0.25 * max(extent[0], 1e-9)  # a chain laid out in a row
+    fig, ax = new_figure(width=7.0 if flat else 6.0, height=2.6 if flat else 5.0)
+    draw_graph(ax, graph, pos, node_colors=colors, edge_widths=widths, highlight=demos)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="", marker="o", color=jcolor[j], label=f"{j} joints")
+               for j in joints]
+    if demos:
+        handles.append(Line2D([], [], ls="", marker="o", mfc="none", mec="black",
+                              label="demonstrator"))
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0),
+              frameon=False)
+    ax.set_title(_title(res, f"observation graph, run {run_id} (arrow u -> v: v observes u)"),
+                 fontsize=9)
+    return fig
