@@ -1,0 +1,239 @@
+"""The compiled engine against the readable reference on seeded runs: equal bit for bit.
+
+Every case builds the same population twice, once with ``engine="reference"`` and once with
+``engine="fast"``, and compares the exposures rows, the per-tick table, library sizes and final
+states exactly (floats with ``==``, NaN equal to NaN).
+"""
+
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from culture_sim.alice import AliceSettings
+from culture_sim.alice.imitator import Imitator, make_percept
+from culture_sim.model.agents import AgentSpec, EmbodimentSchedule
+from culture_sim.model.model import CultureModel
+from culture_sim.rabit.arm import Arm, angle_table
+from culture_sim.rabit.behaviour import resolve_behaviour
+from culture_sim.rabit.metrics import metric_spans
+
+pytest.importorskip("numba")
+
+L3 = (20.0, 20.0, 20.0)
+PAT = {k: resolve_behaviour(f"paper.{k}") for k in "abcd"}
+
+
+def same(a, b) -> bool:
+    """Exact equality of records, NaN equal to NaN."""
+    if isinstance(a, float) or isinstance(b, float):
+        return (isinstance(a, float) and isinstance(b, float)
+                and (a == b or (math.isnan(a) and math.isnan(b))))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+    return bool(a == b)
+
+
+def both(specs, graph=None, **kw):
+    kw.setdefault("rng", 11)
+    out = []
+    for engine in ("reference", "fast"):
+        m = CultureModel(specs, graph, engine=engine, record_ticks=True, **kw)
+        assert m.engine.name == engine
+        out.append((m, m.run()))
+    return out
+
+
+def check(specs, graph=None, **kw):
+    (mr, rr), (mf, rf) = both(specs, graph, **kw)
+    assert len(rr.exposures) == len(rf.exposures) > 0
+    for a, b in zip(rr.exposures, rf.exposures, strict=True):
+        assert same(a, b), {k: (a[k], b[k]) for k in a if not same(a[k], b[k])}
+    assert rr.ticks.keys() == rf.ticks.keys()
+    for col in rr.ticks:
+        assert same(rr.ticks[col], rf.ticks[col]), col
+    idx = np.arange(mr.n_agents)
+    kr, ar = mr.engine.library_counts(idx)
+    kf, af = mf.engine.library_counts(idx)
+    assert kr.tolist() == kf.tolist() and ar.tolist() == af.tolist()
+    for i in idx:
+        assert mr.engine.state_of(i).tolist() == mf.engine.state_of(i).tolist()
+    # the comparison is not vacuous: imitators learned and made errors
+    imitators = [i for i, s in enumerate(specs) if not s.is_demonstrator]
+    assert kr[imitators].min() > 0
+    errors = [r["error"] for r in rr.exposures if r["role"] == "imitator"]
+    assert all(e is not None and e >= 0 for e in errors)
+    return rr, rf
+
+
+def imit(lengths=L3, **alice):
+    return dict(lengths=tuple(float(x) for x in lengths), alice=AliceSettings.of(alice))
+
+
+def chain(demo_lengths, behaviour, *arms):
+    specs = [AgentSpec("d", tuple(map(float, demo_lengths)), behaviour=behaviour)]
+    for k, a in enumerate(arms):
+        specs.append(AgentSpec(f"x{k}", **a))
+    return specs
+
+
+AS = {"action": 1, "state": 1}
+
+
+@pytest.mark.parametrize("alice", [
+    dict(metric=AS, looseness=0.1),                               # §7.1 loose
+    dict(metric=AS, looseness=0.0),                               # §7.1 exact
+    dict(metric=AS, looseness=0.1, proprioception=True),          # §7.3
+    dict(metric=AS, looseness=0.0, proprioception=True),
+    dict(metric=AS, looseness=0.1, synchronize=False),            # §7.2
+    dict(metric={"state": 1, "effect": 1}, looseness=0.1),
+    dict(metric={"state": 1, "effect": 1}, looseness=0.0),
+    dict(metric={"action": 1, "state": 1, "effect": 2}, looseness=0.2, proposals=3),
+    dict(metric={"effect": 1}, looseness=0.05, proposals=2),
+    dict(metric=AS, looseness=0.1, proposals=4),
+    dict(metric=AS, looseness=0.1, generator="exhaustive"),
+    dict(metric={"action": 1}, looseness=0.0, generator="exhaustive"),
+])
+def test_single_imitator_settings(alice):
+    check(chain(L3, PAT["c"], imit(**alice)), exposures=3)
+
+
+def test_seed_changes_the_run():
+    # guards against comparing two constant outputs
+    specs = chain(L3, PAT["c"], imit(metric=AS, looseness=0.1))
+    (_, a), _ = both(specs, exposures=2, rng=1)
+    (_, b), _ = both(specs, exposures=2, rng=2)
+    assert a.ticks["action"] != b.ticks["action"]
+
+
+@pytest.mark.parametrize("middle,pattern,alice", [
+    ((10.0,) * 6, "a", dict(metric={"action": 1}, looseness=0.1)),   # 3 -> 6 -> 3
+    ((30.0, 30.0), "b", dict(metric={"action": 1}, looseness=0.1)),  # 3 -> 2 -> 3
+    ((30.0, 30.0), "b", dict(metric=AS, looseness=0.0)),
+    ((10.0,) * 6, "d", dict(metric={"state": 1, "effect": 1}, looseness=0.1, proposals=2)),
+])
+def test_chains_of_mixed_joint_counts(middle, pattern, alice):
+    check(chain(L3, PAT[pattern], imit(middle, **alice), imit(L3, **alice)), exposures=3)
+
+
+def test_six_joint_demonstrator_chain():
+    fig12 = resolve_behaviour("paper.fig12")
+    a = dict(metric={"action": 1}, looseness=0.1)
+    check(chain((10.0,) * 6, fig12, imit(L3, **a), imit((10.0,) * 6, **a)), exposures=2)
+
+
+@pytest.mark.parametrize("lengths", [
+    [(15.0,) * 4] * 6,
+    [(15.0,) * 4] * 3,
+    [L3, (10.0,) * 5] * 3,                       # Fig. 14: alternating embodiments
+])
+def test_rings(lengths):
+    a = dict(metric={"action": 1}, looseness=0.1, synchronize=False)
+    specs = [AgentSpec(f"r{k}", **imit(ls, **a)) for k, ls in enumerate(lengths)]
+    ids = [s.id for s in specs]
+    g = nx.DiGraph(list(zip(ids, ids[1:] + ids[:1], strict=True)))
+    check(specs, g, exposures=3, ticks_per_exposure=40)
+
+
+def test_several_in_neighbours_weighted():
+    a = dict(metric=AS, looseness=0.1)
+    specs = [AgentSpec("d1", L3, behaviour=PAT["c"]),
+             AgentSpec("d2", L3, behaviour=PAT["a"]),
+             AgentSpec("x", **imit((10.0,) * 5, **a)),
+             AgentSpec("y", **imit(L3, **a))]
+    g = nx.DiGraph()
+    g.add_edge("d1", "x", weight=1.0)
+    g.add_edge("d2", "x", weight=3.0)
+    g.add_edge("x", "y")
+    g.add_edge("d1", "y")
+    rr, _ = check(specs, g, exposures=6, rng=5)
+    models = {r["model"] for r in rr.exposures if r["agent"] == "x"}
+    assert models == {"d1", "d2"}           # attention really switched between models
+
+
+def test_small_world_population():
+    ws = nx.watts_strogatz_graph(40, 4, 0.1, seed=3)
+    a = dict(metric={"action": 1}, looseness=0.1)
+    embodiments = [L3, (15.0,) * 4, (12.0,) * 5]
+    specs = []
+    for v in range(40):
+        if v in (0, 20):
+            specs.append(AgentSpec(f"a{v}", L3, behaviour=PAT["c"]))
+        else:
+            specs.append(AgentSpec(f"a{v}", **imit(embodiments[v % 3], **a)))
+    g = nx.DiGraph()
+    for u, v in ws.edges():
+        g.add_edge(f"a{u}", f"a{v}")
+        g.add_edge(f"a{v}", f"a{u}")
+    check(specs, g, exposures=2)
+
+
+@pytest.mark.parametrize("alice", [
+    dict(metric={"action": 1}, looseness=0.1),
+    dict(metric=AS, looseness=0.1, proprioception=True),
+    dict(metric=AS, looseness=0.0, proprioception=True),
+    dict(metric={"state": 1, "effect": 1}, looseness=0.0),
+])
+def test_embodiment_schedules(alice):
+    grow = EmbodimentSchedule(every=1, add=2, until=L3)
+    shrink = EmbodimentSchedule(changes=((1, (14.0, 14.0, 14.0)), (3, (20.0, 20.0, 20.0))))
+    specs = chain(L3, PAT["d"], imit((14.0,) * 3, **alice), imit(L3, **alice))
+    specs[1] = AgentSpec(specs[1].id, specs[1].lengths, alice=specs[1].alice, schedule=grow)
+    specs[2] = AgentSpec(specs[2].id, specs[2].lengths, alice=specs[2].alice, schedule=shrink)
+    rr, _ = check(specs, exposures=5)
+    assert len({r["lengths"] for r in rr.exposures if r["agent"] == "x0"}) > 1
+
+
+@pytest.mark.parametrize("alice", [
+    dict(metric={"action": 1}, looseness=0.1),
+    dict(metric=AS, looseness=0.0),
+    dict(metric=AS, looseness=0.1, proprioception=True),
+    dict(metric={"action": 1}, looseness=0.1, generator="exhaustive"),
+])
+def test_generational_chain_with_demonstration_exposures(alice):
+    specs = chain(L3, PAT["b"], imit((30.0, 30.0), **alice), imit(L3, **alice),
+                  imit((10.0,) * 6, **alice))
+    rr, _ = check(specs, exposures=2, protocol="generational")
+    assert max(r["exposure"] for r in rr.exposures) == 2     # the demonstration exposure
+
+
+def test_generational_tree():
+    a = dict(metric={"action": 1}, looseness=0.1)
+    specs = [AgentSpec("d", L3, behaviour=PAT["a"]), AgentSpec("x", **imit(L3, **a)),
+             AgentSpec("y", **imit((10.0,) * 6, **a)), AgentSpec("z", **imit((30.0, 30.0), **a))]
+    g = nx.DiGraph([("d", "x"), ("x", "y"), ("x", "z")])
+    check(specs, g, exposures=2, protocol="generational")
+
+
+def test_registered_generators_fall_back_to_reference():
+    from culture_sim.alice import register_generator
+    from culture_sim.alice.generators import GENERATORS, ExhaustiveMechanism
+
+    register_generator("test_kernels_copy", ExhaustiveMechanism())
+    try:
+        specs = chain(L3, PAT["c"], imit(generator="test_kernels_copy"))
+        assert CultureModel(specs, engine="auto").engine.name == "reference"
+        with pytest.raises(ValueError):
+            CultureModel(specs, engine="fast")
+    finally:
+        GENERATORS.pop("test_kernels_copy")
+
+
+def test_reference_reposes_own_states_when_lengths_change():
+    # ALICE_SPEC §4: the own-state distance is mu_state(Li, Si; Li, k_own), both posed with the
+    # imitator's current lengths Li.
+    cos, sin = angle_table(10)
+    imi = Imitator(AliceSettings.of(metric=AS, looseness=0.1, proprioception=True),
+                   (10.0, 10.0, 10.0))
+    imi.state = (30, 340, 0)
+    p = make_percept(L3, (10, 0, 0), (10, 0, 0), (0.0, 0.0), metric_spans(L3), cos, sin, 10)
+    imi.step(p, [(10, 0, 0)])
+    imi.set_lengths((15.0, 12.0, 11.0))
+    k = imi.library.keys[0]
+    want = Arm((15.0, 12.0, 11.0)).joint_positions((30, 340, 0))
+    assert np.allclose(np.array(k.own_pose), want, atol=1e-12)
