@@ -585,8 +585,10 @@ class ConvergenceDetector:
 
     def update(self, t0: int, codes: np.ndarray) -> None:
         """Feed the codes of ticks ``t0 .. t0 + len(codes) - 1`` (shape ``(B, n_agents)``)."""
+        if self.converged_tick is not None or self.n == 0:
+            return  # (no agents: reshape(-1, 0) of an empty block would raise)
         codes = np.asarray(codes, dtype=np.int64).reshape(-1, self.n)
-        if self.converged_tick is not None or self.n == 0 or len(codes) == 0:
+        if len(codes) == 0:
             return
         if self._t_next is not None and t0 != self._t_next:
             raise ValueError(f"blocks must be consecutive: expected tick {self._t_next}, got {t0}")
