@@ -1,0 +1,517 @@
+"""The results folder: tidy CSV tables streamed run by run, resumable, and the manifest.
+
+A results folder holds (CONTRACT.md, "Results folder"):
+
+``exposures.csv``
+    one row per run x agent x exposure: ``run_id, replicate, seed,`` the swept paths, then the
+    model's :data:`culture_sim.model.model.EXPOSURE_COLUMNS`;
+``runs.csv``
+    one row per run: ``run_id, replicate, seed,`` the swept paths, ``status, message, wall_s``
+    and the run's summary measures (:data:`RUN_COLUMNS`);
+``ticks.csv``
+    (with ``output.ticks``) ``run_id`` and :data:`TICK_COLUMNS`;
+``manifest.json``
+    versions, the scenario (file hash and resolved content), executor, times.
+
+How the files are written, and why:
+
+- Each run's rows are formatted where the run executed (:func:`format_run`), sorted by agent
+  then exposure (then tick), and arrive at the driver as one text *block* per table. The
+  driver appends the blocks of ``exposures.csv`` and ``ticks.csv`` first and the run's line of
+  ``runs.csv`` last, flushing after each run: a line in ``runs.csv`` is the commit mark of its
+  run. An interrupted sweep therefore leaves at most one unfinished block at the end of each
+  file (plus a half-written line), which :meth:`ResultsFolder.open` cuts off on resume.
+- While a sweep runs, blocks are in completion order. :meth:`ResultsFolder.finalize` rewrites
+  each table with its blocks in ``run_id`` order into a temporary file and renames it over the
+  original (atomic on POSIX); it holds an index of blocks, never the rows, in memory.
+- Cells are formatted by :func:`cell`: floats with ``repr`` (the shortest text that reads back
+  to the same double), so the bytes depend on the values only, not on the executor.
+
+Agents are sorted by their id in *natural* order (digit runs compare as numbers, so
+``imitator2`` comes before ``imitator10`` and numeric ids sort numerically), then by exposure.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import re
+import sys
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+__all__ = [
+    "BatchError", "ResultsFolderError", "RunOutput", "TableLayout", "ResultsFolder",
+    "RUN_COLUMNS", "SUMMARY_COLUMNS", "TICK_COLUMNS", "cell", "format_run", "failed_run",
+    "natural_key", "check_empty", "content_sha256", "write_manifest", "read_manifest",
+]
+
+#: Columns every table starts with (before the swept paths).
+ID_COLUMNS = ["run_id", "replicate", "seed"]
+#: Run-level measures from the model (``RunRecords.run``).
+SUMMARY_COLUMNS = ["n_agents", "n_edges", "converged_tick", "traditions",
+                   "diversity_shannon", "diversity_simpson", "consensus"]
+#: ``runs.csv`` columns after the swept paths.
+RUN_COLUMNS = ["status", "message", "wall_s", *SUMMARY_COLUMNS]
+#: ``ticks.csv`` columns after ``run_id``.
+TICK_COLUMNS = ["agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error"]
+
+TABLES = ("exposures", "runs", "ticks")
+_TMP_SUFFIX = ".tmp"
+
+
+class BatchError(Exception):
+    """A sweep that cannot start or go on (bad results folder, scheduler unreachable...)."""
+
+
+class ResultsFolderError(BatchError):
+    """The results folder cannot be used: not empty without ``resume``, or from another sweep.
+
+    The command line reports it as an invalid command (exit code 2), with nothing written.
+    """
+
+
+# --- cells and rows -------------------------------------------------------------------------
+def cell(value) -> str:
+    r"""The CSV text of one value, the same bytes on every machine and executor.
+
+    ``None`` is empty; floats use ``repr`` (shortest round-trip text, ``nan``, ``inf``);
+    integers and numpy scalars print as Python numbers; sequences join with ``|`` (as in
+    ``20|20|20``); mappings become sorted JSON; line breaks in text become spaces, so that one
+    record is always one line.
+
+    Examples:
+        >>> [cell(v) for v in (None, 0.1, 2, True, (20, 20.5), "a\nb")]
+        ['', '0.1', '2', 'True', '20|20.5', 'a b']
+    """
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return value.replace("\r\n", " ").replace("\n", " ").replace("\r", " ")
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):  # also numpy.float64, whose own repr is "np.float64(...)"
+        return float.__repr__(float(value))
+    if isinstance(value, Mapping):
+        return cell(json.dumps(value, sort_keys=True, default=str))
+    if isinstance(value, (list, tuple)):
+        return "|".join(cell(v) for v in value)
+    # numpy scalars and arrays, without importing numpy here
+    if hasattr(value, "dtype") and hasattr(value, "tolist"):
+        return cell(value.tolist())
+    return cell(str(value))
+
+
+def _line(values: Iterable) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([cell(v) for v in values])
+    return buf.getvalue()
+
+
+_DIGITS = re.compile(r"(\d+)")
+
+
+def natural_key(text) -> tuple:
+    """Sort key comparing digit runs as numbers: ``a2 < a10``; ties broken by the raw text."""
+    s = str(text)
+    parts = _DIGITS.split(s)
+    return tuple(int(p) if i % 2 else p for i, p in enumerate(parts)) + (s,)
+
+
+@dataclass(frozen=True)
+class TableLayout:
+    """The columns of the three tables of one sweep (small: sent along with every run).
+
+    Attributes:
+        swept: The swept dotted paths, in sweep order.
+        exposure_columns: The model's per agent x exposure columns.
+        ticks: Whether the per-tick table is written.
+    """
+
+    swept: tuple[str, ...]
+    exposure_columns: tuple[str, ...]
+    ticks: bool = False
+
+    def header(self, table: str) -> str:
+        """The header line of ``table`` (``exposures``, ``runs`` or ``ticks``)."""
+        if table == "exposures":
+            return _line([*ID_COLUMNS, *self.swept, *self.exposure_columns])
+        if table == "runs":
+            return _line([*ID_COLUMNS, *self.swept, *RUN_COLUMNS])
+        if table == "ticks":
+            return _line(["run_id", *TICK_COLUMNS])
+        raise ValueError(f"unknown table {table!r}")
+
+    def tables(self) -> tuple[str, ...]:
+        """The tables this sweep writes."""
+        return TABLES if self.ticks else TABLES[:2]
+
+
+@dataclass(frozen=True)
+class RunOutput:
+    """What the driver receives for one run: its rows as CSV text, ready to append.
+
+    Attributes:
+        run_id: The run.
+        ok: Whether the run completed (``status`` ``ok``).
+        message: The error message of a failed run (else empty).
+        exposures: Lines of ``exposures.csv`` (sorted by agent, exposure).
+        runs: The run's line of ``runs.csv``.
+        ticks: Lines of ``ticks.csv`` (empty without ``output.ticks``).
+    """
+
+    run_id: int
+    ok: bool
+    message: str
+    exposures: str
+    runs: str
+    ticks: str = ""
+
+
+def _prefix(spec, layout: TableLayout) -> list:
+    point = spec.point or {}
+    return [spec.run_id, spec.replicate, spec.seed, *(point.get(p) for p in layout.swept)]
+
+
+def _tick_rows(ticks) -> list[dict]:
+    """``RunRecords.ticks`` as rows, whether given as a list of dicts or a dict of columns."""
+    if ticks is None:
+        return []
+    if isinstance(ticks, Mapping):
+        cols = list(ticks)
+        return [dict(zip(cols, vals, strict=True))
+                for vals in zip(*(ticks[c] for c in cols), strict=True)]
+    return list(ticks)
+
+
+def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
+    """Format one finished run's records (a ``RunRecords``) as CSV blocks."""
+    prefix = _prefix(spec, layout)
+    rows = sorted(records.exposures,
+                  key=lambda r: (natural_key(r["agent"]), r["exposure"]))
+    cols = layout.exposure_columns
+    exposures = "".join(_line([*prefix, *(r.get(c) for c in cols)]) for r in rows)
+    ticks = ""
+    if layout.ticks:
+        trows = sorted(_tick_rows(records.ticks),
+                       key=lambda r: (natural_key(r["agent"]), r["exposure"], r["tick"]))
+        ticks = "".join(_line([spec.run_id, *(r.get(c) for c in TICK_COLUMNS)])
+                        for r in trows)
+    summary = records.run or {}
+    runs = _line([*prefix, "ok", "", f"{wall_s:.3f}", *(summary.get(c) for c in SUMMARY_COLUMNS)])
+    return RunOutput(spec.run_id, True, "", exposures, runs, ticks)
+
+
+def failed_run(spec, layout: TableLayout, message: str, wall_s: float | None) -> RunOutput:
+    """The ``runs.csv`` line of a run that failed (no rows in the other tables)."""
+    message = cell(message)
+    wall = "" if wall_s is None else f"{wall_s:.3f}"
+    runs = _line([*_prefix(spec, layout), "failed", message, wall,
+                  *([None] * len(SUMMARY_COLUMNS))])
+    return RunOutput(spec.run_id, False, message, "", runs, "")
+
+
+# --- the folder -----------------------------------------------------------------------------
+def _run_id_of(line: bytes) -> int | None:
+    head = line.split(b",", 1)[0]
+    try:
+        return int(head)
+    except ValueError:
+        return None
+
+
+def check_empty(path: str | os.PathLike, resume: bool = False) -> None:
+    """Raise :class:`ResultsFolderError` if ``path`` is a non-empty folder and not ``resume``."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ResultsFolderError(f"results folder {path} is a file, not a folder")
+    existing = sorted(p.name for p in path.iterdir()) if path.is_dir() else []
+    if existing and not resume:
+        raise ResultsFolderError(
+            f"results folder {path} is not empty ({', '.join(existing[:4])}"
+            f"{', ...' if len(existing) > 4 else ''}); use --resume to complete it or "
+            "choose another --out folder")
+
+
+class ResultsFolder:
+    """The CSV tables of one sweep in ``path``: open (fresh or resumed), append runs, finalize.
+
+    Args:
+        path: The results folder.
+        layout: The tables' columns.
+    """
+
+    def __init__(self, path: str | os.PathLike, layout: TableLayout):
+        self.path = Path(path)
+        self.layout = layout
+        self._files: dict[str, io.BufferedWriter] = {}
+
+    def file(self, table: str) -> Path:
+        """Path of ``table``'s CSV file."""
+        return self.path / f"{table}.csv"
+
+    # -- opening ----------------------------------------------------------------------------
+    def open(self, resume: bool = False) -> dict[int, bool]:
+        """Prepare the folder and return the runs already recorded: ``{run_id: ok}``.
+
+        A fresh (missing or empty) folder gets the headers. A non-empty folder is an error
+        unless ``resume``; then the files are repaired: half-written last lines and the rows of
+        runs without a ``runs.csv`` line are cut off, and the lines of failed runs removed from
+        ``runs.csv`` (they run again). Only ``ok`` runs are returned as done.
+
+        Raises:
+            ResultsFolderError: The folder is not empty (without ``resume``), or its files do
+                not have this sweep's columns.
+        """
+        check_empty(self.path, resume)
+        self.path.mkdir(parents=True, exist_ok=True)
+        for stale in self.path.glob(f".*{_TMP_SUFFIX}"):
+            stale.unlink()
+        done: dict[int, bool] = {}
+        if resume and self.file("runs").exists():
+            done = self._repair_runs()
+        for table in self.layout.tables():
+            f = self.file(table)
+            if table != "runs" and f.exists():
+                self._repair_rows(table, {r for r, ok in done.items() if ok})
+            if not f.exists() or f.stat().st_size == 0:
+                f.write_bytes(self.layout.header(table).encode())
+            self._files[table] = open(f, "ab")  # noqa: SIM115 - closed in close()
+        return {r: ok for r, ok in done.items() if ok}
+
+    def _check_header(self, table: str, first: bytes) -> None:
+        want = self.layout.header(table).encode()
+        if first != want:
+            raise ResultsFolderError(
+                f"{self.file(table)} has the columns {first.decode(errors='replace').strip()!r}"
+                f", not this sweep's {want.decode().strip()!r}: it holds another sweep's "
+                "results; choose another --out folder")
+
+    def _repair_runs(self) -> dict[int, bool]:
+        f = self.file("runs")
+        status_at = len(ID_COLUMNS) + len(self.layout.swept)
+        done: dict[int, bool] = {}
+        keep: list[bytes] = []
+        changed = False
+        with open(f, "rb") as fh:
+            header = fh.readline()
+            if header:
+                self._check_header("runs", header)
+            for line in fh:
+                if not line.endswith(b"\n"):  # half-written by an interrupted sweep
+                    changed = True
+                    continue
+                run_id = _run_id_of(line)
+                fields = next(csv.reader([line.decode()]))
+                if run_id is None or len(fields) <= status_at or run_id in done:
+                    changed = True
+                    continue
+                ok = fields[status_at] == "ok"
+                done[run_id] = ok
+                if ok:
+                    keep.append(line)
+                else:
+                    changed = True
+        if changed:
+            self._atomic_write("runs", [self.layout.header("runs").encode(), *keep])
+        return done
+
+    def _repair_rows(self, table: str, done: set[int]) -> None:
+        """Cut the rows of unfinished runs (a suffix, in practice) out of ``table``."""
+        f = self.file(table)
+        with open(f, "rb") as fh:
+            header = fh.readline()
+            if not header.endswith(b"\n"):
+                f.write_bytes(b"")  # header itself half-written: start the table again
+                return
+            self._check_header(table, header)
+            cut = None  # offset of the first line to drop
+            tail_clean = True
+            pos = fh.tell()
+            for line in fh:
+                good = line.endswith(b"\n") and _run_id_of(line) in done
+                if not good and cut is None:
+                    cut = pos
+                elif good and cut is not None:
+                    tail_clean = False
+                    break
+                pos += len(line)
+        if cut is None:
+            return
+        if tail_clean:
+            with open(f, "r+b") as fh:
+                fh.truncate(cut)
+            return
+
+        def kept():
+            with open(f, "rb") as fh:
+                yield fh.readline()
+                for line in fh:
+                    if line.endswith(b"\n") and _run_id_of(line) in done:
+                        yield line
+
+        self._atomic_write(table, kept())
+
+    def _atomic_write(self, table: str, chunks: Iterable[bytes]) -> None:
+        target = self.file(table)
+        tmp = self.path / f".{target.name}{_TMP_SUFFIX}"
+        with open(tmp, "wb") as out:
+            for c in chunks:
+                out.write(c)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, target)
+
+    # -- writing ----------------------------------------------------------------------------
+    def write(self, out: RunOutput) -> None:
+        """Append one run: its rows first, its ``runs.csv`` line (the commit mark) last."""
+        for table, text in (("exposures", out.exposures), ("ticks", out.ticks)):
+            if text and table in self._files:
+                fh = self._files[table]
+                fh.write(text.encode())
+                fh.flush()
+        fh = self._files["runs"]
+        fh.write(out.runs.encode())
+        fh.flush()
+
+    def close(self) -> None:
+        """Close the open files (the folder stays resumable)."""
+        for fh in self._files.values():
+            fh.close()
+        self._files = {}
+
+    # -- finishing --------------------------------------------------------------------------
+    def finalize(self) -> None:
+        """Rewrite every table with its runs in ``run_id`` order, atomically."""
+        self.close()
+        for table in self.layout.tables():
+            self._sort_blocks(table)
+
+    def _sort_blocks(self, table: str) -> None:
+        f = self.file(table)
+        blocks: dict[int, tuple[int, int]] = {}
+        order: list[int] = []
+        with open(f, "rb") as fh:
+            header = fh.readline()
+            pos = fh.tell()
+            current, start = None, pos
+            for line in fh:
+                run_id = _run_id_of(line)
+                if run_id is None:
+                    raise BatchError(f"{f}: unreadable line at byte {pos}: {line[:60]!r}")
+                if run_id != current:
+                    if current is not None:
+                        self._add_block(f, blocks, order, current, start, pos - start)
+                    current, start = run_id, pos
+                pos += len(line)
+            if current is not None:
+                self._add_block(f, blocks, order, current, start, pos - start)
+        if order == sorted(order):
+            return
+
+        def chunks():
+            yield header
+            with open(f, "rb") as fh:
+                for run_id in sorted(order):
+                    offset, size = blocks[run_id]
+                    fh.seek(offset)
+                    yield fh.read(size)
+
+        self._atomic_write(table, chunks())
+
+    @staticmethod
+    def _add_block(f, blocks, order, run_id, offset, size) -> None:
+        if run_id in blocks:
+            raise BatchError(f"{f}: the rows of run {run_id} are not contiguous (the file was "
+                             "edited or written by two sweeps at once)")
+        blocks[run_id] = (offset, size)
+        order.append(run_id)
+
+
+# --- manifest -------------------------------------------------------------------------------
+_DEPENDENCIES = ("mesa", "numpy", "networkx", "pandas", "scipy", "numba", "pyyaml", "pydantic",
+                 "seaborn", "matplotlib", "dask", "distributed")
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def content_sha256(content) -> str:
+    """sha256 of resolved scenario content, as canonical JSON."""
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def now() -> str:
+    """The current UTC time, ISO 8601 to the second."""
+    return _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat()
+
+
+def read_manifest(path: str | os.PathLike) -> dict | None:
+    """The manifest of a results folder, or ``None`` if it has none (or an unreadable one)."""
+    f = Path(path) / "manifest.json"
+    try:
+        return json.loads(f.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def write_manifest(path: str | os.PathLike, *, scenario: Mapping, executor: Mapping,
+                   runs: Mapping, started: str, finished: str | None = None,
+                   resumed: Sequence[str] = (), status: str = "running") -> Path:
+    """Write ``manifest.json`` atomically and return its path.
+
+    Args:
+        path: The results folder.
+        scenario: ``name``, ``path``, ``sha256`` (of the file), ``content_sha256`` and
+            ``content`` (the resolved scenario).
+        executor: What ran the runs (``kind``, ``workers``, ``address``...).
+        runs: Counts (``total``, ``ok``, ``failed``).
+        started: When the sweep first started.
+        finished: When it ended (``None`` while running).
+        resumed: When it was resumed.
+        status: ``running``, ``complete``, ``failed-runs`` or ``interrupted``.
+    """
+    import culture_sim
+
+    manifest = {
+        "package": {"name": "culture-sim", "version": culture_sim.__version__},
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "dependencies": {d: _version(d) for d in _DEPENDENCIES if _version(d)},
+        "scenario": dict(scenario),
+        "engine": dict(executor),
+        "runs": dict(runs),
+        "status": status,
+        "started": started,
+        "resumed": list(resumed),
+        "finished": finished,
+    }
+    folder = Path(path)
+    tmp = folder / f".manifest.json{_TMP_SUFFIX}"
+    text = json.dumps(manifest, indent=2, sort_keys=False, default=_json_default) + "\n"
+    tmp.write_text(text)
+    os.replace(tmp, folder / "manifest.json")
+    return folder / "manifest.json"
+
+
+def _json_default(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    return str(value)

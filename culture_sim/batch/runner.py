@@ -1,0 +1,667 @@
+"""Run every replicate of every sweep point of a scenario, on any executor, into a results folder.
+
+Typical use::
+
+    from culture_sim import run_scenario
+    summary = run_scenario("scenarios/chain.yaml", "reports/chain")      # all local cores
+    summary = run_scenario(path, out, workers=1)                         # serial, in-process
+    summary = run_scenario(path, out, scheduler="tcp://10.0.0.5:8786")   # a Dask cluster
+    print(summary.table()); raise SystemExit(summary.exit_code)
+
+How a sweep goes (CONTRACT.md, "Results folder"):
+
+- The scenario layer expands the scenario into small picklable run specifications
+  (``RunSpec``: run id, replicate, seed, swept values, resolved content);
+  :func:`_execute_one` runs one where the executor puts it, and formats its rows there, so
+  the driver only appends text.
+- At most :attr:`_Engine.capacity` runs are in flight (twice the workers): the specifications
+  are fed lazily, so the memory of the driver does not grow with the number of runs.
+- Each finished run is appended and flushed at once (:class:`~.records.ResultsFolder`); at the
+  end the tables are put in ``run_id`` order and renamed into place. Any executor gives the
+  same bytes (``wall_s`` aside): seeds belong to runs, and cells are formatted by value.
+- A run that raises becomes a ``status=failed`` line of ``runs.csv``; the sweep goes on and
+  :attr:`BatchSummary.exit_code` is 1. A local worker process that dies breaks the process
+  pool: the pool is replaced, and the runs that were in flight are run again one at a time, so
+  that the one that kills its worker is found and recorded as failed while the others complete.
+  On Dask the scheduler re-runs the tasks of a lost worker itself (up to
+  ``distributed.scheduler.allowed-failures`` times, then the run is recorded as failed).
+- ``resume=True`` completes an interrupted folder: runs with an ``ok`` line are kept, the rest
+  (including failed runs) run again, and the files end as those of an uninterrupted sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import hashlib
+import importlib
+import importlib.util
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .records import (
+    BatchError,
+    ResultsFolder,
+    ResultsFolderError,
+    RunOutput,
+    TableLayout,
+    check_empty,
+    content_sha256,
+    failed_run,
+    format_run,
+    now,
+    read_manifest,
+    write_manifest,
+)
+
+__all__ = ["BatchError", "BatchSummary", "ResultsFolderError", "SerialExecutor", "Sweep",
+           "run_scenario", "sweep_of"]
+
+
+# --- what to run ----------------------------------------------------------------------------
+@dataclass
+class Sweep:
+    """A sweep ready to run: the run specifications and how to execute one.
+
+    :func:`sweep_of` builds one from a scenario; tests and programs may build their own.
+
+    Attributes:
+        name: The scenario's name (default results folder ``reports/<name>``).
+        runs: Run specifications (``run_id``, ``replicate``, ``seed``, ``point``), any
+            iterable; consumed lazily.
+        run_fn: ``run_fn(spec) -> RunRecords``, a picklable top-level function.
+        swept: The swept dotted paths (columns after ``seed``), in sweep order.
+        ticks: Whether ``ticks.csv`` is written.
+        content: The resolved scenario (recorded in the manifest; its hash guards resume).
+        source: The scenario file, if any.
+        sha256: sha256 of the scenario file's bytes, if any.
+        n_runs: Number of runs (for the progress bar), if known.
+        exposure_columns: The model's per agent x exposure columns.
+    """
+
+    name: str
+    runs: Iterable
+    run_fn: Callable
+    swept: Sequence[str] = ()
+    ticks: bool = False
+    content: dict = field(default_factory=dict)
+    source: str | None = None
+    sha256: str | None = None
+    n_runs: int | None = None
+    exposure_columns: Sequence[str] | None = None
+
+    def layout(self) -> TableLayout:
+        """The columns of this sweep's tables."""
+        cols = self.exposure_columns
+        if cols is None:
+            from ..model.model import EXPOSURE_COLUMNS as cols
+        return TableLayout(tuple(self.swept), tuple(cols), bool(self.ticks))
+
+
+def _dump(scenario) -> dict:
+    if hasattr(scenario, "model_dump"):
+        return scenario.model_dump(mode="json")
+    if isinstance(scenario, dict):
+        return dict(scenario)
+    return dict(vars(scenario))
+
+
+def sweep_of(scenario, run_fn: Callable | None = None, overrides=None) -> Sweep:
+    """The :class:`Sweep` of a scenario file or loaded scenario (``load_scenario``)."""
+    if isinstance(scenario, Sweep):
+        if run_fn is not None:
+            scenario.run_fn = run_fn
+        return scenario
+    from ..scenario.build import execute_run, expand_runs
+
+    if isinstance(scenario, (str, os.PathLike)):
+        from ..scenario.load import load_scenario
+
+        scenario = load_scenario(str(scenario), list(overrides or []))
+    runs = expand_runs(scenario)
+    swept = list(runs[0].point) if runs else list(getattr(scenario, "sweep", None) or {})
+    output = getattr(scenario, "output", None)
+    return Sweep(name=scenario.name, runs=runs, run_fn=run_fn or execute_run, swept=swept,
+                 ticks=bool(getattr(output, "ticks", False)), content=_dump(scenario),
+                 source=getattr(scenario, "source", None),
+                 sha256=getattr(scenario, "sha256", None), n_runs=len(runs))
+
+
+# --- running one run (in a worker) ----------------------------------------------------------
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _execute_one(run_fn: Callable, spec, layout: TableLayout) -> RunOutput:
+    """Run one specification and format its rows (executed by the workers)."""
+    t0 = time.perf_counter()
+    try:
+        records = run_fn(spec)
+        return format_run(spec, records, layout, time.perf_counter() - t0)
+    except Exception as exc:  # the run failed: record it, the sweep goes on
+        return failed_run(spec, layout, _one_line(exc), time.perf_counter() - t0)
+
+
+def _package_version() -> str:
+    import culture_sim
+
+    return culture_sim.__version__
+
+
+# --- executors ------------------------------------------------------------------------------
+class SerialExecutor(cf.Executor):
+    """Runs each submitted call at once, in the calling process (``workers=1``)."""
+
+    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        """Run ``fn(*args, **kwargs)`` now and return its completed future."""
+        fut: cf.Future = cf.Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
+            fut.set_exception(exc)
+        return fut
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _mp_context(preload: Sequence[str] = ("culture_sim.model.model",)):
+    """Where worker processes come from: a fork server on POSIX, else fresh interpreters.
+
+    Not the global default: importing Mesa sets it to ``spawn`` (each worker would import
+    everything again), and ``fork`` copies whatever threads the driver has. The fork server
+    imports the model once; workers (and the replacements of a broken pool) fork from it.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if "forkserver" not in methods:
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(preload))
+    return ctx
+
+
+class _Engine:
+    """The executor of one sweep: submit runs, classify outcomes, replace a broken pool."""
+
+    def __init__(self, executor=None, *, workers=None, scheduler=None, scheduler_file=None,
+                 n_runs=None, max_in_flight=None):
+        self.client = None
+        self.owned = executor is None
+        self._max_in_flight = max_in_flight
+        self._capacity_at = (0.0, 0)
+        if executor is not None and (scheduler or scheduler_file):
+            raise ValueError("give either an executor or a scheduler, not both")
+        if executor is not None:
+            self.executor = executor
+            self.workers = getattr(executor, "_max_workers", None)
+            self.info = {"kind": "custom",
+                         "class": f"{type(executor).__module__}.{type(executor).__qualname__}"}
+            if isinstance(executor, cf.ProcessPoolExecutor):
+                self.info["kind"] = "process-pool"
+            if type(executor).__name__ == "ClientExecutor":
+                self.client = executor._client
+                self.info["kind"] = "dask"
+        elif scheduler or scheduler_file:
+            self.client, self.executor = _dask(scheduler, scheduler_file)
+            self.workers = None
+            self.info = {"kind": "dask", "address": self.client.scheduler.address}
+        else:
+            n = _cores() if workers is None else int(workers)
+            if n < 1:
+                raise ValueError(f"workers must be >= 1, got {workers}")
+            if n_runs is not None:
+                n = max(1, min(n, n_runs))
+            self.workers = n
+            self.executor = self._new_pool() if n > 1 else SerialExecutor()
+            self.info = {"kind": "process-pool" if n > 1 else "serial"}
+        if self.workers is not None:
+            self.info["workers"] = self.workers
+        self.replaced = 0
+
+    def _new_pool(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context())
+
+    @property
+    def serial(self) -> bool:
+        return isinstance(self.executor, SerialExecutor)
+
+    def capacity(self) -> int:
+        """How many runs may be in flight now."""
+        if self._max_in_flight:
+            return self._max_in_flight
+        if self.serial:
+            return 1
+        if self.client is not None:  # workers may join and leave: look again now and then
+            t, cap = self._capacity_at
+            if time.monotonic() - t > 5.0:
+                try:
+                    threads = sum(self.client.nthreads().values())
+                except Exception:  # noqa: BLE001 - the scheduler is busy: keep the last value
+                    threads = cap // 2
+                cap = max(4, 2 * threads)
+                self._capacity_at = (time.monotonic(), cap)
+            return cap
+        return 2 * (self.workers or _cores())
+
+    def submit(self, run_fn, spec, layout) -> cf.Future:
+        return self.executor.submit(_execute_one, run_fn, spec, layout)
+
+    def outcome(self, fut: cf.Future, spec, layout) -> RunOutput | None:
+        """The run's output; ``None`` when a local worker died (the pool is broken)."""
+        try:
+            return fut.result()
+        except BrokenProcessPool:
+            return None
+        except Exception as exc:  # noqa: BLE001 - e.g. Dask's KilledWorker, pickling errors
+            return failed_run(spec, layout, _one_line(exc), None)
+
+    def replace(self) -> None:
+        """Put a new process pool in place of a broken one."""
+        old = self.executor
+        if not isinstance(old, cf.ProcessPoolExecutor):
+            return
+        old.shutdown(wait=True, cancel_futures=True)
+        self.workers = self.workers or old._max_workers
+        self.executor = self._new_pool()
+        self.owned = True  # ours to shut down, even if the broken one was the caller's
+        self.replaced += 1
+
+    #: Tries of a run alone in the pool before the deaths of its workers are blamed on it.
+    ISOLATED_TRIES = 2
+
+    def isolated(self, run_fn, spec, layout) -> RunOutput:
+        """Run ``spec`` alone: if its worker dies each time, it is the run that kills workers."""
+        for _ in range(self.ISOLATED_TRIES):
+            out = self.outcome(self.submit(run_fn, spec, layout), spec, layout)
+            if out is not None:
+                return out
+            self.replace()
+        return failed_run(spec, layout, "WorkerDied: the worker process running this run died "
+                          f"{self.ISOLATED_TRIES} times (killed, out of memory or exited)", None)
+
+    def cancel(self, futures) -> None:
+        for f in futures:
+            f.cancel()
+
+    def close(self) -> None:
+        if self.owned and not self.serial:
+            if self.client is not None:
+                self.executor.shutdown(wait=False)
+            else:
+                self.executor.shutdown(wait=True, cancel_futures=True)
+        if self.client is not None and self.owned:
+            self.client.close()
+
+
+def _dask(scheduler: str | None, scheduler_file: str | None):
+    try:
+        import distributed
+    except ImportError as exc:
+        raise BatchError("running on a Dask cluster needs the 'distributed' package: "
+                         "pip install 'culture-sim[dask]'") from exc
+    try:
+        if scheduler:
+            client = distributed.Client(scheduler, timeout="30s")
+        else:
+            client = distributed.Client(scheduler_file=scheduler_file, timeout="30s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        where = scheduler or f"scheduler file {scheduler_file}"
+        raise BatchError(f"cannot reach the Dask scheduler at {where}: {exc}") from exc
+    try:
+        _check_versions(client)
+    except BaseException:
+        client.close()
+        raise
+    return client, client.get_executor(pure=False)
+
+
+def _check_versions(client) -> None:
+    """Every worker must run the same culture-sim version as this driver."""
+    mine = _package_version()
+    try:
+        theirs = client.run(_package_version)
+    except Exception as exc:  # noqa: BLE001 - a worker without culture_sim
+        raise BatchError(f"a Dask worker cannot import culture_sim ({_one_line(exc)}); install "
+                         f"culture-sim {mine} on every worker") from exc
+    wrong = {w: v for w, v in theirs.items() if v != mine}
+    if wrong:
+        raise BatchError(f"Dask workers run another culture-sim version than this driver "
+                         f"({mine}): {wrong}; install the same version on every worker")
+
+
+# --- progress and summary -------------------------------------------------------------------
+class _Progress:
+    """A one-line progress bar on stderr: runs done, failures, elapsed, ETA."""
+
+    def __init__(self, total: int | None, skipped: int, enabled: bool, stream=None):
+        self.total, self.skipped, self.enabled = total, skipped, enabled
+        self.stream = stream or sys.stderr
+        self.done = self.failed = 0
+        self.t0 = time.monotonic()
+        self._last = 0.0
+
+    def update(self, ok: bool) -> None:
+        self.done += 1
+        self.failed += not ok
+        if self.enabled and (time.monotonic() - self._last > 0.1 or self.done == self.total):
+            self._draw()
+
+    def _draw(self) -> None:
+        self._last = time.monotonic()
+        elapsed = self._last - self.t0
+        n = self.done + self.skipped
+        if self.total:
+            left = self.total - n
+            eta = _clock(elapsed / self.done * left) if self.done else "?"
+            width = 24
+            fill = int(width * n / self.total) if self.total else width
+            bar = f"[{'#' * fill}{'.' * (width - fill)}] {n}/{self.total} runs"
+            tail = f" ETA {eta}"
+        else:
+            bar, tail = f"{n} runs", ""
+        failed = f", {self.failed} failed" if self.failed else ""
+        self.stream.write(f"\r{bar}{failed}, {_clock(elapsed)} elapsed{tail}   ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self._draw()
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _clock(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
+@dataclass
+class BatchSummary:
+    """What a sweep did, for the caller and the command line.
+
+    Attributes:
+        out_dir: The results folder.
+        total: Runs in the sweep.
+        ok: Runs completed (including those kept from an earlier, resumed sweep).
+        failed: Runs recorded as failed.
+        skipped: Runs already done in the resumed folder (not run again).
+        wall_s: Duration of this call.
+        engine: What ran the runs (``kind``, ``workers``, ``address``).
+        files: The tables and the manifest written.
+        failures: ``(run_id, message)`` of the first failed runs.
+        plot_error: Why the figures could not be drawn, if they could not.
+        pool_replacements: Times a broken local process pool was replaced.
+    """
+
+    out_dir: Path
+    total: int
+    ok: int
+    failed: int
+    skipped: int
+    wall_s: float
+    engine: dict
+    files: dict[str, Path]
+    failures: list[tuple[int, str]] = field(default_factory=list)
+    plot_error: str | None = None
+    pool_replacements: int = 0
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every run completed, 1 when some failed (CONTRACT.md exit codes)."""
+        return 1 if self.failed else 0
+
+    def table(self) -> str:
+        """A short text table of the sweep."""
+        engine = self.engine.get("kind", "?")
+        if self.engine.get("workers"):
+            engine += f", {self.engine['workers']} workers"
+        if self.engine.get("address"):
+            engine += f" at {self.engine['address']}"
+        rows = [("runs", f"{self.total}" + (f" ({self.skipped} already done, resumed)"
+                                            if self.skipped else "")),
+                ("completed", str(self.ok)),
+                ("failed", str(self.failed)),
+                ("engine", engine),
+                ("time", f"{self.wall_s:.1f} s"),
+                ("results", str(self.out_dir))]
+        rows += [(f"  {k}", v.name) for k, v in self.files.items()]
+        if self.pool_replacements:
+            rows.append(("worker deaths", f"{self.pool_replacements} (pool replaced)"))
+        width = max(len(k) for k, _ in rows)
+        lines = [f"{k.ljust(width)}  {v}" for k, v in rows]
+        for run_id, msg in self.failures:
+            lines.append(f"failed run {run_id}: {msg[:200]}")
+        if self.failed > len(self.failures):
+            lines.append(f"... {self.failed - len(self.failures)} more failed runs "
+                         "(status=failed in runs.csv)")
+        if self.plot_error:
+            lines.append(f"figures not drawn: {self.plot_error}")
+        return "\n".join(lines)
+
+    __str__ = table
+
+
+# --- the sweep ------------------------------------------------------------------------------
+def _file_sha256(path: str | None) -> str | None:
+    if not path or not Path(path).is_file():
+        return None
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def run_scenario(scenario, out_dir=None, executor: cf.Executor | None = None, *,
+                 workers: int | None = None, scheduler: str | None = None,
+                 scheduler_file: str | None = None, resume: bool = False,
+                 progress: bool | None = None, run_fn: Callable | None = None,
+                 overrides=None, plots: bool = True,
+                 max_in_flight: int | None = None) -> BatchSummary:
+    """Run every replicate of every sweep point and write the results folder.
+
+    Args:
+        scenario: A scenario file, a loaded scenario (``load_scenario``) or a :class:`Sweep`.
+        out_dir: The results folder (default ``reports/<scenario name>``). It must be missing
+            or empty, unless ``resume``.
+        executor: Any ``concurrent.futures.Executor`` (kept open: it is the caller's).
+            Default: a process pool over all cores, or in-process for ``workers=1``.
+        workers: Local worker processes (default: every core).
+        scheduler: Address of a Dask scheduler (``tcp://host:8786``).
+        scheduler_file: A Dask scheduler file, instead of ``scheduler``.
+        resume: Complete an interrupted results folder.
+        progress: Draw a progress bar on stderr (default: when stderr is a terminal).
+        run_fn: Replace the scenario layer's ``execute_run``.
+        overrides: ``--set`` overrides (``PATH=VALUE`` strings), when ``scenario`` is a file.
+        plots: Draw the figures at the end (``culture_sim.plots.plot_results``).
+        max_in_flight: Runs submitted at once (default twice the workers).
+
+    Returns:
+        The :class:`BatchSummary`; its ``exit_code`` is 1 if some runs failed.
+
+    Raises:
+        ResultsFolderError: ``out_dir`` is not empty (without ``resume``) or holds another
+            sweep's results. Nothing is written.
+        BatchError: The Dask scheduler cannot be reached or its workers differ.
+    """
+    t0 = time.monotonic()
+    sweep = sweep_of(scenario, run_fn, overrides)
+    out = Path(out_dir) if out_dir is not None else Path("reports") / sweep.name
+    check_empty(out, resume)
+    layout = sweep.layout()
+    digest = content_sha256(sweep.content)
+    old = read_manifest(out) if resume else None
+    if old is not None and old.get("scenario", {}).get("content_sha256") not in (None, digest):
+        raise ResultsFolderError(
+            f"{out} holds the results of a different scenario (its resolved content differs "
+            "from this one's); resume it with the same scenario and --set values, or choose "
+            "another --out folder")
+    runs = sweep.runs
+    n_runs = sweep.n_runs if sweep.n_runs is not None else (
+        len(runs) if hasattr(runs, "__len__") else None)
+
+    engine = _Engine(executor, workers=workers, scheduler=scheduler,
+                     scheduler_file=scheduler_file, n_runs=n_runs, max_in_flight=max_in_flight)
+    folder = ResultsFolder(out, layout)
+    scen_info = {"name": sweep.name, "path": sweep.source,
+                 "sha256": sweep.sha256 or _file_sha256(sweep.source),
+                 "content_sha256": digest, "content": sweep.content}
+    started = old.get("started") if old and old.get("started") else now()
+    resumed = list(old.get("resumed", [])) + [now()] if old else []
+    interrupted, opened = True, False
+    try:
+        done = folder.open(resume)
+        opened = True
+        skipped = len(done)
+        show = sys.stderr.isatty() if progress is None else bool(progress)
+        bar = _Progress(n_runs, skipped, show)
+        write_manifest(out, scenario=scen_info, executor=engine.info, started=started,
+                       resumed=resumed, runs={"total": n_runs})
+        failures: list[tuple[int, str]] = []
+        n_failed = 0
+
+        def record(result: RunOutput) -> None:
+            nonlocal n_failed
+            folder.write(result)
+            bar.update(result.ok)
+            if not result.ok:
+                n_failed += 1
+                if len(failures) < 10:
+                    failures.append((result.run_id, result.message))
+
+        todo = (s for s in runs if s.run_id not in done)
+        _drive(engine, sweep.run_fn, layout, todo, record)
+        bar.close()
+        folder.finalize()
+        interrupted = False
+    finally:
+        folder.close()
+        engine.close()
+        if interrupted and opened:
+            write_manifest(out, scenario=scen_info, executor=engine.info, started=started,
+                           resumed=resumed, runs={"total": n_runs}, status="interrupted")
+
+    total = n_runs if n_runs is not None else skipped + bar.done
+    ok = skipped + bar.done - n_failed
+    write_manifest(out, scenario=scen_info, executor=engine.info, started=started,
+                   resumed=resumed, finished=now(),
+                   runs={"total": total, "ok": ok, "failed": n_failed},
+                   status="failed-runs" if n_failed else "complete")
+    files = {t: folder.file(t) for t in layout.tables()}
+    files["manifest"] = out / "manifest.json"
+    summary = BatchSummary(out, total, ok, n_failed, skipped, time.monotonic() - t0,
+                           engine.info, files, failures, pool_replacements=engine.replaced)
+    if plots:
+        summary.plot_error = _plot(out)
+        if (out / "figures").is_dir():
+            summary.files["figures"] = out / "figures"
+    return summary
+
+
+def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
+    """Keep ``engine.capacity()`` runs in flight until ``todo`` is exhausted."""
+    pending: dict[cf.Future, object] = {}
+    todo = iter(todo)
+    exhausted = False
+    try:
+        while True:
+            while not exhausted and len(pending) < engine.capacity():
+                spec = next(todo, None)
+                if spec is None:
+                    exhausted = True
+                    break
+                pending[engine.submit(run_fn, spec, layout)] = spec
+            if not pending:
+                return
+            finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            suspects = []
+            for fut in finished:
+                spec = pending.pop(fut)
+                out = engine.outcome(fut, spec, layout)
+                if out is None:
+                    suspects.append(spec)
+                else:
+                    record(out)
+            if suspects:
+                # A worker died: the pool is broken and every run still pending fails with it.
+                # Keep what finished, then run the others alone to find the one that kills.
+                rest, _ = cf.wait(pending)
+                for fut in rest:
+                    spec = pending.pop(fut)
+                    out = engine.outcome(fut, spec, layout)
+                    if out is None:
+                        suspects.append(spec)
+                    else:
+                        record(out)
+                engine.replace()
+                for spec in sorted(suspects, key=lambda s: s.run_id):
+                    record(engine.isolated(run_fn, spec, layout))
+    except BaseException:
+        engine.cancel(pending)
+        raise
+
+
+def _plot(out: Path) -> str | None:
+    """Draw the figures if the plotting module exists; return the error, if any."""
+    if importlib.util.find_spec("culture_sim.plots") is None:
+        return None
+    try:
+        plots = importlib.import_module("culture_sim.plots")
+        plots.plot_results(out)
+    except Exception as exc:  # noqa: BLE001 - the tables stay; the failure is reported
+        msg = _one_line(exc)
+        print(f"culture-sim: the figures of {out} could not be drawn: {msg}", file=sys.stderr)
+        return msg
+    return None
+
+
+# --- a command line for this module (the package's is culture_sim.cli) ----------------------
+def _load_sweep(spec: str) -> Sweep:
+    """``module:function`` returning a :class:`Sweep` (for programs and tests)."""
+    mod, _, fn = spec.partition(":")
+    return getattr(importlib.import_module(mod), fn)()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m culture_sim.batch SCENARIO [--out DIR] ...``; returns the exit code."""
+    p = argparse.ArgumentParser(prog="python -m culture_sim.batch",
+                                description="Run a scenario's sweep into a results folder.")
+    p.add_argument("scenario", nargs="?", help="scenario YAML file")
+    p.add_argument("--sweep", help="module:function returning a Sweep, instead of a scenario")
+    p.add_argument("--out")
+    p.add_argument("--workers", type=int)
+    p.add_argument("--scheduler")
+    p.add_argument("--scheduler-file")
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+    args = p.parse_args(argv)
+    if bool(args.scenario) == bool(args.sweep):
+        p.error("give a scenario file or --sweep, not both")
+    try:
+        target = _load_sweep(args.sweep) if args.sweep else args.scenario
+        summary = run_scenario(target, args.out, workers=args.workers,
+                               scheduler=args.scheduler, scheduler_file=args.scheduler_file,
+                               resume=args.resume, progress=False if args.quiet else None,
+                               overrides=args.set or None,
+                               plots=not args.no_plots)
+    except (BatchError, ValueError, OSError) as exc:
+        print(f"culture-sim: {exc}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        print(summary.table())
+    return summary.exit_code
+
+
+if __name__ == "__main__":  # prefer ``python -m culture_sim.batch``
+    from culture_sim.batch.runner import main as _main  # the package's classes, not __main__'s
+
+    raise SystemExit(_main())

@@ -1,0 +1,235 @@
+"""The batch runner on local executors: same bytes, failures, dead workers, resume.
+
+Real processes throughout (a process pool of 2 workers, subprocesses killed with SIGKILL).
+The scenario layer is stood in for by ``batch_fake`` where a test needs hooks (a run that
+raises, a worker that dies); the real scenario layer and CLI elsewhere.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from batch_fake import (
+    fake_run,
+    make_sweep,
+    read_rows,
+    same_results,
+    small_scenario,
+    without_wall,
+)
+
+from culture_sim.batch import ResultsFolderError, run_scenario
+from culture_sim.model.model import EXPOSURE_COLUMNS
+
+TESTS = Path(__file__).parent
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+
+pytestmark = pytest.mark.timeout(300)
+
+
+def _cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "culture_sim", *args], capture_output=True,
+                          text=True, env=ENV, **kw)
+
+
+# --- what the tables hold ---------------------------------------------------------------------
+def test_tables_hold_the_model_records_exactly(tmp_path):
+    sweep = make_sweep(points=(0.0, 0.2), replicates=2, ticks=True)
+    summary = run_scenario(sweep, tmp_path / "out", workers=1, progress=False, plots=False)
+    assert (summary.total, summary.ok, summary.failed, summary.exit_code) == (4, 4, 0, 0)
+
+    rows = read_rows(tmp_path / "out" / "exposures.csv")
+    header, body = rows[0], rows[1:]
+    assert header == ["run_id", "replicate", "seed", "alice.looseness", *EXPOSURE_COLUMNS]
+    # 3 arms x 3 exposures per run, sorted by run_id, then agent, then exposure
+    assert len(body) == 4 * 3 * 3
+    keys = [(int(r[0]), r[4], int(r[10])) for r in body]
+    assert keys == sorted(keys)
+    # every cell reads back to the model's own value (floats exactly: repr round-trips)
+    for spec in make_sweep(points=(0.0, 0.2), replicates=2, ticks=True).runs:
+        mine = [r for r in body if int(r[0]) == spec.run_id]
+        assert [int(r[2]) for r in mine] == [spec.seed] * 9
+        assert {float(r[3]) for r in mine} == {spec.point["alice.looseness"]}
+        model_rows = {(d["agent"], d["exposure"]): d for d in fake_run(spec).exposures}
+        for r in mine:
+            want = model_rows[(r[4], int(r[10]))]
+            for col, text in zip(EXPOSURE_COLUMNS, r[4:], strict=True):
+                v = want[col]
+                if v is None:
+                    assert text == ""
+                elif isinstance(v, float):
+                    assert float(text) == v, col
+                elif col != "lengths":
+                    assert text == str(v), col
+    runs = read_rows(tmp_path / "out" / "runs.csv")
+    assert [r[0] for r in runs[1:]] == ["0", "1", "2", "3"]
+    assert {r[runs[0].index("status")] for r in runs[1:]} == {"ok"}
+    ticks = read_rows(tmp_path / "out" / "ticks.csv")
+    assert ticks[0] == ["run_id", "agent", "exposure", "tick", "action", "state", "tip_x",
+                        "tip_y", "error"]
+    tkeys = [(int(r[0]), r[1], int(r[2]), int(r[3])) for r in ticks[1:]]
+    assert tkeys == sorted(tkeys) and len(set(tkeys)) == len(tkeys)
+
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert manifest["status"] == "complete"
+    assert manifest["runs"] == {"total": 4, "ok": 4, "failed": 0}
+    assert manifest["engine"]["kind"] == "serial"
+    assert manifest["dependencies"]["numpy"]
+    assert manifest["started"] <= manifest["finished"]
+
+
+def test_serial_and_process_pool_write_the_same_bytes(tmp_path):
+    a = run_scenario(make_sweep(replicates=4, ticks=True), tmp_path / "serial", workers=1,
+                     progress=False, plots=False)
+    b = run_scenario(make_sweep(replicates=4, ticks=True), tmp_path / "pool", workers=2,
+                     progress=False, plots=False, max_in_flight=3)
+    assert a.engine["kind"] == "serial" and b.engine == {"kind": "process-pool", "workers": 2}
+    same_results(tmp_path / "serial", tmp_path / "pool", ticks=True)
+
+
+def test_real_scenario_through_the_cli_serial_and_pool(tmp_path):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=2)
+    one = _cli("run", str(scen), "--out", str(tmp_path / "one"), "--workers", "1", "--quiet")
+    two = _cli("run", str(scen), "--out", str(tmp_path / "two"), "--workers", "2")
+    assert one.returncode == 0, one.stderr
+    assert two.returncode == 0, two.stderr
+    assert "completed" in two.stdout and str(tmp_path / "two") in two.stdout
+    same_results(tmp_path / "one", tmp_path / "two", ticks=True)
+    runs = read_rows(tmp_path / "one" / "runs.csv")
+    assert runs[0][:4] == ["run_id", "replicate", "seed", "alice.looseness"]
+    assert [r[3] for r in runs[1:]] == ["0.0", "0.0", "0.2", "0.2"]
+
+
+# --- the results folder -------------------------------------------------------------------------
+def test_a_non_empty_folder_is_refused_and_left_alone(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(ResultsFolderError, match="not empty"):
+        run_scenario(make_sweep(), out, workers=1, progress=False, plots=False)
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    scen = small_scenario(tmp_path / "s.yaml")
+    r = _cli("run", str(scen), "--out", str(out), "--workers", "1")
+    assert r.returncode == 2
+    assert "not empty" in r.stderr and "Traceback" not in r.stderr
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+def test_resume_of_another_scenario_is_refused(tmp_path):
+    run_scenario(make_sweep(replicates=1), tmp_path / "out", workers=1, progress=False,
+                 plots=False)
+    with pytest.raises(ResultsFolderError, match="different scenario"):
+        run_scenario(make_sweep(replicates=2), tmp_path / "out", workers=1, resume=True,
+                     progress=False, plots=False)
+
+
+def test_resume_repairs_half_written_files(tmp_path):
+    full = tmp_path / "full"
+    run_scenario(make_sweep(replicates=3), full, workers=1, progress=False, plots=False)
+    # an interrupted sweep as the runner leaves it: runs 0-2 committed, in completion order;
+    # run 4's rows written but not its runs.csv line; a half line at the end of each file
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    exp = (full / "exposures.csv").read_text().splitlines(keepends=True)
+    runs = (full / "runs.csv").read_text().splitlines(keepends=True)
+    of = {k: [ln for ln in exp[1:] if ln.startswith(f"{k},")] for k in range(6)}
+    (broken / "exposures.csv").write_text(
+        exp[0] + "".join(of[2] + of[0] + of[1] + of[4]) + of[5][0][:17])
+    (broken / "runs.csv").write_text(runs[0] + runs[3] + runs[1] + runs[2] + runs[5][:9])
+    (broken / "manifest.json").write_text((full / "manifest.json").read_text())
+    summary = run_scenario(make_sweep(replicates=3), broken, workers=2, resume=True,
+                           progress=False, plots=False)
+    assert (summary.skipped, summary.ok, summary.failed) == (3, 6, 0)
+    same_results(full, broken)
+    manifest = json.loads((broken / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and len(manifest["resumed"]) == 1
+
+
+# --- failures -----------------------------------------------------------------------------------
+def test_failing_run_and_dying_workers_do_not_stop_the_sweep(tmp_path):
+    # run 1 raises; run 3 kills its worker every time; run 4 kills its worker once
+    hooks = {1: "fail", 3: "die", 4: "die-once"}
+    sweep = make_sweep(replicates=4, hooks=hooks, marker_dir=str(tmp_path))
+    summary = run_scenario(sweep, tmp_path / "out", workers=2, progress=False, plots=False)
+    assert summary.exit_code == 1
+    assert (summary.total, summary.ok, summary.failed) == (8, 6, 2)
+    assert summary.pool_replacements >= 2
+    rows = read_rows(tmp_path / "out" / "runs.csv")
+    head, body = rows[0], rows[1:]
+    status = {int(r[0]): (r[head.index("status")], r[head.index("message")]) for r in body}
+    assert sorted(status) == list(range(8))
+    assert status[1][0] == "failed" and "told to fail, with a two-line message" in status[1][1]
+    assert status[3][0] == "failed" and "died" in status[3][1]
+    assert all(status[k][0] == "ok" for k in (0, 2, 4, 5, 6, 7))
+    assert (tmp_path / "died-4").exists()  # run 4 did kill a worker, then completed
+    exposures = read_rows(tmp_path / "out" / "exposures.csv")[1:]
+    assert sorted({int(r[0]) for r in exposures}) == [0, 2, 4, 5, 6, 7]
+    # the rows of the runs that completed are those of a sweep without the hooks
+    clean = tmp_path / "clean"
+    run_scenario(make_sweep(replicates=4), clean, workers=1, progress=False, plots=False)
+    want = [r for r in read_rows(clean / "exposures.csv")[1:] if int(r[0]) not in (1, 3)]
+    assert exposures == want
+    assert "failed run 1: RuntimeError" in summary.table()
+
+
+def test_module_entry_exit_code_1_on_failures(tmp_path):
+    env = {**ENV, "CULTURE_SIM_TEST_SWEEP": json.dumps(
+        {"replicates": 2, "hooks": {"2": "fail", "1": "die"}, "marker_dir": str(tmp_path)})}
+    r = subprocess.run([sys.executable, "-m", "culture_sim.batch", "--sweep",
+                        "batch_fake:env_sweep", "--out", str(tmp_path / "out"), "--workers",
+                        "2", "--no-plots"], capture_output=True, text=True, env=env,
+                       timeout=240)
+    assert r.returncode == 1, r.stderr
+    assert "failed" in r.stdout and "runs" in r.stdout
+    assert len(read_rows(tmp_path / "out" / "runs.csv")) == 1 + 4
+
+
+def test_sigkill_midway_then_resume(tmp_path):
+    """Kill the driver (and so its pool) with SIGKILL during a sweep; --resume completes it."""
+    env = {**ENV, "CULTURE_SIM_TEST_SWEEP": json.dumps({"replicates": 12, "sleep": 0.05})}
+    cmd = [sys.executable, "-m", "culture_sim.batch", "--sweep", "batch_fake:env_sweep",
+           "--out", str(tmp_path / "out"), "--workers", "2", "--no-plots", "--quiet"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        runs = tmp_path / "out" / "runs.csv"
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if runs.exists() and runs.read_text().count("\n") >= 6:  # header + 5 runs
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)  # the driver and its worker processes
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+    done_before = [r[0] for r in read_rows(runs)[1:]]
+    assert 5 <= len(done_before) < 24
+    r = subprocess.run(cmd + ["--resume"], env=env, capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr
+    ids = [int(row[0]) for row in read_rows(runs)[1:]]
+    assert ids == list(range(24))  # every run exactly once
+    full = tmp_path / "full"
+    run_scenario(make_sweep(replicates=12), full, workers=1, progress=False, plots=False)
+    same_results(full, tmp_path / "out")
+
+
+def test_csv_lines_stay_lines(tmp_path):
+    # a message with commas, quotes and line breaks stays one quoted CSV record
+    sweep = make_sweep(replicates=1, hooks={0: "fail"})
+    run_scenario(sweep, tmp_path / "out", workers=1, progress=False, plots=False)
+    lines = (tmp_path / "out" / "runs.csv").read_text().splitlines()
+    assert len(lines) == 3
+    row = next(csv.reader([lines[1]]))
+    assert row[4] == "failed" and "\n" not in row[5] and "," in row[5]
+    assert without_wall(tmp_path / "out" / "runs.csv")[1][6:] == [""] * 7
