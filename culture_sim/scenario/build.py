@@ -388,11 +388,16 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
 def _check_graph(sc: Scenario, specs, paths, graph) -> None:
     import networkx as nx
 
+    generational = sc.protocol == "generational"
     for s, p in zip(specs, paths, strict=True):
         if not s.is_demonstrator and graph.in_degree(s.id) == 0:
+            if generational:
+                raise ScenarioError("graph", f"a path from a demonstrator to imitator {s.id!r} "
+                                    f"({p}) for the generational protocol; it observes nobody "
+                                    "(u -> v means v observes u)")
             raise ScenarioError("graph", f"an in-edge for imitator {s.id!r} ({p}): it "
                                 "observes nobody (u -> v means v observes u)")
-    if sc.protocol == "generational":
+    if generational:
         demos = [s.id for s in specs if s.is_demonstrator]
         if not demos:
             raise ScenarioError("protocol", "a demonstrator for the generational protocol "

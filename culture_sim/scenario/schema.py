@@ -49,9 +49,13 @@ class _Strict(BaseModel):
 
 # --- ALICE settings ------------------------------------------------------------------------
 class MetricBlock(_Strict):
-    """Weights of the action, state and effect metrics (normalised to sum 1 by the model)."""
+    """Weights of the action, state and effect metrics (normalised to sum 1 by the model).
 
-    action: float = Field(1.0, ge=0, allow_inf_nan=False)
+    A weight not given is 0 (``{state: 1}`` is the state metric alone); without a ``metric``
+    block the default is the action metric, ``{action: 1}``.
+    """
+
+    action: float = Field(0.0, ge=0, allow_inf_nan=False)
     state: float = Field(0.0, ge=0, allow_inf_nan=False)
     effect: float = Field(0.0, ge=0, allow_inf_nan=False)
 
@@ -65,7 +69,7 @@ class MetricBlock(_Strict):
 class AliceBlock(_Strict):
     """Settings of every imitator (``alice:``); an agent's own ``alice:`` overrides keys."""
 
-    metric: MetricBlock = Field(default_factory=MetricBlock,
+    metric: MetricBlock = Field(MetricBlock(action=1.0),
                                 description="weights of the action / state / effect metrics")
     looseness: float = Field(0.1, ge=0, le=1, description="loose matching threshold tau "
                              "(0 = exact matching; the paper's 10 % margin is 0.1)")
@@ -163,7 +167,7 @@ class Population(_Strict):
 
     size: int = Field(..., ge=1, le=1_000_000)
     embodiments: Annotated[list[Embodiment], Field(min_length=1)]
-    demonstrators: list[Demonstrator] = Field(default_factory=list)
+    demonstrators: list[Demonstrator] = Field([])
     assign: Literal["random", "blocks", "alternate"] = Field(
         "random", description="how embodiments are laid on nodes: random (shuffled per run), "
         "blocks (in the order listed) or alternate (round robin)")
@@ -218,7 +222,7 @@ class GeneratorGraph(_Strict):
 
     kind: Literal["generator"] = "generator"
     name: str
-    params: dict[str, Any] = Field(default_factory=dict)
+    params: dict[str, Any] = Field({})
     seed: int | None = None
 
 
@@ -283,11 +287,11 @@ class Scenario(_Strict):
                             description="longest period counted as a stable behaviour")
     agents: list[AgentEntry] | None = Field(None, min_length=1)
     population: Population | None = None
-    graph: Graph = Field(default_factory=ChainGraph)
-    alice: AliceBlock = Field(default_factory=AliceBlock)
+    graph: Graph = Field(ChainGraph())
+    alice: AliceBlock = Field(AliceBlock())
     sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
-        default_factory=dict, description="dotted path -> values; the full grid is run")
-    output: OutputBlock = Field(default_factory=OutputBlock)
+        {}, description="dotted path -> values; the full grid is run")
+    output: OutputBlock = Field(OutputBlock())
 
     # Where the scenario came from (set by load_scenario).
     _source: str | None = PrivateAttr(None)
