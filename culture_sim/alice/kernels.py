@@ -53,6 +53,16 @@ INITIAL_ACTIONS = 2     # first action segment of a key
 
 # --- small kernels -----------------------------------------------------------------------
 @nb.njit(cache=True, inline="always")
+def _wrap(k, n_angles):
+    """``k mod n_angles`` for ``k`` in ``[-n_angles, 2 n_angles)`` (no integer division)."""
+    if k >= n_angles:
+        return k - n_angles
+    if k < 0:
+        return k + n_angles
+    return k
+
+
+@nb.njit(cache=True, inline="always")
 def _pose_into(lengths, i, n, digits, drow, cos, sin, n_angles, out, orow, off):
     """Joint ends of arm ``i`` (``n`` joints) posed at ``digits[drow]`` into ``out[orow, off:]``.
 
@@ -63,7 +73,7 @@ def _pose_into(lengths, i, n, digits, drow, cos, sin, n_angles, out, orow, off):
     x = 0.0
     y = 0.0
     for q in range(n):
-        k = (k + digits[drow, q] + n_angles) % n_angles
+        k = _wrap(k + digits[drow, q], n_angles)
         length = lengths[i, q]
         x = x + length * cos[k]
         y = y + length * sin[k]
@@ -76,9 +86,13 @@ def _posed_distance(a, ra, oa, na, b, rb, ob, nbj, corr_a, corr_b):
     """Mean distance between corresponding joint ends (as library.posed_distance)."""
     m = na if na < nbj else nbj
     total = 0.0
+    same = na == nbj
     for q in range(m):
-        ia = corr_a[na, nbj, q]
-        ib = corr_b[na, nbj, q]
+        ia = q
+        ib = q
+        if not same:
+            ia = corr_a[na, nbj, q]
+            ib = corr_b[na, nbj, q]
         dx = a[ra, oa + 2 * ia] - b[rb, ob + 2 * ib]
         dy = a[ra, oa + 2 * ia + 1] - b[rb, ob + 2 * ib + 1]
         total = total + math.sqrt(dx * dx + dy * dy)
@@ -107,7 +121,7 @@ def _repose_own(lengths, i, n, kbase, kcount, ki, kf, ioff, foff, cos, sin, n_an
         x = 0.0
         y = 0.0
         for q in range(n):
-            k = (k + ki[r, o_own + q] + n_angles) % n_angles
+            k = _wrap(k + ki[r, o_own + q], n_angles)
             x = x + lengths[i, q] * cos[k]
             y = y + lengths[i, q] * sin[k]
             kf[r, o_opose + 2 * q] = x
@@ -265,7 +279,7 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
                                               corr_a, corr_b)
                     if ws != 0.0 or we != 0.0:
                         for q in range(n):
-                            after[0, q] = (state[i, q] + cand[0, q] + n_angles) % n_angles
+                            after[0, q] = _wrap(state[i, q] + cand[0, q], n_angles)
                         _pose_into(lengths, i, n, after, 0, cos, sin, n_angles, cand_s, 0, 0)
                         if ws != 0.0:
                             e_s = _posed_distance(p_spose, j, 0, m_n, cand_s, 0, 0, n,
@@ -285,7 +299,7 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
                 # the executed action's three terms, whatever their weights
                 _pose_into(lengths, i, n, best_a, 0, cos, sin, n_angles, cand_a, 0, 0)
                 for q in range(n):
-                    after[0, q] = (state[i, q] + best_a[0, q] + n_angles) % n_angles
+                    after[0, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
                 _pose_into(lengths, i, n, after, 0, cos, sin, n_angles, cand_s, 0, 0)
                 out_err[kt, i, 0] = best_e
                 out_err[kt, i, 1] = _posed_distance(p_apose, j, 0, m_n, cand_a, 0, 0, n,
@@ -368,7 +382,7 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
                         nact[i] += 1
             # apply the action
             for q in range(n):
-                state[i, q] = (state[i, q] + best_a[0, q] + n_angles) % n_angles
+                state[i, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
             _pose_into(lengths, i, n, state, i, cos, sin, n_angles, after_p, 0, 0)
             tx = after_p[0, 2 * (n - 1)]
             ty = after_p[0, 2 * (n - 1) + 1]
