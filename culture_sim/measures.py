@@ -597,21 +597,21 @@ class ConvergenceDetector:
         B, h = len(codes), len(self._hist)
         x = np.concatenate([self._hist, codes])                # ticks t0 - h .. t0 + B - 1
         ticks = t0 + np.arange(B)
-        start = np.empty((self.P, B, self.n), dtype=np.int64)
+        lowest = np.iinfo(np.int64).min
+        since = None                                           # (B, n): best period per agent
         for p in range(1, self.P + 1):
-            # x(t) == x(t - p) needs tick t - p to exist
-            back = np.arange(h, h + B) - p
+            # x(t) == x(t - p) needs tick t - p to exist: rows v0.. of the block
+            v0 = min(max(0, p - h), B)
             ok = np.zeros((B, self.n), dtype=bool)
-            valid = back >= 0
-            ok[valid] = x[h:][valid] == x[back[valid]]
+            ok[v0:] = x[h + v0:] == x[h + v0 - p: h + B - p]
             # where the relation breaks at t, a p-periodic stretch can start at t - p + 1
             # (never before the first tick seen)
-            brk = np.where(ok, np.iinfo(np.int64).min,
-                           np.maximum(ticks - p + 1, self._t_first)[:, None])
-            brk = np.maximum.accumulate(np.concatenate([self._since[p - 1][None], brk]), axis=0)
-            start[p - 1] = brk[1:]
+            brk = np.empty((B + 1, self.n), dtype=np.int64)
+            brk[0] = self._since[p - 1]
+            brk[1:] = np.where(ok, lowest, np.maximum(ticks - p + 1, self._t_first)[:, None])
+            np.maximum.accumulate(brk, axis=0, out=brk)
             self._since[p - 1] = brk[-1]
-        since = start.min(axis=0)                              # (B, n): best period per agent
+            since = brk[1:] if since is None else np.minimum(since, brk[1:])
         done = np.all(ticks[:, None] - since + 1 >= self.window, axis=1)
         if done.any():
             k = int(np.argmax(done))
