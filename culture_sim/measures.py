@@ -58,7 +58,9 @@ __all__ = [
     "fidelity",
     "ConvergenceDetector",
     "converged_tick",
+    "minimal_period",
     "cyclic_key",
+    "cycle_key",
     "behaviour_classes",
     "diversity_shannon",
     "diversity_simpson",
@@ -639,6 +641,36 @@ def converged_tick(codes: np.ndarray, max_period: int = 1, window: int = 72,
 # --------------------------------------------------------------------------------------------
 # Traditions and diversity
 # --------------------------------------------------------------------------------------------
+def minimal_period(codes: Sequence[int]) -> int:
+    """Smallest ``p >= 1`` with ``c[t] = c[t + p]`` for every ``t`` (``len(c)`` if none).
+
+    Examples:
+        >>> minimal_period([1, 2, 1, 2, 1]), minimal_period([3, 3, 3]), minimal_period([1, 2, 3])
+        (2, 1, 3)
+    """
+    c = np.asarray(codes)
+    T = len(c)
+    if T <= 1:
+        return max(T, 1)
+    idx = np.arange(T)
+    rot = c[(idx[:, None] + idx[None, :]) % T]                 # rot[p, t] = c[(t + p) % T]
+    ok = ((rot == c[None, :]) | (idx[None, :] >= T - idx[:, None])).all(axis=1)
+    ok[0] = False
+    return int(np.argmax(ok)) if ok.any() else T
+
+
+def _min_rotation(c: np.ndarray) -> np.ndarray:
+    """The lexicographically smallest rotation of a non-negative integer sequence."""
+    T = len(c)
+    if T <= 1:
+        return c
+    rot = c[(np.arange(T)[:, None] + np.arange(T)[None, :]) % T]
+    raw = rot.astype(">u8").tobytes()             # big-endian: bytes order = numeric order
+    w = 8 * T
+    k = min(range(T), key=lambda i: raw[i * w:(i + 1) * w])
+    return rot[k]
+
+
 def cyclic_key(actions: np.ndarray, step: int = 10) -> tuple:
     """A key equal for two behaviours iff their actions agree up to a cyclic shift.
 
@@ -652,11 +684,32 @@ def cyclic_key(actions: np.ndarray, step: int = 10) -> tuple:
     """
     a = np.asarray(actions)
     c = action_codes(a, step) if a.size else np.zeros(0, dtype=np.int64)
-    T = len(c)
-    if T:
-        rot = c[(np.arange(T)[:, None] + np.arange(T)[None, :]) % T]
-        c = rot[np.lexsort(rot.T[::-1])[0]]
-    return (int(a.shape[1]) if a.ndim == 2 else 0, tuple(c.tolist()))
+    return (int(a.shape[1]) if a.ndim == 2 else 0, tuple(_min_rotation(c).tolist()))
+
+
+def cycle_key(actions: np.ndarray, step: int = 10) -> tuple | None:
+    """The repeated block of a behaviour up to rotation, or ``None`` when nothing repeats.
+
+    A behaviour whose minimal period ``p`` (:func:`minimal_period`) satisfies ``2 p <= T``
+    shows a cycle at least twice; two windows cut at different phases of the same cycle have
+    the same key even when ``p`` does not divide ``T`` (and so are no cyclic shift of each
+    other).
+
+    Examples:
+        >>> cycle = np.array([[10, 0], [0, 10], [0, 0], [0, -10], [-10, 0]] * 20)
+        >>> cyclic_key(cycle[:72]) == cyclic_key(cycle[3:75])   # 72 is no multiple of 5
+        False
+        >>> cycle_key(cycle[:72]) == cycle_key(cycle[3:75])
+        True
+    """
+    a = np.asarray(actions)
+    if not a.size:
+        return None
+    c = action_codes(a, step)
+    p = minimal_period(c)
+    if 2 * p > len(c):
+        return None
+    return (int(a.shape[1]), tuple(_min_rotation(c[:p]).tolist()))
 
 
 class _UnionFind:
@@ -681,9 +734,10 @@ def behaviour_classes(behaviours: Sequence[tuple[Sequence[float], np.ndarray]],
     """Class label of each ``(lengths, actions)`` behaviour: the traditions they form.
 
     Two behaviours are *the same* when their actions agree up to a cyclic shift (equal joint
-    counts) or the Procrustes disparity of their traces is below ``threshold`` (different
-    joint counts); classes are the connected components of that relation (its transitive
-    closure), so the labels do not depend on the agents' order. Labels are ``0, 1, ...`` in
+    counts; also when both repeat the same cycle seen at different phases, :func:`cycle_key`)
+    or the Procrustes disparity of their traces is below ``threshold`` (different joint
+    counts); classes are the connected components of that relation (its transitive closure),
+    so the labels do not depend on the agents' order. Labels are ``0, 1, ...`` in
     order of first appearance. Cross-joint-count comparisons use one representative trace per
     cyclic class (its first member, on its own arm).
 
@@ -699,16 +753,37 @@ def behaviour_classes(behaviours: Sequence[tuple[Sequence[float], np.ndarray]],
     n = len(behaviours)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    keys: dict = {}
-    group = np.empty(n, dtype=np.int64)
-    reps: list[int] = []
+    # identical action arrays first (a converged population has few), then cyclic classes
+    exact: dict = {}
+    exact_of = np.empty(n, dtype=np.int64)
     for i, (_, acts) in enumerate(behaviours):
+        a = np.ascontiguousarray(acts, dtype=np.int64)
+        k = (a.shape, a.tobytes())
+        exact_of[i] = exact.setdefault(k, len(exact))
+    firsts = np.unique(exact_of, return_index=True)[1]
+    keys: dict = {}
+    cycles: dict = {}
+    group_of_exact = np.empty(len(exact), dtype=np.int64)
+    reps: list[int] = []
+    links: list[tuple[int, int]] = []
+    for e, i in enumerate(firsts):
+        acts = behaviours[int(i)][1]
         k = cyclic_key(acts, step)
         if k not in keys:
             keys[k] = len(reps)
-            reps.append(i)
-        group[i] = keys[k]
+            reps.append(int(i))
+        g = keys[k]
+        group_of_exact[e] = g
+        ck = cycle_key(acts, step)
+        if ck is not None:
+            if ck in cycles:
+                links.append((cycles[ck], g))
+            else:
+                cycles[ck] = g
+    group = group_of_exact[exact_of]
     uf = _UnionFind(len(reps))
+    for gi, gj in links:
+        uf.union(gi, gj)
     joints = np.array([np.asarray(behaviours[r][1]).shape[1] for r in reps])
     if len(set(joints.tolist())) > 1:
         P = min(len(behaviours[r][1]) for r in reps) + 1

@@ -56,6 +56,7 @@ FIGURES: dict[str, Callable] = {}
 #: Modules imported by :func:`plot_results` so that their ``@figure`` functions register.
 FIGURE_MODULES: list[str] = [
     "culture_sim.studies.figures",
+    "culture_sim.study_plots",
     "culture_sim.reproduce.figures",
 ]
 #: Agents drawn individually at most (beyond, curves are pooled over imitators).

@@ -1,0 +1,340 @@
+"""Figures of the cultural-transmission studies (``scenarios/studies/``), in the plots registry.
+
+Registered with :func:`culture_sim.plots.figure`, drawn by :func:`culture_sim.plots.plot_results`
+(``culture-sim plot DIR``, and after ``culture-sim run``) for every results folder they apply to:
+
+``study_fidelity``
+    Replication fidelity against the origin (and the parent) by generation, mean over replicates
+    with a 95 % confidence band (Student t), one line per sweep point. Applies to chains and
+    trees with at least three imitator generations.
+``study_convergence``
+    ``converged_tick`` (in exposure windows) of every run by sweep point, with the mean and its
+    95 % interval over the runs that converged, and the share of runs that converged. Applies to
+    populations without a demonstrator (emergence).
+``study_diversity``
+    Within runs: ``traditions`` and ``consensus`` by sweep point. Across replicates: how many
+    different emergent behaviours the runs of each point produced and their Gini-Simpson
+    diversity (:func:`culture_sim.measures.diversity_over_runs`), from ``ticks.csv`` when the
+    folder has it, else by replaying the runs (they are deterministic).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from . import measures
+from .plots import Results, figure, new_figure
+
+__all__ = ["point_labels", "mean_ci", "emergent_behaviours", "fidelity_by_generation",
+           "FIDELITY_PANELS", "MAX_REPLAYED_RUNS"]
+
+#: Measures drawn by ``study_fidelity``: (column, axis label).
+FIDELITY_PANELS = (
+    ("shape_disparity_to_origin", "shape disparity to origin"),
+    ("trace_distance_to_origin", "trace distance to origin"),
+    ("action_edit_distance_to_origin", "action edit distance to origin"),
+    ("shape_disparity_to_model", "shape disparity to parent"),
+)
+#: ``study_diversity`` replays at most this many runs when the folder has no ticks.csv.
+MAX_REPLAYED_RUNS = 400
+
+_GENERATOR_NAMES = {
+    "watts_strogatz_graph": "small-world", "newman_watts_strogatz_graph": "small-world",
+    "connected_watts_strogatz_graph": "small-world", "barabasi_albert_graph": "scale-free",
+    "dual_barabasi_albert_graph": "scale-free", "extended_barabasi_albert_graph": "scale-free",
+    "complete_graph": "complete", "cycle_graph": "ring",
+}
+
+
+def _value_label(path: str, value) -> str:
+    """A short label for one swept value (graphs by topology, metrics by their aspects)."""
+    v = value
+    if isinstance(v, str):
+        try:
+            v = json.loads(v)
+        except ValueError:
+            return v
+    if isinstance(v, dict):
+        if "kind" in v:
+            if v["kind"] == "generator":
+                return _GENERATOR_NAMES.get(v.get("name"), str(v.get("name")))
+            return str(v["kind"])
+        if {"action", "state", "effect"} & set(v):
+            on = [k for k in ("action", "state", "effect") if float(v.get(k, 0) or 0) > 0]
+            return "+".join(on) + " metric"
+        return json.dumps(v, sort_keys=True)
+    if isinstance(v, float) and v.is_integer():
+        v = int(v)
+    leaf = path.rsplit(".", 1)[-1]
+    return f"{leaf}={v}"
+
+
+def point_labels(res: Results) -> dict[tuple, str]:
+    """Sweep point (tuple of swept values) -> short label, in run order."""
+    return {key: " ".join(_value_label(p, v) for p, v in zip(res.swept, key, strict=True))
+            or "all runs" for key in res.points()}
+
+
+def mean_ci(values, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and the Student-t confidence interval of the mean; NaNs ignored.
+
+    Examples:
+        >>> m, lo, hi = mean_ci([1.0, 2.0, 3.0])
+        >>> m, round(lo, 3), round(hi, 3)
+        (2.0, -0.484, 4.484)
+    """
+    from scipy import stats
+
+    x = np.asarray(values, dtype=float)
+    x = x[~np.isnan(x)]
+    if x.size == 0:
+        return (np.nan, np.nan, np.nan)
+    m = float(x.mean())
+    if x.size == 1:
+        return (m, m, m)
+    half = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+    return (m, m - half, m + half)
+
+
+def _point_of(df, swept: list[str]):
+    """Column of sweep-point tuples for the rows of ``df``."""
+    if not swept:
+        return [()] * len(df)
+    return list(df[swept].itertuples(index=False, name=None))
+
+
+def _last_exposures(df):
+    """The rows of each agent's last recorded exposure in each run."""
+    last = df.groupby(["run_id", "agent"])["exposure"].transform("max")
+    return df[df["exposure"] == last]
+
+
+def fidelity_by_generation(res: Results):
+    """Long table ``point, generation, measure, mean, lo, hi, n`` behind ``study_fidelity``.
+
+    ``point`` is the sweep point's label (:func:`point_labels`); each generation's rows are the
+    imitators' last recorded exposure (the demonstration exposure in the generational protocol).
+    """
+    import pandas as pd
+
+    df = res.exposures
+    df = df[(df["role"] == "imitator") & df["generation"].notna()]
+    if df.empty:
+        return pd.DataFrame(columns=["point", "generation", "measure", "mean", "lo", "hi", "n"])
+    df = _last_exposures(df).copy()
+    labels = point_labels(res)
+    df["point"] = [labels.get(k, str(k)) for k in _point_of(df, res.swept)]
+    rows = []
+    for (point, gen), g in df.groupby(["point", "generation"], sort=False):
+        for col, _ in FIDELITY_PANELS:
+            m, lo, hi = mean_ci(g[col])
+            rows.append({"point": point, "generation": int(gen), "measure": col, "mean": m,
+                         "lo": lo, "hi": hi, "n": int(g[col].notna().sum())})
+    return pd.DataFrame(rows)
+
+
+@figure("study_fidelity")
+def study_fidelity(res: Results):
+    """Fidelity vs generation with 95 % confidence bands (chains and trees)."""
+    ex = res.exposures
+    gens = ex.loc[(ex["role"] == "imitator") & ex["generation"].notna(), "generation"]
+    if gens.nunique() < 3:
+        return None
+    table = fidelity_by_generation(res)
+    labels = point_labels(res)
+    fig, axes = new_figure(2, 2, width=10, height=7)
+    for ax, (col, label) in zip(axes.ravel(), FIDELITY_PANELS, strict=True):
+        for k, name in enumerate(labels.values()):
+            t = table[(table["measure"] == col) & (table["point"] == name)]
+            t = t.sort_values("generation")
+            if t["mean"].notna().sum() == 0:
+                continue
+            color = f"C{k % 10}"
+            ax.plot(t["generation"], t["mean"], "-o", ms=3, color=color, label=name)
+            ax.fill_between(t["generation"], t["lo"], t["hi"], color=color, alpha=0.2, lw=0)
+        ax.set_xlabel("generation")
+        ax.set_ylabel(label)
+        ax.xaxis.get_major_locator().set_params(integer=True)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    n_rep = int(table["n"].min()) if len(table) else 0
+    fig.suptitle(_title(res, "fidelity by generation (last exposure of each generation; "
+                              f"mean and 95% CI over >= {n_rep} replicates)"))
+    return fig
+
+
+def _title(res: Results, what: str) -> str:
+    c = res.content
+    return f"{c['name']}: {what}" if c and "name" in c else what
+
+
+def _emergence_runs(res: Results):
+    """runs.csv rows of a folder without demonstrators (or ``None``)."""
+    runs = res.runs
+    if runs is None or len(runs) == 0 or "converged_tick" not in runs.columns:
+        return None
+    if (res.exposures["role"] == "demonstrator").any():
+        return None
+    runs = runs[runs["status"] == "ok"].copy()
+    if runs.empty:
+        return None
+    runs["point"] = _point_of(runs, res.swept)
+    return runs
+
+
+def _ticks_per_window(res: Results) -> int:
+    c = res.content or {}
+    return int(c.get("ticks_per_exposure") or 72)
+
+
+def _jitter(k: int, n: int, seed: int = 0) -> np.ndarray:
+    return k + np.random.default_rng(seed + k).uniform(-0.18, 0.18, n)
+
+
+@figure("study_convergence")
+def study_convergence(res: Results):
+    """Convergence time by sweep point (topology, ring size, ...) for emergence studies."""
+    runs = _emergence_runs(res)
+    if runs is None:
+        return None
+    labels = point_labels(res)
+    T = _ticks_per_window(res)
+    fig, (ax, ax2) = new_figure(1, 2, width=10, height=3.8,
+                                gridspec_kw={"width_ratios": [3, 1.3]})
+    conv = runs["converged_tick"].astype(float) / T
+    top = np.nanmax(conv.to_numpy()) if conv.notna().any() else 1.0
+    ceiling = (res.learning_exposures or top) * 1.05
+    shares = []
+    for k, key in enumerate(labels):
+        sel = (runs["point"] == key).to_numpy()
+        c = conv[sel].to_numpy()
+        ok = ~np.isnan(c)
+        ax.scatter(_jitter(k, ok.sum()), c[ok], s=14, color=f"C{k % 10}", alpha=0.8)
+        ax.scatter(_jitter(k, (~ok).sum(), 7), np.full((~ok).sum(), ceiling), s=18,
+                   facecolors="none", edgecolors=f"C{k % 10}", alpha=0.8)
+        m, lo, hi = mean_ci(c)
+        if not np.isnan(m):
+            ax.errorbar([k + 0.3], [m], yerr=[[m - lo], [hi - m]], fmt="D", ms=5,
+                        color="black", capsize=3)
+        shares.append(ok.mean() if len(c) else np.nan)
+    ax.axhline(ceiling, color="0.6", lw=0.6, ls=":")
+    ax.text(len(labels) - 0.5, ceiling, " never", va="center", fontsize=7, color="0.4")
+    ax.set_xticks(range(len(labels)), list(labels.values()), rotation=15)
+    ax.set_ylabel("converged at (exposure windows)")
+    ax.set_title("convergence time: runs, mean and 95% CI of converged runs", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    ax2.bar(range(len(labels)), shares, color=[f"C{k % 10}" for k in range(len(labels))])
+    ax2.set_xticks(range(len(labels)), list(labels.values()), rotation=30, fontsize=8)
+    ax2.set_ylim(0, 1.05)
+    ax2.set_ylabel("share of runs converged")
+    fig.suptitle(_title(res, f"convergence (max_period "
+                             f"{(res.content or {}).get('max_period', 1)})"))
+    return fig
+
+
+def _parse_actions(col) -> np.ndarray:
+    return np.array([[int(x) for x in str(a).split("|")] for a in col], dtype=np.int64)
+
+
+def emergent_behaviours(res: Results, max_replayed: int = MAX_REPLAYED_RUNS) -> dict | None:
+    """``{run_id: [(lengths, actions), ...]}``: each imitator's last recorded exposure per run.
+
+    From ``ticks.csv`` when present; otherwise the runs are replayed from the manifest's
+    resolved scenario (at most ``max_replayed`` runs; ``None`` beyond, or without a manifest).
+    """
+    if "emergent" in res._cache:
+        return res._cache["emergent"]
+    ex = res.exposures
+    imitators = ex[ex["role"] == "imitator"]
+    lengths = {(r, a): tuple(float(x) for x in str(ln).split("|"))
+               for r, a, ln in imitators.drop_duplicates(["run_id", "agent"], keep="last")
+               [["run_id", "agent", "lengths"]].itertuples(index=False, name=None)}
+    out: dict | None = {}
+    if res.ticks is not None and len(res.ticks):
+        t = res.ticks
+        last = t.groupby(["run_id", "agent"])["exposure"].transform("max")
+        t = t[t["exposure"] == last].sort_values(["run_id", "agent", "tick"])
+        for (run_id, agent), rows in t.groupby(["run_id", "agent"], sort=False):
+            if (run_id, agent) in lengths:
+                out.setdefault(int(run_id), []).append(
+                    (lengths[(run_id, agent)], _parse_actions(rows["action"])))
+    else:
+        c = res.content
+        wanted = sorted(set(int(r) for r in ex["run_id"]))
+        if not c or len(wanted) > max_replayed:
+            out = None
+        else:
+            from .scenario.build import build_model, expand_runs
+            from .scenario.schema import Scenario
+
+            sc = Scenario.model_validate(c)
+            src = ((res.manifest or {}).get("scenario") or {}).get("path")
+            if src:
+                from pathlib import Path
+
+                sc._source = str(Path(src).resolve())
+            for spec in expand_runs(sc):
+                if spec.run_id not in wanted:
+                    continue
+                model = build_model(spec, record_ticks=False)
+                result = model.run()
+                roles = {s.id: s.is_demonstrator for s in model.specs}
+                out[spec.run_id] = [(tuple(float(x) for x in L), np.asarray(a))
+                                    for a_id, (L, a) in result.behaviours.items()
+                                    if not roles[a_id]]
+    res._cache["emergent"] = out
+    return out
+
+
+@figure("study_diversity")
+def study_diversity(res: Results):
+    """Traditions within runs and emergent behaviours across replicates, by sweep point."""
+    runs = _emergence_runs(res)
+    if runs is None:
+        return None
+    labels = point_labels(res)
+    emergent = emergent_behaviours(res)
+    ncols = 3 if emergent is not None else 2
+    fig, axes = new_figure(1, ncols, width=4.2 * ncols, height=3.8)
+    ax, axc = axes[0], axes[1]
+    for k, key in enumerate(labels):
+        sel = runs["point"] == key
+        for a, col in ((ax, "traditions"), (axc, "consensus")):
+            v = runs.loc[sel, col].astype(float).to_numpy()
+            a.scatter(_jitter(k, len(v)), v, s=14, color=f"C{k % 10}", alpha=0.8)
+            m, lo, hi = mean_ci(v)
+            if not np.isnan(m):
+                a.errorbar([k + 0.3], [m], yerr=[[m - lo], [hi - m]], fmt="D", ms=5,
+                           color="black", capsize=3)
+    for a, what in ((ax, "traditions in the last exposure"),
+                    (axc, "consensus (share in largest class)")):
+        a.set_xticks(range(len(labels)), list(labels.values()), rotation=20, fontsize=8)
+        a.set_title(what, fontsize=9)
+        a.grid(axis="y", alpha=0.3)
+    axc.set_ylim(0, 1.05)
+    if emergent is not None:
+        axr = axes[2]
+        behaviours, simpson = [], []
+        for key in labels:
+            ids = runs.loc[runs["point"] == key, "run_id"].astype(int)
+            d = measures.diversity_over_runs([emergent.get(int(i), []) for i in ids])
+            behaviours.append(d["behaviours"] or 0)
+            simpson.append(d["diversity_simpson"] if d["diversity_simpson"] is not None
+                           else np.nan)
+        x = np.arange(len(labels))
+        axr.bar(x - 0.2, behaviours, 0.4, color="C0", label="distinct emergent behaviours")
+        axr.set_ylabel("distinct emergent behaviours over runs")
+        axs = axr.twinx()
+        axs.bar(x + 0.2, simpson, 0.4, color="C1", label="Gini-Simpson over runs")
+        axs.set_ylim(0, 1.05)
+        axs.set_ylabel("Gini-Simpson diversity over runs")
+        axr.set_xticks(x, list(labels.values()), rotation=20, fontsize=8)
+        axr.set_title("across replicates (dominant behaviour of each run)", fontsize=9)
+        h1, l1 = axr.get_legend_handles_labels()
+        h2, l2 = axs.get_legend_handles_labels()
+        axr.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper center",
+                   bbox_to_anchor=(0.5, -0.18), ncol=2, frameon=False)
+    fig.suptitle(_title(res, "traditions and diversity"))
+    return fig
