@@ -5,7 +5,7 @@
 # max_period 24: a pattern travelling round a ring of n repeats every n ticks (see
 # topology.yaml), so the detector accepts periods up to the largest ring.
 # Read: runs.csv per size (converged_tick, traditions, consensus) and the figures
-# study_convergence_ring_size.png and study_diversity_ring_size.png.
+# study_convergence.png and study_diversity.png.
 #
 #   culture-sim run scenarios/studies/emergence_rings.yaml --workers 2
 name: study-emergence-rings

@@ -9,7 +9,7 @@
 # 10 proposals per tick (so that the 6-joint arms find their correspondences within the 10
 # exposures; see docs/measures.md). 10 replicates per metric.
 # Read: exposures.csv, the demonstration exposure (exposure = 10) of each generation, against
-# the origin (g00) and the parent; figure study_fidelity_generations.png.
+# the origin (g00) and the parent; figure study_fidelity.png.
 #
 #   culture-sim run scenarios/studies/fidelity_chain.yaml --workers 2
 name: study-fidelity-chain

@@ -13,7 +13,7 @@
 # every n ticks (each arm does what the one before it did a tick earlier); with the default
 # max_period 1 such runs count as "never converged" although every arm is periodic.
 # Read: runs.csv (converged_tick, traditions, diversity_*, consensus per run) and the figures
-# study_convergence_topology.png and study_diversity_topology.png.
+# study_convergence.png and study_diversity.png.
 #
 #   culture-sim run scenarios/studies/topology.yaml --workers 2
 name: study-topology

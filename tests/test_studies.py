@@ -1,0 +1,123 @@
+"""The studies of scenarios/studies/: reduced versions by default, the full ones marked slow."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from culture_sim import study_plots
+from culture_sim.batch.runner import run_scenario
+from culture_sim.plots import load_results
+
+STUDIES = Path(__file__).resolve().parents[1] / "scenarios" / "studies"
+
+
+def reduced(name: str, tmp_path: Path, **changes) -> Path:
+    """A copy of a study with some top-level or dotted keys changed."""
+    content = yaml.safe_load((STUDIES / name).read_text())
+    for path, value in changes.items():
+        *head, leaf = path.split("__")
+        node = content
+        for key in head:
+            node = node[key]
+        node[leaf] = value
+    out = tmp_path / name
+    out.write_text(yaml.safe_dump(content, sort_keys=False))
+    return out
+
+
+def run(path: Path, out: Path) -> None:
+    summary = run_scenario(path, out, workers=1, progress=False)
+    assert summary.exit_code == 0
+
+
+def test_fidelity_chain_reduced(tmp_path):
+    path = reduced("fidelity_chain.yaml", tmp_path, replicates=2, exposures=2)
+    out = tmp_path / "out"
+    run(path, out)
+    ex = pd.read_csv(out / "exposures.csv", dtype={"agent": str, "model": str})
+    assert sorted(ex["generation"].unique()) == list(range(21))
+    imitators = ex[ex["role"] == "imitator"]
+    # each generation observes the previous one
+    assert (imitators["model"] == imitators["agent"].map(
+        lambda a: f"g{int(a[1:]) - 1:02d}")).all()
+    # learning exposures 0, 1 and the demonstration exposure 2
+    assert sorted(imitators["exposure"].unique()) == [0, 1, 2]
+    # action identity to the 3-joint origin only for 3-joint arms
+    three = imitators["n_joints"] == 3
+    assert imitators.loc[~three, "action_identity_to_origin"].isna().all()
+    assert imitators.loc[three, "action_identity_to_origin"].between(0, 1).all()
+    assert imitators["shape_disparity_to_origin"].between(0, 1).all()
+    res = load_results(out)
+    table = study_plots.fidelity_by_generation(res)
+    assert set(table["point"]) == {"action metric", "state metric", "effect metric"}
+    assert sorted(table["generation"].unique()) == list(range(1, 21))
+    assert (table["n"] <= 2).all() and (table["lo"] <= table["mean"] + 1e-12).all()
+    assert (out / "figures" / "study_fidelity.png").is_file()
+
+
+def test_emergence_rings_reduced(tmp_path):
+    path = reduced("emergence_rings.yaml", tmp_path, replicates=2, exposures=6,
+                   sweep={"population.size": [3, 6]})
+    out = tmp_path / "out"
+    run(path, out)
+    runs = pd.read_csv(out / "runs.csv")
+    assert sorted(runs["n_agents"].unique()) == [3, 6]
+    assert (runs["n_edges"] == runs["n_agents"]).all()                 # a ring
+    assert runs["traditions"].between(1, runs["n_agents"]).all()
+    assert runs["consensus"].between(0, 1).all()
+    done = runs["converged_tick"].dropna()
+    assert (done <= 6 * 72 - 72).all()      # a window of 72 stable ticks must fit in the run
+    for name in ("study_convergence", "study_diversity"):
+        assert (out / "figures" / f"{name}.png").is_file()
+    assert not (out / "figures" / "study_fidelity.png").exists()      # no chain here
+
+
+def test_topology_reduced(tmp_path):
+    path = reduced("topology.yaml", tmp_path, replicates=2, exposures=4,
+                   population__size=12)
+    out = tmp_path / "out"
+    run(path, out)
+    res = load_results(out)
+    labels = study_plots.point_labels(res)
+    assert list(labels.values()) == ["ring", "small-world", "scale-free", "complete"]
+    runs = res.runs.copy()
+    runs["topology"] = [labels[(g,)] for g in runs["graph"]]
+    edges = runs.groupby("topology")["n_edges"].unique()
+    # directed observation edges: ring n, Watts-Strogatz k=4 undirected n*k/2 both ways,
+    # Barabasi-Albert m=2: (n - m) * m undirected both ways, complete n (n - 1)
+    assert edges["ring"].tolist() == [12]
+    assert edges["small-world"].tolist() == [48]
+    assert edges["scale-free"].tolist() == [40]
+    assert edges["complete"].tolist() == [132]
+    emergent = study_plots.emergent_behaviours(res)
+    assert sorted(emergent) == sorted(runs["run_id"])
+    assert all(len(b) == 12 and b[0][1].shape == (72, 4) for b in emergent.values())
+    for name in ("study_convergence", "study_diversity"):
+        assert (out / "figures" / f"{name}.png").is_file()
+
+
+def test_mean_ci_against_a_hand_computation():
+    m, lo, hi = study_plots.mean_ci([2.0, 4.0])
+    # t_{0.975, 1} = 12.7062; sd = sqrt(2); half width = 12.7062 * sqrt(2) / sqrt(2)
+    assert m == 3.0 and hi - m == pytest.approx(12.7062, abs=1e-3)
+    assert np.isnan(study_plots.mean_ci([np.nan])[0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fidelity_chain", "emergence_rings", "topology"])
+def test_full_study(name, tmp_path):
+    out = tmp_path / name
+    cmd = [sys.executable, "-m", "culture_sim", "run", str(STUDIES / f"{name}.yaml"),
+           "--out", str(out), "--workers", "2", "--quiet"]
+    assert subprocess.run(cmd, check=False).returncode == 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert (runs["status"] == "ok").all()
+    figures = {p.stem for p in (out / "figures").glob("*.png")}
+    wanted = {"study_fidelity"} if name == "fidelity_chain" else {"study_convergence",
+                                                                   "study_diversity"}
+    assert wanted <= figures
