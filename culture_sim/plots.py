@@ -57,7 +57,7 @@ FIGURES: dict[str, Callable] = {}
 FIGURE_MODULES: list[str] = [
     "culture_sim.studies.figures",
     "culture_sim.study_plots",
-    "culture_sim.reproduce.figures",
+    "culture_sim.paper_figures",
 ]
 #: Agents drawn individually at most (beyond, curves are pooled over imitators).
 MAX_AGENT_PANELS = 12
