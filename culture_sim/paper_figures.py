@@ -32,7 +32,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import FancyArrowPatch
 
-from .plots import draw_arm, draw_traces, draw_workspace
+from .plots import draw_arm, draw_traces, draw_workspace, figure
 from .rabit.arm import forward_kinematics
 
 __all__ = [
@@ -46,6 +46,7 @@ __all__ = [
     "development_grid",
     "population_figure",
     "observation_graph",
+    "paper_figure",
 ]
 
 
@@ -269,3 +270,34 @@ def population_figure(ticks: pd.DataFrame, exposures: pd.DataFrame, graph: nx.Di
     if title:
         fig.suptitle(title, fontsize=9)
     return fig
+
+
+# --- culture-sim plot: the paper figure of a paper results folder -----------------------------
+#: Scenario name prefix -> (agent A, agent B, label A, label B) of the §7.1-7.3 comparisons.
+COMPARISONS = {
+    "paper-7.1": ("loose", "exact", "loose", "exact"),
+    "paper-7.2": ("sync", "nosync", "sync", "no sync"),
+    "paper-7.3": ("proprio", "noproprio", "proprioception", "none"),
+}
+
+
+@figure("paper")
+def paper_figure(results) -> Figure | None:
+    """The paper's figure for a folder of ``scenarios/paper/`` (``figures/paper.png``)."""
+    name = str((results.content or {}).get("name", ""))
+    ex, ticks = results.exposures, results.ticks
+    if not name.startswith("paper-"):
+        return None
+    for prefix, (a, b, la, lb) in COMPARISONS.items():
+        if name.startswith(prefix):
+            return comparison_figure(ex, a, b, label_a=la, label_b=lb, title=name)
+    if ticks is None:
+        return None
+    if name.startswith("paper-fig4"):
+        return behaviour_figure(ticks, ex)
+    if name.startswith("paper-7.4"):
+        return development_grid(ticks, ex, "imitator0", ncols=7, title=name)
+    if name.startswith("paper-8."):
+        layout = "ring" if name.startswith("paper-8.2") else "chain"
+        return population_figure(ticks, ex, observation_graph(ex), layout=layout, title=name)
+    return None
