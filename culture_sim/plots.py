@@ -420,7 +420,7 @@ def learning_curves(res: Results):
         ax_ratio = fig.add_subplot(grid[r * 2 + 1, c], sharex=ax) if ratio else None
         means = []
         for j, key in enumerate(points):
-            sub = res.of_point(key) if not pooled else _pooled_point(res, df, key)
+            sub = _pooled_point(res, df, key)
             sub = sub[sub["agent"] == agent] if not pooled else sub
             if sub.empty:
                 means.append(None)

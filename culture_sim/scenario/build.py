@@ -114,7 +114,7 @@ def resolve_point(scenario: Scenario, point: dict) -> Scenario:
         ScenarioError: A sweep path that does not exist or a value the schema refuses, named
             ``sweep["path"][k]``.
     """
-    from .load import check_path
+    from .load import FROZEN_PATHS, check_path
 
     raw = copy.deepcopy(scenario._raw if scenario._raw is not None
                         else scenario.model_dump(mode="json", exclude_unset=True))
@@ -126,7 +126,7 @@ def resolve_point(scenario: Scenario, point: dict) -> Scenario:
             parts = parse_path(path)
         except ValueError as e:
             raise ScenarioError(format_path(("sweep", path)), str(e)) from None
-        problem = check_path(parts)
+        problem = check_path(parts, FROZEN_PATHS)
         if problem:
             raise ScenarioError(format_path(("sweep", path)), problem)
         try:

@@ -240,11 +240,11 @@ def _keys_at(loc) -> list[str]:
     return keys
 
 
-def check_path(parts: list) -> str | None:
-    """``None`` if the schema has the path ``parts``; else what is wrong."""
+def check_path(parts: list, frozen=frozenset()) -> str | None:
+    """``None`` if the schema has the path ``parts`` (not under ``frozen``); else what is wrong."""
     if not parts:
         return "a non-empty path"
-    if parts[0] in FROZEN_PATHS:
+    if parts[0] in frozen:
         return f"a path other than {', '.join(sorted(FROZEN_PATHS))} (those are fixed per run)"
     tps: list = [Scenario]
     for k, part in enumerate(parts):

@@ -1,0 +1,254 @@
+"""Figures: the drawing primitives, the registry, and the results-folder figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import networkx as nx  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from culture_sim import plots  # noqa: E402
+from culture_sim.model.model import EXPOSURE_COLUMNS  # noqa: E402
+
+HEAD = ["run_id", "replicate", "seed"]
+
+
+def write_csv(path, columns, rows):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, columns)
+        w.writeheader()
+        for r in rows:
+            w.writerow({c: r.get(c, "") for c in columns})
+
+
+def row(run_id, agent, exposure, error, **kw):
+    base = {"run_id": run_id, "replicate": run_id, "seed": 100 + run_id, "agent": agent,
+            "generation": 1, "model": "m", "role": "imitator", "n_joints": 3,
+            "lengths": "20|20|20", "exposure": exposure, "error": error}
+    base.update(kw)
+    return base
+
+
+def demo_rows(run_id, exposures):
+    return [row(run_id, "m", e, "", generation=0, model="", role="demonstrator")
+            for e in range(exposures)]
+
+
+def folder(tmp_path, rows, swept=(), runs=None, ticks=None, manifest=None):
+    write_csv(tmp_path / "exposures.csv", [*HEAD, *swept, *EXPOSURE_COLUMNS], rows)
+    run_ids = sorted({r["run_id"] for r in rows})
+    write_csv(tmp_path / "runs.csv", [*HEAD, *swept, "status"],
+              runs or [{"run_id": i, "replicate": i, "seed": 100 + i, "status": "ok"}
+                       for i in run_ids])
+    if ticks is not None:
+        write_csv(tmp_path / "ticks.csv", ["run_id", "agent", "exposure", "tick", "action",
+                                           "state", "tip_x", "tip_y", "error"], ticks)
+    if manifest is not None:
+        (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    return plots.load_results(tmp_path)
+
+
+def mean_line(ax, label_part):
+    lines = [ln for ln in ax.get_lines() if label_part in str(ln.get_label())]
+    assert len(lines) == 1, [ln.get_label() for ln in ax.get_lines()]
+    return lines[0]
+
+
+# --- primitives -----------------------------------------------------------------------------
+def test_draw_arm_poses_the_arm_by_forward_kinematics():
+    ax = Figure().subplots()
+    plots.draw_arm(ax, [20, 20, 20], [90, 0, 0])
+    xy = np.asarray(ax.get_lines()[0].get_xydata())
+    np.testing.assert_allclose(xy, [[0, 0], [0, 20], [0, 40], [0, 60]], atol=1e-9)
+    ax = Figure().subplots()
+    plots.draw_arm(ax, [10, 10], [0, 90])
+    np.testing.assert_allclose(ax.get_lines()[0].get_xydata()[-1], [10, 10], atol=1e-9)
+
+
+def test_draw_trace_and_traces():
+    ax = Figure().subplots()
+    pts = np.array([[0, 0], [1, 2], [3, 1]])
+    plots.draw_trace(ax, pts, color="C1")
+    np.testing.assert_array_equal(ax.get_lines()[0].get_xydata(), pts)
+    ax = Figure().subplots()
+    plots.draw_traces(ax, [pts, pts + 1, pts + 2])
+    alphas = [ln.get_alpha() for ln in ax.get_lines()[::2]]
+    assert alphas[0] < alphas[1] < alphas[2] == 1.0  # older traces fade
+
+
+def test_draw_graph_arrows_point_from_the_observed_to_the_observer():
+    g = nx.DiGraph([("u", "v")])
+    ax = Figure().subplots()
+    plots.draw_graph(ax, g, {"u": (0.0, 0.0), "v": (1.0, 0.0)})
+    (q,) = ax.collections[:1]
+    assert q.N == 1
+    assert q.U[0] > 0 and abs(q.V[0]) < 1e-12  # from u (left) towards v (right)
+    big = nx.gnm_random_graph(200, 600, seed=1, directed=True)
+    ax = Figure().subplots()
+    plots.draw_graph(ax, big, plots.graph_layout(big))
+    assert sum(c.N for c in ax.collections if hasattr(c, "U")) == 600
+
+
+def test_graph_layout_by_generation():
+    g = nx.DiGraph([("a", "b"), ("b", "c")])
+    pos = plots.graph_layout(g, {"a": 0, "b": 1, "c": 2})
+    assert [pos[v][0] for v in "abc"] == [0.0, 1.0, 2.0]
+    ring = nx.cycle_graph(500, create_using=nx.DiGraph)
+    assert len(plots.graph_layout(ring)) == 500
+
+
+# --- registry ---------------------------------------------------------------------------------
+def test_registry_draws_applicable_figures_and_survives_a_broken_one(tmp_path, monkeypatch,
+                                                                      capsys):
+    folder(tmp_path, demo_rows(0, 2) + [row(0, "i", 0, 1.0), row(0, "i", 1, 0.5)])
+    monkeypatch.setattr(plots, "FIGURES", {})
+    seen = {}
+
+    @plots.figure("mine")
+    def mine(results):
+        seen["n"] = len(results.exposures)
+        fig, ax = plots.new_figure()
+        ax.plot([0, 1], [0, 1])
+        return fig
+
+    @plots.figure("not_applicable")
+    def na(results):
+        return None
+
+    @plots.figure("broken")
+    def broken(results):
+        raise RuntimeError("boom")
+
+    @plots.figure("after")
+    def after(results):
+        return plots.new_figure()[0]
+
+    written = plots.plot_results(tmp_path)
+    assert sorted(p.name for p in written) == ["after.png", "mine.png"]
+    assert seen["n"] == 4
+    assert (tmp_path / "figures" / "mine.png").read_bytes()[:4] == b"\x89PNG"
+    assert "broken" in capsys.readouterr().err
+    with pytest.raises(ValueError):
+        plots.figure("../escape")
+
+
+# --- the built-in figures ---------------------------------------------------------------------
+def test_learning_curves_mean_and_std_over_replicates(tmp_path):
+    rows = demo_rows(0, 2) + demo_rows(1, 2)
+    rows += [row(0, "i", 0, 1.0), row(0, "i", 1, 2.0), row(1, "i", 0, 3.0), row(1, "i", 1, 2.0)]
+    res = folder(tmp_path, rows)
+    fig = plots.learning_curves(res)
+    ax = fig.axes[0]
+    line = mean_line(ax, "(n=2)")
+    np.testing.assert_allclose(line.get_ydata(), [2.0, 2.0])
+    np.testing.assert_allclose(line.get_xdata(), [0, 1])
+    band = ax.collections[0].get_paths()[0].vertices
+    assert band[:, 1].min() == pytest.approx(1.0) and band[:, 1].max() == pytest.approx(3.0)
+
+
+def test_learning_curves_per_sweep_point_with_ratio_panel(tmp_path):
+    rows = []
+    for run_id, (tau, errors) in enumerate([(0.0, [4.0, 2.0]), (0.1, [2.0, 0.5])]):
+        for e, err in enumerate(errors):
+            rows.append(row(run_id, "i", e, err, **{"alice.looseness": tau}))
+    res = folder(tmp_path, rows, swept=["alice.looseness"])
+    assert res.swept == ["alice.looseness"]
+    fig = plots.learning_curves(res)
+    main, ratio = fig.axes[0], fig.axes[1]
+    np.testing.assert_allclose(mean_line(main, "alice.looseness=0.0").get_ydata(), [4, 2])
+    np.testing.assert_allclose(mean_line(main, "alice.looseness=0.1").get_ydata(), [2, 0.5])
+    ratios = [ln for ln in ratio.get_lines() if len(ln.get_xdata()) == 2 and
+              ln.get_linestyle() == "-"]
+    np.testing.assert_allclose(ratios[0].get_ydata(), [0.5, 0.25])
+
+
+def test_learning_curves_leave_out_the_demonstration_exposure(tmp_path):
+    rows = [row(0, "i", e, err) for e, err in enumerate([3.0, 2.0, 99.0])]
+    res = folder(tmp_path, rows, manifest={"scenario": {"content": {"name": "x",
+                                                                     "exposures": 2}}})
+    line = mean_line(plots.learning_curves(res).axes[0], "(n=1)")
+    np.testing.assert_allclose(line.get_ydata(), [3.0, 2.0])
+
+
+def test_learning_curves_pool_large_populations(tmp_path):
+    rows = [row(0, str(k), 0, float(k)) for k in range(20)]
+    fig = plots.learning_curves(folder(tmp_path, rows))
+    assert len([a for a in fig.axes if a.get_visible()]) == 1
+    np.testing.assert_allclose(mean_line(fig.axes[0], "(n=1)").get_ydata(), [9.5])
+
+
+def test_learning_curves_not_applicable_without_imitators(tmp_path):
+    assert plots.learning_curves(folder(tmp_path, demo_rows(0, 2))) is None
+
+
+def test_traces_from_ticks(tmp_path):
+    ticks = [{"run_id": 0, "agent": "i", "exposure": e, "tick": 2 * e + k, "action": "10|0|0",
+              "state": f"{10 * (2 * e + k + 1)}|0|0", "tip_x": float(2 * e + k),
+              "tip_y": 1.0, "error": 0.0} for e in range(2) for k in range(2)]
+    res = folder(tmp_path, [row(0, "i", 0, 1.0), row(0, "i", 1, 1.0)], ticks=ticks,
+                 manifest={"scenario": {"content": {"name": "x", "exposures": 2,
+                                                    "alice": {"synchronize": True}}}})
+    run_id, tr = plots.last_exposure_traces(res)
+    lengths, pts, state = tr["i"]
+    assert run_id == 0 and lengths == [20, 20, 20] and state == [40, 0, 0]
+    # synchronised: the last exposure starts from the outstretched pose, then its ticks
+    np.testing.assert_allclose(pts, [[60, 0], [2, 1], [3, 1]])
+    fig = plots.traces(res)
+    assert isinstance(fig, Figure)
+
+
+def test_traces_replay_the_first_run_when_ticks_were_not_written(tmp_path):
+    from culture_sim.scenario.build import execute_run, expand_runs
+    from culture_sim.scenario.schema import Scenario
+
+    content = {"name": "replay", "seed": 3, "exposures": 2, "ticks_per_exposure": 6,
+               "agents": [{"id": "m", "lengths": [20, 20], "behaviour": "[10,0]^3 [0,10]^3"},
+                          {"id": "i", "lengths": [20, 20]}]}
+    sc = Scenario.model_validate(content)
+    spec = expand_runs(sc)[0]
+    rec = execute_run(spec)
+    rows = [{"run_id": 0, "replicate": 0, "seed": spec.seed, **r} for r in rec.exposures]
+    res = folder(tmp_path, rows, manifest={"scenario": {"content": sc.resolved()}})
+    _, tr = plots.last_exposure_traces(res)
+    recorded = execute_run(spec, record_ticks=True).ticks
+    last = [t for t in recorded if t["agent"] == "i" and t["exposure"] == 1]
+    np.testing.assert_allclose(tr["i"][1][1:], [[t["tip_x"], t["tip_y"]] for t in last])
+    # the demonstrator's trace is its behaviour from the outstretched pose
+    from culture_sim.rabit.arm import Arm
+    from culture_sim.rabit.behaviour import parse_behaviour
+
+    np.testing.assert_allclose(tr["m"][1], Arm([20, 20]).trace(
+        parse_behaviour("[10,0]^3 [0,10]^3")), atol=1e-9)
+
+
+def test_network_from_the_scenario_and_from_the_records(tmp_path):
+    rows = demo_rows(0, 1) + [row(0, "i", 0, 1.0, model="m"),
+                              row(0, "j", 0, 1.0, model="i", generation=2)]
+    res = folder(tmp_path, rows)
+    fig = plots.network(res)
+    quivers = [c for c in fig.axes[0].collections if hasattr(c, "U")]
+    assert sum(q.N for q in quivers) == 2  # m -> i and i -> j, from the attention records
+
+
+def test_plot_results_on_a_real_run(tmp_path):
+    from culture_sim.scenario.build import execute_run, expand_runs
+    from culture_sim.scenario.schema import Scenario
+
+    sc = Scenario.model_validate({
+        "name": "real", "exposures": 2, "replicates": 2, "protocol": "generational",
+        "agents": [{"id": "m", "lengths": [20, 20, 20], "behaviour": "([10,10,0]^3 [0,10,0]^3)"},
+                   {"id": "i", "lengths": [30, 30]}, {"id": "j", "lengths": [20, 20, 20]}]})
+    rows = []
+    for spec in expand_runs(sc):
+        rows += [{"run_id": spec.run_id, "replicate": spec.replicate, "seed": spec.seed, **r}
+                 for r in execute_run(spec).exposures]
+    folder(tmp_path, rows, manifest={"scenario": {"content": sc.resolved()}})
+    written = plots.plot_results(tmp_path)
+    assert {"learning_curves.png", "traces.png", "network.png"} <= {p.name for p in written}
