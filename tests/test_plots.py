@@ -108,7 +108,9 @@ def test_graph_layout_by_generation():
 def test_registry_draws_applicable_figures_and_survives_a_broken_one(tmp_path, monkeypatch,
                                                                       capsys):
     folder(tmp_path, demo_rows(0, 2) + [row(0, "i", 0, 1.0), row(0, "i", 1, 0.5)])
+    plots.plot_results(tmp_path, names=[])  # import the registered modules first
     monkeypatch.setattr(plots, "FIGURES", {})
+    monkeypatch.setattr(plots, "FIGURE_MODULES", [])
     seen = {}
 
     @plots.figure("mine")

@@ -507,3 +507,12 @@ def test_build_model_follows_the_scenario(tmp_path):
     assert [a.name for a in model.arms] == ["m", "i", "j"]
     assert sorted(model.graph.edges) == [("i", "j"), ("m", "i")]
     assert model.specs[2].alice.proposals == 2
+
+
+def test_model_copy_of_a_loaded_scenario_is_honoured(tmp_path):
+    s = sweep_scenario(tmp_path, {"alice.looseness": [0.0, 0.1]}, replicates=2)
+    assert len(expand_runs(s)) == 4
+    more = s.model_copy(update={"replicates": 3, "exposures": 7})
+    runs = expand_runs(more)
+    assert len(runs) == 6 and {r.scenario["exposures"] for r in runs} == {7}
+    assert len(expand_runs(s)) == 4

@@ -116,8 +116,9 @@ def resolve_point(scenario: Scenario, point: dict) -> Scenario:
     """
     from .load import FROZEN_PATHS, check_path
 
-    raw = copy.deepcopy(scenario._raw if scenario._raw is not None
-                        else scenario.model_dump(mode="json", exclude_unset=True))
+    # the validated content (not the file's raw mapping), so that a model_copy(update=...)
+    # of a loaded scenario is honoured
+    raw = scenario.model_dump(mode="json")
     raw.pop("sweep", None)
     for path, value in point.items():
         k = scenario.sweep[path].index(value)
@@ -152,9 +153,10 @@ def expand_runs(scenario: Scenario) -> list[RunSpec]:
 
     ``run_id = point_index * replicates + replicate``.
     """
+    key = json.dumps(scenario.model_dump(mode="json"), sort_keys=True)
     cached = scenario._runs_cache
-    if cached is not None:
-        return list(cached)
+    if cached is not None and cached[0] == key:  # model_copy keeps private attributes
+        return list(cached[1])
     runs = []
     for p_idx, point in enumerate(_points(scenario)):
         content = resolve_point(scenario, point).model_dump(mode="json")
@@ -162,7 +164,7 @@ def expand_runs(scenario: Scenario) -> list[RunSpec]:
             runs.append(RunSpec(run_id=p_idx * scenario.replicates + r, replicate=r,
                                 seed=derive_seed(scenario.seed, point, r), point=dict(point),
                                 scenario=content))
-    scenario._runs_cache = tuple(runs)
+    scenario._runs_cache = (key, tuple(runs))
     return list(runs)
 
 
