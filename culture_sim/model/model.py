@@ -55,6 +55,11 @@ def _spans(lengths: tuple[float, ...], step: int) -> np.ndarray:
     return metric_spans(lengths, step)
 
 
+@lru_cache(maxsize=4096)
+def _lengths_text(lengths: tuple[float, ...]) -> str:
+    return "|".join(f"{x:g}" for x in lengths)
+
+
 @dataclass
 class RunResult:
     """Everything one run produced.
@@ -90,13 +95,21 @@ class CultureModel(mesa.Model):
             imitator uses a built-in generating mechanism).
         max_period: Longest period that counts as a stable behaviour for convergence.
         rng: Seed or ``numpy.random.Generator``; the only source of randomness.
+        measures: Compute the fidelity columns of each exposures row and the run's emergence
+            summary; ``False`` leaves them ``None`` (large populations: those measures cost
+            more than the simulation).
     """
+
+    #: Longest block the engine steps at once, in agent-ticks (bounds the Block's memory).
+    max_block_cells = 2_000_000
 
     def __init__(self, agents: Sequence[AgentSpec], graph: nx.DiGraph | None = None, *,
                  exposures: int = 10, protocol: str = "concurrent",
                  ticks_per_exposure: int = 72, step: int = 10, record_ticks: bool = False,
-                 engine: str = "auto", max_period: int = 1, rng=None):
+                 engine: str = "auto", max_period: int = 1, rng=None,
+                 measures: bool = True):
         super().__init__(rng=rng)
+        self.with_measures = bool(measures)
         if protocol not in ("concurrent", "generational"):
             raise ValueError(f"protocol must be 'concurrent' or 'generational', got {protocol!r}")
         if exposures < 1:
@@ -140,6 +153,8 @@ class CultureModel(mesa.Model):
         self.attend = np.full(n, -1, dtype=np.int64)
         self.start = np.zeros(n, dtype=np.int64)
         self.script: list[np.ndarray | None] = [s.behaviour for s in self.specs]
+        self._sync = np.array([not s.is_demonstrator and s.alice.synchronize
+                               for s in self.specs], dtype=bool)
         self.u_offset = np.zeros(n, dtype=np.int64)
         total = 0
         for i, s in enumerate(self.specs):
@@ -292,9 +307,59 @@ class CultureModel(mesa.Model):
         self._stage_end = end
         self._events = sorted({t for _, start, _ in plan.values()
                                for t in range(start, end + 1, T)} | {end})
+        # the plan as arrays (plan order is agent order), and who is due at each start
+        self._plan_idx = np.fromiter(plan.keys(), dtype=np.int64, count=len(plan))
+        self._plan_windows = np.zeros(n, dtype=np.int64)
+        self._plan_mode = np.zeros(n, dtype=np.int64)
+        for i, (mode, _, windows) in plan.items():
+            self._plan_windows[i] = windows
+            self._plan_mode[i] = mode
+        by_start: dict[int, list[int]] = {}
+        for i, (_, start, _) in plan.items():
+            by_start.setdefault(start, []).append(i)
+        self._due_by_start = {s: np.array(v, dtype=np.int64) for s, v in by_start.items()}
 
     def _handle_events(self, t: int) -> None:
         """Window boundaries at tick ``t``: close the old window, open the next one."""
+        T, E = self.T, self.exposures
+        parts = [a for s, a in self._due_by_start.items() if t >= s and (t - s) % T == 0]
+        if not parts:
+            return
+        due = np.sort(np.concatenate(parts)) if len(parts) > 1 else parts[0]
+        if any(self.specs[i].schedule is not None for i in due.tolist()):
+            # an embodiment change may be read by a later agent's window: keep the order
+            return self._handle_events_in_order(t)
+        # Nothing a window opening changes is read by another agent's window closing: close
+        # them all (in agent order), then open them all, with the same draws in the same order.
+        start = self.start[due]
+        e = (t - start) // T
+        windows = self._plan_windows[due]
+        closing = (e > 0) & (e <= windows)
+        if closing.any():
+            self._close_windows(due[closing], e[closing] - 1, self._plan_mode[due[closing]])
+        if t >= self._stage_end:
+            return
+        scripted = self._plan_mode[due] == SCRIPTED
+        if scripted.any():
+            idx = due[scripted]
+            self.mode[idx] = SCRIPTED
+            self.engine.reset(idx)
+        learn = ~scripted
+        if not learn.any():
+            return
+        idx, e = due[learn], e[learn]
+        self._window[idx] = e
+        exploit = (e == E) if self.protocol == "generational" else np.zeros(len(idx), bool)
+        sync = self._sync[idx]
+        reset = sync | (e == 0) | exploit
+        if reset.any():
+            self.engine.reset(idx[reset])
+        self.mode[idx] = np.where(exploit, EXPLOIT, LEARN)
+        self.attend[idx] = self._choose_models(idx)
+        self._err[idx] = 0.0
+
+    def _handle_events_in_order(self, t: int) -> None:
+        """:meth:`_handle_events`, one agent after the other (embodiment changes)."""
         T, E = self.T, self.exposures
         for i, (mode, start, windows) in self._plan_now.items():
             if t < start or (t - start) % T:
@@ -330,6 +395,40 @@ class CultureModel(mesa.Model):
         k = int(np.searchsorted(np.cumsum(w) / w.sum(), self.rng.random(), side="right"))
         return models[min(k, len(models) - 1)]
 
+    def _choose_models(self, idx: np.ndarray) -> np.ndarray:
+        """:meth:`_choose_model` for ``idx`` in order: one draw per agent with several models.
+
+        ``rng.random(k)`` gives the same numbers as ``k`` calls of ``rng.random()``, and
+        ``searchsorted(c, u, side="right")`` on the non-decreasing cumulative weights ``c`` is
+        the count of ``c <= u``.
+        """
+        if not hasattr(self, "_csr_cw"):
+            deg = np.array([len(m) for m in self._models], dtype=np.int64)
+            off = np.concatenate([[0], np.cumsum(deg)])
+            cw = [np.cumsum(w) / w.sum() if len(w) > 1 else w[:0] for w in self._weights]
+            self._csr_ok = all(bool(np.all(np.isfinite(w)) and np.all(w >= 0))
+                               for w in self._weights)
+            self._csr_deg, self._csr_off = deg, off
+            self._csr_models = np.array([j for m in self._models for j in m], dtype=np.int64)
+            self._csr_cw = np.zeros(int(off[-1]))
+            for i, c in enumerate(cw):
+                self._csr_cw[off[i]: off[i] + len(c)] = c
+        if not self._csr_ok:
+            return np.array([self._choose_model(int(i)) for i in idx], dtype=np.int64)
+        deg, off = self._csr_deg[idx], self._csr_off[idx]
+        out = np.where(deg >= 1, self._csr_models[np.minimum(off, len(self._csr_models) - 1)],
+                       -1) if len(self._csr_models) else np.full(len(idx), -1)
+        multi = deg > 1
+        if multi.any():
+            d, o = deg[multi], off[multi]
+            u = self.rng.random(len(d))
+            seg = np.repeat(np.arange(len(d)), d)
+            pos = np.arange(int(d.sum())) - np.repeat(np.cumsum(d) - d, d)
+            below = self._csr_cw[o[seg] + pos] <= u[seg]
+            k = np.bincount(seg, weights=below, minlength=len(d)).astype(np.int64)
+            out[multi] = self._csr_models[o + np.minimum(k, d - 1)]
+        return out
+
     # --- stepping -----------------------------------------------------------------------
     def step(self) -> None:
         """Advance one tick (use :meth:`run` to run a whole experiment fast)."""
@@ -349,6 +448,7 @@ class CultureModel(mesa.Model):
             if self.tick in self._events:
                 self._handle_events(self.tick)
             t1 = min([e for e in self._events if e > self.tick] + [until])
+            t1 = min(t1, self.tick + max(1, self.max_block_cells // max(1, self.n_agents)))
             uniforms = self.rng.random((t1 - self.tick, self.n_uniforms))
             block = self.engine.run(self.tick, t1, uniforms)
             self._record(self.tick, block)
@@ -361,13 +461,12 @@ class CultureModel(mesa.Model):
         """Fold a block's ticks into the open windows (and the tick table)."""
         b = block.actions.shape[0]
         ticks = t0 + np.arange(b)
-        active = np.array(sorted(i for i in self._plan_now if self.mode[i] != IDLE),
-                          dtype=np.int64)
+        active = self._plan_idx[self.mode[self._plan_idx] != IDLE]
         if active.size == 0:
             return
         start = self.start[active]
         offset = (ticks[:, None] - start[None, :]) % self.T          # (B, A)
-        windows = np.array([self._plan_now[i][2] for i in active])
+        windows = self._plan_windows[active]
         live = (ticks[:, None] >= start[None, :]) & (
             (ticks[:, None] - start[None, :]) // self.T < windows[None, :])
         acts = block.actions[:, active]                                # (B, A, nmax)
@@ -377,18 +476,44 @@ class CultureModel(mesa.Model):
         self._beh[rows[live], offset[live]] = acts[live]
         self._seen[rows[live], offset[live]] = seen[live]
         err = np.where(np.isnan(block.errors[:, active]), 0.0, block.errors[:, active])
-        self._err[active] += (err * live[..., None]).sum(axis=0)
+        err *= live[..., None]
+        # tick by tick, so that a window's sum does not depend on how ticks fall into blocks
+        acc = self._err[active]
+        for k in range(b):
+            acc += err[k]
+        self._err[active] = acc
         self._last_actions = block.actions[-1].copy()
         codes = measures.action_codes(block.actions[:, self._imitator_idx], self.step_deg)
         self._convergence.update(t0, codes)
         if self.record_ticks:
             self._ticks_chunks.append((t0, active, live, block, start.copy()))
 
-    def _close_window(self, i: int, e: int, mode: int) -> None:
-        s, nj, T = self.specs[i], int(self.n_joints[i]), self.T
-        behaviour = self._beh[i, :, :nj].copy()
+    def _close_windows(self, idx: np.ndarray, es: np.ndarray, modes: np.ndarray) -> None:
+        """:meth:`_close_window` for several agents (in order), sharing the array work."""
+        keys, acts = self.engine.library_counts(idx)
+        nj = self.n_joints[idx]
+        beh = self._beh[idx]                                   # (A, T, nmax)
+        # distinct actions: one base-3 code per row over the agent's own joints
+        digits = beh // self.step_deg + 1
+        q = np.arange(self.n_max)
+        weights = np.where(q[None, :] < nj[:, None], 3 ** q[None, :], 0)   # (A, nmax)
+        codes = np.sort((digits * weights[:, None, :]).sum(axis=2), axis=1)
+        distinct = 1 + (np.diff(codes, axis=1) != 0).sum(axis=1)
+        table = self.datacollector.tables["exposures"]
+        cols = [table[c] for c in EXPOSURE_COLUMNS]
+        generational_last = self.protocol == "generational"
+        for k, i in enumerate(idx.tolist()):
+            row = self._window_row(i, int(es[k]), int(modes[k]), beh[k, :, : nj[k]],
+                                   int(keys[k]), int(acts[k]), int(distinct[k]))
+            for c, col in zip(EXPOSURE_COLUMNS, cols, strict=True):
+                col.append(row[c])
+            if generational_last and es[k] == self.exposures:
+                self.script[i] = self._behaviours[self.specs[i].id][1]
+
+    def _window_row(self, i, e, mode, behaviour, keys, acts, distinct) -> dict:
+        s, nj = self.specs[i], int(self.n_joints[i])
+        behaviour = behaviour.copy()
         lengths = tuple(self.lengths[i, :nj].tolist())
-        keys, acts = self.engine.library_counts([i])
         model = None if self.attend[i] < 0 else int(self.attend[i])
         row = {
             "agent": s.id,
@@ -396,46 +521,51 @@ class CultureModel(mesa.Model):
             "model": None if model is None else self.specs[model].id,
             "role": "demonstrator" if s.is_demonstrator else "imitator",
             "n_joints": nj,
-            "lengths": "|".join(f"{x:g}" for x in lengths),
+            "lengths": _lengths_text(lengths),
             "exposure": e,
         }
         if mode == SCRIPTED:
             row.update(error=None, error_action=None, error_state=None, error_effect=None,
                        library_keys=None, library_actions=None)
         else:
-            err = self._err[i] / T
+            err = self._err[i] / self.T
             row.update(error=err[0], error_action=err[1], error_state=err[2],
-                       error_effect=err[3], library_keys=int(keys[0]),
-                       library_actions=int(acts[0]))
-        row["distinct_actions"] = int(len(np.unique(behaviour, axis=0)))
-        origin = self._origin_of(i)
-        mj = int(self.n_joints[model]) if model is not None else 0
-        row.update(measures.fidelity(
-            behaviour, lengths,
-            None if model is None else self._seen[i, :, :mj].copy(),
-            None if model is None else tuple(self.lengths[model, :mj].tolist()),
-            None if origin is None else self.specs[origin].behaviour,
-            None if origin is None else self.specs[origin].lengths,
-            self.step_deg,
-        ))
-        self.datacollector.add_table_row("exposures", row)
+                       error_effect=err[3], library_keys=keys, library_actions=acts)
+        row["distinct_actions"] = distinct
+        if self.with_measures:
+            origin = self._origin_of(i)
+            mj = int(self.n_joints[model]) if model is not None else 0
+            row.update(measures.fidelity(
+                behaviour, lengths,
+                None if model is None else self._seen[i, :, :mj].copy(),
+                None if model is None else tuple(self.lengths[model, :mj].tolist()),
+                None if origin is None else self.specs[origin].behaviour,
+                None if origin is None else self.specs[origin].lengths,
+                self.step_deg,
+            ))
+        else:
+            row.update(dict.fromkeys(EXPOSURE_COLUMNS[14:]))
         self._behaviours[s.id] = (lengths, behaviour)
-        if self.protocol == "generational" and e == self.exposures:
-            self.script[i] = behaviour
+        return row
+
+    def _close_window(self, i: int, e: int, mode: int) -> None:
+        self._close_windows(np.array([i], dtype=np.int64), np.array([e]), np.array([mode]))
 
     def _origin_of(self, i: int) -> int | None:
         if self.specs[i].is_demonstrator or self.generation[i] is None:
             return None
-        # the nearest demonstrator upstream (ties: the first in agent order)
-        g = self.graph
-        ids = [s.id for s in self.specs]
-        for j in self.demonstrators:
-            try:
-                if nx.shortest_path_length(g, ids[j], ids[i]) == self.generation[i]:
-                    return j
-            except nx.NetworkXNoPath:
-                continue
-        return None
+        # the nearest demonstrator upstream (ties: the first in agent order); one
+        # breadth-first search per demonstrator, the first time it is asked
+        if not hasattr(self, "_origins"):
+            ids = [s.id for s in self.specs]
+            self._origins: list[int | None] = [None] * self.n_agents
+            found = np.zeros(self.n_agents, bool)
+            for j in self.demonstrators:
+                for a, d in nx.single_source_shortest_path_length(self.graph, ids[j]).items():
+                    k = self.index[a]
+                    if not found[k] and d == self.generation[k]:
+                        self._origins[k], found[k] = j, True
+        return self._origins[i]
 
     # --- results ------------------------------------------------------------------------
     @property
@@ -459,7 +589,8 @@ class CultureModel(mesa.Model):
                    "converged_tick": self._convergence.converged_tick}
         last = {a: b for a, b in self._behaviours.items()}
         summary.update(measures.emergence(
-            [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]))
+            [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]
+            if self.with_measures else []))
         return RunResult(rows, summary, self._tick_table(), last)
 
     def _tick_table(self) -> dict | None:
