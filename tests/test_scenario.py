@@ -516,3 +516,14 @@ def test_model_copy_of_a_loaded_scenario_is_honoured(tmp_path):
     runs = expand_runs(more)
     assert len(runs) == 6 and {r.scenario["exposures"] for r in runs} == {7}
     assert len(expand_runs(s)) == 4
+
+
+def test_fast_engine_with_a_registered_generator_is_refused_at_load(tmp_path, monkeypatch):
+    from culture_sim.alice import generators
+
+    monkeypatch.setitem(generators.GENERATORS, "mine", generators.RandomMechanism())
+    d = with_(engine="fast", alice={"generator": "mine"})
+    with pytest.raises(ScenarioError, match="fast engine") as info:
+        load_scenario(write(tmp_path, d))
+    assert info.value.path == "engine"
+    assert load_scenario(write(tmp_path, with_(engine="reference", alice={"generator": "mine"})))

@@ -381,6 +381,13 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                                    schedule=schedule))
         paths.append(p)
 
+    if sc.engine == "fast":
+        custom = sorted({s.alice.generator for s in specs if not s.is_demonstrator}
+                        - {"random", "exhaustive"})
+        if custom:
+            raise ScenarioError("engine", "auto or reference for registered generating "
+                                f"mechanisms ({', '.join(custom)}): the fast engine runs the "
+                                "built-in ones only", "'fast'")
     ids = [s.id for s in specs]
     graph = build_graph(data["graph"], ids, int(np.random.default_rng([seed, 2]).integers(2**31)))
     _check_graph(sc, specs, paths, graph)
