@@ -2,7 +2,7 @@
 # "Emergence in rings and networks"; paper §8.2 generalised).
 # 24 identical arms [15,15,15,15] (the paper's ring arm), no demonstrator, action metric,
 # no synchronisation, empty libraries: every behaviour that settles is emergent. Four
-# topologies of the same 24 nodes, each with 10 replicates (a new graph in each run for the
+# topologies of the same 24 nodes, each with 20 replicates (a new graph in each run for the
 # random ones):
 #   ring         each arm observes the one before it (the paper's cyclic chain; in-degree 1)
 #   small-world  Watts-Strogatz, k = 4, p = 0.1 (undirected = mutual observation; degree ~4)
@@ -18,7 +18,7 @@
 #   culture-sim run scenarios/studies/topology.yaml --workers 2
 name: study-topology
 seed: 2026
-replicates: 10
+replicates: 20
 exposures: 40
 ticks_per_exposure: 72
 max_period: 24
