@@ -524,15 +524,34 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
         ln = lengths.get(agent)
         if ln is None:
             continue
-        start = (np.array([[before["tip_x"].iloc[-1], before["tip_y"].iloc[-1]]])
-                 if len(before) else np.array([[sum(ln), 0.0]]))
-        if len(before) and res.content and res.content.get("alice", {}).get("synchronize"):
-            start = np.array([[sum(ln), 0.0]])
+        start = np.array([[sum(ln), 0.0]])  # outstretched: reset at the exposure's start
+        if len(before) and not _resets(res.content, agent, meta):
+            start = np.array([[before["tip_x"].iloc[-1], before["tip_y"].iloc[-1]]])
         pts = np.vstack([start, last[["tip_x", "tip_y"]].to_numpy(float)])
         state = [int(x) for x in str(last["state"].iloc[-1]).split("|")]
         out[agent] = (ln, pts, state)
     res._cache["traces"] = (run_id, out)
     return res._cache["traces"]
+
+
+def _resets(content: dict | None, agent: str, meta) -> bool:
+    """Whether ``agent``'s last exposure starts outstretched, not where the previous ended.
+
+    Demonstrators, synchronised imitators and the generational demonstration exposure do.
+    """
+    role = meta.loc[meta["agent"] == agent, "role"]
+    if len(role) and role.iloc[0] == "demonstrator":
+        return True
+    if not content or content.get("protocol") == "generational":
+        return True
+    sync = (content.get("alice") or {}).get("synchronize", True)
+    for entry in content.get("agents") or []:
+        if entry.get("id") == agent and (entry.get("alice") or {}).get("synchronize") is not None:
+            sync = entry["alice"]["synchronize"]
+    pop = content.get("population") or {}
+    if pop and (pop.get("alice") or {}).get("synchronize") is not None:
+        sync = pop["alice"]["synchronize"]
+    return bool(sync)
 
 
 @figure("traces")

@@ -204,6 +204,11 @@ def test_traces_from_ticks(tmp_path):
     np.testing.assert_allclose(pts, [[60, 0], [2, 1], [3, 1]])
     fig = plots.traces(res)
     assert isinstance(fig, Figure)
+    # not synchronised: the last exposure starts where the previous one ended
+    res.manifest["scenario"]["content"]["alice"]["synchronize"] = False
+    res._cache.clear()
+    np.testing.assert_allclose(plots.last_exposure_traces(res)[1]["i"][1],
+                               [[1, 1], [2, 1], [3, 1]])
 
 
 def test_traces_replay_the_first_run_when_ticks_were_not_written(tmp_path):
