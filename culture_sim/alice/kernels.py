@@ -409,6 +409,46 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
     return ki, kf, ap
 
 
+@nb.njit(cache=True)
+def _fold_block(t0, T, actions, errors, active, start, windows, attend, last_actions,
+                beh, seen, err, imitators, step, codes):
+    """The model's per-block bookkeeping (``CultureModel._record``) in one pass.
+
+    For each active agent and each of its live ticks (inside one of its recorded windows):
+    the executed action into ``beh[i, offset]``, the model's previous action into
+    ``seen[i, offset]`` and the tick's errors (NaN as 0) added to ``err[i]`` tick by tick.
+    ``codes`` receives the imitators' action codes (``measures.action_codes``).
+    """
+    b = actions.shape[0]
+    nmax = actions.shape[2]
+    for a in range(active.shape[0]):
+        i = active[a]
+        j = attend[i]
+        if j < 0:
+            j = 0
+        for k in range(b):
+            d = t0 + k - start[i]
+            if d < 0 or d // T >= windows[i]:
+                continue
+            off = d % T
+            for q in range(nmax):
+                beh[i, off, q] = actions[k, i, q]
+                seen[i, off, q] = last_actions[j, q] if k == 0 else actions[k - 1, j, q]
+            for q in range(4):
+                e = errors[k, i, q]
+                if not np.isnan(e):
+                    err[i, q] += e
+    for k in range(b):
+        for a in range(imitators.shape[0]):
+            i = imitators[a]
+            c = 0
+            w = 1
+            for q in range(nmax):
+                c += (actions[k, i, q] // step + 1) * w
+                w *= 3
+            codes[k, a] = c
+
+
 @dataclass
 class Block:
     """What every agent did at each tick of a block: the fields of ``model.engine.Block``.
@@ -560,6 +600,20 @@ class FastEngine:
         return self.kcount[idx].copy(), self.nact[idx].copy()
 
     # --- the hot path ---------------------------------------------------------------
+    def fold(self, t0: int, block, active: np.ndarray, windows: np.ndarray, beh: np.ndarray,
+             seen: np.ndarray, err: np.ndarray, last_actions: np.ndarray,
+             imitators: np.ndarray) -> np.ndarray:
+        """Fold a block into the model's open windows (see ``CultureModel._record``).
+
+        Returns:
+            The imitators' action codes per tick, ``(B, len(imitators))``.
+        """
+        m = self.model
+        codes = np.empty((block.actions.shape[0], len(imitators)), np.int64)
+        _fold_block(t0, m.T, block.actions, block.errors, active, m.start, windows, m.attend,
+                    last_actions, beh, seen, err, imitators, self.step, codes)
+        return codes
+
     def _pack_scripts(self) -> None:
         m = self.model
         scripted = np.flatnonzero(m.mode == SCRIPTED)

@@ -465,6 +465,18 @@ class CultureModel(mesa.Model):
         if active.size == 0:
             return
         start = self.start[active]
+        fold = getattr(self.engine, "fold", None)
+        if fold is not None:  # the compiled engine folds the block in one pass, same numbers
+            codes = fold(t0, block, active, self._plan_windows, self._beh, self._seen,
+                         self._err, self._last_actions, self._imitator_idx)
+            self._last_actions = block.actions[-1].copy()
+            self._convergence.update(t0, codes)
+            if self.record_ticks:
+                windows = self._plan_windows[active]
+                live = (ticks[:, None] >= start[None, :]) & (
+                    (ticks[:, None] - start[None, :]) // self.T < windows[None, :])
+                self._ticks_chunks.append((t0, active, live, block, start.copy()))
+            return
         offset = (ticks[:, None] - start[None, :]) % self.T          # (B, A)
         windows = self._plan_windows[active]
         live = (ticks[:, None] >= start[None, :]) & (
