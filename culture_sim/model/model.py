@@ -125,6 +125,7 @@ class CultureModel(mesa.Model):
             dup = sorted({i for i in ids if ids.count(i) > 1})
             raise ValueError(f"duplicate agent ids: {dup}")
         self.index = {a: i for i, a in enumerate(ids)}
+        self._ids = ids
         self.graph = self._check_graph(graph, ids)
         self._check_specs()
 
@@ -501,7 +502,7 @@ class CultureModel(mesa.Model):
             self._ticks_chunks.append((t0, active, live, block, start.copy()))
 
     def _close_windows(self, idx: np.ndarray, es: np.ndarray, modes: np.ndarray) -> None:
-        """:meth:`_close_window` for several agents (in order), sharing the array work."""
+        """:meth:`_close_window` for several agents (in order), column by column."""
         keys, acts = self.engine.library_counts(idx)
         nj = self.n_joints[idx]
         beh = self._beh[idx]                                   # (A, T, nmax)
@@ -511,54 +512,53 @@ class CultureModel(mesa.Model):
         weights = np.where(q[None, :] < nj[:, None], 3 ** q[None, :], 0)   # (A, nmax)
         codes = np.sort((digits * weights[:, None, :]).sum(axis=2), axis=1)
         distinct = 1 + (np.diff(codes, axis=1) != 0).sum(axis=1)
+        err = self._err[idx] / self.T
+        specs, ids, n = self.specs, self._ids, len(idx)
+        idx_l, nj_l, es_l = idx.tolist(), nj.tolist(), [int(e) for e in es]
+        att_l = self.attend[idx].tolist()
+        scripted = (np.asarray(modes) == SCRIPTED).tolist()
+        lengths = [tuple(self.lengths[i, :k].tolist()) for i, k in zip(idx_l, nj_l, strict=True)]
+        behaviours = [beh[k, :, : nj_l[k]].copy() for k in range(n)]
         table = self.datacollector.tables["exposures"]
-        cols = [table[c] for c in EXPOSURE_COLUMNS]
-        generational_last = self.protocol == "generational"
-        for k, i in enumerate(idx.tolist()):
-            row = self._window_row(i, int(es[k]), int(modes[k]), beh[k, :, : nj[k]],
-                                   int(keys[k]), int(acts[k]), int(distinct[k]))
-            for c, col in zip(EXPOSURE_COLUMNS, cols, strict=True):
-                col.append(row[c])
-            if generational_last and es[k] == self.exposures:
-                self.script[i] = self._behaviours[self.specs[i].id][1]
-
-    def _window_row(self, i, e, mode, behaviour, keys, acts, distinct) -> dict:
-        s, nj = self.specs[i], int(self.n_joints[i])
-        behaviour = behaviour.copy()
-        lengths = tuple(self.lengths[i, :nj].tolist())
-        model = None if self.attend[i] < 0 else int(self.attend[i])
-        row = {
-            "agent": s.id,
-            "generation": self.generation[i],
-            "model": None if model is None else self.specs[model].id,
-            "role": "demonstrator" if s.is_demonstrator else "imitator",
-            "n_joints": nj,
-            "lengths": _lengths_text(lengths),
-            "exposure": e,
-        }
-        if mode == SCRIPTED:
-            row.update(error=None, error_action=None, error_state=None, error_effect=None,
-                       library_keys=None, library_actions=None)
-        else:
-            err = self._err[i] / self.T
-            row.update(error=err[0], error_action=err[1], error_state=err[2],
-                       error_effect=err[3], library_keys=keys, library_actions=acts)
-        row["distinct_actions"] = distinct
+        table["agent"].extend(ids[i] for i in idx_l)
+        table["generation"].extend(self.generation[i] for i in idx_l)
+        table["model"].extend(None if j < 0 else ids[j] for j in att_l)
+        table["role"].extend("demonstrator" if specs[i].is_demonstrator else "imitator"
+                             for i in idx_l)
+        table["n_joints"].extend(nj_l)
+        table["lengths"].extend(_lengths_text(x) for x in lengths)
+        table["exposure"].extend(es_l)
+        for c, col in enumerate(("error", "error_action", "error_state", "error_effect")):
+            table[col].extend(None if sc else err[k, c] for k, sc in enumerate(scripted))
+        table["library_keys"].extend(None if sc else int(keys[k])
+                                     for k, sc in enumerate(scripted))
+        table["library_actions"].extend(None if sc else int(acts[k])
+                                        for k, sc in enumerate(scripted))
+        table["distinct_actions"].extend(distinct.tolist())
+        fidelity_columns = EXPOSURE_COLUMNS[14:]
         if self.with_measures:
-            origin = self._origin_of(i)
-            mj = int(self.n_joints[model]) if model is not None else 0
-            row.update(measures.fidelity(
-                behaviour, lengths,
-                None if model is None else self._seen[i, :, :mj].copy(),
-                None if model is None else tuple(self.lengths[model, :mj].tolist()),
-                None if origin is None else self.specs[origin].behaviour,
-                None if origin is None else self.specs[origin].lengths,
-                self.step_deg,
-            ))
+            rows = []
+            for k, i in enumerate(idx_l):
+                model = None if att_l[k] < 0 else att_l[k]
+                origin = self._origin_of(i)
+                mj = int(self.n_joints[model]) if model is not None else 0
+                rows.append(measures.fidelity(
+                    behaviours[k], lengths[k],
+                    None if model is None else self._seen[i, :, :mj].copy(),
+                    None if model is None else tuple(self.lengths[model, :mj].tolist()),
+                    None if origin is None else specs[origin].behaviour,
+                    None if origin is None else specs[origin].lengths,
+                    self.step_deg,
+                ))
+            for c in fidelity_columns:
+                table[c].extend(r[c] for r in rows)
         else:
-            row.update(dict.fromkeys(EXPOSURE_COLUMNS[14:]))
-        self._behaviours[s.id] = (lengths, behaviour)
-        return row
+            for c in fidelity_columns:
+                table[c].extend([None] * n)
+        for k, i in enumerate(idx_l):
+            self._behaviours[ids[i]] = (lengths[k], behaviours[k])
+            if self.protocol == "generational" and es_l[k] == self.exposures:
+                self.script[i] = behaviours[k]
 
     def _close_window(self, i: int, e: int, mode: int) -> None:
         self._close_windows(np.array([i], dtype=np.int64), np.array([e]), np.array([mode]))
