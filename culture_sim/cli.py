@@ -83,7 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file")
     p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (default 8765)")
 
-    p = sub.add_parser("reproduce", help="rerun the paper's experiments")
+    p = sub.add_parser("reproduce", help="rerun the paper's experiments",
+                       description="Rerun the paper's experiments (every option goes to "
+                                   "culture_sim.reproduce; see culture-sim reproduce --help).")
     p.add_argument("--out", default=None, metavar="DIR", help="where to write the results")
     p.add_argument("--quick", action="store_true", help="fewer runs, for a quick check")
     return parser
@@ -204,13 +206,17 @@ def _cmd_view(args) -> int:
         raise CommandError("--port: expected a port number in 1..65535")
     _load(args.scenario, [])  # an invalid scenario exits 2 before any server starts
     app = _lazy("culture_sim.viz.app", "the browser view")
-    result = app.serve(args.scenario, host="127.0.0.1", port=args.port)
+    try:
+        result = app.serve(args.scenario, host="127.0.0.1", port=args.port)
+    except RuntimeError as e:  # e.g. the [viz] extra is not installed
+        raise CommandError(str(e)) from None
     return int(result) if isinstance(result, int) else EXIT_OK
 
 
 def _cmd_reproduce(args) -> int:
     mod = _lazy("culture_sim.reproduce", "the paper reproduction")
-    argv = (["--out", args.out] if args.out else []) + (["--quick"] if args.quick else [])
+    argv = args.argv if args.argv is not None else (
+        (["--out", args.out] if args.out else []) + (["--quick"] if args.quick else []))
     result = mod.main(argv)
     return int(result) if isinstance(result, int) else EXIT_OK
 
@@ -221,8 +227,14 @@ _COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema,
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit code."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    if argv[:1] == ["reproduce"]:
+        # every option goes to the reproduction's own parser (--only, --workers, ...)
+        args = argparse.Namespace(command="reproduce", argv=argv[1:], out=None, quick=False)
+    else:
+        args = parser.parse_args(argv)
+        args.argv = None
     if args.command is None:
         parser.print_help()
         return EXIT_INVALID
