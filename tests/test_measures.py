@@ -323,3 +323,24 @@ def test_rings_of_identical_arms_form_one_tradition(n):
         assert result.summary["consensus"] == 1.0
         assert result.summary["diversity_shannon"] == 0.0
     assert converged >= 2
+
+
+def test_mixed_ring_forms_one_tradition_across_joint_counts():   # Fig. 14
+    alice = AliceSettings.of({"metric": {"action": 1}, "synchronize": False})
+    lengths = [(20, 20, 20), (10,) * 5] * 3
+    arms = [AgentSpec(f"a{i}", L, alice=alice) for i, L in enumerate(lengths)]
+    graph = nx.DiGraph([(f"a{i - 1 if i else 5}", f"a{i}") for i in range(6)])
+    converged = 0
+    for seed in range(3):
+        result = CultureModel(arms, graph, exposures=15, rng=seed, engine="reference").run()
+        tick = result.summary["converged_tick"]
+        if tick is None or tick > 14 * 72:
+            continue
+        converged += 1
+        # the 3-joint and the 5-joint arms perform different actions (no cyclic class
+        # joins them) but draw the same figure: one tradition through the shape threshold
+        beh = list(result.behaviours.values())
+        assert m.cyclic_key(beh[0][1]) != m.cyclic_key(beh[1][1])
+        assert result.summary["traditions"] == 1, f"seed {seed}"
+        assert result.summary["consensus"] == 1.0
+    assert converged >= 2
