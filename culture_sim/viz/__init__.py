@@ -1,0 +1,12 @@
+"""The browser view: a Mesa SolaraViz page of arms, paint traces and the observation graph.
+
+``culture-sim view SCENARIO.yaml`` calls :func:`culture_sim.viz.app.serve`. The page needs the
+``[viz]`` extra (``pip install 'culture-sim[viz]'``); nothing in the core imports this package.
+
+Modules:
+    drawing: matplotlib primitives (an arm in a pose, a fading trace, the observation graph).
+    view: :class:`~culture_sim.viz.view.ViewModel`, the Mesa model the page steps, with the
+        page's own small history buffer (no Solara).
+    components: the Solara components of the page.
+    app: the page (``Page``) and :func:`~culture_sim.viz.app.serve`.
+"""

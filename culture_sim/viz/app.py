@@ -1,0 +1,151 @@
+"""The SolaraViz page: watch ALICE arms learn, traces converge and behaviours spread.
+
+``culture-sim view SCENARIO.yaml [--port N]`` calls :func:`serve`, which starts a Solara server
+on 127.0.0.1 whose page (:func:`Page`) is a Mesa ``SolaraViz`` of a
+:class:`~culture_sim.viz.view.ViewModel` built from the scenario file:
+
+- the sidebar has Mesa's controls (Reset, play/pause, Step, play and render intervals) and the
+  model parameters: looseness, proposals, synchronize, which run of the sweep, how many arms
+  to draw. Parameters take effect on Reset, as everywhere in SolaraViz;
+- the main area shows the sampled arms (pose and the last exposures' paint traces, fading),
+  the whole observation graph coloured by behaviour class, and live plots of the mean error per
+  exposure and of the emergence measures.
+
+The page needs the ``[viz]`` extra; without it :func:`serve` says so and starts nothing.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+try:  # the [viz] extra
+    import solara
+except ImportError:  # pragma: no cover - exercised when the extra is missing
+    solara = None
+
+__all__ = ["serve", "model_params", "ENV_SCENARIO", "Page", "CulturePage", "ViewLayout"]
+
+#: Environment variable naming the scenario file the served page shows.
+ENV_SCENARIO = "CULTURE_SIM_VIEW_SCENARIO"
+
+MISSING_EXTRA = ("the browser view needs the [viz] extra: pip install 'culture-sim[viz]' "
+                 "(solara, altair)")
+
+
+def model_params(source, *, runs: int = 1, n_agents: int | None = None,
+                 defaults=None) -> dict:
+    """SolaraViz ``model_params`` for a :class:`ViewModel` of ``source``.
+
+    Args:
+        source: Scenario path (or model factory), passed through as a fixed parameter.
+        runs: Number of runs the scenario expands to (a run slider when more than one).
+        n_agents: Population size (bounds the sample slider).
+        defaults: ``AliceSettings`` whose values start the sliders (the scenario's).
+    """
+    from ..alice.settings import AliceSettings
+
+    d = defaults or AliceSettings()
+    n = n_agents or 9
+    params = {
+        "source": source,
+        "looseness": {"type": "SliderFloat", "value": float(d.looseness), "min": 0.0,
+                      "max": 1.0, "step": 0.05, "label": "looseness"},
+        "proposals": {"type": "SliderInt", "value": int(d.proposals), "min": 1, "max": 10,
+                      "step": 1, "label": "proposals per tick"},
+        "synchronize": {"type": "Checkbox", "value": bool(d.synchronize),
+                        "label": "synchronize (reset pose each exposure)"},
+        "sample": {"type": "SliderInt", "value": min(9, n), "min": 1, "max": max(1, min(25, n)),
+                   "step": 1, "label": "arms shown"},
+    }
+    if runs > 1:
+        params["run"] = {"type": "SliderInt", "value": 0, "min": 0, "max": runs - 1, "step": 1,
+                         "label": "run (sweep point x replicate)"}
+    return params
+
+
+def _count_runs(source) -> int:
+    if callable(source):
+        return 1
+    from ..scenario.build import expand_runs
+    from ..scenario.load import load_scenario
+
+    return len(list(expand_runs(load_scenario(source))))
+
+
+if solara is not None:
+    from mesa.visualization import SolaraViz
+
+    from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
+    from .view import ViewModel, alice_defaults
+
+    @solara.component
+    def ViewLayout(model):
+        """The main area: status, arms beside the graph, then the two live plots."""
+        StatusView(model)
+        with solara.Columns([3, 2], gutters_dense=True):
+            ArmsView(model)
+            GraphView(model)
+        with solara.Columns([1, 1], gutters_dense=True):
+            ErrorView(model)
+            EmergenceView(model)
+
+    @solara.component
+    def CulturePage(source, play_interval: int = 150):
+        """The page for one scenario file (or model factory).
+
+        SolaraViz draws the sidebar (controls, model parameters) and owns the reactive model,
+        which its Reset replaces; the main area is laid out here rather than in SolaraViz's
+        grid of fixed-height cells, which would crop the arms.
+        """
+
+        def setup():
+            first = ViewModel(source)
+            params = model_params(source, runs=_count_runs(source),
+                                  n_agents=first.culture.n_agents,
+                                  defaults=alice_defaults(first.culture))
+            return solara.reactive(first), params
+
+        model, params = solara.use_memo(setup, [source])
+        name = Path(str(source)).stem if not callable(source) else "culture-sim"
+        SolaraViz(model, components=[], model_params=params,
+                  name=f"culture-sim view: {name}", play_interval=play_interval)
+        ViewLayout(model.value)
+
+    @solara.component
+    def Page():
+        """The served page: the scenario named by ``$CULTURE_SIM_VIEW_SCENARIO``."""
+        source = os.environ.get(ENV_SCENARIO)
+        if not source:
+            solara.Error(f"no scenario: start the page with `culture-sim view SCENARIO.yaml` "
+                         f"(or set {ENV_SCENARIO})")
+            return
+        CulturePage(source)
+
+
+def serve(path, host: str = "127.0.0.1", port: int = 8765, *,
+          log_level: str = "warning") -> None:
+    """Serve the page for scenario file ``path`` on ``host:port`` until interrupted.
+
+    The scenario is loaded (and so validated) before the server starts, so a bad file fails
+    with the scenario layer's message and no server.
+
+    Raises:
+        RuntimeError: When the ``[viz]`` extra is not installed.
+    """
+    if solara is None:
+        raise RuntimeError(MISSING_EXTRA)
+    path = Path(path).resolve()
+    from ..scenario.load import load_scenario
+
+    load_scenario(path)
+    os.environ[ENV_SCENARIO] = str(path)
+    os.environ["SOLARA_APP"] = "culture_sim.viz.app"
+    os.environ.setdefault("SOLARA_TELEMETRY_MIXPANEL_ENABLE", "False")
+    os.environ["SERVER_NAME"], os.environ["SERVER_PORT"] = host, str(port)
+    import uvicorn
+    from solara.server import settings
+
+    settings.telemetry.mixpanel_enable = False  # no calls home from a closed network
+    print(f"culture-sim view: http://{host}:{port}  ({path.name}; Ctrl+C stops)", flush=True)
+    uvicorn.run("solara.server.starlette:app", host=host, port=int(port), log_level=log_level)

@@ -1,0 +1,289 @@
+"""The browser view: its history buffer, its drawing, and its Solara components.
+
+The components are rendered with ``solara.render`` (no server, no browser) and must react to
+a step; tests/test_viz_browser.py drives the served page in headless Chromium.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("SOLARA_TELEMETRY_MIXPANEL_ENABLE", "False")
+
+from culture_sim.model.agents import AgentSpec  # noqa: E402
+from culture_sim.model.model import CultureModel  # noqa: E402
+from culture_sim.rabit.arm import Arm  # noqa: E402
+from culture_sim.rabit.behaviour import resolve_behaviour  # noqa: E402
+from culture_sim.viz.view import ViewModel, choose_sample, ranked_classes  # noqa: E402
+
+PAPER_C = resolve_behaviour("paper.c")
+
+# Mesa 3.3's ComponentsView trips Solara's hook checker (fixed in Mesa 3.5): not ours
+pytestmark = pytest.mark.filterwarnings("ignore:.*found despite early return:UserWarning")
+
+
+def chain(exposures: int = 6, synchronize: bool = True):
+    """model0 ([20,20,20], pattern c) -> imitator0 ([30,30]) -> imitator1 ([20,20,20])."""
+    def make():
+        from culture_sim.alice.settings import AliceSettings
+
+        a = AliceSettings(synchronize=synchronize)
+        specs = [AgentSpec("model0", (20, 20, 20), behaviour=PAPER_C),
+                 AgentSpec("imitator0", (30, 30), alice=a),
+                 AgentSpec("imitator1", (20, 20, 20), alice=a)]
+        return CultureModel(specs, exposures=exposures, rng=5)
+    return make
+
+
+def ring(n: int = 6, exposures: int = 4):
+    def make():
+        import networkx as nx
+
+        from culture_sim.alice.settings import AliceSettings
+
+        a = AliceSettings(synchronize=False)
+        specs = [AgentSpec(f"a{k}", (15, 15, 15, 15), alice=a) for k in range(n)]
+        g = nx.DiGraph([(f"a{k - 1 if k else n - 1}", f"a{k}") for k in range(n)])
+        return CultureModel(specs, g, exposures=exposures, ticks_per_exposure=72, rng=3)
+    return make
+
+
+def run_ticks(vm, k):
+    for _ in range(k):
+        vm.step()
+
+
+# --- the history buffer (no Solara) --------------------------------------------------------
+def test_demonstrator_trace_is_its_behaviour_drawn_by_its_arm():
+    vm = ViewModel(chain())
+    run_ticks(vm, 72)
+    key, lengths, points = vm.traces[0][-1]
+    assert key == (0, 0)
+    expected = Arm([20, 20, 20]).trace(PAPER_C)     # the paper's Fig. 4c, start point included
+    np.testing.assert_allclose(np.asarray(points), expected, atol=1e-9)
+
+
+def test_lagged_imitator_trace_starts_at_rest_and_has_one_point_per_tick():
+    vm = ViewModel(chain())
+    run_ticks(vm, 75)
+    i = 1                                             # imitator0, one tick behind model0
+    key, lengths, points = vm.traces[i][0]
+    assert key == (1, 0)
+    assert len(points) == 73
+    np.testing.assert_allclose(points[0], [60.0, 0.0])   # outstretched [30, 30]
+    assert vm.traces[i][-1][0] == (1, 1)
+
+
+def test_traces_keep_only_the_last_exposures():
+    vm = ViewModel(chain(exposures=6), keep=4)
+    run_ticks(vm, vm.culture.total_ticks)
+    assert not vm.running
+    keys = [k for k, _, _ in vm.traces[0]]
+    assert keys == [(0, 2), (0, 3), (0, 4), (0, 5)]
+
+
+def test_unsynchronised_trace_continues_from_the_last_tip():
+    vm = ViewModel(ring(4), keep=3)
+    run_ticks(vm, 150)
+    prev, cur = vm.traces[0][0][2], vm.traces[0][1][2]
+    np.testing.assert_allclose(cur[0], prev[-1])
+
+
+def test_mean_error_curve_is_the_mean_of_the_exposures_table():
+    vm = ViewModel(chain(exposures=3))
+    run_ticks(vm, vm.culture.total_ticks)
+    rows = [r for r in vm.culture.result().exposures if r["role"] == "imitator"]
+    xs, ys = vm.mean_error_curve()[None]
+    assert xs.tolist() == [0, 1, 2]
+    for e, y in zip(xs, ys, strict=True):
+        errs = [r["error"] for r in rows if r["exposure"] == e]
+        assert len(errs) == 2
+        assert y == pytest.approx(np.mean(errs))
+
+
+def test_emergence_and_classes_are_measured_as_exposures_close():
+    vm = ViewModel(ring(6))
+    assert vm.measurements == 0 and (vm.classes == -1).all()
+    run_ticks(vm, 73)
+    assert vm.measurements >= 1
+    x, m = vm.emergence[-1]
+    assert set(m) == {"traditions", "diversity_shannon", "diversity_simpson", "consensus"}
+    assert (vm.classes >= 0).all()
+    assert m["traditions"] == len(set(vm.classes.tolist()))
+
+
+def test_ranked_classes_give_the_largest_class_label_zero():
+    a = np.array([[10, 0, 0], [0, 10, 0]] * 3)
+    b = np.array([[0, 0, 10]] * 6)
+    L = (20, 20, 20)
+    # a appears first but b is the larger class (np.roll(b) is b up to a cyclic shift)
+    labels = ranked_classes([(L, a), (L, b), (L, np.roll(b, 2, axis=0)), (L, np.roll(a, 1, axis=0)),
+                             (L, b)])
+    assert labels.tolist() == [1, 0, 0, 1, 0]
+
+
+def test_sample_of_a_large_population_puts_demonstrators_first():
+    class Fake:
+        n_agents = 10_000
+        demonstrators = [0, 5000]
+
+    s = choose_sample(Fake(), 9)
+    assert len(s) == 9 and {0, 5000} <= set(s)
+    assert choose_sample(Fake(), 1) == [0]
+    assert max(s) > 9000                             # spread over the population
+
+
+def test_sliders_apply_to_every_imitator_and_reset_keeps_the_scenario_seed():
+    base = ViewModel(chain())
+    vm = ViewModel(chain(), looseness=0.3, proposals=3, synchronize=False)
+    imitators = [s for s in vm.culture.specs if not s.is_demonstrator]
+    assert {(s.alice.looseness, s.alice.proposals, s.alice.synchronize) for s in imitators} \
+        == {(0.3, 3, False)}
+    assert vm.culture is not base.culture
+    same = ViewModel(chain(), looseness=0.1, proposals=1, synchronize=True)  # the defaults
+    assert [s.alice for s in same.culture.specs] == [s.alice for s in base.culture.specs]
+
+
+def test_layout_is_computed_once_per_graph():
+    a, b = ViewModel(ring(6)), ViewModel(ring(6))
+    assert a.layout is b.layout
+    assert set(a.layout) == set(a.culture.graph.nodes)
+
+
+# --- drawing ------------------------------------------------------------------------------
+def test_draw_graph_one_arrow_per_edge():
+    from matplotlib.figure import Figure
+
+    from culture_sim.viz.drawing import draw_graph, graph_layout
+
+    vm = ViewModel(ring(5))
+    ax = Figure().subplots()
+    draw_graph(ax, vm.culture.graph, graph_layout(vm.culture.graph))
+    (quiver,) = [c for c in ax.collections if type(c).__name__ == "Quiver"]
+    assert quiver.N == vm.culture.graph.number_of_edges() == 5
+
+
+def test_chain_layout_puts_generations_in_columns():
+    vm = ViewModel(chain())
+    xs = [vm.layout[a][0] for a in ("model0", "imitator0", "imitator1")]
+    assert xs == [0.0, 1.0, 2.0]
+
+
+# --- Solara components ----------------------------------------------------------------------
+NO_VIZ = "the [viz] extra is not installed (pip install 'culture-sim[viz]')"
+
+
+@pytest.fixture
+def solara():
+    pytest.importorskip("ipywidgets", reason=NO_VIZ)
+    return pytest.importorskip("solara", reason=NO_VIZ)
+
+
+def _widgets(rc):
+    """Every widget under the render's root, depth first."""
+    import ipywidgets
+
+    todo = [rc.container]
+    while todo:
+        w = todo.pop()
+        yield w
+        todo.extend(c for c in (getattr(w, "children", None) or ())
+                    if isinstance(c, ipywidgets.Widget))
+
+
+def _by_class(rc, css_class):
+    found = [w for w in _widgets(rc) if css_class in (getattr(w, "class_", None) or "").split()]
+    assert len(found) == 1, f"one .{css_class} expected, found {len(found)}"
+    return found[0]
+
+
+def _image(rc, css_class):
+    """The PNG bytes of the picture inside the element with class ``css_class``."""
+    import ipywidgets
+
+    (img,) = [c for c in _by_class(rc, css_class).children if isinstance(c, ipywidgets.Image)]
+    return img.value
+
+
+def _status(rc):
+    return str(_by_class(rc, "culture-status").children[0])
+
+
+def test_arms_view_redraws_after_a_step_and_graph_view_waits_for_measures(solara):
+    from mesa.visualization.utils import force_update
+
+    from culture_sim.viz.app import ViewLayout
+
+    vm = ViewModel(ring(6))
+    _, rc = solara.render(ViewLayout(vm), handle_error=False)
+    arms0, graph0 = _image(rc, "culture-arms"), _image(rc, "culture-graph")
+    assert arms0[:8] == b"\x89PNG\r\n\x1a\n"
+    vm.step()
+    force_update()
+    assert _image(rc, "culture-arms") != arms0
+    assert _image(rc, "culture-graph") == graph0       # nothing new to colour yet
+    run_ticks(vm, 72)
+    force_update()
+    assert vm.measurements >= 1
+    assert _image(rc, "culture-graph") != graph0        # classes now colour the graph
+
+
+def _page(source):
+    import solara
+
+    from culture_sim.viz.app import CulturePage
+
+    return solara.render(solara.AppLayout(children=[CulturePage(source)]), handle_error=False)
+
+
+def _button(rc, label):
+    import ipyvuetify as v
+
+    return rc.find(v.Btn, children=[label]).widget
+
+
+def test_page_step_and_reset_buttons_drive_the_model(solara):
+    _, rc = _page(chain())
+    arms0 = _image(rc, "culture-arms")
+    assert "tick 0 /" in _status(rc)
+    _button(rc, "Step").click()
+    assert "tick 1 /" in _status(rc)
+    assert _image(rc, "culture-arms") != arms0
+    _button(rc, "Step").click()
+    assert "tick 2 /" in _status(rc)
+    _button(rc, "Reset").click()
+    assert "tick 0 /" in _status(rc)
+    assert _image(rc, "culture-arms") == arms0          # the same run from its start
+
+
+def test_page_sliders_take_effect_on_reset(solara):
+    import ipyvuetify as v
+
+    _, rc = _page(chain())
+    assert "looseness 0.1," in _status(rc)
+    slider = rc.find(v.Slider, label="looseness").widget
+    slider.v_model = 0.35
+    assert "looseness 0.1," in _status(rc)               # SolaraViz: parameters apply on Reset
+    _button(rc, "Reset").click()
+    assert "looseness 0.35," in _status(rc)
+    box = rc.find(v.Checkbox, label="synchronize (reset pose each exposure)").widget
+    box.v_model = False
+    _button(rc, "Reset").click()
+    assert "synchronize off" in _status(rc)
+
+
+def test_model_params_are_accepted_by_mesa(solara):
+    from mesa.visualization import solara_viz
+
+    from culture_sim.viz.app import model_params
+
+    params = model_params("x.yaml", runs=4, n_agents=3)
+    assert params["sample"]["max"] == 3 and params["run"]["max"] == 3
+    check = solara_viz._check_model_params
+    try:                                             # Mesa 3.5 takes the model, 3.3 __init__
+        check(ViewModel(chain()), params)
+    except TypeError:
+        check(ViewModel.__init__, params)
