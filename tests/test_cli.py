@@ -63,8 +63,8 @@ def check_folder(out: Path, swept: list[str], n_runs: int, ticks: bool) -> tuple
         assert read(out / "ticks.csv")[0] == TICK_COLS
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["scenario"]["content"]["name"]
-    assert sorted(p.name for p in (out / "figures").glob("*.png")) >= \
-        ["learning_curves.png", "network.png", "traces.png"]
+    assert {p.name for p in (out / "figures").glob("*.png")} >= \
+        {"learning_curves.png", "network.png", "traces.png"}
     return rows, runs
 
 
