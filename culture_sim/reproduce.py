@@ -130,27 +130,47 @@ def _slope(y: np.ndarray) -> float:
 
 
 # --- running -----------------------------------------------------------------------------------
-def load_paper_scenario(exp: Experiment, quick: bool = False):
+def load_paper_scenario(exp: Experiment, quick: bool = False, *, seed: int | None = None,
+                        engine: str | None = None):
     """The experiment's scenario, reduced by its ``quick`` overrides when ``quick``.
 
-    ``replicates=N`` is applied to the loaded scenario (``--set`` refuses it: it is fixed per
+    ``replicates=N`` (and ``seed``, ``engine`` when given) are applied to the loaded scenario
+    by validating it afresh (``--set`` refuses ``replicates`` and ``seed``: they are fixed per
     run); the other overrides go through ``load_scenario`` like ``--set``.
     """
     from .scenario.load import load_scenario
 
     sets = [o for o in exp.quick if not o.startswith("replicates=")] if quick else []
     scenario = load_scenario(str(SCENARIOS / exp.file), sets)
+    update = {}
     reps = [int(o.split("=", 1)[1]) for o in exp.quick if o.startswith("replicates=")]
     if quick and reps:
+        update["replicates"] = reps[0]
+    if seed is not None:
+        update["seed"] = int(seed)
+    if engine is not None:
+        update["engine"] = engine
+    if update:
         # a fresh validation (model_copy would keep the scenario's cached run list)
         scenario = type(scenario).model_validate(
-            dict(scenario.model_dump(mode="json"), replicates=reps[0]))
+            dict(scenario.model_dump(mode="json"), **update))
     return scenario
 
 
+#: Experiments rerun under other master seeds, to show whether their verdict depends on it.
+SEED_CHECKED = ("s7_1", "s7_2", "s7_3")
+#: The other master seeds.
+CHECK_SEEDS = (1001, 1002, 1003)
+
+
 def run_experiments(experiments: Sequence[Experiment], out: Path, *, quick: bool,
-                    executor: cf.Executor | None = None, log: Callable = print) -> dict:
-    """Run each experiment's scenario into ``out/<key>``; return ``{key: wall seconds}``."""
+                    executor: cf.Executor | None = None, engine: str | None = None,
+                    log: Callable = print) -> dict:
+    """Run each experiment's scenario into ``out/<key>``; return ``{key: wall seconds}``.
+
+    The experiments of :data:`SEED_CHECKED` also run under each of :data:`CHECK_SEEDS` into
+    ``out/<key>-seed<N>``.
+    """
     from .batch.runner import run_scenario
 
     times = {}
@@ -162,8 +182,15 @@ def run_experiments(experiments: Sequence[Experiment], out: Path, *, quick: bool
                                  "refusing to overwrite it")
             shutil.rmtree(folder)
         t0 = time.monotonic()
-        summary = run_scenario(load_paper_scenario(exp, quick), folder, executor, plots=False,
-                               progress=False)
+        summary = run_scenario(load_paper_scenario(exp, quick, engine=engine), folder,
+                               executor, plots=False, progress=False)
+        if exp.key in SEED_CHECKED:
+            for seed in CHECK_SEEDS:
+                other = out / f"{exp.key}-seed{seed}"
+                if other.exists():
+                    shutil.rmtree(other)
+                run_scenario(load_paper_scenario(exp, quick, seed=seed, engine=engine), other,
+                             executor, plots=False, progress=False)
         times[exp.key] = time.monotonic() - t0
         log(f"  {exp.key:18s} {summary.ok}/{summary.total} runs ok  {times[exp.key]:6.1f} s")
         if summary.failed:
@@ -184,7 +211,9 @@ def _comparison(key: str, title: str, tables: dict, a: str, b: str, la: str, lb:
         f"- mean error, {la}: {_fmt(np.nanmean(A, axis=0))}",
         f"- mean error, {lb}: {_fmt(np.nanmean(B, axis=0))}",
         f"- **ratio {la} / {lb} per exposure: {_fmt(ratio)}** "
-        f"(least-squares slope {_slope(ratio):+.3f} per exposure)",
+        f"(least-squares slope {_slope(ratio):+.3f} per exposure; it rises between "
+        f"{int(np.sum(np.diff(ratio) > 0))} of the {len(ratio) - 1} pairs of consecutive "
+        "exposures)",
         f"- runs in which {la} has the lower mean error over all exposures: "
         f"{int(np.sum(np.nanmean(A, axis=1) < np.nanmean(B, axis=1)))}/{A.shape[0]}",
     ]
@@ -219,7 +248,43 @@ def analyse_fig4(tables: dict, fig_dir: Path) -> Claim:
     return claim
 
 
-def analyse_s7_1(tables: dict, fig_dir: Path) -> Claim:
+def rule_7_1(A: np.ndarray, B: np.ndarray) -> str:
+    """§7.1 (and the ratio part of §7.2): ratio of means below 1 everywhere, trending down."""
+    ratio = np.nanmean(A, axis=0) / np.nanmean(B, axis=0)
+    below, down = bool(np.all(ratio < 1)), _slope(ratio) < 0
+    return REPRODUCED if below and down else PARTLY if below or down else NOT_REPRODUCED
+
+
+def rule_7_2(A: np.ndarray, B: np.ndarray) -> str:
+    """§7.2: the ratio rule of §7.1 and the non-synchronised imitator 'lost'."""
+    ratio = np.nanmean(A, axis=0) / np.nanmean(B, axis=0)
+    b0, b1, a1 = np.nanmean(B[:, 0]), np.nanmean(B[:, -1]), np.nanmean(A[:, -1])
+    n = bool(np.all(ratio < 1)) + (_slope(ratio) < 0) + bool(b1 / b0 > 0.5 and b1 > 2 * a1)
+    return REPRODUCED if n == 3 else PARTLY if n else NOT_REPRODUCED
+
+
+def rule_7_3(A: np.ndarray, B: np.ndarray) -> str:
+    """§7.3: ratio above 1 at each exposure of the first half (partly: on average)."""
+    ratio = np.nanmean(A, axis=0) / np.nanmean(B, axis=0)
+    early = ratio[:max(1, len(ratio) // 2)]
+    return (REPRODUCED if np.all(early > 1) else
+            PARTLY if np.mean(early) > 1 else NOT_REPRODUCED)
+
+
+def _seed_check(claim: Claim, others: Sequence[dict], a: str, b: str, rule: Callable) -> None:
+    """Apply the claim's rule to the reruns under other master seeds; report the verdicts."""
+    if not others:
+        return
+    parts = []
+    for seed, tables in others:
+        A, B = (pf.condition_matrix(tables["exposures"], g) for g in (a, b))
+        ratio = np.nanmean(A, axis=0) / np.nanmean(B, axis=0)
+        parts.append(f"seed {seed}: {rule(A, B)} (ratio {_fmt(ratio)})")
+    claim.measured.append("- the same rule on reruns under other master seeds: "
+                          + "; ".join(parts))
+
+
+def analyse_s7_1(tables: dict, fig_dir: Path, others: Sequence = ()) -> Claim:
     """§7.1: loose / exact stays below 1 and trends down."""
     claim, A, B, ratio = _comparison(
         "7.1", "§7.1 loose vs exact perceptual matching", tables, "loose", "exact",
@@ -229,8 +294,9 @@ def analyse_s7_1(tables: dict, fig_dir: Path) -> Claim:
     claim.rule = ("reproduced when the ratio is below 1 at every exposure and its "
                   "least-squares slope is negative; partly when only one of the two holds; "
                   "not reproduced otherwise.")
-    below, down = bool(np.all(ratio < 1)), _slope(ratio) < 0
-    claim.verdict = REPRODUCED if below and down else PARTLY if below or down else NOT_REPRODUCED
+    down = _slope(ratio) < 0
+    claim.verdict = rule_7_1(A, B)
+    _seed_check(claim, others, "loose", "exact", rule_7_1)
     b0, b1 = np.nanmean(B[:, 0]), np.nanmean(B[:, -1])
     claim.measured.append(f"- exact matching's mean error from the first to the last exposure: "
                           f"{b0:.2f} -> {b1:.2f} (x{b1 / b0:.2f})")
@@ -250,7 +316,7 @@ def analyse_s7_1(tables: dict, fig_dir: Path) -> Claim:
     return claim
 
 
-def analyse_s7_2(tables: dict, fig_dir: Path) -> Claim:
+def analyse_s7_2(tables: dict, fig_dir: Path, others: Sequence = ()) -> Claim:
     """§7.2: sync / none below 1 and down; the non-synchronised imitator gets lost."""
     claim, A, B, ratio = _comparison(
         "7.2", "§7.2 synchronisation vs none", tables, "sync", "nosync", "sync", "no sync",
@@ -259,13 +325,17 @@ def analyse_s7_2(tables: dict, fig_dir: Path) -> Claim:
         fig_dir, "fig6_sync.png")
     b0, b1, a1 = np.nanmean(B[:, 0]), np.nanmean(B[:, -1]), np.nanmean(A[:, -1])
     lost = b1 / b0 > 0.5 and b1 > 2 * a1
+    ex = tables["exposures"]
+    end = ex[ex.exposure == ex.exposure.max()]
+    comp = {g: (end[end.agent == g].error_action.mean(), end[end.agent == g].error_state.mean())
+            for g in ("sync", "nosync")}
     claim.rule = ("ratio rule as for §7.1; the non-synchronised imitator is 'lost' when its "
                   "last mean error is more than half its first and more than twice the "
                   "synchronised one's last. reproduced when the ratio rule holds in full and "
                   "it is lost; partly when some of these hold; not reproduced when none does.")
-    below, down = bool(np.all(ratio < 1)), _slope(ratio) < 0
-    n = below + down + lost
-    claim.verdict = REPRODUCED if n == 3 else PARTLY if n else NOT_REPRODUCED
+    below = bool(np.all(ratio < 1))
+    claim.verdict = rule_7_2(A, B)
+    _seed_check(claim, others, "sync", "nosync", rule_7_2)
     claim.measured.append(f"- no-sync mean error first -> last exposure: {b0:.2f} -> {b1:.2f}; "
                           f"sync last: {a1:.2f}; lost: {lost}")
     if not below:
@@ -276,10 +346,20 @@ def analyse_s7_2(tables: dict, fig_dir: Path) -> Claim:
     if not lost:
         claim.differences.append("Our non-synchronised imitator improves more than the "
                                  "paper's 'lost' one.")
+    elif b1 / b0 < 0.8:
+        claim.differences.append(
+            f"Our non-synchronised imitator is behind but not quite 'lost': its error still "
+            f"falls to x{b1 / b0:.2f} of its first exposure's, where the paper's stays "
+            "constant. Without resets it keeps perceiving the model's keys (the model is "
+            "reset every exposure, and with looseness 0.1 on action + state the keys do not "
+            "involve the imitator's own pose), so what it learns still applies; only the "
+            "state half of its error stays high because its pose drifts: in the last exposure "
+            f"action errors sync {comp['sync'][0]:.2f} / no sync {comp['nosync'][0]:.2f}, "
+            f"state errors {comp['sync'][1]:.2f} / {comp['nosync'][1]:.2f}.")
     return claim
 
 
-def analyse_s7_3(tables: dict, fig_dir: Path) -> Claim:
+def analyse_s7_3(tables: dict, fig_dir: Path, others: Sequence = ()) -> Claim:
     """§7.3: proprioceptive / none above 1 in the early exposures."""
     claim, A, B, ratio = _comparison(
         "7.3", "§7.3 proprioceptive keys vs none", tables, "proprio", "noproprio",
@@ -291,8 +371,8 @@ def analyse_s7_3(tables: dict, fig_dir: Path) -> Claim:
     claim.rule = (f"reproduced when the ratio is above 1 at each of the first {half} "
                   "exposures; partly when their mean is above 1; not reproduced otherwise. "
                   "The trend (increasing) is reported, not judged.")
-    claim.verdict = (REPRODUCED if np.all(early > 1) else
-                     PARTLY if np.mean(early) > 1 else NOT_REPRODUCED)
+    claim.verdict = rule_7_3(A, B)
+    _seed_check(claim, others, "proprio", "noproprio", rule_7_3)
     claim.measured.append(f"- ratio over the first {half} exposures: {_fmt(early)}; slope over "
                           f"all exposures {_slope(ratio):+.3f}; maximum at exposure "
                           f"{int(np.nanargmax(ratio)) + 1}")
@@ -671,12 +751,17 @@ def analyse_ring(key: str, title: str, paper_figs: str, tables: dict, fig_dir: P
     return claim
 
 
-def analyse(key: str, tables: dict, fig_dir: Path) -> Claim:
-    """The claim of experiment ``key`` measured from its tables."""
+def analyse(key: str, tables: dict, fig_dir: Path, others: Sequence = ()) -> Claim:
+    """The claim of experiment ``key`` measured from its tables.
+
+    ``others``: ``(master seed, tables)`` of reruns under other master seeds (§7.1-7.3).
+    """
     if key == "fig4":
         return analyse_fig4(tables, fig_dir)
-    simple = {"s7_1": analyse_s7_1, "s7_2": analyse_s7_2, "s7_3": analyse_s7_3,
-              "s7_4_growth": analyse_s7_4_growth, "s7_4_shrink": analyse_s7_4_shrink,
+    checked = {"s7_1": analyse_s7_1, "s7_2": analyse_s7_2, "s7_3": analyse_s7_3}
+    if key in checked:
+        return checked[key](tables, fig_dir, others)
+    simple = {"s7_4_growth": analyse_s7_4_growth, "s7_4_shrink": analyse_s7_4_shrink,
               "s8_1_fig10": analyse_chain_fig10, "s8_1_fig11": analyse_chain_fig11,
               "s8_1_fig12": analyse_chain_fig12}
     if key in simple:
@@ -692,7 +777,8 @@ def analyse(key: str, tables: dict, fig_dir: Path) -> Claim:
 
 # --- the report ------------------------------------------------------------------------------
 def write_report(claims: list[Claim], path: Path, fig_dir: Path, *, quick: bool,
-                 times: dict, total: float, workers: int, results: Path) -> None:
+                 times: dict, total: float, workers: int, results: Path,
+                 engine: str = "auto") -> None:
     """Write the markdown report (figures are referenced relative to it)."""
     rel = os.path.relpath(fig_dir, path.parent)
     lines = [
@@ -705,8 +791,10 @@ def write_report(claims: list[Claim], path: Path, fig_dir: Path, *, quick: bool,
         "numbers by the rule printed with it.",
         "",
         f"**Time:** {total:.0f} s wall clock for the whole reproduction ({workers} worker "
-        f"processes, {os.cpu_count()} cores, Python {platform.python_version()}): "
-        + ", ".join(f"{k} {v:.0f} s" for k, v in times.items()) + ".",
+        f"processes, {os.cpu_count()} cores, Python {platform.python_version()}, model engine "
+        f"{engine}): "
+        + ", ".join(f"{k} {v:.0f} s" for k, v in times.items()) + f" (§7.1-7.3 include "
+        f"their reruns under the master seeds {', '.join(map(str, CHECK_SEEDS))}).",
         "",
         "| claim | verdict |",
         "|---|---|",
@@ -744,6 +832,17 @@ def write_report(claims: list[Claim], path: Path, fig_dir: Path, *, quick: bool,
     path.write_text("\n".join(lines))
 
 
+def _engine_name(engine: str | None) -> str:
+    """What ``engine`` means here (``auto`` is the compiled engine when it is installed)."""
+    if engine in ("fast", "reference"):
+        return engine
+    try:
+        from .alice.kernels import FastEngine  # noqa: F401
+    except ImportError:
+        return "reference (auto; the compiled engine is not installed)"
+    return "fast (auto: the compiled engine)"
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="culture-sim reproduce",
                                 description="Rerun the paper's experiments and write the "
@@ -756,6 +855,8 @@ def _parser() -> argparse.ArgumentParser:
                    "with --quick)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default all "
                    "cores)")
+    p.add_argument("--engine", choices=("auto", "fast", "reference"), default=None,
+                   help="the model engine of every run (default: the scenarios', auto)")
     p.add_argument("--only", nargs="*", default=None, help="experiment keys to run")
     p.add_argument("--analyse-only", action="store_true", help="reuse the tables in OUT")
     return p
@@ -777,19 +878,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.analyse_only:
         times = {}
     elif workers == 1:
-        times = run_experiments(exps, out, quick=args.quick)
+        times = run_experiments(exps, out, quick=args.quick, engine=args.engine)
     else:
         with cf.ProcessPoolExecutor(workers) as pool:
-            times = run_experiments(exps, out, quick=args.quick, executor=pool)
+            times = run_experiments(exps, out, quick=args.quick, executor=pool,
+                                    engine=args.engine)
     t_runs = time.monotonic() - t0
     fig_dir.mkdir(parents=True, exist_ok=True)
     claims = []
     for e in exps:
-        claims.append(analyse(e.key, pf.read_tables(out / e.key), fig_dir))
+        others = [(seed, pf.read_tables(out / f"{e.key}-seed{seed}")) for seed in CHECK_SEEDS
+                  if (out / f"{e.key}-seed{seed}" / "exposures.csv").exists()]
+        claims.append(analyse(e.key, pf.read_tables(out / e.key), fig_dir, others))
         print(f"  {claims[-1].title}: {claims[-1].verdict}")
     times["analysis and figures"] = time.monotonic() - t0 - t_runs
     write_report(claims, report, fig_dir, quick=args.quick, times=times,
-                 total=time.monotonic() - t0, workers=workers, results=out)
+                 total=time.monotonic() - t0, workers=workers, results=out,
+                 engine=_engine_name(args.engine))
     print(f"culture-sim reproduce: report {report} ({time.monotonic() - t0:.0f} s)")
     failed = any((out / e.key / "runs.csv").exists() and
                  (pd.read_csv(out / e.key / "runs.csv").status != "ok").any() for e in exps)

@@ -111,9 +111,12 @@ def _last(tables, agent):
 
 
 def test_8_1_chain_3_6_3_transmits_pattern_a_faithfully(tmp_path):
-    # a 6-DOF arm needs its 30 exposures to find both actions (at 15, half the seeds have)
-    last = _last(_run(tmp_path, "s8_1_fig11", 3), "imitator1")
-    assert last.action_identity_to_origin.mean() >= 2 / 3
+    # A 6-DOF arm needs its 30 exposures to find both actions (at 15, about half the seeds
+    # have). At 30, about 9 runs in 10 are perfect and the others get one action of the two
+    # right (identity 0.5), so the mean over 6 seeds is near 0.95; 0.75 leaves room for chance.
+    last = _last(_run(tmp_path, "s8_1_fig11", 6), "imitator1")
+    assert last.action_identity_to_origin.mean() >= 0.75
+    assert (last.action_identity_to_origin == 1).mean() >= 0.5
 
 
 def test_8_1_chain_3_2_3_varies_the_actions_of_pattern_b(tmp_path):
@@ -123,12 +126,13 @@ def test_8_1_chain_3_2_3_varies_the_actions_of_pattern_b(tmp_path):
 
 
 def test_8_1_chain_6_3_6_simplifies_and_the_last_arm_copies_its_model(tmp_path):
-    t = _run(tmp_path, "s8_1_fig12", 3, "exposures=15")
+    t = _run(tmp_path, "s8_1_fig12", 6)
     last, mid = _last(t, "imitator1"), _last(t, "imitator0")
     assert (mid.distinct_actions == 1).all()
     # the 3-DOF arm cannot draw the 6-DOF pattern; the last arm draws its 3-DOF model's shape
+    # (in most seeds: a tie between proposals sometimes leaves another action in place)
     assert mid.shape_disparity_to_model.mean() > 0.05
-    assert (last.shape_disparity_to_model < 0.05).mean() >= 2 / 3
+    assert (last.shape_disparity_to_model < 0.05).mean() >= 0.5
 
 
 def test_8_2_rings_converge_to_shared_behaviours_that_differ_between_runs(tmp_path):
