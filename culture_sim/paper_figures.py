@@ -23,6 +23,7 @@ Typical use::
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -105,11 +106,24 @@ def condition_matrix(exposures: pd.DataFrame, agent: str, column: str = "error")
 
 
 def observation_graph(exposures: pd.DataFrame, run_id: int | None = None) -> nx.DiGraph:
-    """The graph of who observed whom (``model -> agent``) in one run, agents in table order."""
+    """The graph of who observed whom (``model -> agent``) in one run.
+
+    Nodes are ordered by generation (demonstrators first, then along the chain), then by
+    name with numbers compared as numbers (``imitator2`` before ``imitator10``), so a chain
+    reads left to right and a ring goes round in agent order.
+    """
     run = int(exposures.run_id.min()) if run_id is None else run_id
     rows = exposures[exposures.run_id == run]
+    gen = rows.groupby("agent").generation.min()
+
+    def order(agent: str):
+        g = gen.get(agent)
+        parts = re.split(r"(\d+)", str(agent))
+        return (0 if pd.notna(g) else 1, float(g) if pd.notna(g) else 0.0,
+                [int(p) if p.isdigit() else p for p in parts])
+
     g = nx.DiGraph()
-    g.add_nodes_from(dict.fromkeys(rows.agent))
+    g.add_nodes_from(sorted(dict.fromkeys(rows.agent), key=order))
     for model, agent in rows[["model", "agent"]].dropna().drop_duplicates().itertuples(
             index=False):
         g.add_edge(str(model), str(agent))
