@@ -23,8 +23,10 @@ How a sweep goes (CONTRACT.md, "Results folder"):
   :attr:`BatchSummary.exit_code` is 1. A local worker process that dies breaks the process
   pool: the pool is replaced, and the runs that were in flight are run again one at a time, so
   that the one that kills its worker is found and recorded as failed while the others complete.
-  On Dask the scheduler re-runs the tasks of a lost worker itself (up to
-  ``distributed.scheduler.allowed-failures`` times, then the run is recorded as failed).
+  On Dask the scheduler re-runs the tasks of a lost worker itself; when it gives up on a task
+  (``KilledWorker`` after ``distributed.scheduler.allowed-failures`` deaths, which may blame
+  runs that merely shared the dying workers) the run is tried once more, alone, at the end of
+  the sweep, and recorded as failed only if it still kills its worker.
 - ``resume=True`` completes an interrupted folder: runs with an ``ok`` line are kept, the rest
   (including failed runs) run again, and the files end as those of an uninterrupted sweep.
 """
@@ -169,11 +171,60 @@ class SerialExecutor(cf.Executor):
         return fut
 
 
+class _DaskExecutor(cf.Executor):
+    """A Dask ``ClientExecutor`` whose futures always complete.
+
+    ``ClientExecutor`` (distributed 2026.11) forwards a task's outcome with a coroutine that
+    dies, leaving the ``concurrent.futures`` future pending for ever, when the result of a
+    finished task is lost with its worker and the task then fails with ``KilledWorker``. Here
+    each Dask future hands its result or exception over from a done-callback instead. Tasks
+    go through the same ``client.submit(fn, ..., pure=False)`` as the wrapped executor's.
+    """
+
+    def __init__(self, executor):
+        self.inner = executor
+        self.client = executor._client
+        self.kwargs = dict(getattr(executor, "_kwargs", {}) or {"pure": False})
+
+    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        """Submit ``fn(*args, **kwargs)`` to the cluster."""
+        dask_future = self.client.submit(fn, *args, **{**self.kwargs, **kwargs})
+        fut: cf.Future = cf.Future()
+
+        def cancel_task(f: cf.Future) -> None:
+            if f.cancelled():
+                dask_future.cancel()
+
+        fut.add_done_callback(cancel_task)
+        dask_future.add_done_callback(lambda df: _hand_over(df, fut))
+        return fut
+
+    def shutdown(self, wait=True, *, cancel_futures=False) -> None:
+        """Shut the wrapped executor down."""
+        self.inner.shutdown(wait=wait)
+
+
+def _hand_over(dask_future, fut: cf.Future) -> None:
+    """Complete ``fut`` with the outcome of ``dask_future`` (runs in Dask's callback thread)."""
+    if not fut.set_running_or_notify_cancel():
+        return  # cancelled by the runner
+    try:
+        result = dask_future.result()  # may wait while Dask recomputes a lost result
+    except BaseException as exc:  # noqa: BLE001 - handed to the runner through the future
+        fut.set_exception(exc)
+    else:
+        fut.set_result(result)
+
+
 def _cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+#: Outcomes of a run that did not report back (see :meth:`_Engine.outcome`).
+BROKEN, KILLED = "broken-pool", "killed-worker"
 
 
 def _mp_context(preload: Sequence[str] = ("culture_sim.model.model",)):
@@ -210,8 +261,9 @@ class _Engine:
             if isinstance(executor, cf.ProcessPoolExecutor):
                 self.info["kind"] = "process-pool"
             if type(executor).__name__ == "ClientExecutor":
+                self.executor = _DaskExecutor(executor)
                 self.client = executor._client
-                self.info["kind"] = "dask"
+                self.info = {"kind": "dask", "address": self.client.scheduler.address}
         elif scheduler or scheduler_file:
             self.client, self.executor = _dask(scheduler, scheduler_file)
             self.workers = None
@@ -228,6 +280,7 @@ class _Engine:
         if self.workers is not None:
             self.info["workers"] = self.workers
         self.replaced = 0
+        self.worker_deaths = 0
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context())
@@ -257,13 +310,20 @@ class _Engine:
     def submit(self, run_fn, spec, layout) -> cf.Future:
         return self.executor.submit(_execute_one, run_fn, spec, layout)
 
-    def outcome(self, fut: cf.Future, spec, layout) -> RunOutput | None:
-        """The run's output; ``None`` when a local worker died (the pool is broken)."""
+    def outcome(self, fut: cf.Future, spec, layout) -> RunOutput | str:
+        """The run's output, or why there is none: :data:`BROKEN` or :data:`KILLED`.
+
+        ``BROKEN``: a local worker died and broke the process pool (this run may be innocent).
+        ``KILLED``: Dask gave up on the run after its workers died ``allowed-failures`` times
+        (runs that shared those workers are blamed too).
+        """
         try:
             return fut.result()
         except BrokenProcessPool:
-            return None
-        except Exception as exc:  # noqa: BLE001 - e.g. Dask's KilledWorker, pickling errors
+            return BROKEN
+        except Exception as exc:  # noqa: BLE001 - e.g. pickling errors: the run failed
+            if type(exc).__name__ == "KilledWorker":
+                return KILLED
             return failed_run(spec, layout, _one_line(exc), None)
 
     def replace(self) -> None:
@@ -277,18 +337,21 @@ class _Engine:
         self.owned = True  # ours to shut down, even if the broken one was the caller's
         self.replaced += 1
 
-    #: Tries of a run alone in the pool before the deaths of its workers are blamed on it.
+    #: Tries of a run alone in a local pool before the deaths of its workers are blamed on it.
     ISOLATED_TRIES = 2
 
     def isolated(self, run_fn, spec, layout) -> RunOutput:
-        """Run ``spec`` alone: if its worker dies each time, it is the run that kills workers."""
-        for _ in range(self.ISOLATED_TRIES):
+        """Run ``spec`` alone: if its workers still die, it is the run that kills them."""
+        tries = self.ISOLATED_TRIES if isinstance(self.executor, cf.ProcessPoolExecutor) else 1
+        for _ in range(tries):
             out = self.outcome(self.submit(run_fn, spec, layout), spec, layout)
-            if out is not None:
+            if not isinstance(out, str):
                 return out
+            self.worker_deaths += 1
             self.replace()
         return failed_run(spec, layout, "WorkerDied: the worker process running this run died "
-                          f"{self.ISOLATED_TRIES} times (killed, out of memory or exited)", None)
+                          "each time, also when it ran alone (killed, out of memory or "
+                          "exited)", None)
 
     def cancel(self, futures) -> None:
         for f in futures:
@@ -323,7 +386,7 @@ def _dask(scheduler: str | None, scheduler_file: str | None):
     except BaseException:
         client.close()
         raise
-    return client, client.get_executor(pure=False)
+    return client, _DaskExecutor(client.get_executor(pure=False))
 
 
 def _check_versions(client) -> None:
@@ -402,6 +465,7 @@ class BatchSummary:
         failures: ``(run_id, message)`` of the first failed runs.
         plot_error: Why the figures could not be drawn, if they could not.
         pool_replacements: Times a broken local process pool was replaced.
+        worker_deaths: Worker deaths the runner saw (Dask's own retries not counted).
     """
 
     out_dir: Path
@@ -415,6 +479,7 @@ class BatchSummary:
     failures: list[tuple[int, str]] = field(default_factory=list)
     plot_error: str | None = None
     pool_replacements: int = 0
+    worker_deaths: int = 0
 
     @property
     def exit_code(self) -> int:
@@ -436,8 +501,9 @@ class BatchSummary:
                 ("time", f"{self.wall_s:.1f} s"),
                 ("results", str(self.out_dir))]
         rows += [(f"  {k}", v.name) for k, v in self.files.items()]
-        if self.pool_replacements:
-            rows.append(("worker deaths", f"{self.pool_replacements} (pool replaced)"))
+        if self.worker_deaths or self.pool_replacements:
+            rows.append(("worker deaths", f"{self.worker_deaths} (local pool replaced "
+                                          f"{self.pool_replacements} times)"))
         width = max(len(k) for k, _ in rows)
         lines = [f"{k.ljust(width)}  {v}" for k, v in rows]
         for run_id, msg in self.failures:
@@ -557,7 +623,8 @@ def run_scenario(scenario, out_dir=None, executor: cf.Executor | None = None, *,
     files = {t: folder.file(t) for t in layout.tables()}
     files["manifest"] = out / "manifest.json"
     summary = BatchSummary(out, total, ok, n_failed, skipped, time.monotonic() - t0,
-                           engine.info, files, failures, pool_replacements=engine.replaced)
+                           engine.info, files, failures, pool_replacements=engine.replaced,
+                           worker_deaths=engine.worker_deaths)
     if plots:
         summary.plot_error = _plot(out)
         if (out / "figures").is_dir():
@@ -566,10 +633,17 @@ def run_scenario(scenario, out_dir=None, executor: cf.Executor | None = None, *,
 
 
 def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
-    """Keep ``engine.capacity()`` runs in flight until ``todo`` is exhausted."""
+    """Keep ``engine.capacity()`` runs in flight until ``todo`` is exhausted.
+
+    Runs whose worker died are run again *alone* (:meth:`_Engine.isolated`): at once on a
+    local pool (which the death broke), at the end on Dask. Only a run that kills its worker
+    when alone is recorded as failed; the runs that happened to share its pool or workers
+    complete.
+    """
     pending: dict[cf.Future, object] = {}
     todo = iter(todo)
     exhausted = False
+    later = []  # Dask's KilledWorker: rerun alone at the end
     try:
         while True:
             while not exhausted and len(pending) < engine.capacity():
@@ -579,30 +653,35 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
                     break
                 pending[engine.submit(run_fn, spec, layout)] = spec
             if not pending:
-                return
+                break
             finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
             suspects = []
             for fut in finished:
                 spec = pending.pop(fut)
                 out = engine.outcome(fut, spec, layout)
-                if out is None:
+                if out == BROKEN:
                     suspects.append(spec)
+                elif out == KILLED:
+                    later.append(spec)
                 else:
                     record(out)
             if suspects:
                 # A worker died: the pool is broken and every run still pending fails with it.
                 # Keep what finished, then run the others alone to find the one that kills.
+                engine.worker_deaths += 1
                 rest, _ = cf.wait(pending)
                 for fut in rest:
                     spec = pending.pop(fut)
                     out = engine.outcome(fut, spec, layout)
-                    if out is None:
+                    if isinstance(out, str):
                         suspects.append(spec)
                     else:
                         record(out)
                 engine.replace()
                 for spec in sorted(suspects, key=lambda s: s.run_id):
                     record(engine.isolated(run_fn, spec, layout))
+        for spec in sorted(later, key=lambda s: s.run_id):
+            record(engine.isolated(run_fn, spec, layout))
     except BaseException:
         engine.cancel(pending)
         raise
