@@ -221,9 +221,11 @@ def procrustes_disparity_2d(ta: np.ndarray, tb: np.ndarray) -> float:
 
 def _disparity_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Closed-form disparities between standardised traces ``a`` (g, P, 2) and ``b`` (h, P, 2)."""
-    m = np.einsum("ipk,jpl->ijkl", a, b)
-    det = m[..., 0, 0] * m[..., 1, 1] - m[..., 0, 1] * m[..., 1, 0]
-    return np.clip(1.0 - (m * m).sum(axis=(-1, -2)) - 2.0 * np.abs(det), 0.0, 1.0)
+    m00, m01 = a[:, :, 0] @ b[:, :, 0].T, a[:, :, 0] @ b[:, :, 1].T     # four BLAS products
+    m10, m11 = a[:, :, 1] @ b[:, :, 0].T, a[:, :, 1] @ b[:, :, 1].T
+    d = 1.0 - (m00 * m00 + m01 * m01 + m10 * m10 + m11 * m11) - 2.0 * np.abs(
+        m00 * m11 - m01 * m10)
+    return np.clip(d, 0.0, 1.0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -795,14 +797,19 @@ def behaviour_classes(behaviours: Sequence[tuple[Sequence[float], np.ndarray]],
             still.append(s is None)
             std.append(np.zeros((P, 2)) if s is None else s)
         std, still = np.array(std), np.array(still)
-        for lo in range(0, len(reps), chunk):
-            d = _disparity_many(std[lo:lo + chunk], std)
-            blk_still = still[lo:lo + chunk]
-            d = np.where(blk_still[:, None] & still[None, :], 0.0,
-                         np.where(blk_still[:, None] | still[None, :], 1.0, d))
-            same = (d < threshold) & (joints[lo:lo + chunk, None] != joints[None, :])
-            for gi, gj in zip(*np.nonzero(same), strict=True):
-                uf.union(int(gi) + lo, int(gj))
+        counts = sorted(set(joints.tolist()))
+        for ka, na in enumerate(counts):          # only pairs of different joint counts
+            ia = np.nonzero(joints == na)[0]
+            ib = np.nonzero(np.isin(joints, counts[ka + 1:]))[0]
+            if ib.size == 0:
+                continue
+            for lo in range(0, ia.size, chunk):
+                rows = ia[lo:lo + chunk]
+                d = _disparity_many(std[rows], std[ib])
+                sa, sb = still[rows][:, None], still[ib][None, :]
+                d = np.where(sa & sb, 0.0, np.where(sa | sb, 1.0, d))
+                for gi, gj in zip(*np.nonzero(d < threshold), strict=True):
+                    uf.union(int(rows[gi]), int(ib[gj]))
     root = np.array([uf.find(g) for g in range(len(reps))])
     _, first = np.unique(root[group], return_index=True)
     order = {int(root[group][f]): k for k, f in enumerate(sorted(first))}
