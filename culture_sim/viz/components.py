@@ -14,6 +14,7 @@ import math
 import reacton.ipywidgets as rw
 import solara
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 from mesa.visualization.utils import update_counter
 
 from .drawing import class_color, draw_arm, draw_graph, draw_traces, draw_workspace
@@ -39,32 +40,44 @@ def _picture(make, dependencies: list, css_class: str):
 
 # --- figures (plain matplotlib, no Solara: also usable for static pictures) ---------------
 def arms_figure(vm, *, panel: float = 2.3) -> Figure:
-    """The sampled arms: workspace, paint traces of the last exposures, current pose."""
+    """The sampled arms: workspace, paint traces of the last exposures, current pose.
+
+    All arms share one Axes, each in its own cell (one Axes per arm would cost more in
+    matplotlib's set-up than the drawing itself, and this picture is redrawn every tick).
+    """
     c = vm.culture
     k = max(1, len(vm.sample))
     ncols = math.ceil(math.sqrt(k))
     nrows = math.ceil(k / ncols)
-    # a fixed layout: constrained layout would cost more than the drawing, every tick
-    fig = Figure(figsize=(panel * ncols, (panel + 0.35) * nrows), dpi=90)
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.4 / (panel * nrows),
-                        wspace=0.06, hspace=0.4 / panel + 0.05)
-    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
-    for ax, i in zip(axes, vm.sample, strict=False):
+    reach = {i: max(float(vm.pose(i)[0].sum()),
+                    max((float(sum(b[1])) for b in vm.traces[i]), default=0.0))
+             for i in vm.sample}
+    cell = 2.0 * max(reach.values(), default=1.0) * 1.12
+    head = 0.22 * cell                                   # room for the two title lines
+    fig = Figure(figsize=(panel * ncols, panel * nrows * (1 + head / cell)), dpi=90)
+    ax = fig.add_axes((0.005, 0.005, 0.99, 0.99))
+    ax.set_axis_off()
+    ax.set_xlim(0, ncols * cell)
+    ax.set_ylim(-nrows * (cell + head) - 0.02 * cell, 0)
+    ax.set_aspect("equal")
+    for pos, i in enumerate(vm.sample):
+        row, col = divmod(pos, ncols)
+        x0, y0 = col * cell, -row * (cell + head) - head - cell   # the cell's lower left
+        base = (x0 + cell / 2, y0 + cell / 2)
+        ax.add_patch(Rectangle((x0 + 0.02 * cell, y0), 0.96 * cell, cell, fill=False, lw=0.6,
+                               ec="0.6"))
         lengths, state = vm.pose(i)
         spec = c.specs[i]
-        reach = max(float(lengths.sum()),
-                    max((float(sum(b[1])) for b in vm.traces[i]), default=0.0))
-        draw_workspace(ax, reach)
+        draw_workspace(ax, reach[i], at=base, limits=False)
         color = class_color(int(vm.classes[i])) if vm.classes[i] >= 0 else "#1f77b4"
-        draw_traces(ax, [b[2] for b in vm.traces[i] if b[0] is not None], color=color)
-        draw_arm(ax, lengths, state)
+        draw_traces(ax, [b[2] for b in vm.traces[i] if b[0] is not None], color=color, at=base)
+        draw_arm(ax, lengths, state, at=base)
         last = vm.traces[i][-1][0] if vm.traces[i] else None
         where = f"exposure {last[1]}" if last is not None else "at rest"
         role = "demo" if spec.is_demonstrator else "imitator"
-        ax.set_title(f"{spec.id} ({role}) {where}\nL={[round(x, 1) for x in lengths.tolist()]}",
-                     fontsize=7)
-    for ax in axes[len(vm.sample):]:
-        ax.set_axis_off()
+        ax.text(x0 + cell / 2, y0 + cell + 0.04 * cell,
+                f"{spec.id} ({role}) {where}\nL={[round(x, 1) for x in lengths.tolist()]}",
+                ha="center", va="bottom", fontsize=7)
     return fig
 
 

@@ -52,10 +52,16 @@ def class_color(label: int | None) -> str:
     return CLASS_COLORS[label]
 
 
-def draw_workspace(ax, reach: float, *, margin: float = 1.08) -> None:
-    """Square, equal-aspect workspace of an arm of total length ``reach``, base marked."""
+def draw_workspace(ax, reach: float, *, margin: float = 1.08, at=(0.0, 0.0),
+                   limits: bool = True) -> None:
+    """The reach circle of an arm of total length ``reach`` based at ``at``.
+
+    With ``limits``, also a square, equal-aspect view of it (one arm per Axes).
+    """
     r = reach * margin
-    ax.add_patch(Circle((0, 0), reach, fill=False, ls=":", lw=0.6, color="0.75"))
+    ax.add_patch(Circle(at, reach, fill=False, ls=":", lw=0.6, color="0.75"))
+    if not limits:
+        return
     ax.set_xlim(-r, r)
     ax.set_ylim(-r, r)
     ax.set_aspect("equal")
@@ -64,9 +70,9 @@ def draw_workspace(ax, reach: float, *, margin: float = 1.08) -> None:
 
 
 def draw_arm(ax, lengths: Sequence[float], state: Sequence[float], *, color="0.15",
-             linewidth: float = 2.2, joint_size: float = 14) -> None:
-    """The arm's segments in ``state`` (degrees), base at the origin, joints and tip marked."""
-    pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)])
+             linewidth: float = 2.2, joint_size: float = 14, at=(0.0, 0.0)) -> None:
+    """The arm's segments in ``state`` (degrees), base at ``at``, joints and tip marked."""
+    pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)]) + np.asarray(at, float)
     # collections, not ax.plot: plot's per-call set-up dominates a page redrawn every tick
     ax.add_collection(LineCollection([pts], colors=[to_rgba(color)], linewidths=linewidth,
                                      capstyle="round", zorder=4))
@@ -75,18 +81,20 @@ def draw_arm(ax, lengths: Sequence[float], state: Sequence[float], *, color="0.1
 
 
 def draw_trace(ax, points: np.ndarray, *, color="C0", alpha: float = 1.0,
-               linewidth: float = 1.4) -> None:
-    """One paint trace: the tip positions ``(k, 2)`` joined in order."""
-    draw_traces(ax, [points], color=color, oldest_alpha=alpha, linewidth=linewidth)
+               linewidth: float = 1.4, at=(0.0, 0.0)) -> None:
+    """One paint trace: the tip positions ``(k, 2)`` joined in order (shifted by ``at``)."""
+    draw_traces(ax, [points], color=color, oldest_alpha=alpha, linewidth=linewidth, at=at)
 
 
 def draw_traces(ax, traces: Sequence[np.ndarray], *, color="C0", oldest_alpha: float = 0.15,
-                linewidth: float = 1.4) -> None:
+                linewidth: float = 1.4, at=(0.0, 0.0)) -> None:
     """Several exposures' traces, oldest first: older ones fade (as in the paper's Figs. 8-9).
 
     The newest is drawn opaque; the others' opacity falls linearly to ``oldest_alpha``.
+    Points are in the arm's frame; ``at`` is where its base is drawn.
     """
-    lines = [np.asarray(p, dtype=float) for p in traces]
+    shift = np.asarray(at, dtype=float)
+    lines = [np.asarray(p, dtype=float).reshape(-1, 2) + shift for p in traces]
     keep = [j for j, p in enumerate(lines) if len(p) >= 2]
     if not keep:
         return

@@ -40,19 +40,38 @@ __all__ = ["ViewModel", "ranked_classes", "choose_sample", "alice_defaults"]
 EMERGENCE_SAMPLE = 400
 
 
-def ranked_classes(behaviours: Sequence, step: int = 10) -> np.ndarray:
+def ranked_classes(behaviours: Sequence, step: int = 10, *, merge_top: int = 60) -> np.ndarray:
     """Behaviour class of each ``(lengths, actions)``, relabelled 0 = the largest class.
 
-    The classes are :func:`culture_sim.measures.behaviour_classes` (the ``traditions``
-    relation); ranking them by size gives the biggest traditions the first colours.
+    Behaviours are grouped by :func:`culture_sim.measures.cyclic_key` (equal up to a cyclic
+    shift), then the ``merge_top`` largest groups are joined across joint counts by
+    :func:`culture_sim.measures.behaviour_classes` (the ``traditions`` relation). Smaller
+    groups stay on their own: they are drawn grey anyway, and merging every group of a large,
+    still-learning population would cost seconds per exposure. With at most ``merge_top``
+    groups this is exactly ``behaviour_classes`` up to the order of the labels.
     """
-    labels = measures.behaviour_classes(behaviours, step=step)
-    if labels.size == 0:
-        return labels
+    n = len(behaviours)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    keys: dict = {}
+    group = np.empty(n, dtype=np.int64)
+    first: list[int] = []
+    for i, (_, acts) in enumerate(behaviours):
+        g = keys.setdefault(measures.cyclic_key(acts, step), len(first))
+        if g == len(first):
+            first.append(i)
+        group[i] = g
+    sizes = np.bincount(group)
+    top = sorted(range(len(first)), key=lambda g: (-sizes[g], g))[:merge_top]
+    merged = measures.behaviour_classes([behaviours[first[g]] for g in top], step=step)
+    label = np.arange(len(first)) + int(merged.max()) + 1 if len(merged) else np.arange(len(first))
+    label[top] = merged
+    labels = label[group]
     counts = np.bincount(labels)
-    order = sorted(range(len(counts)), key=lambda k: (-counts[k], k))
-    rank = np.empty(len(counts), dtype=np.int64)
-    rank[order] = np.arange(len(counts))
+    present = np.flatnonzero(counts)
+    order = sorted(present.tolist(), key=lambda k: (-counts[k], k))
+    rank = np.full(len(counts), -1, dtype=np.int64)
+    rank[order] = np.arange(len(order))
     return rank[labels]
 
 
@@ -286,7 +305,9 @@ class ViewModel(mesa.Model):
         self._record_tips()
         self._pending |= self._read_rows()
         done = c.tick >= c.total_ticks
-        if self._pending and (done or c.tick - self._last_measured >= max(1, c.T // 8)):
+        # big populations: classes and emergence cost more, and change slower on the screen
+        every = max(1, c.T // 8 if c.n_agents <= 1000 else c.T // 2)
+        if self._pending and (done or c.tick - self._last_measured >= every):
             self._measure()
         self.running = not done
 
