@@ -47,8 +47,9 @@ def test_proprioceptive_keys_are_slower_early(loose_sync):  # §7.3
     assert np.all(ratio[:3] > 1)
 
 
-def chain(lengths, behaviour, exposures, seed, protocol="concurrent"):
-    alice = AliceSettings.of({"metric": {"action": 1}, "looseness": 0.1})
+def chain(lengths, behaviour, exposures, seed, protocol="concurrent", proposals=1):
+    alice = AliceSettings.of({"metric": {"action": 1}, "looseness": 0.1,
+                              "proposals": proposals})
     arms = [AgentSpec("model0", lengths[0], resolve_behaviour(behaviour))]
     arms += [AgentSpec(f"imitator{k}", L, alice=alice) for k, L in enumerate(lengths[1:])]
     return CultureModel(arms, exposures=exposures, rng=seed, protocol=protocol).run()
@@ -56,8 +57,12 @@ def chain(lengths, behaviour, exposures, seed, protocol="concurrent"):
 
 @pytest.mark.parametrize("protocol", ["concurrent", "generational"])
 def test_chain_3_6_3_transmits_the_original_actions(protocol):   # §8.1, Fig. 11
+    # 10 proposals x 20 exposures give each key 7,200 draws among the 6-joint arm's 729
+    # actions: missing the exact correspondence has a chance of about 5e-5 per key, so the
+    # test does not depend on lucky seeds (with 1 proposal x 30 exposures, 1 seed in 10 fails).
     for seed in range(3):
-        result = chain([(20, 20, 20), (10,) * 6, (20, 20, 20)], "paper.a", 30, seed, protocol)
+        result = chain([(20, 20, 20), (10,) * 6, (20, 20, 20)], "paper.a", 20, seed, protocol,
+                       proposals=10)
         lengths, actions = result.behaviours["imitator1"]
         origin = resolve_behaviour("paper.a")
         assert np.array_equal(actions, origin), f"seed {seed}"
