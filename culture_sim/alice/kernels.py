@@ -641,7 +641,9 @@ class FastEngine:
         out = Block(np.empty((b, n, nmax), np.int64), np.empty((b, n, nmax), np.int64),
                     np.empty((b, n, 2)), np.empty((b, n, 4)))
         imitating = (m.mode == LEARN) | (m.mode == EXPLOIT)
-        observed = np.unique(m.attend[imitating]).astype(np.int64)
+        watched = np.zeros(n, bool)
+        watched[m.attend[imitating]] = True
+        observed = np.flatnonzero(watched).astype(np.int64)
         uniforms = np.ascontiguousarray(uniforms, dtype=np.float64)
         if uniforms.ndim != 2 or uniforms.shape[0] != b:
             uniforms = uniforms.reshape(b, -1)
