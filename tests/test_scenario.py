@@ -527,3 +527,10 @@ def test_fast_engine_with_a_registered_generator_is_refused_at_load(tmp_path, mo
         load_scenario(write(tmp_path, d))
     assert info.value.path == "engine"
     assert load_scenario(write(tmp_path, with_(engine="reference", alice={"generator": "mine"})))
+
+
+def test_exponent_without_a_dot_is_a_number(tmp_path):
+    # YAML 1.1 would read 1e-1 as a string; a scenario means the number
+    text = yaml.safe_dump(BASE) + "alice: {looseness: 1e-1}\n"
+    assert load_scenario(write(tmp_path, text)).alice.looseness == 0.1
+    assert yaml.safe_load("a: 1e-1") == {"a": "1e-1"}  # PyYAML's own loader is unchanged
