@@ -227,12 +227,13 @@ def _cores() -> int:
 BROKEN, KILLED = "broken-pool", "killed-worker"
 
 
-def _mp_context(preload: Sequence[str] = ("culture_sim.model.model",)):
+def _mp_context(preload: Sequence[str] = ("culture_sim.batch.warm",)):
     """Where worker processes come from: a fork server on POSIX, else fresh interpreters.
 
     Not the global default: importing Mesa sets it to ``spawn`` (each worker would import
     everything again), and ``fork`` copies whatever threads the driver has. The fork server
-    imports the model once; workers (and the replacements of a broken pool) fork from it.
+    imports the model and loads its compiled kernels once (:mod:`.warm`); workers (and the
+    replacements of a broken pool) fork from it warm.
     """
     methods = multiprocessing.get_all_start_methods()
     if "forkserver" not in methods:
