@@ -77,6 +77,28 @@ def test_lagged_imitator_trace_starts_at_rest_and_has_one_point_per_tick():
     assert vm.traces[i][-1][0] == (1, 1)
 
 
+@pytest.mark.parametrize("make", [chain(exposures=2), ring(4, exposures=2)],
+                         ids=["synchronised-chain", "unsynchronised-ring"])
+def test_traces_are_the_tips_of_the_models_tick_table(make):
+    # the model's own per-tick record (record_ticks) is an independent path to the same tips
+    def recording():
+        m = make()
+        m.record_ticks = True
+        return m
+
+    vm = ViewModel(recording, keep=2)
+    run_ticks(vm, vm.culture.total_ticks)
+    ticks = vm.culture.result().ticks
+    for i in vm.sample:
+        agent = vm.culture.specs[i].id
+        for key, _, points in vm.traces[i]:
+            rows = [k for k, a in enumerate(ticks["agent"])
+                    if a == agent and ticks["exposure"][k] == key[1]]
+            ref = np.array([[ticks["tip_x"][k], ticks["tip_y"][k]] for k in rows])
+            assert len(ref) == vm.culture.T == len(points) - 1
+            np.testing.assert_allclose(np.asarray(points)[1:], ref, atol=1e-9)
+
+
 def test_traces_keep_only_the_last_exposures():
     vm = ViewModel(chain(exposures=6), keep=4)
     run_ticks(vm, vm.culture.total_ticks)
@@ -157,7 +179,7 @@ def test_layout_is_computed_once_per_graph():
 def test_draw_graph_one_arrow_per_edge():
     from matplotlib.figure import Figure
 
-    from culture_sim.viz.drawing import draw_graph, graph_layout
+    from culture_sim.plots import draw_graph, graph_layout
 
     vm = ViewModel(ring(5))
     ax = Figure().subplots()

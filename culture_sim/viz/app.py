@@ -64,16 +64,23 @@ def model_params(source, *, runs: int = 1, n_agents: int | None = None,
     return params
 
 
-def _count_runs(source) -> int:
+def _scenario_info(source) -> tuple[str, int]:
+    """``(name, number of runs)`` of a scenario file (a factory: its name, one run)."""
     if callable(source):
-        return 1
+        return getattr(source, "__name__", "culture-sim"), 1
     from ..scenario.build import expand_runs
     from ..scenario.load import load_scenario
 
-    return len(list(expand_runs(load_scenario(source))))
+    sc = load_scenario(source)
+    return sc.name, len(list(expand_runs(sc)))
 
 
 if solara is not None:
+    import warnings
+
+    # Mesa 3.3's ComponentsView trips Solara's hook checker on import (fixed in Mesa 3.5)
+    warnings.filterwarnings("ignore", message=".*found despite early return",
+                            category=UserWarning)
     from mesa.visualization import SolaraViz
 
     from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
@@ -101,13 +108,12 @@ if solara is not None:
 
         def setup():
             first = ViewModel(source)
-            params = model_params(source, runs=_count_runs(source),
-                                  n_agents=first.culture.n_agents,
+            name, runs = _scenario_info(source)
+            params = model_params(source, runs=runs, n_agents=first.culture.n_agents,
                                   defaults=alice_defaults(first.culture))
-            return solara.reactive(first), params
+            return solara.reactive(first), params, name
 
-        model, params = solara.use_memo(setup, [source])
-        name = Path(str(source)).stem if not callable(source) else "culture-sim"
+        model, params, name = solara.use_memo(setup, [source])
         SolaraViz(model, components=[], model_params=params,
                   name=f"culture-sim view: {name}", play_interval=play_interval)
         ViewLayout(model.value)

@@ -1,9 +1,11 @@
-"""Drawing primitives on matplotlib Axes: an arm in a pose, paint traces, the observation graph.
+"""Arm and trace primitives for pictures redrawn every tick: many arms in one Axes, fast.
 
-Plain functions of plain data (lengths, states, point arrays, a DiGraph and its positions), so
-the static figures of a results folder and the browser view draw the same pictures. Nothing
-here imports Solara or pyplot: callers pass an ``Axes`` (from ``matplotlib.figure.Figure``,
-which is safe to use off the main thread).
+The same signatures as :mod:`culture_sim.plots` (``draw_workspace``, ``draw_arm``,
+``draw_trace``, ``draw_traces``) plus ``at=`` (where the arm's base is drawn), so the page can
+draw all its arms in one Axes (one Axes per arm costs more than the drawing); lines are
+``LineCollection`` s, since ``Axes.plot``'s per-call set-up dominates a picture of a few dozen
+lines. Meant to be merged into :mod:`culture_sim.plots` (one way to draw an arm); the graph is
+drawn with :func:`culture_sim.plots.draw_graph` already. No Solara, no pyplot.
 
 Typical use::
 
@@ -16,9 +18,8 @@ Typical use::
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
-import networkx as nx
 import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.colors import to_rgba
@@ -34,8 +35,6 @@ __all__ = [
     "draw_trace",
     "draw_traces",
     "draw_workspace",
-    "draw_graph",
-    "graph_layout",
 ]
 
 #: Colours of the largest behaviour classes, in order of size (tab10 without grey).
@@ -104,101 +103,3 @@ def draw_traces(ax, traces: Sequence[np.ndarray], *, color="C0", oldest_alpha: f
     widths = [linewidth if j == k - 1 else linewidth * 0.8 for j in keep]
     ax.add_collection(LineCollection([lines[j] for j in keep], linewidths=widths, zorder=3,
                                      colors=[to_rgba(color, a) for a in alphas]))
-
-
-def graph_layout(graph: nx.DiGraph, generations: Mapping | None = None, *,
-                 seed: int = 0, spring_limit: int = 300) -> dict:
-    """Node positions computed once per graph, cheaply for large graphs.
-
-    Chains and trees (no cycles, every node with a generation) are laid out in columns by
-    generation; other graphs of at most ``spring_limit`` nodes by a seeded spring layout; larger
-    ones on a circle in node order (linear time; rings and Watts-Strogatz graphs built in node
-    order then show their lattice).
-    """
-    nodes = list(graph.nodes)
-    n = len(nodes)
-    if n == 0:
-        return {}
-    if (generations is not None and nx.is_directed_acyclic_graph(graph)
-            and all(generations.get(v) is not None for v in nodes) and n <= 5000):
-        cols: dict[int, list] = {}
-        for v in nodes:
-            cols.setdefault(int(generations[v]), []).append(v)
-        pos = {}
-        for g, members in cols.items():
-            ys = np.linspace(0.5, -0.5, len(members)) if len(members) > 1 else [0.0]
-            for v, y in zip(members, ys, strict=True):
-                pos[v] = np.array([float(g), float(y)])
-        return pos
-    if n <= spring_limit:
-        return nx.spring_layout(graph.to_undirected(as_view=True), seed=seed)
-    angles = 2 * np.pi * np.arange(n) / n
-    return {v: np.array([np.cos(a), np.sin(a)]) for v, a in zip(nodes, angles, strict=True)}
-
-
-def draw_graph(ax, graph: nx.DiGraph, pos: Mapping, *, node_colors: Mapping | None = None,
-               edge_colors: Mapping | None = None, highlight: Sequence = (),
-               labels: bool | None = None) -> None:
-    """The observation graph: an arrow ``u -> v`` for *v observes u* (what is transmitted).
-
-    Arrows are one ``quiver`` call and nodes one ``scatter``, so tens of thousands of edges
-    draw in well under a second (networkx's per-edge arrow patches do not scale).
-
-    Args:
-        ax: The Axes.
-        graph: The observation DiGraph.
-        pos: ``{node: (x, y)}``, e.g. from :func:`graph_layout`.
-        node_colors: ``{node: colour}`` (default grey).
-        edge_colors: ``{(u, v): colour}`` (default the colour of ``u``).
-        highlight: Nodes drawn with a black ring (the arms shown in the page).
-        labels: Write node names (default: for graphs of at most 30 nodes).
-    """
-    nodes = list(graph.nodes)
-    n = len(nodes)
-    ax.set_xticks([])
-    ax.set_yticks([])
-    for side in ax.spines.values():
-        side.set_visible(False)
-    if n == 0:
-        return
-    node_colors = node_colors or {}
-    xy = np.array([pos[v] for v in nodes], dtype=float)
-    span = float(np.ptp(xy, axis=0).max()) or 1.0
-    size = float(np.clip(3000 / n, 4, 260))
-    radius = span * 0.012 * np.sqrt(size / 60)
-    edges = list(graph.edges)
-    if edges:
-        src = np.array([pos[u] for u, _ in edges], dtype=float)
-        dst = np.array([pos[v] for _, v in edges], dtype=float)
-        d = dst - src
-        length = np.hypot(d[:, 0], d[:, 1])
-        unit = d / np.where(length > 0, length, 1)[:, None]
-        shrink = np.minimum(radius, 0.45 * length)[:, None]
-        start, vec = src + unit * shrink, d - 2 * unit * shrink
-        cols = [to_rgba((edge_colors or {}).get((u, v), node_colors.get(u, UNCLASSED_COLOR)),
-                        0.8 if len(edges) < 2000 else 0.35) for u, v in edges]
-        if len(edges) <= 20000:
-            width = 0.006 if n <= 30 else 0.003 if n <= 300 else 0.0012
-            ax.quiver(start[:, 0], start[:, 1], vec[:, 0], vec[:, 1], color=cols,
-                      angles="xy", scale_units="xy", scale=1, width=width,
-                      headwidth=4, headlength=5, headaxislength=4.5, zorder=1)
-        else:  # too many to see arrowheads: lines only
-            ax.add_collection(LineCollection(np.stack([start, start + vec], axis=1),
-                                             colors=cols, linewidths=0.3, zorder=1))
-    ax.scatter(xy[:, 0], xy[:, 1], s=size, zorder=2, linewidths=0,
-               c=[node_colors.get(v, UNCLASSED_COLOR) for v in nodes])
-    marked = [v for v in highlight if v in pos]
-    if marked:
-        hxy = np.array([pos[v] for v in marked], dtype=float)
-        ax.scatter(hxy[:, 0], hxy[:, 1], s=max(size * 2.2, 40), facecolors="none",
-                   edgecolors="black", linewidths=1.0, zorder=3)
-    if labels is None:
-        labels = n <= 30
-    if labels:
-        for v, (x, y) in zip(nodes, xy, strict=True):
-            ax.annotate(str(v), (x, y), xytext=(0, 6), textcoords="offset points",
-                        ha="center", fontsize=7, zorder=4)
-    pad = 0.08 * span
-    ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
-    ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
-    ax.set_aspect("equal", adjustable="box")

@@ -31,8 +31,8 @@ import numpy as np
 
 from .. import measures
 from ..alice.settings import AliceSettings
+from ..plots import graph_layout
 from ..rabit.arm import Arm
-from .drawing import graph_layout
 
 __all__ = ["ViewModel", "ranked_classes", "choose_sample", "alice_defaults"]
 
