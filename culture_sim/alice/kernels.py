@@ -136,7 +136,7 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
                state, prev_act, prev_state, prev_eff,
                wts, tau, proprio, nprop, gen, own_span, spans, emb,
                kbase, kcount, kcap, nact, ki, kf, ap, top, ioff, foff,
-               observed, cos, sin, step, corr_a, corr_b, eff_tol):
+               cos, sin, step, corr_a, corr_b, eff_tol):
     n_agents = nj.shape[0]
     nmax = state.shape[1]
     n_angles = cos.shape[0]
@@ -154,6 +154,12 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
     after = np.zeros((1, nmax), np.int64)
     new_act = np.zeros((n_agents, nmax), np.int64)
     new_eff = np.zeros((n_agents, 2))
+    # the arms someone imitates in this block
+    watched = np.zeros(n_agents, np.bool_)
+    for i in range(n_agents):
+        if (mode[i] == LEARN or mode[i] == EXPLOIT) and attend[i] >= 0:
+            watched[attend[i]] = True
+    observed = np.flatnonzero(watched)
 
     for kt in range(t1 - t0):
         t = t0 + kt
@@ -616,8 +622,11 @@ class FastEngine:
 
     def _pack_scripts(self) -> None:
         m = self.model
-        scripted = np.flatnonzero(m.mode == SCRIPTED)
-        if all(self._script_refs[i] is m.script[i] for i in scripted):
+        refs, scripts = self._script_refs, m.script
+        for i in np.flatnonzero(m.mode == SCRIPTED).tolist():
+            if refs[i] is not scripts[i]:
+                break
+        else:
             return
         parts, base = [], 0
         for i in range(m.n_agents):
@@ -640,10 +649,6 @@ class FastEngine:
         self._pack_scripts()
         out = Block(np.empty((b, n, nmax), np.int64), np.empty((b, n, nmax), np.int64),
                     np.empty((b, n, 2)), np.empty((b, n, 4)))
-        imitating = (m.mode == LEARN) | (m.mode == EXPLOIT)
-        watched = np.zeros(n, bool)
-        watched[m.attend[imitating]] = True
-        observed = np.flatnonzero(watched).astype(np.int64)
         uniforms = np.ascontiguousarray(uniforms, dtype=np.float64)
         if uniforms.ndim != 2 or uniforms.shape[0] != b:
             uniforms = uniforms.reshape(b, -1)
@@ -654,6 +659,6 @@ class FastEngine:
             self.state, self.prev_act, self.prev_state, self.prev_eff,
             self.wts, self.tau, self.proprio, self.nprop, self.gen, self.own_span, self.spans,
             self.emb, self.kbase, self.kcount, self.kcap, self.nact, self.ki, self.kf, self.ap,
-            self.top, self.ioff, self.foff, observed, self.cos, self.sin, self.step,
+            self.top, self.ioff, self.foff, self.cos, self.sin, self.step,
             self.corr_a, self.corr_b, EFFECT_TOLERANCE)
         return out

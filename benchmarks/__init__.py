@@ -1,0 +1,1 @@
+"""Benchmarks of culture_sim (issue 7): run ``python -m benchmarks``."""
