@@ -1,6 +1,6 @@
 """Batch runner: parallel efficiency on 2 cores, and Dask LocalCluster overhead.
 
-A 40-run sweep (the 3-2-3 chain of the paper, 60 exposures, 2 looseness values x 20
+A 40-run sweep (the 3-2-3 chain of the paper, 200 exposures, 2 looseness values x 20
 replicates) is run through :func:`culture_sim.run_scenario` three ways, ``repeats`` times each,
 in this order within a repetition:
 
@@ -64,7 +64,7 @@ def _timed(scenario, out, **kw) -> float:
     return elapsed
 
 
-def run(repeats: int = 3, runs: int = 40, exposures: int = 60) -> dict:
+def run(repeats: int = 5, runs: int = 40, exposures: int = 200) -> dict:
     """Time the sweep serially, on a 2-worker pool and on a LocalCluster; return the figures."""
     import distributed
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -233,3 +234,16 @@ def test_csv_lines_stay_lines(tmp_path):
     row = next(csv.reader([lines[1]]))
     assert row[4] == "failed" and "\n" not in row[5] and "," in row[5]
     assert without_wall(tmp_path / "out" / "runs.csv")[1][6:] == [""] * 7
+
+
+def test_progress_bar_and_silence(tmp_path, capsys):
+    run_scenario(make_sweep(replicates=2), tmp_path / "loud", workers=1, progress=True,
+                 plots=False)
+    err = capsys.readouterr().err
+    assert "\r[" in err and "4/4 runs" in err and "ETA" in err and err.endswith("\n")
+    summary = run_scenario(make_sweep(replicates=2), tmp_path / "quiet", workers=1,
+                           progress=False, plots=False)
+    assert capsys.readouterr().err == ""
+    table = summary.table()
+    assert re.search(r"^completed +4$", table, re.M) and re.search(r"^failed +0$", table, re.M)
+    assert str(tmp_path / "quiet") in table and "exposures.csv" in table

@@ -490,7 +490,9 @@ class BatchSummary:
     def table(self) -> str:
         """A short text table of the sweep."""
         engine = self.engine.get("kind", "?")
-        if self.engine.get("workers"):
+        if engine == "serial":
+            engine = "serial, in this process"
+        elif self.engine.get("workers"):
             engine += f", {self.engine['workers']} workers"
         if self.engine.get("address"):
             engine += f" at {self.engine['address']}"
