@@ -123,15 +123,18 @@ def emergence_figure(vm) -> Figure:
         xs = [x for x, _ in pts]
         ax.step(xs, [m["traditions"] for _, m in pts], where="post", color="0.2",
                 label="traditions")
-        ax.set_ylim(0, max(m["traditions"] for _, m in pts) + 1)
+        top = max(m["traditions"] for _, m in pts) + 1
+        ax.set_ylim(0, top * 1.3)                      # headroom for the legend
         ax2 = ax.twinx()
         ax2.plot(xs, [m["consensus"] for _, m in pts], color="#2ca02c", label="consensus")
         ax2.plot(xs, [m["diversity_simpson"] for _, m in pts], color="#d62728",
                  label="Simpson diversity")
-        ax2.set_ylim(0, 1.05)
+        ax2.set_ylim(0, 1.3)
+        ax2.set_yticks([0, 0.25, 0.5, 0.75, 1])
         ax2.set_ylabel("share / index", fontsize=8)
         handles = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-        ax.legend(handles, [h.get_label() for h in handles], fontsize=7, loc="upper right")
+        ax.legend(handles, [h.get_label() for h in handles], fontsize=7, loc="upper center",
+                  ncol=3, frameon=False)
     ax.set_xlabel("exposures elapsed")
     ax.set_ylabel("traditions")
     n = sum(1 for s in vm.culture.specs if not s.is_demonstrator)
