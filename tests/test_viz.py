@@ -309,3 +309,21 @@ def test_model_params_are_accepted_by_mesa(solara):
         check(ViewModel(chain()), params)
     except TypeError:
         check(ViewModel.__init__, params)
+
+
+def test_view_without_the_extra_says_what_is_missing(tmp_path, monkeypatch, capsys):
+    import sys
+
+    from culture_sim import cli
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("name: s\nseed: 1\nexposures: 1\nagents:\n"
+                        "  - {id: m, lengths: [20, 20, 20], behaviour: paper.c}\n"
+                        "  - {id: i, lengths: [20, 20, 20]}\ngraph: {kind: chain}\n")
+    for name in [m for m in sys.modules if m == "culture_sim.viz.app"
+                 or m == "culture_sim.viz.components"]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "solara", None)      # as if the [viz] extra were absent
+    code = cli.main(["view", str(scenario), "--port", "8765"])
+    assert code == 2
+    assert "solara" in capsys.readouterr().err

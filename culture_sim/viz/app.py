@@ -11,26 +11,30 @@ on 127.0.0.1 whose page (:func:`Page`) is a Mesa ``SolaraViz`` of a
   the whole observation graph coloured by behaviour class, and live plots of the mean error per
   exposure and of the emergence measures.
 
-The page needs the ``[viz]`` extra; without it :func:`serve` says so and starts nothing.
+The page needs the ``[viz]`` extra: without it, importing this module fails on ``solara``
+(``culture-sim view`` then says which package is missing and starts nothing).
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
-try:  # the [viz] extra
-    import solara
-except ImportError:  # pragma: no cover - exercised when the extra is missing
-    solara = None
+import solara  # the [viz] extra
+from mesa.visualization import SolaraViz
+
+from ..alice.settings import AliceSettings
+from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
+from .view import ViewModel, alice_defaults
+
+# Mesa 3.3's ComponentsView trips Solara's hook checker (fixed in Mesa 3.5): not ours to fix
+warnings.filterwarnings("ignore", message=".*found despite early return", category=UserWarning)
 
 __all__ = ["serve", "model_params", "ENV_SCENARIO", "Page", "CulturePage", "ViewLayout"]
 
 #: Environment variable naming the scenario file the served page shows.
 ENV_SCENARIO = "CULTURE_SIM_VIEW_SCENARIO"
-
-MISSING_EXTRA = ("the browser view needs the [viz] extra: pip install 'culture-sim[viz]' "
-                 "(solara, altair)")
 
 
 def model_params(source, *, runs: int = 1, n_agents: int | None = None,
@@ -43,8 +47,6 @@ def model_params(source, *, runs: int = 1, n_agents: int | None = None,
         n_agents: Population size (bounds the sample slider).
         defaults: ``AliceSettings`` whose values start the sliders (the scenario's).
     """
-    from ..alice.settings import AliceSettings
-
     d = defaults or AliceSettings()
     n = n_agents or 9
     params = {
@@ -75,58 +77,49 @@ def _scenario_info(source) -> tuple[str, int]:
     return sc.name, len(list(expand_runs(sc)))
 
 
-if solara is not None:
-    import warnings
+@solara.component
+def ViewLayout(model):
+    """The main area: status, arms beside the graph, then the two live plots."""
+    StatusView(model)
+    with solara.Columns([3, 2], gutters_dense=True):
+        ArmsView(model)
+        GraphView(model)
+    with solara.Columns([1, 1], gutters_dense=True):
+        ErrorView(model)
+        EmergenceView(model)
 
-    # Mesa 3.3's ComponentsView trips Solara's hook checker on import (fixed in Mesa 3.5)
-    warnings.filterwarnings("ignore", message=".*found despite early return",
-                            category=UserWarning)
-    from mesa.visualization import SolaraViz
 
-    from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
-    from .view import ViewModel, alice_defaults
+@solara.component
+def CulturePage(source, play_interval: int = 150):
+    """The page for one scenario file (or model factory).
 
-    @solara.component
-    def ViewLayout(model):
-        """The main area: status, arms beside the graph, then the two live plots."""
-        StatusView(model)
-        with solara.Columns([3, 2], gutters_dense=True):
-            ArmsView(model)
-            GraphView(model)
-        with solara.Columns([1, 1], gutters_dense=True):
-            ErrorView(model)
-            EmergenceView(model)
+    SolaraViz draws the sidebar (controls, model parameters) and owns the reactive model,
+    which its Reset replaces; the main area is laid out here rather than in SolaraViz's
+    grid of fixed-height cells, which would crop the arms.
+    """
 
-    @solara.component
-    def CulturePage(source, play_interval: int = 150):
-        """The page for one scenario file (or model factory).
+    def setup():
+        first = ViewModel(source)
+        name, runs = _scenario_info(source)
+        params = model_params(source, runs=runs, n_agents=first.culture.n_agents,
+                              defaults=alice_defaults(first.culture))
+        return solara.reactive(first), params, name
 
-        SolaraViz draws the sidebar (controls, model parameters) and owns the reactive model,
-        which its Reset replaces; the main area is laid out here rather than in SolaraViz's
-        grid of fixed-height cells, which would crop the arms.
-        """
+    model, params, name = solara.use_memo(setup, [source])
+    SolaraViz(model, components=[], model_params=params,
+              name=f"culture-sim view: {name}", play_interval=play_interval)
+    ViewLayout(model.value)
 
-        def setup():
-            first = ViewModel(source)
-            name, runs = _scenario_info(source)
-            params = model_params(source, runs=runs, n_agents=first.culture.n_agents,
-                                  defaults=alice_defaults(first.culture))
-            return solara.reactive(first), params, name
 
-        model, params, name = solara.use_memo(setup, [source])
-        SolaraViz(model, components=[], model_params=params,
-                  name=f"culture-sim view: {name}", play_interval=play_interval)
-        ViewLayout(model.value)
-
-    @solara.component
-    def Page():
-        """The served page: the scenario named by ``$CULTURE_SIM_VIEW_SCENARIO``."""
-        source = os.environ.get(ENV_SCENARIO)
-        if not source:
-            solara.Error(f"no scenario: start the page with `culture-sim view SCENARIO.yaml` "
-                         f"(or set {ENV_SCENARIO})")
-            return
-        CulturePage(source)
+@solara.component
+def Page():
+    """The served page: the scenario named by ``$CULTURE_SIM_VIEW_SCENARIO``."""
+    source = os.environ.get(ENV_SCENARIO)
+    if not source:
+        solara.Error(f"no scenario: start the page with `culture-sim view SCENARIO.yaml` "
+                     f"(or set {ENV_SCENARIO})")
+        return
+    CulturePage(source)
 
 
 def serve(path, host: str = "127.0.0.1", port: int = 8765, *,
@@ -135,12 +128,7 @@ def serve(path, host: str = "127.0.0.1", port: int = 8765, *,
 
     The scenario is loaded (and so validated) before the server starts, so a bad file fails
     with the scenario layer's message and no server.
-
-    Raises:
-        RuntimeError: When the ``[viz]`` extra is not installed.
     """
-    if solara is None:
-        raise RuntimeError(MISSING_EXTRA)
     path = Path(path).resolve()
     from ..scenario.load import load_scenario
 
