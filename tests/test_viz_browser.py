@@ -20,7 +20,8 @@ from pathlib import Path
 
 import pytest
 
-CHROMIUM = os.environ.get("CULTURE_SIM_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM = (os.environ.get("CULTURE_SIM_CHROMIUM") or shutil.which("chromium")
+            or "/usr/bin/chromium")
 # As root, on a closed network: no sandbox, and none of Chromium's own background traffic.
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update",
@@ -53,7 +54,7 @@ IMAGE_DIGEST = textwrap.dedent("""
 
 
 def _missing() -> str | None:
-    if not Path(CHROMIUM).exists() and not shutil.which("chromium"):
+    if not Path(CHROMIUM).exists():
         return f"no Chromium at {CHROMIUM} (apt-get install chromium; .ci/run does)"
     for mod, what in (("playwright", "playwright (pip install playwright)"),
                       ("solara", "the [viz] extra (pip install 'culture-sim[viz]')"),
