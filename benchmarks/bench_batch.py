@@ -11,7 +11,8 @@ in this order within a repetition:
 
 Figures (medians over the repetitions):
 
-- ``parallel_efficiency = serial_s / (2 * pool_s)`` (target 0.85);
+- ``parallel_efficiency = serial_s / (2 * pool_s)`` (target 0.85), and the median of the
+  same ratio within each repetition (``_paired``: less sensitive to other jobs' load);
 - ``dask_overhead = dask_s / pool_s - 1`` (what running on Dask costs over the local pool);
 - ``dask_cluster_start_s``: starting the LocalCluster (once);
 - ``pool_start_s``: the first 2-run sweep on a local pool in a process, which starts the fork
@@ -118,6 +119,11 @@ def run(repeats: int = 5, runs: int = 40, exposures: int = 200) -> dict:
         "dask_s": round(med["dask"], 3),
         "per_run_s": round(med["serial"] / runs, 4),
         "parallel_efficiency": round(med["serial"] / (2 * med["pool"]), 3),
+        # each repetition's serial and pool sweeps ran back to back, under similar load
+        "parallel_efficiency_paired": round(statistics.median(
+            s / (2 * p) for s, p in zip(times["serial"], times["pool"], strict=True)), 3),
+        "dask_overhead_paired": round(statistics.median(
+            d / p - 1 for d, p in zip(times["dask"], times["pool"], strict=True)), 3),
         "target_efficiency": 0.85,
         "dask_overhead": round(med["dask"] / med["pool"] - 1, 3),
         "dask_cluster_start_s": round(start_s, 3),

@@ -190,13 +190,16 @@ class _DaskExecutor(cf.Executor):
         """Submit ``fn(*args, **kwargs)`` to the cluster."""
         dask_future = self.client.submit(fn, *args, **{**self.kwargs, **kwargs})
         fut: cf.Future = cf.Future()
+        # the only lasting reference to the Dask future, dropped once its outcome is handed
+        # over, so that the cluster releases the result as soon as the runner has it
+        task = [dask_future]
 
         def cancel_task(f: cf.Future) -> None:
-            if f.cancelled():
-                dask_future.cancel()
+            if f.cancelled() and task:
+                task[0].cancel()
 
         fut.add_done_callback(cancel_task)
-        dask_future.add_done_callback(lambda df: _hand_over(df, fut))
+        dask_future.add_done_callback(lambda df: _hand_over(df, fut, task))
         return fut
 
     def shutdown(self, wait=True, *, cancel_futures=False) -> None:
@@ -204,9 +207,10 @@ class _DaskExecutor(cf.Executor):
         self.inner.shutdown(wait=wait)
 
 
-def _hand_over(dask_future, fut: cf.Future) -> None:
+def _hand_over(dask_future, fut: cf.Future, task: list) -> None:
     """Complete ``fut`` with the outcome of ``dask_future`` (runs in Dask's callback thread)."""
     if not fut.set_running_or_notify_cancel():
+        task.clear()
         return  # cancelled by the runner
     try:
         result = dask_future.result()  # may wait while Dask recomputes a lost result
@@ -214,6 +218,8 @@ def _hand_over(dask_future, fut: cf.Future) -> None:
         fut.set_exception(exc)
     else:
         fut.set_result(result)
+    finally:
+        task.clear()
 
 
 def _cores() -> int:
