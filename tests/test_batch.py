@@ -247,3 +247,22 @@ def test_progress_bar_and_silence(tmp_path, capsys):
     table = summary.table()
     assert re.search(r"^completed +4$", table, re.M) and re.search(r"^failed +0$", table, re.M)
     assert str(tmp_path / "quiet") in table and "exposures.csv" in table
+
+
+def test_resume_runs_failed_runs_again_and_a_complete_folder_stays(tmp_path):
+    out = tmp_path / "out"
+    first = run_scenario(make_sweep(replicates=2, hooks={1: "fail"}), out, workers=1,
+                         progress=False, plots=False)
+    assert first.failed == 1
+    # the failure is gone (a fixed bug, a lost worker): resume runs run 1 again, only it
+    second = run_scenario(make_sweep(replicates=2), out, workers=1, resume=True,
+                          progress=False, plots=False)
+    assert (second.skipped, second.ok, second.failed, second.exit_code) == (3, 4, 0, 0)
+    clean = tmp_path / "clean"
+    run_scenario(make_sweep(replicates=2), clean, workers=1, progress=False, plots=False)
+    same_results(clean, out)
+    before = (out / "exposures.csv").read_bytes()
+    third = run_scenario(make_sweep(replicates=2), out, workers=2, resume=True,
+                         progress=False, plots=False)
+    assert (third.skipped, third.ok) == (4, 4)
+    assert (out / "exposures.csv").read_bytes() == before

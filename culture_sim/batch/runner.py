@@ -589,7 +589,9 @@ def run_scenario(scenario, out_dir=None, executor: cf.Executor | None = None, *,
                  "sha256": sweep.sha256 or _file_sha256(sweep.source),
                  "content_sha256": digest, "content": sweep.content}
     started = old.get("started") if old and old.get("started") else now()
-    resumed = list(old.get("resumed", [])) + [now()] if old else []
+    resumed = list(old.get("resumed", [])) if old else []
+    if resume and (out / "runs.csv").exists():
+        resumed.append(now())
     interrupted, opened = True, False
     try:
         done = folder.open(resume)
