@@ -327,3 +327,36 @@ def test_view_without_the_extra_says_what_is_missing(tmp_path, monkeypatch, caps
     code = cli.main(["view", str(scenario), "--port", "8765"])
     assert code == 2
     assert "solara" in capsys.readouterr().err
+
+
+SCENARIO = """\
+name: viz-unit
+seed: 11
+replicates: 2
+exposures: 2
+agents:
+  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
+  - {id: imitator0, lengths: [30, 30]}
+graph: {kind: chain}
+"""
+
+
+def test_page_of_a_scenario_runs_the_scenarios_run(tmp_path):
+    from culture_sim.scenario.build import execute_run, expand_runs
+    from culture_sim.scenario.load import load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO)
+    spec = expand_runs(load_scenario(path))[1]
+    expected = [r["error"] for r in execute_run(spec).exposures if r["role"] == "imitator"]
+    vm = ViewModel(str(path), run=1)
+    run_ticks(vm, vm.culture.total_ticks)
+    assert vm.mean_error_curve()[None][1].tolist() == pytest.approx(expected)
+    # overridden settings: a new model, seeded by the run, so the page is repeatable
+    a, b = ViewModel(str(path), run=1, looseness=0.4), ViewModel(str(path), run=1, looseness=0.4)
+    run_ticks(a, 100)
+    run_ticks(b, 100)
+    assert a.culture.specs[1].alice.looseness == 0.4
+    np.testing.assert_array_equal(np.asarray(a.traces[1][-1][2]), np.asarray(b.traces[1][-1][2]))
+    with pytest.raises(ValueError, match="run must be in 0..1"):
+        ViewModel(str(path), run=2)

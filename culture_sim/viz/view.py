@@ -75,7 +75,7 @@ def ranked_classes(behaviours: Sequence, step: int = 10, *, merge_top: int = 60)
     return rank[labels]
 
 
-def choose_sample(model, size: int, seed: int = 0) -> list[int]:
+def choose_sample(model, size: int) -> list[int]:
     """Indices of the arms the page draws: demonstrators first, then imitators spread out.
 
     Imitators are taken evenly along the agent order (and so along chains and generations);
@@ -83,8 +83,9 @@ def choose_sample(model, size: int, seed: int = 0) -> list[int]:
     """
     n = model.n_agents
     size = max(0, min(int(size), n))
-    demos = [i for i in model.demonstrators][: max(1, size // 3) if size else 0]
-    rest = [i for i in range(n) if i not in set(model.demonstrators)]
+    demos = list(model.demonstrators)[: max(1, size // 3) if size else 0]
+    is_demo = set(model.demonstrators)
+    rest = [i for i in range(n) if i not in is_demo]
     k = size - len(demos)
     if k >= len(rest):
         picked = rest
@@ -103,11 +104,12 @@ def alice_defaults(model) -> AliceSettings:
     return AliceSettings()
 
 
-def with_alice(model, **values):
+def with_alice(model, seed=None, **values):
     """A new CultureModel like ``model`` with ``values`` set on every imitator's settings.
 
     Returns ``model`` itself when every imitator already has those values, so a page opened
-    with the scenario's own settings runs exactly the scenario's run.
+    with the scenario's own settings runs exactly the scenario's run; else the new model is
+    seeded with ``seed`` (the run's).
     """
     values = {k: v for k, v in values.items() if v is not None}
     if all(all(getattr(s.alice, k) == v for k, v in values.items())
@@ -118,10 +120,11 @@ def with_alice(model, **values):
     return type(model)(specs, model.graph, exposures=model.exposures, protocol=model.protocol,
                        ticks_per_exposure=model.T, step=model.step_deg, record_ticks=False,
                        engine=getattr(model.engine, "name", "auto"),
-                       max_period=model.max_period, rng=getattr(model, "_view_seed", None))
+                       max_period=model.max_period, rng=seed)
 
 
 def _build_from_scenario(path: str, run: int):
+    """``(CultureModel, seed)`` of run ``run`` of a scenario file."""
     from ..scenario.build import build_model, expand_runs
     from ..scenario.load import load_scenario
 
@@ -131,9 +134,8 @@ def _build_from_scenario(path: str, run: int):
     if not 0 <= run < len(runs):
         raise ValueError(f"run must be in 0..{len(runs) - 1} for {path}, got {run}")
     spec = runs[run]
-    model = build_model(spec, record_ticks=False)  # the page keeps its own small history
-    model._view_seed = spec.seed
-    return model
+    # record_ticks off: the page keeps its own small history
+    return build_model(spec, record_ticks=False), spec.seed
 
 
 _LAYOUTS: dict = {}
@@ -171,8 +173,9 @@ class ViewModel(mesa.Model):
         source = source if source is not None else os.environ.get("CULTURE_SIM_VIEW_SCENARIO")
         if source is None:
             raise ValueError("ViewModel needs a scenario file (or $CULTURE_SIM_VIEW_SCENARIO)")
-        base = source() if callable(source) else _build_from_scenario(str(source), int(run))
-        self.culture = with_alice(base, looseness=looseness, proposals=proposals,
+        base, seed = ((source(), None) if callable(source)
+                      else _build_from_scenario(str(source), int(run)))
+        self.culture = with_alice(base, seed, looseness=looseness, proposals=proposals,
                                   synchronize=synchronize)
         self.source_name = getattr(source, "__name__", None) if callable(source) else str(source)
         c = self.culture
