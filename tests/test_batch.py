@@ -266,3 +266,16 @@ def test_resume_runs_failed_runs_again_and_a_complete_folder_stays(tmp_path):
                          progress=False, plots=False)
     assert (third.skipped, third.ok) == (4, 4)
     assert (out / "exposures.csv").read_bytes() == before
+
+
+def test_resume_after_a_kill_during_the_headers(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "exposures.csv").write_text("run_id,replicate,se")
+    (out / "runs.csv").write_text("run_id,rep")
+    summary = run_scenario(make_sweep(replicates=1), out, workers=1, resume=True,
+                           progress=False, plots=False)
+    assert (summary.skipped, summary.ok) == (0, 2)
+    run_scenario(make_sweep(replicates=1), tmp_path / "clean", workers=1, progress=False,
+                 plots=False)
+    same_results(tmp_path / "clean", out)

@@ -305,6 +305,9 @@ class ResultsFolder:
         changed = False
         with open(f, "rb") as fh:
             header = fh.readline()
+            if header and not header.endswith(b"\n"):  # killed while writing the header
+                header = b""
+                changed = True
             if header:
                 self._check_header("runs", header)
             for line in fh:
