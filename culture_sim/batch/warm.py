@@ -10,8 +10,8 @@ its first run.
 try:
     import numpy as np
 
-    from ..model.agents import AgentSpec
     from ..model.model import CultureModel
+    from ..model.specs import AgentSpec
     from ..scenario import build  # noqa: F401 - the run function's module
 
     CultureModel([AgentSpec("m", (20.0, 20.0), np.array([[10, 0], [0, 10]])),

@@ -1,6 +1,21 @@
-"""The Mesa layer: arms as agents on an observation graph, stepped by an engine."""
+"""The Mesa layer: arms as agents on an observation graph, stepped by an engine.
 
-from .agents import AgentSpec, ArmAgent, EmbodimentSchedule
-from .model import CultureModel, RunResult
+``AgentSpec`` and ``EmbodimentSchedule`` are plain data (no Mesa import); ``ArmAgent``,
+``CultureModel`` and ``RunResult`` load Mesa on first use.
+"""
+
+from .specs import AgentSpec, EmbodimentSchedule
 
 __all__ = ["AgentSpec", "ArmAgent", "CultureModel", "EmbodimentSchedule", "RunResult"]
+
+
+def __getattr__(name):
+    if name == "ArmAgent":
+        from .agents import ArmAgent
+
+        return ArmAgent
+    if name in ("CultureModel", "RunResult"):
+        from . import model
+
+        return getattr(model, name)
+    raise AttributeError(f"module 'culture_sim.model' has no attribute {name!r}")

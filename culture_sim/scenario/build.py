@@ -202,7 +202,7 @@ def _merge_alice(base: dict, *overrides: dict | None) -> dict:
 
 
 def _to_schedule(block, n_joints: int, path: str):
-    from ..model.agents import EmbodimentSchedule
+    from ..model.specs import EmbodimentSchedule
 
     if block is None:
         return None
@@ -293,7 +293,7 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
     """
     from ..alice.generators import GENERATORS
     from ..alice.settings import AliceSettings
-    from ..model.agents import AgentSpec
+    from ..model.specs import AgentSpec
 
     data = sc.model_dump(mode="json")
     step = data["step"]
