@@ -237,3 +237,42 @@ def test_reference_reposes_own_states_when_lengths_change():
     k = imi.library.keys[0]
     want = Arm((15.0, 12.0, 11.0)).joint_positions((30, 340, 0))
     assert np.allclose(np.array(k.own_pose), want, atol=1e-12)
+
+
+def _small_world(n=30, seed=4):
+    ws = nx.watts_strogatz_graph(n, 4, 0.1, seed=seed)
+    a = dict(metric={"action": 1}, looseness=0.1)
+    specs = [AgentSpec(f"a{v}", L3, behaviour=PAT["c"]) if v == 0 else
+             AgentSpec(f"a{v}", **imit([L3, (15.0,) * 4][v % 2], **a)) for v in range(n)]
+    g = nx.DiGraph()
+    for u, v in ws.edges():
+        g.add_edge(f"a{u}", f"a{v}", weight=1.0 + (u + v) % 3)
+        g.add_edge(f"a{v}", f"a{u}")
+    return specs, g
+
+
+@pytest.mark.parametrize("engine", ["reference", "fast"])
+def test_results_do_not_depend_on_block_size(engine, monkeypatch):
+    # blocks split at any tick give the same run: same draws, same window sums
+    specs, g = _small_world()
+    whole = CultureModel(specs, g, exposures=2, engine=engine, rng=3, record_ticks=True).run()
+    monkeypatch.setattr(CultureModel, "max_block_cells", 7 * len(specs))
+    split = CultureModel(specs, g, exposures=2, engine=engine, rng=3, record_ticks=True).run()
+    assert same(whole.exposures, split.exposures)
+    assert same(whole.ticks, split.ticks)
+
+
+def test_measures_off_leaves_only_the_fidelity_columns_empty():
+    from culture_sim.model.model import EXPOSURE_COLUMNS
+
+    specs, g = _small_world()
+    on = CultureModel(specs, g, exposures=2, rng=3).run()
+    off = CultureModel(specs, g, exposures=2, rng=3, measures=False).run()
+    fidelity = EXPOSURE_COLUMNS[14:]
+    assert fidelity[0] == "trace_distance_to_model"
+    assert any(r["trace_distance_to_model"] is not None for r in on.exposures)
+    for a, b in zip(on.exposures, off.exposures, strict=True):
+        assert all(b[c] is None for c in fidelity)
+        assert same({c: a[c] for c in EXPOSURE_COLUMNS[:14]},
+                    {c: b[c] for c in EXPOSURE_COLUMNS[:14]})
+    assert off.summary["traditions"] is None and on.summary["traditions"] is not None
