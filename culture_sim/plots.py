@@ -48,6 +48,7 @@ import numpy as np
 __all__ = [
     "FIGURES", "FIGURE_MODULES", "Results", "figure", "new_figure", "load_results",
     "plot_results", "draw_workspace", "draw_arm", "draw_trace", "draw_traces", "graph_layout",
+    "class_color", "CLASS_COLORS", "UNCLASSED_COLOR",
     "draw_graph", "agent_color", "last_exposure_traces",
 ]
 
@@ -94,12 +95,35 @@ def agent_color(k: int) -> str:
 
 
 # --- drawing primitives -----------------------------------------------------------------------
-def draw_workspace(ax, reach: float, *, margin: float = 1.08) -> None:
-    """An equal-aspect square workspace for an arm of total length ``reach``, reach circle."""
+#: Colours of the largest behaviour classes, in order of size (tab10 without grey).
+CLASS_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
+                "#8c564b", "#e377c2", "#bcbd22", "#17becf"]
+#: Colour of an agent with no recorded behaviour yet, or outside the largest classes.
+UNCLASSED_COLOR = "#b0b0b0"
+
+
+def class_color(label: int | None) -> str:
+    """Colour of behaviour class ``label`` (0 = largest); grey for ``None``/-1 or beyond."""
+    if label is None or label < 0 or label >= len(CLASS_COLORS):
+        return UNCLASSED_COLOR
+    return CLASS_COLORS[label]
+
+
+# Lines are LineCollections rather than Axes.plot: plot's per-call set-up dominates pictures
+# redrawn every tick in the browser view. ``at`` is where an arm's base is drawn, so many arms
+# can share one Axes.
+def draw_workspace(ax, reach: float, *, margin: float = 1.08, at=(0.0, 0.0),
+                   limits: bool = True) -> None:
+    """The reach circle of an arm of total length ``reach`` based at ``at``.
+
+    With ``limits``, also a square, equal-aspect view of it (one arm per Axes).
+    """
     from matplotlib.patches import Circle
 
     r = float(reach) * margin
-    ax.add_patch(Circle((0, 0), reach, fill=False, ls=":", lw=0.6, color="0.75"))
+    ax.add_patch(Circle(at, reach, fill=False, ls=":", lw=0.6, color="0.75"))
+    if not limits:
+        return
     ax.set_xlim(-r, r)
     ax.set_ylim(-r, r)
     ax.set_aspect("equal")
@@ -108,37 +132,53 @@ def draw_workspace(ax, reach: float, *, margin: float = 1.08) -> None:
 
 
 def draw_arm(ax, lengths: Sequence[float], state: Sequence[float], *, color="0.2",
-             linewidth: float = 2.0, joint_size: float = 12, alpha: float = 1.0) -> None:
-    """The arm with ``lengths`` posed in ``state`` (degrees): base at the origin, tip in red."""
+             linewidth: float = 2.0, joint_size: float = 12, alpha: float = 1.0,
+             at=(0.0, 0.0)) -> None:
+    """The arm with ``lengths`` posed in ``state`` (degrees): base at ``at``, tip in red."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import to_rgba
+
     from .rabit.arm import forward_kinematics
 
-    pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)])
-    ax.plot(pts[:, 0], pts[:, 1], "-", color=color, lw=linewidth, alpha=alpha,
-            solid_capstyle="round", zorder=4)
+    pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)]) + np.asarray(at, float)
+    ax.add_collection(LineCollection([pts], colors=[to_rgba(color, alpha)],
+                                     linewidths=linewidth, capstyle="round", zorder=4))
     ax.scatter(pts[:-1, 0], pts[:-1, 1], s=joint_size, color=color, alpha=alpha, zorder=5)
     ax.scatter(pts[-1:, 0], pts[-1:, 1], s=joint_size * 1.5, color="#d62728", alpha=alpha,
                zorder=6)
 
 
 def draw_trace(ax, points, *, color="C0", alpha: float = 1.0, linewidth: float = 1.3,
-               label: str | None = None) -> None:
+               label: str | None = None, at=(0.0, 0.0)) -> None:
     """One paint trace: tip positions ``(k, 2)`` joined in order (start marked by a dot)."""
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(points) == 0:
-        return
-    ax.plot(points[:, 0], points[:, 1], "-", color=color, alpha=alpha, lw=linewidth,
-            label=label, zorder=3)
-    ax.plot(points[:1, 0], points[:1, 1], "o", color=color, alpha=alpha, ms=3, zorder=3)
+    draw_traces(ax, [points], color=color, oldest_alpha=alpha, linewidth=linewidth,
+                label=label, at=at)
 
 
 def draw_traces(ax, traces: Sequence, *, color="C0", oldest_alpha: float = 0.15,
-                linewidth: float = 1.3) -> None:
-    """Several traces, oldest first; older ones fade (as in the paper's Figs. 8-9)."""
-    k = len(traces)
-    for j, pts in enumerate(traces):
-        alpha = 1.0 if k == 1 else oldest_alpha + (1 - oldest_alpha) * j / (k - 1)
-        draw_trace(ax, pts, color=color, alpha=alpha,
-                   linewidth=linewidth if j == k - 1 else 0.8 * linewidth)
+                linewidth: float = 1.3, label: str | None = None, at=(0.0, 0.0)) -> None:
+    """Several traces, oldest first; older ones fade (as in the paper's Figs. 8-9).
+
+    The newest is drawn with opacity 1 (``oldest_alpha`` when there is only one); the
+    others' opacity rises linearly from ``oldest_alpha``. Points are in the arm's frame.
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import to_rgba
+
+    shift = np.asarray(at, dtype=float)
+    lines = [np.asarray(p, dtype=float).reshape(-1, 2) + shift for p in traces]
+    keep = [j for j, p in enumerate(lines) if len(p) >= 1]
+    if not keep:
+        return
+    k = len(lines)
+    alphas = [oldest_alpha if k == 1 else
+              1.0 if j == k - 1 else oldest_alpha + (1 - oldest_alpha) * j / (k - 1)
+              for j in keep]
+    widths = [linewidth if j == k - 1 else linewidth * 0.8 for j in keep]
+    ax.add_collection(LineCollection([lines[j] for j in keep], linewidths=widths, zorder=3,
+                                     colors=[to_rgba(color, a) for a in alphas], label=label))
+    newest = lines[keep[-1]]
+    ax.scatter(newest[:1, 0], newest[:1, 1], s=9, color=color, alpha=alphas[-1], zorder=3)
 
 
 def graph_layout(graph, generations: Mapping | None = None, *, seed: int = 0,

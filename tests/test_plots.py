@@ -65,21 +65,23 @@ def mean_line(ax, label_part):
 def test_draw_arm_poses_the_arm_by_forward_kinematics():
     ax = Figure().subplots()
     plots.draw_arm(ax, [20, 20, 20], [90, 0, 0])
-    xy = np.asarray(ax.get_lines()[0].get_xydata())
+    xy = ax.collections[0].get_segments()[0]
     np.testing.assert_allclose(xy, [[0, 0], [0, 20], [0, 40], [0, 60]], atol=1e-9)
     ax = Figure().subplots()
-    plots.draw_arm(ax, [10, 10], [0, 90])
-    np.testing.assert_allclose(ax.get_lines()[0].get_xydata()[-1], [10, 10], atol=1e-9)
+    plots.draw_arm(ax, [10, 10], [0, 90], at=(5, 5))   # base drawn elsewhere: all shifted
+    np.testing.assert_allclose(ax.collections[0].get_segments()[0][-1], [15, 15], atol=1e-9)
 
 
 def test_draw_trace_and_traces():
     ax = Figure().subplots()
     pts = np.array([[0, 0], [1, 2], [3, 1]])
     plots.draw_trace(ax, pts, color="C1")
-    np.testing.assert_array_equal(ax.get_lines()[0].get_xydata(), pts)
+    np.testing.assert_array_equal(ax.collections[0].get_segments()[0], pts)
     ax = Figure().subplots()
     plots.draw_traces(ax, [pts, pts + 1, pts + 2])
-    alphas = [ln.get_alpha() for ln in ax.get_lines()[::2]]
+    segments = ax.collections[0].get_segments()
+    np.testing.assert_array_equal(segments[2], pts + 2)
+    alphas = ax.collections[0].get_colors()[:, 3]
     assert alphas[0] < alphas[1] < alphas[2] == 1.0  # older traces fade
 
 

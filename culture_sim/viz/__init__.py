@@ -2,9 +2,10 @@
 
 ``culture-sim view SCENARIO.yaml`` calls :func:`culture_sim.viz.app.serve`. The page needs the
 ``[viz]`` extra (``pip install 'culture-sim[viz]'``); nothing in the core imports this package.
+Pictures are drawn with the primitives of :mod:`culture_sim.plots` (one way to draw an arm, a
+trace, a graph), shared with the results folders' figures.
 
 Modules:
-    drawing: matplotlib primitives (an arm in a pose, a fading trace, the observation graph).
     view: :class:`~culture_sim.viz.view.ViewModel`, the Mesa model the page steps, with the
         page's own small history buffer (no Solara).
     components: the Solara components of the page.
