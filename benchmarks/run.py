@@ -10,9 +10,9 @@ Workloads (figures are medians over ``--repeats`` runs, at least 5 by default):
 - **W2** 10,000 agents (3, 4 and 5 joints), Watts-Strogatz k=4 p=0.1 with mutual observation,
   5 demonstrators on pattern (c), action metric, tau = 0.1, concurrent protocol, 10 exposures:
   agent-steps per second of ``CultureModel.run()`` and the process's peak memory. Each repeat
-  runs in a fresh child process (compiled kernels come from numba's cache; the build of the
-  population is timed apart). ``measures=False``: the fidelity columns are the measures
-  module's cost (see ``w2_measures``).
+  runs in a fresh child process (compiled kernels are loaded from numba's cache before the
+  timings; the build of the population is timed apart). ``measures=False``: the fidelity
+  columns are the measures module's cost (see ``w2_measures_1000``).
 - **W3** W2's cost per agent-step at 100, 1,000, 10,000 and 100,000 agents (3 exposures).
 - **W4** wall time of ``culture-sim --help`` and ``culture-sim validate`` on a paper scenario.
 - Every ``benchmarks/bench_*.py`` exposing ``run() -> dict`` is run too and its figures
@@ -108,9 +108,11 @@ def bench_w1(repeats: int) -> dict:
 
 # --- W2 / W3: one population run per child process ---------------------------------------
 def _population_child(n_agents: int, exposures: int, measures: bool, engine: str) -> dict:
-    from benchmarks.workloads import w2_specs
+    from benchmarks.workloads import w1_specs, w2_specs
     from culture_sim.model.model import CultureModel
 
+    # load the compiled kernels from numba's cache (~0.3 s per process) outside the timings
+    CultureModel(*w1_specs("loose"), exposures=1, engine=engine, measures=False).run()
     w = time.perf_counter()
     specs, g = w2_specs(n_agents)
     m = CultureModel(specs, g, exposures=exposures, engine=engine, rng=1, measures=measures)
