@@ -172,6 +172,9 @@ class CultureModel(mesa.Model):
         self.engine = self._make_engine(engine)
         self.datacollector = mesa.DataCollector(tables={"exposures": EXPOSURE_COLUMNS})
         self.tick = 0
+        #: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure.
+        self.last_behaviours: dict[str, tuple] = {}
+        self._ticks_chunks: list = []
         self._plan()
 
     # --- set-up -----------------------------------------------------------------------
@@ -556,7 +559,7 @@ class CultureModel(mesa.Model):
             for c in fidelity_columns:
                 table[c].extend([None] * n)
         for k, i in enumerate(idx_l):
-            self._behaviours[ids[i]] = (lengths[k], behaviours[k])
+            self.last_behaviours[ids[i]] = (lengths[k], behaviours[k])
             if self.protocol == "generational" and es_l[k] == self.exposures:
                 self.script[i] = behaviours[k]
 
@@ -580,18 +583,6 @@ class CultureModel(mesa.Model):
         return self._origins[i]
 
     # --- results ------------------------------------------------------------------------
-    @property
-    def _behaviours(self) -> dict:
-        if not hasattr(self, "_behaviours_store"):
-            self._behaviours_store = {}
-        return self._behaviours_store
-
-    @property
-    def _ticks_chunks(self) -> list:
-        if not hasattr(self, "_ticks_store"):
-            self._ticks_store = []
-        return self._ticks_store
-
     def result(self) -> RunResult:
         """The records of the run so far."""
         df_rows = self.datacollector.tables["exposures"]
@@ -599,7 +590,7 @@ class CultureModel(mesa.Model):
                 for vals in zip(*(df_rows[c] for c in EXPOSURE_COLUMNS), strict=True)]
         summary = {"n_agents": self.n_agents, "n_edges": self.graph.number_of_edges(),
                    "converged_tick": self._convergence.converged_tick}
-        last = {a: b for a, b in self._behaviours.items()}
+        last = dict(self.last_behaviours)
         summary.update(measures.emergence(
             [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]
             if self.with_measures else []))

@@ -274,8 +274,7 @@ class ViewModel(mesa.Model):
 
     def last_behaviours(self) -> dict:
         """``{agent id: (lengths, actions)}`` of each agent's last recorded exposure."""
-        store = getattr(self.culture, "_behaviours", None)
-        return store if isinstance(store, dict) else self.culture.result().behaviours
+        return self.culture.last_behaviours
 
     def _measure(self) -> None:
         c = self.culture
