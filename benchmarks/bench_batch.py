@@ -13,6 +13,9 @@ Figures (medians over the repetitions):
 
 - ``parallel_efficiency = serial_s / (2 * pool_s)`` (target 0.85), and the median of the
   same ratio within each repetition (``_paired``: less sensitive to other jobs' load);
+- ``pool_core_share``: CPU time the pool's runs got / (2 x the pool's wall time). On an idle
+  machine it is near 1 and bounds the efficiency; well below 1 means other processes held the
+  cores (the runs themselves take the same CPU time in a worker as serially);
 - ``dask_overhead = dask_s / pool_s - 1`` (what running on Dask costs over the local pool);
 - ``dask_cluster_start_s``: starting the LocalCluster (once);
 - ``pool_start_s``: the first 2-run sweep on a local pool in a process, which starts the fork
@@ -29,6 +32,7 @@ Run: ``python -m benchmarks.bench_batch`` (prints JSON) or ``python -m benchmark
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import statistics
@@ -54,9 +58,29 @@ output: {{ticks: false, figures: false}}
 """
 
 
-def _timed(scenario, out, **kw) -> float:
+def cpu_logged_run(log_dir: str, spec):
+    """``execute_run``, noting the CPU time the run got (one file per worker process)."""
+    from culture_sim.scenario.build import execute_run
+
+    c0 = time.thread_time()
+    records = execute_run(spec)
+    with open(Path(log_dir) / f"{os.getpid()}.log", "a") as fh:
+        fh.write(f"{time.thread_time() - c0:.6f}\n")
+    return records
+
+
+def _cpu_s(log_dir: Path) -> float:
+    total = sum(float(x) for f in log_dir.glob("*.log") for x in f.read_text().split())
+    for f in log_dir.glob("*.log"):
+        f.unlink()
+    return total
+
+
+def _timed(scenario, out, log_dir=None, **kw) -> float:
     from culture_sim import run_scenario
 
+    if log_dir is not None:
+        kw["run_fn"] = functools.partial(cpu_logged_run, str(log_dir))
     t0 = time.perf_counter()
     summary = run_scenario(scenario, out, progress=False, plots=False, **kw)
     elapsed = time.perf_counter() - t0
@@ -87,11 +111,15 @@ def run(repeats: int = 5, runs: int = 40, exposures: int = 200) -> dict:
                                            host="127.0.0.1", dashboard_address=None)
         start_s = time.perf_counter() - t0
         times: dict[str, list[float]] = {"serial": [], "pool": [], "dask": []}
+        share = []  # how much of 2 cores the pool's runs got
+        logs = tmp / "cpu"
+        logs.mkdir()
         try:
             _timed(warm, tmp / "warm-dask", scheduler=cluster.scheduler_address)
             for k in range(repeats):
                 times["serial"].append(_timed(scenario, tmp / f"serial{k}", workers=1))
-                times["pool"].append(_timed(scenario, tmp / f"pool{k}", workers=2))
+                times["pool"].append(_timed(scenario, tmp / f"pool{k}", logs, workers=2))
+                share.append(_cpu_s(logs) / (2 * times["pool"][-1]))
                 times["dask"].append(_timed(scenario, tmp / f"dask{k}",
                                             scheduler=cluster.scheduler_address))
         finally:
@@ -125,6 +153,10 @@ def run(repeats: int = 5, runs: int = 40, exposures: int = 200) -> dict:
         "dask_overhead_paired": round(statistics.median(
             d / p - 1 for d, p in zip(times["dask"], times["pool"], strict=True)), 3),
         "target_efficiency": 0.85,
+        # CPU time of the pool's runs / (2 x its wall time): below 1, other processes held
+        # the cores (or workers idled); efficiency cannot exceed it
+        "pool_core_share": round(statistics.median(share), 3),
+        "pool_core_share_all": [round(x, 3) for x in share],
         "dask_overhead": round(med["dask"] / med["pool"] - 1, 3),
         "dask_cluster_start_s": round(start_s, 3),
         "pool_start_s": round(pool_start_s, 3),
