@@ -420,6 +420,7 @@ class _Progress:
         self.done = self.failed = 0
         self.t0 = time.monotonic()
         self._last = 0.0
+        self._drawn = -1
 
     def update(self, ok: bool) -> None:
         self.done += 1
@@ -429,6 +430,7 @@ class _Progress:
 
     def _draw(self) -> None:
         self._last = time.monotonic()
+        self._drawn = self.done
         elapsed = self._last - self.t0
         n = self.done + self.skipped
         if self.total:
@@ -446,7 +448,8 @@ class _Progress:
 
     def close(self) -> None:
         if self.enabled:
-            self._draw()
+            if self._drawn != self.done:
+                self._draw()
             self.stream.write("\n")
             self.stream.flush()
 
