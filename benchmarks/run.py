@@ -325,7 +325,10 @@ def table(res: dict) -> str:
     for name, f in res.get("extra", {}).items():
         nums = {k: v for k, v in f.items() if isinstance(v, (int, float)) and not
                 isinstance(v, bool)}
-        for k, v in list(nums.items())[:8]:
+        # the headline figures first (efficiencies, overheads), then the others
+        order = sorted(nums, key=lambda k: (not any(w in k for w in ("efficiency", "overhead",
+                                                                     "speedup", "ratio")), k))
+        for k, v in [(k, nums[k]) for k in order][:10]:
             row(f"{name}: {k}"[:44], float(v), "", "", None)
         if "error" in f:
             lines.append(f"{name}: {f['error']}")
