@@ -149,6 +149,7 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
     cand_a = np.zeros((1, 2 * nmax))
     cand_s = np.zeros((1, 2 * nmax))
     after_p = np.zeros((1, 2 * nmax))
+    best_s = np.zeros((1, 2 * nmax))
     cand = np.zeros((1, nmax), np.int64)
     best_a = np.zeros((1, nmax), np.int64)
     after = np.zeros((1, nmax), np.int64)
@@ -174,8 +175,10 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
             _pose_into(lengths, i, n, state, i, cos, sin, n_angles, own, 0, 0)
             own_x = own[0, 2 * (n - 1)]
             own_y = own[0, 2 * (n - 1) + 1]
-            for q in range(4):
-                out_err[kt, i, q] = np.nan
+            have_tip = False       # an imitator's new pose is its executed action's best_s
+            if md == IDLE or md == SCRIPTED:
+                for q in range(4):
+                    out_err[kt, i, q] = np.nan
             if md == IDLE:
                 for q in range(nmax):
                     best_a[0, q] = 0
@@ -261,6 +264,10 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
                     n_props = nprop[i] if gen[i] == 0 else 3 ** n
                 best = -1
                 best_e = np.inf
+                best_ea = 0.0
+                best_es = 0.0
+                best_ee = 0.0
+                posed_after = ws != 0.0 or we != 0.0
                 lo = u_offset[i]
                 for c in range(n_known + n_props):
                     if c < n_known:
@@ -300,23 +307,38 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
                     if e < best_e:
                         best = c
                         best_e = e
+                        best_ea = e_a
+                        best_es = e_s
+                        best_ee = e_e
                         for q in range(n):
                             best_a[0, q] = cand[0, q]
-                # the executed action's three terms, whatever their weights
-                _pose_into(lengths, i, n, best_a, 0, cos, sin, n_angles, cand_a, 0, 0)
-                for q in range(n):
-                    after[0, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
-                _pose_into(lengths, i, n, after, 0, cos, sin, n_angles, cand_s, 0, 0)
+                        if posed_after:
+                            for q in range(2 * n):
+                                best_s[0, q] = cand_s[0, q]
+                # the executed action's three terms, whatever their weights: those with a
+                # weight were computed in the loop, the others are computed now
+                if wa == 0.0:
+                    _pose_into(lengths, i, n, best_a, 0, cos, sin, n_angles, cand_a, 0, 0)
+                    best_ea = _posed_distance(p_apose, j, 0, m_n, cand_a, 0, 0, n,
+                                              corr_a, corr_b)
+                if not posed_after:
+                    for q in range(n):
+                        after[0, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
+                    _pose_into(lengths, i, n, after, 0, cos, sin, n_angles, best_s, 0, 0)
+                if ws == 0.0:
+                    best_es = _posed_distance(p_spose, j, 0, m_n, best_s, 0, 0, n,
+                                              corr_a, corr_b)
+                if we == 0.0:
+                    ex = best_s[0, 2 * (n - 1)] - own_x
+                    ey = best_s[0, 2 * (n - 1) + 1] - own_y
+                    dx = prev_eff[j, 0] - ex
+                    dy = prev_eff[j, 1] - ey
+                    best_ee = math.sqrt(dx * dx + dy * dy)
                 out_err[kt, i, 0] = best_e
-                out_err[kt, i, 1] = _posed_distance(p_apose, j, 0, m_n, cand_a, 0, 0, n,
-                                                    corr_a, corr_b)
-                out_err[kt, i, 2] = _posed_distance(p_spose, j, 0, m_n, cand_s, 0, 0, n,
-                                                    corr_a, corr_b)
-                ex = cand_s[0, 2 * (n - 1)] - own_x
-                ey = cand_s[0, 2 * (n - 1) + 1] - own_y
-                dx = prev_eff[j, 0] - ex
-                dy = prev_eff[j, 1] - ey
-                out_err[kt, i, 3] = math.sqrt(dx * dx + dy * dy)
+                out_err[kt, i, 1] = best_ea
+                out_err[kt, i, 2] = best_es
+                out_err[kt, i, 3] = best_ee
+                have_tip = True
                 # 4. learn
                 if explore and entry < 0:
                     if kcount[i] == kcap[i]:           # move the key segment, doubled
@@ -389,9 +411,13 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err,
             # apply the action
             for q in range(n):
                 state[i, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
-            _pose_into(lengths, i, n, state, i, cos, sin, n_angles, after_p, 0, 0)
-            tx = after_p[0, 2 * (n - 1)]
-            ty = after_p[0, 2 * (n - 1) + 1]
+            if have_tip:
+                tx = best_s[0, 2 * (n - 1)]
+                ty = best_s[0, 2 * (n - 1) + 1]
+            else:
+                _pose_into(lengths, i, n, state, i, cos, sin, n_angles, after_p, 0, 0)
+                tx = after_p[0, 2 * (n - 1)]
+                ty = after_p[0, 2 * (n - 1) + 1]
             new_eff[i, 0] = tx - own_x
             new_eff[i, 1] = ty - own_y
             out_tip[kt, i, 0] = tx
