@@ -562,7 +562,7 @@ class FastEngine:
         self.kcount = np.zeros(n, np.int64)
         self.kcap = np.zeros(n, np.int64)
         self.nact = np.zeros(n, np.int64)
-        self.ki = np.zeros((0, n_icols), np.int64)
+        self.ki = np.zeros((0, n_icols), np.int32)
         self.kf = np.zeros((0, n_fcols))
         self.ap = np.zeros((0, nmax), np.int8)
         self.top = np.zeros(2, np.int64)
