@@ -46,8 +46,25 @@ MOST, SOME = 0.8, 0.5
 #: "The same drawing" for traces of different arms (measures.TRADITION_THRESHOLD).
 SAME_SHAPE = measures.TRADITION_THRESHOLD
 
+#: The source checkout this module lives in (an editable install); a regular install has none.
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT / "scenarios" / "paper"
+
+
+def paper_scenarios(directory: str | Path | None = None) -> Path:
+    """The folder of the paper's scenario files.
+
+    ``directory`` when given, else ``scenarios/paper`` under the current directory (the
+    repository's root, where the README's commands run), else the source checkout's.
+    """
+    from .scenario.errors import ScenarioError
+
+    candidates = ([Path(directory)] if directory is not None
+                  else [Path("scenarios") / "paper", ROOT / "scenarios" / "paper"])
+    for folder in candidates:
+        if folder.is_dir():
+            return folder
+    raise ScenarioError("", "a folder of the paper's scenarios (run from the repository's "
+                        "root, or pass --scenarios DIR)", file=str(candidates[0]))
 
 
 @dataclass(frozen=True)
@@ -131,7 +148,7 @@ def _slope(y: np.ndarray) -> float:
 
 # --- running -----------------------------------------------------------------------------------
 def load_paper_scenario(exp: Experiment, quick: bool = False, *, seed: int | None = None,
-                        engine: str | None = None):
+                        engine: str | None = None, directory: str | Path | None = None):
     """The experiment's scenario, reduced by its ``quick`` overrides when ``quick``.
 
     ``replicates=N`` (and ``seed``, ``engine`` when given) are applied to the loaded scenario
@@ -141,7 +158,7 @@ def load_paper_scenario(exp: Experiment, quick: bool = False, *, seed: int | Non
     from .scenario.load import load_scenario
 
     sets = [o for o in exp.quick if not o.startswith("replicates=")] if quick else []
-    scenario = load_scenario(str(SCENARIOS / exp.file), sets)
+    scenario = load_scenario(str(paper_scenarios(directory) / exp.file), sets)
     update = {}
     reps = [int(o.split("=", 1)[1]) for o in exp.quick if o.startswith("replicates=")]
     if quick and reps:
@@ -165,7 +182,7 @@ CHECK_SEEDS = (1001, 1002, 1003)
 
 def run_experiments(experiments: Sequence[Experiment], out: Path, *, quick: bool,
                     executor: cf.Executor | None = None, engine: str | None = None,
-                    log: Callable = print) -> dict:
+                    log: Callable = print, directory: str | Path | None = None) -> dict:
     """Run each experiment's scenario into ``out/<key>``; return ``{key: wall seconds}``.
 
     The experiments of :data:`SEED_CHECKED` also run under each of :data:`CHECK_SEEDS` into
@@ -182,14 +199,16 @@ def run_experiments(experiments: Sequence[Experiment], out: Path, *, quick: bool
                                  "refusing to overwrite it")
             shutil.rmtree(folder)
         t0 = time.monotonic()
-        summary = run_scenario(load_paper_scenario(exp, quick, engine=engine), folder,
+        summary = run_scenario(load_paper_scenario(exp, quick, engine=engine, directory=directory),
+                               folder,
                                executor, plots=False, progress=False)
         if exp.key in SEED_CHECKED:
             for seed in CHECK_SEEDS:
                 other = out / f"{exp.key}-seed{seed}"
                 if other.exists():
                     shutil.rmtree(other)
-                run_scenario(load_paper_scenario(exp, quick, seed=seed, engine=engine), other,
+                run_scenario(load_paper_scenario(exp, quick, seed=seed, engine=engine,
+                                                 directory=directory), other,
                              executor, plots=False, progress=False)
         times[exp.key] = time.monotonic() - t0
         log(f"  {exp.key:18s} {summary.ok}/{summary.total} runs ok  {times[exp.key]:6.1f} s")
@@ -859,6 +878,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="the model engine of every run (default: the scenarios', auto)")
     p.add_argument("--only", nargs="*", default=None, help="experiment keys to run")
     p.add_argument("--analyse-only", action="store_true", help="reuse the tables in OUT")
+    p.add_argument("--scenarios", default=None, help="folder of the paper's scenarios "
+                   "(default scenarios/paper in the current directory)")
     return p
 
 
@@ -878,11 +899,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.analyse_only:
         times = {}
     elif workers == 1:
-        times = run_experiments(exps, out, quick=args.quick, engine=args.engine)
+        times = run_experiments(exps, out, quick=args.quick, engine=args.engine,
+                                directory=args.scenarios)
     else:
         with cf.ProcessPoolExecutor(workers) as pool:
             times = run_experiments(exps, out, quick=args.quick, executor=pool,
-                                    engine=args.engine)
+                                    engine=args.engine, directory=args.scenarios)
     t_runs = time.monotonic() - t0
     fig_dir.mkdir(parents=True, exist_ok=True)
     claims = []

@@ -9,6 +9,8 @@ reproduction (``culture-sim reproduce``) is the slow test at the end.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -16,13 +18,17 @@ from culture_sim import paper_figures as pf
 from culture_sim import reproduce
 from culture_sim.batch.runner import run_scenario
 
+# the repository's scenarios, wherever pytest runs from and however the package is installed
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "paper"
+
 
 def _run(tmp_path, key: str, replicates: int, *sets: str) -> dict:
     exp = next(e for e in reproduce.EXPERIMENTS if e.key == key)
     exp = reproduce.Experiment(exp.key, exp.file, exp.title,
                                (f"replicates={replicates}", *sets))
     out = tmp_path / key
-    summary = run_scenario(reproduce.load_paper_scenario(exp, quick=True), out, workers=1,
+    summary = run_scenario(reproduce.load_paper_scenario(exp, quick=True, directory=SCENARIOS), out,
+                           workers=1,
                            plots=False, progress=False)
     assert summary.failed == 0, summary.failures
     return pf.read_tables(out)
@@ -35,9 +41,9 @@ def _curves(tables, a, b):
 
 def test_every_experiment_has_a_scenario_that_loads():
     for exp in reproduce.EXPERIMENTS:
-        s = reproduce.load_paper_scenario(exp)
+        s = reproduce.load_paper_scenario(exp, directory=SCENARIOS)
         assert s.name.startswith("paper-")
-        q = reproduce.load_paper_scenario(exp, quick=True)
+        q = reproduce.load_paper_scenario(exp, quick=True, directory=SCENARIOS)
         assert q.replicates <= s.replicates and q.exposures <= s.exposures
 
 
@@ -157,7 +163,7 @@ def test_8_2_rings_converge_to_shared_behaviours_that_differ_between_runs(tmp_pa
 @pytest.mark.slow
 def test_full_reproduction_writes_a_verdict_for_every_claim(tmp_path):
     code = reproduce.main(["--out", str(tmp_path / "paper"), "--docs", str(tmp_path / "docs"),
-                           "--workers", "2"])
+                           "--workers", "2", "--scenarios", str(SCENARIOS)])
     assert code == 0
     text = (tmp_path / "docs" / "reproduction.md").read_text()
     for exp in reproduce.EXPERIMENTS:
