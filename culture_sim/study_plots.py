@@ -25,7 +25,7 @@ import json
 import numpy as np
 
 from . import measures
-from .plots import Results, figure, new_figure
+from .plots import Results, _title, figure, new_figure
 
 __all__ = ["point_labels", "mean_ci", "emergent_behaviours", "fidelity_by_generation",
            "FIDELITY_PANELS", "MAX_REPLAYED_RUNS"]
@@ -163,11 +163,6 @@ def study_fidelity(res: Results):
     fig.suptitle(_title(res, "fidelity by generation (last exposure of each generation; "
                               f"mean and 95% CI over >= {n_rep} replicates)"))
     return fig
-
-
-def _title(res: Results, what: str) -> str:
-    c = res.content
-    return f"{c['name']}: {what}" if c and "name" in c else what
 
 
 def _emergence_runs(res: Results):
