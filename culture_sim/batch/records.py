@@ -497,7 +497,7 @@ def write_manifest(path: str | os.PathLike, *, scenario: Mapping, executor: Mapp
         "platform": platform.platform(),
         "dependencies": {d: _version(d) for d in _DEPENDENCIES if _version(d)},
         "scenario": dict(scenario),
-        "engine": dict(executor),
+        "engine": {**dict(executor), "model": _model_engine(scenario.get("content"))},
         "runs": dict(runs),
         "status": status,
         "started": started,
@@ -510,6 +510,31 @@ def write_manifest(path: str | os.PathLike, *, scenario: Mapping, executor: Mapp
     tmp.write_text(text)
     os.replace(tmp, folder / "manifest.json")
     return folder / "manifest.json"
+
+
+def _model_engine(content) -> dict | None:
+    """The model engine the runs asked for and the one they ran on (CultureModel's rule)."""
+    if not isinstance(content, Mapping):
+        return None
+    from ..model.model import resolve_engine
+
+    def generators(node):
+        if isinstance(node, Mapping):
+            for key, value in node.items():
+                if key == "generator" and isinstance(value, str):
+                    yield value
+                else:
+                    yield from generators(value)
+        elif isinstance(node, list):
+            for value in node:
+                yield from generators(value)
+
+    asked = content.get("engine", "auto")
+    try:
+        used = resolve_engine(asked, list(generators(content)))
+    except ValueError:
+        used = None
+    return {"requested": asked, "used": used}
 
 
 def _json_default(value):

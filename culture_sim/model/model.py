@@ -37,7 +37,7 @@ from ..rabit.metrics import metric_spans
 from .agents import AgentSpec, ArmAgent
 from .engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, ReferenceEngine
 
-__all__ = ["CultureModel", "RunResult", "EXPOSURE_COLUMNS"]
+__all__ = ["CultureModel", "RunResult", "EXPOSURE_COLUMNS", "resolve_engine"]
 
 #: Per agent x exposure columns produced by the model (the runner prepends run columns).
 EXPOSURE_COLUMNS = [
@@ -48,6 +48,26 @@ EXPOSURE_COLUMNS = [
     "trace_distance_to_origin", "shape_disparity_to_origin", "action_identity_to_origin",
     "action_edit_distance_to_origin",
 ]
+
+
+BUILTIN_GENERATORS = ("random", "exhaustive")
+
+
+def resolve_engine(engine: str, generators) -> str:
+    """The engine a model runs on: ``fast`` or ``reference``.
+
+    ``auto`` is ``fast`` when every imitator's generating mechanism is built in (the compiled
+    engine runs only those), else ``reference``.
+    """
+    builtin = all(g in BUILTIN_GENERATORS for g in generators)
+    if engine == "auto":
+        return "fast" if builtin else "reference"
+    if engine == "fast" and not builtin:
+        raise ValueError("the fast engine runs the built-in generating mechanisms only; "
+                         "use engine='reference' for registered ones")
+    if engine not in ("fast", "reference"):
+        raise ValueError(f"engine must be 'auto', 'fast' or 'reference', got {engine!r}")
+    return engine
 
 
 @lru_cache(maxsize=4096)
@@ -234,22 +254,13 @@ class CultureModel(mesa.Model):
         return gens
 
     def _make_engine(self, engine: str):
-        builtin = all(s.alice.generator in ("random", "exhaustive")
-                      for s in self.specs if not s.is_demonstrator)
-        if engine == "auto":
-            engine = "fast" if builtin else "reference"
+        engine = resolve_engine(engine, [s.alice.generator for s in self.specs
+                                         if not s.is_demonstrator])
         if engine == "reference":
             return ReferenceEngine(self)
-        if engine == "fast":
-            if not builtin:
-                raise ValueError("the fast engine runs the built-in generating mechanisms "
-                                 "only; use engine='reference' for registered ones")
-            try:
-                from ..alice.kernels import FastEngine
-            except ImportError:  # the compiled engine is optional until it lands
-                return ReferenceEngine(self)
-            return FastEngine(self)
-        raise ValueError(f"engine must be 'auto', 'fast' or 'reference', got {engine!r}")
+        from ..alice.kernels import FastEngine
+
+        return FastEngine(self)
 
     def spans_of(self, i: int) -> np.ndarray:
         """``(span_action, span_state, span_effect)`` of arm ``i``'s current embodiment."""
