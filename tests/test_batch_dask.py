@@ -181,4 +181,5 @@ def test_external_cluster_cli_killed_then_resumed(tmp_path, external_cluster):
     same_results(tmp_path / "ref", out)
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "complete" and len(manifest["resumed"]) == 1
-    assert manifest["engine"] == {"kind": "dask", "address": external_cluster}
+    assert manifest["engine"] == {"kind": "dask", "address": external_cluster,
+                                  "model": {"requested": "auto", "used": "fast"}}
