@@ -537,18 +537,21 @@ def fidelity(behaviour: np.ndarray, lengths: Sequence[float],
     out = dict.fromkeys(FIDELITY_COLUMNS)
     behaviour = np.asarray(behaviour, dtype=np.int64)
     own = _fast_trace(lengths, behaviour, step)
+
+    def compare(suffix: str, other: np.ndarray, other_trace: np.ndarray) -> None:
+        dist, disp = _pair_nb(own, other_trace)
+        out[f"trace_distance_{suffix}"] = _clean(dist)
+        out[f"shape_disparity_{suffix}"] = _clean(disp)
+        out[f"action_identity_{suffix}"] = action_identity(behaviour, other)
+
     if model_behaviour is not None:
         model_behaviour = np.asarray(model_behaviour, dtype=np.int64)
-        dist, disp = _pair_nb(own, _fast_trace(model_lengths, model_behaviour, step))
-        out["trace_distance_to_model"] = _clean(dist)
-        out["shape_disparity_to_model"] = _clean(disp)
-        out["action_identity_to_model"] = action_identity(behaviour, model_behaviour)
+        compare("to_model", model_behaviour,
+                _fast_trace(model_lengths, model_behaviour, step))
     if origin_behaviour is not None:
         origin_behaviour = np.asarray(origin_behaviour, dtype=np.int64)
-        dist, disp = _pair_nb(own, _origin_trace(origin_lengths, origin_behaviour, step))
-        out["trace_distance_to_origin"] = _clean(dist)
-        out["shape_disparity_to_origin"] = _clean(disp)
-        out["action_identity_to_origin"] = action_identity(behaviour, origin_behaviour)
+        compare("to_origin", origin_behaviour,
+                _origin_trace(origin_lengths, origin_behaviour, step))
         out["action_edit_distance_to_origin"] = _edit_distance_fast(behaviour,
                                                                     origin_behaviour, step)
     return out
