@@ -12,7 +12,7 @@ __all__ = ["AliceSettings", "Granularity", "REFERENCE_ONLY"]
 
 #: Settings the compiled engine does not run yet, with the value it does run: a scenario that
 #: sets another value runs on the reference engine (``engine: auto``) or is refused (``fast``).
-REFERENCE_ONLY = {"granularity": 1}
+REFERENCE_ONLY: dict = {}
 
 
 @dataclass(frozen=True)

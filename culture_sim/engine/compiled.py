@@ -126,6 +126,45 @@ class Geometry(NamedTuple):
     eff_tol: float
 
 
+class Segments(NamedTuple):
+    """Granularity state (``alice/segments.py``; ``None`` when no imitator reads segments).
+
+    Who cuts its model into segments, every arm's last actions, each imitator's plan, and the
+    segment libraries.
+
+    The libraries are append-only pools with one linked list of keys per imitator (in the order
+    they were made) and one of sequences per key; ``FastEngine.run`` grows the pools before a
+    block by what the block can add, so the kernel never moves them.
+    """
+
+    gk: np.ndarray  # (N,) model actions per key (0: single actions)
+    gk2: np.ndarray  # (N,) imitator actions per answer
+    gend: np.ndarray  # (N,) bool: match the end point only
+    tpe: np.ndarray  # (1,) ticks per exposure
+    rec_act: np.ndarray  # (N, K, nmax) every arm's last K executed actions (a ring)
+    rec_state: np.ndarray  # (N, K, nmax) and states after them
+    rec_eff: np.ndarray  # (N, K, 2) and effects
+    head: np.ndarray  # (1,) the ring's next slot (its oldest entry)
+    plan: np.ndarray  # (N, R2, nmax) the sequence being played
+    pmeta: np.ndarray  # (N, 4): r, r', ticks played, whether a plan was ever made
+    perr: np.ndarray  # (N, 4) the sequence's errors (recorded every tick of the segment)
+    khead: np.ndarray  # (N,) first key row (-1: none)
+    ktail: np.ndarray  # (N,) last key row
+    kcount: np.ndarray  # (N,) keys
+    nact: np.ndarray  # (N,) sequences
+    top: np.ndarray  # (2,) first free row of the key pool, of the sequence pool
+    ki: np.ndarray  # (keys, S_FIXED + (2K + 1) nmax) int key rows
+    kf: np.ndarray  # (keys, 2K + 4K nmax + 2 nmax) float key rows
+    sq: np.ndarray  # (sequences, 1 + R2 nmax): next sequence, then the digits
+    scr_i: np.ndarray  # (7, max(K, R2), nmax) int scratch (see _segment_decide)
+    scr_f: np.ndarray  # (6, K, 2 nmax) float scratch
+
+
+# Integer columns of a segment key row; the percepts' actions, states and the own state follow.
+S_EMB, S_NJ, S_R, S_NEXT, S_FIRST, S_LAST, S_COUNT = 0, 1, 2, 3, 4, 5, 6
+S_FIXED = 7
+
+
 # --- small kernels -----------------------------------------------------------------------
 @nb.njit(cache=True, inline="always")
 def _wrap(k, n_angles):
@@ -815,10 +854,364 @@ def _add_action(i, entry, n, nact, top, ki, ap, best_a):
     return ap
 
 
+# --- granularity: segments of model actions answered by sequences (alice/segments.py) -------
+@nb.njit(cache=True)
+def _pose_any(lengths, i, n, digits, drow, cos, sin, out, orow, off):
+    """:func:`_pose_into` for any integer digits (a tick's sum of several actions)."""
+    n_angles = cos.shape[0]
+    k = 0
+    x = 0.0
+    y = 0.0
+    for q in range(n):
+        k = ((k + digits[drow, q]) % n_angles + n_angles) % n_angles
+        length = lengths[i, q]
+        x = x + length * cos[k]
+        y = y + length * sin[k]
+        out[orow, off + 2 * q] = x
+        out[orow, off + 2 * q + 1] = y
+
+
+@nb.njit(cache=True)
+def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
+    """``segments.sequence_error`` of ``cand[:r2]`` against the segment in ``sg``'s scratch.
+
+    Returns:
+        ``(error, error_action, error_state, error_effect)``, means over the aligned points.
+    """
+    cos, sin = geo.cos, geo.sin
+    n_angles = cos.shape[0]
+    s_act, cur, macc, oacc = sg.scr_i[0], sg.scr_i[4], sg.scr_i[5], sg.scr_i[6]
+    s_spose, tmp, mpose, opose, s_eff = (
+        sg.scr_f[1],
+        sg.scr_f[2],
+        sg.scr_f[3],
+        sg.scr_f[4],
+        sg.scr_f[5],
+    )
+    wa, ws, we = st.wts[i, 0], st.wts[i, 1], st.wts[i, 2]
+    slot, refl = st.cslot[i], st.creflect[i]
+    cw, crow, cnrows, corr_a, corr_b = st.cw, st.crow, st.cnrows, geo.corr_a, geo.corr_b
+    for q in range(n):
+        cur[0, q] = state[i, q]
+    _pose_into(lengths, i, n, cur, 0, cos, sin, tmp, 0, 0)  # tmp: the posed current state
+    tx, ty = tmp[0, 2 * (n - 1)], tmp[0, 2 * (n - 1) + 1]
+    tot0, tot1, tot2, tot3 = 0.0, 0.0, 0.0, 0.0
+    npts = 1 if sg.gend[i] else r
+    v0 = 0
+    u0 = 0
+    for p in range(npts):
+        v = r if sg.gend[i] else p + 1
+        u = r2 if sg.gend[i] else -(-v * r2 // r)
+        # each side's sub-sequence since the last aligned point, as one composite action
+        for q in range(m_n):
+            macc[0, q] = 0
+        mx = 0.0
+        my = 0.0
+        for w in range(v0, v):
+            for q in range(m_n):
+                macc[0, q] += s_act[w, q]
+            mx = mx + s_eff[w, 0]
+            my = my + s_eff[w, 1]
+        for q in range(n):
+            oacc[0, q] = 0
+        ox = 0.0
+        oy = 0.0
+        for w in range(u0, u):
+            for q in range(n):
+                cur[0, q] = _wrap(cur[0, q] + cand[w, q], n_angles)
+                oacc[0, q] += cand[w, q]
+            _pose_into(lengths, i, n, cur, 0, cos, sin, tmp, 0, 0)
+            nx_, ny_ = tmp[0, 2 * (n - 1)], tmp[0, 2 * (n - 1) + 1]
+            ox = ox + (nx_ - tx)
+            oy = oy + (ny_ - ty)
+            tx, ty = nx_, ny_
+        _pose_any(lengths, j, m_n, macc, 0, cos, sin, mpose, 0, 0)
+        _pose_any(lengths, i, n, oacc, 0, cos, sin, opose, 0, 0)
+        ea = _imitator_distance(
+            mpose, 0, m_n, opose, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
+        )
+        if slot >= 0 and refl:
+            my = -my
+        ee = _effect_distance(mx, my, ox, oy)
+        es = _imitator_distance(
+            s_spose, v - 1, m_n, tmp, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
+        )
+        tot0 = tot0 + (wa * ea + ws * es + we * ee)
+        tot1 = tot1 + ea
+        tot2 = tot2 + es
+        tot3 = tot3 + ee
+        v0 = v
+        u0 = u
+    return tot0 / npts, tot1 / npts, tot2 / npts, tot3 / npts
+
+
+@nb.njit(cache=True)
+def _segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo):
+    """``SegmentLibrary.lookup``: the key row matching the segment in scratch (-1: none)."""
+    ki, kf, nmax = sg.ki, sg.kf, sg.rec_act.shape[2]
+    K = sg.rec_act.shape[1]
+    s_act, s_st = sg.scr_i[0], sg.scr_i[1]
+    s_apose, s_spose, s_eff = sg.scr_f[0], sg.scr_f[1], sg.scr_f[5]
+    wa, ws, we = st.wts[i, 0], st.wts[i, 1], st.wts[i, 2]
+    o_st, o_own = S_FIXED + K * nmax, S_FIXED + 2 * K * nmax
+    f_apose, f_spose, f_opose = 2 * K, 2 * K + 2 * K * nmax, 2 * K + 4 * K * nmax
+    emb_j = st.emb[j]
+    row = sg.khead[i]
+    if explore and st.tau[i] == 0.0:  # exact: every percept equal, the first such key
+        while row >= 0:
+            ok = ki[row, S_R] == r and ki[row, S_EMB] == emb_j
+            for v in range(r):
+                if not ok:
+                    break
+                for q in range(m_n):
+                    if wa != 0.0 and ki[row, S_FIXED + v * nmax + q] != s_act[v, q]:
+                        ok = False
+                    if ws != 0.0 and ki[row, o_st + v * nmax + q] != s_st[v, q]:
+                        ok = False
+                if we != 0.0:
+                    d = _effect_distance(
+                        kf[row, 2 * v], kf[row, 2 * v + 1], s_eff[v, 0], s_eff[v, 1]
+                    )
+                    if not d <= geo.eff_tol:
+                        ok = False
+                if st.proprio[i]:
+                    for q in range(n):
+                        if ki[row, o_own + q] != state[i, q]:
+                            ok = False
+            if ok:
+                return row
+            row = ki[row, S_NEXT]
+        return -1
+    th = st.tau[i]
+    filt = st.proprio[i] and explore
+    entry = -1
+    best_d = np.inf
+    while row >= 0:
+        skip = ki[row, S_R] != r  # segments of different lengths never match
+        if filt and not skip:
+            od = _posed_distance(own, 0, 0, n, kf, row, f_opose, n, geo.corr_a, geo.corr_b)
+            skip = od / st.own_span[i] > th
+        if not skip:
+            kn = ki[row, S_NJ]
+            tot = 0.0
+            for v in range(r):
+                d = 0.0
+                if wa > 0.0:
+                    pd = _posed_distance(
+                        s_apose, v, 0, m_n, kf, row, f_apose + v * 2 * nmax, kn, geo.corr_a,
+                        geo.corr_b,
+                    )  # fmt: skip
+                    d = d + wa * pd / st.spans[j, 0]
+                if ws > 0.0:
+                    pd = _posed_distance(
+                        s_spose, v, 0, m_n, kf, row, f_spose + v * 2 * nmax, kn, geo.corr_a,
+                        geo.corr_b,
+                    )  # fmt: skip
+                    d = d + ws * pd / st.spans[j, 1]
+                if we > 0.0:
+                    ed = _effect_distance(
+                        s_eff[v, 0], s_eff[v, 1], kf[row, 2 * v], kf[row, 2 * v + 1]
+                    )
+                    d = d + we * ed / st.spans[j, 2]
+                tot = tot + d
+            d = tot / r
+            if d < best_d and ((not explore) or d <= th):
+                entry = row
+                best_d = d
+        row = ki[row, S_NEXT]
+    return entry
+
+
+@nb.njit(cache=True)
+def _add_sequence(sg, seq, r2, nmax):
+    """A new row of the sequence pool holding ``seq[:r2]`` (its successor: none)."""
+    s = sg.top[1]
+    sg.top[1] += 1
+    sg.sq[s, 0] = -1
+    for u in range(r2):
+        for q in range(nmax):
+            sg.sq[s, 1 + u * nmax + q] = seq[u, q]
+    return s
+
+
+@nb.njit(cache=True)
+def _segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st):
+    """Store the chosen sequence: a new key for the segment, or a new sequence of ``entry``."""
+    ki, kf, sq = sg.ki, sg.kf, sg.sq
+    nmax, K = sg.rec_act.shape[2], sg.rec_act.shape[1]
+    seq = sg.scr_i[3]
+    if entry < 0:
+        row = sg.top[0]
+        sg.top[0] += 1
+        s = _add_sequence(sg, seq, r2, nmax)
+        ki[row, S_EMB] = st.emb[j]
+        ki[row, S_NJ] = m_n
+        ki[row, S_R] = r
+        ki[row, S_NEXT] = -1
+        ki[row, S_FIRST] = s
+        ki[row, S_LAST] = s
+        ki[row, S_COUNT] = 1
+        for v in range(r):
+            for q in range(nmax):
+                ki[row, S_FIXED + v * nmax + q] = sg.scr_i[0, v, q]
+                ki[row, S_FIXED + K * nmax + v * nmax + q] = sg.scr_i[1, v, q]
+            for c in range(2):
+                kf[row, 2 * v + c] = sg.scr_f[5, v, c]
+            for c in range(2 * nmax):
+                kf[row, 2 * K + v * 2 * nmax + c] = sg.scr_f[0, v, c]
+                kf[row, 2 * K + 2 * K * nmax + v * 2 * nmax + c] = sg.scr_f[1, v, c]
+        for q in range(n):
+            ki[row, S_FIXED + 2 * K * nmax + q] = state[i, q]
+        for c in range(2 * n):
+            kf[row, 2 * K + 4 * K * nmax + c] = own[0, c]
+        if sg.khead[i] < 0:
+            sg.khead[i] = row
+        else:
+            ki[sg.ktail[i], S_NEXT] = row
+        sg.ktail[i] = row
+        sg.kcount[i] += 1
+        sg.nact[i] += 1
+        return
+    if best < n_known:
+        return
+    s = ki[entry, S_FIRST]
+    while s >= 0:  # no duplicates
+        same = True
+        for u in range(r2):
+            for q in range(n):
+                if sq[s, 1 + u * nmax + q] != seq[u, q]:
+                    same = False
+        if same:
+            return
+        s = sq[s, 0]
+    s = _add_sequence(sg, seq, r2, nmax)
+    sq[ki[entry, S_LAST], 0] = s
+    ki[entry, S_LAST] = s
+    ki[entry, S_COUNT] += 1
+    sg.nact[i] += 1
+
+
+@nb.njit(cache=True)
+def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, state, own, st, geo, sg):
+    """``ReferenceEngine._imitate_segment``'s decision: read, look up, score, learn, plan.
+
+    The segment is model ``j``'s last ``k`` actions (oldest first), its first ``r``; the
+    candidates are the entry's sequences then the proposals (``random``: ``r'`` actions each
+    from ``uniforms[kt, lo:]``; exhaustive: every sequence, first action most significant).
+    """
+    cos, sin = geo.cos, geo.sin
+    n, m_n = nj[i], nj[j]
+    nmax, K = sg.rec_act.shape[2], sg.rec_act.shape[1]
+    k, k2 = sg.gk[i], sg.gk2[i]
+    r2 = -(-r * k2 // k)
+    s_act, s_st, cand, bseq = sg.scr_i[0], sg.scr_i[1], sg.scr_i[2], sg.scr_i[3]
+    s_apose, s_spose, s_eff = sg.scr_f[0], sg.scr_f[1], sg.scr_f[5]
+    for v in range(r):
+        slot = ((sg.head[0] - k + v) % K + K) % K
+        for q in range(nmax):
+            s_act[v, q] = sg.rec_act[j, slot, q]
+            s_st[v, q] = sg.rec_state[j, slot, q]
+        s_eff[v, 0] = sg.rec_eff[j, slot, 0]
+        s_eff[v, 1] = sg.rec_eff[j, slot, 1]
+        _pose_any(lengths, j, m_n, s_act, v, cos, sin, s_apose, v, 0)
+        _pose_any(lengths, j, m_n, s_st, v, cos, sin, s_spose, v, 0)
+    entry = _segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo)
+    n_known = 0
+    srow = -1
+    if entry >= 0:
+        n_known = sg.ki[entry, S_COUNT]
+        srow = sg.ki[entry, S_FIRST]
+    n_props = 0
+    if explore or n_known == 0:
+        n_props = st.nprop[i] if st.gen[i] == 0 else 3 ** (n * r2)
+    best = -1
+    best_e = np.inf
+    errs = (0.0, 0.0, 0.0)
+    for c in range(n_known + n_props):
+        if c < n_known:
+            for u in range(r2):
+                for q in range(n):
+                    cand[u, q] = sg.sq[srow, 1 + u * nmax + q]
+            srow = sg.sq[srow, 0]
+        elif st.gen[i] == 0:
+            base = lo + (c - n_known) * r2 * n
+            for u in range(r2):
+                for q in range(n):
+                    cand[u, q] = int(math.floor(uniforms[kt, base + u * n + q] * 3)) - 1
+        else:
+            code = c - n_known
+            for u in range(r2 - 1, -1, -1):
+                for q in range(n - 1, -1, -1):
+                    cand[u, q] = code % 3 - 1
+                    code //= 3
+        e, e_a, e_s, e_e = _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo)
+        if e < best_e:
+            best = c
+            best_e = e
+            errs = (e_a, e_s, e_e)
+            for u in range(r2):
+                for q in range(nmax):
+                    bseq[u, q] = cand[u, q] if q < n else 0
+    if explore:
+        _segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st)
+    for u in range(r2):
+        for q in range(nmax):
+            sg.plan[i, u, q] = bseq[u, q]
+    sg.pmeta[i, 0] = r
+    sg.pmeta[i, 1] = r2
+    sg.pmeta[i, 2] = 0
+    sg.pmeta[i, 3] = 1
+    sg.perr[i, 0] = best_e
+    sg.perr[i, 1] = errs[0]
+    sg.perr[i, 2] = errs[1]
+    sg.perr[i, 3] = errs[2]
+
+
+@nb.njit(cache=True)
+def _segment_tick(t, kt, i, explore, uniforms, ar, state, own, st, geo, sg, best_a):
+    """One tick of a segmenting imitator: decide at a segment's start, then play the plan.
+
+    Writes this tick's share of the sequence, summed, into ``best_a`` (zeros when the plan
+    is played out).
+    """
+    T = sg.tpe[0]
+    k = sg.gk[i]
+    tau = ((t - ar.start[i]) % T + T) % T
+    if tau % k == 0 or sg.pmeta[i, 3] == 0:
+        r = k if k < T - tau else T - tau
+        _segment_decide(
+            i, ar.attend[i], r, explore, kt, uniforms, ar.u_offset[i], ar.lengths, ar.nj, state,
+            own, st, geo, sg,
+        )  # fmt: skip
+    r, r2, v = sg.pmeta[i, 0], sg.pmeta[i, 1], sg.pmeta[i, 2]
+    for q in range(best_a.shape[1]):
+        best_a[0, q] = 0
+    if v < r:
+        for u in range(-(-v * r2 // r), -(-(v + 1) * r2 // r)):
+            for q in range(ar.nj[i]):
+                best_a[0, q] += sg.plan[i, u, q]
+        sg.pmeta[i, 2] = v + 1
+
+
+@nb.njit(cache=True)
+def _repose_segment_keys(lengths, i, n, sg, cos, sin):
+    """Pose the own states of agent ``i``'s segment keys with its current lengths."""
+    nmax, K = sg.rec_act.shape[2], sg.rec_act.shape[1]
+    o_own, f_opose = S_FIXED + 2 * K * nmax, 2 * K + 4 * K * nmax
+    row = sg.khead[i]
+    while row >= 0:
+        _pose_any(lengths, i, n, sg.ki[row : row + 1, o_own:], 0, cos, sin, sg.kf, row, f_opose)
+        row = sg.ki[row, S_NEXT]
+
+
 # --- the block kernel ---------------------------------------------------------------------
 @nb.njit(cache=True)
-def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo):
+def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo, sg):
     """Step every agent through ticks ``t0 .. t1 - 1`` (see ``ReferenceEngine.run``).
+
+    ``sg``: the granularity state (:class:`Segments`), or ``None`` when every imitator reads
+    single actions; numba then compiles this kernel without any of the granularity code (the
+    ``sg is None`` branches are pruned), so the default path pays nothing for it.
 
     Returns:
         The library (its pools may have moved).
@@ -892,7 +1285,10 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
         # what each watched arm did on the previous tick, posed once
         for jj in range(observed.shape[0]):
             j = observed[jj]
-            _pose_into(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
+            if sg is None:
+                _pose_into(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
+            else:  # an arm's action may be the sum of several (imitator > model granularity)
+                _pose_any(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
             _pose_into(lengths, j, nj[j], prev_state, j, cos, sin, p_spose, j, 0)
         for i in range(n_agents):
             n = nj[i]
@@ -915,176 +1311,186 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
                     best_a[0, q] = script_pool[r, q] if q < n else 0
             else:
                 explore = md == LEARN
-                j = attend[i]
-                m_n = nj[j]
-                wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
-                ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
-                kb, ke = kbase[i], kbase[i] + kcount[i]
-                # 1. lookup
-                if explore and tau[i] == 0.0:
-                    entry = _exact_lookup(
-                        kb,
-                        ke,
-                        ki,
-                        kf,
-                        io,
-                        fo,
-                        emb[j],
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        wa,
-                        ws,
-                        we,
-                        proprio[i],
-                        prev_act,
-                        prev_state,
-                        ex0,
-                        ey0,
-                        state,
-                        eff_tol,
+                done = False
+                if sg is not None:
+                    if sg.gk[i] > 0:  # granularity: a tick of the imitator's planned sequence
+                        done = True
+                        _segment_tick(
+                            t, kt, i, explore, uniforms, ar, state, own, st, geo, sg, best_a
+                        )
+                        for q in range(4):
+                            out_err[kt, i, q] = sg.perr[i, q]
+                if not done:
+                    j = attend[i]
+                    m_n = nj[j]
+                    wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
+                    ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
+                    kb, ke = kbase[i], kbase[i] + kcount[i]
+                    # 1. lookup
+                    if explore and tau[i] == 0.0:
+                        entry = _exact_lookup(
+                            kb,
+                            ke,
+                            ki,
+                            kf,
+                            io,
+                            fo,
+                            emb[j],
+                            i,
+                            j,
+                            n,
+                            m_n,
+                            wa,
+                            ws,
+                            we,
+                            proprio[i],
+                            prev_act,
+                            prev_state,
+                            ex0,
+                            ey0,
+                            state,
+                            eff_tol,
+                        )
+                    else:
+                        entry = _loose_lookup(
+                            kb,
+                            ke,
+                            ki,
+                            kf,
+                            fo,
+                            j,
+                            n,
+                            m_n,
+                            wa,
+                            ws,
+                            we,
+                            spans[j, 0],
+                            spans[j, 1],
+                            spans[j, 2],
+                            tau[i],
+                            own_span[i],
+                            explore,
+                            proprio[i] and explore,
+                            own,
+                            p_apose,
+                            p_spose,
+                            ex0,
+                            ey0,
+                            corr_a,
+                            corr_b,
+                        )
+                    # 2. candidates: the entry's actions, then the proposals
+                    n_known = 0
+                    abase = 0
+                    if entry >= 0:
+                        n_known = ki[entry, K_ACOUNT]
+                        abase = ki[entry, K_ABASE]
+                    n_props = 0
+                    if explore or n_known == 0:
+                        n_props = nprop[i] if gen[i] == 0 else 3**n
+                    # 3. scoring (under the imitator's correspondence, with its history window)
+                    sy0 = -ey0 if creflect[i] else ey0
+                    hist = hlen[i] > 0 and _history_window(
+                        i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb[j], hw
                     )
-                else:
-                    entry = _loose_lookup(
-                        kb,
-                        ke,
-                        ki,
-                        kf,
-                        fo,
-                        j,
-                        n,
-                        m_n,
-                        wa,
-                        ws,
-                        we,
-                        spans[j, 0],
-                        spans[j, 1],
-                        spans[j, 2],
-                        tau[i],
-                        own_span[i],
-                        explore,
-                        proprio[i] and explore,
-                        own,
-                        p_apose,
-                        p_spose,
-                        ex0,
-                        ey0,
-                        corr_a,
-                        corr_b,
-                    )
-                # 2. candidates: the entry's actions, then the proposals
-                n_known = 0
-                abase = 0
-                if entry >= 0:
-                    n_known = ki[entry, K_ACOUNT]
-                    abase = ki[entry, K_ABASE]
-                n_props = 0
-                if explore or n_known == 0:
-                    n_props = nprop[i] if gen[i] == 0 else 3**n
-                # 3. scoring (under the imitator's correspondence, with its history window)
-                sy0 = -ey0 if creflect[i] else ey0
-                hist = hlen[i] > 0 and _history_window(
-                    i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb[j], hw
-                )
-                if cslot[i] < 0 and not hist:  # the paper's metric: the inlined scorer
-                    best, e, e_a, e_s, e_e = _score(
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        wts,
-                        n_known + n_props,
-                        ap,
-                        abase,
-                        n_known,
-                        gen[i] == 0,
-                        uniforms,
-                        kt,
-                        u_offset[i],
-                        state,
-                        own,
-                        ex0,
-                        ey0,
-                        p_apose,
-                        p_spose,
-                        lengths,
-                        cos,
-                        sin,
-                        corr_a,
-                        corr_b,
-                        cand,
-                        cand_a,
-                        after,
-                        cand_s,
-                        best_a,
-                        best_s,
-                    )
-                else:  # a correspondence or the history window (a call, off the hot path)
-                    best, e, e_a, e_s, e_e = _score_beyond(
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        wts,
-                        n_known + n_props,
-                        ap,
-                        abase,
-                        n_known,
-                        gen[i] == 0,
-                        uniforms,
-                        kt,
-                        u_offset[i],
-                        state,
-                        own,
-                        ex0,
-                        sy0,
-                        p_apose,
-                        p_spose,
-                        lengths,
-                        cos,
-                        sin,
-                        corr_a,
-                        corr_b,
-                        scratch,
-                        cm,
-                        hist,
-                        hw,
-                    )
-                out_err[kt, i, 0] = e
-                out_err[kt, i, 1] = e_a
-                out_err[kt, i, 2] = e_s
-                out_err[kt, i, 3] = e_e
-                have_tip = True
-                # 4. learn
-                if explore and entry < 0:
-                    ki, kf, ap = _add_key(
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        emb[j],
-                        kbase,
-                        kcount,
-                        kcap,
-                        nact,
-                        top,
-                        io,
-                        fo,
-                        ki,
-                        kf,
-                        ap,
-                        prev_act,
-                        prev_state,
-                        prev_eff,
-                        state,
-                        p_apose,
-                        p_spose,
-                        own,
-                        best_a,
-                    )
-                elif explore and best >= n_known:
-                    ap = _add_action(i, entry, n, nact, top, ki, ap, best_a)
+                    if cslot[i] < 0 and not hist:  # the paper's metric: the inlined scorer
+                        best, e, e_a, e_s, e_e = _score(
+                            i,
+                            j,
+                            n,
+                            m_n,
+                            wts,
+                            n_known + n_props,
+                            ap,
+                            abase,
+                            n_known,
+                            gen[i] == 0,
+                            uniforms,
+                            kt,
+                            u_offset[i],
+                            state,
+                            own,
+                            ex0,
+                            ey0,
+                            p_apose,
+                            p_spose,
+                            lengths,
+                            cos,
+                            sin,
+                            corr_a,
+                            corr_b,
+                            cand,
+                            cand_a,
+                            after,
+                            cand_s,
+                            best_a,
+                            best_s,
+                        )
+                    else:  # a correspondence or the history window (a call, off the hot path)
+                        best, e, e_a, e_s, e_e = _score_beyond(
+                            i,
+                            j,
+                            n,
+                            m_n,
+                            wts,
+                            n_known + n_props,
+                            ap,
+                            abase,
+                            n_known,
+                            gen[i] == 0,
+                            uniforms,
+                            kt,
+                            u_offset[i],
+                            state,
+                            own,
+                            ex0,
+                            sy0,
+                            p_apose,
+                            p_spose,
+                            lengths,
+                            cos,
+                            sin,
+                            corr_a,
+                            corr_b,
+                            scratch,
+                            cm,
+                            hist,
+                            hw,
+                        )
+                    out_err[kt, i, 0] = e
+                    out_err[kt, i, 1] = e_a
+                    out_err[kt, i, 2] = e_s
+                    out_err[kt, i, 3] = e_e
+                    have_tip = True
+                    # 4. learn
+                    if explore and entry < 0:
+                        ki, kf, ap = _add_key(
+                            i,
+                            j,
+                            n,
+                            m_n,
+                            emb[j],
+                            kbase,
+                            kcount,
+                            kcap,
+                            nact,
+                            top,
+                            io,
+                            fo,
+                            ki,
+                            kf,
+                            ap,
+                            prev_act,
+                            prev_state,
+                            prev_eff,
+                            state,
+                            p_apose,
+                            p_spose,
+                            own,
+                            best_a,
+                        )
+                    elif explore and best >= n_known:
+                        ap = _add_action(i, entry, n, nact, top, ki, ap, best_a)
                 # 5. copy noise: what the arm does, not what it learned (contract.perturb,
                 # the same operations)
                 if noise[i] > 0.0:
@@ -1094,8 +1500,12 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
                         best_a[0, q] = int(math.floor(uniforms[kt, lo + 2] * 3)) - 1
                         have_tip = False
             # apply the action
-            for q in range(n):
-                state[i, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
+            if sg is None:
+                for q in range(n):
+                    state[i, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
+            else:  # possibly a sum of several actions
+                for q in range(n):
+                    state[i, q] = ((state[i, q] + best_a[0, q]) % n_angles + n_angles) % n_angles
             if have_tip:
                 tx = best_s[0, 2 * (n - 1)]
                 ty = best_s[0, 2 * (n - 1) + 1]
@@ -1129,6 +1539,15 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
                 prev_state[i, q] = state[i, q]
             prev_eff[i, 0] = new_eff[i, 0]
             prev_eff[i, 1] = new_eff[i, 1]
+        if sg is not None:  # every arm's last actions, for the imitators reading segments
+            h = sg.head[0]
+            for i in range(n_agents):
+                for q in range(nmax):
+                    sg.rec_act[i, h, q] = new_act[i, q]
+                    sg.rec_state[i, h, q] = state[i, q]
+                sg.rec_eff[i, h, 0] = new_eff[i, 0]
+                sg.rec_eff[i, h, 1] = new_eff[i, 1]
+            sg.head[0] = (h + 1) % sg.rec_act.shape[1]
     return Library(kbase, kcount, kcap, nact, top, io, fo, ki, kf, ap)
 
 
@@ -1290,6 +1709,7 @@ class FastEngine:
         self._emb_ids: dict[tuple[float, ...], int] = {}
         self._own_span_cache: dict[tuple[float, ...], float] = {}
         self._refresh_embodiment(range(n))
+        self.segments = _segments(a)
         # scripts, packed on demand
         self._script_refs: list = [None] * n
         self._scripts = (np.zeros(n, np.int64), np.ones(n, np.int64), np.zeros((0, nmax), np.int64))
@@ -1329,12 +1749,18 @@ class FastEngine:
         idx = np.atleast_1d(idx)
         self._refresh_embodiment(idx)
         self.motion.hcnt[idx] = 0  # remembered effects were made with the old lengths
+        a, geo, sg = self.arrays, self.geometry, self.segments
         if self.library.foff[3] >= 0:
-            a, geo = self.arrays, self.geometry
             for i in idx:
                 if self.settings.proprio[i]:
                     _repose_own(
                         a.lengths, int(i), int(a.n_joints[i]), self.library, geo.cos, geo.sin
+                    )
+        if sg is not None:
+            for i in idx:
+                if sg.gk[i] > 0 and self.settings.proprio[i]:
+                    _repose_segment_keys(
+                        a.lengths, int(i), int(a.n_joints[i]), sg, geo.cos, geo.sin
                     )
 
     def replace(self, idx) -> None:
@@ -1347,6 +1773,9 @@ class FastEngine:
         self.motion.hcnt[idx] = 0  # nothing remembered
         self.library.kcount[idx] = 0
         self.library.nact[idx] = 0
+        sg = self.segments
+        if sg is not None:  # the old keys stay in the pools, unlinked
+            sg.khead[idx], sg.ktail[idx], sg.kcount[idx], sg.nact[idx] = -1, -1, 0, 0
         self._refresh_embodiment(idx)
 
     def state_of(self, i: int) -> np.ndarray:
@@ -1356,7 +1785,12 @@ class FastEngine:
     def library_counts(self, idx) -> tuple[np.ndarray, np.ndarray]:
         """``(keys, actions)`` of each arm's library (zero for demonstrators)."""
         idx = np.atleast_1d(idx)
-        return self.library.kcount[idx].copy(), self.library.nact[idx].copy()
+        keys, acts = self.library.kcount[idx].copy(), self.library.nact[idx].copy()
+        sg = self.segments
+        if sg is not None:
+            seg = sg.gk[idx] > 0
+            keys[seg], acts[seg] = sg.kcount[idx][seg], sg.nact[idx][seg]
+        return keys, acts
 
     # --- the hot path ---------------------------------------------------------------
     def fold(
@@ -1459,8 +1893,30 @@ class FastEngine:
             self.settings,
             self.library,
             self.geometry,
+            self._grown_segments(b),
         )
         return out
+
+    def _grown_segments(self, b: int) -> Segments | None:
+        """The granularity state with room in its pools for whatever ``b`` ticks can add.
+
+        An imitator decides at most once per segment start and once per window start, and
+        each decision adds at most one key or one sequence.
+        """
+        sg = self.segments
+        if sg is None:
+            return None
+        k = sg.gk[sg.gk > 0]
+        need = int((b // k + b // max(1, int(sg.tpe[0])) + 2).sum())
+        top = int(sg.top.max())
+        if top + need > min(len(sg.ki), len(sg.sq)):
+            rows = max(2 * (top + need), 64)
+            grow = {
+                f: np.concatenate([a, np.zeros((rows - len(a), *a.shape[1:]), a.dtype)])
+                for f, a in (("ki", sg.ki), ("kf", sg.kf), ("sq", sg.sq))
+            }
+            self.segments = sg = sg._replace(**grow)
+        return sg
 
 
 def _correspondences(nmax: int) -> tuple[np.ndarray, np.ndarray]:
@@ -1473,6 +1929,52 @@ def _correspondences(nmax: int) -> tuple[np.ndarray, np.ndarray]:
             corr_a[na, nbj, : len(ia)] = ia
             corr_b[na, nbj, : len(ib)] = ib
     return corr_a, corr_b
+
+
+def _segments(a: EngineArrays) -> Segments | None:
+    """The granularity state (:class:`Segments`), ``None`` when no imitator reads segments."""
+    n, nmax = a.n_agents, a.n_max
+    gran = [None if s is None or s.granularity.is_default else s.granularity for s in a.settings]
+    if all(g is None for g in gran):
+        return None
+    gk, gk2, gend = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.bool_)
+    T = int(a.ticks_per_exposure)
+    for i, g in enumerate(gran):
+        if g is None:
+            continue
+        gk[i], gk2[i], gend[i] = g.model, g.imitator, g.match == "end"
+        length = -(-min(g.model, T) * g.imitator // g.model)  # the first segment's answer
+        nj = int(a.n_joints[i])
+        if a.settings[i].generator == "exhaustive" and length > 1 and 3 ** (nj * length) > 3**12:
+            raise ValueError(
+                f"exhaustive sequences of {length} actions of {nj} joints: "
+                f"{3 ** (nj * length)} candidates per segment is too many"
+            )
+    K, R2 = int(gk.max()), int(gk2.max())
+    M = max(K, R2)
+    return Segments(
+        gk,
+        gk2,
+        gend,
+        np.array([T], np.int64),
+        np.zeros((n, K, nmax), np.int64),
+        np.zeros((n, K, nmax), np.int64),
+        np.zeros((n, K, 2)),
+        np.zeros(1, np.int64),
+        np.zeros((n, R2, nmax), np.int64),
+        np.zeros((n, 4), np.int64),
+        np.full((n, 4), np.nan),
+        np.full(n, -1, np.int64),
+        np.full(n, -1, np.int64),
+        np.zeros(n, np.int64),
+        np.zeros(n, np.int64),
+        np.zeros(2, np.int64),
+        np.zeros((0, S_FIXED + (2 * K + 1) * nmax), np.int64),
+        np.zeros((0, 2 * K + 4 * K * nmax + 2 * nmax)),
+        np.zeros((0, 1 + R2 * nmax), np.int64),
+        np.zeros((7, M, nmax), np.int64),
+        np.zeros((6, K, 2 * nmax)),
+    )
 
 
 def _mappings(a: EngineArrays):

@@ -44,9 +44,10 @@ class ReferenceEngine:
         self._agent_rngs: dict[int, np.random.Generator] = {}
         # Granularity: every arm's last K (action, state after, effect), newest last, for the
         # imitators that read segments of K model actions; and their planned sequences.
-        self.recent_len = max(
-            [1] + [imi.settings.granularity.model for imi in self.imitators.values()]
-        )
+        segmenting = [
+            imi for imi in self.imitators.values() if not imi.settings.granularity.is_default
+        ]
+        self.recent_len = max([0] + [imi.settings.granularity.model for imi in segmenting])
         zero = ([0] * nmax, [0] * nmax, (0.0, 0.0))
         self.recent = [[zero] * self.recent_len for _ in range(n)]
         self.plans: dict[int, tuple[list, tuple]] = {}
@@ -147,7 +148,7 @@ class ReferenceEngine:
             self.prev_action = new_action
             self.prev_state = self.state.copy()
             self.prev_effect = new_effect
-            if self.recent_len > 1:
+            if self.recent_len:  # someone reads segments (even of one model action)
                 for i in range(n):
                     entry = (new_action[i].tolist(), self.state[i].tolist(), tuple(new_effect[i]))
                     self.recent[i] = self.recent[i][1:] + [entry]
