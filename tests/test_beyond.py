@@ -195,6 +195,9 @@ def test_granularity_with_more_imitator_actions_moves_faster():
     acts = [a for a, ag in zip(r.ticks["action"], r.ticks["agent"], strict=True) if ag == "i"]
     values = {int(v) for a in acts for v in a.split("|")}
     assert values <= {-20, -10, 0, 10, 20}
+    # it sees its model: pattern (a) moves a joint every tick, so the imitator must move too
+    # (an imitator reading only zero percepts would stand still with error 0)
+    assert any(v != 0 for v in values)
     assert imitator_rows(r)[-1]["error"] < 1e-9  # two steps can make any single model step
 
 
@@ -238,7 +241,7 @@ def test_settings_objects_refuse_the_same():
         Correspondence.of({"matrix": [[0, 0]]})
 
 
-def test_auto_engine_falls_back_to_reference_for_granularity_and_says_so(tmp_path):
+def test_auto_engine_runs_granularity_on_the_compiled_engine(tmp_path):
     import json
 
     f = tmp_path / "s.yaml"
@@ -246,38 +249,27 @@ def test_auto_engine_falls_back_to_reference_for_granularity_and_says_so(tmp_pat
         "name: t\nexposures: 1\nagents:\n  - {id: m, lengths: [20, 20, 20], behaviour: paper.b}\n"
         "  - {id: i, lengths: [30, 30]}\n"
     )
-    cases = {
-        "alice.granularity=2": "reference",
-        "alice.history=2": "fast",
-        "alice.correspondence=mirror": "fast",
-        "sweep.alice.granularity=[1, 2]": "fast, and reference for the sweep points with "
-        "alice.granularity other than 1",
-    }
-    for k, (setting, used) in enumerate(cases.items()):
+    for k, setting in enumerate(
+        ["alice.granularity=2", "alice.history=2", "sweep.alice.granularity=[1, 2]"]
+    ):
         out = tmp_path / f"o{k}"
         cmd = [sys.executable, "-m", "culture_sim", "run", str(f), "--out", str(out)]
         cmd += ["--quiet", "--set", "output.figures=false", "--set", setting]
         r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
         assert r.returncode == 0, r.stderr
         manifest = json.loads((out / "manifest.json").read_text())
-        assert manifest["engine"]["model"] == {"requested": "auto", "used": used}, setting
-    m = CultureModel(
-        [AgentSpec("m", L3, behaviour=PAT["b"]),
-         AgentSpec("i", L3, alice=AliceSettings.of(granularity=2))],
-        exposures=1,
-    )  # fmt: skip
-    assert m.engine.name == "reference"
-    with pytest.raises(ValueError, match="granularity"):
-        CultureModel(
-            [AgentSpec("m", L3, behaviour=PAT["b"]),
-             AgentSpec("i", L3, alice=AliceSettings.of(granularity=2))],
-            exposures=1,
-            engine="fast",
-        )  # fmt: skip
+        assert manifest["engine"]["model"] == {"requested": "auto", "used": "fast"}, setting
+    specs = [
+        AgentSpec("m", L3, behaviour=PAT["b"]),
+        AgentSpec("i", L3, alice=AliceSettings.of(granularity=2)),
+    ]
+    assert CultureModel(specs, exposures=1).engine.name == "fast"
+    assert CultureModel(specs, exposures=1, engine="fast").engine.name == "fast"
     cmd = [sys.executable, "-m", "culture_sim", "run", str(f), "--out", str(tmp_path / "x")]
+    cmd += ["--quiet", "--set", "output.figures=false"]
     cmd += ["--set", "engine=fast", "--set", "alice.granularity=2"]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 2 and "engine" in r.stderr and "granularity" in r.stderr
+    assert r.returncode == 0, r.stderr
 
 
 def test_granularity_in_a_generational_chain_with_more_imitator_actions():

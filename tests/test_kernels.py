@@ -382,3 +382,91 @@ def test_beyond_embodiment_schedule_restarts_the_history():
     grow = EmbodimentSchedule(every=1, add=2, until=(20.0, 20.0, 20.0))
     a = imit((10.0, 10.0, 10.0), metric=AS, looseness=0.1, history=2)
     check(chain(L3, PAT["d"], {**a, "schedule": grow}), exposures=4)
+
+
+# --- granularity: segments of model actions answered by sequences ----------------------------
+GRANULARITY = [
+    dict(metric=AS, looseness=0.1, granularity=2),
+    dict(metric=AS, looseness=0.0, granularity=2),
+    dict(metric=AS, looseness=0.1, granularity=5),  # 72 = 14 x 5 + a segment of 2
+    dict(metric=AS, looseness=0.1, granularity={"model": 4, "match": "end"}, proposals=3),
+    dict(metric={"action": 1}, looseness=0.0, granularity={"model": 2, "imitator": 3}),
+    dict(
+        metric={"action": 1, "state": 1, "effect": 1},
+        looseness=0.1,
+        granularity={"model": 3, "imitator": 2, "match": "end"},
+        proposals=3,
+    ),
+    dict(metric={"state": 1, "effect": 1}, looseness=0.0, granularity={"model": 1, "imitator": 3}),
+    dict(metric={"effect": 1}, looseness=0.05, granularity=7, proposals=2, synchronize=False),
+    dict(metric=AS, looseness=0.1, granularity=5, proprioception=True),
+    dict(metric=AS, looseness=0.0, granularity=3, proprioception=True),
+    dict(
+        metric=AS, looseness=0.1, granularity={"model": 2, "imitator": 4}, correspondence="mirror"
+    ),
+    dict(metric={"action": 1}, looseness=0.0, generator="exhaustive", granularity=2),
+    dict(
+        metric={"action": 1},
+        looseness=0.0,
+        generator="exhaustive",
+        granularity={"model": 1, "imitator": 2, "match": "end"},
+    ),
+]
+
+
+@pytest.mark.parametrize("alice", GRANULARITY)
+def test_granularity_single_imitator(alice):
+    check(chain(L3, PAT["c"], imit(**alice)), exposures=3)
+
+
+@pytest.mark.parametrize(
+    "first,second",
+    [
+        ({"model": 2, "imitator": 3}, 1),  # the last arm reads sums of several actions a tick
+        ({"model": 1, "imitator": 4, "match": "end"}, 3),
+        (3, {"model": 5, "imitator": 2}),
+    ],
+)
+def test_granularity_chains_of_mixed_joint_counts(first, second):
+    a = dict(metric={"action": 1, "state": 1}, looseness=0.1, proposals=2)
+    specs = chain(
+        L3, PAT["b"], imit((30.0, 30.0), **a, granularity=first), imit(L3, **a, granularity=second)
+    )
+    check(specs, exposures=3)
+    check(specs, exposures=2, protocol="generational")  # demonstration exposures too
+
+
+def test_granularity_ring_with_windows_not_a_multiple_of_k():
+    a = dict(metric={"action": 1}, looseness=0.1, synchronize=False, granularity=3)
+    specs = [AgentSpec(f"r{k}", **imit(ls, **a)) for k, ls in enumerate([L3, (15.0,) * 4] * 2)]
+    ids = [s.id for s in specs]
+    g = nx.DiGraph(list(zip(ids, ids[1:] + ids[:1], strict=True)))
+    check(specs, g, exposures=3, ticks_per_exposure=40)
+
+
+def test_granularity_embodiment_schedule_noise_and_turnover():
+    from culture_sim.model.transmission import TransmissionSettings, TurnoverSettings
+
+    grow = EmbodimentSchedule(every=1, add=2, until=L3)
+    a = dict(metric=AS, looseness=0.1, proprioception=True, granularity={"model": 2, "imitator": 3})
+    specs = chain(L3, PAT["d"], imit((14.0,) * 3, **a), imit(L3, **a))
+    specs[1] = AgentSpec(specs[1].id, specs[1].lengths, alice=specs[1].alice, schedule=grow)
+    t = TransmissionSettings(noise=0.2)
+    specs[2] = AgentSpec(specs[2].id, specs[2].lengths, alice=specs[2].alice, transmission=t)
+    rr, _ = check(specs, exposures=4)
+    assert len({r["lengths"] for r in rr.exposures if r["agent"] == "x0"}) > 1
+    # turnover: naive learners take over, mixed with single-action imitators
+    ws = nx.watts_strogatz_graph(16, 4, 0.2, seed=5)
+    specs = [AgentSpec("a0", L3, behaviour=PAT["c"])]
+    for v in range(1, 16):
+        g = 2 if v % 2 else 1
+        specs.append(
+            AgentSpec(f"a{v}", **imit(L3, metric={"action": 1}, looseness=0.1, granularity=g))
+        )
+    graph = nx.DiGraph()
+    for u, v in ws.edges():
+        graph.add_edge(f"a{u}", f"a{v}")
+        graph.add_edge(f"a{v}", f"a{u}")
+    tv = TurnoverSettings(every=1, fraction=0.3, embodiments=((L3, 1.0),))
+    rr, _ = check(specs, graph, exposures=3, turnover=tv)
+    assert any(r["birth"] > 0 for r in rr.exposures)

@@ -8,11 +8,7 @@ from dataclasses import dataclass, field
 from ..rabit.correspondence import Correspondence
 from ..rabit.metrics import MetricWeights
 
-__all__ = ["AliceSettings", "Granularity", "REFERENCE_ONLY"]
-
-#: Settings the compiled engine does not run yet, with the value it does run: a scenario that
-#: sets another value runs on the reference engine (``engine: auto``) or is refused (``fast``).
-REFERENCE_ONLY: dict = {}
+__all__ = ["AliceSettings", "Granularity"]
 
 
 @dataclass(frozen=True)
@@ -119,18 +115,6 @@ class AliceSettings:
             raise ValueError(
                 f"unknown generator {self.generator!r}; expected one of {sorted(GENERATORS)}"
             )
-
-    @property
-    def reference_only(self) -> list[str]:
-        """The settings here that only the reference engine runs (see :data:`REFERENCE_ONLY`)."""
-        out = []
-        if not self.granularity.is_default and "granularity" in REFERENCE_ONLY:
-            out.append("granularity")
-        if not self.correspondence.is_clamp and "correspondence" in REFERENCE_ONLY:
-            out.append("correspondence")
-        if self.history and "history" in REFERENCE_ONLY:
-            out.append("history")
-        return out
 
     @classmethod
     def of(cls, values: Mapping | AliceSettings | None = None, **overrides) -> AliceSettings:

@@ -778,43 +778,9 @@ def _model_engine(content) -> dict | None:
             for value in node:
                 yield from generators(value)
 
-    from ..alice.settings import REFERENCE_ONLY, AliceSettings
-
-    def reference_only(values: Mapping) -> list[str]:
-        picked = {k: v for k, v in values.items() if k in REFERENCE_ONLY}
-        try:
-            return AliceSettings.of(picked).reference_only
-        except (TypeError, ValueError):
-            return []
-
-    def alice_blocks(node):
-        if isinstance(node, Mapping):
-            if isinstance(node.get("alice"), Mapping):
-                yield node["alice"]
-            for key, value in node.items():
-                if key != "sweep":
-                    yield from alice_blocks(value)
-        elif isinstance(node, list):
-            for value in node:
-                yield from alice_blocks(value)
-
-    # settings only the reference engine runs, in every run and in some runs (sweeps)
-    always = [n for block in alice_blocks(content) for n in reference_only(block)]
-    some = []
-    for path, values in (content.get("sweep") or {}).items():
-        name = str(path).rsplit(".", 1)[-1]
-        if name in REFERENCE_ONLY and "alice" in str(path) and isinstance(values, list):
-            needs = [bool(reference_only({name: v})) for v in values]
-            (always if needs and all(needs) else some).extend([name] if any(needs) else [])
-
     asked = content.get("engine", "auto")
     try:
-        used = resolve_engine(asked, list(generators(content)), always)
-        if some and used == "fast":
-            resolve_engine(asked, [], some)  # refused for fast
-            used = "fast, and reference for the sweep points with " + ", ".join(
-                f"alice.{n} other than {REFERENCE_ONLY[n]}" for n in sorted(set(some))
-            )
+        used = resolve_engine(asked, list(generators(content)))
     except ValueError:
         used = None
     return {"requested": asked, "used": used}

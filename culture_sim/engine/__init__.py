@@ -38,27 +38,19 @@ __all__ = [
 ]
 
 
-def resolve_engine(engine: str, generators, reference_only=()) -> str:
+def resolve_engine(engine: str, generators) -> str:
     """The engine a model runs on: ``fast`` or ``reference``.
 
     ``auto`` is ``fast`` when every imitator's generating mechanism is built in (the compiled
-    engine runs only those) and no setting in ``reference_only`` (names of ALICE settings the
-    compiled engine does not run, see ``alice.settings.REFERENCE_ONLY``) is used, else
-    ``reference``.
+    engine runs only those; it runs every ALICE setting), else ``reference``.
     """
     builtin = all(g in BUILTIN_GENERATORS for g in generators)
-    reference_only = sorted(set(reference_only))
     if engine == "auto":
-        return "fast" if builtin and not reference_only else "reference"
+        return "fast" if builtin else "reference"
     if engine == "fast" and not builtin:
         raise ValueError(
             "the fast engine runs the built-in generating mechanisms only; "
             "use engine='reference' for registered ones"
-        )
-    if engine == "fast" and reference_only:
-        raise ValueError(
-            f"the fast engine does not run alice.{', alice.'.join(reference_only)} other than "
-            "the default yet; use engine='auto' or 'reference'"
         )
     if engine not in ("fast", "reference"):
         raise ValueError(f"engine must be 'auto', 'fast' or 'reference', got {engine!r}")
@@ -68,11 +60,7 @@ def resolve_engine(engine: str, generators, reference_only=()) -> str:
 def make_engine(engine: str, arrays: EngineArrays) -> Engine:
     """Build the engine ``engine`` (``auto``, ``fast`` or ``reference``) over ``arrays``."""
     imitators = [s for s in arrays.settings if s is not None]
-    name = resolve_engine(
-        engine,
-        [s.generator for s in imitators],
-        [n for s in imitators for n in s.reference_only],
-    )
+    name = resolve_engine(engine, [s.generator for s in imitators])
     if name == "reference":
         return ReferenceEngine(arrays)
     from .compiled import FastEngine

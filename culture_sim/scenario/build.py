@@ -643,14 +643,6 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                 "built-in ones only",
                 "'fast'",
             )
-        heavy = sorted({n for s in specs if not s.is_demonstrator for n in s.alice.reference_only})
-        if heavy:
-            raise ScenarioError(
-                "engine",
-                f"auto or reference for alice.{', alice.'.join(heavy)} other than the default "
-                "(the fast engine does not run it yet)",
-                "'fast'",
-            )
     ids = [s.id for s in specs]
     graph = build_graph(data["graph"], ids, int(np.random.default_rng([seed, 2]).integers(2**31)))
     if data["isolated_imitators"] == "drop":
