@@ -397,7 +397,7 @@ def _cmd_reproduce(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers: expected an integer >= 1")
     mod = _lazy("culture_sim.reproduce", "the paper reproduction")
-    known = [e.key for e in getattr(mod, "EXPERIMENTS", [])]
+    known = [e.key for e in getattr(mod, "EXPERIMENTS", []) + getattr(mod, "STUDIES", [])]
     unknown = [k for k in args.only or [] if known and k not in known]
     if unknown:
         raise CommandError(f"--only: unknown experiment {unknown[0]!r}; expected one of {known}")

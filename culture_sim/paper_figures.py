@@ -46,6 +46,7 @@ __all__ = [
     "comparison_figure",
     "development_grid",
     "population_figure",
+    "points_figure",
     "observation_graph",
     "paper_figure",
 ]
@@ -362,3 +363,37 @@ def paper_figure(results) -> Figure | None:
         layout = "ring" if name.startswith("paper-8.2") else "chain"
         return population_figure(ticks, ex, observation_graph(ex), layout=layout, title=name)
     return None
+
+
+def points_figure(
+    last: pd.DataFrame,
+    agents: Sequence[str],
+    column: str,
+    *,
+    label: str,
+    title: str,
+    line: float | None = None,
+) -> Figure:
+    """One measure of each agent by sweep point: every run as a dot, the mean as a bar.
+
+    ``last``: one row per run and agent with a ``point`` column
+    (:func:`culture_sim.study_plots.imitator_exposures`); ``line``: a reference level.
+    """
+    points = list(dict.fromkeys(last["point"]))
+    fig = Figure(figsize=(1.1 * len(points) + 1.6, 3.0), layout="constrained")
+    ax = fig.subplots()
+    width = 0.7 / max(1, len(agents))
+    for a, agent in enumerate(agents):
+        x0 = (a - (len(agents) - 1) / 2) * width
+        for k, p in enumerate(points):
+            y = last[(last["point"] == p) & (last["agent"] == agent)][column].to_numpy(float)
+            ax.scatter(np.full(len(y), k + x0), y, s=12, color=f"C{a}", alpha=0.7,
+                       label=agent if k == 0 else None)  # fmt: skip
+            ax.hlines(np.nanmean(y), k + x0 - width / 2, k + x0 + width / 2, color=f"C{a}", lw=2)
+    if line is not None:
+        ax.axhline(line, color="0.6", lw=0.8, ls=":")
+    ax.set_xticks(range(len(points)), points, fontsize=8)
+    ax.set_ylabel(label)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8, frameon=False)
+    return fig

@@ -6,7 +6,9 @@ scenario of ``scenarios/paper/`` through :func:`culture_sim.batch.runner.run_sce
 the CSV tables, decides a verdict by the explicit rules of this module (the ``_verdict``
 lines of each ``analyse_*`` function), redraws the paper's figures
 (:mod:`culture_sim.paper_figures`) and writes ``docs/reproduction.md`` with its figures under
-``docs/reproduction/``. The report is generated, never edited by hand.
+``docs/reproduction/``. The report is generated, never edited by hand. After the paper's
+claims it carries the sections of the studies beyond the paper listed in :data:`STUDIES`
+(scenarios in ``scenarios/studies/``, run and analysed the same way, without a verdict).
 
 ``--quick`` runs reduced versions (fewer replicates and exposures) into
 ``reports/paper-quick`` and writes its report there, leaving ``docs/`` alone.
@@ -37,6 +39,7 @@ from . import paper_figures as pf
 
 __all__ = [
     "EXPERIMENTS",
+    "STUDIES",
     "Experiment",
     "Claim",
     "reproduce",
@@ -89,12 +92,17 @@ def paper_scenarios(directory: str | Path | None = None) -> Path:
 
 @dataclass(frozen=True)
 class Experiment:
-    """One paper experiment: its scenario file and its reduced (``--quick``) version."""
+    """One paper experiment: its scenario file and its reduced (``--quick``) version.
+
+    ``folder``: ``paper`` (``scenarios/paper/``), or a sibling folder of it such as
+    ``studies`` for the studies beyond the paper that the report carries (:data:`STUDIES`).
+    """
 
     key: str
     file: str
     title: str
     quick: tuple[str, ...] = ()
+    folder: str = "paper"
 
 
 EXPERIMENTS: list[Experiment] = [
@@ -160,6 +168,21 @@ EXPERIMENTS: list[Experiment] = [
 ]
 
 
+#: Studies beyond the paper whose sections the report also carries (no verdict: the paper has
+#: no claim about them), each analysed by :data:`STUDY_SECTIONS`.
+STUDIES: list[Experiment] = [
+    Experiment(
+        "fig10_correspondence",
+        "fig10_correspondence.yaml",
+        "Beyond the paper: Fig. 10 (3 -> 2 -> 3) under each correspondence mapping",
+        ("replicates=2", "exposures=10"),
+        folder="studies",
+    ),
+]
+#: "Close to the original figure" for the correspondence study (Procrustes disparity).
+CLOSE_SHAPE = 0.2
+
+
 @dataclass
 class Claim:
     """One checkable claim of docs/alice.md §9, measured.
@@ -223,7 +246,10 @@ def load_paper_scenario(
     from .scenario.load import load_scenario
 
     sets = [o for o in exp.quick if not o.startswith("replicates=")] if quick else []
-    scenario = load_scenario(str(paper_scenarios(directory) / exp.file), sets)
+    folder = paper_scenarios(directory)
+    if exp.folder != "paper":  # a study: the sibling folder (scenarios/studies)
+        folder = folder.parent / exp.folder
+    scenario = load_scenario(str(folder / exp.file), sets)
     update = {}
     reps = [int(o.split("=", 1)[1]) for o in exp.quick if o.startswith("replicates=")]
     if quick and reps:
@@ -1017,6 +1043,102 @@ def analyse(key: str, tables: dict, fig_dir: Path, others: Sequence = ()) -> Cla
     return analyse_ring(k, title, figs, tables, fig_dir, nf)
 
 
+# --- studies beyond the paper ---------------------------------------------------------------
+def analyse_fig10_correspondence(folder: Path, fig_dir: Path, results: Path) -> list[str]:
+    """The report's section on the Fig. 10 chain under each correspondence mapping.
+
+    Each arm's demonstration exposure (its learned behaviour) against the original model0,
+    per mapping: the table, the closest mapping by an explicit rule, and a figure.
+    """
+    from .plots import load_results
+    from .study_plots import imitator_exposures
+
+    last = imitator_exposures(load_results(folder), last=True)
+    points = list(dict.fromkeys(last["point"]))
+    table = [
+        "| mapping | imitator0 shape disparity | imitator0 error | imitator1 shape disparity, "
+        "mean (min) | imitator1 trace distance | imitator1 action identity | imitator1 distinct "
+        f"actions | imitator1 disparity < {CLOSE_SHAPE} | variation (paper's Fig. 10) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    score = {}
+    variations = 0
+    for p in points:
+        i0 = last[(last["point"] == p) & (last["agent"] == "imitator0")]
+        i1 = last[(last["point"] == p) & (last["agent"] == "imitator1")]
+        disp = i1["shape_disparity_to_origin"].to_numpy(float)
+        ident = i1["action_identity_to_origin"].to_numpy(float)
+        dist = i1["distinct_actions"].to_numpy(int)
+        close = int((disp < CLOSE_SHAPE).sum())
+        variation = int(((ident < 1) & (dist == 2) & (disp < SAME_SHAPE)).sum())
+        variations += variation
+        score[p] = (float(np.mean(disp)), -close, float(np.std(disp)))
+        table.append(
+            f"| `{p}` | {i0['shape_disparity_to_origin'].mean():.3f} | {i0['error'].mean():.2f} "
+            f"| {np.mean(disp):.3f} ({np.min(disp):.3f}) "
+            f"| {i1['trace_distance_to_origin'].mean():.1f} | {np.mean(ident):.2f} "
+            f"| {np.mean(dist):.1f} | {close}/{len(i1)} | {variation}/{len(i1)} |"
+        )
+    closest = min(points, key=lambda p: score[p][:2])
+    steadiest = min(points, key=lambda p: score[p][2])
+    runs = len(last[last["agent"] == "imitator1"])
+    name = "fig10_correspondence.png"
+    fig = pf.points_figure(
+        last,
+        ["imitator0", "imitator1"],
+        "shape_disparity_to_origin",
+        label="shape disparity to model0",
+        title="Fig. 10 chain under each correspondence: the learned behaviours against model0",
+        line=SAME_SHAPE,
+    )
+    fig.savefig(fig_dir / name, dpi=FIGURE_DPI)
+    rel = os.path.relpath(fig_dir, fig_dir.parent)
+    caption = (
+        "Shape disparity (Procrustes) of each arm's learned behaviour to the original model0, "
+        "by mapping: one dot per seed, bars the means; dotted: the same-shape level"
+    )
+    return [
+        f"## {STUDIES[0].title}",
+        "",
+        "The paper's App. A rule (`clamp`) is one choice among the correspondence mappings of "
+        "`alice.correspondence` (docs/alice.md). `scenarios/studies/fig10_correspondence.yaml` "
+        "runs the Fig. 10 chain (model0 [20,20,20] on pattern (b) -> imitator0 [30,30] -> "
+        "imitator1 [20,20,20], action metric, looseness 0.1, synchronised, generational "
+        "protocol) under each named mapping; its seeds differ from the §8.1 runs above, so the "
+        f"`clamp` row is a second sample of that experiment. Tables: `{results}/"
+        f"{STUDIES[0].key}/`. Each arm's demonstration exposure is compared with the original "
+        "model0 (means over the seeds).",
+        "",
+        *table,
+        "",
+        "Shape disparity: Procrustes, 0 = the same shape (scale, rotation and reflection "
+        "removed), 1 = nothing in common; trace distance in length units; variation = the "
+        "§8.1 rule above (action identity < 1, 2 distinct actions, disparity "
+        f"< {SAME_SHAPE}). Errors are each mapping's own action-metric error, not comparable "
+        "across mappings.",
+        "",
+        f'**Closest to "qualitatively very similar"** (rule: the lowest mean shape '
+        f"disparity of imitator1 to model0, ties broken by more seeds below {CLOSE_SHAPE}): "
+        f"`{closest}` ({score[closest][0]:.3f}, {-score[closest][1]}/{runs // len(points)} "
+        f"seeds below {CLOSE_SHAPE}). The most consistent over seeds (least standard "
+        f"deviation of that disparity): `{steadiest}` ({score[steadiest][2]:.3f}). Seeds "
+        f"showing the paper's variation (a similar figure drawn with different actions): "
+        f"{variations} of {runs}"
+        + (" - no mapping gives the paper's combination." if variations == 0 else "."),
+        "",
+        f"![{caption}]({rel}/{name})",
+        "",
+        f"*{caption}*",
+        "",
+    ]
+
+
+#: The report section of each study of :data:`STUDIES`.
+STUDY_SECTIONS: dict[str, Callable[[Path, Path, Path], list[str]]] = {
+    "fig10_correspondence": analyse_fig10_correspondence,
+}
+
+
 # --- the report ------------------------------------------------------------------------------
 def write_report(
     claims: list[Claim],
@@ -1029,8 +1151,12 @@ def write_report(
     workers: int,
     results: Path,
     engine: str = "auto",
+    sections: Sequence[list[str]] = (),
 ) -> None:
-    """Write the markdown report (figures are referenced relative to it)."""
+    """Write the markdown report (figures are referenced relative to it).
+
+    ``sections``: the studies' sections (:data:`STUDY_SECTIONS`), after the paper's claims.
+    """
     rel = os.path.relpath(fig_dir, path.parent)
     lines = [
         "# Reproducing *Towards robot cultures?* (Alissandrakis, Nehaniv & Dautenhahn 2004)",
@@ -1080,6 +1206,8 @@ def write_report(
         "the paper shows one run.",
         "",
     ]
+    for section in sections:
+        lines += section
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))
 
@@ -1124,7 +1252,7 @@ def reproduce(
     out = Path(out or ("reports/paper-quick" if quick else "reports/paper"))
     docs = Path(docs) if docs else (out if quick else Path("docs"))
     report, fig_dir = docs / "reproduction.md", docs / "reproduction"
-    exps = [e for e in EXPERIMENTS if only is None or e.key in only]
+    exps = [e for e in EXPERIMENTS + STUDIES if only is None or e.key in only]
     workers = workers or os.cpu_count() or 1
     t0 = time.monotonic()
     print(f"culture-sim reproduce: {len(exps)} experiments into {out}/")
@@ -1144,8 +1272,12 @@ def reproduce(
             )
     t_runs = time.monotonic() - t0
     fig_dir.mkdir(parents=True, exist_ok=True)
-    claims = []
+    claims, sections = [], []
     for e in exps:
+        if e in STUDIES:
+            sections.append(STUDY_SECTIONS[e.key](out / e.key, fig_dir, out))
+            print(f"  {e.title}: section written")
+            continue
         others = [
             (seed, pf.read_tables(out / f"{e.key}-seed{seed}"))
             for seed in CHECK_SEEDS
@@ -1164,6 +1296,7 @@ def reproduce(
         workers=workers,
         results=out,
         engine=_engine_name(engine),
+        sections=sections,
     )
     print(f"culture-sim reproduce: report {report} ({time.monotonic() - t0:.0f} s)")
     failed = any(

@@ -42,6 +42,7 @@ __all__ = [
     "majority_by_exposure",
     "spread_by_exposure",
     "imitation_summary",
+    "imitator_exposures",
     "FIDELITY_PANELS",
     "MAX_REPLAYED_RUNS",
 ]
@@ -144,6 +145,18 @@ def _last_exposures(df):
     return df[df["exposure"] == last]
 
 
+def imitator_exposures(res: Results, last: bool = False):
+    """The imitators' exposure rows with their sweep point's label (column ``point``).
+
+    ``last``: only each imitator's last recorded exposure in each run (in the generational
+    protocol, its demonstration exposure).
+    """
+    df = res.exposures[res.exposures["role"] == "imitator"]
+    labels = point_labels(res)
+    df = df.assign(point=[labels.get(k, str(k)) for k in _point_of(df, res.swept)])
+    return _last_exposures(df) if last else df
+
+
 def imitation_summary(res: Results, early: int = 4):
     """One row per sweep point and imitator: how fast, how well and *what* it imitated.
 
@@ -160,9 +173,7 @@ def imitation_summary(res: Results, early: int = 4):
     """
     import pandas as pd
 
-    df = res.exposures[res.exposures["role"] == "imitator"]
-    labels = point_labels(res)
-    df = df.assign(point=[labels.get(k, str(k)) for k in _point_of(df, res.swept)])
+    df = imitator_exposures(res)
     last = _last_exposures(df)
     keys = ["point", "agent"]
     out = pd.DataFrame(

@@ -194,3 +194,28 @@ def test_full_size_claims_hold_on_the_paper_scenarios(tmp_path):
     assert np.all(prop[:, :5].mean(axis=0) > none[:, :5].mean(axis=0))
     last = _last(_run(tmp_path, "s8_1_fig11", 10), "imitator1")
     assert last.action_identity_to_origin.mean() >= 0.8
+
+
+def test_report_carries_the_fig10_correspondence_section_from_its_own_runs(tmp_path):
+    # the section used to be added to docs/reproduction.md by hand, and regenerating the report
+    # dropped it; now reproduce runs the study and writes the section (table and figure)
+    key = reproduce.STUDIES[0].key
+    code = reproduce.reproduce(
+        out=tmp_path / "paper",
+        docs=tmp_path / "docs",
+        quick=True,
+        workers=1,
+        only=[key],
+        scenarios=SCENARIOS,
+    )
+    assert code == 0
+    assert (tmp_path / "paper" / key / "exposures.csv").exists()
+    text = (tmp_path / "docs" / "reproduction.md").read_text()
+    head = "## Beyond the paper: Fig. 10 (3 -> 2 -> 3) under each correspondence mapping"
+    assert head in text
+    section = text[text.index(head) :]
+    for mapping in ("clamp", "proportional", "mirror", "one_to_one", "one_to_many", "many_to_one"):
+        assert f"| `{mapping}` |" in section
+    assert 'Closest to "qualitatively very similar"' in section
+    assert (tmp_path / "docs" / "reproduction" / "fig10_correspondence.png").stat().st_size > 0
+    assert "(reproduction/fig10_correspondence.png)" in section
