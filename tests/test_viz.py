@@ -377,3 +377,71 @@ def test_page_of_a_scenario_runs_the_scenarios_run(tmp_path):
     np.testing.assert_array_equal(np.asarray(a.traces[1][-1][2]), np.asarray(b.traces[1][-1][2]))
     with pytest.raises(ValueError, match="run must be in 0..1"):
         ViewModel(str(path), run=2)
+
+
+# --- the page's model is the project's Mesa model ------------------------------------------
+TURNOVER = """\
+name: viz-turnover
+seed: 4
+exposures: 4
+agents:
+  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
+  - {id: imitator0, lengths: [20, 20, 20]}
+  - {id: imitator1, lengths: [20, 20, 20]}
+graph: {kind: chain}
+turnover: {every: 2, count: 1, who: oldest}
+measures: {stable_for: 2}
+"""
+
+
+def test_the_view_model_is_a_scenario_model_not_a_wrapper(tmp_path):
+    import mesa
+
+    from culture_sim import ScenarioModel
+    from culture_sim.scenario.build import expand_runs
+    from culture_sim.scenario.load import load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO)
+    vm = ViewModel(str(path), run=1, looseness=0.3)
+    assert isinstance(vm, ScenarioModel)
+    # no second Mesa model inside: what SolaraViz steps is the model that learns
+    assert not [k for k, v in vars(vm).items() if isinstance(v, mesa.Model)]
+    assert vm.step_by == "tick"
+    assert vm.run_seed == expand_runs(load_scenario(path))[1].seed  # run 1's seed
+    vm.step()
+    assert vm.tick == 1 and vm.steps == 1
+
+
+def test_sliders_keep_every_other_setting_of_the_scenario(tmp_path):
+    # the sliders change the imitators' ALICE settings, nothing else of the run
+    path = tmp_path / "t.yaml"
+    path.write_text(TURNOVER)
+    vm = ViewModel(str(path), looseness=0.3)
+    assert vm.turnover is not None and vm.turnover.every == 2
+    assert vm.stable_for == 2
+    assert {s.alice.looseness for s in vm.specs if not s.is_demonstrator} == {0.3}
+
+
+def test_the_page_steps_and_resets_a_scenario_model(solara, monkeypatch):
+    from culture_sim import ScenarioModel
+    from culture_sim.viz import app
+
+    seen = []
+    real = app.SolaraViz
+
+    def spy(model, *args, **kwargs):  # the reactive model SolaraViz is given
+        seen.append(model)
+        return real(model, *args, **kwargs)
+
+    monkeypatch.setattr(app, "SolaraViz", spy)
+    _, rc = _page(chain())
+    first = seen[-1].value
+    assert isinstance(first, ScenarioModel)
+    _button(rc, "Step").click()
+    assert seen[-1].value is first and first.tick == 1 and first.steps == 1
+    assert f"tick {first.tick} /" in _status(rc)
+    _button(rc, "Reset").click()
+    again = seen[-1].value
+    assert again is not first and isinstance(again, ScenarioModel) and again.tick == 0
+    assert again.run_seed == first.run_seed
