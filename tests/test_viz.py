@@ -13,8 +13,6 @@ import pytest
 
 os.environ.setdefault("SOLARA_TELEMETRY_MIXPANEL_ENABLE", "False")
 
-from culture_sim.model.agents import AgentSpec  # noqa: E402
-from culture_sim.model.model import CultureModel  # noqa: E402
 from culture_sim.rabit.arm import Arm  # noqa: E402
 from culture_sim.rabit.behaviour import resolve_behaviour  # noqa: E402
 from culture_sim.viz.view import ViewModel, choose_sample, ranked_classes  # noqa: E402
@@ -25,35 +23,34 @@ PAPER_C = resolve_behaviour("paper.c")
 pytestmark = pytest.mark.filterwarnings("ignore:.*found despite early return:UserWarning")
 
 
-def chain(exposures: int = 6, synchronize: bool = True):
+def chain(exposures: int = 6, synchronize: bool = True, protocol: str = "concurrent") -> dict:
     """model0 ([20,20,20], pattern c) -> imitator0 ([30,30]) -> imitator1 ([20,20,20])."""
+    return {
+        "name": "viz-chain",
+        "seed": 5,
+        "exposures": exposures,
+        "protocol": protocol,
+        "agents": [
+            {"id": "model0", "lengths": [20, 20, 20], "behaviour": "paper.c"},
+            {"id": "imitator0", "lengths": [30, 30]},
+            {"id": "imitator1", "lengths": [20, 20, 20]},
+        ],
+        "graph": {"kind": "chain"},
+        "alice": {"synchronize": synchronize},
+    }
 
-    def make():
-        from culture_sim.alice.settings import AliceSettings
 
-        a = AliceSettings(synchronize=synchronize)
-        specs = [
-            AgentSpec("model0", (20, 20, 20), behaviour=PAPER_C),
-            AgentSpec("imitator0", (30, 30), alice=a),
-            AgentSpec("imitator1", (20, 20, 20), alice=a),
-        ]
-        return CultureModel(specs, exposures=exposures, rng=5)
-
-    return make
-
-
-def ring(n: int = 6, exposures: int = 4):
-    def make():
-        import networkx as nx
-
-        from culture_sim.alice.settings import AliceSettings
-
-        a = AliceSettings(synchronize=False)
-        specs = [AgentSpec(f"a{k}", (15, 15, 15, 15), alice=a) for k in range(n)]
-        g = nx.DiGraph([(f"a{k - 1 if k else n - 1}", f"a{k}") for k in range(n)])
-        return CultureModel(specs, g, exposures=exposures, ticks_per_exposure=72, rng=3)
-
-    return make
+def ring(n: int = 6, exposures: int = 4) -> dict:
+    """``n`` arms [15]*4 and no demonstrator, a{k-1} -> a{k} (a{n-1} -> a0)."""
+    return {
+        "name": "viz-ring",
+        "seed": 3,
+        "exposures": exposures,
+        "ticks_per_exposure": 72,
+        "agents": [{"id": f"a{k}", "lengths": [15, 15, 15, 15]} for k in range(n)],
+        "graph": {"kind": "ring"},
+        "alice": {"synchronize": False},
+    }
 
 
 def run_ticks(vm, k):
@@ -89,16 +86,12 @@ def test_lagged_imitator_trace_starts_at_rest_and_has_one_point_per_tick():
 )
 def test_traces_are_the_tips_of_the_models_tick_table(make):
     # the model's own per-tick record (record_ticks) is an independent path to the same tips
-    def recording():
-        m = make()
-        m.record_ticks = True
-        return m
-
-    vm = ViewModel(recording, keep=2)
-    run_ticks(vm, vm.culture.total_ticks)
-    ticks = vm.culture.result().ticks
+    vm = ViewModel(make, keep=2)
+    vm.record_ticks = True  # before the first tick: the model keeps its tick table too
+    run_ticks(vm, vm.total_ticks)
+    ticks = vm.result().ticks
     for i in vm.sample:
-        agent = vm.culture.specs[i].id
+        agent = vm.specs[i].id
         for key, _, points in vm.traces[i]:
             rows = [
                 k
@@ -106,13 +99,13 @@ def test_traces_are_the_tips_of_the_models_tick_table(make):
                 if a == agent and ticks["exposure"][k] == key[1]
             ]
             ref = np.array([[ticks["tip_x"][k], ticks["tip_y"][k]] for k in rows])
-            assert len(ref) == vm.culture.T == len(points) - 1
+            assert len(ref) == vm.T == len(points) - 1
             np.testing.assert_allclose(np.asarray(points)[1:], ref, atol=1e-9)
 
 
 def test_traces_keep_only_the_last_exposures():
     vm = ViewModel(chain(exposures=6), keep=4)
-    run_ticks(vm, vm.culture.total_ticks)
+    run_ticks(vm, vm.total_ticks)
     assert not vm.running
     keys = [k for k, _, _ in vm.traces[0]]
     assert keys == [(0, 2), (0, 3), (0, 4), (0, 5)]
@@ -127,14 +120,39 @@ def test_unsynchronised_trace_continues_from_the_last_tip():
 
 def test_mean_error_curve_is_the_mean_of_the_exposures_table():
     vm = ViewModel(chain(exposures=3))
-    run_ticks(vm, vm.culture.total_ticks)
-    rows = [r for r in vm.culture.result().exposures if r["role"] == "imitator"]
+    run_ticks(vm, vm.total_ticks)
+    rows = [r for r in vm.result().exposures if r["role"] == "imitator"]
     xs, ys = vm.mean_error_curve()[None]
     assert xs.tolist() == [0, 1, 2]
     for e, y in zip(xs, ys, strict=True):
         errs = [r["error"] for r in rows if r["exposure"] == e]
         assert len(errs) == 2
         assert y == pytest.approx(np.mean(errs))
+
+
+def test_generational_error_curves_are_the_exposures_table_per_generation():
+    vm = ViewModel(chain(exposures=2, protocol="generational"))
+    run_ticks(vm, vm.total_ticks)
+    rows = [r for r in vm.result().exposures if r["role"] == "imitator"]
+    curves = vm.mean_error_curve()
+    assert sorted(curves) == [1, 2]  # imitator0 learns in generation 1, imitator1 in 2
+    for g, (xs, ys) in curves.items():
+        expected = {r["exposure"]: r["error"] for r in rows if r["generation"] == g}
+        assert xs.tolist() == sorted(expected)
+        assert ys.tolist() == pytest.approx([expected[x] for x in xs.tolist()])
+
+
+def test_the_error_curve_is_the_datacollector_the_page_shows():
+    vm = ViewModel(chain(exposures=3))
+    run_ticks(vm, 2 + 72)  # imitator1's first window ends 2 ticks after model0's
+    assert vm.collected == 0  # the first exposure of the whole population is still open
+    assert vm.mean_error_curve() == {}
+    vm.step()
+    frame = vm.datacollector.get_model_vars_dataframe()
+    assert vm.collected == len(frame) == 1
+    xs, ys = vm.mean_error_curve()[None]
+    assert xs.tolist() == frame["exposure"].tolist() == [0]
+    assert ys.tolist() == frame["mean_error"].tolist()
 
 
 def test_emergence_and_classes_are_measured_as_exposures_close():
@@ -172,20 +190,27 @@ def test_sample_of_a_large_population_puts_demonstrators_first():
 
 def test_sliders_apply_to_every_imitator_and_reset_keeps_the_scenario_seed():
     base = ViewModel(chain())
-    vm = ViewModel(chain(), looseness=0.3, proposals=3, synchronize=False)
-    imitators = [s for s in vm.culture.specs if not s.is_demonstrator]
+    own = chain()
+    own["agents"][2]["alice"] = {"looseness": 0.5}  # an agent's own value: a slider sets it too
+    vm = ViewModel(own, looseness=0.3, proposals=3, synchronize=False)
+    imitators = [s for s in vm.specs if not s.is_demonstrator]
     assert {(s.alice.looseness, s.alice.proposals, s.alice.synchronize) for s in imitators} == {
         (0.3, 3, False)
     }
-    assert vm.culture is not base.culture
+    assert vm.run_seed == base.run_seed  # the run's seed, whatever the sliders say
     same = ViewModel(chain(), looseness=0.1, proposals=1, synchronize=True)  # the defaults
-    assert [s.alice for s in same.culture.specs] == [s.alice for s in base.culture.specs]
+    assert [s.alice for s in same.specs] == [s.alice for s in base.specs]
+    run_ticks(same, 80)
+    run_ticks(base, 80)
+    np.testing.assert_array_equal(
+        np.asarray(same.traces[2][-1][2]), np.asarray(base.traces[2][-1][2])
+    )
 
 
 def test_layout_is_computed_once_per_graph():
     a, b = ViewModel(ring(6)), ViewModel(ring(6))
     assert a.layout is b.layout
-    assert set(a.layout) == set(a.culture.graph.nodes)
+    assert set(a.layout) == set(a.graph.nodes)
 
 
 # --- drawing ------------------------------------------------------------------------------
@@ -196,9 +221,9 @@ def test_draw_graph_one_arrow_per_edge():
 
     vm = ViewModel(ring(5))
     ax = Figure().subplots()
-    draw_graph(ax, vm.culture.graph, graph_layout(vm.culture.graph))
+    draw_graph(ax, vm.graph, graph_layout(vm.graph))
     (quiver,) = [c for c in ax.collections if type(c).__name__ == "Quiver"]
-    assert quiver.N == vm.culture.graph.number_of_edges() == 5
+    assert quiver.N == vm.graph.number_of_edges() == 5
 
 
 def test_chain_layout_puts_generations_in_columns():
@@ -367,13 +392,13 @@ def test_page_of_a_scenario_runs_the_scenarios_run(tmp_path):
     spec = expand_runs(load_scenario(path))[1]
     expected = [r["error"] for r in execute_run(spec).exposures if r["role"] == "imitator"]
     vm = ViewModel(str(path), run=1)
-    run_ticks(vm, vm.culture.total_ticks)
+    run_ticks(vm, vm.total_ticks)
     assert vm.mean_error_curve()[None][1].tolist() == pytest.approx(expected)
     # overridden settings: a new model, seeded by the run, so the page is repeatable
     a, b = ViewModel(str(path), run=1, looseness=0.4), ViewModel(str(path), run=1, looseness=0.4)
     run_ticks(a, 100)
     run_ticks(b, 100)
-    assert a.culture.specs[1].alice.looseness == 0.4
+    assert a.specs[1].alice.looseness == 0.4
     np.testing.assert_array_equal(np.asarray(a.traces[1][-1][2]), np.asarray(b.traces[1][-1][2]))
     with pytest.raises(ValueError, match="run must be in 0..1"):
         ViewModel(str(path), run=2)

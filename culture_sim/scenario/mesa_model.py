@@ -136,4 +136,12 @@ class ScenarioModel(CultureModel):
             arguments = model_arguments(self.resolved_scenario, seed)
         except ScenarioError as e:
             raise e.with_file(display) if display else e from None
-        super().__init__(**arguments, step_by=step_by)
+        super().__init__(**self.adjust_arguments(arguments), step_by=step_by)
+
+    def adjust_arguments(self, arguments: dict) -> dict:
+        """The CultureModel arguments this model is built with, from the scenario's.
+
+        Called once, before the model exists; a subclass adjusts the built agents or options
+        here (the browser view sets its sliders on every imitator). The default keeps them.
+        """
+        return arguments

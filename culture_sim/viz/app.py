@@ -2,7 +2,9 @@
 
 ``culture-sim view SCENARIO.yaml [--port N]`` calls :func:`serve`, which starts a Solara server
 on 127.0.0.1 whose page (:func:`Page`) is a Mesa ``SolaraViz`` of a
-:class:`~culture_sim.viz.view.ViewModel` built from the scenario file:
+:class:`~culture_sim.viz.view.ViewModel` built from the scenario file. That model is the run
+itself (a :class:`~culture_sim.scenario.mesa_model.ScenarioModel` stepped tick by tick), not a
+wrapper around one:
 
 - the sidebar has Mesa's controls (Reset, play/pause, Step, play and render intervals) and the
   model parameters: looseness, proposals, synchronize, which run of the sweep, how many arms
@@ -26,22 +28,19 @@ from mesa.visualization import SolaraViz
 
 from ..alice.settings import AliceSettings
 from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
-from .view import ViewModel, alice_defaults
+from .view import ENV_SCENARIO, ViewModel, alice_defaults
 
 # Mesa 3.3's ComponentsView trips Solara's hook checker (fixed in Mesa 3.5): not ours to fix
 warnings.filterwarnings("ignore", message=".*found despite early return", category=UserWarning)
 
 __all__ = ["serve", "model_params", "ENV_SCENARIO", "Page", "CulturePage", "ViewLayout"]
 
-#: Environment variable naming the scenario file the served page shows.
-ENV_SCENARIO = "CULTURE_SIM_VIEW_SCENARIO"
-
 
 def model_params(source, *, runs: int = 1, n_agents: int | None = None, defaults=None) -> dict:
     """SolaraViz ``model_params`` for a :class:`ViewModel` of ``source``.
 
     Args:
-        source: Scenario path (or model factory), passed through as a fixed parameter.
+        source: Scenario path (or mapping), passed through as a fixed parameter.
         runs: Number of runs the scenario expands to (a run slider when more than one).
         n_agents: Population size (bounds the sample slider).
         defaults: ``AliceSettings`` whose values start the sliders (the scenario's).
@@ -92,17 +91,6 @@ def model_params(source, *, runs: int = 1, n_agents: int | None = None, defaults
     return params
 
 
-def _scenario_info(source) -> tuple[str, int]:
-    """``(name, number of runs)`` of a scenario file (a factory: its name, one run)."""
-    if callable(source):
-        return getattr(source, "__name__", "culture-sim"), 1
-    from ..scenario.build import expand_runs
-    from ..scenario.load import load_scenario
-
-    sc = load_scenario(source)
-    return sc.name, len(list(expand_runs(sc)))
-
-
 @solara.component
 def ViewLayout(model):
     """The main area: status, arms beside the graph, then the two live plots."""
@@ -117,7 +105,7 @@ def ViewLayout(model):
 
 @solara.component
 def CulturePage(source, play_interval: int = 150):
-    """The page for one scenario file (or model factory).
+    """The page for one scenario file (or scenario mapping).
 
     SolaraViz draws the sidebar (controls, model parameters) and owns the reactive model,
     which its Reset replaces; the main area is laid out here rather than in SolaraViz's
@@ -126,14 +114,13 @@ def CulturePage(source, play_interval: int = 150):
 
     def setup():
         first = ViewModel(source)
-        name, runs = _scenario_info(source)
         params = model_params(
             source,
-            runs=runs,
-            n_agents=first.culture.n_agents,
-            defaults=alice_defaults(first.culture),
+            runs=first.n_runs,
+            n_agents=first.n_agents,
+            defaults=alice_defaults(first),
         )
-        return solara.reactive(first), params, name
+        return solara.reactive(first), params, first.scenario_name
 
     model, params, name = solara.use_memo(setup, [source])
     SolaraViz(

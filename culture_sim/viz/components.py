@@ -1,9 +1,10 @@
 """Solara components of the page: the arms, the observation graph, and the live plots.
 
-Each component takes the :class:`~culture_sim.viz.view.ViewModel` and re-renders when Mesa's
-``update_counter`` moves (after Step, or every few ticks while playing). A picture is redrawn
-only when what it shows changed: the arms every tick, the graph and the plots when exposures
-close, so the whole graph of a large population costs nothing on the ticks in between.
+Each component takes the :class:`~culture_sim.viz.view.ViewModel` (the run itself) and
+re-renders when Mesa's ``update_counter`` moves (after Step, or every few ticks while
+playing). A picture is redrawn only when what it shows changed: the arms every tick, the graph
+and the plots when exposures close, so the whole graph of a large population costs nothing on
+the ticks in between.
 """
 
 from __future__ import annotations
@@ -54,7 +55,6 @@ def arms_figure(vm, *, panel: float = 2.3) -> Figure:
     All arms share one Axes, each in its own cell (one Axes per arm would cost more in
     matplotlib's set-up than the drawing itself, and this picture is redrawn every tick).
     """
-    c = vm.culture
     k = max(1, len(vm.sample))
     ncols = math.ceil(math.sqrt(k))
     nrows = math.ceil(k / ncols)
@@ -80,7 +80,7 @@ def arms_figure(vm, *, panel: float = 2.3) -> Figure:
             Rectangle((x0 + 0.02 * cell, y0), 0.96 * cell, cell, fill=False, lw=0.6, ec="0.6")
         )
         lengths, state = vm.pose(i)
-        spec = c.specs[i]
+        spec = vm.specs[i]
         draw_workspace(ax, reach[i], at=base, limits=False)
         color = class_color(int(vm.classes[i])) if vm.classes[i] >= 0 else "#1f77b4"
         draw_traces(ax, [b[2] for b in vm.traces[i] if b[0] is not None], color=color, at=base)
@@ -101,15 +101,14 @@ def arms_figure(vm, *, panel: float = 2.3) -> Figure:
 
 def graph_figure(vm, *, size: float = 5.0) -> Figure:
     """The whole observation graph, nodes and arrows coloured by behaviour class."""
-    c = vm.culture
-    ids = [s.id for s in c.specs]
+    ids = [s.id for s in vm.specs]
     colors = {a: class_color(int(vm.classes[k])) for k, a in enumerate(ids)}
     fig = Figure(figsize=(size, size), dpi=90, layout="constrained")
     ax = fig.subplots()
-    draw_graph(ax, c.graph, vm.layout, node_colors=colors, highlight=[ids[i] for i in vm.sample])
+    draw_graph(ax, vm.graph, vm.layout, node_colors=colors, highlight=[ids[i] for i in vm.sample])
     n_cls = len(set(vm.classes[vm.classes >= 0].tolist()))
     ax.set_title(
-        f"observation graph: {c.n_agents} arms, {c.graph.number_of_edges()} edges "
+        f"observation graph: {vm.n_agents} arms, {vm.graph.number_of_edges()} edges "
         f"(u \u2192 v: v observes u); {n_cls} behaviour classes",
         fontsize=8,
     )
@@ -164,7 +163,7 @@ def emergence_figure(vm) -> Figure:
         )
     ax.set_xlabel("exposures elapsed")
     ax.set_ylabel("traditions")
-    n = sum(1 for s in vm.culture.specs if not s.is_demonstrator)
+    n = sum(1 for s in vm.specs if not s.is_demonstrator)
     note = f" (sample of {vm.emergence_sample})" if n > vm.emergence_sample else ""
     ax.set_title(f"emergence over imitators{note}", fontsize=9)
     return fig
@@ -187,9 +186,9 @@ def GraphView(model):
 
 @solara.component
 def ErrorView(model):
-    """Mean error per exposure (changes when exposures close)."""
+    """Mean error per exposure (changes when the DataCollector collects)."""
     update_counter.get()
-    return _picture(lambda: error_figure(model), [model, model.rows_seen], "culture-error")
+    return _picture(lambda: error_figure(model), [model, model.collected], "culture-error")
 
 
 @solara.component
@@ -205,12 +204,12 @@ def EmergenceView(model):
 def StatusView(model):
     """Tick, exposure and population in one line."""
     update_counter.get()
-    c = model.culture
-    a = alice_defaults(c)
+    a = alice_defaults(model)
     solara.Text(
-        f"tick {c.tick} / {c.total_ticks} · {c.n_agents} arms ({len(model.sample)} shown) · "
-        f"{c.protocol} protocol · looseness {a.looseness:g}, proposals {a.proposals}, "
-        f"synchronize {'on' if a.synchronize else 'off'} · engine {c.engine.name}",
+        f"tick {model.tick} / {model.total_ticks} · {model.n_agents} arms "
+        f"({len(model.sample)} shown) · "
+        f"{model.protocol} protocol · looseness {a.looseness:g}, proposals {a.proposals}, "
+        f"synchronize {'on' if a.synchronize else 'off'} · engine {model.engine.name}",
         classes=["culture-status"],
         style={"font-size": "0.95em", "font-weight": "500"},
     )

@@ -1,13 +1,14 @@
-"""The model the browser page steps: a CultureModel plus the page's own small history buffer.
+"""The model the browser page steps: a ScenarioModel that also keeps what the page draws.
 
-:class:`ViewModel` is a Mesa model (SolaraViz steps it, and its Reset button rebuilds it from
-keyword arguments) that holds one :class:`~culture_sim.model.model.CultureModel` built from a
-scenario file and, after every tick, records what the page draws:
+:class:`ViewModel` *is* the run the page shows: a
+:class:`~culture_sim.scenario.mesa_model.ScenarioModel` (so a
+:class:`~culture_sim.model.model.CultureModel`) stepped tick by tick. SolaraViz steps it and
+its Reset button builds a new one from keyword arguments. The mean error curve is read from the
+model's own DataCollector. After every tick the model also records what only the page needs:
 
 - the tip traces of the last ``keep`` exposures of a *sample* of arms (read from the engine's
   states, posed with :class:`~culture_sim.rabit.arm.Arm`); the whole population is never
   copied per tick, so thousands of arms cost the page only their sample;
-- the mean imitation error per exposure (from the model's ``exposures`` table);
 - the emergence measures (:func:`culture_sim.measures.emergence`) and a behaviour class for
   every agent, recomputed as exposures close (at most every ``T // 8`` ticks).
 
@@ -17,30 +18,42 @@ Typical use::
     for _ in range(72):
         vm.step()
     vm.traces[vm.sample[0]]    # [(key, lengths, points (k, 2)), ...], oldest first
+    vm.datacollector.get_model_vars_dataframe()    # one row per exposure, as for any run
 """
 
 from __future__ import annotations
 
+import copy
 import os
 from collections import deque
-from collections.abc import Callable, Sequence
 from dataclasses import replace
 
-import mesa
 import numpy as np
 
 from .. import measures
 from ..alice.settings import AliceSettings
 from ..plots import graph_layout
 from ..rabit.arm import Arm
+from ..scenario.mesa_model import ScenarioModel
 
-__all__ = ["ViewModel", "ranked_classes", "choose_sample", "alice_defaults"]
+__all__ = [
+    "ViewModel",
+    "ENV_SCENARIO",
+    "ranked_classes",
+    "choose_sample",
+    "alice_defaults",
+    "every_imitator",
+    "scenario_runs",
+]
+
+#: Environment variable naming the scenario file the served page shows.
+ENV_SCENARIO = "CULTURE_SIM_VIEW_SCENARIO"
 
 #: Imitators whose behaviours feed the emergence measures at most (a seeded sample beyond).
 EMERGENCE_SAMPLE = 400
 
 
-def ranked_classes(behaviours: Sequence, step: int = 10, *, merge_top: int = 60) -> np.ndarray:
+def ranked_classes(behaviours, step: int = 10, *, merge_top: int = 60) -> np.ndarray:
     """Behaviour class of each ``(lengths, actions)``, relabelled 0 = the largest class.
 
     Behaviours are grouped by :func:`culture_sim.measures.cyclic_key` (equal up to a cyclic
@@ -104,51 +117,27 @@ def alice_defaults(model) -> AliceSettings:
     return AliceSettings()
 
 
-def with_alice(model, seed=None, **values):
-    """A new CultureModel like ``model`` with ``values`` set on every imitator's settings.
-
-    Returns ``model`` itself when every imitator already has those values, so a page opened
-    with the scenario's own settings runs exactly the scenario's run; else the new model is
-    seeded with ``seed`` (the run's).
-    """
+def every_imitator(specs: list, **values) -> list:
+    """``specs`` with ``values`` (AliceSettings fields; ``None``: keep) set on every imitator."""
     values = {k: v for k, v in values.items() if v is not None}
-    if all(
-        all(getattr(s.alice, k) == v for k, v in values.items())
-        for s in model.specs
-        if not s.is_demonstrator
-    ):
-        return model
-    specs = [
+    if not values:
+        return list(specs)
+    return [
         s if s.is_demonstrator else replace(s, alice=AliceSettings.of(s.alice, **values))
-        for s in model.specs
+        for s in specs
     ]
-    return type(model)(
-        specs,
-        model.graph,
-        exposures=model.exposures,
-        protocol=model.protocol,
-        ticks_per_exposure=model.T,
-        step=model.step_deg,
-        record_ticks=False,
-        engine=getattr(model.engine, "name", "auto"),
-        max_period=model.max_period,
-        rng=seed,
-    )
 
 
-def _build_from_scenario(path: str, run: int):
-    """``(CultureModel, seed)`` of run ``run`` of a scenario file."""
-    from ..scenario.build import build_model, expand_runs
-    from ..scenario.load import load_scenario
+def scenario_runs(source) -> tuple[str, list]:
+    """``(name, runs)`` of a scenario file or mapping: its runs as ``culture-sim run`` has them."""
+    from ..scenario.build import expand_runs
+    from ..scenario.load import load_scenario, validate_data
 
-    runs = list(expand_runs(load_scenario(path)))
-    if not runs:
-        raise ValueError(f"{path}: the scenario expands to no runs")
-    if not 0 <= run < len(runs):
-        raise ValueError(f"run must be in 0..{len(runs) - 1} for {path}, got {run}")
-    spec = runs[run]
-    # record_ticks off: the page keeps its own small history
-    return build_model(spec, record_ticks=False), spec.seed
+    if isinstance(source, dict):
+        sc = validate_data(copy.deepcopy(source))
+    else:  # the whole check builds every run: the page builds (and checks) its own
+        sc = load_scenario(str(source), check=False)
+    return sc.name, list(expand_runs(sc))
 
 
 _LAYOUTS: dict = {}
@@ -164,24 +153,30 @@ def _layout_once(graph, generations: dict) -> dict:
     return _LAYOUTS[key]
 
 
-class ViewModel(mesa.Model):
-    """One run of a scenario, stepped tick by tick for the page.
+class ViewModel(ScenarioModel):
+    """One run of a scenario, stepped tick by tick, with what the page draws.
+
+    The run is exactly run ``run`` of ``culture-sim run`` (same seed), except for the slider
+    values, which are set on every imitator (an agent's own ``alice`` values included);
+    every other setting of the scenario stays. Parameters are keywords only, as SolaraViz
+    rebuilds the model with them on Reset.
 
     Args:
-        source: Path of a scenario file, or a callable returning a ``CultureModel`` (tests,
-            notebooks). Default: the file named by ``$CULTURE_SIM_VIEW_SCENARIO``.
-        run: Which run of the scenario's sweep points and replicates (0-based).
+        source: Path of a scenario file, or its content as a mapping (tests, notebooks).
+            Default: the file named by ``$CULTURE_SIM_VIEW_SCENARIO``.
+        run: Which run of the scenario's sweep points and replicates (0-based, the run ids
+            of ``culture-sim run``).
         looseness: Looseness of every imitator (``None``: as in the scenario).
         proposals: Proposals per tick of every imitator (``None``: as in the scenario).
         synchronize: Synchronisation of every imitator (``None``: as in the scenario).
         sample: How many arms the page draws.
         keep: Exposures of each drawn arm's trace kept (current one included).
-        rng: Seed of this Mesa model (the CultureModel has its own, from the scenario).
+        rng: A seed instead of the run's (``None``: the run's, so the page is repeatable).
     """
 
     def __init__(
         self,
-        source: str | Callable | None = None,
+        source: str | dict | None = None,
         *,
         run: int = 0,
         looseness: float | None = None,
@@ -191,73 +186,83 @@ class ViewModel(mesa.Model):
         keep: int = 4,
         rng=None,
     ):
-        super().__init__(rng=rng)
-        source = source if source is not None else os.environ.get("CULTURE_SIM_VIEW_SCENARIO")
+        # the scenario is not a parameter named "scenario": Mesa 3.5's Reset would pass its
+        # own Scenario object under that name
+        source = source if source is not None else os.environ.get(ENV_SCENARIO)
         if source is None:
-            raise ValueError("ViewModel needs a scenario file (or $CULTURE_SIM_VIEW_SCENARIO)")
-        base, seed = (
-            (source(), None) if callable(source) else _build_from_scenario(str(source), int(run))
+            raise ValueError(f"ViewModel needs a scenario file (or ${ENV_SCENARIO})")
+        name, runs = scenario_runs(source)
+        if not 0 <= int(run) < len(runs):
+            raise ValueError(f"run must be in 0..{len(runs) - 1} for {name}, got {run}")
+        spec = runs[int(run)]
+        self.source = source
+        self.scenario_name = name
+        self.run_id = spec.run_id
+        self.n_runs = len(runs)
+        self._sliders = dict(looseness=looseness, proposals=proposals, synchronize=synchronize)
+        super().__init__(
+            source if isinstance(source, dict) else str(source),
+            spec.replicate,
+            point=spec.point_id,
+            rng=rng,
+            step_by="tick",
         )
-        self.culture = with_alice(
-            base, seed, looseness=looseness, proposals=proposals, synchronize=synchronize
-        )
-        self.source_name = getattr(source, "__name__", None) if callable(source) else str(source)
-        c = self.culture
         self.keep = max(1, int(keep))
-        self.sample = choose_sample(c, sample)
+        self.sample = choose_sample(self, sample)
         self.traces: dict[int, deque] = {i: deque(maxlen=self.keep) for i in self.sample}
         self._arms = {i: self._arm_of(i) for i in self.sample}
-        self.error_curve: dict = {}  # {generation or None: {exposure: [sum, count]}}
         self.emergence: list[tuple[float, dict]] = []
-        self.classes = np.full(c.n_agents, -1, dtype=np.int64)
+        self.classes = np.full(self.n_agents, -1, dtype=np.int64)
         self.emergence_sample = EMERGENCE_SAMPLE
         self.measurements = 0  # how often classes and emergence were computed
         self._rows_seen = 0
         self._last_measured = -(10**9)
         self._pending = False
-        self.layout = _layout_once(c.graph, {s.id: c.generation[k] for k, s in enumerate(c.specs)})
-        self.running = c.total_ticks > 0
+        self.layout = _layout_once(
+            self.graph, {s.id: self.generation[k] for k, s in enumerate(self.specs)}
+        )
         self._record_tips()
 
-    # --- reading the model ------------------------------------------------------------
-    @property
-    def tick(self) -> int:
-        """Ticks run so far."""
-        return int(self.culture.tick)
+    def adjust_arguments(self, arguments: dict) -> dict:
+        """The sliders on every imitator; no per-tick table (the page keeps its own)."""
+        agents = every_imitator(arguments["agents"], **self._sliders)
+        return {**arguments, "agents": agents, "record_ticks": False}
 
+    # --- reading the model ------------------------------------------------------------
     @property
     def rows_seen(self) -> int:
         """Rows of the model's ``exposures`` table read so far."""
         return self._rows_seen
 
+    @property
+    def collected(self) -> int:
+        """Exposures of the whole population the DataCollector has collected so far."""
+        return len(self.datacollector.model_vars.get("mean_error", ()))
+
     def _arm_of(self, i: int) -> Arm:
-        c = self.culture
-        return Arm(c.lengths[i, : c.n_joints[i]].copy(), c.step_deg)
+        return Arm(self.lengths[i, : self.n_joints[i]].copy(), self.step_deg)
 
     def exposure_of(self, i: int, t: int) -> tuple[int, int] | None:
         """``(window start, exposure)`` of arm ``i`` at tick ``t``, ``None`` before it acts."""
-        c = self.culture
-        start = int(c.start[i])
-        if t < start or c.mode[i] == 0:  # IDLE
+        start = int(self.start[i])
+        if t < start or self.mode[i] == 0:  # IDLE
             return None
-        e = (t - start) // c.T
+        e = (t - start) // self.T
         # past its last window an arm idles on to the end of the stage: not an exposure
-        last = c.exposures if c.protocol == "generational" else c.exposures - 1
+        last = self.exposures if self.protocol == "generational" else self.exposures - 1
         return None if e > last else (start, e)
 
     def pose(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """``(lengths, state)`` of arm ``i`` now."""
-        c = self.culture
-        return c.lengths[i, : c.n_joints[i]].copy(), c.engine.state_of(i)
+        return self.lengths[i, : self.n_joints[i]].copy(), self.engine.state_of(i)
 
     def _record_tips(self) -> None:
-        c = self.culture
-        t = c.tick - 1  # the tick just run (-1: before the first)
+        t = self.tick - 1  # the tick just run (-1: before the first)
         for i in self.sample:
             lengths, state = self.pose(i)
             arm = self._arms[i]
             if not np.array_equal(arm.lengths, lengths):
-                arm = self._arms[i] = Arm(lengths, c.step_deg)
+                arm = self._arms[i] = Arm(lengths, self.step_deg)
             tip = arm.tip(state)
             key = self.exposure_of(i, t) if t >= 0 else None
             buf = self.traces[i]
@@ -268,77 +273,70 @@ class ViewModel(mesa.Model):
                     buf[-1] = (None, lengths, [tip])
                 continue
             if not buf or buf[-1][0] != key:
-                e, spec = key[1], c.specs[i]
-                reset = spec.is_demonstrator or spec.alice.synchronize or e == 0 or e >= c.exposures
+                e, spec = key[1], self.specs[i]
+                reset = (
+                    spec.is_demonstrator or spec.alice.synchronize or e == 0 or e >= self.exposures
+                )
                 first = arm.tip(np.zeros(len(lengths))) if reset or not buf else buf[-1][2][-1]
                 if buf and buf[-1][0] is None:
                     buf.pop()
                 buf.append((key, lengths, [first]))
             buf[-1][2].append(tip)
 
-    def _read_rows(self) -> bool:
-        table = self.culture.datacollector.tables["exposures"]
-        n = len(table["agent"])
-        if n == self._rows_seen:
-            return False
-        gen_key = self.culture.protocol == "generational"
-        for r in range(self._rows_seen, n):
-            err = table["error"][r]
-            if table["role"][r] != "imitator" or err is None:
-                continue
-            g = table["generation"][r] if gen_key else None
-            acc = self.error_curve.setdefault(g, {}).setdefault(int(table["exposure"][r]), [0.0, 0])
-            acc[0] += float(err)
-            acc[1] += 1
-        self._rows_seen = n
-        return True
-
-    def last_behaviours(self) -> dict:
-        """``{agent id: (lengths, actions)}`` of each agent's last recorded exposure."""
-        return self.culture.last_behaviours
+    def _new_rows(self) -> bool:
+        """Whether exposures closed since the last call (new rows in ``exposures``)."""
+        n = len(self.datacollector.tables["exposures"]["agent"])
+        new, self._rows_seen = n != self._rows_seen, n
+        return new
 
     def _measure(self) -> None:
-        c = self.culture
-        last = self.last_behaviours()
-        ids = [s.id for s in c.specs]
+        last = self.last_behaviours
+        ids = [s.id for s in self.specs]
         have = [k for k, a in enumerate(ids) if a in last]
         if have:
-            labels = ranked_classes([last[ids[k]] for k in have], c.step_deg)
+            labels = ranked_classes([last[ids[k]] for k in have], self.step_deg)
             self.classes[:] = -1
             self.classes[have] = labels
-        imitators = [last[s.id] for s in c.specs if not s.is_demonstrator and s.id in last]
+        imitators = [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]
         if len(imitators) > self.emergence_sample:
             pick = np.random.default_rng(0).choice(
                 len(imitators), self.emergence_sample, replace=False
             )
             imitators = [imitators[k] for k in sorted(pick)]
         if imitators:
-            self.emergence.append((c.tick / c.T, measures.emergence(imitators)))
-        self._last_measured = c.tick
+            self.emergence.append((self.tick / self.T, measures.emergence(imitators)))
+        self._last_measured = self.tick
         self._pending = False
         self.measurements += 1
 
     # --- stepping ---------------------------------------------------------------------
     def step(self) -> None:
-        """Advance the run by one tick and record what the page shows."""
-        c = self.culture
-        if c.tick >= c.total_ticks:
-            self.running = False
+        """Advance the run by one tick and record what the page shows (past the end: nothing)."""
+        if self.tick >= self.total_ticks:
             return
-        c.step()
+        super().step()
         self._record_tips()
-        self._pending |= self._read_rows()
-        done = c.tick >= c.total_ticks
+        self._pending |= self._new_rows()
+        done = self.tick >= self.total_ticks
         # big populations: classes and emergence cost more, and change slower on the screen
-        every = max(1, c.T // 8 if c.n_agents <= 1000 else c.T // 2)
-        if self._pending and (done or c.tick - self._last_measured >= every):
+        every = max(1, self.T // 8 if self.n_agents <= 1000 else self.T // 2)
+        if self._pending and (done or self.tick - self._last_measured >= every):
             self._measure()
-        self.running = not done
 
     def mean_error_curve(self) -> dict:
-        """``{generation or None: (exposures, mean errors)}`` of the imitators so far."""
-        out = {}
-        for g, per in sorted(self.error_curve.items(), key=lambda kv: (kv[0] is None, kv[0])):
-            xs = sorted(per)
-            out[g] = (np.array(xs), np.array([per[x][0] / per[x][1] for x in xs]))
-        return out
+        """``{generation or None: (exposures, mean errors)}`` of the imitators so far.
+
+        Read from the DataCollector's model reporters (one row per exposure of the whole
+        population, per generation in the generational protocol).
+        """
+        mv = self.datacollector.model_vars
+        curves: dict = {}
+        for g, e, err in zip(mv["generation"], mv["exposure"], mv["mean_error"], strict=True):
+            if err is not None:
+                curves.setdefault(g, ([], []))
+                curves[g][0].append(int(e))
+                curves[g][1].append(float(err))
+        return {
+            g: (np.array(xs), np.array(ys))
+            for g, (xs, ys) in sorted(curves.items(), key=lambda kv: (kv[0] is None, kv[0]))
+        }
