@@ -1,6 +1,7 @@
 """``ScenarioModel``: a CultureModel built from a scenario, with scalar keyword parameters.
 
-This is the model class for Mesa's own tools (``mesa.batch_run``, SolaraViz): everything is
+This is the model class for Mesa's own tools (``mesa.batch_run``; SolaraViz through its
+subclass :class:`culture_sim.viz.view.ViewModel`, see ``docs/viz.md``): everything is
 a keyword argument, and one :meth:`~culture_sim.model.model.CultureModel.step` is one exposure
 of the whole population (``step_by="exposure"``), so a run ends in a few dozen steps and
 ``running`` turns False at its end::
