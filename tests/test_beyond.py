@@ -148,6 +148,42 @@ def test_history_window_scores_the_sequence_by_hand():
         assert imi.past == []
 
 
+def test_history_over_segments_scores_the_sequence_by_hand():
+    # The same case with granularity 2 and the end-point match: a segment is the model's
+    # action then a rest ([0, 0]), answered by a candidate action then a rest. With the action
+    # metric and one aligned point, a sequence's error is the action metric of the two summed
+    # actions; with h = 1 the window adds the sums over this segment and the one before.
+    from culture_sim.alice.segments import Segment
+
+    lm, li = (20.0, 20.0), (30.0, 30.0)
+    actions = [[a, b] for a in (-10, 0, 10) for b in (-10, 0, 10)]
+    candidates = [[a, [0, 0]] for a in actions]
+    m_past, o_past, now = np.array([-10, -10]), np.array([0, 0]), np.array([-10, 0])
+
+    def expected(h):
+        score = [action_metric(lm, now, li, a) for a in actions]
+        if h:
+            score = [
+                s + action_metric(lm, m_past + now, li, o_past + np.array(a))
+                for s, a in zip(score, actions, strict=True)
+            ]
+        return tuple(actions[int(np.argmin(score))])
+
+    assert expected(0) == (-10, 0) and expected(1) == (-10, -10)
+    g = {"model": 2, "match": "end"}
+    for h in (0, 1):
+        settings = AliceSettings.of(metric={"action": 1}, looseness=0.0, history=h, granularity=g)
+        imi = Imitator(settings, li)
+        first = Segment((_percept(lm, m_past, [350, 350]), _percept(lm, [0, 0], [350, 350])))
+        imi.step_segment(first, [[o_past.tolist(), [0, 0]]])
+        seg = Segment((_percept(lm, now, [340, 350]), _percept(lm, [0, 0], [340, 350])))
+        sequence, (error, *_) = imi.step_segment(seg, candidates)
+        assert tuple(sequence[0]) == expected(h) and tuple(sequence[1]) == (0, 0)
+        # the recorded error is the chosen sequence's own error, not the window's
+        assert error == pytest.approx(action_metric(lm, now, li, np.array(sequence[0])))
+        assert len(imi.past) == h
+
+
 def test_history_zero_gives_todays_bytes(tmp_path):
     scenario = ROOT / "scenarios" / "paper" / "s8_1_chain_fig10.yaml"
     extra = ["--set", "alice.history=0", "--set", "alice.correspondence=clamp"]

@@ -411,6 +411,23 @@ GRANULARITY = [
         generator="exhaustive",
         granularity={"model": 1, "imitator": 2, "match": "end"},
     ),
+    # the history mechanism over segments
+    dict(metric=AS, looseness=0.1, granularity=2, history=1, proposals=2),
+    dict(
+        metric={"action": 1, "state": 1, "effect": 1},
+        looseness=0.1,
+        granularity={"model": 3, "imitator": 2, "match": "end"},
+        history=2,
+        proposals=3,
+    ),
+    dict(
+        metric={"action": 1, "effect": 1},
+        looseness=0.0,
+        granularity={"model": 2, "imitator": 4},
+        correspondence="mirror",
+        history=3,
+        synchronize=False,
+    ),
 ]
 
 
@@ -430,7 +447,10 @@ def test_granularity_single_imitator(alice):
 def test_granularity_chains_of_mixed_joint_counts(first, second):
     a = dict(metric={"action": 1, "state": 1}, looseness=0.1, proposals=2)
     specs = chain(
-        L3, PAT["b"], imit((30.0, 30.0), **a, granularity=first), imit(L3, **a, granularity=second)
+        L3,
+        PAT["b"],
+        imit((30.0, 30.0), **a, granularity=first),
+        imit(L3, **a, granularity=second, history=2),
     )
     check(specs, exposures=3)
     check(specs, exposures=2, protocol="generational")  # demonstration exposures too
@@ -448,7 +468,13 @@ def test_granularity_embodiment_schedule_noise_and_turnover():
     from culture_sim.model.transmission import TransmissionSettings, TurnoverSettings
 
     grow = EmbodimentSchedule(every=1, add=2, until=L3)
-    a = dict(metric=AS, looseness=0.1, proprioception=True, granularity={"model": 2, "imitator": 3})
+    a = dict(
+        metric=AS,
+        looseness=0.1,
+        proprioception=True,
+        granularity={"model": 2, "imitator": 3},
+        history=1,
+    )
     specs = chain(L3, PAT["d"], imit((14.0,) * 3, **a), imit(L3, **a))
     specs[1] = AgentSpec(specs[1].id, specs[1].lengths, alice=specs[1].alice, schedule=grow)
     t = TransmissionSettings(noise=0.2)

@@ -34,7 +34,14 @@ from .library import (
     pose,
     posed_distance,
 )
-from .segments import Segment, SegmentLibrary, composite_terms, sequence_error
+from .segments import (
+    Segment,
+    SegmentLibrary,
+    composite_terms,
+    segment_sums,
+    sequence_error,
+    sequence_sums,
+)
 from .settings import AliceSettings
 
 __all__ = ["Imitator", "make_percept", "evaluate"]
@@ -273,18 +280,71 @@ class Imitator:
             candidates.extend(tuple(tuple(int(x) for x in a) for a in prop) for prop in proposals)
         corr = self.correspondence_for(len(seg.lengths))
         match = self.settings.granularity.match
-        best, best_errors = -1, (math.inf,)
+        m_sum, m_disp = segment_sums(seg)
+        window = self._segment_window(seg, m_sum, m_disp)
+        wa, ws, we = self.weights
+        best, best_score, best_errors, best_sums = -1, math.inf, (math.inf,), None
         for i, seq in enumerate(candidates):
             errors = sequence_error(
                 seg, self.lengths, st, seq, self.weights, match, corr, self.cos, self.sin,
                 self.step_deg,
             )  # fmt: skip
-            if errors[0] < best_errors[0]:
-                best, best_errors = i, errors
+            score, sums = errors[0], None
+            if window is not None or self.settings.history:
+                sums = sequence_sums(self.lengths, st, seq, self.cos, self.sin, self.step_deg)
+            if window is not None:
+                ha, hs, he = self._segment_window_terms(window, seg, sums, corr)
+                score = errors[0] + (wa * ha + ws * hs + we * he)
+            if score < best_score:
+                best, best_score, best_errors, best_sums = i, score, errors, sums
         sequence = candidates[best]
         if explore:
             if entry is None:
                 lib.add(seg, sequence, st, own_pose)
             elif best >= n_known and sequence not in lib.actions[entry]:
                 lib.actions[entry].append(sequence)
+        if self.settings.history:
+            o_sum, o_disp, _ = best_sums
+            self.past.append((seg.lengths, m_sum, m_disp, o_sum, o_disp))
+            del self.past[: -self.settings.history]
         return sequence, best_errors
+
+    def _segment_window(self, seg: Segment, m_sum, m_disp):
+        """The history window over segments: the last ``h`` segments plus this one.
+
+        As :meth:`_window` with segments for ticks: ``(model pose of the summed actions,
+        model displacement, own summed actions, own displacement so far)``, or ``None``.
+        """
+        if not self.past:
+            return None
+        if self.past[-1][0] != seg.lengths:
+            self.past = []
+            return None
+        m_act, o_act = list(m_sum), [0] * len(self.lengths)
+        mx, my, ox, oy = 0.0, 0.0, 0.0, 0.0
+        for _, ma, me, oa, oe in self.past:
+            for q in range(len(m_act)):
+                m_act[q] += ma[q]
+            for q in range(len(o_act)):
+                o_act[q] += oa[q]
+            mx, my = mx + me[0], my + me[1]
+            ox, oy = ox + oe[0], oy + oe[1]
+        mx, my = mx + m_disp[0], my + m_disp[1]
+        m_pose = pose(seg.lengths, [a % 360 for a in m_act], self.cos, self.sin, self.step_deg)
+        return m_pose, (mx, my), o_act, (ox, oy)
+
+    def _segment_window_terms(self, window, seg: Segment, sums, corr):
+        """``(mu_action, mu_state, mu_effect)`` of the window closed by a candidate sequence.
+
+        The state term compares the two end states (the model's after the segment, the arm's
+        after the sequence).
+        """
+        m_pose, m_eff, o_act, (ox, oy) = window
+        c_sum, (dx, dy), after = sums
+        total = [(o + a) % 360 for o, a in zip(o_act, c_sum, strict=True)]
+        o_pose = pose(self.lengths, total, self.cos, self.sin, self.step_deg)
+        ha, he = composite_terms(m_pose, m_eff, o_pose, (ox + dx, oy + dy), corr)
+        end = seg.percepts[-1].state_pose
+        if corr is None:
+            return ha, posed_distance(end, after), he
+        return ha, corresponded_distance(end, after, corr[0], corr[1]), he

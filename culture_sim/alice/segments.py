@@ -53,6 +53,7 @@ __all__ = [
     "answer_length",
     "composite_terms",
     "sequence_error",
+    "sequence_sums",
     "spread",
 ]
 
@@ -142,6 +143,39 @@ def sequence_error(seg: Segment, lengths, state, sequence, weights, match, corr,
             total[c] = total[c] + x
         v0, u0 = v, u
     return tuple(x / len(points) for x in total)
+
+
+def sequence_sums(lengths, state, sequence, cos, sin, step):
+    """What a sequence does as a whole, for the history window over segments.
+
+    Returns:
+        ``(summed action, displacement, pose after)``: the actions summed joint by joint (not
+        reduced), the sum of the per-action tip displacements (oldest first, from 0.0) and
+        the arm posed in its final state.
+    """
+    st = list(state)
+    total = [0] * len(lengths)
+    last = pose(lengths, st, cos, sin, step)
+    dx, dy = 0.0, 0.0
+    for a in sequence:
+        st = [(s + x) % 360 for s, x in zip(st, a, strict=True)]
+        now = pose(lengths, st, cos, sin, step)
+        for q in range(len(lengths)):
+            total[q] += a[q]
+        dx, dy = dx + (now[-1][0] - last[-1][0]), dy + (now[-1][1] - last[-1][1])
+        last = now
+    return total, (dx, dy), last
+
+
+def segment_sums(seg: Segment):
+    """``(summed action, displacement)`` of a model segment (displacement: effects summed)."""
+    total = [0] * len(seg.lengths)
+    dx, dy = 0.0, 0.0
+    for p in seg.percepts:
+        for q in range(len(total)):
+            total[q] += p.action[q]
+        dx, dy = dx + p.effect[0], dy + p.effect[1]
+    return total, (dx, dy)
 
 
 class SegmentLibrary(CorrespondenceLibrary):

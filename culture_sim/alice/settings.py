@@ -81,7 +81,9 @@ class AliceSettings:
         correspondence: Which model joints each imitator joint is compared with
             (:class:`~culture_sim.rabit.correspondence.Correspondence`; default ``clamp``).
         history: ``h``: candidates are also scored on the last ``h`` executed actions plus
-            the candidate against the model's last ``h + 1`` percepts (0 = off).
+            the candidate against the model's last ``h + 1`` percepts (0 = off); with a
+            granularity, on the last ``h`` executed sequences plus the candidate against the
+            model's last ``h + 1`` segments.
         granularity: Model actions per key and imitator actions per answer
             (:class:`Granularity`; default 1 and 1).
     """
@@ -101,8 +103,6 @@ class AliceSettings:
         object.__setattr__(self, "granularity", Granularity.of(self.granularity))
         if isinstance(self.history, bool) or int(self.history) != self.history or self.history < 0:
             raise ValueError(f"an integer >= 0 for history, got {self.history!r}")
-        if self.history and not self.granularity.is_default:
-            raise ValueError("history 0 with a granularity other than 1 (not combined yet)")
         if not isinstance(self.metric, MetricWeights):
             object.__setattr__(self, "metric", MetricWeights.of(self.metric))
         if not 0 <= self.looseness <= 1:

@@ -156,8 +156,8 @@ class Segments(NamedTuple):
     ki: np.ndarray  # (keys, S_FIXED + (2K + 1) nmax) int key rows
     kf: np.ndarray  # (keys, 2K + 4K nmax + 2 nmax) float key rows
     sq: np.ndarray  # (sequences, 1 + R2 nmax): next sequence, then the digits
-    scr_i: np.ndarray  # (7, max(K, R2), nmax) int scratch (see _segment_decide)
-    scr_f: np.ndarray  # (6, K, 2 nmax) float scratch
+    scr_i: np.ndarray  # (11, max(K, R2), nmax) int scratch (see _segment_decide)
+    scr_f: np.ndarray  # (8, K, 2 nmax) float scratch
 
 
 # Integer columns of a segment key row; the percepts' actions, states and the own state follow.
@@ -875,12 +875,16 @@ def _pose_any(lengths, i, n, digits, drow, cos, sin, out, orow, off):
 def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
     """``segments.sequence_error`` of ``cand[:r2]`` against the segment in ``sg``'s scratch.
 
+    Also what the history window needs (``segments.sequence_sums``): the candidate's summed
+    digits into ``sg.scr_i[7]``, its displacement and the state term at the end.
+
     Returns:
-        ``(error, error_action, error_state, error_effect)``, means over the aligned points.
+        ``(error, error_action, error_state, error_effect, state term at the end, dx, dy)``,
+        the first four means over the aligned points.
     """
     cos, sin = geo.cos, geo.sin
     n_angles = cos.shape[0]
-    s_act, cur, macc, oacc = sg.scr_i[0], sg.scr_i[4], sg.scr_i[5], sg.scr_i[6]
+    s_act, cur, macc, oacc, csum = sg.scr_i[0], sg.scr_i[4], sg.scr_i[5], sg.scr_i[6], sg.scr_i[7]
     s_spose, tmp, mpose, opose, s_eff = (
         sg.scr_f[1],
         sg.scr_f[2],
@@ -896,6 +900,11 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
     _pose_into(lengths, i, n, cur, 0, cos, sin, tmp, 0, 0)  # tmp: the posed current state
     tx, ty = tmp[0, 2 * (n - 1)], tmp[0, 2 * (n - 1) + 1]
     tot0, tot1, tot2, tot3 = 0.0, 0.0, 0.0, 0.0
+    dxa = 0.0
+    dya = 0.0
+    es = 0.0
+    for q in range(n):
+        csum[0, q] = 0
     npts = 1 if sg.gend[i] else r
     v0 = 0
     u0 = 0
@@ -920,10 +929,13 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
             for q in range(n):
                 cur[0, q] = _wrap(cur[0, q] + cand[w, q], n_angles)
                 oacc[0, q] += cand[w, q]
+                csum[0, q] += cand[w, q]
             _pose_into(lengths, i, n, cur, 0, cos, sin, tmp, 0, 0)
             nx_, ny_ = tmp[0, 2 * (n - 1)], tmp[0, 2 * (n - 1) + 1]
             ox = ox + (nx_ - tx)
             oy = oy + (ny_ - ty)
+            dxa = dxa + (nx_ - tx)
+            dya = dya + (ny_ - ty)
             tx, ty = nx_, ny_
         _pose_any(lengths, j, m_n, macc, 0, cos, sin, mpose, 0, 0)
         _pose_any(lengths, i, n, oacc, 0, cos, sin, opose, 0, 0)
@@ -942,7 +954,8 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
         tot3 = tot3 + ee
         v0 = v
         u0 = u
-    return tot0 / npts, tot1 / npts, tot2 / npts, tot3 / npts
+    # the last aligned point is the end of both: its state term is the window's
+    return tot0 / npts, tot1 / npts, tot2 / npts, tot3 / npts, es, dxa, dya
 
 
 @nb.njit(cache=True)
@@ -1092,13 +1105,16 @@ def _segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st
 
 
 @nb.njit(cache=True)
-def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, state, own, st, geo, sg):
+def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st, geo, sg):
     """``ReferenceEngine._imitate_segment``'s decision: read, look up, score, learn, plan.
 
     The segment is model ``j``'s last ``k`` actions (oldest first), its first ``r``; the
     candidates are the entry's sequences then the proposals (``random``: ``r'`` actions each
     from ``uniforms[kt, lo:]``; exhaustive: every sequence, first action most significant).
+    With ``alice.history`` the window over the last ``h`` segments (``Imitator._segment_window``,
+    the memory in ``mo``'s history arrays, one entry per segment) adds its score.
     """
+    state = mo.state
     cos, sin = geo.cos, geo.sin
     n, m_n = nj[i], nj[j]
     nmax, K = sg.rec_act.shape[2], sg.rec_act.shape[1]
@@ -1115,6 +1131,41 @@ def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, state, own,
         s_eff[v, 1] = sg.rec_eff[j, slot, 1]
         _pose_any(lengths, j, m_n, s_act, v, cos, sin, s_apose, v, 0)
         _pose_any(lengths, j, m_n, s_st, v, cos, sin, s_spose, v, 0)
+    # the history window: the remembered segments' sums, then this segment's
+    n_angles = cos.shape[0]
+    hlen = st.hlen[i]
+    wm, wo, w_tot = sg.scr_i[8], sg.scr_i[9], sg.scr_i[10]
+    wm_pose, wo_pose = sg.scr_f[6], sg.scr_f[7]
+    if hlen > 0 and mo.hcnt[i] > 0 and mo.hemb[i] != st.emb[j]:
+        mo.hcnt[i] = 0  # the model's embodiment changed
+    hist = hlen > 0 and mo.hcnt[i] > 0
+    smx = 0.0  # this segment's displacement
+    smy = 0.0
+    for q in range(m_n):
+        wm[0, q] = 0
+    for v in range(r):
+        for q in range(m_n):
+            wm[0, q] += s_act[v, q]
+        smx = smx + s_eff[v, 0]
+        smy = smy + s_eff[v, 1]
+    wmx, wmy, wox, woy = 0.0, 0.0, 0.0, 0.0
+    if hist:
+        for q in range(n):
+            wo[0, q] = 0
+        for h in range(mo.hcnt[i]):
+            for q in range(m_n):
+                wm[0, q] += mo.hmact[i, h, q]
+            for q in range(n):
+                wo[0, q] += mo.hoact[i, h, q]
+            wmx = wmx + mo.hmeff[i, h, 0]
+            wmy = wmy + mo.hmeff[i, h, 1]
+            wox = wox + mo.hoeff[i, h, 0]
+            woy = woy + mo.hoeff[i, h, 1]
+        wmx = wmx + smx
+        wmy = wmy + smy
+        if st.cslot[i] >= 0 and st.creflect[i]:
+            wmy = -wmy
+        _pose_any(lengths, j, m_n, wm, 0, cos, sin, wm_pose, 0, 0)
     entry = _segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo)
     n_known = 0
     srow = -1
@@ -1125,8 +1176,11 @@ def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, state, own,
     if explore or n_known == 0:
         n_props = st.nprop[i] if st.gen[i] == 0 else 3 ** (n * r2)
     best = -1
+    best_score = np.inf
     best_e = np.inf
     errs = (0.0, 0.0, 0.0)
+    bdx, bdy = 0.0, 0.0
+    wa, ws, we = st.wts[i, 0], st.wts[i, 1], st.wts[i, 2]
     for c in range(n_known + n_props):
         if c < n_known:
             for u in range(r2):
@@ -1144,16 +1198,57 @@ def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, state, own,
                 for q in range(n - 1, -1, -1):
                     cand[u, q] = code % 3 - 1
                     code //= 3
-        e, e_a, e_s, e_e = _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo)
-        if e < best_e:
+        e, e_a, e_s, e_e, es_end, dxa, dya = _segment_error(
+            i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo
+        )
+        score = e
+        if hist:  # the window closed by this candidate (as Imitator._segment_window_terms)
+            for q in range(n):
+                w_tot[0, q] = ((wo[0, q] + sg.scr_i[7, 0, q]) % n_angles + n_angles) % n_angles
+            _pose_any(lengths, i, n, w_tot, 0, cos, sin, wo_pose, 0, 0)
+            h_a = _imitator_distance(
+                wm_pose, 0, m_n, wo_pose, n, geo.corr_a, geo.corr_b, st.cslot[i], st.creflect[i],
+                st.cw, st.crow, st.cnrows,
+            )  # fmt: skip
+            h_e = _effect_distance(wmx, wmy, wox + dxa, woy + dya)
+            score = e + (wa * h_a + ws * es_end + we * h_e)
+        if score < best_score:
             best = c
+            best_score = score
             best_e = e
             errs = (e_a, e_s, e_e)
+            bdx, bdy = dxa, dya
             for u in range(r2):
                 for q in range(nmax):
                     bseq[u, q] = cand[u, q] if q < n else 0
     if explore:
         _segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st)
+    if hlen > 0:  # remember this segment and the chosen sequence, dropping the oldest
+        k_ = mo.hcnt[i]
+        if k_ == hlen:
+            for h in range(k_ - 1):
+                for q in range(nmax):
+                    mo.hmact[i, h, q] = mo.hmact[i, h + 1, q]
+                    mo.hoact[i, h, q] = mo.hoact[i, h + 1, q]
+                for c in range(2):
+                    mo.hmeff[i, h, c] = mo.hmeff[i, h + 1, c]
+                    mo.hoeff[i, h, c] = mo.hoeff[i, h + 1, c]
+            k_ -= 1
+        for q in range(nmax):
+            mo.hmact[i, k_, q] = 0
+            mo.hoact[i, k_, q] = 0
+        for v in range(r):
+            for q in range(m_n):
+                mo.hmact[i, k_, q] += s_act[v, q]
+        for u in range(r2):
+            for q in range(n):
+                mo.hoact[i, k_, q] += bseq[u, q]
+        mo.hmeff[i, k_, 0] = smx
+        mo.hmeff[i, k_, 1] = smy
+        mo.hoeff[i, k_, 0] = bdx
+        mo.hoeff[i, k_, 1] = bdy
+        mo.hcnt[i] = k_ + 1
+        mo.hemb[i] = st.emb[j]
     for u in range(r2):
         for q in range(nmax):
             sg.plan[i, u, q] = bseq[u, q]
@@ -1168,7 +1263,7 @@ def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, state, own,
 
 
 @nb.njit(cache=True)
-def _segment_tick(t, kt, i, explore, uniforms, ar, state, own, st, geo, sg, best_a):
+def _segment_tick(t, kt, i, explore, uniforms, ar, mo, own, st, geo, sg, best_a):
     """One tick of a segmenting imitator: decide at a segment's start, then play the plan.
 
     Writes this tick's share of the sequence, summed, into ``best_a`` (zeros when the plan
@@ -1180,7 +1275,7 @@ def _segment_tick(t, kt, i, explore, uniforms, ar, state, own, st, geo, sg, best
     if tau % k == 0 or sg.pmeta[i, 3] == 0:
         r = k if k < T - tau else T - tau
         _segment_decide(
-            i, ar.attend[i], r, explore, kt, uniforms, ar.u_offset[i], ar.lengths, ar.nj, state,
+            i, ar.attend[i], r, explore, kt, uniforms, ar.u_offset[i], ar.lengths, ar.nj, mo,
             own, st, geo, sg,
         )  # fmt: skip
     r, r2, v = sg.pmeta[i, 0], sg.pmeta[i, 1], sg.pmeta[i, 2]
@@ -1315,9 +1410,7 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
                 if sg is not None:
                     if sg.gk[i] > 0:  # granularity: a tick of the imitator's planned sequence
                         done = True
-                        _segment_tick(
-                            t, kt, i, explore, uniforms, ar, state, own, st, geo, sg, best_a
-                        )
+                        _segment_tick(t, kt, i, explore, uniforms, ar, mo, own, st, geo, sg, best_a)
                         for q in range(4):
                             out_err[kt, i, q] = sg.perr[i, q]
                 if not done:
@@ -1516,11 +1609,15 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
             new_eff[i, 0] = tx - own_x
             new_eff[i, 1] = ty - own_y
             if (md == LEARN or md == EXPLOIT) and hlen[i] > 0:  # remember this tick
-                j = attend[i]
-                _remember(
-                    i, j, n, nmax, mo, prev_act, prev_eff, best_a, new_eff[i, 0], new_eff[i, 1],
-                    hlen[i], emb[j],
-                )  # fmt: skip
+                segmenting = False
+                if sg is not None:
+                    segmenting = sg.gk[i] > 0  # remembers segments (_segment_decide)
+                if not segmenting:
+                    j = attend[i]
+                    _remember(
+                        i, j, n, nmax, mo, prev_act, prev_eff, best_a, new_eff[i, 0],
+                        new_eff[i, 1], hlen[i], emb[j],
+                    )  # fmt: skip
             out_tip[kt, i, 0] = tx
             out_tip[kt, i, 1] = ty
             for q in range(nmax):
@@ -1972,8 +2069,8 @@ def _segments(a: EngineArrays) -> Segments | None:
         np.zeros((0, S_FIXED + (2 * K + 1) * nmax), np.int64),
         np.zeros((0, 2 * K + 4 * K * nmax + 2 * nmax)),
         np.zeros((0, 1 + R2 * nmax), np.int64),
-        np.zeros((7, M, nmax), np.int64),
-        np.zeros((6, K, 2 * nmax)),
+        np.zeros((11, M, nmax), np.int64),
+        np.zeros((8, K, 2 * nmax)),
     )
 
 
