@@ -17,6 +17,9 @@ Workloads (figures are medians over ``--repeats`` runs, at least 5 by default):
 - **W4** wall time of ``culture-sim --help`` and ``culture-sim validate`` on a paper scenario.
 - **W1-CLI, W2-CLI, W3-CLI, POOL, REPRODUCE**: what the command line costs a user, start-up
   excluded (:mod:`benchmarks.cli`); figures (``culture-sim plot``) are timed with W2/W3-CLI.
+- **ALICE-OPTIONS** (not in the default list): the cost of ``alice.granularity`` (per model
+  action, against granularity 1, on both engines), correspondences and the history mechanism
+  (:mod:`benchmarks.bench_alice_options`), under ``alice_options``.
 - Every ``benchmarks/bench_*.py`` exposing ``run() -> dict`` is run too and its figures
   included under ``extra``.
 
@@ -534,6 +537,10 @@ def main(argv=None) -> int:
         measure("W3", bench_w3, repeats, W3_SIZES[:3] if args.quick else W3_SIZES)
     if "W4" in only:
         measure("W4", bench_w4, max(repeats, 5))
+    if "ALICE-OPTIONS" in only:  # also among the extras; on its own with --no-extra
+        from benchmarks import bench_alice_options
+
+        measure("alice_options", bench_alice_options.run, repeats)
     cli_only = only & {"W1-CLI", "W2-CLI", "W3-CLI", "POOL", "REPRODUCE"}
     if cli_only:
         from benchmarks import cli
