@@ -123,7 +123,8 @@ _BEYOND_DOC = {
     "proportional | mirror | one_to_one | one_to_many | many_to_one | {partial: [joints]} | "
     "{matrix: [[...]]} (imitator joints x model joints, weights >= 0)",
     "history": "history mechanism: also score candidates on the last h executed actions "
-    "plus the candidate against the model's last h + 1 percepts (0 = off)",
+    "plus the candidate against the model's last h + 1 percepts (0 = off); with a granularity, "
+    "the last h sequences and segments",
     "granularity": "model actions per key and imitator actions per answer: k or "
     "{model: k, imitator: k', match: path | end}",
 }
