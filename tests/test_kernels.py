@@ -378,6 +378,17 @@ def test_beyond_chain_of_mixed_joint_counts(corr):
     )
 
 
+@pytest.mark.parametrize("granularity", [1, 2])
+def test_history_with_copy_noise(granularity):
+    # the memory holds the chosen actions (Imitator.step records them before the engine's copy
+    # noise); the compiled engine used to remember the noisy ones
+    from culture_sim.model.transmission import TransmissionSettings
+
+    a = imit(metric=AS, looseness=0.1, history=2, granularity=granularity)
+    specs = chain(L3, PAT["c"], {**a, "transmission": TransmissionSettings(noise=0.3)})
+    check(specs, exposures=3)
+
+
 def test_beyond_embodiment_schedule_restarts_the_history():
     grow = EmbodimentSchedule(every=1, add=2, until=(20.0, 20.0, 20.0))
     a = imit((10.0, 10.0, 10.0), metric=AS, looseness=0.1, history=2)

@@ -1584,6 +1584,12 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
                         )
                     elif explore and best >= n_known:
                         ap = _add_action(i, entry, n, nact, top, ki, ap, best_a)
+                    if hlen[i] > 0:  # remember the chosen action (as Imitator.step: before noise)
+                        _remember(
+                            i, j, n, nmax, mo, prev_act, prev_eff, best_a,
+                            best_s[0, 2 * (n - 1)] - own_x, best_s[0, 2 * (n - 1) + 1] - own_y,
+                            hlen[i], emb[j],
+                        )  # fmt: skip
                 # 5. copy noise: what the arm does, not what it learned (contract.perturb,
                 # the same operations)
                 if noise[i] > 0.0:
@@ -1608,16 +1614,6 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
                 ty = after_p[0, 2 * (n - 1) + 1]
             new_eff[i, 0] = tx - own_x
             new_eff[i, 1] = ty - own_y
-            if (md == LEARN or md == EXPLOIT) and hlen[i] > 0:  # remember this tick
-                segmenting = False
-                if sg is not None:
-                    segmenting = sg.gk[i] > 0  # remembers segments (_segment_decide)
-                if not segmenting:
-                    j = attend[i]
-                    _remember(
-                        i, j, n, nmax, mo, prev_act, prev_eff, best_a, new_eff[i, 0],
-                        new_eff[i, 1], hlen[i], emb[j],
-                    )  # fmt: skip
             out_tip[kt, i, 0] = tx
             out_tip[kt, i, 1] = ty
             for q in range(nmax):
