@@ -157,7 +157,7 @@ class Segments(NamedTuple):
     kf: np.ndarray  # (keys, 2K + 4K nmax + 2 nmax) float key rows
     sq: np.ndarray  # (sequences, 1 + R2 nmax): next sequence, then the digits
     scr_i: np.ndarray  # (11, max(K, R2), nmax) int scratch (see _segment_decide)
-    scr_f: np.ndarray  # (8, K, 2 nmax) float scratch
+    scr_f: np.ndarray  # (10, K, 2 nmax) float scratch
 
 
 # Integer columns of a segment key row; the percepts' actions, states and the own state follow.
@@ -855,7 +855,7 @@ def _add_action(i, entry, n, nact, top, ki, ap, best_a):
 
 
 # --- granularity: segments of model actions answered by sequences (alice/segments.py) -------
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _pose_any(lengths, i, n, digits, drow, cos, sin, out, orow, off):
     """:func:`_pose_into` for any integer digits (a tick's sum of several actions)."""
     n_angles = cos.shape[0]
@@ -871,7 +871,7 @@ def _pose_any(lengths, i, n, digits, drow, cos, sin, out, orow, off):
         out[orow, off + 2 * q + 1] = y
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
     """``segments.sequence_error`` of ``cand[:r2]`` against the segment in ``sg``'s scratch.
 
@@ -884,13 +884,13 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
     """
     cos, sin = geo.cos, geo.sin
     n_angles = cos.shape[0]
-    s_act, cur, macc, oacc, csum = sg.scr_i[0], sg.scr_i[4], sg.scr_i[5], sg.scr_i[6], sg.scr_i[7]
-    s_spose, tmp, mpose, opose, s_eff = (
+    cur, oacc, csum = sg.scr_i[4], sg.scr_i[6], sg.scr_i[7]
+    s_spose, tmp, opose, pm_pose, pm_eff = (
         sg.scr_f[1],
         sg.scr_f[2],
-        sg.scr_f[3],
         sg.scr_f[4],
-        sg.scr_f[5],
+        sg.scr_f[8],
+        sg.scr_f[9],
     )
     wa, ws, we = st.wts[i, 0], st.wts[i, 1], st.wts[i, 2]
     slot, refl = st.cslot[i], st.creflect[i]
@@ -906,21 +906,12 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
     for q in range(n):
         csum[0, q] = 0
     npts = 1 if sg.gend[i] else r
-    v0 = 0
     u0 = 0
     for p in range(npts):
         v = r if sg.gend[i] else p + 1
         u = r2 if sg.gend[i] else -(-v * r2 // r)
-        # each side's sub-sequence since the last aligned point, as one composite action
-        for q in range(m_n):
-            macc[0, q] = 0
-        mx = 0.0
-        my = 0.0
-        for w in range(v0, v):
-            for q in range(m_n):
-                macc[0, q] += s_act[w, q]
-            mx = mx + s_eff[w, 0]
-            my = my + s_eff[w, 1]
+        # the sequence since the last aligned point as one composite action (the model's side
+        # is the same for every candidate: _model_points)
         for q in range(n):
             oacc[0, q] = 0
         ox = 0.0
@@ -937,14 +928,11 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
             dxa = dxa + (nx_ - tx)
             dya = dya + (ny_ - ty)
             tx, ty = nx_, ny_
-        _pose_any(lengths, j, m_n, macc, 0, cos, sin, mpose, 0, 0)
         _pose_any(lengths, i, n, oacc, 0, cos, sin, opose, 0, 0)
         ea = _imitator_distance(
-            mpose, 0, m_n, opose, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
+            pm_pose, p, m_n, opose, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
         )
-        if slot >= 0 and refl:
-            my = -my
-        ee = _effect_distance(mx, my, ox, oy)
+        ee = _effect_distance(pm_eff[p, 0], pm_eff[p, 1], ox, oy)
         es = _imitator_distance(
             s_spose, v - 1, m_n, tmp, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
         )
@@ -952,13 +940,42 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
         tot1 = tot1 + ea
         tot2 = tot2 + es
         tot3 = tot3 + ee
-        v0 = v
         u0 = u
     # the last aligned point is the end of both: its state term is the window's
     return tot0 / npts, tot1 / npts, tot2 / npts, tot3 / npts, es, dxa, dya
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
+def _model_points(i, j, m_n, r, lengths, sg, st, geo):
+    """The model's side of every aligned point: its composite action posed, its displacement.
+
+    Into ``sg.scr_f[8]`` (row ``p``: the pose of the actions summed since the previous point)
+    and ``sg.scr_f[9]`` (row ``p``: their effects summed, y negated under ``mirror``).
+    """
+    s_act, macc, s_eff = sg.scr_i[0], sg.scr_i[5], sg.scr_f[5]
+    pm_pose, pm_eff = sg.scr_f[8], sg.scr_f[9]
+    npts = 1 if sg.gend[i] else r
+    v0 = 0
+    for p in range(npts):
+        v = r if sg.gend[i] else p + 1
+        for q in range(m_n):
+            macc[0, q] = 0
+        mx = 0.0
+        my = 0.0
+        for w in range(v0, v):
+            for q in range(m_n):
+                macc[0, q] += s_act[w, q]
+            mx = mx + s_eff[w, 0]
+            my = my + s_eff[w, 1]
+        _pose_any(lengths, j, m_n, macc, 0, geo.cos, geo.sin, pm_pose, p, 0)
+        if st.cslot[i] >= 0 and st.creflect[i]:
+            my = -my
+        pm_eff[p, 0] = mx
+        pm_eff[p, 1] = my
+        v0 = v
+
+
+@nb.njit(cache=True, inline="always")
 def _segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo):
     """``SegmentLibrary.lookup``: the key row matching the segment in scratch (-1: none)."""
     ki, kf, nmax = sg.ki, sg.kf, sg.rec_act.shape[2]
@@ -1035,7 +1052,7 @@ def _segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo):
     return entry
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _add_sequence(sg, seq, r2, nmax):
     """A new row of the sequence pool holding ``seq[:r2]`` (its successor: none)."""
     s = sg.top[1]
@@ -1047,7 +1064,7 @@ def _add_sequence(sg, seq, r2, nmax):
     return s
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st):
     """Store the chosen sequence: a new key for the segment, or a new sequence of ``entry``."""
     ki, kf, sq = sg.ki, sg.kf, sg.sq
@@ -1104,7 +1121,7 @@ def _segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st
     sg.nact[i] += 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st, geo, sg):
     """``ReferenceEngine._imitate_segment``'s decision: read, look up, score, learn, plan.
 
@@ -1166,6 +1183,7 @@ def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st
         if st.cslot[i] >= 0 and st.creflect[i]:
             wmy = -wmy
         _pose_any(lengths, j, m_n, wm, 0, cos, sin, wm_pose, 0, 0)
+    _model_points(i, j, m_n, r, lengths, sg, st, geo)
     entry = _segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo)
     n_known = 0
     srow = -1
@@ -1262,7 +1280,7 @@ def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st
     sg.perr[i, 3] = errs[2]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _segment_tick(t, kt, i, explore, uniforms, ar, mo, own, st, geo, sg, best_a):
     """One tick of a segmenting imitator: decide at a segment's start, then play the plan.
 
@@ -2066,7 +2084,7 @@ def _segments(a: EngineArrays) -> Segments | None:
         np.zeros((0, 2 * K + 4 * K * nmax + 2 * nmax)),
         np.zeros((0, 1 + R2 * nmax), np.int64),
         np.zeros((11, M, nmax), np.int64),
-        np.zeros((8, K, 2 * nmax)),
+        np.zeros((10, K, 2 * nmax)),
     )
 
 
