@@ -625,40 +625,72 @@ class ConvergenceDetector:
         if all(v is not None for v in self.ticks.values()) or self.n == 0:
             return  # (no agents: reshape(-1, 0) of an empty block would raise)
         codes = np.asarray(codes, dtype=np.int64).reshape(-1, self.n)
-        if len(codes) == 0:
+        B = len(codes)
+        if B == 0:
             return
         if self._t_next is not None and t0 != self._t_next:
             raise ValueError(f"blocks must be consecutive: expected tick {self._t_next}, got {t0}")
         if self._t_first is None:
             self._t_first = t0
-        B, h = len(codes), len(self._hist)
-        x = np.concatenate([self._hist, codes])  # ticks t0 - h .. t0 + B - 1
-        ticks = t0 + np.arange(B)
-        lowest = np.iinfo(np.int64).min
-        since = None  # (B, n): best period per agent
-        for p in range(1, self.P + 1):
-            # x(t) == x(t - p) needs tick t - p to exist: rows v0.. of the block
-            v0 = min(max(0, p - h), B)
-            ok = np.zeros((B, self.n), dtype=bool)
-            ok[v0:] = x[h + v0 :] == x[h + v0 - p : h + B - p]
-            # where the relation breaks at t, a p-periodic stretch can start at t - p + 1
-            # (never before the first tick seen)
-            brk = np.empty((B + 1, self.n), dtype=np.int64)
-            brk[0] = self._since[p - 1]
-            brk[1:] = np.where(ok, lowest, np.maximum(ticks - p + 1, self._t_first)[:, None])
-            np.maximum.accumulate(brk, axis=0, out=brk)
-            self._since[p - 1] = brk[-1]
-            since = brk[1:] if since is None else np.minimum(since, brk[1:])
-        length = ticks[:, None] - since + 1
-        for w, found in self.ticks.items():
-            if found is not None:
-                continue
-            done = np.all(length >= w, axis=1)
-            if done.any():
-                self.ticks[w] = int(since[int(np.argmax(done))].max())
+            self._windows = np.array(list(self.ticks), dtype=np.int64)
+            self._found = np.full(len(self._windows), -1, dtype=np.int64)
+        _convergence_nb(
+            t0, codes, self._hist, self._since, self._t_first, self._windows, self._found
+        )
+        for w, found in zip(self._windows.tolist(), self._found.tolist(), strict=True):
+            self.ticks[w] = None if found < 0 else found
         self.converged_tick = self.ticks[self.window]
-        self._hist = x[-self.P :]
+        if B >= self.P:
+            self._hist = codes[B - self.P :].copy()
+        else:
+            self._hist = np.concatenate([self._hist, codes])[-self.P :]
         self._t_next = t0 + B
+
+
+@numba.njit(cache=True)
+def _convergence_nb(t0, codes, hist, since, t_first, windows, found):  # pragma: no cover
+    """One block of :meth:`ConvergenceDetector.update`, tick by tick.
+
+    ``since[p - 1, a]``: where agent ``a``'s current ``p``-periodic stretch starts (updated
+    in place); ``found[w]``: the first tick of window ``windows[w]`` (-1: not yet; set here).
+    A stretch breaks at ``t`` when ``x(t) != x(t - p)``, and can start again at
+    ``t - p + 1`` (never before ``t_first``); at a tick where no earlier tick ``t - p`` was
+    seen, the relation counts as broken.
+    """
+    B, n = codes.shape
+    h = hist.shape[0]
+    P = since.shape[0]
+    best = np.empty(n, dtype=np.int64)
+    for k in range(B):
+        t = t0 + k
+        for a in range(n):
+            x = codes[k, a]
+            low = since[0, a]
+            for p in range(1, P + 1):
+                r = h + k - p  # row of tick t - p in hist + codes
+                ok = False
+                if r >= 0:
+                    ok = x == (hist[r, a] if r < h else codes[r - h, a])
+                if not ok:
+                    start = max(t - p + 1, t_first)
+                    if start > since[p - 1, a]:
+                        since[p - 1, a] = start
+                if p == 1 or since[p - 1, a] < low:
+                    low = since[p - 1, a]
+            best[a] = low
+        for w in range(windows.shape[0]):
+            if found[w] >= 0:
+                continue
+            done = True
+            latest = best[0]
+            for a in range(n):
+                if t - best[a] + 1 < windows[w]:
+                    done = False
+                    break
+                if best[a] > latest:
+                    latest = best[a]
+            if done:
+                found[w] = latest
 
 
 def converged_tick(

@@ -173,3 +173,43 @@ def test_invalid_populations_are_refused():
         )
     with pytest.raises(ValueError, match="joint changes"):
         CultureModel([AgentSpec("m", (1, 1), np.array([[10]])), AgentSpec("a", (1,))])
+
+
+def _batched_and_one_by_one(arms, graph=None, **kw):
+    """The same run twice: windows written in batches (default) and each as it closes."""
+    runs = []
+    for every_window in (False, True):
+        model = CultureModel(arms, graph, rng=0, **kw)
+        if every_window:
+            model.max_closed_cells = 0
+        runs.append(model.run())
+    return runs
+
+
+@pytest.mark.parametrize("case", ["one joint count", "two joint counts", "conformist"])
+def test_windows_written_in_batches_give_the_rows_of_each_window_written_at_once(case):
+    from test_kernels import same
+
+    from culture_sim.model.transmission import TransmissionSettings
+
+    alice = AliceSettings.of({"metric": {"action": 1}, "looseness": 0.1})
+    # with two joint counts the labeller's classes depend on its batches: they must not merge
+    lengths = [(20, 20, 20), (30, 30)] * 3 if case == "two joint counts" else [(20, 20, 20)] * 6
+    bias = {"choice": "conformist", "conformity": 5.0} if case == "conformist" else {}
+    arms = [AgentSpec("m0", (20, 20, 20), resolve_behaviour("paper.b"))]
+    arms += [AgentSpec("m1", (20, 20, 20), resolve_behaviour("paper.c"))]
+    arms += [
+        AgentSpec(f"i{k}", L, alice=alice, transmission=TransmissionSettings(**bias))
+        for k, L in enumerate(lengths)
+    ]
+    # a ring of imitators watched by both demonstrators: windows close at several ticks
+    ids = [a.id for a in arms[2:]]
+    graph = nx.DiGraph([("m0", ids[0]), ("m1", ids[0]), ("m1", ids[2])])
+    graph.add_edges_from(zip(ids, ids[1:] + ids[:1], strict=True))
+    graph.add_edges_from((j, ids[0]) for j in ids[2:])  # the conformist rule: classes to count
+    batched, each = _batched_and_one_by_one(arms, graph, exposures=8)
+    assert same(batched.exposures, each.exposures)
+    assert same(batched.summary, each.summary)
+    assert same(batched.tables, each.tables)
+    assert same(batched.behaviours, each.behaviours)
+    assert len({r["tradition"] for r in batched.exposures}) > 2  # emergent classes too

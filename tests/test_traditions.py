@@ -127,3 +127,28 @@ def test_cyclic_identity_pruning_does_not_change_passing_rows():
     ok = full >= 0.95
     assert ok[:-1].all() and np.array_equal(pruned[ok], full[ok])
     assert (pruned[~ok] < 0.95).all()
+
+
+def test_labels_of_one_joint_count_do_not_depend_on_the_batches():
+    # the model labels the windows of many exposures in one call when every imitator has
+    # one joint count (CultureModel._labels_of): the codes must be those of one call per batch
+    rng = np.random.default_rng(11)
+    seed = _random_behaviour(rng)
+    pool = [_random_behaviour(rng) for _ in range(4)]
+    behs = [
+        np.roll(seed, k, axis=0) if k % 4 == 0 else np.roll(pool[k % 3], k, axis=0)
+        for k in range(14)
+    ]
+    behs += [_random_behaviour(rng), behs[1], behs[2]]
+    beh = np.array(behs)
+    nj = np.full(len(beh), 3)
+    lengths = np.tile(ARM3, (len(beh), 1))
+    whole = TraditionLabeller([("demo", ARM3, seed)]).label_codes(beh, nj, lengths)
+    parts = TraditionLabeller([("demo", ARM3, seed)])
+    got = [
+        parts.label_codes(beh[a:b], nj[a:b], lengths[a:b])
+        for a, b in ((0, 1), (1, 6), (6, 7), (7, 17))
+    ]
+    assert np.concatenate([c for c, _ in got]).tolist() == whole[0].tolist()
+    assert np.concatenate([a for _, a in got]).tolist() == whole[1].tolist()
+    assert len(set(whole[0].tolist())) >= 4  # the seed and several emergent classes

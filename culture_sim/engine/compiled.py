@@ -28,6 +28,7 @@ numba is imported with this module, which the model imports only when it builds 
 from __future__ import annotations
 
 import math
+import operator
 from typing import NamedTuple
 
 import numba as nb
@@ -1400,12 +1401,9 @@ class FastEngine:
 
     def _pack_scripts(self) -> None:
         a = self.arrays
-        refs, scripts = self._script_refs, a.script
-        for i in np.flatnonzero(a.mode == SCRIPTED).tolist():
-            if refs[i] is not scripts[i]:
-                break
-        else:
-            return
+        if all(map(operator.is_, self._script_refs, a.script)):
+            return  # the scripts packed last time (a new script is a new object)
+        refs = self._script_refs
         base_of, len_of = np.zeros(a.n_agents, np.int64), np.ones(a.n_agents, np.int64)
         parts, base = [], 0
         for i in range(a.n_agents):

@@ -24,9 +24,12 @@ Typical use::
 
 from __future__ import annotations
 
+import bisect
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
+from typing import NamedTuple
 
 import mesa
 import networkx as nx
@@ -71,6 +74,20 @@ EXPOSURE_COLUMNS = [
     "age",
     "majority_share",
 ]
+
+
+class _Due(NamedTuple):
+    """Agents of a stage whose windows start at the same tick (see ``_handle_events``)."""
+
+    start: int
+    idx: np.ndarray  # the agents, in order
+    windows: np.ndarray  # windows each records
+    mode: np.ndarray  # their modes in the plan
+    scripted: np.ndarray  # those performing a script
+    learn: np.ndarray  # those learning
+    sync: np.ndarray  # learners reset at each window start
+    attend: np.ndarray | None  # the models of the learners when no draw chooses them
+    in_order: bool  # an embodiment schedule: one agent after the other
 
 
 @lru_cache(maxsize=4096)
@@ -142,6 +159,8 @@ class CultureModel(mesa.Model):
 
     #: Longest block the engine steps at once, in agent-ticks (bounds the Block's memory).
     max_block_cells = 2_000_000
+    #: Most window cells (agent-ticks x joints) closed but not yet written (bounds their memory).
+    max_closed_cells = 2_000_000
 
     def __init__(
         self,
@@ -301,6 +320,15 @@ class CultureModel(mesa.Model):
         #: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure.
         self.last_behaviours: dict[str, tuple] = {}
         self._ticks_chunks: list = []
+        #: closed windows whose rows are not written yet (see :meth:`_close_windows`)
+        self._closed: list[dict] = []
+        self._closed_cells = 0
+        self._is_demo = np.array([s.is_demonstrator for s in self.specs], dtype=bool)
+        shapes = {len(s.lengths) for s in self.specs if not s.is_demonstrator}
+        if turnover is not None and turnover.embodiment == "population":
+            shapes |= {len(lengths) for lengths, _ in turnover.embodiments}
+        #: every imitator has the same joint count (the labeller may take merged batches)
+        self._one_shape = len(shapes) <= 1
         self._plan()
 
     # --- set-up -----------------------------------------------------------------------
@@ -530,6 +558,7 @@ class CultureModel(mesa.Model):
         self._events = sorted(
             {t for _, start, _ in plan.values() for t in range(start, end + 1, T)} | {end}
         )
+        self._event_set = set(self._events)
         # the plan as arrays (plan order is agent order), and who is due at each start
         self._plan_idx = np.fromiter(plan.keys(), dtype=np.int64, count=len(plan))
         self._plan_windows = np.zeros(n, dtype=np.int64)
@@ -541,11 +570,33 @@ class CultureModel(mesa.Model):
         for i, (_, start, _) in plan.items():
             by_start.setdefault(start, []).append(i)
         self._due_by_start = {s: np.array(v, dtype=np.int64) for s, v in by_start.items()}
+        self._groups = [self._group(s, due) for s, due in self._due_by_start.items()]
+
+    def _group(self, start: int, due: np.ndarray) -> _Due:
+        """What stays the same at every window boundary of the agents starting at ``start``."""
+        mode = self._plan_mode[due]
+        learn = due[mode != SCRIPTED]
+        multi = any(len(self._models[i]) > 1 for i in learn.tolist())
+        return _Due(
+            start=start,
+            idx=due,
+            windows=self._plan_windows[due],
+            mode=mode,
+            scripted=due[mode == SCRIPTED],
+            learn=learn,
+            sync=learn[self._sync[learn]],
+            # no draw to make: the one model each watches
+            attend=None if multi or self._biased[learn].any() else self._choose_models(learn),
+            in_order=any(self.specs[i].schedule is not None for i in due.tolist()),
+        )
 
     def _handle_events(self, t: int) -> None:
         """Window boundaries at tick ``t``: close the old window, open the next one."""
         T, E = self.T, self.exposures
-        parts = [a for s, a in self._due_by_start.items() if t >= s and (t - s) % T == 0]
+        groups = [g for g in self._groups if t >= g.start and (t - g.start) % T == 0]
+        if len(groups) == 1 and not groups[0].in_order:
+            return self._handle_group(t, groups[0])
+        parts = [g.idx for g in groups]
         if not parts:
             return
         due = np.sort(np.concatenate(parts)) if len(parts) > 1 else parts[0]
@@ -581,6 +632,36 @@ class CultureModel(mesa.Model):
             self.engine.reset(idx[reset])
         self.mode[idx] = np.where(exploit, EXPLOIT, LEARN)
         self.attend[idx] = self._choose_models(idx)
+        self._err[idx] = 0.0
+
+    def _handle_group(self, t: int, g: _Due) -> None:
+        """:meth:`_handle_events` when one group of agents is due (they share the exposure)."""
+        e = (t - g.start) // self.T
+        if e > 0:
+            closing = g.windows >= e
+            if closing.all():
+                self._close_windows(g.idx, np.full(len(g.idx), e - 1), g.mode)
+            elif closing.any():
+                idx = g.idx[closing]
+                self._close_windows(idx, np.full(len(idx), e - 1), g.mode[closing])
+        if t >= self._stage_end:
+            return
+        if g.scripted.size:
+            self.mode[g.scripted] = SCRIPTED
+            self.engine.reset(g.scripted)
+        idx = g.learn
+        if not idx.size:
+            return
+        if self.turnover is not None:
+            self._replace_due(idx, np.full(len(idx), e))
+        self._window[idx] = e
+        exploit = self.protocol == "generational" and e == self.exposures
+        if e == 0 or exploit:
+            self.engine.reset(idx)
+        elif g.sync.size:
+            self.engine.reset(g.sync)
+        self.mode[idx] = EXPLOIT if exploit else LEARN
+        self.attend[idx] = self._choose_models(idx) if g.attend is None else g.attend
         self._err[idx] = 0.0
 
     def _handle_events_in_order(self, t: int) -> None:
@@ -672,6 +753,7 @@ class CultureModel(mesa.Model):
         choice does not depend on the order of the agents.
         """
         idx = np.asarray(idx, dtype=np.int64)
+        self._write_closed()  # the conformist rule reads the last tradition labels
         labels = None
         conformist = [int(i) for i in idx if self.specs[i].transmission.choice == "conformist"]
         if conformist:
@@ -784,28 +866,33 @@ class CultureModel(mesa.Model):
         operations in the same order (nothing else happens in between).
         """
         until = min(until, self.total_ticks)
+        self._advance_to(until, settle)
+        self._write_closed()  # between calls, the records are complete
+        self.running = self.tick < self.total_ticks
+
+    def _advance_to(self, until: int, settle: bool) -> None:
+        longest = max(1, self.max_block_cells // max(1, self.n_agents))
         while self.tick < until:
-            if self._stage < 0 or self.tick >= sum(s[1] for s in self.stages[: self._stage + 1]):
+            if self._stage < 0 or self.tick >= self._stage_end:
                 self._enter_stage(self._stage + 1)
-            if self.tick in self._events and self._handled != (self._stage, self.tick):
+            if self.tick in self._event_set and self._handled != (self._stage, self.tick):
                 self._handle_at(self.tick)
-            t1 = min([e for e in self._events if e > self.tick] + [until])
-            t1 = min(t1, self.tick + max(1, self.max_block_cells // max(1, self.n_agents)))
+            k = bisect.bisect_right(self._events, self.tick)  # the next event after tick
+            t1 = min(self._events[k] if k < len(self._events) else until, until)
+            t1 = min(t1, self.tick + longest)
             uniforms = self.rng.random((t1 - self.tick, self.n_uniforms))
             block = self.engine.run(self.tick, t1, uniforms)
             self._record(self.tick, block)
             self.tick = t1
-            stage_end = sum(s[1] for s in self.stages[: self._stage + 1])
-            if self.tick == stage_end:
+            if self.tick == self._stage_end:
                 self._handle_at(self.tick)
         if (
             settle
             and self._stage >= 0
-            and self.tick in self._events
+            and self.tick in self._event_set
             and self._handled != (self._stage, self.tick)
         ):
             self._handle_at(self.tick)
-        self.running = self.tick < self.total_ticks
 
     def _handle_at(self, t: int) -> None:
         """The window boundaries at tick ``t`` of this stage, then the collection due at ``t``."""
@@ -820,6 +907,7 @@ class CultureModel(mesa.Model):
         self._n_rounds_done = r + 1
         if not self.collect:
             return
+        self._write_closed()  # the reporters read the rows so far
         _, stage, e = self.rounds[r]
         self.reported_exposure = e
         self.reported_generation = stage + 1 if self.protocol == "generational" else None
@@ -910,10 +998,77 @@ class CultureModel(mesa.Model):
             self._ticks_chunks.append((t0, active, live, block, start.copy()))
 
     def _close_windows(self, idx: np.ndarray, es: np.ndarray, modes: np.ndarray) -> None:
-        """:meth:`_close_window` for several agents (in order), column by column."""
+        """Close the windows of agents ``idx`` (in order) that ended with exposures ``es``.
+
+        What the rest of the run reads (errors, library sizes, who watched whom, births,
+        generational scripts) is set here; the exposures rows, the tradition labels and the
+        fidelity measures wait in :attr:`_closed` until :meth:`_write_closed` writes many
+        windows at once (at the latest when :meth:`_advance` returns), in the order the
+        windows closed, with what was true when each closed.
+        """
         keys, acts = self.engine.library_counts(idx)
         nj = self.n_joints[idx]
-        beh = self._beh[idx]  # (A, T, nmax)
+        att = self.attend[idx]
+        learned = np.asarray(modes) != SCRIPTED
+        err = self._err[idx] / self.T
+        es = np.asarray(es, dtype=np.int64)
+        births = self.birth[idx]
+        self._model_error[idx[learned]] = err[learned, 0]
+        self._last_exposure[idx] = es
+        self._last_error[idx] = np.where(learned, err[:, 0], np.nan)
+        self._last_keys[idx] = np.where(learned, keys, -1)
+        self._last_model[idx] = att
+        if learned.any():
+            np.add.at(self._round_err[:, 0], es[learned], err[learned, 0])
+            np.add.at(self._round_err[:, 1], es[learned], 1)
+        self._window_start[idx, es] = self.tick - self.T
+        self._attended[idx, es] = att
+        self._births[idx, es] = births
+        beh = self._beh[idx]  # (A, T, nmax), a copy
+        if self.protocol == "generational":
+            for k in np.flatnonzero(es == self.exposures).tolist():
+                self.script[int(idx[k])] = beh[k, :, : nj[k]].copy()
+        model = np.maximum(att, 0)
+        closed = {
+            "idx": idx,
+            "es": es,
+            "learned": learned,
+            "keys": keys,
+            "acts": acts,
+            "nj": nj,
+            "att": att,
+            "err": err,
+            "births": births,
+            "lengths": self.lengths[idx],
+            "model_nj": np.where(att >= 0, self.n_joints[model], 0),
+            "model_lengths": self.lengths[model],
+            "beh": beh,
+            # what each agent saw of its model (only fidelity reads it)
+            "seen": self._seen[idx] if self.with_measures else None,
+        }
+        self._closed.append(closed)
+        self._closed_cells += beh.size
+        if self._closed_cells >= self.max_closed_cells:
+            self._write_closed()
+
+    def _write_closed(self) -> None:
+        """Write the windows waiting in :attr:`_closed`: exposures rows, labels, fidelity.
+
+        The same rows, in the same order, as writing each batch of windows when it closed:
+        the rows of one window do not depend on another's, except through the tradition
+        labeller, which sees the same batches unless merging them cannot change a label
+        (:meth:`_labels_of`).
+        """
+        if not self._closed:
+            return
+        chunks, self._closed, self._closed_cells = self._closed, [], 0
+        c = {
+            k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
+            for k in chunks[0]
+        }
+        idx, es, nj, beh, att = c["idx"], c["es"], c["nj"], c["beh"], c["att"]
+        learned = c["learned"]
+        n = len(idx)
         # distinct actions: one base-3 code per row over the agent's own joints
         digits = beh // self.step_deg + 1
         q = np.arange(self.n_max)
@@ -921,13 +1076,11 @@ class CultureModel(mesa.Model):
         tick_codes = (digits * weights[:, None, :]).sum(axis=2)  # (A, T), also for traditions
         codes = np.sort(tick_codes, axis=1)
         distinct = 1 + (np.diff(codes, axis=1) != 0).sum(axis=1)
-        err = self._err[idx] / self.T
-        specs, ids, n = self.specs, self._ids, len(idx)
-        idx_l, nj_l, es_l = idx.tolist(), nj.tolist(), [int(e) for e in es]
-        att_l = self.attend[idx].tolist()
-        scripted = (np.asarray(modes) == SCRIPTED).tolist()
-        lengths = [tuple(self.lengths[i, :k].tolist()) for i, k in zip(idx_l, nj_l, strict=True)]
+        specs, ids = self.specs, self._ids
+        idx_l, nj_l, es_l, att_l = idx.tolist(), nj.tolist(), es.tolist(), att.tolist()
+        lengths = [tuple(row[:k]) for row, k in zip(c["lengths"].tolist(), nj_l, strict=True)]
         behaviours = [beh[k, :, : nj_l[k]].copy() for k in range(n)]
+        learned_l = learned.tolist()
         table = self.datacollector.tables["exposures"]
         table["agent"].extend(ids[i] for i in idx_l)
         table["generation"].extend(self.generation[i] for i in idx_l)
@@ -938,59 +1091,88 @@ class CultureModel(mesa.Model):
         table["n_joints"].extend(nj_l)
         table["lengths"].extend(_lengths_text(x) for x in lengths)
         table["exposure"].extend(es_l)
-        for c, col in enumerate(("error", "error_action", "error_state", "error_effect")):
-            table[col].extend(None if sc else err[k, c] for k, sc in enumerate(scripted))
-        table["library_keys"].extend(None if sc else int(keys[k]) for k, sc in enumerate(scripted))
-        table["library_actions"].extend(
-            None if sc else int(acts[k]) for k, sc in enumerate(scripted)
-        )
+        err = c["err"].tolist()
+        for col, name in enumerate(("error", "error_action", "error_state", "error_effect")):
+            table[name].extend(r[col] if ok else None for r, ok in zip(err, learned_l, strict=True))
+        for name, values in (("library_keys", c["keys"]), ("library_actions", c["acts"])):
+            table[name].extend(
+                v if ok else None for v, ok in zip(values.tolist(), learned_l, strict=True)
+            )
         table["distinct_actions"].extend(distinct.tolist())
-        births = self.birth[idx].tolist()
+        births = c["births"].tolist()
         table["birth"].extend(births)
         table["age"].extend(e - b for e, b in zip(es_l, births, strict=True))
         table["majority_share"].extend([None] * n)  # known once every imitator closed it
-        learner = ~np.asarray(scripted, dtype=bool)
-        self._model_error[idx[learner]] = err[learner, 0]
-        learned = ~np.asarray(scripted, dtype=bool)
-        self._last_exposure[idx] = es_l
-        self._last_error[idx] = np.where(learned, err[:, 0], np.nan)
-        self._last_keys[idx] = np.where(learned, keys, -1)
-        self._last_distinct[idx] = distinct
-        self._last_model[idx] = att_l
-        if learned.any():
-            rounds = np.asarray(es_l)[learned]
-            np.add.at(self._round_err[:, 0], rounds, err[learned, 0])
-            np.add.at(self._round_err[:, 1], rounds, 1)
         fidelity_columns = list(measures.FIDELITY_COLUMNS)
         if self.with_measures:
             rows = []
+            none = dict.fromkeys(fidelity_columns)
+            seen, model_nj = c["seen"], c["model_nj"].tolist()
+            model_lengths = c["model_lengths"].tolist()
             for k, i in enumerate(idx_l):
-                model = None if att_l[k] < 0 else att_l[k]
                 origin = self._origin_of(i)
-                mj = int(self.n_joints[model]) if model is not None else 0
+                if att_l[k] < 0 and origin is None:
+                    rows.append(none)  # nothing to compare with (demonstrators)
+                    continue
+                mj = model_nj[k]
                 rows.append(
                     measures.fidelity(
                         behaviours[k],
                         lengths[k],
-                        None if model is None else self._seen[i, :, :mj].copy(),
-                        None if model is None else tuple(self.lengths[model, :mj].tolist()),
+                        None if att_l[k] < 0 else seen[k, :, :mj],
+                        None if att_l[k] < 0 else tuple(model_lengths[k][:mj]),
                         None if origin is None else specs[origin].behaviour,
                         None if origin is None else specs[origin].lengths,
                         self.step_deg,
                     )
                 )
-            for c in fidelity_columns:
-                table[c].extend(r[c] for r in rows)
+            for col in fidelity_columns:
+                table[col].extend(r[col] for r in rows)
         else:
-            for c in fidelity_columns:
-                table[c].extend([None] * n)
-        self._label_windows(idx, np.asarray(es_l, dtype=np.int64), beh, nj, table, tick_codes)
-        self._last_code[idx] = self._tradition[idx, es_l]
-        self._births[idx, es_l] = births
+            for col in fidelity_columns:
+                table[col].extend([None] * n)
+        sizes = [len(ch["idx"]) for ch in chunks]
+        labels, acquired = self._labels_of(idx, beh, nj, c["lengths"], tick_codes, sizes)
+        self._tradition[idx, es] = labels
+        self._acquired[idx, es] = [bool(a) for a in acquired]
+        # an agent may close several windows here: its last one is the last in the order
+        _, back = np.unique(idx[::-1], return_index=True)
+        last = n - 1 - back
+        self._last_code[idx[last]] = labels[last]
+        self._last_distinct[idx[last]] = distinct[last]
+        names = self.labeller.names
+        table["distance"].extend(self.generation[i] for i in idx_l)
+        table["tradition"].extend(names[code] for code in labels.tolist())
+        table["acquired"].extend(acquired)
         for k, i in enumerate(idx_l):
             self.last_behaviours[ids[i]] = (lengths[k], behaviours[k])
-            if self.protocol == "generational" and es_l[k] == self.exposures:
-                self.script[i] = behaviours[k]
+
+    def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, list]:
+        """Tradition codes and acquisition (``None``: demonstrators) of written windows.
+
+        ``sizes``: the batches the windows closed in, in order. The labeller's emergent
+        classes depend on the batches only where arms of several joint counts are labelled;
+        with one joint count, one call over all batches gives the codes of one call per
+        batch, so the batches are merged.
+        """
+        n = len(idx)
+        demo = self._is_demo[idx]
+        codes = np.full(n, -1, dtype=np.int64)
+        acquired: list = [None] * n
+        bounds = np.cumsum([0, *sizes])
+        spans = [(0, n)] if self._one_shape else list(itertools.pairwise(bounds.tolist()))
+        for lo, hi in spans:
+            imit = lo + np.flatnonzero(~demo[lo:hi])
+            if imit.size:
+                got, acq = self.labeller.label_codes(
+                    beh[imit], nj[imit], lengths[imit], tick_codes[imit]
+                )
+                codes[imit] = got
+                for k, a in zip(imit.tolist(), acq.tolist(), strict=True):
+                    acquired[k] = a
+        for k in np.flatnonzero(demo).tolist():
+            codes[k] = self._seed_code[int(idx[k])]
+        return codes, acquired
 
     def _majorities(self) -> dict[int, tuple[float, int, int]]:
         """``(majority_share, its tradition code, earliest birth)`` per complete exposure.
@@ -1012,32 +1194,6 @@ class CultureModel(mesa.Model):
                 int(self._births[imit, e].min()),
             )
         return out
-
-    def _label_windows(self, idx, es, beh, nj, table, tick_codes) -> None:
-        """The ``distance``, ``tradition`` and ``acquired`` columns of closing windows."""
-        n = len(idx)
-        demo = np.array([self.specs[i].is_demonstrator for i in idx.tolist()], dtype=bool)
-        codes = np.full(n, -1, dtype=np.int64)
-        acquired: list = [None] * n
-        imit = np.nonzero(~demo)[0]
-        if imit.size:
-            got, acq = self.labeller.label_codes(
-                beh[imit], nj[imit], self.lengths[idx[imit]], tick_codes[imit]
-            )
-            codes[imit] = got
-            for k, a in zip(imit.tolist(), acq.tolist(), strict=True):
-                acquired[k] = a
-        for k in np.nonzero(demo)[0].tolist():
-            codes[k] = self._seed_code[int(idx[k])]
-        names = self.labeller.names
-        labels = [names[c] for c in codes.tolist()]
-        self._tradition[idx, es] = codes
-        self._acquired[idx, es] = [bool(a) for a in acquired]
-        self._window_start[idx, es] = self.tick - self.T
-        self._attended[idx, es] = self.attend[idx]
-        table["distance"].extend(self.generation[i] for i in idx.tolist())
-        table["tradition"].extend(labels)
-        table["acquired"].extend(acquired)
 
     def _close_window(self, i: int, e: int, mode: int) -> None:
         self._close_windows(np.array([i], dtype=np.int64), np.array([e]), np.array([mode]))
@@ -1061,6 +1217,7 @@ class CultureModel(mesa.Model):
     # --- results ------------------------------------------------------------------------
     def result(self) -> RunResult:
         """The records of the run so far."""
+        self._write_closed()
         df_rows = self.datacollector.tables["exposures"]
         rows = [
             dict(zip(EXPOSURE_COLUMNS, vals, strict=True))
