@@ -355,3 +355,23 @@ def test_resume_after_a_kill_during_the_headers(tmp_path):
         make_sweep(replicates=1), tmp_path / "clean", workers=1, progress=False, plots=False
     )
     same_results(tmp_path / "clean", out)
+
+
+def test_rows_written_a_column_at_a_time_read_back_as_their_cells():
+    # format_run writes a run's rows column by column: csv must read back each value's cell
+    import io
+
+    import numpy as np
+
+    from culture_sim.batch.records import _lines, cell
+
+    values = [None, 0, -3, 1.5, float("nan"), True, np.float64(0.1), np.int64(7), "a,b"]
+    values += ['say "hi"', "two\nlines", " x ", "", (20, 20.5), {"b": 1, "a": [1, 2]}]
+    columns = [values, values[::-1], [1.5] * len(values), [None] * len(values)]
+    prefix = [3, "", "p,q"]
+    text = _lines(prefix, columns)
+    rows = list(csv.reader(io.StringIO(text)))
+    assert len(rows) == len(values) and text.count("\n") == len(values)
+    for k, row in enumerate(rows):
+        want = [cell(v) for v in prefix] + [cell(col[k]) for col in columns]
+        assert row == want

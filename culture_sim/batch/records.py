@@ -165,6 +165,50 @@ def _line(values: Iterable) -> str:
     return buf.getvalue()
 
 
+def _quoted(text: str) -> str:
+    """``text`` as the csv module writes one field (minimal quoting)."""
+    if "," in text or '"' in text or "\n" in text or "\r" in text:
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+#: :func:`cell` of values of these exact types, without its chain of checks
+_CELL_OF_TYPE = {
+    type(None): lambda v: "",
+    int: int.__repr__,
+    bool: str,
+    float: float.__repr__,
+}
+
+
+def _column(values: list) -> list[str]:
+    """The CSV fields of one column: :func:`cell` of each value, quoted as ``_line`` does."""
+    kinds = set(map(type, values))
+    if kinds <= _CELL_OF_TYPE.keys():  # numbers and None: nothing to quote
+        if len(kinds) == 1:
+            return list(map(_CELL_OF_TYPE[kinds.pop()], values))
+        return [_CELL_OF_TYPE[type(v)](v) for v in values]
+    texts = [cell(v) for v in values]
+    joined = "\x00".join(texts)
+    if "," in joined or '"' in joined or "\n" in joined or "\r" in joined:
+        return [_quoted(t) for t in texts]
+    return texts
+
+
+def _lines(prefix: list, columns: list[list]) -> str:
+    """CSV lines of ``prefix`` (the same in every line) followed by ``columns`` of values.
+
+    The same text as one :func:`_line` per row, built a column at a time.
+    """
+    if not columns or not columns[0]:
+        return ""
+    if not prefix and len(columns) == 1:  # a lone empty field is written as ""
+        return "".join(_line([v]) for v in columns[0])
+    head = "".join(_quoted(cell(v)) + "," for v in prefix)
+    fields = [_column(values) for values in columns]
+    return "".join(head + ",".join(row) + "\n" for row in zip(*fields, strict=True))
+
+
 _DIGITS = re.compile(r"(\d+)")
 
 
@@ -262,9 +306,9 @@ def _tick_rows(ticks) -> list[dict]:
 def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
     """Format one finished run's records (a ``RunRecords``) as CSV blocks."""
     prefix = _prefix(spec, layout)
-    rows = sorted(records.exposures, key=lambda r: (natural_key(r["agent"]), r["exposure"]))
-    cols = layout.exposure_columns
-    exposures = "".join(_line([*prefix, *(r.get(c) for c in cols)]) for r in rows)
+    keys = {a: natural_key(a) for a in {r["agent"] for r in records.exposures}}
+    rows = sorted(records.exposures, key=lambda r: (keys[r["agent"]], r["exposure"]))
+    exposures = _lines(prefix, [[r.get(c) for r in rows] for c in layout.exposure_columns])
     ticks = ""
     if layout.ticks:
         trows = sorted(
@@ -275,10 +319,10 @@ def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
     summary = records.run or {}
     runs = _line([*prefix, "ok", "", f"{wall_s:.3f}", *(summary.get(c) for c in SUMMARY_COLUMNS)])
     extra = getattr(records, "tables", None) or {}
-    diffusion = {
-        t: "".join(_line([*prefix, *(r.get(c) for c in cols)]) for r in extra.get(t, ()))
-        for t, cols in DIFFUSION_TABLES.items()
-    }
+    diffusion = {}
+    for t, cols in DIFFUSION_TABLES.items():
+        rows = list(extra.get(t, ()))
+        diffusion[t] = _lines(prefix, [[r.get(c) for r in rows] for c in cols])
     return RunOutput(spec.run_id, True, "", exposures, runs, ticks, **diffusion)
 
 

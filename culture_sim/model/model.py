@@ -329,6 +329,10 @@ class CultureModel(mesa.Model):
             shapes |= {len(lengths) for lengths, _ in turnover.embodiments}
         #: every imitator has the same joint count (the labeller may take merged batches)
         self._one_shape = len(shapes) <= 1
+        #: arms' lengths or joint counts may change during the run (turnover, schedules)
+        self._embodiments_change = turnover is not None or any(
+            s.schedule is not None for s in self.specs
+        )
         self._plan()
 
     # --- set-up -----------------------------------------------------------------------
@@ -1007,45 +1011,31 @@ class CultureModel(mesa.Model):
         windows closed, with what was true when each closed.
         """
         keys, acts = self.engine.library_counts(idx)
-        nj = self.n_joints[idx]
-        att = self.attend[idx]
-        learned = np.asarray(modes) != SCRIPTED
-        err = self._err[idx] / self.T
-        es = np.asarray(es, dtype=np.int64)
-        births = self.birth[idx]
-        self._model_error[idx[learned]] = err[learned, 0]
-        self._last_exposure[idx] = es
-        self._last_error[idx] = np.where(learned, err[:, 0], np.nan)
-        self._last_keys[idx] = np.where(learned, keys, -1)
-        self._last_model[idx] = att
-        if learned.any():
-            np.add.at(self._round_err[:, 0], es[learned], err[learned, 0])
-            np.add.at(self._round_err[:, 1], es[learned], 1)
-        self._window_start[idx, es] = self.tick - self.T
-        self._attended[idx, es] = att
-        self._births[idx, es] = births
         beh = self._beh[idx]  # (A, T, nmax), a copy
+        es = np.asarray(es, dtype=np.int64)
         if self.protocol == "generational":
             for k in np.flatnonzero(es == self.exposures).tolist():
-                self.script[int(idx[k])] = beh[k, :, : nj[k]].copy()
-        model = np.maximum(att, 0)
+                self.script[int(idx[k])] = beh[k, :, : self.n_joints[idx[k]]].copy()
         closed = {
             "idx": idx,
             "es": es,
-            "learned": learned,
+            "modes": modes,
             "keys": keys,
             "acts": acts,
-            "nj": nj,
-            "att": att,
-            "err": err,
-            "births": births,
-            "lengths": self.lengths[idx],
-            "model_nj": np.where(att >= 0, self.n_joints[model], 0),
-            "model_lengths": self.lengths[model],
+            "att": self.attend[idx],
+            "err": self._err[idx],
+            "births": self.birth[idx],
+            "start": np.full(len(idx), self.tick - self.T),
             "beh": beh,
             # what each agent saw of its model (only fidelity reads it)
             "seen": self._seen[idx] if self.with_measures else None,
         }
+        if self._embodiments_change:  # as they were in the window
+            att = np.maximum(closed["att"], 0)
+            closed["nj"] = self.n_joints[idx]
+            closed["lengths"] = self.lengths[idx]
+            closed["model_nj"] = self.n_joints[att]
+            closed["model_lengths"] = self.lengths[att]
         self._closed.append(closed)
         self._closed_cells += beh.size
         if self._closed_cells >= self.max_closed_cells:
@@ -1066,9 +1056,34 @@ class CultureModel(mesa.Model):
             k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
             for k in chunks[0]
         }
-        idx, es, nj, beh, att = c["idx"], c["es"], c["nj"], c["beh"], c["att"]
-        learned = c["learned"]
+        idx, es, beh, att = c["idx"], c["es"], c["beh"], c["att"]
+        if not self._embodiments_change:
+            model = np.maximum(att, 0)
+            c["nj"], c["lengths"] = self.n_joints[idx], self.lengths[idx]
+            c["model_nj"], c["model_lengths"] = self.n_joints[model], self.lengths[model]
+        nj = c["nj"]
+        c["model_nj"] = np.where(att >= 0, c["model_nj"], 0)
+        learned = c["modes"] != SCRIPTED
+        err = c["err"] / self.T
         n = len(idx)
+        # an agent may close several windows here: its last one is the last in the order
+        _, back = np.unique(idx[::-1], return_index=True)
+        last = n - 1 - back
+        li = idx[last]
+        mine = np.flatnonzero(learned)  # what the success rule reads: the last learned window
+        _, back = np.unique(idx[mine][::-1], return_index=True)
+        mine = mine[len(mine) - 1 - back]
+        self._model_error[idx[mine]] = err[mine, 0]
+        self._last_exposure[li] = es[last]
+        self._last_error[li] = np.where(learned[last], err[last, 0], np.nan)
+        self._last_keys[li] = np.where(learned[last], c["keys"][last], -1)
+        self._last_model[li] = att[last]
+        if learned.any():
+            np.add.at(self._round_err[:, 0], es[learned], err[learned, 0])
+            np.add.at(self._round_err[:, 1], es[learned], 1)
+        self._window_start[idx, es] = c["start"]
+        self._attended[idx, es] = att
+        self._births[idx, es] = c["births"]
         # distinct actions: one base-3 code per row over the agent's own joints
         digits = beh // self.step_deg + 1
         q = np.arange(self.n_max)
@@ -1079,7 +1094,6 @@ class CultureModel(mesa.Model):
         specs, ids = self.specs, self._ids
         idx_l, nj_l, es_l, att_l = idx.tolist(), nj.tolist(), es.tolist(), att.tolist()
         lengths = [tuple(row[:k]) for row, k in zip(c["lengths"].tolist(), nj_l, strict=True)]
-        behaviours = [beh[k, :, : nj_l[k]].copy() for k in range(n)]
         learned_l = learned.tolist()
         table = self.datacollector.tables["exposures"]
         table["agent"].extend(ids[i] for i in idx_l)
@@ -1091,7 +1105,7 @@ class CultureModel(mesa.Model):
         table["n_joints"].extend(nj_l)
         table["lengths"].extend(_lengths_text(x) for x in lengths)
         table["exposure"].extend(es_l)
-        err = c["err"].tolist()
+        err = err.tolist()
         for col, name in enumerate(("error", "error_action", "error_state", "error_effect")):
             table[name].extend(r[col] if ok else None for r, ok in zip(err, learned_l, strict=True))
         for name, values in (("library_keys", c["keys"]), ("library_actions", c["acts"])):
@@ -1117,7 +1131,7 @@ class CultureModel(mesa.Model):
                 mj = model_nj[k]
                 rows.append(
                     measures.fidelity(
-                        behaviours[k],
+                        beh[k, :, : nj_l[k]],
                         lengths[k],
                         None if att_l[k] < 0 else seen[k, :, :mj],
                         None if att_l[k] < 0 else tuple(model_lengths[k][:mj]),
@@ -1135,17 +1149,18 @@ class CultureModel(mesa.Model):
         labels, acquired = self._labels_of(idx, beh, nj, c["lengths"], tick_codes, sizes)
         self._tradition[idx, es] = labels
         self._acquired[idx, es] = [bool(a) for a in acquired]
-        # an agent may close several windows here: its last one is the last in the order
-        _, back = np.unique(idx[::-1], return_index=True)
-        last = n - 1 - back
-        self._last_code[idx[last]] = labels[last]
-        self._last_distinct[idx[last]] = distinct[last]
+        self._last_code[li] = labels[last]
+        self._last_distinct[li] = distinct[last]
         names = self.labeller.names
         table["distance"].extend(self.generation[i] for i in idx_l)
         table["tradition"].extend(names[code] for code in labels.tolist())
         table["acquired"].extend(acquired)
-        for k, i in enumerate(idx_l):
-            self.last_behaviours[ids[i]] = (lengths[k], behaviours[k])
+        behaviours = self.last_behaviours
+        _, first = np.unique(idx, return_index=True)
+        for k in sorted(first.tolist()):  # the dict's order: agents in the order they first closed
+            behaviours.setdefault(ids[idx_l[k]], None)
+        for k in last.tolist():
+            behaviours[ids[idx_l[k]]] = (lengths[k], beh[k, :, : nj_l[k]].copy())
 
     def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, list]:
         """Tradition codes and acquisition (``None``: demonstrators) of written windows.
@@ -1183,16 +1198,23 @@ class CultureModel(mesa.Model):
         out: dict[int, tuple[float, int, int]] = {}
         if imit.size == 0:
             return out
-        for e in range(self._final_exposure() + 1):
-            if (self._window_start[imit, e] < 0).any():
-                continue
-            counts = np.bincount(self._tradition[imit, e])
-            top = int(np.argmax(counts))  # ties: the label seen first
-            out[e] = (
-                measures.consensus(self._tradition[imit, e]),
-                top,
-                int(self._births[imit, e].min()),
-            )
+        X = self._final_exposure() + 1
+        es = np.flatnonzero((self._window_start[imit, :X] >= 0).all(axis=0))
+        if es.size == 0:
+            return out
+        codes = self._tradition[imit][:, es]  # (imitators, exposures), codes >= 0
+        K = int(codes.max()) + 1
+        counts = np.bincount(
+            (codes + K * np.arange(len(es))[None, :]).ravel(), minlength=K * len(es)
+        ).reshape(len(es), K)
+        top = np.argmax(counts, axis=1)  # ties: the label seen first
+        # measures.consensus: the largest class's share (never below 1 / imitators)
+        share = counts.max(axis=1) / len(imit)
+        births = self._births[imit][:, es].min(axis=0)
+        for e, m, c, b in zip(
+            es.tolist(), share.tolist(), top.tolist(), births.tolist(), strict=True
+        ):
+            out[e] = (m, c, b)
         return out
 
     def _close_window(self, i: int, e: int, mode: int) -> None:

@@ -844,13 +844,33 @@ def _plain(v):
     return v
 
 
+def _plain_rows(rows: list[dict], columns=None) -> list[dict]:
+    """``rows`` (keys ``columns``, default the first row's) with numpy scalars as Python values.
+
+    Column by column: a column holding no numpy scalar is taken as it is.
+    """
+    if not rows:
+        return []
+    if columns is None:
+        columns = tuple(rows[0])
+        if any(tuple(r) != columns for r in rows):  # rows of different keys: one by one
+            return [{k: _plain(v) for k, v in r.items()} for r in rows]
+    values = []
+    for c in columns:
+        col = [r.get(c) for r in rows]
+        if any(issubclass(t, np.generic) for t in set(map(type, col))):
+            col = [_plain(v) for v in col]
+        values.append(col)
+    return [dict(zip(columns, vals, strict=True)) for vals in zip(*values, strict=True)]
+
+
 def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecords:
     """Build and run one run; return its records."""
     from ..model.model import EXPOSURE_COLUMNS
 
     # the exposures table is the record here: no DataCollector reporters (their cost)
     result = build_model(spec, record_ticks=record_ticks, collect=False).run()
-    exposures = [{c: _plain(row.get(c)) for c in EXPOSURE_COLUMNS} for row in result.exposures]
+    exposures = _plain_rows(result.exposures, EXPOSURE_COLUMNS)
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
     ticks = None
     if result.ticks is not None:
@@ -859,8 +879,5 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
             dict(zip(cols, (_plain(v) for v in vals), strict=True))
             for vals in zip(*(result.ticks[c] for c in cols), strict=True)
         ]
-    tables = {
-        name: [{k: _plain(v) for k, v in row.items()} for row in rows]
-        for name, rows in result.tables.items()
-    }
+    tables = {name: _plain_rows(rows) for name, rows in result.tables.items()}
     return RunRecords(exposures, run, ticks, tables)
