@@ -203,6 +203,21 @@ def test_scenario_model_parameters():
         ScenarioModel("scenarios/chain.yaml", looseness=3)
 
 
+def test_scenario_model_refuses_a_scenario_that_is_neither_a_path_nor_a_mapping():
+    # Mesa 3.5's SolaraViz Reset passes its own Scenario object as `scenario`: say so
+    others = [3, ["scenarios/chain.yaml"]]
+    try:
+        from mesa.experimental.scenarios import Scenario  # Mesa 3.5
+    except ImportError:
+        pass
+    else:
+        others.append(Scenario())
+    for other in others:
+        with pytest.raises(ScenarioError, match="a scenario file's path or a mapping") as e:
+            ScenarioModel(scenario=other)
+        assert "ViewModel" in str(e.value)
+
+
 def _batch(**kwargs):
     method = multiprocessing.get_start_method(allow_none=True)
     try:

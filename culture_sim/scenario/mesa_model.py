@@ -98,6 +98,14 @@ class ScenarioModel(CultureModel):
     ):
         if isinstance(scenario, dict):
             raw, source, display = copy.deepcopy(scenario), None, None
+        elif not isinstance(scenario, str | Path):
+            # e.g. Mesa 3.5's SolaraViz, whose Reset passes its own Scenario as `scenario`
+            raise ScenarioError(
+                "ScenarioModel(scenario=...)",
+                "a scenario file's path or a mapping (for SolaraViz, use "
+                "culture_sim.viz.view.ViewModel, whose scenario parameter is `source`)",
+                type(scenario).__name__,
+            )
         else:
             base = load_scenario(scenario, check=False)
             raw, source = copy.deepcopy(base._raw), base._source
