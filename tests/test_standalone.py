@@ -64,6 +64,9 @@ def _modules():
             yield info.name
 
 
+# Mesa 3.3's ComponentsView trips Solara's hook checker as app.py imports it (not ours; pytest
+# drops culture_sim.viz's own filter once the test that imported the package ends)
+@pytest.mark.filterwarnings("ignore:.*found despite early return:UserWarning")
 @pytest.mark.parametrize("name", list(_modules()))
 def test_doctests(name):
     try:

@@ -11,3 +11,9 @@ Modules:
     components: the Solara components of the page.
     app: the page (``Page``) and :func:`~culture_sim.viz.app.serve`.
 """
+
+import warnings
+
+# Mesa 3.3's ComponentsView trips Solara's hook checker (fixed in Mesa 3.5): not ours to fix.
+# Set here, before app.py imports mesa.visualization, where the check runs.
+warnings.filterwarnings("ignore", message=".*found despite early return", category=UserWarning)

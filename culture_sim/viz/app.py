@@ -20,7 +20,6 @@ The page needs the ``[viz]`` extra: without it, importing this module fails on `
 from __future__ import annotations
 
 import os
-import warnings
 from pathlib import Path
 
 import solara  # the [viz] extra
@@ -29,9 +28,6 @@ from mesa.visualization import SolaraViz
 from ..alice.settings import AliceSettings
 from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
 from .view import ENV_SCENARIO, ViewModel, alice_defaults
-
-# Mesa 3.3's ComponentsView trips Solara's hook checker (fixed in Mesa 3.5): not ours to fix
-warnings.filterwarnings("ignore", message=".*found despite early return", category=UserWarning)
 
 __all__ = ["serve", "model_params", "ENV_SCENARIO", "Page", "CulturePage", "ViewLayout"]
 
