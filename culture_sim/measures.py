@@ -795,27 +795,192 @@ def cycle_key(actions: np.ndarray, step: int = 10) -> tuple | None:
     return (int(a.shape[1]), tuple(_min_rotation(c[:p]).tolist()))
 
 
-class _UnionFind:
-    def __init__(self, n: int):
-        self.parent = list(range(n))
+@numba.njit(cache=True)
+def _least_rotation_nb(c, n):  # pragma: no cover - compiled
+    # start of the lexicographically smallest rotation of c[:n] (two-pointer minimum
+    # expression, O(n)): the rotation _min_rotation returns
+    i, j, k = 0, 1, 0
+    while i < n and j < n and k < n:
+        a, b = c[(i + k) % n], c[(j + k) % n]
+        if a == b:
+            k += 1
+            continue
+        if a > b:
+            i += k + 1
+        else:
+            j += k + 1
+        if i == j:
+            j += 1
+        k = 0
+    return min(i, j)
 
-    def find(self, i: int) -> int:
-        while self.parent[i] != i:
-            self.parent[i] = self.parent[self.parent[i]]
-            i = self.parent[i]
-        return i
 
-    def union(self, i: int, j: int) -> None:
-        ri, rj = self.find(i), self.find(j)
-        if ri != rj:
-            self.parent[max(ri, rj)] = min(ri, rj)
+@numba.njit(cache=True)
+def _rotation_keys_nb(codes):  # pragma: no cover - compiled
+    # per row of codes (R, T): the smallest rotation of all T codes (what cyclic_key holds)
+    # and of the first p codes, p the minimal period (what cycle_key holds), and p
+    R, T = codes.shape
+    whole = np.empty((R, T), dtype=np.int64)
+    cycle = np.empty((R, T), dtype=np.int64)
+    period = np.empty(R, dtype=np.int64)
+    border = np.zeros(max(T, 1), dtype=np.int64)
+    for r in range(R):
+        c = codes[r]
+        k = 0  # KMP prefix function: the minimal period is T minus the longest border
+        for i in range(1, T):
+            while k and c[i] != c[k]:
+                k = border[k - 1]
+            if c[i] == c[k]:
+                k += 1
+            border[i] = k
+        p = T - (border[T - 1] if T > 1 else 0)
+        period[r] = p
+        s = _least_rotation_nb(c, T)
+        for t in range(T):
+            whole[r, t] = c[(s + t) % T]
+        s = _least_rotation_nb(c, p)
+        for t in range(p):
+            cycle[r, t] = c[(s + t) % p]
+    return whole, period, cycle
+
+
+@numba.njit(cache=True)
+def _std_traces_nb(beh, lengths, cos_t, sin_t, step):  # pragma: no cover - compiled
+    # per row of beh (R, P - 1, n): its trace (as _trace_nb) centred and scaled to unit norm
+    # (as _standardise), and whether it is a still arm
+    R, T, n = beh.shape
+    std = np.zeros((R, T + 1, 2))
+    still = np.zeros(R, dtype=np.bool_)
+    for r in range(R):
+        tr = _trace_nb(lengths[r], beh[r], cos_t, sin_t, step)
+        mx = tr[:, 0].mean()
+        my = tr[:, 1].mean()
+        norm = 0.0
+        for t in range(T + 1):
+            norm += (tr[t, 0] - mx) ** 2 + (tr[t, 1] - my) ** 2
+        norm = np.sqrt(norm)
+        if norm <= 1e-9 * max(1.0, np.abs(tr).max()):
+            still[r] = True
+            continue
+        for t in range(T + 1):
+            std[r, t, 0] = (tr[t, 0] - mx) / norm
+            std[r, t, 1] = (tr[t, 1] - my) / norm
+    return std, still
+
+
+@numba.njit(cache=True, inline="always")
+def _fit_nb(std, i, j):  # pragma: no cover - compiled
+    # (s_1 + s_2)^2 of M = A_i^T A_j: one minus the disparity of the pair (procrustes_disparity_2d)
+    m00 = m01 = m10 = m11 = 0.0
+    for t in range(std.shape[1]):
+        m00 += std[i, t, 0] * std[j, t, 0]
+        m01 += std[i, t, 0] * std[j, t, 1]
+        m10 += std[i, t, 1] * std[j, t, 0]
+        m11 += std[i, t, 1] * std[j, t, 1]
+    return m00 * m00 + m01 * m01 + m10 * m10 + m11 * m11 + 2.0 * abs(m00 * m11 - m01 * m10)
+
+
+@numba.njit(cache=True, inline="always")
+def _find_nb(parent, i):  # pragma: no cover - compiled
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@numba.njit(cache=True)
+def _link_shapes_nb(std, still, joints, parent, threshold, n_pivots):  # pragma: no cover
+    # Unites (in the union-find forest parent) every two rows of different joint counts whose
+    # disparity is below threshold. The angle arccos(s_1 + s_2) is a metric on shapes up to
+    # rotation, scale and mirroring, so a pair is compared only when its angles to n_pivots
+    # far-apart shapes all differ by less than the threshold's angle (the triangle inequality
+    # rules the others out) and its rows are not united yet.
+    n = std.shape[0]
+    if threshold <= 0.0:
+        return
+    if threshold > 1.0:  # every pair of different joint counts is linked (still arms too)
+        for i in range(1, n):
+            a, b = _find_nb(parent, i), _find_nb(parent, 0)
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+        return
+    # still arms: disparity 0 among themselves, 1 to any drawing; of two joint counts or
+    # more, every still arm is linked to every still arm of another count: one class
+    stills = np.nonzero(still)[0]
+    if stills.size and (joints[stills] != joints[stills[0]]).any():
+        for i in stills:
+            a, b = _find_nb(parent, i), _find_nb(parent, stills[0])
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+    moving = np.nonzero(~still)[0]
+    m = moving.size
+    if m < 2:
+        return
+    radius = np.arccos(np.sqrt(max(0.0, 1.0 - threshold))) + 1e-7  # float slack: a superset
+    k = min(n_pivots, m)
+    angle = np.empty((m, k))
+    nearest = np.full(m, np.inf)
+    pivot = 0
+    for q in range(k):  # each pivot the shape farthest from the earlier ones
+        for a in range(m):
+            angle[a, q] = np.arccos(
+                min(1.0, np.sqrt(max(0.0, _fit_nb(std, moving[a], moving[pivot]))))
+            )
+            nearest[a] = min(nearest[a], angle[a, q])
+        pivot = np.argmax(nearest)
+    key = np.argmax(np.array([angle[:, q].std() for q in range(k)]))
+    counts = np.unique(joints[moving])
+    rows, angles = [], []  # per joint count: its rows and their angles, sorted by angle[key]
+    for c in counts:
+        mine = np.nonzero(joints[moving] == c)[0]
+        mine = mine[np.argsort(angle[mine, key], kind="mergesort")]
+        rows.append(moving[mine])
+        angles.append(np.ascontiguousarray(angle[mine]))
+    for ca in range(counts.size):
+        ra, aa = rows[ca], angles[ca]
+        for cb in range(ca + 1, counts.size):
+            rb, ab = rows[cb], angles[cb]
+            lo = 0
+            for x in range(ra.size):  # b's window [angle - radius, angle + radius] slides on
+                while lo < rb.size and ab[lo, key] < aa[x, key] - radius:
+                    lo += 1
+                for y in range(lo, rb.size):
+                    if ab[y, key] > aa[x, key] + radius:
+                        break
+                    near = True
+                    for q in range(k):
+                        if abs(aa[x, q] - ab[y, q]) > radius:
+                            near = False
+                            break
+                    if not near:
+                        continue
+                    i, j = ra[x], rb[y]
+                    a, b = _find_nb(parent, i), _find_nb(parent, j)
+                    if a != b and 1.0 - _fit_nb(std, i, j) < threshold:
+                        parent[max(a, b)] = min(a, b)
+
+
+@numba.njit(cache=True)
+def _roots_nb(parent):  # pragma: no cover - compiled
+    return np.array([_find_nb(parent, i) for i in range(parent.size)], dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _unite_nb(parent, pairs):  # pragma: no cover - compiled
+    for r in range(pairs.shape[0]):
+        a, b = _find_nb(parent, pairs[r, 0]), _find_nb(parent, pairs[r, 1])
+        if a != b:
+            parent[max(a, b)] = min(a, b)
+
+
+#: Pivot shapes of :func:`behaviour_classes`' cross-joint comparisons.
+_PIVOTS = 16
 
 
 def behaviour_classes(
     behaviours: Sequence[tuple[Sequence[float], np.ndarray]],
     threshold: float = TRADITION_THRESHOLD,
     step: int = 10,
-    chunk: int = 512,
 ) -> np.ndarray:
     """Class label of each ``(lengths, actions)`` behaviour: the traditions they form.
 
@@ -826,6 +991,10 @@ def behaviour_classes(
     so the labels do not depend on the agents' order. Labels are ``0, 1, ...`` in
     order of first appearance. Cross-joint-count comparisons use one representative trace per
     cyclic class (its first member, on its own arm).
+
+    The keys and traces are compiled, and two traces are compared only when their angles to a
+    few pivot shapes do not already prove them far apart, and only while they are in different
+    classes: the cost grows with the pairs of similar shapes rather than with all pairs.
 
     Examples:
         >>> a, b = np.array([[10, 0, 0], [0, 10, 0]] * 2), np.array([[0, 0, 10]] * 4)
@@ -844,60 +1013,59 @@ def behaviour_classes(
     exact_of = np.empty(n, dtype=np.int64)
     for i, (_, acts) in enumerate(behaviours):
         a = np.ascontiguousarray(acts, dtype=np.int64)
-        k = (a.shape, a.tobytes())
-        exact_of[i] = exact.setdefault(k, len(exact))
-    firsts = np.unique(exact_of, return_index=True)[1]
+        exact_of[i] = exact.setdefault((a.shape, a.tobytes()), len(exact))
+    firsts = np.unique(exact_of, return_index=True)[1].tolist()
+    # cyclic_key's and cycle_key's keys (as bytes), for all behaviours of one shape at once
+    shapes = [np.shape(behaviours[i][1]) for i in firsts]
+    joints = [s[1] if len(s) == 2 else 0 for s in shapes]
+    whole: list[bytes] = [b""] * len(firsts)
+    cycle: list[bytes | None] = [None] * len(firsts)
+    for shape in set(shapes):
+        if len(shape) != 2 or 0 in shape:
+            continue  # no ticks: the empty key, no cycle
+        rows = [e for e, s in enumerate(shapes) if s == shape]
+        acts = np.stack([np.asarray(behaviours[firsts[e]][1], dtype=np.int64) for e in rows])
+        w, period, c = _rotation_keys_nb(np.ascontiguousarray(action_codes(acts, step)))
+        for r, e in enumerate(rows):
+            whole[e] = w[r].tobytes()
+            if 2 * period[r] <= shape[0]:
+                cycle[e] = c[r, : period[r]].tobytes()
     keys: dict = {}
     cycles: dict = {}
-    group_of_exact = np.empty(len(exact), dtype=np.int64)
+    group_of_exact = np.empty(len(firsts), dtype=np.int64)
     reps: list[int] = []
     links: list[tuple[int, int]] = []
     for e, i in enumerate(firsts):
-        acts = behaviours[int(i)][1]
-        k = cyclic_key(acts, step)
-        if k not in keys:
-            keys[k] = len(reps)
-            reps.append(int(i))
-        g = keys[k]
+        g = keys.setdefault((joints[e], whole[e]), len(reps))
+        if g == len(reps):
+            reps.append(i)
         group_of_exact[e] = g
-        ck = cycle_key(acts, step)
-        if ck is not None:
-            if ck in cycles:
-                links.append((cycles[ck], g))
-            else:
-                cycles[ck] = g
+        if cycle[e] is not None:
+            h = cycles.setdefault((joints[e], cycle[e]), g)
+            if h != g:
+                links.append((h, g))
     group = group_of_exact[exact_of]
-    uf = _UnionFind(len(reps))
-    for gi, gj in links:
-        uf.union(gi, gj)
-    joints = np.array([np.asarray(behaviours[r][1]).shape[1] for r in reps])
-    if len(set(joints.tolist())) > 1:
+    parent = np.arange(len(reps), dtype=np.int64)
+    _unite_nb(parent, np.array(links, dtype=np.int64).reshape(-1, 2))
+    rep_joints = np.array([np.shape(behaviours[r][1])[1] for r in reps], dtype=np.int64)
+    if len(set(rep_joints.tolist())) > 1:
         P = min(len(behaviours[r][1]) for r in reps) + 1
-        std = []
-        still = []
-        for r in reps:
-            lengths, acts = behaviours[r]
-            s = _standardise(trace(lengths, acts, step)[:P])
-            still.append(s is None)
-            std.append(np.zeros((P, 2)) if s is None else s)
-        std, still = np.array(std), np.array(still)
-        counts = sorted(set(joints.tolist()))
-        for ka, na in enumerate(counts):  # only pairs of different joint counts
-            ia = np.nonzero(joints == na)[0]
-            ib = np.nonzero(np.isin(joints, counts[ka + 1 :]))[0]
-            if ib.size == 0:
-                continue
-            for lo in range(0, ia.size, chunk):
-                rows = ia[lo : lo + chunk]
-                d = _disparity_many(std[rows], std[ib])
-                sa, sb = still[rows][:, None], still[ib][None, :]
-                d = np.where(sa & sb, 0.0, np.where(sa | sb, 1.0, d))
-                for gi, gj in zip(*np.nonzero(d < threshold), strict=True):
-                    uf.union(int(rows[gi]), int(ib[gj]))
-    root = np.array([uf.find(g) for g in range(len(reps))])
-    _, first = np.unique(root[group], return_index=True)
-    order = {int(root[group][f]): k for k, f in enumerate(sorted(first))}
-    return np.array([order[int(r)] for r in root[group]], dtype=np.int64)
+        std = np.zeros((len(reps), P, 2))
+        still = np.zeros(len(reps), dtype=bool)
+        cos_t, sin_t = _cos_sin(int(step))
+        for nj in set(rep_joints.tolist()):
+            rows = np.nonzero(rep_joints == nj)[0]
+            acts = np.stack([np.asarray(behaviours[reps[r]][1])[: P - 1] for r in rows])
+            lengths = np.array([behaviours[reps[r]][0] for r in rows], dtype=float)
+            std[rows], still[rows] = _std_traces_nb(
+                acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
+            )
+        _link_shapes_nb(std, still, rep_joints, parent, float(threshold), _PIVOTS)
+    root = _roots_nb(parent)[group]
+    _, first = np.unique(root, return_index=True)
+    order = np.empty(len(reps), dtype=np.int64)
+    order[root[np.sort(first)]] = np.arange(first.size)
+    return order[root]
 
 
 def _shares(labels: Iterable[int]) -> np.ndarray:

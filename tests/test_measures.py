@@ -264,6 +264,62 @@ def test_traditions_across_joint_counts_join_by_shape_and_do_not_depend_on_order
     assert m.behaviour_classes([circle3, other3]).tolist() == [0, 1]
 
 
+def _brute_classes(beh, threshold=m.TRADITION_THRESHOLD):
+    """behaviour_classes' relation pair by pair: cyclic/cycle keys, scipy's disparity of the
+    cyclic classes' first members."""
+    n = len(beh)
+    parent = list(range(n))
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    def link(i, j):
+        a, b = find(i), find(j)
+        parent[max(a, b)] = min(a, b)
+
+    P = min(len(a) for _, a in beh) + 1
+    first: dict = {}  # shapes are compared on the first member of each cyclic class
+    rep = [first.setdefault(m.cyclic_key(a), i) for i, (_, a) in enumerate(beh)]
+    for i in range(n):
+        for j in range(i):
+            ai, aj = beh[i][1], beh[j][1]
+            same = m.cyclic_key(ai) == m.cyclic_key(aj)
+            ci, cj = m.cycle_key(ai), m.cycle_key(aj)
+            same = same or (ci is not None and ci == cj)
+            if ai.shape[1] != aj.shape[1]:
+                ti, tj = (m.trace(*beh[rep[k]])[:P] for k in (i, j))
+                same = same or m.shape_disparity(ti, tj) < threshold
+            if same:
+                link(i, j)
+    roots = [find(i) for i in range(n)]
+    order = {r: k for k, r in enumerate(dict.fromkeys(roots))}
+    return [order[r] for r in roots]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_behaviour_classes_across_joint_counts_match_all_pairs(seed):
+    """Mixed 3/4/5-joint populations with near-copies, still arms and cycles: the classes are
+    those of comparing every pair (the pivot pruning of behaviour_classes loses no pair)."""
+    rng = np.random.default_rng(seed)
+    arms = {3: L3, 4: (15,) * 4, 5: (12,) * 5}
+    beh = []
+    for _ in range(40):
+        n = int(rng.choice([3, 4, 5]))
+        kind = rng.integers(4)
+        if kind == 0:
+            a = np.zeros((12, n), dtype=int)
+        elif kind == 1:  # a short cycle on the first joint at a random phase: one circle
+            a = np.zeros((12, n), dtype=int)
+            a[:, 0] = np.roll(np.tile([10, 10, 0], 4), int(rng.integers(12)))
+        else:  # sparse wiggles: some are similar shapes across joint counts
+            a = rng.integers(-1, 2, (12, n)) * 10 * (rng.random((12, n)) < 0.25)
+        beh.append((arms[n], a))
+    for threshold in (0.05, 0.3):
+        assert m.behaviour_classes(beh, threshold).tolist() == _brute_classes(beh, threshold)
+
+
 def test_diversity_over_runs():
     a, d = resolve_behaviour("paper.a"), resolve_behaviour("paper.d")
     runs = [[(L3, a)] * 4, [(L3, np.roll(a, 1, axis=0))] * 3 + [(L3, d)], [(L3, d)] * 2, []]
