@@ -526,6 +526,174 @@ def _edit_distance_fast(aa: np.ndarray, ab: np.ndarray, step: int) -> float:
     return _clean(_lev_nb(ca, cb) / longest)
 
 
+@numba.njit(cache=True)
+def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
+    # _edit_distance_fast's Levenshtein distance (not yet divided by the longer length) of
+    # (T, na) and (U, nb) actions; ia, ib: the corresponding joints when na != nb
+    if aa.shape[1] != ab.shape[1]:  # absolute angles of the corresponding joints
+        xa = np.empty((aa.shape[0], ia.size), dtype=np.int64)
+        xb = np.empty((ab.shape[0], ib.size), dtype=np.int64)
+        for x, a, idx in ((xa, aa, ia), (xb, ab, ib)):
+            for t in range(a.shape[0]):
+                acc = np.zeros(a.shape[1], dtype=np.int64)
+                run = 0
+                for j in range(a.shape[1]):
+                    run += a[t, j]
+                    acc[j] = run
+                for q in range(idx.size):
+                    x[t, q] = acc[idx[q]]
+    else:
+        xa, xb = aa.astype(np.int64), ab.astype(np.int64)
+    if xa.shape == xb.shape and (xa == xb).all():
+        return 0
+    off = 0
+    for x in (xa, xb):
+        if x.size:
+            off = max(off, np.abs(x).max())
+    off //= step
+    base = 2 * off + 1
+    w = np.empty(xa.shape[1], dtype=np.int64)
+    acc = 1
+    for q in range(w.size):
+        w[q] = acc
+        acc *= base
+    ca = ((xa // step + off) * w).sum(axis=1)
+    cb = ((xb // step + off) * w).sum(axis=1)
+    return _lev_nb(ca, cb)
+
+
+@numba.njit(cache=True)
+def _compare_nb(beh, nj, lengths, ref, ref_nj, ref_len, ref_T, which, corr, cos_t, sin_t, step):
+    # pragma: no cover - compiled
+    # per row a with which[a] >= 0, against reference r = which[a] (fidelity's compare):
+    # trace distance, shape disparity, action identity (nan across joint counts), edit
+    # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints)
+    A, T = beh.shape[0], beh.shape[1]
+    out = np.full((A, 4), np.nan)
+    for a in range(A):
+        r = which[a]
+        if r < 0:
+            continue
+        n, rn, U = nj[a], ref_nj[r], ref_T[r]
+        mine, other = beh[a, :, :n], ref[r, :U, :rn]
+        dist, disp = _pair_nb(
+            _trace_nb(lengths[a, :n], mine, cos_t, sin_t, step),
+            _trace_nb(ref_len[r, :rn], other, cos_t, sin_t, step),
+        )
+        out[a, 0], out[a, 1] = dist, disp
+        common = min(T, U)
+        if n == rn and common > 0:
+            same = 0
+            for t in range(common):
+                if (mine[t] == other[t]).all():
+                    same += 1
+            out[a, 2] = same / common
+        k = min(n, rn)
+        out[a, 3] = _edit_nb(mine, other, corr[n, rn, 0, :k], corr[n, rn, 1, :k], step)
+    return out
+
+
+def _correspondences(n_a: np.ndarray, n_b: np.ndarray) -> np.ndarray:
+    """``corr[n, m]``: the corresponding joints of an n- and an m-joint arm (padded)."""
+    hi_a, hi_b = int(n_a.max(initial=0)), int(n_b.max(initial=0))
+    corr = np.zeros((hi_a + 1, hi_b + 1, 2, max(1, min(hi_a, hi_b))), dtype=np.int64)
+    for n, k in set(zip(n_a.tolist(), n_b.tolist(), strict=True)):
+        if n and k:
+            ia, ib = corresponding_joints(n, k)
+            corr[n, k, 0, : ia.size], corr[n, k, 1, : ib.size] = ia, ib
+    return corr
+
+
+def _column(x: np.ndarray) -> list:
+    """Values as Python floats (:func:`_clean`), ``None`` where nan."""
+    x = np.where(np.abs(x) < 1e-15, 0.0, x)
+    return [None if v != v else v for v in x.tolist()]
+
+
+def fidelity_columns(
+    behaviours: np.ndarray,
+    n_joints: np.ndarray,
+    lengths: np.ndarray,
+    models: np.ndarray,
+    model_joints: np.ndarray,
+    model_lengths: np.ndarray,
+    origin_of: np.ndarray,
+    origins: Sequence[tuple[Sequence[float], np.ndarray]],
+    step: int = 10,
+) -> dict[str, list]:
+    """:func:`fidelity` of many agent x exposure rows at once, column by column.
+
+    Args:
+        behaviours: ``(A, T, nmax)`` actions (columns beyond an arm's joints are ignored).
+        n_joints: ``(A,)`` their joint counts.
+        lengths: ``(A, nmax)`` their segment lengths.
+        models: ``(A, U, mmax)`` what each row observed, aligned tick by tick.
+        model_joints: ``(A,)`` the model's joint counts, 0 where a row has no model.
+        model_lengths: ``(A, mmax)`` the model's segment lengths.
+        origin_of: ``(A,)`` index of each row's origin in ``origins``, -1 for none.
+        origins: The origin demonstrators' ``(lengths, actions)``.
+        step: Joint angle step in degrees.
+
+    Returns:
+        ``{column: [value per row]}`` for :data:`FIDELITY_COLUMNS`, as :func:`fidelity` gives.
+    """
+    beh = np.ascontiguousarray(behaviours, dtype=np.int64)
+    A, T = beh.shape[:2]
+    nj = np.asarray(n_joints, dtype=np.int64)
+    L = np.ascontiguousarray(lengths, dtype=float)
+    cos_t, sin_t = _cos_sin(int(step))
+    out: dict[str, list] = {}
+    # to the model: row a against models[a]
+    mj = np.asarray(model_joints, dtype=np.int64)
+    which = np.where(mj > 0, np.arange(A), -1)
+    got = _compare_nb(
+        beh,
+        nj,
+        L,
+        np.ascontiguousarray(models, dtype=np.int64),
+        mj,
+        np.ascontiguousarray(model_lengths, dtype=float),
+        np.full(A, np.shape(models)[1], dtype=np.int64),
+        which,
+        _correspondences(nj, mj),
+        cos_t,
+        sin_t,
+        int(step),
+    )
+    for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
+        out[f"{col}_to_model"] = _column(got[:, c])
+    # to the origin: the origins stacked (each its own length), row a against origin_of[a]
+    R = len(origins)
+    rn = np.array([np.shape(a)[1] for _, a in origins], dtype=np.int64)
+    rT = np.array([len(a) for _, a in origins], dtype=np.int64)
+    ref = np.zeros((R, int(rT.max(initial=0)), int(rn.max(initial=0))), dtype=np.int64)
+    rL = np.zeros((R, int(rn.max(initial=0))))
+    for r, (lg, a) in enumerate(origins):
+        ref[r, : rT[r], : rn[r]] = a
+        rL[r, : rn[r]] = lg
+    which = np.asarray(origin_of, dtype=np.int64)
+    got = _compare_nb(
+        beh,
+        nj,
+        L,
+        ref,
+        rn,
+        rL,
+        rT,
+        which,
+        _correspondences(nj, np.where(which >= 0, rn[which], 0) if R else np.zeros(A, int)),
+        cos_t,
+        sin_t,
+        int(step),
+    )
+    for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
+        out[f"{col}_to_origin"] = _column(got[:, c])
+    longest = np.maximum(T, rT[which]) if R else np.zeros(A)
+    edit = np.where(longest > 0, got[:, 3] / np.maximum(longest, 1), 0.0)
+    out["action_edit_distance_to_origin"] = _column(np.where(which >= 0, edit, np.nan))
+    return {c: out[c] for c in FIDELITY_COLUMNS}
+
+
 def fidelity(
     behaviour: np.ndarray,
     lengths: Sequence[float],
@@ -557,28 +725,24 @@ def fidelity(
         >>> row["action_identity_to_origin"], row["shape_disparity_to_model"]
         (1.0, 0.0)
     """
-    out = dict.fromkeys(FIDELITY_COLUMNS)
-    behaviour = np.asarray(behaviour, dtype=np.int64)
-    own = _fast_trace(lengths, behaviour, step)
-
-    def compare(suffix: str, other: np.ndarray, other_trace: np.ndarray) -> None:
-        dist, disp = _pair_nb(own, other_trace)
-        out[f"trace_distance_{suffix}"] = _clean(dist)
-        out[f"shape_disparity_{suffix}"] = _clean(disp)
-        out[f"action_identity_{suffix}"] = action_identity(behaviour, other)
-
-    if model_behaviour is not None:
-        model_behaviour = np.asarray(model_behaviour, dtype=np.int64)
-        compare("to_model", model_behaviour, _fast_trace(model_lengths, model_behaviour, step))
-    if origin_behaviour is not None:
-        origin_behaviour = np.asarray(origin_behaviour, dtype=np.int64)
-        compare(
-            "to_origin", origin_behaviour, _origin_trace(origin_lengths, origin_behaviour, step)
-        )
-        out["action_edit_distance_to_origin"] = _edit_distance_fast(
-            behaviour, origin_behaviour, step
-        )
-    return out
+    b = np.asarray(behaviour, dtype=np.int64)
+    if model_behaviour is None:
+        seen, mj, mL = np.zeros((1, 0, 1), dtype=np.int64), [0], np.zeros((1, 1))
+    else:
+        seen = np.asarray(model_behaviour, dtype=np.int64)[None]
+        mj, mL = [seen.shape[2]], np.asarray(model_lengths, dtype=float)[None]
+    cols = fidelity_columns(
+        b[None],
+        [b.shape[1]],
+        np.asarray(lengths, dtype=float)[None],
+        seen,
+        mj,
+        mL,
+        [-1 if origin_behaviour is None else 0],
+        [] if origin_behaviour is None else [(origin_lengths, origin_behaviour)],
+        step,
+    )
+    return {c: v[0] for c, v in cols.items()}
 
 
 # --------------------------------------------------------------------------------------------

@@ -108,6 +108,37 @@ def test_different_joint_counts_same_drawing():
     assert m.action_edit_distance(two, np.array([[0, 0, 10]])) == 1.0
 
 
+def test_fidelity_columns_of_a_batch_are_the_rows_fidelity():
+    """Mixed joint counts, rows without a model or an origin, origins of other lengths."""
+    rng = np.random.default_rng(11)
+    A, T, nmax = 30, 20, 5
+    nj = rng.integers(2, nmax + 1, A)
+    beh = rng.integers(-1, 2, (A, T, nmax)) * 10
+    beh[3] = 0  # a still arm
+    lengths = rng.uniform(5, 30, (A, nmax))
+    mj = np.where(rng.random(A) < 0.2, 0, rng.integers(2, nmax + 1, A))
+    seen = rng.integers(-1, 2, (A, T, nmax)) * 10
+    seen[5], mj[5] = beh[5], nj[5]  # a perfect copy
+    mlen = rng.uniform(5, 30, (A, nmax))
+    mlen[5] = lengths[5]
+    origins = [((20, 20, 20), resolve_behaviour("paper.c")), ((12,) * 4, seen[0, :7, :4])]
+    origin_of = rng.integers(-1, 2, A)
+    cols = m.fidelity_columns(beh, nj, lengths, seen, mj, mlen, origin_of, origins)
+    for a in range(A):
+        n, k, o = nj[a], mj[a], origin_of[a]
+        row = m.fidelity(
+            beh[a, :, :n],
+            lengths[a, :n],
+            seen[a, :, :k] if k else None,
+            mlen[a, :k] if k else None,
+            origins[o][1] if o >= 0 else None,
+            origins[o][0] if o >= 0 else None,
+        )
+        assert {c: cols[c][a] for c in m.FIDELITY_COLUMNS} == row
+    assert cols["action_identity_to_model"][5] == 1.0
+    assert cols["shape_disparity_to_model"][5] == 0.0
+
+
 def test_still_arms():
     still, moving = np.zeros((72, 3), dtype=int), resolve_behaviour("paper.b")
     ts, tm = m.trace(L3, still), m.trace(L3, moving)

@@ -962,25 +962,24 @@ class CultureModel(mesa.Model):
             np.add.at(self._round_err[:, 0], rounds, err[learned, 0])
             np.add.at(self._round_err[:, 1], rounds, 1)
         fidelity_columns = list(measures.FIDELITY_COLUMNS)
-        if self.with_measures:
-            rows = []
-            for k, i in enumerate(idx_l):
-                model = None if att_l[k] < 0 else att_l[k]
-                origin = self._origin_of(i)
-                mj = int(self.n_joints[model]) if model is not None else 0
-                rows.append(
-                    measures.fidelity(
-                        behaviours[k],
-                        lengths[k],
-                        None if model is None else self._seen[i, :, :mj].copy(),
-                        None if model is None else tuple(self.lengths[model, :mj].tolist()),
-                        None if origin is None else specs[origin].behaviour,
-                        None if origin is None else specs[origin].lengths,
-                        self.step_deg,
-                    )
-                )
+        if self.with_measures:  # one compiled pass over the closing windows
+            origin = [self._origin_of(i) for i in idx_l]
+            demos = sorted({j for j in origin if j is not None})
+            at = {j: r for r, j in enumerate(demos)}
+            att = self.attend[idx]
+            cols = measures.fidelity_columns(
+                beh,
+                nj,
+                self.lengths[idx],
+                self._seen[idx],
+                np.where(att >= 0, self.n_joints[att], 0),
+                self.lengths[att],
+                np.array([-1 if j is None else at[j] for j in origin], dtype=np.int64),
+                [(specs[j].lengths, specs[j].behaviour) for j in demos],
+                self.step_deg,
+            )
             for c in fidelity_columns:
-                table[c].extend(r[c] for r in rows)
+                table[c].extend(cols[c])
         else:
             for c in fidelity_columns:
                 table[c].extend([None] * n)
