@@ -533,9 +533,9 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
     if aa.shape[1] != ab.shape[1]:  # absolute angles of the corresponding joints
         xa = np.empty((aa.shape[0], ia.size), dtype=np.int64)
         xb = np.empty((ab.shape[0], ib.size), dtype=np.int64)
+        acc = np.zeros(max(aa.shape[1], ab.shape[1]), dtype=np.int64)
         for x, a, idx in ((xa, aa, ia), (xb, ab, ib)):
             for t in range(a.shape[0]):
-                acc = np.zeros(a.shape[1], dtype=np.int64)
                 run = 0
                 for j in range(a.shape[1]):
                     run += a[t, j]
@@ -563,8 +563,9 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _compare_nb(beh, nj, lengths, ref, ref_nj, ref_len, ref_T, which, corr, cos_t, sin_t, step):
-    # pragma: no cover - compiled
+def _compare_nb(
+    beh, nj, lengths, ref, ref_nj, ref_len, ref_T, which, corr, cos_t, sin_t, step, edit
+):  # pragma: no cover - compiled
     # per row a with which[a] >= 0, against reference r = which[a] (fidelity's compare):
     # trace distance, shape disparity, action identity (nan across joint counts), edit
     # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints)
@@ -589,7 +590,8 @@ def _compare_nb(beh, nj, lengths, ref, ref_nj, ref_len, ref_T, which, corr, cos_
                     same += 1
             out[a, 2] = same / common
         k = min(n, rn)
-        out[a, 3] = _edit_nb(mine, other, corr[n, rn, 0, :k], corr[n, rn, 1, :k], step)
+        if edit:
+            out[a, 3] = _edit_nb(mine, other, corr[n, rn, 0, :k], corr[n, rn, 1, :k], step)
     return out
 
 
@@ -659,6 +661,7 @@ def fidelity_columns(
         cos_t,
         sin_t,
         int(step),
+        False,
     )
     for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
         out[f"{col}_to_model"] = _column(got[:, c])
@@ -685,6 +688,7 @@ def fidelity_columns(
         cos_t,
         sin_t,
         int(step),
+        True,
     )
     for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
         out[f"{col}_to_origin"] = _column(got[:, c])

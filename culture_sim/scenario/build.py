@@ -573,6 +573,9 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
     specs, paths, tpaths = [], [], []
     corr_paths: dict[int, str] = {}  # imitator index -> where its correspondence was set
     first_len: tuple[int, str] | None = None
+    # the settings of one override block are made once: a population's imitators share theirs
+    alice_of: dict = {}
+    transmission_of: dict = {}
     for p, aid, lengths, beh, bpath, (alice_o, apath), sched, spath, (tr_o, tpath) in entries:
         tpaths.append(tpath if tr_o is not None else "transmission")
         if beh is not None:
@@ -588,19 +591,22 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                 )
             specs.append(AgentSpec(aid, tuple(float(x) for x in lengths), actions))
         else:
-            merged = _merge_alice(base_alice, alice_o)
             own = (alice_o or {}).get("correspondence") is not None
             corr_paths[len(specs)] = f"{apath}.correspondence" if own else "alice.correspondence"
-            if merged["generator"] not in GENERATORS:
-                raise ScenarioError(
-                    f"{apath}.generator",
-                    f"one of {', '.join(sorted(GENERATORS))}",
-                    repr(merged["generator"]),
-                )
-            try:
-                settings = AliceSettings.of(merged)
-            except ValueError as e:
-                raise ScenarioError(apath, f"valid ALICE settings ({e})") from None
+            settings = alice_of.get((id(alice_o), apath))
+            if settings is None:
+                merged = _merge_alice(base_alice, alice_o)
+                if merged["generator"] not in GENERATORS:
+                    raise ScenarioError(
+                        f"{apath}.generator",
+                        f"one of {', '.join(sorted(GENERATORS))}",
+                        repr(merged["generator"]),
+                    )
+                try:
+                    settings = AliceSettings.of(merged)
+                except ValueError as e:
+                    raise ScenarioError(apath, f"valid ALICE settings ({e})") from None
+                alice_of[id(alice_o), apath] = settings
             schedule = _to_schedule(sched, len(lengths), spath)
             if isinstance(sched, dict):
                 _check_rule_direction(sched, lengths, spath)
@@ -611,13 +617,15 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                         raise ScenarioError(
                             spath, "segment lengths that stay > 0", f"{list(now)} at exposure {e}"
                         )
+            if (id(tr_o), tpath) not in transmission_of:
+                transmission_of[id(tr_o), tpath] = _transmission(data["transmission"], tr_o, tpath)
             specs.append(
                 AgentSpec(
                     aid,
                     tuple(float(x) for x in lengths),
                     alice=settings,
                     schedule=schedule,
-                    transmission=_transmission(data["transmission"], tr_o, tpath),
+                    transmission=transmission_of[id(tr_o), tpath],
                 )
             )
         paths.append(p)

@@ -132,16 +132,19 @@ def _relabel(
     except TypeError:
         pass
     mapping = dict(zip(nodes, ids, strict=True))
+    both = not g.is_directed() or undirected
+
+    def edges():  # in the generator's edge order (what an agent's models' order follows)
+        for u, v, d in g.edges(data=True):
+            if u != v:
+                d = {"weight": float(d["weight"])} if "weight" in d else {}
+                yield mapping[u], mapping[v], d
+                if both:
+                    yield mapping[v], mapping[u], d
+
     out = nx.DiGraph()
     out.add_nodes_from(ids)
-    for u, v, d in g.edges(data=True):
-        if u == v:
-            continue
-        d = {"weight": float(d["weight"])} if "weight" in d else {}
-        if g.is_directed() and not undirected:
-            out.add_edge(mapping[u], mapping[v], **d)
-        else:
-            _add_undirected(out, mapping[u], mapping[v], d)
+    out.add_edges_from(edges())
     return out
 
 
