@@ -1118,30 +1118,23 @@ class CultureModel(mesa.Model):
         table["age"].extend(e - b for e, b in zip(es_l, births, strict=True))
         table["majority_share"].extend([None] * n)  # known once every imitator closed it
         fidelity_columns = list(measures.FIDELITY_COLUMNS)
-        if self.with_measures:
-            rows = []
-            none = dict.fromkeys(fidelity_columns)
-            seen, model_nj = c["seen"], c["model_nj"].tolist()
-            model_lengths = c["model_lengths"].tolist()
-            for k, i in enumerate(idx_l):
-                origin = self._origin_of(i)
-                if att_l[k] < 0 and origin is None:
-                    rows.append(none)  # nothing to compare with (demonstrators)
-                    continue
-                mj = model_nj[k]
-                rows.append(
-                    measures.fidelity(
-                        beh[k, :, : nj_l[k]],
-                        lengths[k],
-                        None if att_l[k] < 0 else seen[k, :, :mj],
-                        None if att_l[k] < 0 else tuple(model_lengths[k][:mj]),
-                        None if origin is None else specs[origin].behaviour,
-                        None if origin is None else specs[origin].lengths,
-                        self.step_deg,
-                    )
-                )
+        if self.with_measures:  # one compiled pass over the windows
+            origin = [self._origin_of(i) for i in idx_l]
+            demos = sorted({j for j in origin if j is not None})
+            at = {j: r for r, j in enumerate(demos)}
+            cols = measures.fidelity_columns(
+                beh,
+                nj,
+                c["lengths"],
+                c["seen"],
+                c["model_nj"],
+                c["model_lengths"],
+                np.array([-1 if j is None else at[j] for j in origin], dtype=np.int64),
+                [(specs[j].lengths, specs[j].behaviour) for j in demos],
+                self.step_deg,
+            )
             for col in fidelity_columns:
-                table[col].extend(r[col] for r in rows)
+                table[col].extend(cols[col])
         else:
             for col in fidelity_columns:
                 table[col].extend([None] * n)
