@@ -573,6 +573,9 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
     specs, paths, tpaths = [], [], []
     corr_paths: dict[int, str] = {}  # imitator index -> where its correspondence was set
     first_len: tuple[int, str] | None = None
+    # the settings of one override block are made once: a population's imitators share theirs
+    alice_of: dict = {}
+    transmission_of: dict = {}
     for p, aid, lengths, beh, bpath, (alice_o, apath), sched, spath, (tr_o, tpath) in entries:
         tpaths.append(tpath if tr_o is not None else "transmission")
         if beh is not None:
@@ -588,19 +591,22 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                 )
             specs.append(AgentSpec(aid, tuple(float(x) for x in lengths), actions))
         else:
-            merged = _merge_alice(base_alice, alice_o)
             own = (alice_o or {}).get("correspondence") is not None
             corr_paths[len(specs)] = f"{apath}.correspondence" if own else "alice.correspondence"
-            if merged["generator"] not in GENERATORS:
-                raise ScenarioError(
-                    f"{apath}.generator",
-                    f"one of {', '.join(sorted(GENERATORS))}",
-                    repr(merged["generator"]),
-                )
-            try:
-                settings = AliceSettings.of(merged)
-            except ValueError as e:
-                raise ScenarioError(apath, f"valid ALICE settings ({e})") from None
+            settings = alice_of.get((id(alice_o), apath))
+            if settings is None:
+                merged = _merge_alice(base_alice, alice_o)
+                if merged["generator"] not in GENERATORS:
+                    raise ScenarioError(
+                        f"{apath}.generator",
+                        f"one of {', '.join(sorted(GENERATORS))}",
+                        repr(merged["generator"]),
+                    )
+                try:
+                    settings = AliceSettings.of(merged)
+                except ValueError as e:
+                    raise ScenarioError(apath, f"valid ALICE settings ({e})") from None
+                alice_of[id(alice_o), apath] = settings
             schedule = _to_schedule(sched, len(lengths), spath)
             if isinstance(sched, dict):
                 _check_rule_direction(sched, lengths, spath)
@@ -611,13 +617,15 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                         raise ScenarioError(
                             spath, "segment lengths that stay > 0", f"{list(now)} at exposure {e}"
                         )
+            if (id(tr_o), tpath) not in transmission_of:
+                transmission_of[id(tr_o), tpath] = _transmission(data["transmission"], tr_o, tpath)
             specs.append(
                 AgentSpec(
                     aid,
                     tuple(float(x) for x in lengths),
                     alice=settings,
                     schedule=schedule,
-                    transmission=_transmission(data["transmission"], tr_o, tpath),
+                    transmission=transmission_of[id(tr_o), tpath],
                 )
             )
         paths.append(p)
@@ -836,13 +844,33 @@ def _plain(v):
     return v
 
 
+def _plain_rows(rows: list[dict], columns=None) -> list[dict]:
+    """``rows`` (keys ``columns``, default the first row's) with numpy scalars as Python values.
+
+    Column by column: a column holding no numpy scalar is taken as it is.
+    """
+    if not rows:
+        return []
+    if columns is None:
+        columns = tuple(rows[0])
+        if any(tuple(r) != columns for r in rows):  # rows of different keys: one by one
+            return [{k: _plain(v) for k, v in r.items()} for r in rows]
+    values = []
+    for c in columns:
+        col = [r.get(c) for r in rows]
+        if any(issubclass(t, np.generic) for t in set(map(type, col))):
+            col = [_plain(v) for v in col]
+        values.append(col)
+    return [dict(zip(columns, vals, strict=True)) for vals in zip(*values, strict=True)]
+
+
 def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecords:
     """Build and run one run; return its records."""
     from ..model.model import EXPOSURE_COLUMNS
 
     # the exposures table is the record here: no DataCollector reporters (their cost)
     result = build_model(spec, record_ticks=record_ticks, collect=False).run()
-    exposures = [{c: _plain(row.get(c)) for c in EXPOSURE_COLUMNS} for row in result.exposures]
+    exposures = _plain_rows(result.exposures, EXPOSURE_COLUMNS)
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
     ticks = None
     if result.ticks is not None:
@@ -851,8 +879,5 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
             dict(zip(cols, (_plain(v) for v in vals), strict=True))
             for vals in zip(*(result.ticks[c] for c in cols), strict=True)
         ]
-    tables = {
-        name: [{k: _plain(v) for k, v in row.items()} for row in rows]
-        for name, rows in result.tables.items()
-    }
+    tables = {name: _plain_rows(rows) for name, rows in result.tables.items()}
     return RunRecords(exposures, run, ticks, tables)
