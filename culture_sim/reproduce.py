@@ -253,11 +253,13 @@ def run_experiments(
     engine: str | None = None,
     log: Callable = print,
     directory: str | Path | None = None,
+    workers: int | None = None,
 ) -> dict:
     """Run each experiment's scenario into ``out/<key>``; return ``{key: wall seconds}``.
 
     The experiments of :data:`SEED_CHECKED` also run under each of :data:`CHECK_SEEDS` into
-    ``out/<key>-seed<N>``.
+    ``out/<key>-seed<N>``. Without an ``executor``, each sweep runs on ``workers`` local
+    processes (``1``: in this process; default: the runner's).
     """
     from .batch.runner import run_scenario
 
@@ -276,6 +278,7 @@ def run_experiments(
             load_paper_scenario(exp, quick, engine=engine, directory=directory),
             folder,
             executor,
+            workers=workers if executor is None else None,
             plots=False,
             progress=False,
         )
@@ -288,6 +291,7 @@ def run_experiments(
                     load_paper_scenario(exp, quick, seed=seed, engine=engine, directory=directory),
                     other,
                     executor,
+                    workers=workers if executor is None else None,
                     plots=False,
                     progress=False,
                 )
@@ -1131,7 +1135,9 @@ def reproduce(
     if analyse_only:
         times = {}
     elif workers == 1:
-        times = run_experiments(exps, out, quick=quick, engine=engine, directory=scenarios)
+        times = run_experiments(
+            exps, out, quick=quick, engine=engine, directory=scenarios, workers=1
+        )
     else:
         with cf.ProcessPoolExecutor(workers) as pool:
             times = run_experiments(

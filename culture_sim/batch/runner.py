@@ -27,6 +27,14 @@ How a sweep goes (docs/results.md):
   (``KilledWorker`` after ``distributed.scheduler.allowed-failures`` deaths, which may blame
   runs that merely shared the dying workers) the run is tried once more, alone, at the end of
   the sweep, and recorded as failed only if it still kills its worker.
+- The default local pool (no ``workers``, executor, scheduler or ``run_timeout``) gets a
+  *head start*: while its worker processes start (a fork server that imports the model and
+  loads the compiled kernels, a second or two), the runs go one at a time to a thread of the
+  driver; once a worker answers, the remaining runs go to the pool. A sweep that ends before
+  the pool is up never uses it, so the default is never much slower than ``workers=1``.
+  The runs of the head start share the driver's process: one that kills its process (a
+  crash, ``os._exit``, the out-of-memory killer) ends the sweep, as with ``workers=1``;
+  ``--workers N`` or ``--run-timeout`` keep every run in a worker process.
 - ``resume=True`` completes an interrupted folder: runs with an ``ok`` line are kept, the rest
   (including failed runs) run again, and the files end as those of an uninterrupted sweep.
 """
@@ -43,6 +51,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -330,6 +339,29 @@ class SerialExecutor(cf.Executor):
         return fut
 
 
+class _DriverThread(cf.Executor):
+    """Runs each submitted call in its own daemon thread of the driver (the head start).
+
+    A daemon thread, so that an interrupted sweep does not wait for the run in it; the
+    caller keeps one run at a time in it (:meth:`_Engine.capacity`).
+    """
+
+    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        """Start ``fn(*args, **kwargs)`` in a new thread; return its future."""
+        fut: cf.Future = cf.Future()
+
+        def work() -> None:
+            if not fut.set_running_or_notify_cancel():
+                return
+            try:
+                fut.set_result(fn(*args, **kwargs))
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
+                fut.set_exception(exc)
+
+        threading.Thread(target=work, name="culture-sim-head-start", daemon=True).start()
+        return fut
+
+
 class _DaskExecutor(cf.Executor):
     """A Dask ``ClientExecutor`` whose futures always complete.
 
@@ -408,6 +440,49 @@ def _mp_context(preload: Sequence[str] = ("culture_sim.batch.warm",)):
     return ctx
 
 
+#: Environment variable naming the file the fork server writes once warm (:mod:`.warm`).
+WARM_READY = "CULTURE_SIM_WARM_READY"
+
+
+def _has_fork_server() -> bool:
+    return _mp_context().get_start_method() == "forkserver"
+
+
+def _start_fork_server() -> Path | bool:
+    """Start the local pool's fork server without waiting for it (it warms up meanwhile).
+
+    Returns:
+        The file it writes once warm, or ``True`` if it was running already (or could not
+        be started this way: the pool then starts it itself).
+    """
+    from multiprocessing import forkserver
+
+    if forkserver._forkserver._forkserver_pid is not None:  # started by an earlier sweep
+        return True
+    ready = Path(tempfile.mkdtemp(prefix="culture-sim-warm-")) / "ready"
+    old = os.environ.get(WARM_READY)
+    os.environ[WARM_READY] = str(ready)  # the server inherits the environment
+    try:
+        forkserver.ensure_running()
+    except Exception:  # noqa: BLE001 - the pool starts it the usual way
+        _forget(ready)
+        return True
+    finally:
+        if old is None:
+            os.environ.pop(WARM_READY, None)
+        else:
+            os.environ[WARM_READY] = old
+    return ready
+
+
+def _forget(ready) -> None:
+    """Remove the warm-up file of :func:`_start_fork_server` and its folder."""
+    if isinstance(ready, Path):
+        with contextlib.suppress(OSError):
+            ready.unlink(missing_ok=True)
+            ready.parent.rmdir()
+
+
 class _Engine:
     """The executor of one sweep: submit runs, classify outcomes, replace a broken pool."""
 
@@ -425,6 +500,12 @@ class _Engine:
         self.client = None
         self.owned = executor is None
         self.run_timeout = run_timeout
+        # the head start of the default pool: whether runs still go to the driver, since when,
+        # and the file its fork server writes once warm (True: the server was warm already)
+        self._head = False
+        self._head_t0: float | None = None
+        self._warming: Path | bool | None = None
+        self.in_driver = 0  # runs made in the driver during the head start
         self._starts = None
         self._max_in_flight = max_in_flight
         self._capacity_at = (0.0, 0)
@@ -458,19 +539,70 @@ class _Engine:
             pool = n > 1 or run_timeout is not None
             if pool and run_timeout is not None:
                 self._starts = _mp_context().SimpleQueue()
-            self.executor = self._new_pool() if pool else SerialExecutor()
-            self.info = {"kind": "process-pool" if pool else "serial"}
+            if workers is None and pool and run_timeout is None and _has_fork_server():
+                # the default pool: runs go to the driver until it is up (see the module doc)
+                self.executor = _DriverThread()
+                self._head = True
+                self.info = {"kind": "serial", "head_start": True}
+            else:
+                self.executor = self._new_pool() if pool else SerialExecutor()
+                self.info = {"kind": "process-pool" if pool else "serial"}
         if run_timeout is not None and self._starts is None:
             raise BatchError(
                 "--run-timeout needs local worker processes (not a Dask cluster or an "
                 "executor given by the caller)"
             )
-        if self.workers is not None:
+        if self.workers is not None and not self.head_start:
             self.info["workers"] = self.workers
         self.replaced = 0
         self.worker_deaths = 0
         self.started: dict[int, tuple[int, float]] = {}  # run_id -> (worker pid, start)
         self.timed_out: set[int] = set()
+
+    @property
+    def head_start(self) -> bool:
+        """Whether runs still go to the driver while the default pool is not needed or warm."""
+        return self._head
+
+    #: Seconds of runs in the driver after which, if runs remain, the default pool starts
+    #: (a sweep shorter than this never starts a worker process).
+    HEAD_START_S = 1.0
+
+    def poll(self, more: bool) -> None:
+        """During the head start: start the pool when needed, use it once it is warm.
+
+        Args:
+            more: Whether runs remain to be started.
+        """
+        if not self._head:
+            return
+        if self._warming is None:
+            started = self._head_t0
+            if more and started is not None and time.monotonic() - started >= self.HEAD_START_S:
+                self._warming = _start_fork_server()
+            return
+        if self._warming is not True and not self._warming.exists():
+            return
+        _forget(self._warming)
+        self._head, self._warming = False, None
+        try:
+            self.executor = self._new_pool()
+        except Exception:  # noqa: BLE001 - no pool: every run stays in the driver
+            self.executor = _DriverThread()
+            self.info["pool"] = "failed to start"
+            return
+        self.info = {
+            "kind": "process-pool",
+            "workers": self.workers,
+            "head_start": True,
+            "runs_in_driver": self.in_driver,
+        }
+
+    def wait_timeout(self) -> float | None:
+        """How long :func:`_drive` may wait for a run before looking again."""
+        if self.head_start:
+            return 0.05  # to notice the warm fork server soon
+        return 0.5 if self.run_timeout is not None else None
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(
@@ -512,7 +644,7 @@ class _Engine:
 
     @property
     def serial(self) -> bool:
-        return isinstance(self.executor, SerialExecutor)
+        return isinstance(self.executor, SerialExecutor | _DriverThread)
 
     def capacity(self) -> int:
         """How many runs may be in flight now."""
@@ -533,6 +665,11 @@ class _Engine:
         return 2 * (self.workers or _cores())
 
     def submit(self, run_fn, spec, layout) -> cf.Future:
+        if isinstance(self.executor, _DriverThread):
+            if self._head_t0 is None:
+                self._head_t0 = time.monotonic()
+            self.in_driver += 1
+            self.info["runs_in_driver"] = self.in_driver
         return self.executor.submit(_execute_one, run_fn, spec, layout)
 
     def outcome(self, fut: cf.Future, spec, layout) -> RunOutput | str:
@@ -612,6 +749,7 @@ class _Engine:
 
     def abort(self) -> None:
         """Stop everything at once (an interrupted sweep): workers killed, tasks cancelled."""
+        _forget(self._warming)
         if self.owned and isinstance(self.executor, cf.ProcessPoolExecutor):
             self.abort_workers()
             with contextlib.suppress(Exception):
@@ -621,6 +759,7 @@ class _Engine:
             self.close()
 
     def close(self) -> None:
+        _forget(self._warming)
         if self.owned and not self.serial:
             if self.client is not None:
                 self.executor.shutdown(wait=False)
@@ -962,7 +1101,8 @@ def run_scenario(
         out_dir: The results folder (default ``reports/<scenario name>``). It must be missing
             or empty, unless ``resume``, and resolve inside the folder it is named in.
         executor: Any ``concurrent.futures.Executor`` (kept open: it is the caller's).
-            Default: a process pool over all cores, or in-process for ``workers=1``.
+            Default: a process pool over all cores (with a head start in the driver while
+            it starts; see the module's doc), or in-process for ``workers=1``.
         workers: Local worker processes (default: every core).
         scheduler: Address of a Dask scheduler (``tcp://host:8786``).
         scheduler_file: A Dask scheduler file, instead of ``scheduler``.
@@ -1174,22 +1314,18 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
     """
     pending: dict[cf.Future, object] = {}
     todo = iter(todo)
-    exhausted = False
+    upcoming = next(todo, None)  # looked ahead: the head start asks whether runs remain
     later = []  # Dask's KilledWorker: rerun alone at the end
     try:
         while True:
-            while not exhausted and len(pending) < engine.capacity():
-                spec = next(todo, None)
-                if spec is None:
-                    exhausted = True
-                    break
-                pending[engine.submit(run_fn, spec, layout)] = spec
+            engine.poll(more=upcoming is not None)
+            while upcoming is not None and len(pending) < engine.capacity():
+                pending[engine.submit(run_fn, upcoming, layout)] = upcoming
+                upcoming = next(todo, None)
             if not pending:
                 break
             finished, _ = cf.wait(
-                pending,
-                timeout=0.5 if engine.run_timeout is not None else None,
-                return_when=cf.FIRST_COMPLETED,
+                pending, timeout=engine.wait_timeout(), return_when=cf.FIRST_COMPLETED
             )
             engine.stop_overdue(pending)
             suspects = []

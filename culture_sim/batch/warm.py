@@ -4,8 +4,11 @@ The local process pool forks its workers from a server process (``forkserver``).
 this module in the server loads the scenario layer and the model and runs one tiny run, so
 that the compiled kernels (numba, ``cache=True``) are loaded once, there: every worker forked
 from it, including the replacements of a broken pool, starts warm instead of loading them on
-its first run.
+its first run. When the driver names a file in ``CULTURE_SIM_WARM_READY``, the server
+creates it once warm: the driver's head start then hands the remaining runs to the pool.
 """
+
+import os
 
 try:
     import numpy as np
@@ -21,3 +24,10 @@ try:
     ).run()
 except Exception:  # noqa: BLE001, S110 - an optimisation only: workers then warm up themselves
     pass
+finally:
+    if os.environ.get("CULTURE_SIM_WARM_READY"):
+        try:
+            with open(os.environ["CULTURE_SIM_WARM_READY"], "x"):
+                pass
+        except OSError:
+            pass
