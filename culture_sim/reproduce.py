@@ -21,6 +21,7 @@ Typical use::
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import os
 import platform
 import shutil
@@ -1021,6 +1022,28 @@ def analyse(key: str, tables: dict, fig_dir: Path, others: Sequence = ()) -> Cla
     return analyse_ring(k, title, figs, tables, fig_dir, nf)
 
 
+def analyse_experiment(key: str, out: Path, fig_dir: Path) -> Claim:
+    """:func:`analyse` of experiment ``key`` from its folder ``out/<key>`` (and its reruns).
+
+    A function of paths only, so that it can run in a worker process beside the runs.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    others = [
+        (seed, pf.read_tables(out / f"{key}-seed{seed}"))
+        for seed in CHECK_SEEDS
+        if (out / f"{key}-seed{seed}" / "exposures.csv").exists()
+    ]
+    return analyse(key, pf.read_tables(out / key), fig_dir, others)
+
+
+def _done(value) -> cf.Future:
+    fut: cf.Future = cf.Future()
+    fut.set_result(value)
+    return fut
+
+
 # --- the report ------------------------------------------------------------------------------
 def write_report(
     claims: list[Claim],
@@ -1132,34 +1155,40 @@ def reproduce(
     workers = workers or os.cpu_count() or 1
     t0 = time.monotonic()
     print(f"culture-sim reproduce: {len(exps)} experiments into {out}/")
-    if analyse_only:
-        times = {}
-    elif workers == 1:
-        times = run_experiments(
-            exps, out, quick=quick, engine=engine, directory=scenarios, workers=1
-        )
-    else:
-        with cf.ProcessPoolExecutor(workers) as pool:
-            times = run_experiments(
-                exps,
-                out,
-                quick=quick,
-                executor=pool,
-                engine=engine,
-                directory=scenarios,
-            )
-    t_runs = time.monotonic() - t0
     fig_dir.mkdir(parents=True, exist_ok=True)
-    claims = []
-    for e in exps:
-        others = [
-            (seed, pf.read_tables(out / f"{e.key}-seed{seed}"))
-            for seed in CHECK_SEEDS
-            if (out / f"{e.key}-seed{seed}" / "exposures.csv").exists()
-        ]
-        claims.append(analyse(e.key, pf.read_tables(out / e.key), fig_dir, others))
-        print(f"  {claims[-1].title}: {claims[-1].verdict}")
-    times["analysis and figures"] = time.monotonic() - t0 - t_runs
+    times: dict = {}
+    with contextlib.ExitStack() as stack:
+        pool = None
+        if workers > 1:
+            from .batch.runner import process_pool
+
+            pool = stack.enter_context(process_pool(workers))
+        # Each experiment's analysis goes to the pool as soon as its runs are done, so that
+        # it is drawn while the next experiments run (the analyses are independent).
+        analyses = []
+        for e in exps:
+            if not analyse_only:
+                times.update(
+                    run_experiments(
+                        [e],
+                        out,
+                        quick=quick,
+                        executor=pool,
+                        engine=engine,
+                        directory=scenarios,
+                        workers=1 if pool is None else None,
+                    )
+                )
+            if pool is None:
+                analyses.append(_done(analyse_experiment(e.key, out, fig_dir)))
+            else:
+                analyses.append(pool.submit(analyse_experiment, e.key, out, fig_dir))
+        t_runs = time.monotonic() - t0
+        claims = []
+        for fut in analyses:
+            claims.append(fut.result())
+            print(f"  {claims[-1].title}: {claims[-1].verdict}")
+    times["analysis and figures after the last run"] = time.monotonic() - t0 - t_runs
     write_report(
         claims,
         report,

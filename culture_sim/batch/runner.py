@@ -440,6 +440,20 @@ def _mp_context(preload: Sequence[str] = ("culture_sim.batch.warm",)):
     return ctx
 
 
+def process_pool(workers: int, starts=None) -> cf.ProcessPoolExecutor:
+    """A local pool of ``workers`` processes as the runner makes them.
+
+    Forked warm from the fork server (:func:`_mp_context`), ending with the driver, leaving
+    Ctrl+C to it (:func:`_worker_init`). ``starts``: the queue of ``--run-timeout``.
+    """
+    return cf.ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=_mp_context(),
+        initializer=_worker_init,
+        initargs=(os.getpid(), starts),
+    )
+
+
 #: Environment variable naming the file the fork server writes once warm (:mod:`.warm`).
 WARM_READY = "CULTURE_SIM_WARM_READY"
 
@@ -605,12 +619,7 @@ class _Engine:
         return 0.5 if self.run_timeout is not None else None
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=_mp_context(),
-            initializer=_worker_init,
-            initargs=(os.getpid(), self._starts),
-        )
+        return process_pool(self.workers, self._starts)
 
     def stop_overdue(self, pending) -> None:
         """Kill the worker of every run in flight for longer than ``run_timeout`` seconds.
