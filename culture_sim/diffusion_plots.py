@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import Results, _first_run_spec, _title, agent_color, draw_graph, figure, new_figure
+from .plots import Results, _title, agent_color, draw_graph, figure, graph_records, new_figure
 
 __all__ = ["MAX_NODES", "diffusion_graph", "diffusion_curves", "fidelity_distance"]
 
@@ -79,8 +79,8 @@ def diffusion_curves(res: Results):
 def fidelity_distance(res: Results):
     """Fidelity to the origin at the final exposure against distance from the demonstrator."""
     df = _table(res, "fidelity_by_distance")
-    if df is None:
-        return None
+    if df is None or df["distance"].nunique() < 2:
+        return None  # against distance: nothing to draw with one distance (e.g. one edge)
     measures = [
         ("action_identity_to_origin", "action identity"),
         ("shape_disparity_to_origin", "shape disparity"),
@@ -118,21 +118,16 @@ def diffusion_graph(res: Results):
     if "acquired" not in ex.columns or "tradition" not in ex.columns:
         return None
     run_id = int(ex["run_id"].min())
-    rows = ex[ex["run_id"] == run_id]
-    if not (rows["role"] == "demonstrator").any():
+    if not (ex.loc[ex["run_id"] == run_id, "role"] == "demonstrator").any():
         return None
-    spec = _first_run_spec(res)
-    if spec is None:
+    rows, graph = graph_records(res)  # a sampled population: the arms nearest the demonstrators
+    if graph is None:
         return None
-    from .scenario.build import build_parts
-    from .scenario.schema import Scenario
-
-    graph = build_parts(Scenario.model_validate(spec.scenario), spec.seed).graph
     demos = rows.loc[rows["role"] == "demonstrator", "agent"].unique().tolist()
-    n = graph.number_of_nodes()
-    sampled = n > MAX_NODES
+    n = graph.number_of_nodes() if res.sample is None else res.sample["of"]
+    sampled = graph.number_of_nodes() > MAX_NODES
     if sampled:  # a random sample of nodes (demonstrators kept), seeded by the run
-        rng = np.random.default_rng(spec.seed)
+        rng = np.random.default_rng(int(rows["seed"].iloc[0]))
         others = [v for v in graph.nodes if v not in set(demos)]
         keep = set(demos) | set(rng.choice(others, MAX_NODES - len(demos), replace=False))
         graph = graph.subgraph(keep).copy()
@@ -175,5 +170,7 @@ def diffusion_graph(res: Results):
     )
     axes[1].set_title("final tradition", fontsize=8)
     note = f" (a random sample of {graph.number_of_nodes()} of {n} nodes)" if sampled else ""
+    if res.sample is not None:
+        note = f" (the {graph.number_of_nodes()} arms nearest the demonstrators, of {n:,})"
     fig.suptitle(_title(res, f"diffusion over the graph, run {run_id}{note}"), fontsize=10)
     return fig

@@ -63,6 +63,7 @@ __all__ = [
     "draw_graph",
     "agent_color",
     "last_exposure_traces",
+    "graph_records",
 ]
 
 #: Registered results-folder figures, name -> function(results) -> Figure | None.
@@ -75,6 +76,17 @@ FIGURE_MODULES: list[str] = [
 ]
 #: Agents drawn individually at most (beyond, curves are pooled over imitators).
 MAX_AGENT_PANELS = 12
+#: Arms the figures of a larger population are drawn from: a seeded random sample of this
+#: many (the demonstrators always among them), so that figures cost the same at any size
+#: (the scenario's ``output.figure_arms`` and ``output.figure_seed`` change both).
+FIGURE_ARMS = 1000
+#: Seed of that sample.
+FIGURE_SEED = 0
+#: Nodes of the observation graph drawn at most: beyond, the demonstrators and the arms
+#: nearest them (breadth first over who attended to whom).
+MAX_NETWORK_NODES = 300
+#: Largest run replayed to draw its traces when ticks.csv was not written (agents x ticks).
+MAX_REPLAY_AGENT_TICKS = 500_000
 #: Points drawn in colour, with a legend entry, at most (the others thin and grey); with more
 #: points the lowest and highest final errors are the ones in colour.
 MAX_LEGEND_POINTS = 6
@@ -424,6 +436,10 @@ class Results:
         runs: ``runs.csv``.
         ticks: ``ticks.csv`` or ``None``.
         manifest: ``manifest.json`` or ``None``.
+        sample: ``{"arms", "of", "seed"}`` when ``exposures`` holds the rows of a sample of
+            the arms only (a population larger than :data:`FIGURE_ARMS`), else ``None``.
+        neighbourhood: With a sample, the first run's rows of the demonstrators and the arms
+            nearest them (:data:`MAX_NETWORK_NODES`), for the graph figures.
     """
 
     out_dir: Path
@@ -432,7 +448,17 @@ class Results:
     ticks: object | None = None
     manifest: dict | None = None
     points_table: object | None = None
+    sample: dict | None = None
+    neighbourhood: object | None = None
     _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def sample_note(self) -> str:
+        """What the figures were drawn from, when the population was sampled (else "")."""
+        if not self.sample:
+            return ""
+        s = self.sample
+        return f"{s['arms']:,} of {s['of']:,} arms (random sample, seed {s['seed']})"
 
     @property
     def content(self) -> dict | None:
@@ -508,22 +534,42 @@ def _isnan(v) -> bool:
 
 
 def load_results(out_dir: str | Path) -> Results:
-    """Read the tables of a results folder."""
+    """Read the tables of a results folder (of a large population: a sample of its arms).
+
+    When ``exposures`` holds more arms than the figures draw (:data:`FIGURE_ARMS`, or the
+    scenario's ``output.figure_arms``), only the rows of a seeded sample of them are read
+    (:attr:`Results.sample`), and the first run's rows of the arms nearest the demonstrators
+    (:attr:`Results.neighbourhood`): a first pass reads four columns, the second parses the
+    chosen rows only.
+    """
     import pandas as pd
 
     from .batch.records import read_table
 
     out = Path(out_dir)
 
-    def table(name: str):
+    def table(name: str, **kw):
         try:
-            return read_table(out, name)
+            return read_table(out, name, **kw)
         except FileNotFoundError:
             return None
 
-    exposures = table("exposures")
-    if exposures is None:
+    manifest = None
+    if (out / "manifest.json").is_file():
+        try:
+            manifest = json.loads((out / "manifest.json").read_text())
+        except (OSError, ValueError):
+            manifest = None
+    res = Results(out, None, None, None, manifest)
+    narrow = table("exposures", columns=["run_id", "agent", "model", "role"])
+    if narrow is None:
         raise FileNotFoundError(f"{out} has no exposures.csv or exposures.parquet")
+    chosen = _sample_arms(res, narrow)
+    exposures = table("exposures", rows=None if chosen is None else chosen[0] | chosen[1])
+    if chosen is not None:
+        sampled, near = (m[chosen[0] | chosen[1]] for m in chosen)
+        res.neighbourhood = exposures[near].reset_index(drop=True)
+        exposures = exposures[sampled].reset_index(drop=True)
     runs = table("runs")
     runs = pd.DataFrame() if runs is None else runs
     ticks = table("ticks")
@@ -538,13 +584,61 @@ def load_results(out_dir: str | Path) -> Results:
                 if col not in ("point_id", "label") and col not in frame:
                     values = dict(zip(points["point_id"], points[col], strict=True))
                     frame[col] = frame["point_id"].map(values).astype("category")
-    manifest = None
-    if (out / "manifest.json").is_file():
-        try:
-            manifest = json.loads((out / "manifest.json").read_text())
-        except (OSError, ValueError):
-            manifest = None
-    return Results(out, exposures, runs, ticks, manifest, points)
+    res.exposures, res.runs, res.ticks, res.points_table = exposures, runs, ticks, points
+    return res
+
+
+def _figure_options(res: Results) -> tuple[int, int]:
+    """``(arms, seed)`` of the figures' sample: the scenario's ``output``, else the defaults."""
+    opts = (res.content or {}).get("output") or {}
+    arms, seed = opts.get("figure_arms"), opts.get("figure_seed")
+    return int(FIGURE_ARMS if arms is None else arms), int(FIGURE_SEED if seed is None else seed)
+
+
+def _sample_arms(res: Results, narrow):
+    """Choose the arms the figures draw when there are more than that; set ``res.sample``.
+
+    The demonstrators are always in the sample; the others are drawn uniformly without
+    replacement. Vectorised over ``narrow`` (``run_id, agent, model, role`` of every row),
+    so that what the figures cost afterwards does not depend on the population.
+
+    Returns:
+        ``None`` (every arm is drawn), or two boolean row masks over the table: the rows of
+        the sampled arms, and the first run's rows of the arms nearest the demonstrators.
+    """
+    import pandas as pd
+
+    arms, seed = _figure_options(res)
+    agents = pd.unique(narrow["agent"])
+    if len(agents) <= arms:
+        return None
+    demos = pd.unique(narrow.loc[narrow["role"] == "demonstrator", "agent"])
+    others = np.setdiff1d(agents, demos)
+    rng = np.random.default_rng(seed)
+    picked = rng.choice(others, size=max(arms - len(demos), 0), replace=False)
+    keep = np.concatenate([demos, picked])
+    first = (narrow["run_id"] == narrow["run_id"].min()).to_numpy()
+    hood = _nearest(narrow[first], demos, MAX_NETWORK_NODES)
+    res.sample = {"arms": len(keep), "of": len(agents), "seed": seed}
+    return narrow["agent"].isin(keep).to_numpy(), first & narrow["agent"].isin(hood).to_numpy()
+
+
+def _nearest(rows, start, limit: int) -> list:
+    """Up to ``limit`` arms: ``start`` then breadth first over who attended to whom.
+
+    ``rows``: one run's exposures (``model`` attended to by ``agent``), edges taken both ways.
+    """
+    links = rows[["model", "agent"]].dropna().drop_duplicates()
+    links = links[links["model"].astype(str) != ""]
+    seen = list(dict.fromkeys(start))[:limit]
+    frontier = seen
+    while frontier and len(seen) < limit:
+        near = links["agent"][links["model"].isin(frontier)]
+        near = np.concatenate([near.to_numpy(), links["model"][links["agent"].isin(frontier)]])
+        known = set(seen)
+        frontier = [v for v in dict.fromkeys(near.tolist()) if v not in known][: limit - len(seen)]
+        seen += frontier
+    return seen
 
 
 def plot_results(out_dir: str | Path, names: Sequence[str] | None = None) -> list[Path]:
@@ -713,8 +807,10 @@ def _pooled_point(res: Results, df, key: tuple):
 
 
 def _title(res: Results, what: str) -> str:
+    """The figure's title: the scenario's name, ``what``, and the arms sampled, if any."""
     c = res.content
-    return f"{c['name']}: {what}" if c and "name" in c else what
+    title = f"{c['name']}: {what}" if c and "name" in c else what
+    return f"{title}\n[{res.sample_note}]" if res.sample else title
 
 
 def _first_run_spec(res: Results):
@@ -742,6 +838,8 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
         return res._cache["traces"]
     ticks, run_id = res.ticks, int(res.exposures["run_id"].min())
     if ticks is None or ticks.empty:
+        if not _replayable(res):
+            return None
         spec = _first_run_spec(res)
         if spec is None:
             return None
@@ -775,6 +873,57 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
         out[agent] = (ln, pts, state)
     res._cache["traces"] = (run_id, out)
     return res._cache["traces"]
+
+
+def _replayable(res: Results) -> bool:
+    """Whether replaying the first run is cheap (figures must not cost a run's time).
+
+    Not for a sampled population, nor beyond :data:`MAX_REPLAY_AGENT_TICKS` agents x ticks.
+    """
+    if res.sample is not None:
+        return False
+    ex = res.exposures
+    rows = int((ex["run_id"] == ex["run_id"].min()).sum())  # agents x exposures
+    per_exposure = int((res.content or {}).get("ticks_per_exposure") or 72)
+    return rows * per_exposure <= MAX_REPLAY_AGENT_TICKS
+
+
+def graph_records(res: Results):
+    """``(rows, graph)`` of the graph figures: the first run's rows and who observes whom.
+
+    The graph is the scenario's (rebuilt from the manifest) when the folder is small; for a
+    sampled population it is the :attr:`Results.neighbourhood` with the edges of who
+    attended to whom among it (rebuilding a large population would cost a run's time).
+    """
+    import networkx as nx
+
+    df = res.exposures
+    if res.sample is not None:
+        rows = res.neighbourhood
+        graph = nx.DiGraph()
+        graph.add_nodes_from(_unique(rows["agent"]))
+        links = rows[rows["model"].isin(set(rows["agent"]))]
+        graph.add_edges_from(zip(links["model"], links["agent"], strict=True))
+        return rows, graph
+    rows = df[df["run_id"] == int(df["run_id"].min())]
+    graph = None
+    try:
+        spec = _first_run_spec(res)
+    except Exception:  # noqa: BLE001 - fall back on the attention records
+        spec = None
+    if spec is not None:
+        from .scenario.build import build_parts
+        from .scenario.schema import Scenario
+
+        graph = build_parts(Scenario.model_validate(spec.scenario), spec.seed).graph
+    return rows, graph
+
+
+def _unique(values) -> list:
+    """The distinct values in order of first appearance."""
+    import pandas as pd
+
+    return pd.unique(values).tolist()
 
 
 def _resets(content: dict | None, agent: str, meta) -> bool:
@@ -847,20 +996,8 @@ def network(res: Results):
     """
     import networkx as nx
 
-    df = res.exposures
-    run_id = int(df["run_id"].min())
-    first = df[df["run_id"] == run_id]
-    graph = None
-    spec = None
-    try:
-        spec = _first_run_spec(res)
-    except Exception:  # noqa: BLE001 - fall back on the attention records
-        spec = None
-    if spec is not None:
-        from .scenario.build import build_parts
-        from .scenario.schema import Scenario
-
-        graph = build_parts(Scenario.model_validate(spec.scenario), spec.seed).graph
+    run_id = int(res.exposures["run_id"].min())
+    first, graph = graph_records(res)
     if graph is None:  # who attended to whom, from the records
         graph = nx.DiGraph()
         graph.add_nodes_from(first["agent"].unique())
@@ -899,7 +1036,11 @@ def network(res: Results):
     ax.legend(
         handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False
     )
-    ax.set_title(
-        _title(res, f"observation graph, run {run_id} (arrow u -> v: v observes u)"), fontsize=9
-    )
+    what = f"observation graph, run {run_id} (arrow u -> v: v observes u)"
+    if res.sample is not None:
+        what += (
+            f";\nthe {graph.number_of_nodes():,} arms nearest the demonstrators "
+            f"(of {res.sample['of']:,}), arrows: who attended to whom"
+        )
+    ax.set_title(_title(res, what), fontsize=9)
     return fig

@@ -314,3 +314,57 @@ def test_plot_results_on_a_real_run(tmp_path):
     folder(tmp_path, rows, manifest={"scenario": {"content": sc.resolved()}})
     written = plots.plot_results(tmp_path)
     assert {"learning_curves.png", "traces.png", "network.png"} <= {p.name for p in written}
+
+
+# --- large populations: a seeded sample of arms -----------------------------------------------
+def population_folder(tmp_path, imitators, output=None, exposures=2):
+    """Two demonstrators and ``imitators`` arms in a chain of attention; error = k + exposure."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    rows = demo_rows(0, exposures) + [
+        row(0, "m2", e, "", generation=0, model="", role="demonstrator") for e in range(exposures)
+    ]
+    for k in range(imitators):
+        model = "m" if k == 0 else ("m2" if k == 1 else f"a{k - 2}")
+        rows += [row(0, f"a{k}", e, float(k + e), model=model) for e in range(exposures)]
+    content = {"name": "pop", "exposures": exposures}
+    if output is not None:
+        content["output"] = output
+    return folder(tmp_path, rows, manifest={"scenario": {"content": content}})
+
+
+def test_large_population_figures_draw_a_seeded_sample_and_say_so(tmp_path):
+    res = population_folder(tmp_path, 3000, {"figure_arms": 100, "figure_seed": 7})
+    assert res.sample == {"arms": 100, "of": 3002, "seed": 7}
+    agents = set(res.exposures["agent"])
+    assert len(agents) == 100 and {"m", "m2"} <= agents
+    assert len(res.exposures) == 200  # every exposure of each sampled arm, nothing else
+    # the same seed draws the same arms; another seed others
+    again = plots.load_results(tmp_path)
+    assert set(again.exposures["agent"]) == agents
+    imitators = sorted(a for a in agents if a.startswith("a"))
+    # the pooled curve is the mean over the sampled imitators (error = k + exposure)
+    ks = np.array([int(a[1:]) for a in imitators], dtype=float)
+    fig = plots.learning_curves(res)
+    line = mean_line(fig.axes[0], "(n=1)")
+    np.testing.assert_allclose(line.get_ydata(), [ks.mean(), ks.mean() + 1])
+    assert "100 of 3,002 arms (random sample, seed 7)" in fig._suptitle.get_text()
+    # the network: the arms nearest the demonstrators, at most MAX_NETWORK_NODES of them
+    net = plots.network(res)
+    title = net.axes[0].get_title()
+    assert f"the {plots.MAX_NETWORK_NODES} arms nearest the demonstrators (of 3,002)" in title
+    assert "100 of 3,002 arms" in title
+    near = set(res.neighbourhood["agent"])
+    assert {"m", "m2", "a0", "a1", "a2", "a3"} <= near  # breadth first from the demonstrators
+    assert len(near) == plots.MAX_NETWORK_NODES
+    # no replay of a sampled population (it would cost the run's time)
+    assert plots.last_exposure_traces(res) is None
+
+
+def test_sample_seed_and_default_size(tmp_path):
+    a = population_folder(tmp_path / "a", 300, {"figure_arms": 50, "figure_seed": 1})
+    b = population_folder(tmp_path / "b", 300, {"figure_arms": 50, "figure_seed": 2})
+    assert set(a.exposures["agent"]) != set(b.exposures["agent"])
+    small = population_folder(tmp_path / "c", plots.FIGURE_ARMS - 2)
+    assert small.sample is None and small.exposures["agent"].nunique() == plots.FIGURE_ARMS
+    big = population_folder(tmp_path / "d", plots.FIGURE_ARMS + 10, exposures=1)
+    assert big.sample == {"arms": plots.FIGURE_ARMS, "of": plots.FIGURE_ARMS + 12, "seed": 0}

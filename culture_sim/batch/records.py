@@ -868,21 +868,32 @@ TEXT_COLUMNS = {
 }
 
 
-def read_table(path: str | os.PathLike, table: str):
+def read_table(path: str | os.PathLike, table: str, columns=None, rows=None):
     """One table of a results folder as a pandas DataFrame, from Parquet or CSV.
 
     ``table`` is ``exposures``, ``runs``, ``ticks`` or ``points``. Both formats give the same
     frame (the Parquet file was written from the CSV read this way).
 
+    Args:
+        path: The results folder.
+        table: The table's name.
+        columns: Only these columns (default all).
+        rows: Only the rows where this boolean array (one entry per row) is true; the CSV
+            parser then skips the others without splitting them into cells.
+
     Raises:
         FileNotFoundError: The folder has neither ``table.parquet`` nor ``table.csv``.
     """
+    import numpy as np
     import pandas as pd
 
     folder = Path(path)
     pq = folder / f"{table}.parquet"
     if pq.is_file():
-        return _booleans(pd.read_parquet(pq))
+        frame = pd.read_parquet(pq, columns=columns)
+        if rows is not None:
+            frame = frame[np.asarray(rows, dtype=bool)].reset_index(drop=True)
+        return _booleans(frame)
     f = folder / f"{table}.csv"
     if not f.is_file():
         raise FileNotFoundError(f"{folder} has no {table}.csv or {table}.parquet")
@@ -891,7 +902,16 @@ def read_table(path: str | os.PathLike, table: str):
     dtypes = {c: t for c, t in TEXT_COLUMNS.items() if c in header}
     if table == "points":  # parameter values as written (JSON text or scalars)
         dtypes = {c: str for c in header if c != "point_id"}
-    return _booleans(pd.read_csv(f, dtype=dtypes, keep_default_na=True))
+    skip = None
+    if rows is not None:
+        skipped = np.concatenate([[False], ~np.asarray(rows, dtype=bool)])  # row 0: the header
+
+        def skip(i: int) -> bool:
+            return i < len(skipped) and bool(skipped[i])
+
+    return _booleans(
+        pd.read_csv(f, dtype=dtypes, keep_default_na=True, usecols=columns, skiprows=skip)
+    )
 
 
 def _booleans(frame):

@@ -483,6 +483,13 @@ class OutputBlock(_Strict):
 
     ticks: bool = Field(False, description="also write ticks.csv (one row per agent x tick)")
     figures: bool = Field(True, description="draw figures/ at the end of the run")
+    figure_arms: int = Field(
+        1000,
+        ge=1,
+        description="figures of a larger population are drawn from a random sample of this "
+        "many arms (demonstrators always in it), so that they cost the same at any size",
+    )
+    figure_seed: int = Field(0, ge=0, description="seed of that sample")
     format: Literal["csv", "parquet"] = Field(
         "csv", description="csv, or parquet (the same tables; needs the [parquet] extra)"
     )
