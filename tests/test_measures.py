@@ -108,6 +108,37 @@ def test_different_joint_counts_same_drawing():
     assert m.action_edit_distance(two, np.array([[0, 0, 10]])) == 1.0
 
 
+def test_fidelity_columns_of_a_batch_are_the_rows_fidelity():
+    """Mixed joint counts, rows without a model or an origin, origins of other lengths."""
+    rng = np.random.default_rng(11)
+    A, T, nmax = 30, 20, 5
+    nj = rng.integers(2, nmax + 1, A)
+    beh = rng.integers(-1, 2, (A, T, nmax)) * 10
+    beh[3] = 0  # a still arm
+    lengths = rng.uniform(5, 30, (A, nmax))
+    mj = np.where(rng.random(A) < 0.2, 0, rng.integers(2, nmax + 1, A))
+    seen = rng.integers(-1, 2, (A, T, nmax)) * 10
+    seen[5], mj[5] = beh[5], nj[5]  # a perfect copy
+    mlen = rng.uniform(5, 30, (A, nmax))
+    mlen[5] = lengths[5]
+    origins = [((20, 20, 20), resolve_behaviour("paper.c")), ((12,) * 4, seen[0, :7, :4])]
+    origin_of = rng.integers(-1, 2, A)
+    cols = m.fidelity_columns(beh, nj, lengths, seen, mj, mlen, origin_of, origins)
+    for a in range(A):
+        n, k, o = nj[a], mj[a], origin_of[a]
+        row = m.fidelity(
+            beh[a, :, :n],
+            lengths[a, :n],
+            seen[a, :, :k] if k else None,
+            mlen[a, :k] if k else None,
+            origins[o][1] if o >= 0 else None,
+            origins[o][0] if o >= 0 else None,
+        )
+        assert {c: cols[c][a] for c in m.FIDELITY_COLUMNS} == row
+    assert cols["action_identity_to_model"][5] == 1.0
+    assert cols["shape_disparity_to_model"][5] == 0.0
+
+
 def test_still_arms():
     still, moving = np.zeros((72, 3), dtype=int), resolve_behaviour("paper.b")
     ts, tm = m.trace(L3, still), m.trace(L3, moving)
@@ -262,6 +293,62 @@ def test_traditions_across_joint_counts_join_by_shape_and_do_not_depend_on_order
         assert len(set(lab.tolist())) == 2
     # equal joint counts never join by shape alone
     assert m.behaviour_classes([circle3, other3]).tolist() == [0, 1]
+
+
+def _brute_classes(beh, threshold=m.TRADITION_THRESHOLD):
+    """behaviour_classes' relation pair by pair: cyclic/cycle keys, scipy's disparity of the
+    cyclic classes' first members."""
+    n = len(beh)
+    parent = list(range(n))
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    def link(i, j):
+        a, b = find(i), find(j)
+        parent[max(a, b)] = min(a, b)
+
+    P = min(len(a) for _, a in beh) + 1
+    first: dict = {}  # shapes are compared on the first member of each cyclic class
+    rep = [first.setdefault(m.cyclic_key(a), i) for i, (_, a) in enumerate(beh)]
+    for i in range(n):
+        for j in range(i):
+            ai, aj = beh[i][1], beh[j][1]
+            same = m.cyclic_key(ai) == m.cyclic_key(aj)
+            ci, cj = m.cycle_key(ai), m.cycle_key(aj)
+            same = same or (ci is not None and ci == cj)
+            if ai.shape[1] != aj.shape[1]:
+                ti, tj = (m.trace(*beh[rep[k]])[:P] for k in (i, j))
+                same = same or m.shape_disparity(ti, tj) < threshold
+            if same:
+                link(i, j)
+    roots = [find(i) for i in range(n)]
+    order = {r: k for k, r in enumerate(dict.fromkeys(roots))}
+    return [order[r] for r in roots]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_behaviour_classes_across_joint_counts_match_all_pairs(seed):
+    """Mixed 3/4/5-joint populations with near-copies, still arms and cycles: the classes are
+    those of comparing every pair (the pivot pruning of behaviour_classes loses no pair)."""
+    rng = np.random.default_rng(seed)
+    arms = {3: L3, 4: (15,) * 4, 5: (12,) * 5}
+    beh = []
+    for _ in range(40):
+        n = int(rng.choice([3, 4, 5]))
+        kind = rng.integers(4)
+        if kind == 0:
+            a = np.zeros((12, n), dtype=int)
+        elif kind == 1:  # a short cycle on the first joint at a random phase: one circle
+            a = np.zeros((12, n), dtype=int)
+            a[:, 0] = np.roll(np.tile([10, 10, 0], 4), int(rng.integers(12)))
+        else:  # sparse wiggles: some are similar shapes across joint counts
+            a = rng.integers(-1, 2, (12, n)) * 10 * (rng.random((12, n)) < 0.25)
+        beh.append((arms[n], a))
+    for threshold in (0.05, 0.3):
+        assert m.behaviour_classes(beh, threshold).tolist() == _brute_classes(beh, threshold)
 
 
 def test_diversity_over_runs():

@@ -1,6 +1,7 @@
 """``ScenarioModel``: a CultureModel built from a scenario, with scalar keyword parameters.
 
-This is the model class for Mesa's own tools (``mesa.batch_run``, SolaraViz): everything is
+This is the model class for Mesa's own tools (``mesa.batch_run``; SolaraViz through its
+subclass :class:`culture_sim.viz.view.ViewModel`, see ``docs/viz.md``): everything is
 a keyword argument, and one :meth:`~culture_sim.model.model.CultureModel.step` is one exposure
 of the whole population (``step_by="exposure"``), so a run ends in a few dozen steps and
 ``running`` turns False at its end::
@@ -97,6 +98,14 @@ class ScenarioModel(CultureModel):
     ):
         if isinstance(scenario, dict):
             raw, source, display = copy.deepcopy(scenario), None, None
+        elif not isinstance(scenario, str | Path):
+            # e.g. Mesa 3.5's SolaraViz, whose Reset passes its own Scenario as `scenario`
+            raise ScenarioError(
+                "ScenarioModel(scenario=...)",
+                "a scenario file's path or a mapping (for SolaraViz, use "
+                "culture_sim.viz.view.ViewModel, whose scenario parameter is `source`)",
+                type(scenario).__name__,
+            )
         else:
             base = load_scenario(scenario, check=False)
             raw, source = copy.deepcopy(base._raw), base._source
@@ -136,4 +145,12 @@ class ScenarioModel(CultureModel):
             arguments = model_arguments(self.resolved_scenario, seed)
         except ScenarioError as e:
             raise e.with_file(display) if display else e from None
-        super().__init__(**arguments, step_by=step_by)
+        super().__init__(**self.adjust_arguments(arguments), step_by=step_by)
+
+    def adjust_arguments(self, arguments: dict) -> dict:
+        """The CultureModel arguments this model is built with, from the scenario's.
+
+        Called once, before the model exists; a subclass adjusts the built agents or options
+        here (the browser view sets its sliders on every imitator). The default keeps them.
+        """
+        return arguments
