@@ -234,7 +234,8 @@ def bench_reproduce(tmp: Path, repeats: int) -> dict:
         out = tmp / "reproduce"
         if out.exists():
             shutil.rmtree(out)
-        times.append(_child(["reproduce", "--out", str(out)])["wall_s"])
+        docs = tmp / "reproduction-docs"  # not the repository's docs/
+        times.append(_child(["reproduce", "--out", str(out), "--docs", str(docs)])["wall_s"])
     return {"wall_s": _spread(times)}
 
 

@@ -1038,6 +1038,13 @@ def analyse_experiment(key: str, out: Path, fig_dir: Path) -> Claim:
     return analyse(key, pf.read_tables(out / key), fig_dir, others)
 
 
+def _load_average() -> float | None:
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):  # not on this system
+        return None
+
+
 def _done(value) -> cf.Future:
     fut: cf.Future = cf.Future()
     fut.set_result(value)
@@ -1056,8 +1063,13 @@ def write_report(
     workers: int,
     results: Path,
     engine: str = "auto",
+    load: tuple[float, float] | None = None,
 ) -> None:
-    """Write the markdown report (figures are referenced relative to it)."""
+    """Write the markdown report (figures are referenced relative to it).
+
+    ``load``: the 1-minute load average at the start and at the end, printed with the time
+    (a busy machine's time is not a quiet one's).
+    """
     rel = os.path.relpath(fig_dir, path.parent)
     lines = [
         "# Reproducing *Towards robot cultures?* (Alissandrakis, Nehaniv & Dautenhahn 2004)",
@@ -1070,7 +1082,9 @@ def write_report(
         "",
         f"**Time:** {total:.0f} s wall clock for the whole reproduction ({workers} worker "
         f"processes, {os.cpu_count()} cores, Python {platform.python_version()}, model engine "
-        f"{engine}): "
+        f"{engine}"
+        + (f"; load average {load[0]:.1f} at the start, {load[1]:.1f} at the end" if load else "")
+        + "): "
         + ", ".join(f"{k} {v:.0f} s" for k, v in times.items())
         + f" (§7.1-7.3 include "
         f"their reruns under the master seeds {', '.join(map(str, CHECK_SEEDS))}).",
@@ -1154,6 +1168,7 @@ def reproduce(
     exps = [e for e in EXPERIMENTS if only is None or e.key in only]
     workers = workers or os.cpu_count() or 1
     t0 = time.monotonic()
+    load0 = _load_average()
     print(f"culture-sim reproduce: {len(exps)} experiments into {out}/")
     fig_dir.mkdir(parents=True, exist_ok=True)
     times: dict = {}
@@ -1199,6 +1214,7 @@ def reproduce(
         workers=workers,
         results=out,
         engine=_engine_name(engine),
+        load=None if load0 is None else (load0, _load_average()),
     )
     print(f"culture-sim reproduce: report {report} ({time.monotonic() - t0:.0f} s)")
     failed = any(
