@@ -19,7 +19,8 @@ culture_sim.batch`` is another name for ``culture-sim run``). Exit codes (docs/r
 docs/reliability.md): 0 success; 1 some runs failed (the others were written), or ``plot``
 drew no figure; 2 the scenario or the command line is invalid (nothing written, no
 traceback); 3 the results could not be written (disk full, permissions: the message names
-the path; what was written stays resumable); 128 + N stopped by signal N (SIGINT 130,
+the path; what was written stays resumable); 4 the Dask scheduler went away mid-sweep (the
+finished runs are kept, ``--resume`` completes them); 128 + N stopped by signal N (SIGINT 130,
 SIGTERM 143, SIGHUP 129; the folder is resumable). Heavy libraries are imported inside the
 command that needs them, so ``culture-sim --help`` is quick.
 """
@@ -32,7 +33,7 @@ import sys
 
 __all__ = ["main", "build_parser"]
 
-EXIT_OK, EXIT_FAILED_RUNS, EXIT_INVALID, EXIT_WRITE = 0, 1, 2, 3
+EXIT_OK, EXIT_FAILED_RUNS, EXIT_INVALID, EXIT_WRITE, EXIT_LOST = 0, 1, 2, 3, 4
 
 
 class CommandError(Exception):
@@ -62,7 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="culture-sim",
         description="ALICE imitation and cultural transmission among Rabit arms.",
         epilog="Exit codes: 0 success, 1 some runs failed, 2 invalid scenario or command "
-        "line, 3 results could not be written, 128+N stopped by signal N.",
+        "line, 3 results could not be written, 4 the Dask scheduler was lost mid-sweep, "
+        "128+N stopped by signal N.",
     )
     from . import __version__
 
@@ -239,7 +241,7 @@ def _cmd_run(args) -> int:
                 "the batch runner (culture_sim.batch.runner) is not installed in this version"
             ) from None
         raise
-    from .batch.records import BatchError, ResultsWriteError
+    from .batch.records import BatchError, ResultsWriteError, SchedulerLost
 
     try:
         summary = run_scenario(
@@ -257,6 +259,9 @@ def _cmd_run(args) -> int:
     except ResultsWriteError as e:
         print(f"culture-sim: error: {e}", file=sys.stderr)
         return EXIT_WRITE
+    except SchedulerLost as e:
+        print(f"culture-sim: error: {e}", file=sys.stderr)
+        return EXIT_LOST
     except BatchError as e:
         raise CommandError(str(e)) from None
     if not args.quiet:

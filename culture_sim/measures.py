@@ -698,7 +698,7 @@ def minimal_period(codes: Sequence[int]) -> int:
     if T <= 1:
         return max(T, 1)
     if T > _SQUARE_MAX:
-        return _period_linear(c.tolist())
+        return int(_period_linear(np.ascontiguousarray(c, dtype=np.int64)))
     idx = np.arange(T)
     rot = c[(idx[:, None] + idx[None, :]) % T]  # rot[p, t] = c[(t + p) % T]
     ok = ((rot == c[None, :]) | (idx[None, :] >= T - idx[:, None])).all(axis=1)
@@ -706,17 +706,25 @@ def minimal_period(codes: Sequence[int]) -> int:
     return int(np.argmax(ok)) if ok.any() else T
 
 
-def _period_linear(c: list) -> int:
-    """:func:`minimal_period` in O(T): ``T`` minus the longest border (KMP prefix function)."""
-    border = [0] * len(c)
+@numba.njit(cache=True)
+def _period_linear(c):  # pragma: no cover - compiled
+    """:func:`minimal_period` of int64 codes in O(T): ``T`` minus the longest proper border.
+
+    The border comes from the KMP prefix function; :mod:`culture_sim.traditions` calls this
+    from its own compiled class keys.
+    """
+    T = len(c)
+    if T == 0:
+        return 1
+    border = np.zeros(T, dtype=np.int64)
     k = 0
-    for i in range(1, len(c)):
+    for i in range(1, T):
         while k and c[i] != c[k]:
             k = border[k - 1]
         if c[i] == c[k]:
             k += 1
         border[i] = k
-    return len(c) - border[-1]
+    return T - border[T - 1]
 
 
 def _rotation_linear(c: list) -> int:

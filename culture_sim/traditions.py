@@ -37,7 +37,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from .measures import TRADITION_THRESHOLD, _cos_sin, _disparity_many
+from .measures import TRADITION_THRESHOLD, _cos_sin, _disparity_many, _period_linear
 
 __all__ = [
     "ACQUIRED_IDENTITY",
@@ -258,16 +258,9 @@ def _class_keys_nb(codes, base):  # pragma: no cover - compiled
     periods = np.empty(A, dtype=np.int64)
     hashes = np.empty(A, dtype=np.uint64)
     for a in range(A):
-        p = T
-        for q in range(1, T // 2 + 1):
-            ok = True
-            for t in range(q, T):
-                if codes[a, t] != codes[a, t - q]:
-                    ok = False
-                    break
-            if ok:
-                p = q
-                break
+        p = _period_linear(codes[a])  # O(T), also for rows without a period
+        if 2 * p > T:
+            p = T
         periods[a] = p
         bp = np.uint64(1)
         for _ in range(p):

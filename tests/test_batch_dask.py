@@ -6,6 +6,7 @@ pid in ``finally`` blocks and fixtures.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -137,6 +138,13 @@ def _stop(proc):
 @pytest.fixture()
 def external_cluster(tmp_path):
     """``dask scheduler`` and ``dask worker`` (2 processes) on 127.0.0.1; yields the address."""
+    with _external_cluster(tmp_path) as (address, _):
+        yield address
+
+
+@contextlib.contextmanager
+def _external_cluster(tmp_path):
+    """Start the cluster of :func:`external_cluster`; yield its address and scheduler process."""
     sched_file = tmp_path / "scheduler.json"
     log = open(tmp_path / "cluster.log", "wb")  # noqa: SIM115 - closed below
     procs = []
@@ -190,7 +198,7 @@ def external_cluster(tmp_path):
         )
         with distributed.Client(address, timeout="30s") as c:
             c.wait_for_workers(2, timeout=60)
-        yield address
+        yield address, procs[0]
     finally:
         for p in reversed(procs):
             _stop(p)
@@ -247,3 +255,49 @@ def test_external_cluster_cli_killed_then_resumed(tmp_path, external_cluster):
         "address": external_cluster,
         "model": {"requested": "auto", "used": "fast"},
     }
+
+
+def _sweep_until(cmd, runs, n, env=ENV):
+    """Start the CLI ``cmd``; return it once ``runs`` (runs.csv) holds ``n`` runs."""
+    driver = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+    )
+    deadline = time.monotonic() + 400
+    while time.monotonic() < deadline and driver.poll() is None:
+        if runs.exists() and runs.read_text().count("\n") >= n + 1:
+            return driver
+        time.sleep(0.005)
+    _stop(driver)
+    raise AssertionError(f"the sweep ended or stalled before {n} runs: {driver.returncode}")
+
+
+def test_scheduler_death_mid_sweep_keeps_the_runs_and_says_how_to_resume(tmp_path):
+    # the scheduler is killed (SIGKILL, by its pid) while the CLI drives a sweep on it
+    scen = tmp_path / "kill.yaml"
+    scen.write_text(KILL_SCENARIO)
+    out = tmp_path / "out"
+    runs = out / "runs.csv"
+    with _external_cluster(tmp_path) as (address, scheduler):
+        cmd = [sys.executable, "-m", "culture_sim", "run", str(scen), "--out", str(out)]
+        driver = _sweep_until(cmd + ["--scheduler", address, "--quiet"], runs, 3)
+        try:
+            os.kill(scheduler.pid, signal.SIGKILL)
+            _, err = driver.communicate(timeout=120)  # no hang: the runner notices the loss
+        finally:
+            _stop(driver)
+    err = err.decode()
+    assert driver.returncode == 4, err
+    assert address in err and "--resume" in err and str(out) in err
+    assert "Traceback" not in err and "ClosedClientError" not in err
+    kept = read_rows(runs)
+    head = kept[0]
+    assert 3 <= len(kept) - 1 < 20
+    # the runs lost with the scheduler are not recorded as failed: they run again on resume
+    assert {r[head.index("status")] for r in kept[1:]} == {"ok"}, kept
+    assert f"{len(kept) - 1} of 20 runs" in err
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "interrupted" and manifest["runs"]["done"] == len(kept) - 1
+    again = subprocess.run(cmd + ["--resume", "--workers", "1", "--quiet"], env=ENV, timeout=300)
+    assert again.returncode == 0
+    run_scenario(scen, tmp_path / "ref", workers=1, progress=False, plots=False)
+    same_results(tmp_path / "ref", out)

@@ -181,6 +181,63 @@ def test_sweep_size_limit_at_validation_names_the_number(tmp_path, monkeypatch, 
     assert "1,000" in err and "500" in err
 
 
+DESIGN_SCENARIO = """\
+name: big-design
+replicates: {replicates}
+exposures: 2
+agents:
+  - {{id: m, lengths: [20, 20, 20], behaviour: "([10,10,0]^3 [0,10,0]^3)^2"}}
+  - {{id: i, lengths: [20, 20, 20]}}
+design:
+  kind: {kind}
+  samples: {samples}
+  parameters:
+    alice.looseness: {{low: 0.0, high: 0.4}}
+    alice.proposals: {{low: 1, high: 1000}}
+    alice.proprioception: {{values: [false, true]}}
+"""
+
+
+@pytest.mark.parametrize(
+    ("kind", "samples", "replicates", "runs"),
+    [
+        ("lhs", 1_000_000, 2, 2_000_000),  # samples points
+        ("random", 600_000, 2, 1_200_000),
+        ("sobol", 2**18, 1, 2**18 * (3 + 2)),  # N (D + 2) points
+        ("morris", 300_000, 1, 300_000 * (3 + 1)),  # N (D + 1) points
+        ("grid", 1_000, 1, 1_000 * 1_000 * 2),  # float: samples values; integer: every one
+    ],
+)
+def test_design_size_is_checked_before_any_point_is_drawn(
+    tmp_path, capsys, monkeypatch, kind, samples, replicates, runs
+):
+    import culture_sim.scenario.design as design
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the design's points were drawn before its size was checked")
+
+    monkeypatch.setattr(design, "_unit_sample", refuse)
+    monkeypatch.setattr(design.itertools, "product", refuse)
+    scen = tmp_path / "s.yaml"
+    scen.write_text(DESIGN_SCENARIO.format(kind=kind, samples=samples, replicates=replicates))
+    assert cli(["validate", str(scen)]) == 2
+    err = capsys.readouterr().err
+    assert f"{runs:,} runs" in err and "1,000,000" in err and "design" in err
+
+
+@pytest.mark.parametrize("kind", ["lhs", "random", "halton", "sobol", "morris", "grid"])
+def test_design_size_is_the_number_of_points_drawn(tmp_path, kind):
+    from culture_sim.scenario import load_scenario
+    from culture_sim.scenario.design import design_of
+
+    scen = tmp_path / "s.yaml"
+    scen.write_text(DESIGN_SCENARIO.format(kind=kind, samples=4, replicates=3))
+    text = scen.read_text().replace("high: 1000", "high: 3")
+    scen.write_text(text)
+    s = load_scenario(str(scen))
+    assert s.n_points == len(design_of(s).points) and s.n_runs == 3 * s.n_points
+
+
 def test_default_run_limit_is_a_million():
     from culture_sim.scenario.limits import max_runs
 
@@ -221,7 +278,7 @@ def test_minimal_period_and_rotation_agree_with_brute_force():
         c = rng.integers(0, 3, size=int(rng.integers(1, 12)))
         T = len(c)
         want = next(p for p in range(1, T + 1) if all(c[t] == c[t + p] for t in range(T - p)))
-        assert minimal_period(c) == _period_linear(c.tolist()) == want
+        assert minimal_period(c) == _period_linear(c.astype(np.int64)) == want
         rots = [tuple(np.roll(c, -k)) for k in range(T)]
         assert tuple(_min_rotation(c)) == min(rots)
         assert tuple(np.roll(c, -_rotation_linear(c.tolist()))) == min(rots)

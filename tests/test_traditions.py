@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from culture_sim.measures import behaviour_classes, shape_disparity, trace
 from culture_sim.traditions import TraditionLabeller, cyclic_identity, tradition_labels
@@ -127,3 +129,51 @@ def test_cyclic_identity_pruning_does_not_change_passing_rows():
     ok = full >= 0.95
     assert ok[:-1].all() and np.array_equal(pruned[ok], full[ok])
     assert (pruned[~ok] < 0.95).all()
+
+
+# --- the minimal period of the class keys, linear in the exposure length (issue 13) ----------
+def _brute_period(row) -> int:
+    """The smallest ``q <= T // 2`` with ``c[t] = c[t - q]`` for every ``t >= q``, else ``T``."""
+    T = len(row)
+    for q in range(1, T // 2 + 1):
+        if all(row[t] == row[t - q] for t in range(q, T)):
+            return q
+    return T
+
+
+@given(
+    rows=st.integers(1, 4).flatmap(
+        lambda T: st.lists(
+            st.lists(st.integers(0, 2), min_size=T, max_size=T) | st.just([0] * (T - 1) + [1]),
+            min_size=1,
+            max_size=4,
+        )
+    )
+    | st.integers(1, 40).flatmap(
+        lambda T: st.lists(
+            st.lists(st.integers(0, 2), min_size=T, max_size=T)
+            | st.lists(st.integers(0, 1), min_size=1, max_size=5).map(lambda c: (c * T)[:T]),
+            min_size=1,
+            max_size=4,
+        )
+    )
+)
+@settings(max_examples=200, deadline=None)
+def test_class_key_periods_agree_with_the_definition(rows):
+    from culture_sim.traditions import _BASE, _class_keys_nb
+
+    periods, _ = _class_keys_nb(np.array(rows, dtype=np.int64), _BASE)
+    assert periods.tolist() == [_brute_period(r) for r in rows]
+
+
+@pytest.mark.timeout(120)  # a hang guard, not a benchmark: the quadratic search took hours
+def test_class_keys_of_long_aperiodic_rows():
+    from culture_sim.traditions import _BASE, _class_keys_nb
+
+    T = 100_000
+    rows = np.zeros((40, T), dtype=np.int64)
+    rows[:, -1] = 1  # 0...01: every shift q matches until the last tick (worst case)
+    rows[1::2] = np.tile([2, 0, 1, 0], T // 4)  # and every other row has period 4
+    periods, hashes = _class_keys_nb(rows, _BASE)
+    assert periods.tolist() == [T, 4] * 20
+    assert len(set(hashes[::2].tolist())) == 1 and len(set(hashes[1::2].tolist())) == 1

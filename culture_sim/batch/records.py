@@ -126,6 +126,15 @@ class ResultsWriteError(BatchError):
     """
 
 
+class SchedulerLost(BatchError):
+    """The Dask scheduler went away in the middle of a sweep: names it and how to resume.
+
+    The runs that had finished are kept (the manifest says ``interrupted``); the runs that
+    were in flight are lost with the scheduler and run again by ``--resume``. The command
+    line exits with code 4.
+    """
+
+
 # --- cells and rows -------------------------------------------------------------------------
 def cell(value) -> str:
     r"""The CSV text of one value, the same bytes on every machine and executor.
@@ -724,6 +733,7 @@ def write_manifest(
     finished: str | None = None,
     resumed: Sequence[str] = (),
     status: str = "running",
+    reason: str | None = None,
 ) -> Path:
     """Write ``manifest.json`` atomically and return its path.
 
@@ -737,6 +747,7 @@ def write_manifest(
         finished: When it ended (``None`` while running).
         resumed: When it was resumed.
         status: ``running``, ``complete``, ``failed-runs`` or ``interrupted``.
+        reason: Why an interrupted sweep stopped (recorded only when given).
     """
     import culture_sim
 
@@ -753,6 +764,8 @@ def write_manifest(
         "resumed": list(resumed),
         "finished": finished,
     }
+    if reason is not None:
+        manifest["reason"] = reason
     folder = Path(path)
     tmp = folder / f".manifest.json{_TMP_SUFFIX}"
     text = json.dumps(manifest, indent=2, sort_keys=False, default=_json_default) + "\n"

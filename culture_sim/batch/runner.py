@@ -39,6 +39,7 @@ import hashlib
 import importlib
 import importlib.util
 import json
+import logging
 import multiprocessing
 import os
 import signal
@@ -58,6 +59,7 @@ from .records import (
     ResultsFolderError,
     ResultsWriteError,
     RunOutput,
+    SchedulerLost,
     TableLayout,
     check_empty,
     content_sha256,
@@ -76,6 +78,7 @@ __all__ = [
     "ResultsFolderError",
     "ResultsWriteError",
     "RunInterrupted",
+    "SchedulerLost",
     "SerialExecutor",
     "Sweep",
     "run_scenario",
@@ -355,7 +358,9 @@ class _DaskExecutor(cf.Executor):
 
         def cancel_task(f: cf.Future) -> None:
             if f.cancelled() and task:
-                task[0].cancel()
+                # a client that lost its scheduler cannot send the cancellation (nor needs to)
+                with contextlib.suppress(Exception):
+                    task[0].cancel()
 
         fut.add_done_callback(cancel_task)
         dask_future.add_done_callback(lambda df: _hand_over(df, fut, task))
@@ -389,7 +394,7 @@ def _cores() -> int:
 
 
 #: Outcomes of a run that did not report back (see :meth:`_Engine.outcome`).
-BROKEN, KILLED = "broken-pool", "killed-worker"
+BROKEN, KILLED, LOST = "broken-pool", "killed-worker", "connection-lost"
 
 
 def _mp_context(preload: Sequence[str] = ("culture_sim.batch.warm",)):
@@ -424,6 +429,7 @@ class _Engine:
     ):
         self.client = None
         self.owned = executor is None
+        self._stack = contextlib.ExitStack()  # undone by close()
         self.run_timeout = run_timeout
         self._starts = None
         self._max_in_flight = max_in_flight
@@ -445,6 +451,9 @@ class _Engine:
                 self.info = {"kind": "dask", "address": self.client.scheduler.address}
         elif scheduler or scheduler_file:
             self.client, self.executor = _dask(scheduler, scheduler_file)
+            # a lost scheduler is reported by SchedulerLost; distributed would first log the
+            # closed connection at INFO level, with a traceback
+            self._stack.enter_context(_quiet("distributed.batched", below=logging.WARNING))
             self.workers = None
             self.info = {"kind": "dask", "address": self.client.scheduler.address}
         else:
@@ -469,6 +478,7 @@ class _Engine:
             self.info["workers"] = self.workers
         self.replaced = 0
         self.worker_deaths = 0
+        self.lost = False  # the Dask scheduler went away (see check_scheduler)
         self.started: dict[int, tuple[int, float]] = {}  # run_id -> (worker pid, start)
         self.timed_out: set[int] = set()
 
@@ -533,14 +543,41 @@ class _Engine:
         return 2 * (self.workers or _cores())
 
     def submit(self, run_fn, spec, layout) -> cf.Future:
-        return self.executor.submit(_execute_one, run_fn, spec, layout)
+        try:
+            return self.executor.submit(_execute_one, run_fn, spec, layout)
+        except Exception:
+            self.check_scheduler()
+            raise
+
+    def scheduler_gone(self) -> bool:
+        """Whether the Dask client has lost its scheduler.
+
+        The client then cancels every task in flight at once (``scheduler-connection-lost``)
+        and tries to reconnect; a scheduler that comes back has forgotten them, so there is
+        nothing to wait for.
+        """
+        return self.client is not None and self.client.status != "running"
+
+    def check_scheduler(self, wait: float = 0.0) -> None:
+        """Raise :class:`SchedulerLost` if the scheduler is gone, or goes within ``wait`` s."""
+        if self.client is None:
+            return
+        deadline = time.monotonic() + wait
+        while not self.scheduler_gone():
+            if time.monotonic() >= deadline:
+                return
+            time.sleep(0.1)
+        self.lost = True
+        raise SchedulerLost(f"the Dask scheduler at {self.info.get('address')} was lost")
 
     def outcome(self, fut: cf.Future, spec, layout) -> RunOutput | str:
         """The run's output, or why there is none: :data:`BROKEN` or :data:`KILLED`.
 
         ``BROKEN``: a local worker died and broke the process pool (this run may be innocent).
         ``KILLED``: Dask gave up on the run after its workers died ``allowed-failures`` times
-        (runs that shared those workers are blamed too).
+        (runs that shared those workers are blamed too). ``LOST``: the Dask client could not
+        get the outcome (the task was cancelled or the connection failed): when the scheduler
+        has gone, every run in flight ends so, and none of them is to be recorded.
         """
         try:
             if self.run_timeout is not None and self._starts is not None:
@@ -556,6 +593,9 @@ class _Engine:
         except Exception as exc:  # noqa: BLE001 - e.g. pickling errors: the run failed
             if type(exc).__name__ == "KilledWorker":
                 return KILLED
+            # the run's own errors come back as failed lines (_execute_one): these are Dask's
+            if self.client is not None and isinstance(exc, (cf.CancelledError, OSError)):
+                return LOST
             return failed_run(spec, layout, _one_line(exc), None)
 
     def replace(self) -> None:
@@ -577,6 +617,8 @@ class _Engine:
         tries = self.ISOLATED_TRIES if isinstance(self.executor, cf.ProcessPoolExecutor) else 1
         for _ in range(tries):
             out = self.outcome(self.submit(run_fn, spec, layout), spec, layout)
+            if out == LOST:
+                self.check_scheduler(wait=10)
             if spec.run_id in self.timed_out:
                 self.replace()
                 return self.timeout_failure(spec, layout)
@@ -594,6 +636,8 @@ class _Engine:
         )
 
     def cancel(self, futures) -> None:
+        if self.lost:  # Dask has cancelled them already, and cannot be told
+            return
         for f in futures:
             f.cancel()
 
@@ -621,13 +665,38 @@ class _Engine:
             self.close()
 
     def close(self) -> None:
+        with self._stack:
+            self._close()
+
+    def _close(self) -> None:
         if self.owned and not self.serial:
             if self.client is not None:
                 self.executor.shutdown(wait=False)
             else:
                 self.executor.shutdown(wait=True, cancel_futures=True)
         if self.client is not None and self.owned:
-            self.client.close()
+            if not self.lost:
+                self.client.close()
+                return
+            # the user gets SchedulerLost's message: not also the tracebacks distributed logs
+            # when its reconnection attempts are cut short; nor wait for an answer that cannot
+            # come (closing waits up to twice the connect timeout)
+            with _quiet("distributed.client", "distributed.batched", "distributed.core"):
+                self.client.close(timeout=5)
+
+
+@contextlib.contextmanager
+def _quiet(*names: str, below: int = logging.CRITICAL + 1):
+    """Silence the named loggers (their messages less severe than ``below``) for a while."""
+    loggers = [logging.getLogger(n) for n in names]
+    old = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(below)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, old, strict=True):
+            lg.setLevel(level)
 
 
 #: Seconds to wait for a Dask scheduler (``CULTURE_SIM_CONNECT_TIMEOUT`` changes it).
@@ -1069,6 +1138,8 @@ def _run_locked(
     n_failed = 0
     skipped = 0
     bar = None
+    reason = None  # why an interrupted sweep stopped, when it was not a signal
+    written: list[int] = []  # run ids recorded by this call
     try:
         with _writing(out):
             done = folder.open(resume, run_ids)
@@ -1092,6 +1163,7 @@ def _run_locked(
             nonlocal n_failed
             with _writing(out):
                 folder.write(result)
+            written.append(result.run_id)
             bar.update(result.ok)
             if not result.ok:
                 n_failed += 1
@@ -1099,7 +1171,14 @@ def _run_locked(
                     failures.append((result.run_id, result.message))
 
         todo = (s for s in runs if s.run_id not in done)
-        _drive(engine, sweep.run_fn, layout, todo, record)
+        try:
+            _drive(engine, sweep.run_fn, layout, todo, record)
+        except SchedulerLost as exc:
+            bar.close()
+            reason = str(exc)
+            raise SchedulerLost(
+                _lost_message(reason, out, n_runs, sorted([*done, *written]), n_failed)
+            ) from None
         bar.close()
         with _writing(out):
             folder.finalize()
@@ -1121,6 +1200,7 @@ def _run_locked(
                     resumed=resumed,
                     runs={"total": n_runs, "done": skipped + (bar.done if bar else 0)},
                     status="interrupted",
+                    reason=reason,
                 )
 
     total = n_runs if n_runs is not None else skipped + bar.done
@@ -1164,20 +1244,48 @@ def _run_locked(
     return summary
 
 
+def _lost_message(reason: str, out: Path, total, kept: list[int], failed: int) -> str:
+    """What to tell the user when the scheduler went away (:class:`SchedulerLost`)."""
+    of = f" of {total}" if total is not None else ""
+    ids = f" (run ids {_ranges(kept)})" if kept else ""
+    again = f"; {failed} of them failed and will run again" if failed else ""
+    return (
+        f"{reason} in the middle of the sweep; the runs in flight were lost with it. "
+        f"{len(kept)}{of} runs finished and are kept in {out}{ids}{again}. To complete the "
+        "folder, start the scheduler again (or use local workers) and run the same command "
+        f"with --resume (the same scenario and --set values, --out {out})"
+    )
+
+
+def _ranges(ids: list[int], most: int = 8) -> str:
+    """``0-4, 7, 9-12`` for sorted run ids; the first ``most`` ranges, then ``...``."""
+    spans: list[list[int]] = []
+    for i in ids:
+        if spans and i == spans[-1][1] + 1:
+            spans[-1][1] = i
+        else:
+            spans.append([i, i])
+    text = [f"{a}-{b}" if b > a else str(a) for a, b in spans[:most]]
+    return ", ".join(text + (["..."] if len(spans) > most else []))
+
+
 def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
     """Keep ``engine.capacity()`` runs in flight until ``todo`` is exhausted.
 
     Runs whose worker died are run again *alone* (:meth:`_Engine.isolated`): at once on a
     local pool (which the death broke), at the end on Dask. Only a run that kills its worker
     when alone is recorded as failed; the runs that happened to share its pool or workers
-    complete.
+    complete. On Dask, the scheduler is looked at every half second: when it has gone, the
+    sweep stops with :class:`SchedulerLost` (the runs in flight are not recorded).
     """
     pending: dict[cf.Future, object] = {}
     todo = iter(todo)
     exhausted = False
     later = []  # Dask's KilledWorker: rerun alone at the end
+    watch = engine.run_timeout is not None or engine.client is not None
     try:
         while True:
+            engine.check_scheduler()
             while not exhausted and len(pending) < engine.capacity():
                 spec = next(todo, None)
                 if spec is None:
@@ -1188,11 +1296,11 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
                 break
             finished, _ = cf.wait(
                 pending,
-                timeout=0.5 if engine.run_timeout is not None else None,
+                timeout=0.5 if watch else None,
                 return_when=cf.FIRST_COMPLETED,
             )
             engine.stop_overdue(pending)
-            suspects = []
+            suspects, lost = [], []
             for fut in finished:
                 spec = pending.pop(fut)
                 out = engine.outcome(fut, spec, layout)
@@ -1200,8 +1308,14 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
                     suspects.append(spec)
                 elif out == KILLED:
                     later.append(spec)
+                elif out == LOST:
+                    lost.append(spec)
                 else:
                     record(out)
+            if lost:
+                # the connection failed: if the scheduler is gone, it will show within seconds
+                engine.check_scheduler(wait=10)
+                later.extend(lost)  # it is there: a passing error; rerun them alone at the end
             if suspects:
                 # A worker died: the pool is broken and every run still pending fails with it.
                 # Keep what finished, then run the others alone to find the one that kills.

@@ -30,6 +30,7 @@ import copy
 import importlib
 import itertools
 import json
+import math
 import warnings
 from dataclasses import dataclass, field
 
@@ -42,6 +43,7 @@ __all__ = [
     "Design",
     "sample_design",
     "design_of",
+    "design_size",
     "design_seed",
     "point_label",
     "short_value",
@@ -83,6 +85,14 @@ class Parameter:
             span = int(self.high) - int(self.low) + 1
             return int(self.low) + min(int(np.floor(u * span)), span - 1)
         return float(self.low + u * (self.high - self.low))
+
+    def grid_size(self, samples: int) -> int:
+        """How many values :meth:`grid` gives, without making them."""
+        if self.values is not None:
+            return len(self.values)
+        if self.integer:
+            return max(0, int(self.high) - int(self.low) + 1)
+        return int(samples)
 
     def grid(self, samples: int) -> list:
         """The values of a ``grid`` design."""
@@ -154,6 +164,23 @@ def _unit_sample(kind: str, d: int, samples: int, seed: int, levels: int) -> np.
             morris = _salib("SALib.sample.morris", kind)
             return morris.sample(problem, samples, num_levels=levels, seed=seed)
     raise ValueError(f"unknown design kind {kind!r}")
+
+
+def design_size(kind: str, parameters, samples: int) -> int:
+    """How many points :func:`sample_design` draws, from the parameters alone (none drawn).
+
+    ``samples`` for ``lhs``, ``halton`` and ``random``; ``N (D + 2)`` for ``sobol`` (first
+    order and total indices); ``N (D + 1)`` for ``morris``; the product of the parameters'
+    numbers of values for ``grid``.
+    """
+    params = tuple(parameters)
+    if kind == "grid":
+        return math.prod(p.grid_size(samples) for p in params)
+    if kind == "sobol":
+        return int(samples) * (len(params) + 2)
+    if kind == "morris":
+        return int(samples) * (len(params) + 1)
+    return int(samples)
 
 
 def sample_design(kind: str, parameters, samples: int, seed: int, levels: int = 4) -> Design:
@@ -261,6 +288,25 @@ def _parameter(scenario, path: str, block) -> Parameter:
     return Parameter(path, low=low, high=high, integer=integer)
 
 
+def _parameters(scenario) -> list[Parameter]:
+    """The checked parameters of a scenario's ``design:`` block."""
+    return [_parameter(scenario, path, b) for path, b in scenario.design.parameters.items()]
+
+
+def design_points(scenario) -> int:
+    """How many points a scenario's design has, counted before any is drawn (:func:`design_size`).
+
+    The run-count limit is checked with it, so that a design of 10^6 samples (or a grid of
+    10^9 combinations) is refused before its points would fill the memory.
+    """
+    key = json.dumps([scenario.model_dump(mode="json"), scenario.seed], sort_keys=True, default=str)
+    cached = getattr(scenario, "_design_cache", None)
+    if cached is not None and cached[0] == key:
+        return len(cached[1].points)
+    block = scenario.design
+    return design_size(block.kind, _parameters(scenario), block.samples)
+
+
 def design_of(scenario) -> Design:
     """The :class:`Design` of a scenario's ``design:`` block (checked; cached on it).
 
@@ -273,7 +319,7 @@ def design_of(scenario) -> Design:
     cached = getattr(scenario, "_design_cache", None)
     if cached is not None and cached[0] == key:
         return cached[1]
-    params = [_parameter(scenario, path, b) for path, b in block.parameters.items()]
+    params = _parameters(scenario)
     design = sample_design(
         block.kind, params, block.samples, design_seed(scenario.seed), block.levels
     )

@@ -4,7 +4,9 @@ Two limits, each with the number in its message and an environment variable to c
 
 - runs of a sweep (sweep points x replicates): at most :func:`max_runs`, 10^6 by default
   (``CULTURE_SIM_MAX_RUNS``). The run specifications are built in memory, so a 9-key x
-  10-value sweep (10^9 runs) would otherwise exhaust the memory before anything runs;
+  10-value sweep (10^9 runs) would otherwise exhaust the memory before anything runs; a
+  design's points are counted from its parameters (:func:`.design.design_points`) before
+  any is drawn;
 - memory of one run: the model keeps, per agent, the exposure's actions and perceptions
   (``agents x ticks per exposure x joints`` integers, twice) and with ``output.ticks`` every
   tick's row; :func:`run_bytes` estimates it and it must stay below :func:`max_run_bytes`
@@ -81,13 +83,15 @@ def _gb(n: float) -> str:
 def check_run_count(scenario) -> None:
     """Refuse a scenario with more runs than :func:`max_runs` (before any is built)."""
     limit = max_runs()
-    n = scenario.n_runs
+    points = scenario.n_points  # a design's points are counted, not drawn
+    n = points * scenario.replicates
     if n > limit:
+        design = getattr(scenario, "design", None)
         raise ScenarioError(
-            "sweep" if scenario.sweep else "replicates",
-            f"at most {limit:,} runs (sweep points x replicates; set CULTURE_SIM_MAX_RUNS "
-            "to change the limit)",
-            f"{n:,} runs ({scenario.n_points:,} points x {scenario.replicates:,} replicates)",
+            "design.samples" if design is not None else "sweep" if scenario.sweep else "replicates",
+            f"at most {limit:,} runs (points of the sweep and design x replicates; set "
+            "CULTURE_SIM_MAX_RUNS to change the limit)",
+            f"{n:,} runs ({points:,} points x {scenario.replicates:,} replicates)",
         )
 
 

@@ -631,9 +631,9 @@ class Scenario(_Strict):
         for values in self.sweep.values():
             n *= len(values)
         if self.design is not None:
-            from .design import design_of
+            from .design import design_points  # counted, not drawn: see limits.check_run_count
 
-            n *= len(design_of(self).points)
+            n *= design_points(self)
         return n
 
     @property
