@@ -180,3 +180,10 @@ def stop_run(spec: FakeSpec) -> FakeRecords:
     if spec.run_id == 0:
         os.kill(os.getpid(), signal.SIGSTOP)
     return fake_run(spec)
+
+
+def hang_run(spec: FakeSpec) -> FakeRecords:
+    """``fake_run``, except that run 0 never ends (a stuck run: it sleeps for an hour)."""
+    if spec.run_id == 0:
+        time.sleep(3600)
+    return fake_run(spec)

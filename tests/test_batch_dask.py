@@ -301,3 +301,33 @@ def test_scheduler_death_mid_sweep_keeps_the_runs_and_says_how_to_resume(tmp_pat
     assert again.returncode == 0
     run_scenario(scen, tmp_path / "ref", workers=1, progress=False, plots=False)
     same_results(tmp_path / "ref", out)
+
+
+def test_run_timeout_on_dask_marks_a_stuck_run_failed_and_goes_on(tmp_path):
+    from batch_fake import hang_run
+
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        before = set(cluster.scheduler_info["workers"])
+        t0 = time.monotonic()
+        summary = run_scenario(
+            make_sweep(replicates=2),
+            tmp_path / "out",
+            scheduler=cluster.scheduler_address,
+            run_fn=hang_run,
+            run_timeout=5,
+            progress=False,
+            plots=False,
+        )
+        assert time.monotonic() - t0 < 300  # run 0 sleeps for an hour
+        with distributed.Client(cluster) as c:  # the stuck worker was restarted, not lost
+            c.wait_for_workers(2, timeout=120)
+            after = set(c.scheduler_info()["workers"])
+    assert len(before) == len(after) == 2 and len(before & after) == 1  # one new process
+    assert (summary.ok, summary.failed) == (3, 1)
+    rows = read_rows(tmp_path / "out" / "runs.csv")
+    status = {r[0]: (r[rows[0].index("status")], r[rows[0].index("message")]) for r in rows[1:]}
+    assert status["0"][0] == "failed" and status["0"][1].startswith("TimedOut")
+    assert "5 s" in status["0"][1]
+    assert all(status[k][0] == "ok" for k in ("1", "2", "3"))

@@ -419,6 +419,34 @@ def test_edge_list_weights_are_checked(tmp_path, capsys, weight):
     assert "graph.path" in err and "line 2" in err and "weight" in err
 
 
+@pytest.mark.parametrize("name", ["g.graphml", "g.txt"])
+def test_graph_file_size_is_checked_before_it_is_read(tmp_path, capsys, monkeypatch, name):
+    import networkx as nx
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the graph file was read before its size was checked")
+
+    monkeypatch.setattr(nx, "read_graphml", refuse)
+    monkeypatch.setattr(Path, "read_text", refuse)  # the edge list's reader
+    body = "m a 1\na b 1\n" + "# padding\n" * 300  # 3,012 bytes
+    (tmp_path / name).write_text(body)
+    scen = tmp_path / "s.yaml"
+    scen.write_text(GRAPH_SCENARIO.replace("g.txt", name))
+    monkeypatch.setenv("CULTURE_SIM_MAX_GRAPH_BYTES", "2000")
+    args = ["run", str(scen), "--out", str(tmp_path / "out"), "--quiet", "--workers", "1"]
+    assert cli(args) == 2
+    err = capsys.readouterr().err
+    assert name in err and "3,012 bytes" in err and "2,000 bytes" in err and "Assertion" not in err
+    assert "CULTURE_SIM_MAX_GRAPH_BYTES" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_default_graph_file_limit():
+    from culture_sim.scenario.limits import max_graph_bytes
+
+    assert max_graph_bytes() == 100 * 10**6  # the limit docs/reliability.md gives
+
+
 @pytest.mark.parametrize("weight", ["-1", "0", "NaN", "INF"])
 def test_graphml_weights_are_checked(tmp_path, capsys, weight):
     (tmp_path / "g.graphml").write_text(

@@ -166,7 +166,7 @@ def test_class_key_periods_agree_with_the_definition(rows):
     assert periods.tolist() == [_brute_period(r) for r in rows]
 
 
-@pytest.mark.timeout(120)  # a hang guard, not a benchmark: the quadratic search took hours
+@pytest.mark.timeout(120)  # a hang guard, not a benchmark: the quadratic search took minutes
 def test_class_keys_of_long_aperiodic_rows():
     from culture_sim.traditions import _BASE, _class_keys_nb
 

@@ -231,6 +231,26 @@ def _execute_one(run_fn: Callable, spec, layout: TableLayout) -> RunOutput:
         return failed_run(spec, layout, _one_line(exc), time.perf_counter() - t0)
 
 
+#: Topic of the Dask events by which workers announce the runs they start (``--run-timeout``).
+START_TOPIC = "culture-sim-run-start"
+
+
+def _execute_announced(run_fn: Callable, spec, layout: TableLayout) -> RunOutput:
+    """:func:`_execute_one` on a Dask worker, which first tells the driver the run starts.
+
+    The driver times the run from the event's arrival (its own clock): a run waiting in a
+    worker's queue is not counted as running, nor is the one-time loading of the compiled
+    kernels in a fresh worker process (:mod:`.warm`, imported first, as local workers do).
+    """
+    from distributed import get_worker
+
+    from . import warm  # noqa: F401 - loads the kernels once per worker process
+
+    worker = get_worker()
+    worker.log_event(START_TOPIC, {"run_id": spec.run_id, "worker": worker.address})
+    return _execute_one(run_fn, spec, layout)
+
+
 def _worker_init(driver: int, starts) -> None:
     """Set up a local worker: leave signals to the driver, end when the driver is gone.
 
@@ -469,11 +489,13 @@ class _Engine:
                 self._starts = _mp_context().SimpleQueue()
             self.executor = self._new_pool() if pool else SerialExecutor()
             self.info = {"kind": "process-pool" if pool else "serial"}
-        if run_timeout is not None and self._starts is None:
+        if run_timeout is not None and self._starts is None and self.client is None:
             raise BatchError(
-                "--run-timeout needs local worker processes (not a Dask cluster or an "
+                "--run-timeout needs local worker processes or a Dask cluster (not an "
                 "executor given by the caller)"
             )
+        if run_timeout is not None and self.client is not None:
+            self.client.subscribe_topic(START_TOPIC, self._started_on_dask)
         if self.workers is not None:
             self.info["workers"] = self.workers
         self.replaced = 0
@@ -490,12 +512,25 @@ class _Engine:
             initargs=(os.getpid(), self._starts),
         )
 
-    def stop_overdue(self, pending) -> None:
-        """Kill the worker of every run in flight for longer than ``run_timeout`` seconds.
+    def _started_on_dask(self, event) -> None:
+        """A Dask worker started a run (:func:`_execute_announced`; in the client's thread)."""
+        msg = event[1]
+        self.started[msg["run_id"]] = (msg["worker"], time.monotonic())
 
-        The pool breaks; :func:`_drive` then records these runs as failed
-        (:meth:`timeout_failure`) and runs the others again.
+    def stop_overdue(self, pending) -> None:
+        """Stop every run in flight for longer than ``run_timeout`` seconds.
+
+        Local workers: the run's worker is killed; the pool breaks, and :func:`_drive` then
+        records these runs as failed (:meth:`timeout_failure`) and runs the others again.
+        Dask: the run's future is cancelled (:meth:`outcome` then gives its failed line) and
+        its worker restarted by its nanny, since a thread cannot be stopped from outside;
+        Dask runs the worker's other tasks again elsewhere.
         """
+        if self.run_timeout is None:
+            return
+        if self.client is not None:
+            self._stop_overdue_on_dask(pending)
+            return
         if self._starts is None:
             return
         while not self._starts.empty():
@@ -509,6 +544,25 @@ class _Engine:
                     self.timed_out.add(spec.run_id)
                     with contextlib.suppress(ProcessLookupError):
                         os.kill(pid, signal.SIGKILL)
+
+    def _stop_overdue_on_dask(self, pending) -> None:
+        now_ = time.monotonic()
+        for fut, spec in list(pending.items()):
+            worker, t = self.started.get(spec.run_id, (None, None))
+            if worker is None or spec.run_id in self.timed_out or now_ - t <= self.run_timeout:
+                continue
+            self.timed_out.add(spec.run_id)
+            fut.cancel()  # cancels the Dask task too (see _DaskExecutor.submit)
+            # the other runs of that worker start again elsewhere, and announce it again
+            for run_id, (w, _) in list(self.started.items()):
+                if w == worker:
+                    del self.started[run_id]
+            threading.Thread(
+                target=_restart_worker,
+                args=(self.client, worker),
+                name="culture-sim-restart-worker",
+                daemon=True,
+            ).start()
 
     def timeout_failure(self, spec, layout) -> RunOutput:
         """The ``runs.csv`` line of a run stopped by ``run_timeout``."""
@@ -543,8 +597,11 @@ class _Engine:
         return 2 * (self.workers or _cores())
 
     def submit(self, run_fn, spec, layout) -> cf.Future:
+        announced = self.client is not None and self.run_timeout is not None
         try:
-            return self.executor.submit(_execute_one, run_fn, spec, layout)
+            return self.executor.submit(
+                _execute_announced if announced else _execute_one, run_fn, spec, layout
+            )
         except Exception:
             self.check_scheduler()
             raise
@@ -579,6 +636,13 @@ class _Engine:
         get the outcome (the task was cancelled or the connection failed): when the scheduler
         has gone, every run in flight ends so, and none of them is to be recorded.
         """
+        if self.client is not None and self.run_timeout is not None:
+            while not fut.done():  # a run alone (isolated): time it as in _drive
+                cf.wait([fut], timeout=0.5)
+                self.check_scheduler()
+                self.stop_overdue({fut: spec})
+            if spec.run_id in self.timed_out:
+                return self.timeout_failure(spec, layout)
         try:
             if self.run_timeout is not None and self._starts is not None:
                 try:  # a run alone (isolated): wait for it at most its time limit (+ start)
@@ -669,6 +733,9 @@ class _Engine:
             self._close()
 
     def _close(self) -> None:
+        if self.client is not None and self.run_timeout is not None and not self.lost:
+            with contextlib.suppress(Exception):  # a caller's client keeps no handler of ours
+                self.client.unsubscribe_topic(START_TOPIC)
         if self.owned and not self.serial:
             if self.client is not None:
                 self.executor.shutdown(wait=False)
@@ -683,6 +750,15 @@ class _Engine:
             # come (closing waits up to twice the connect timeout)
             with _quiet("distributed.client", "distributed.batched", "distributed.core"):
                 self.client.close(timeout=5)
+
+
+def _restart_worker(client, worker: str) -> None:
+    """Have the nanny of a Dask worker restart it (the thread of a stuck run cannot be stopped).
+
+    A worker without a nanny cannot be restarted: its thread stays busy until the run ends.
+    """
+    with contextlib.suppress(Exception):
+        client.restart_workers([worker], raise_for_error=False)
 
 
 @contextlib.contextmanager
@@ -1041,8 +1117,8 @@ def run_scenario(
         overrides: ``--set`` overrides (``PATH=VALUE`` strings), when ``scenario`` is a file.
         plots: Draw the figures at the end (``culture_sim.plots.plot_results``).
         max_in_flight: Runs submitted at once (default twice the workers).
-        run_timeout: Seconds a run may take on a local worker; a run still going then is
-            stopped and recorded as failed (default: no limit).
+        run_timeout: Seconds a run may take (local workers or Dask); a run still going then
+            is stopped and recorded as failed, and the sweep goes on (default: no limit).
 
     Returns:
         The :class:`BatchSummary`; its ``exit_code`` is 1 if some runs failed.

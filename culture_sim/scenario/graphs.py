@@ -22,7 +22,7 @@ from pathlib import Path
 import networkx as nx
 
 from .errors import ScenarioError
-from .limits import MAX_MAGNITUDE
+from .limits import MAX_MAGNITUDE, check_graph_file
 
 __all__ = [
     "build_graph",
@@ -203,6 +203,7 @@ def read_graph_file(path: str, fmt: str = "auto", undirected: bool = False) -> n
     p = Path(path)
     if not p.is_file():
         raise ScenarioError("graph.path", "an existing GraphML or edge-list file", repr(path))
+    check_graph_file(p)
     if fmt == "auto":
         fmt = "graphml" if p.suffix.lower() in (".graphml", ".xml") else "edgelist"
     out = nx.DiGraph()

@@ -1,6 +1,6 @@
 """Limits checked when a scenario is validated, so that a small file cannot ask for the moon.
 
-Two limits, each with the number in its message and an environment variable to change it:
+Three limits, each with the number in its message and an environment variable to change it:
 
 - runs of a sweep (sweep points x replicates): at most :func:`max_runs`, 10^6 by default
   (``CULTURE_SIM_MAX_RUNS``). The run specifications are built in memory, so a 9-key x
@@ -10,7 +10,10 @@ Two limits, each with the number in its message and an environment variable to c
 - memory of one run: the model keeps, per agent, the exposure's actions and perceptions
   (``agents x ticks per exposure x joints`` integers, twice) and with ``output.ticks`` every
   tick's row; :func:`run_bytes` estimates it and it must stay below :func:`max_run_bytes`
-  (half the machine's memory by default; ``CULTURE_SIM_MAX_RUN_BYTES``).
+  (half the machine's memory by default; ``CULTURE_SIM_MAX_RUN_BYTES``);
+- size of a graph file (GraphML or edge list): at most :func:`max_graph_bytes`, 10^8 bytes
+  by default (``CULTURE_SIM_MAX_GRAPH_BYTES``), checked before the file is read. Parsing
+  GraphML takes several times the file's size in memory.
 
 Examples:
     >>> run_bytes(agents=3, ticks=72, joints=3, exposures=20, record_ticks=False)
@@ -25,16 +28,21 @@ from .errors import ScenarioError
 
 __all__ = [
     "DEFAULT_MAX_RUNS",
+    "DEFAULT_MAX_GRAPH_BYTES",
     "MAX_MAGNITUDE",
     "max_runs",
     "max_run_bytes",
+    "max_graph_bytes",
     "run_bytes",
     "check_run_count",
     "check_run_memory",
+    "check_graph_file",
 ]
 
 #: Default largest number of runs (sweep points x replicates) of one scenario.
 DEFAULT_MAX_RUNS = 10**6
+#: Default largest graph file, in bytes (an edge list of some 5 million edges).
+DEFAULT_MAX_GRAPH_BYTES = 100 * 10**6
 #: Largest segment length, attention weight or metric weight: sums and squares of such
 #: numbers stay finite (``1e308`` would overflow to ``inf`` and make every error 0 or inf).
 MAX_MAGNITUDE = 1e9
@@ -67,6 +75,24 @@ def max_run_bytes() -> int:
     except (AttributeError, ValueError, OSError):  # not POSIX
         ram = 16 * 2**30
     return _env_int("CULTURE_SIM_MAX_RUN_BYTES", ram // 2)
+
+
+def max_graph_bytes() -> int:
+    """The largest graph file a scenario may read, in bytes (``CULTURE_SIM_MAX_GRAPH_BYTES``)."""
+    return _env_int("CULTURE_SIM_MAX_GRAPH_BYTES", DEFAULT_MAX_GRAPH_BYTES)
+
+
+def check_graph_file(path) -> None:
+    """Refuse a graph file larger than :func:`max_graph_bytes`, before anything reads it."""
+    size = os.stat(path).st_size
+    limit = max_graph_bytes()
+    if size > limit:
+        raise ScenarioError(
+            "graph.path",
+            f"a graph file of at most {limit:,} bytes (set CULTURE_SIM_MAX_GRAPH_BYTES to "
+            "change the limit)",
+            f"{str(path)!r} of {size:,} bytes",
+        )
 
 
 def run_bytes(*, agents: int, ticks: int, joints: int, exposures: int, record_ticks: bool) -> int:
