@@ -126,6 +126,15 @@ class ResultsWriteError(BatchError):
     """
 
 
+class SchedulerLost(BatchError):
+    """The Dask scheduler went away in the middle of a sweep: names it and how to resume.
+
+    The runs that had finished are kept (the manifest says ``interrupted``); the runs that
+    were in flight are lost with the scheduler and run again by ``--resume``. The command
+    line exits with code 4.
+    """
+
+
 # --- cells and rows -------------------------------------------------------------------------
 def cell(value) -> str:
     r"""The CSV text of one value, the same bytes on every machine and executor.
@@ -768,6 +777,7 @@ def write_manifest(
     finished: str | None = None,
     resumed: Sequence[str] = (),
     status: str = "running",
+    reason: str | None = None,
 ) -> Path:
     """Write ``manifest.json`` atomically and return its path.
 
@@ -781,6 +791,7 @@ def write_manifest(
         finished: When it ended (``None`` while running).
         resumed: When it was resumed.
         status: ``running``, ``complete``, ``failed-runs`` or ``interrupted``.
+        reason: Why an interrupted sweep stopped (recorded only when given).
     """
     import culture_sim
 
@@ -797,6 +808,8 @@ def write_manifest(
         "resumed": list(resumed),
         "finished": finished,
     }
+    if reason is not None:
+        manifest["reason"] = reason
     folder = Path(path)
     tmp = folder / f".manifest.json{_TMP_SUFFIX}"
     text = json.dumps(manifest, indent=2, sort_keys=False, default=_json_default) + "\n"
@@ -878,21 +891,32 @@ TEXT_COLUMNS = {
 }
 
 
-def read_table(path: str | os.PathLike, table: str):
+def read_table(path: str | os.PathLike, table: str, columns=None, rows=None):
     """One table of a results folder as a pandas DataFrame, from Parquet or CSV.
 
     ``table`` is ``exposures``, ``runs``, ``ticks`` or ``points``. Both formats give the same
     frame (the Parquet file was written from the CSV read this way).
 
+    Args:
+        path: The results folder.
+        table: The table's name.
+        columns: Only these columns (default all).
+        rows: Only the rows where this boolean array (one entry per row) is true; the CSV
+            parser then skips the others without splitting them into cells.
+
     Raises:
         FileNotFoundError: The folder has neither ``table.parquet`` nor ``table.csv``.
     """
+    import numpy as np
     import pandas as pd
 
     folder = Path(path)
     pq = folder / f"{table}.parquet"
     if pq.is_file():
-        return _booleans(pd.read_parquet(pq))
+        frame = pd.read_parquet(pq, columns=columns)
+        if rows is not None:
+            frame = frame[np.asarray(rows, dtype=bool)].reset_index(drop=True)
+        return _booleans(frame)
     f = folder / f"{table}.csv"
     if not f.is_file():
         raise FileNotFoundError(f"{folder} has no {table}.csv or {table}.parquet")
@@ -901,7 +925,16 @@ def read_table(path: str | os.PathLike, table: str):
     dtypes = {c: t for c, t in TEXT_COLUMNS.items() if c in header}
     if table == "points":  # parameter values as written (JSON text or scalars)
         dtypes = {c: str for c in header if c != "point_id"}
-    return _booleans(pd.read_csv(f, dtype=dtypes, keep_default_na=True))
+    skip = None
+    if rows is not None:
+        skipped = np.concatenate([[False], ~np.asarray(rows, dtype=bool)])  # row 0: the header
+
+        def skip(i: int) -> bool:
+            return i < len(skipped) and bool(skipped[i])
+
+    return _booleans(
+        pd.read_csv(f, dtype=dtypes, keep_default_na=True, usecols=columns, skiprows=skip)
+    )
 
 
 def _booleans(frame):
