@@ -1411,6 +1411,9 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
             own_x = own[0, 2 * (n - 1)]
             own_y = own[0, 2 * (n - 1) + 1]
             have_tip = False  # an imitator's new pose is its executed action's best_s
+            segmenting = False  # (constant in the kernel compiled for sg None)
+            if sg is not None:
+                segmenting = sg.gk[i] > 0
             if md == IDLE or md == SCRIPTED:
                 for q in range(4):
                     out_err[kt, i, q] = np.nan
@@ -1423,192 +1426,196 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
                 r = script_base[i] + s
                 for q in range(nmax):
                     best_a[0, q] = script_pool[r, q] if q < n else 0
+            elif segmenting:  # granularity: a tick of the imitator's planned sequence
+                if sg is not None:  # always here; the test lets numba prune this for sg None
+                    explore = md == LEARN
+                    _segment_tick(t, kt, i, explore, uniforms, ar, mo, own, st, geo, sg, best_a)
+                    for q in range(4):
+                        out_err[kt, i, q] = sg.perr[i, q]
+                    # copy noise, as below
+                    if noise[i] > 0.0:
+                        lo = noise_off[i]
+                        if uniforms[kt, lo] < noise[i]:
+                            q = int(math.floor(uniforms[kt, lo + 1] * n))
+                            best_a[0, q] = int(math.floor(uniforms[kt, lo + 2] * 3)) - 1
             else:
                 explore = md == LEARN
-                done = False
-                if sg is not None:
-                    if sg.gk[i] > 0:  # granularity: a tick of the imitator's planned sequence
-                        done = True
-                        _segment_tick(t, kt, i, explore, uniforms, ar, mo, own, st, geo, sg, best_a)
-                        for q in range(4):
-                            out_err[kt, i, q] = sg.perr[i, q]
-                if not done:
-                    j = attend[i]
-                    m_n = nj[j]
-                    wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
-                    ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
-                    kb, ke = kbase[i], kbase[i] + kcount[i]
-                    # 1. lookup
-                    if explore and tau[i] == 0.0:
-                        entry = _exact_lookup(
-                            kb,
-                            ke,
-                            ki,
-                            kf,
-                            io,
-                            fo,
-                            emb[j],
-                            i,
-                            j,
-                            n,
-                            m_n,
-                            wa,
-                            ws,
-                            we,
-                            proprio[i],
-                            prev_act,
-                            prev_state,
-                            ex0,
-                            ey0,
-                            state,
-                            eff_tol,
-                        )
-                    else:
-                        entry = _loose_lookup(
-                            kb,
-                            ke,
-                            ki,
-                            kf,
-                            fo,
-                            j,
-                            n,
-                            m_n,
-                            wa,
-                            ws,
-                            we,
-                            spans[j, 0],
-                            spans[j, 1],
-                            spans[j, 2],
-                            tau[i],
-                            own_span[i],
-                            explore,
-                            proprio[i] and explore,
-                            own,
-                            p_apose,
-                            p_spose,
-                            ex0,
-                            ey0,
-                            corr_a,
-                            corr_b,
-                        )
-                    # 2. candidates: the entry's actions, then the proposals
-                    n_known = 0
-                    abase = 0
-                    if entry >= 0:
-                        n_known = ki[entry, K_ACOUNT]
-                        abase = ki[entry, K_ABASE]
-                    n_props = 0
-                    if explore or n_known == 0:
-                        n_props = nprop[i] if gen[i] == 0 else 3**n
-                    # 3. scoring (under the imitator's correspondence, with its history window)
-                    sy0 = -ey0 if creflect[i] else ey0
-                    hist = hlen[i] > 0 and _history_window(
-                        i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb[j], hw
+                j = attend[i]
+                m_n = nj[j]
+                wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
+                ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
+                kb, ke = kbase[i], kbase[i] + kcount[i]
+                # 1. lookup
+                if explore and tau[i] == 0.0:
+                    entry = _exact_lookup(
+                        kb,
+                        ke,
+                        ki,
+                        kf,
+                        io,
+                        fo,
+                        emb[j],
+                        i,
+                        j,
+                        n,
+                        m_n,
+                        wa,
+                        ws,
+                        we,
+                        proprio[i],
+                        prev_act,
+                        prev_state,
+                        ex0,
+                        ey0,
+                        state,
+                        eff_tol,
                     )
-                    if cslot[i] < 0 and not hist:  # the paper's metric: the inlined scorer
-                        best, e, e_a, e_s, e_e = _score(
-                            i,
-                            j,
-                            n,
-                            m_n,
-                            wts,
-                            n_known + n_props,
-                            ap,
-                            abase,
-                            n_known,
-                            gen[i] == 0,
-                            uniforms,
-                            kt,
-                            u_offset[i],
-                            state,
-                            own,
-                            ex0,
-                            ey0,
-                            p_apose,
-                            p_spose,
-                            lengths,
-                            cos,
-                            sin,
-                            corr_a,
-                            corr_b,
-                            cand,
-                            cand_a,
-                            after,
-                            cand_s,
-                            best_a,
-                            best_s,
-                        )
-                    else:  # a correspondence or the history window (a call, off the hot path)
-                        best, e, e_a, e_s, e_e = _score_beyond(
-                            i,
-                            j,
-                            n,
-                            m_n,
-                            wts,
-                            n_known + n_props,
-                            ap,
-                            abase,
-                            n_known,
-                            gen[i] == 0,
-                            uniforms,
-                            kt,
-                            u_offset[i],
-                            state,
-                            own,
-                            ex0,
-                            sy0,
-                            p_apose,
-                            p_spose,
-                            lengths,
-                            cos,
-                            sin,
-                            corr_a,
-                            corr_b,
-                            scratch,
-                            cm,
-                            hist,
-                            hw,
-                        )
-                    out_err[kt, i, 0] = e
-                    out_err[kt, i, 1] = e_a
-                    out_err[kt, i, 2] = e_s
-                    out_err[kt, i, 3] = e_e
-                    have_tip = True
-                    # 4. learn
-                    if explore and entry < 0:
-                        ki, kf, ap = _add_key(
-                            i,
-                            j,
-                            n,
-                            m_n,
-                            emb[j],
-                            kbase,
-                            kcount,
-                            kcap,
-                            nact,
-                            top,
-                            io,
-                            fo,
-                            ki,
-                            kf,
-                            ap,
-                            prev_act,
-                            prev_state,
-                            prev_eff,
-                            state,
-                            p_apose,
-                            p_spose,
-                            own,
-                            best_a,
-                        )
-                    elif explore and best >= n_known:
-                        ap = _add_action(i, entry, n, nact, top, ki, ap, best_a)
-                    if hlen[i] > 0:  # remember the chosen action (as Imitator.step: before noise)
-                        _remember(
-                            i, j, n, nmax, mo, prev_act, prev_eff, best_a,
-                            best_s[0, 2 * (n - 1)] - own_x, best_s[0, 2 * (n - 1) + 1] - own_y,
-                            hlen[i], emb[j],
-                        )  # fmt: skip
+                else:
+                    entry = _loose_lookup(
+                        kb,
+                        ke,
+                        ki,
+                        kf,
+                        fo,
+                        j,
+                        n,
+                        m_n,
+                        wa,
+                        ws,
+                        we,
+                        spans[j, 0],
+                        spans[j, 1],
+                        spans[j, 2],
+                        tau[i],
+                        own_span[i],
+                        explore,
+                        proprio[i] and explore,
+                        own,
+                        p_apose,
+                        p_spose,
+                        ex0,
+                        ey0,
+                        corr_a,
+                        corr_b,
+                    )
+                # 2. candidates: the entry's actions, then the proposals
+                n_known = 0
+                abase = 0
+                if entry >= 0:
+                    n_known = ki[entry, K_ACOUNT]
+                    abase = ki[entry, K_ABASE]
+                n_props = 0
+                if explore or n_known == 0:
+                    n_props = nprop[i] if gen[i] == 0 else 3**n
+                # 3. scoring (under the imitator's correspondence, with its history window)
+                sy0 = -ey0 if creflect[i] else ey0
+                hist = hlen[i] > 0 and _history_window(
+                    i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb[j], hw
+                )
+                if cslot[i] < 0 and not hist:  # the paper's metric: the inlined scorer
+                    best, e, e_a, e_s, e_e = _score(
+                        i,
+                        j,
+                        n,
+                        m_n,
+                        wts,
+                        n_known + n_props,
+                        ap,
+                        abase,
+                        n_known,
+                        gen[i] == 0,
+                        uniforms,
+                        kt,
+                        u_offset[i],
+                        state,
+                        own,
+                        ex0,
+                        ey0,
+                        p_apose,
+                        p_spose,
+                        lengths,
+                        cos,
+                        sin,
+                        corr_a,
+                        corr_b,
+                        cand,
+                        cand_a,
+                        after,
+                        cand_s,
+                        best_a,
+                        best_s,
+                    )
+                else:  # a correspondence or the history window (a call, off the hot path)
+                    best, e, e_a, e_s, e_e = _score_beyond(
+                        i,
+                        j,
+                        n,
+                        m_n,
+                        wts,
+                        n_known + n_props,
+                        ap,
+                        abase,
+                        n_known,
+                        gen[i] == 0,
+                        uniforms,
+                        kt,
+                        u_offset[i],
+                        state,
+                        own,
+                        ex0,
+                        sy0,
+                        p_apose,
+                        p_spose,
+                        lengths,
+                        cos,
+                        sin,
+                        corr_a,
+                        corr_b,
+                        scratch,
+                        cm,
+                        hist,
+                        hw,
+                    )
+                out_err[kt, i, 0] = e
+                out_err[kt, i, 1] = e_a
+                out_err[kt, i, 2] = e_s
+                out_err[kt, i, 3] = e_e
+                have_tip = True
+                # 4. learn
+                if explore and entry < 0:
+                    ki, kf, ap = _add_key(
+                        i,
+                        j,
+                        n,
+                        m_n,
+                        emb[j],
+                        kbase,
+                        kcount,
+                        kcap,
+                        nact,
+                        top,
+                        io,
+                        fo,
+                        ki,
+                        kf,
+                        ap,
+                        prev_act,
+                        prev_state,
+                        prev_eff,
+                        state,
+                        p_apose,
+                        p_spose,
+                        own,
+                        best_a,
+                    )
+                elif explore and best >= n_known:
+                    ap = _add_action(i, entry, n, nact, top, ki, ap, best_a)
+                if hlen[i] > 0:  # remember the chosen action (as Imitator.step: before noise)
+                    _remember(
+                        i, j, n, nmax, mo, prev_act, prev_eff, best_a,
+                        best_s[0, 2 * (n - 1)] - own_x, best_s[0, 2 * (n - 1) + 1] - own_y,
+                        hlen[i], emb[j],
+                    )  # fmt: skip
                 # 5. copy noise: what the arm does, not what it learned (contract.perturb,
                 # the same operations)
                 if noise[i] > 0.0:
