@@ -948,13 +948,14 @@ class CultureModel(mesa.Model):
 
     def _record(self, t0: int, block: Block) -> None:
         """Fold a block's ticks into the open windows (and the tick table)."""
-        b = block.actions.shape[0]
-        ticks = t0 + np.arange(b)
         active = self._plan_idx[self.mode[self._plan_idx] != IDLE]
         if active.size == 0:
             return
-        start = self.start[active]
         fold = getattr(self.engine, "fold", None)
+        if fold is None or self.record_ticks:  # (the compiled fold needs neither)
+            b = block.actions.shape[0]
+            ticks = t0 + np.arange(b)
+            start = self.start[active]
         if fold is not None:  # the compiled engine folds the block in one pass, same numbers
             codes = fold(
                 t0,
