@@ -1053,10 +1053,14 @@ class CultureModel(mesa.Model):
         if not self._closed:
             return
         chunks, self._closed, self._closed_cells = self._closed, [], 0
-        c = {
-            k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
-            for k in chunks[0]
-        }
+        c = (
+            dict(chunks[0])  # (one batch, e.g. a population's: no second copy of its arrays)
+            if len(chunks) == 1
+            else {
+                k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
+                for k in chunks[0]
+            }
+        )
         idx, es, beh, att = c["idx"], c["es"], c["beh"], c["att"]
         if not self._embodiments_change:
             model = np.maximum(att, 0)
