@@ -21,6 +21,7 @@ Typical use::
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import os
 import platform
 import shutil
@@ -253,11 +254,13 @@ def run_experiments(
     engine: str | None = None,
     log: Callable = print,
     directory: str | Path | None = None,
+    workers: int | None = None,
 ) -> dict:
     """Run each experiment's scenario into ``out/<key>``; return ``{key: wall seconds}``.
 
     The experiments of :data:`SEED_CHECKED` also run under each of :data:`CHECK_SEEDS` into
-    ``out/<key>-seed<N>``.
+    ``out/<key>-seed<N>``. Without an ``executor``, each sweep runs on ``workers`` local
+    processes (``1``: in this process; default: the runner's).
     """
     from .batch.runner import run_scenario
 
@@ -276,6 +279,7 @@ def run_experiments(
             load_paper_scenario(exp, quick, engine=engine, directory=directory),
             folder,
             executor,
+            workers=workers if executor is None else None,
             plots=False,
             progress=False,
         )
@@ -288,6 +292,7 @@ def run_experiments(
                     load_paper_scenario(exp, quick, seed=seed, engine=engine, directory=directory),
                     other,
                     executor,
+                    workers=workers if executor is None else None,
                     plots=False,
                     progress=False,
                 )
@@ -1017,6 +1022,35 @@ def analyse(key: str, tables: dict, fig_dir: Path, others: Sequence = ()) -> Cla
     return analyse_ring(k, title, figs, tables, fig_dir, nf)
 
 
+def analyse_experiment(key: str, out: Path, fig_dir: Path) -> Claim:
+    """:func:`analyse` of experiment ``key`` from its folder ``out/<key>`` (and its reruns).
+
+    A function of paths only, so that it can run in a worker process beside the runs.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    others = [
+        (seed, pf.read_tables(out / f"{key}-seed{seed}"))
+        for seed in CHECK_SEEDS
+        if (out / f"{key}-seed{seed}" / "exposures.csv").exists()
+    ]
+    return analyse(key, pf.read_tables(out / key), fig_dir, others)
+
+
+def _load_average() -> float | None:
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):  # not on this system
+        return None
+
+
+def _done(value) -> cf.Future:
+    fut: cf.Future = cf.Future()
+    fut.set_result(value)
+    return fut
+
+
 # --- the report ------------------------------------------------------------------------------
 def write_report(
     claims: list[Claim],
@@ -1029,8 +1063,13 @@ def write_report(
     workers: int,
     results: Path,
     engine: str = "auto",
+    load: tuple[float, float] | None = None,
 ) -> None:
-    """Write the markdown report (figures are referenced relative to it)."""
+    """Write the markdown report (figures are referenced relative to it).
+
+    ``load``: the 1-minute load average at the start and at the end, printed with the time
+    (a busy machine's time is not a quiet one's).
+    """
     rel = os.path.relpath(fig_dir, path.parent)
     lines = [
         "# Reproducing *Towards robot cultures?* (Alissandrakis, Nehaniv & Dautenhahn 2004)",
@@ -1043,7 +1082,9 @@ def write_report(
         "",
         f"**Time:** {total:.0f} s wall clock for the whole reproduction ({workers} worker "
         f"processes, {os.cpu_count()} cores, Python {platform.python_version()}, model engine "
-        f"{engine}): "
+        f"{engine}"
+        + (f"; load average {load[0]:.1f} at the start, {load[1]:.1f} at the end" if load else "")
+        + "): "
         + ", ".join(f"{k} {v:.0f} s" for k, v in times.items())
         + f" (§7.1-7.3 include "
         f"their reruns under the master seeds {', '.join(map(str, CHECK_SEEDS))}).",
@@ -1127,33 +1168,42 @@ def reproduce(
     exps = [e for e in EXPERIMENTS if only is None or e.key in only]
     workers = workers or os.cpu_count() or 1
     t0 = time.monotonic()
+    load0 = _load_average()
     print(f"culture-sim reproduce: {len(exps)} experiments into {out}/")
-    if analyse_only:
-        times = {}
-    elif workers == 1:
-        times = run_experiments(exps, out, quick=quick, engine=engine, directory=scenarios)
-    else:
-        with cf.ProcessPoolExecutor(workers) as pool:
-            times = run_experiments(
-                exps,
-                out,
-                quick=quick,
-                executor=pool,
-                engine=engine,
-                directory=scenarios,
-            )
-    t_runs = time.monotonic() - t0
     fig_dir.mkdir(parents=True, exist_ok=True)
-    claims = []
-    for e in exps:
-        others = [
-            (seed, pf.read_tables(out / f"{e.key}-seed{seed}"))
-            for seed in CHECK_SEEDS
-            if (out / f"{e.key}-seed{seed}" / "exposures.csv").exists()
-        ]
-        claims.append(analyse(e.key, pf.read_tables(out / e.key), fig_dir, others))
-        print(f"  {claims[-1].title}: {claims[-1].verdict}")
-    times["analysis and figures"] = time.monotonic() - t0 - t_runs
+    times: dict = {}
+    with contextlib.ExitStack() as stack:
+        pool = None
+        if workers > 1:
+            from .batch.runner import process_pool
+
+            pool = stack.enter_context(process_pool(workers))
+        # Each experiment's analysis goes to the pool as soon as its runs are done, so that
+        # it is drawn while the next experiments run (the analyses are independent).
+        analyses = []
+        for e in exps:
+            if not analyse_only:
+                times.update(
+                    run_experiments(
+                        [e],
+                        out,
+                        quick=quick,
+                        executor=pool,
+                        engine=engine,
+                        directory=scenarios,
+                        workers=1 if pool is None else None,
+                    )
+                )
+            if pool is None:
+                analyses.append(_done(analyse_experiment(e.key, out, fig_dir)))
+            else:
+                analyses.append(pool.submit(analyse_experiment, e.key, out, fig_dir))
+        t_runs = time.monotonic() - t0
+        claims = []
+        for fut in analyses:
+            claims.append(fut.result())
+            print(f"  {claims[-1].title}: {claims[-1].verdict}")
+    times["analysis and figures after the last run"] = time.monotonic() - t0 - t_runs
     write_report(
         claims,
         report,
@@ -1164,6 +1214,7 @@ def reproduce(
         workers=workers,
         results=out,
         engine=_engine_name(engine),
+        load=None if load0 is None else (load0, _load_average()),
     )
     print(f"culture-sim reproduce: report {report} ({time.monotonic() - t0:.0f} s)")
     failed = any(
