@@ -213,3 +213,20 @@ def test_windows_written_in_batches_give_the_rows_of_each_window_written_at_once
     assert same(batched.tables, each.tables)
     assert same(batched.behaviours, each.behaviours)
     assert len({r["tradition"] for r in batched.exposures}) > 2  # emergent classes too
+
+
+@pytest.mark.parametrize("engine", ["fast", "reference"])
+def test_the_largest_step_is_recorded_exactly(engine):
+    """Actions of the largest step (180 degrees) come back whole from the window buffers."""
+    script = np.array([[180, 0, -180], [0, 180, 0], [-180, -180, 180]] * 4)
+    arms = [
+        AgentSpec("model0", (20, 20, 20), script),
+        AgentSpec("imitator0", (20, 20, 20), alice=AliceSettings.of({"metric": PAPER_METRIC})),
+    ]
+    model = CultureModel(arms, exposures=2, step=180, rng=3, engine=engine)
+    result = model.run()
+    lengths, actions = result.behaviours["model0"]
+    assert actions.dtype == np.int64 and actions.tolist() == script.tolist()
+    _, learned = result.behaviours["imitator0"]
+    assert set(np.unique(learned).tolist()) <= {-180, 0, 180}
+    assert any(r["action_identity_to_model"] is not None for r in result.exposures)

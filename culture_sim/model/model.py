@@ -542,8 +542,10 @@ class CultureModel(mesa.Model):
         self.attend[:] = -1
         n, nmax, T = self.n_agents, self.n_max, self.T
         self._window = np.full(n, -1, dtype=np.int64)
-        self._beh = np.zeros((n, T, nmax), dtype=np.int64)
-        self._seen = np.zeros((n, T, nmax), dtype=np.int64)
+        # the open windows' actions in degrees (|action| <= step <= 180): int16 holds them in
+        # a quarter of int64's memory, most of a large population's; read widened to int64
+        self._beh = np.zeros((n, T, nmax), dtype=np.int16)
+        self._seen = np.zeros((n, T, nmax), dtype=np.int16)
         self._err = np.zeros((n, 4))
         self._last_actions = np.zeros((n, nmax), dtype=np.int64)
         # imitators' error sums and counts per exposure of this stage (mean_error)
@@ -1024,7 +1026,7 @@ class CultureModel(mesa.Model):
         self._window_start[idx, es] = self.tick - self.T
         self._attended[idx, es] = att
         self._births[idx, es] = births
-        beh = self._beh[idx]  # (A, T, nmax), a copy
+        beh = self._beh[idx].astype(np.int64)  # (A, T, nmax), a copy
         if self.protocol == "generational":
             for k in np.flatnonzero(es == self.exposures).tolist():
                 self.script[int(idx[k])] = beh[k, :, : nj[k]].copy()
