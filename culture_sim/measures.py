@@ -1141,23 +1141,30 @@ def _link_shapes_nb(std, still, joints, parent, threshold, n_pivots):  # pragma:
         for cb in range(ca + 1, counts.size):
             rb, ab = rows[cb], angles[cb]
             lo = 0
-            for x in range(ra.size):  # b's window [angle - radius, angle + radius] slides on
-                while lo < rb.size and ab[lo, key] < aa[x, key] - radius:
+            # a tile of a's rows against the b rows of its window: they stay in the cache
+            for x0 in range(0, ra.size, _TILE):
+                x1 = min(x0 + _TILE, ra.size)
+                while lo < rb.size and ab[lo, key] < aa[x0, key] - radius:
                     lo += 1
                 for y in range(lo, rb.size):
-                    if ab[y, key] > aa[x, key] + radius:
+                    if ab[y, key] > aa[x1 - 1, key] + radius:
                         break
-                    near = True
-                    for q in range(k):
-                        if abs(aa[x, q] - ab[y, q]) > radius:
-                            near = False
-                            break
-                    if not near:
-                        continue
-                    i, j = ra[x], rb[y]
-                    a, b = _find_nb(parent, i), _find_nb(parent, j)
-                    if a != b and 1.0 - _fit_nb(std, i, j) < threshold:
-                        parent[max(a, b)] = min(a, b)
+                    for x in range(x0, x1):
+                        near = True
+                        for q in range(k):
+                            if abs(aa[x, q] - ab[y, q]) > radius:
+                                near = False
+                                break
+                        if not near:
+                            continue
+                        i, j = ra[x], rb[y]
+                        a, b = _find_nb(parent, i), _find_nb(parent, j)
+                        if a != b and 1.0 - _fit_nb(std, i, j) < threshold:
+                            parent[max(a, b)] = min(a, b)
+
+
+#: Rows of one joint count compared at once with their window of another's.
+_TILE = 128
 
 
 @numba.njit(cache=True)
@@ -1174,7 +1181,7 @@ def _unite_nb(parent, pairs):  # pragma: no cover - compiled
 
 
 #: Pivot shapes of :func:`behaviour_classes`' cross-joint comparisons.
-_PIVOTS = 16
+_PIVOTS = 64
 
 
 def behaviour_classes(
