@@ -1,14 +1,19 @@
 """Limits checked when a scenario is validated, so that a small file cannot ask for the moon.
 
-Two limits, each with the number in its message and an environment variable to change it:
+Three limits, each with the number in its message and an environment variable to change it:
 
 - runs of a sweep (sweep points x replicates): at most :func:`max_runs`, 10^6 by default
   (``CULTURE_SIM_MAX_RUNS``). The run specifications are built in memory, so a 9-key x
-  10-value sweep (10^9 runs) would otherwise exhaust the memory before anything runs;
+  10-value sweep (10^9 runs) would otherwise exhaust the memory before anything runs; a
+  design's points are counted from its parameters (:func:`.design.design_points`) before
+  any is drawn;
 - memory of one run: the model keeps, per agent, the exposure's actions and perceptions
   (``agents x ticks per exposure x joints`` integers, twice) and with ``output.ticks`` every
   tick's row; :func:`run_bytes` estimates it and it must stay below :func:`max_run_bytes`
-  (half the machine's memory by default; ``CULTURE_SIM_MAX_RUN_BYTES``).
+  (half the machine's memory by default; ``CULTURE_SIM_MAX_RUN_BYTES``);
+- size of a graph file (GraphML or edge list): at most :func:`max_graph_bytes`, 10^8 bytes
+  by default (``CULTURE_SIM_MAX_GRAPH_BYTES``), checked before the file is read. Parsing
+  GraphML takes several times the file's size in memory.
 
 Examples:
     >>> run_bytes(agents=3, ticks=72, joints=3, exposures=20, record_ticks=False)
@@ -23,16 +28,21 @@ from .errors import ScenarioError
 
 __all__ = [
     "DEFAULT_MAX_RUNS",
+    "DEFAULT_MAX_GRAPH_BYTES",
     "MAX_MAGNITUDE",
     "max_runs",
     "max_run_bytes",
+    "max_graph_bytes",
     "run_bytes",
     "check_run_count",
     "check_run_memory",
+    "check_graph_file",
 ]
 
 #: Default largest number of runs (sweep points x replicates) of one scenario.
 DEFAULT_MAX_RUNS = 10**6
+#: Default largest graph file, in bytes (an edge list of some 5 million edges).
+DEFAULT_MAX_GRAPH_BYTES = 100 * 10**6
 #: Largest segment length, attention weight or metric weight: sums and squares of such
 #: numbers stay finite (``1e308`` would overflow to ``inf`` and make every error 0 or inf).
 MAX_MAGNITUDE = 1e9
@@ -67,6 +77,24 @@ def max_run_bytes() -> int:
     return _env_int("CULTURE_SIM_MAX_RUN_BYTES", ram // 2)
 
 
+def max_graph_bytes() -> int:
+    """The largest graph file a scenario may read, in bytes (``CULTURE_SIM_MAX_GRAPH_BYTES``)."""
+    return _env_int("CULTURE_SIM_MAX_GRAPH_BYTES", DEFAULT_MAX_GRAPH_BYTES)
+
+
+def check_graph_file(path) -> None:
+    """Refuse a graph file larger than :func:`max_graph_bytes`, before anything reads it."""
+    size = os.stat(path).st_size
+    limit = max_graph_bytes()
+    if size > limit:
+        raise ScenarioError(
+            "graph.path",
+            f"a graph file of at most {limit:,} bytes (set CULTURE_SIM_MAX_GRAPH_BYTES to "
+            "change the limit)",
+            f"{str(path)!r} of {size:,} bytes",
+        )
+
+
 def run_bytes(*, agents: int, ticks: int, joints: int, exposures: int, record_ticks: bool) -> int:
     """Estimated memory of one run: the per-exposure arrays, plus the tick rows if recorded."""
     per_exposure = 2 * agents * ticks * joints * 8
@@ -81,13 +109,15 @@ def _gb(n: float) -> str:
 def check_run_count(scenario) -> None:
     """Refuse a scenario with more runs than :func:`max_runs` (before any is built)."""
     limit = max_runs()
-    n = scenario.n_runs
+    points = scenario.n_points  # a design's points are counted, not drawn
+    n = points * scenario.replicates
     if n > limit:
+        design = getattr(scenario, "design", None)
         raise ScenarioError(
-            "sweep" if scenario.sweep else "replicates",
-            f"at most {limit:,} runs (sweep points x replicates; set CULTURE_SIM_MAX_RUNS "
-            "to change the limit)",
-            f"{n:,} runs ({scenario.n_points:,} points x {scenario.replicates:,} replicates)",
+            "design.samples" if design is not None else "sweep" if scenario.sweep else "replicates",
+            f"at most {limit:,} runs (points of the sweep and design x replicates; set "
+            "CULTURE_SIM_MAX_RUNS to change the limit)",
+            f"{n:,} runs ({points:,} points x {scenario.replicates:,} replicates)",
         )
 
 
