@@ -950,13 +950,14 @@ class CultureModel(mesa.Model):
 
     def _record(self, t0: int, block: Block) -> None:
         """Fold a block's ticks into the open windows (and the tick table)."""
-        b = block.actions.shape[0]
-        ticks = t0 + np.arange(b)
         active = self._plan_idx[self.mode[self._plan_idx] != IDLE]
         if active.size == 0:
             return
-        start = self.start[active]
         fold = getattr(self.engine, "fold", None)
+        if fold is None or self.record_ticks:  # (the compiled fold needs neither)
+            b = block.actions.shape[0]
+            ticks = t0 + np.arange(b)
+            start = self.start[active]
         if fold is not None:  # the compiled engine folds the block in one pass, same numbers
             codes = fold(
                 t0,
@@ -1054,10 +1055,14 @@ class CultureModel(mesa.Model):
         if not self._closed:
             return
         chunks, self._closed, self._closed_cells = self._closed, [], 0
-        c = {
-            k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
-            for k in chunks[0]
-        }
+        c = (
+            dict(chunks[0])  # (one batch, e.g. a population's: no second copy of its arrays)
+            if len(chunks) == 1
+            else {
+                k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
+                for k in chunks[0]
+            }
+        )
         idx, es, beh, att = c["idx"], c["es"], c["beh"], c["att"]
         if not self._embodiments_change:
             model = np.maximum(att, 0)
