@@ -1005,11 +1005,13 @@ class CultureModel(mesa.Model):
     def _close_windows(self, idx: np.ndarray, es: np.ndarray, modes: np.ndarray) -> None:
         """Close the windows of agents ``idx`` (in order) that ended with exposures ``es``.
 
-        What the rest of the run reads (errors, library sizes, who watched whom, births,
-        generational scripts) is set here; the exposures rows, the tradition labels and the
-        fidelity measures wait in :attr:`_closed` until :meth:`_write_closed` writes many
-        windows at once (at the latest when :meth:`_advance` returns), in the order the
-        windows closed, with what was true when each closed.
+        Only what the window leaves behind is taken here (its actions, what each agent saw,
+        errors, library sizes, the model watched, births, and the lengths when they can
+        change; a generational demonstration becomes the next generation's script at once).
+        Everything made of it (the exposures rows, tradition labels, fidelity measures and
+        the last-exposure values the reporters and biased choices read) waits in
+        :attr:`_closed` until :meth:`_write_closed` writes many windows at once: at the
+        latest when :meth:`_advance` returns, and before anything reads those values.
         """
         keys, acts = self.engine.library_counts(idx)
         beh = self._beh[idx]  # (A, T, nmax), a copy
