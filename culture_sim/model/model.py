@@ -546,8 +546,10 @@ class CultureModel(mesa.Model):
         self.attend[:] = -1
         n, nmax, T = self.n_agents, self.n_max, self.T
         self._window = np.full(n, -1, dtype=np.int64)
-        self._beh = np.zeros((n, T, nmax), dtype=np.int64)
-        self._seen = np.zeros((n, T, nmax), dtype=np.int64)
+        # the open windows' actions in degrees (|action| <= step <= 180): int16 holds them in
+        # a quarter of int64's memory, most of a large population's; read widened to int64
+        self._beh = np.zeros((n, T, nmax), dtype=np.int16)
+        self._seen = np.zeros((n, T, nmax), dtype=np.int16)
         self._err = np.zeros((n, 4))
         self._last_actions = np.zeros((n, nmax), dtype=np.int64)
         # imitators' error sums and counts per exposure of this stage (mean_error)
@@ -1005,14 +1007,16 @@ class CultureModel(mesa.Model):
     def _close_windows(self, idx: np.ndarray, es: np.ndarray, modes: np.ndarray) -> None:
         """Close the windows of agents ``idx`` (in order) that ended with exposures ``es``.
 
-        What the rest of the run reads (errors, library sizes, who watched whom, births,
-        generational scripts) is set here; the exposures rows, the tradition labels and the
-        fidelity measures wait in :attr:`_closed` until :meth:`_write_closed` writes many
-        windows at once (at the latest when :meth:`_advance` returns), in the order the
-        windows closed, with what was true when each closed.
+        Only what the window leaves behind is taken here (its actions, what each agent saw,
+        errors, library sizes, the model watched, births, and the lengths when they can
+        change; a generational demonstration becomes the next generation's script at once).
+        Everything made of it (the exposures rows, tradition labels, fidelity measures and
+        the last-exposure values the reporters and biased choices read) waits in
+        :attr:`_closed` until :meth:`_write_closed` writes many windows at once: at the
+        latest when :meth:`_advance` returns, and before anything reads those values.
         """
         keys, acts = self.engine.library_counts(idx)
-        beh = self._beh[idx]  # (A, T, nmax), a copy
+        beh = self._beh[idx].astype(np.int64)  # (A, T, nmax), a copy
         es = np.asarray(es, dtype=np.int64)
         if self.protocol == "generational":
             for k in np.flatnonzero(es == self.exposures).tolist():
