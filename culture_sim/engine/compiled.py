@@ -873,15 +873,22 @@ def _pose_any(lengths, i, n, digits, drow, cos, sin, out, orow, off):
 
 
 @nb.njit(cache=True, inline="always")
-def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
+def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, bound):
     """``segments.sequence_error`` of ``cand[:r2]`` against the segment in ``sg``'s scratch.
 
     Also what the history window needs (``segments.sequence_sums``): the candidate's summed
     digits into ``sg.scr_i[7]``, its displacement and the state term at the end.
 
+    Branch and bound: scoring stops once the error so far reaches ``bound`` (the best score
+    of the decision so far). That is exact: the weights (``MetricWeights``) and distances are
+    >= 0, so adding a term never lowers the rounded sum, the mean divides every candidate's
+    sum by the same count, the history terms only add, and a candidate whose score equals
+    the best never replaces it.
+
     Returns:
-        ``(error, error_action, error_state, error_effect, state term at the end, dx, dy)``,
-        the first four means over the aligned points.
+        ``(stopped, error, error_action, error_state, error_effect, state term at the end,
+        dx, dy)``, the error and its three terms means over the aligned points; when
+        ``stopped`` the candidate cannot be the best and the rest is not its.
     """
     cos, sin = geo.cos, geo.sin
     n_angles = cos.shape[0]
@@ -933,6 +940,8 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
         ea = _imitator_distance(
             pm_pose, p, m_n, opose, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
         )
+        if (tot0 + wa * ea) / npts >= bound:  # a lower bound of this point's total
+            return True, tot0, tot1, tot2, tot3, es, dxa, dya
         ee = _effect_distance(pm_eff[p, 0], pm_eff[p, 1], ox, oy)
         es = _imitator_distance(
             s_spose, v - 1, m_n, tmp, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
@@ -941,9 +950,11 @@ def _segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo):
         tot1 = tot1 + ea
         tot2 = tot2 + es
         tot3 = tot3 + ee
+        if tot0 / npts >= bound:
+            return True, tot0, tot1, tot2, tot3, es, dxa, dya
         u0 = u
     # the last aligned point is the end of both: its state term is the window's
-    return tot0 / npts, tot1 / npts, tot2 / npts, tot3 / npts, es, dxa, dya
+    return False, tot0 / npts, tot1 / npts, tot2 / npts, tot3 / npts, es, dxa, dya
 
 
 @nb.njit(cache=True, inline="always")
@@ -1217,9 +1228,11 @@ def _segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st
                 for q in range(n - 1, -1, -1):
                     cand[u, q] = code % 3 - 1
                     code //= 3
-        e, e_a, e_s, e_e, es_end, dxa, dya = _segment_error(
-            i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo
+        stopped, e, e_a, e_s, e_e, es_end, dxa, dya = _segment_error(
+            i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, best_score
         )
+        if stopped:  # its error alone reaches the best score: it cannot win
+            continue
         score = e
         if hist:  # the window closed by this candidate (as Imitator._segment_window_terms)
             for q in range(n):
