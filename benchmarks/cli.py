@@ -18,7 +18,8 @@ median over its repeats with the min-max spread beside it.
 - **figures** ``culture-sim plot`` of the W2-CLI and W3-CLI folders.
 - **reproduce** ``culture-sim reproduce`` (default settings).
 - **pool** ``scenarios/sweep.yaml`` with 1 .. 20 runs on the default pool against
-  ``--workers 1``: where the pool starts to pay.
+  ``--workers 1``; **pool_long** the same with 1,000 exposures per run: where the pool starts
+  to pay.
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ ROOT = HERE.parent
 W1_RUNS, W1_EXPOSURES, W1_REFERENCE_RUNS = 20, 100, 2
 W2_ARMS, W3_ARMS, HUGE_ARMS, POP_EXPOSURES = 10_000, 100_000, 1_000_000, 3
 POOL_RUNS = (1, 2, 4, 10, 20)
+#: Exposures of the pool series with longer runs (a run of a second or so, where a pool pays).
+POOL_LONG_EXPOSURES = 1000
 
 #: The §7.1 settings of W1-CLI (the ALICE values besides the metric and synchronisation).
 W1_SETTINGS = {
@@ -239,8 +242,11 @@ def bench_reproduce(tmp: Path, repeats: int) -> dict:
     return {"wall_s": _spread(times)}
 
 
-def bench_pool(tmp: Path, repeats: int) -> dict:
-    """``scenarios/sweep.yaml`` with N runs: the default pool against ``--workers 1``."""
+def bench_pool(tmp: Path, repeats: int, exposures: int | None = None) -> dict:
+    """``scenarios/sweep.yaml`` with N runs: the default pool against ``--workers 1``.
+
+    ``exposures``: instead of the file's 10 (longer runs, where the pool pays).
+    """
     out = {}
     sweep = ROOT / "scenarios" / "sweep.yaml"
     for n in POOL_RUNS:
@@ -250,12 +256,15 @@ def bench_pool(tmp: Path, repeats: int) -> dict:
         extra = ["--set", f"replicates={reps}"] + (
             ["--set", "sweep.alice.looseness=[0.1]"] if n == 1 else []
         )
+        if exposures is not None:
+            extra += ["--set", f"exposures={exposures}"]
         for _ in range(repeats):
             per["workers_1"].append(_run(sweep, tmp / "pool", "--workers", "1", *extra)["wall_s"])
             per["default"].append(_run(sweep, tmp / "pool", *extra)["wall_s"])
         d, s = statistics.median(per["default"]), statistics.median(per["workers_1"])
         out[str(n)] = {
             "runs": n,
+            "exposures": exposures or 10,
             "default_s": _spread(per["default"]),
             "workers_1_s": _spread(per["workers_1"]),
             "default_over_workers_1": d / s,
@@ -278,6 +287,7 @@ def run_all(only: set[str], repeats: int, huge: bool = False) -> dict:
             res.update(bench_population_cli(tmp, only, repeats, huge))
         if "POOL" in only:
             res["pool"] = bench_pool(tmp, repeats)
+            res["pool_long"] = bench_pool(tmp, repeats, exposures=POOL_LONG_EXPOSURES)
         if "REPRODUCE" in only:
             res["reproduce"] = bench_reproduce(tmp, max(1, repeats // 2))
     return res

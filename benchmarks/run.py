@@ -468,11 +468,12 @@ def table(res: dict) -> str:
     if f:
         v = f["wall_s"]["median"]
         row("culture-sim reproduce", v, "s", "<= 10 s", v <= 10)
-    for n, f in res.get("pool", {}).items():
-        if n.startswith("_"):
-            continue
-        v = f["default_over_workers_1"]
-        row(f"pool: {n} runs, default / --workers 1", v, "x", "<= 1", v <= 1)
+    for series in ("pool", "pool_long"):
+        for n, f in res.get(series, {}).items():
+            if n.startswith("_"):
+                continue
+            v = f["default_over_workers_1"]
+            row(f"{series}: {n} runs, default / --workers 1", v, "x", "<= 1", v <= 1)
     for name, f in res.get("extra", {}).items():
         nums = {
             k: v for k, v in f.items() if isinstance(v, (int, float)) and not isinstance(v, bool)

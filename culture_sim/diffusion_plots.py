@@ -172,5 +172,7 @@ def diffusion_graph(res: Results):
     note = f" (a random sample of {graph.number_of_nodes()} of {n} nodes)" if sampled else ""
     if res.sample is not None:
         note = f" (the {graph.number_of_nodes()} arms nearest the demonstrators, of {n:,})"
-    fig.suptitle(_title(res, f"diffusion over the graph, run {run_id}{note}"), fontsize=10)
+    fig.suptitle(
+        _title(res, f"diffusion over the graph, run {run_id}{note}", sampled=False), fontsize=10
+    )
     return fig

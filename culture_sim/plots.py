@@ -806,11 +806,14 @@ def _pooled_point(res: Results, df, key: tuple):
     return df
 
 
-def _title(res: Results, what: str) -> str:
-    """The figure's title: the scenario's name, ``what``, and the arms sampled, if any."""
+def _title(res: Results, what: str, *, sampled: bool = True) -> str:
+    """The figure's title: the scenario's name, ``what``, and the arms sampled, if any.
+
+    ``sampled=False``: the figure says itself what it drew (the graph figures).
+    """
     c = res.content
     title = f"{c['name']}: {what}" if c and "name" in c else what
-    return f"{title}\n[{res.sample_note}]" if res.sample else title
+    return f"{title}\n[{res.sample_note}]" if res.sample and sampled else title
 
 
 def _first_run_spec(res: Results):
@@ -1042,5 +1045,5 @@ def network(res: Results):
             f";\nthe {graph.number_of_nodes():,} arms nearest the demonstrators "
             f"(of {res.sample['of']:,}), arrows: who attended to whom"
         )
-    ax.set_title(_title(res, what), fontsize=9)
+    ax.set_title(_title(res, what, sampled=False), fontsize=9)
     return fig

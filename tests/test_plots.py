@@ -352,7 +352,7 @@ def test_large_population_figures_draw_a_seeded_sample_and_say_so(tmp_path):
     net = plots.network(res)
     title = net.axes[0].get_title()
     assert f"the {plots.MAX_NETWORK_NODES} arms nearest the demonstrators (of 3,002)" in title
-    assert "100 of 3,002 arms" in title
+    assert "random sample" not in title  # not the random sample: the figure says what it drew
     near = set(res.neighbourhood["agent"])
     assert {"m", "m2", "a0", "a1", "a2", "a3"} <= near  # breadth first from the demonstrators
     assert len(near) == plots.MAX_NETWORK_NODES
