@@ -160,6 +160,8 @@ def test_default_long_sweep_moves_to_the_pool_once_it_is_warm(tmp_path, monkeypa
     runner._forget(ready)
     calls = _fork_server_calls(monkeypatch)
     monkeypatch.setattr(runner._Engine, "HEAD_START_S", 0.3)
+    monkeypatch.setattr(runner._Engine, "POOL_PAYS_S", 0.5)
+    monkeypatch.setattr(runner, "_spare_cores", lambda: 1.0)  # as on a quiet machine
     sweep = make_sweep(replicates=4, sleep=0.4)
     default = run_scenario(sweep, tmp_path / "d", progress=False, plots=False)
     assert calls == [1]
@@ -167,6 +169,21 @@ def test_default_long_sweep_moves_to_the_pool_once_it_is_warm(tmp_path, monkeypa
     assert 1 <= default.engine["runs_in_driver"] < 8
     run_scenario(make_sweep(replicates=4), tmp_path / "one", workers=1, progress=False, plots=False)
     same_results(tmp_path / "one", tmp_path / "d")
+
+
+@pytest.mark.skipif(runner._cores() < 2, reason="the default pool needs two cores")
+def test_default_pool_does_not_start_on_a_busy_machine(tmp_path, monkeypatch):
+    """No spare core (load average >= cores): the runs stay in the driver, same bytes."""
+    calls = _fork_server_calls(monkeypatch)
+    monkeypatch.setattr(runner._Engine, "HEAD_START_S", 0.1)
+    monkeypatch.setattr(runner._Engine, "POOL_PAYS_S", 0.0)
+    monkeypatch.setattr(os, "getloadavg", lambda: (2.0 * runner._cores(), 0.0, 0.0))
+    sweep = make_sweep(replicates=2, sleep=0.2)
+    busy = run_scenario(sweep, tmp_path / "busy", progress=False, plots=False)
+    assert busy.engine == {"kind": "serial", "head_start": True, "runs_in_driver": 4}
+    assert calls == []
+    run_scenario(make_sweep(replicates=2), tmp_path / "one", workers=1, progress=False, plots=False)
+    same_results(tmp_path / "one", tmp_path / "busy")
 
 
 def test_no_head_start_with_workers_or_a_run_timeout():

@@ -483,6 +483,19 @@ def process_pool(workers: int, starts=None) -> cf.ProcessPoolExecutor:
 WARM_READY = "CULTURE_SIM_WARM_READY"
 
 
+def _spare_cores() -> float:
+    """Cores not busy with other processes (this one's own core counted free), roughly.
+
+    From the 1-minute load average, which includes the driver itself; the cores' count
+    where there is no load average.
+    """
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return float(_cores())
+    return _cores() - max(load - 1.0, 0.0) - 1.0
+
+
 def _has_fork_server() -> bool:
     return _mp_context().get_start_method() == "forkserver"
 
@@ -546,6 +559,8 @@ class _Engine:
         self._head_t0: float | None = None
         self._warming: Path | bool | None = None
         self.in_driver = 0  # runs made in the driver during the head start
+        self._n_runs = n_runs
+        self._look = 0.0  # when the head start may next consider starting the pool
         self._starts = None
         self._max_in_flight = max_in_flight
         self._capacity_at = (0.0, 0)
@@ -610,9 +625,26 @@ class _Engine:
         """Whether runs still go to the driver while the default pool is not needed or warm."""
         return self._head
 
-    #: Seconds of runs in the driver after which, if runs remain, the default pool starts
+    #: Seconds of runs in the driver after which, if runs remain, the default pool may start
     #: (a sweep shorter than this never starts a worker process).
     HEAD_START_S = 1.0
+    #: Seconds of runs that must remain (as estimated from the runs so far) for the pool to
+    #: start: about twice what starting it costs (a fork server that imports the model and
+    #: loads the kernels, a second or two), so that it ends the sweep sooner.
+    POOL_PAYS_S = 4.0
+
+    def _pool_pays(self, elapsed: float) -> bool:
+        """Whether starting the pool now should end the sweep sooner than staying here.
+
+        It needs runs enough left (:data:`POOL_PAYS_S`, from the mean time of the runs so
+        far; unknown counts count as enough) and a core to spare: on a machine already busy
+        (load average at least the cores) more processes only share the same cores.
+        """
+        if self._n_runs is not None:
+            left = (self._n_runs - self.in_driver) * elapsed / max(self.in_driver, 1)
+            if left < self.POOL_PAYS_S:
+                return False
+        return _spare_cores() >= 1
 
     def poll(self, more: bool) -> None:
         """During the head start: start the pool when needed, use it once it is warm.
@@ -624,8 +656,16 @@ class _Engine:
             return
         if self._warming is None:
             started = self._head_t0
-            if more and started is not None and time.monotonic() - started >= self.HEAD_START_S:
-                self._warming = _start_fork_server()
+            now_ = time.monotonic()
+            if (
+                more
+                and started is not None
+                and now_ >= max(started + self.HEAD_START_S, self._look)
+            ):
+                if self._pool_pays(now_ - started):
+                    self._warming = _start_fork_server()
+                else:
+                    self._look = now_ + 0.5  # the load or the estimate may change
             return
         if self._warming is not True and not self._warming.exists():
             return
