@@ -546,8 +546,10 @@ class CultureModel(mesa.Model):
         self.attend[:] = -1
         n, nmax, T = self.n_agents, self.n_max, self.T
         self._window = np.full(n, -1, dtype=np.int64)
-        self._beh = np.zeros((n, T, nmax), dtype=np.int64)
-        self._seen = np.zeros((n, T, nmax), dtype=np.int64)
+        # the open windows' actions in degrees (|action| <= step <= 180): int16 holds them in
+        # a quarter of int64's memory, most of a large population's; read widened to int64
+        self._beh = np.zeros((n, T, nmax), dtype=np.int16)
+        self._seen = np.zeros((n, T, nmax), dtype=np.int16)
         self._err = np.zeros((n, 4))
         self._last_actions = np.zeros((n, nmax), dtype=np.int64)
         # imitators' error sums and counts per exposure of this stage (mean_error)
@@ -948,13 +950,14 @@ class CultureModel(mesa.Model):
 
     def _record(self, t0: int, block: Block) -> None:
         """Fold a block's ticks into the open windows (and the tick table)."""
-        b = block.actions.shape[0]
-        ticks = t0 + np.arange(b)
         active = self._plan_idx[self.mode[self._plan_idx] != IDLE]
         if active.size == 0:
             return
-        start = self.start[active]
         fold = getattr(self.engine, "fold", None)
+        if fold is None or self.record_ticks:  # (the compiled fold needs neither)
+            b = block.actions.shape[0]
+            ticks = t0 + np.arange(b)
+            start = self.start[active]
         if fold is not None:  # the compiled engine folds the block in one pass, same numbers
             codes = fold(
                 t0,
@@ -1004,14 +1007,16 @@ class CultureModel(mesa.Model):
     def _close_windows(self, idx: np.ndarray, es: np.ndarray, modes: np.ndarray) -> None:
         """Close the windows of agents ``idx`` (in order) that ended with exposures ``es``.
 
-        What the rest of the run reads (errors, library sizes, who watched whom, births,
-        generational scripts) is set here; the exposures rows, the tradition labels and the
-        fidelity measures wait in :attr:`_closed` until :meth:`_write_closed` writes many
-        windows at once (at the latest when :meth:`_advance` returns), in the order the
-        windows closed, with what was true when each closed.
+        Only what the window leaves behind is taken here (its actions, what each agent saw,
+        errors, library sizes, the model watched, births, and the lengths when they can
+        change; a generational demonstration becomes the next generation's script at once).
+        Everything made of it (the exposures rows, tradition labels, fidelity measures and
+        the last-exposure values the reporters and biased choices read) waits in
+        :attr:`_closed` until :meth:`_write_closed` writes many windows at once: at the
+        latest when :meth:`_advance` returns, and before anything reads those values.
         """
         keys, acts = self.engine.library_counts(idx)
-        beh = self._beh[idx]  # (A, T, nmax), a copy
+        beh = self._beh[idx].astype(np.int64)  # (A, T, nmax), a copy
         es = np.asarray(es, dtype=np.int64)
         if self.protocol == "generational":
             for k in np.flatnonzero(es == self.exposures).tolist():
@@ -1052,10 +1057,14 @@ class CultureModel(mesa.Model):
         if not self._closed:
             return
         chunks, self._closed, self._closed_cells = self._closed, [], 0
-        c = {
-            k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
-            for k in chunks[0]
-        }
+        c = (
+            dict(chunks[0])  # (one batch, e.g. a population's: no second copy of its arrays)
+            if len(chunks) == 1
+            else {
+                k: None if chunks[0][k] is None else np.concatenate([ch[k] for ch in chunks])
+                for k in chunks[0]
+            }
+        )
         idx, es, beh, att = c["idx"], c["es"], c["beh"], c["att"]
         if not self._embodiments_change:
             model = np.maximum(att, 0)
