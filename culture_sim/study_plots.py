@@ -472,23 +472,40 @@ def study_diversity(res: Results):
     return fig
 
 
-def majority_by_exposure(res: Results):
-    """Long table ``point, exposure, mean, lo, hi, n`` of ``majority_share`` over runs."""
+def _bands_by_exposure(per_run, res: Results, column: str):
+    """Long table ``point, exposure, mean, lo, hi, n`` of ``column`` over the runs of ``per_run``.
+
+    ``per_run`` has one row per run and exposure (with the swept parameters' columns).
+    """
     import pandas as pd
 
-    df = res.exposures
-    if "majority_share" not in df.columns or df["majority_share"].isna().all():
-        return None
-    per_run = df.groupby(["run_id", "exposure"], sort=True).first().reset_index()
     labels = point_labels(res)
     per_run["point"] = [labels.get(k, str(k)) for k in _point_of(per_run, res.swept)]
     rows = []
     for (point, e), g in per_run.groupby(["point", "exposure"], sort=False):
-        m, lo, hi = mean_ci(g["majority_share"])
+        m, lo, hi = mean_ci(g[column])
         rows.append(
             {"point": point, "exposure": int(e), "mean": m, "lo": lo, "hi": hi, "n": len(g)}
         )
     return pd.DataFrame(rows)
+
+
+def _plot_bands(ax, res: Results, table, fmt: str, **style) -> None:
+    """One mean curve and its 95 % band per sweep point of a :func:`_bands_by_exposure` table."""
+    for k, name in enumerate(point_labels(res).values()):
+        t = table[table["point"] == name].sort_values("exposure")
+        color = f"C{k % 10}"
+        ax.plot(t["exposure"], t["mean"], fmt, color=color, label=name, **style)
+        ax.fill_between(t["exposure"], t["lo"], t["hi"], color=color, alpha=0.2, lw=0)
+
+
+def majority_by_exposure(res: Results):
+    """Long table ``point, exposure, mean, lo, hi, n`` of ``majority_share`` over runs."""
+    df = res.exposures
+    if "majority_share" not in df.columns or df["majority_share"].isna().all():
+        return None
+    per_run = df.groupby(["run_id", "exposure"], sort=True).first().reset_index()
+    return _bands_by_exposure(per_run, res, "majority_share")
 
 
 @figure("study_majority")
@@ -500,11 +517,7 @@ def study_majority(res: Results):
     if table is None:
         return None
     fig, ax = new_figure(1, 1, width=6.5, height=4)
-    for k, name in enumerate(point_labels(res).values()):
-        t = table[table["point"] == name].sort_values("exposure")
-        color = f"C{k % 10}"
-        ax.plot(t["exposure"], t["mean"], "-", color=color, label=name)
-        ax.fill_between(t["exposure"], t["lo"], t["hi"], color=color, alpha=0.2, lw=0)
+    _plot_bands(ax, res, table, "-")
     ax.set_xlabel("exposure")
     ax.set_ylabel("majority_share (imitators in the largest class)")
     ax.set_ylim(0, 1.05)
@@ -524,8 +537,6 @@ def spread_by_exposure(res: Results):
     An imitator reproduces its origin in an exposure when ``action_identity_to_origin >=``
     :data:`SPREAD_IDENTITY`; the share is over the run's imitators.
     """
-    import pandas as pd
-
     df = res.exposures
     df = df[df["role"] == "imitator"]
     if df.empty or df["action_identity_to_origin"].isna().all():
@@ -535,15 +546,7 @@ def spread_by_exposure(res: Results):
         spread=("spread", "mean"), **{p: (p, "first") for p in res.swept}
     )
     per_run = per_run.reset_index()
-    labels = point_labels(res)
-    per_run["point"] = [labels.get(k, str(k)) for k in _point_of(per_run, res.swept)]
-    rows = []
-    for (point, e), g in per_run.groupby(["point", "exposure"], sort=False):
-        m, lo, hi = mean_ci(g["spread"])
-        rows.append(
-            {"point": point, "exposure": int(e), "mean": m, "lo": lo, "hi": hi, "n": len(g)}
-        )
-    return pd.DataFrame(rows)
+    return _bands_by_exposure(per_run, res, "spread")
 
 
 @figure("study_spread")
@@ -559,11 +562,7 @@ def study_spread(res: Results):
     if table is None:
         return None
     fig, ax = new_figure(1, 1, width=6.5, height=4)
-    for k, name in enumerate(point_labels(res).values()):
-        t = table[table["point"] == name].sort_values("exposure")
-        color = f"C{k % 10}"
-        ax.plot(t["exposure"], t["mean"], "-o", ms=3, color=color, label=name)
-        ax.fill_between(t["exposure"], t["lo"], t["hi"], color=color, alpha=0.2, lw=0)
+    _plot_bands(ax, res, table, "-o", ms=3)
     ax.set_xlabel("exposure")
     ax.set_ylabel(f"imitators reproducing the origin (identity >= {SPREAD_IDENTITY})")
     ax.set_ylim(0, 1.05)
