@@ -102,6 +102,18 @@ def mirrored(effect, reflect: bool):
     return (effect[0], -effect[1]) if reflect else effect
 
 
+def _keep(lib, key, choice, state, own_pose, entry, new: bool) -> None:
+    """An exploring decision's library update (single actions and segments alike).
+
+    ``key`` is added with ``choice`` when no entry matched; otherwise ``choice`` is appended
+    to the entry when it is a new proposal the entry does not hold yet.
+    """
+    if entry is None:
+        lib.add(key, choice, state, own_pose)
+    elif new and choice not in lib.actions[entry]:
+        lib.actions[entry].append(choice)
+
+
 class Imitator:
     """An ALICE imitator: settings, plus learned state (library, embodiment, pose).
 
@@ -205,10 +217,7 @@ class Imitator:
                 best, best_score, best_e, best_parts = i, score, e, parts
         action = candidates[best]
         if explore:
-            if entry is None:
-                lib.add(p, action, st, own_pose)
-            elif best >= n_known and action not in lib.actions[entry]:
-                lib.actions[entry].append(action)
+            _keep(lib, p, action, st, own_pose, entry, best >= n_known)
         self.state = tuple((s + a) % 360 for s, a in zip(st, action, strict=True))
         if self.settings.history:
             tip = self.tip()
@@ -299,10 +308,7 @@ class Imitator:
                 best, best_score, best_errors, best_sums = i, score, errors, sums
         sequence = candidates[best]
         if explore:
-            if entry is None:
-                lib.add(seg, sequence, st, own_pose)
-            elif best >= n_known and sequence not in lib.actions[entry]:
-                lib.actions[entry].append(sequence)
+            _keep(lib, seg, sequence, st, own_pose, entry, best >= n_known)
         if self.settings.history:
             o_sum, o_disp, _ = best_sums
             self.past.append((seg.lengths, m_sum, m_disp, o_sum, o_disp))
