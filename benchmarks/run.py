@@ -325,6 +325,8 @@ def table(res: dict) -> str:
     w1 = res.get("W1")
     if w1:
         for s, f in w1.items():
+            if s.startswith("_"):  # "_measured": when and under what load
+                continue
             row(
                 f"W1 {s}: fast engine, us/imitator step (cpu)",
                 f["fast_engine_cpu_us"],
