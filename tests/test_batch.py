@@ -446,3 +446,34 @@ def test_rows_written_a_column_at_a_time_read_back_as_their_cells():
     for k, row in enumerate(rows):
         want = [cell(v) for v in prefix] + [cell(col[k]) for col in columns]
         assert row == want
+
+
+@pytest.mark.parametrize("chunk", [3, 65536])
+def test_exposure_lines_from_columns_are_the_sorted_rows_lines(monkeypatch, chunk):
+    # format_run reads a ColumnRows' columns (no dict per row) and writes chunk by chunk: the
+    # text must be one csv line per row of the old sort (natural agent order, then exposure)
+    import random
+    from types import SimpleNamespace
+
+    from culture_sim.batch import records
+    from culture_sim.model.rows import ColumnRows
+    from culture_sim.scenario.build import RunRecords
+
+    monkeypatch.setattr(records, "LINES_CHUNK", chunk)
+    rnd = random.Random(5)
+    cells = [None, 0, -3, 1.5, float("nan"), 0.1 + 0.2, 1e-7, True, "a,b", 'q"', "20|20", 7]
+    columns = ("agent", "exposure", "x", "y", "z")
+    layout = records.TableLayout(swept=("alice.looseness",), exposure_columns=columns)
+    spec = SimpleNamespace(run_id=4, replicate=0, seed=9, point={"alice.looseness": 0.1})
+    for n in (0, 1, 7, 40):
+        agents = [rnd.choice(["a2", "a10", "b", "a1", "m0", "m10"]) for _ in range(n)]
+        cols = {"agent": agents, "exposure": [rnd.randrange(3) for _ in range(n)]}
+        for c in ("x", "y"):  # "z" missing: empty cells
+            cols[c] = [rnd.choice(cells) for _ in range(n)]
+        dicts = [dict(zip(cols, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
+        prefix = [4, 0, 9, None, 0.1]
+        ordered = sorted(dicts, key=lambda r: (records.natural_key(r["agent"]), r["exposure"]))
+        want = "".join(records._line([*prefix, *(r.get(c) for c in columns)]) for r in ordered)
+        for rows in (ColumnRows(cols), dicts):
+            out = records.format_run(spec, RunRecords(rows, {}, None), layout, 0.0)
+            assert out.exposures == want

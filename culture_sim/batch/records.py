@@ -312,12 +312,52 @@ def _tick_rows(ticks) -> list[dict]:
     return list(ticks)
 
 
+#: Rows formatted at once by :func:`_exposure_lines` (bounds the memory of their fields).
+LINES_CHUNK = 65536
+
+
+def _exposure_lines(prefix: list, rows, columns: Sequence[str]) -> str:
+    """The ``exposures.csv`` lines of one run's ``rows``, sorted by agent, then exposure.
+
+    ``rows``: dicts, or a :class:`~culture_sim.model.rows.ColumnRows` whose columns are read
+    as they are (no dict per row). Agents sort by :func:`natural_key`; the sort is stable.
+    The same text as one :func:`_line` per sorted row, made :data:`LINES_CHUNK` rows at a
+    time so that the fields of all rows never exist at once.
+    """
+    table = getattr(rows, "columns", None)
+    if table is None:
+        rows = list(rows)
+        agents = [r["agent"] for r in rows]
+        exposure = [r["exposure"] for r in rows]
+
+        def column(c):
+            return [r.get(c) for r in rows]
+    else:
+        agents, exposure = table["agent"], table["exposure"]
+        n = len(agents)
+
+        def column(c):
+            return table[c] if c in table else [None] * n
+
+    keys = {a: natural_key(a) for a in set(agents)}
+    rank, last, r = {}, None, -1
+    for a in sorted(keys, key=keys.__getitem__):  # equal keys: equal ranks (a stable sort)
+        if r < 0 or keys[a] != last:
+            r, last = r + 1, keys[a]
+        rank[a] = r
+    ranks = list(map(rank.__getitem__, agents))
+    order = sorted(range(len(agents)), key=lambda i: (ranks[i], exposure[i]))
+    values = [list(map(column(c).__getitem__, order)) for c in columns]
+    return "".join(
+        _lines(prefix, [v[lo : lo + LINES_CHUNK] for v in values])
+        for lo in range(0, len(order), LINES_CHUNK)
+    )
+
+
 def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
     """Format one finished run's records (a ``RunRecords``) as CSV blocks."""
     prefix = _prefix(spec, layout)
-    keys = {a: natural_key(a) for a in {r["agent"] for r in records.exposures}}
-    rows = sorted(records.exposures, key=lambda r: (keys[r["agent"]], r["exposure"]))
-    exposures = _lines(prefix, [[r.get(c) for r in rows] for c in layout.exposure_columns])
+    exposures = _exposure_lines(prefix, records.exposures, layout.exposure_columns)
     ticks = ""
     if layout.ticks:
         trows = sorted(

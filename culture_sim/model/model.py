@@ -40,6 +40,7 @@ from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, EngineArrays, make_e
 from ..traditions import ACQUIRED_DISPARITY, ACQUIRED_IDENTITY, STABLE_FOR, TraditionLabeller
 from .agents import AgentSpec, ArmAgent
 from .collect import AGENT_REPORTERS, MODEL_REPORTERS, round_ticks
+from .rows import ColumnRows
 from .transmission import NOISE_UNIFORMS, TurnoverSettings, choice_weights, turnover_victims
 
 __all__ = ["CultureModel", "RunResult", "EXPOSURE_COLUMNS"]
@@ -101,7 +102,8 @@ class RunResult:
     """Everything one run produced.
 
     Attributes:
-        exposures: One dict per agent x exposure, keys :data:`EXPOSURE_COLUMNS`.
+        exposures: One row per agent x exposure, keys :data:`EXPOSURE_COLUMNS`: each row
+            a dict read from the table's columns (:class:`~culture_sim.model.rows.ColumnRows`).
         summary: Run-level measures (``n_agents``, ``n_edges``, ``converged_tick``,
             ``traditions``, ``diversity_shannon``, ``diversity_simpson``, ``consensus``).
         ticks: Per-tick records (``agent, exposure, tick, action, state, tip_x, tip_y, error``)
@@ -111,7 +113,7 @@ class RunResult:
             (:mod:`culture_sim.diffusion`).
     """
 
-    exposures: list[dict]
+    exposures: ColumnRows
     summary: dict
     ticks: dict | None = None
     behaviours: dict = field(default_factory=dict)
@@ -1242,15 +1244,13 @@ class CultureModel(mesa.Model):
     def result(self) -> RunResult:
         """The records of the run so far."""
         self._write_closed()
-        df_rows = self.datacollector.tables["exposures"]
-        rows = [
-            dict(zip(EXPOSURE_COLUMNS, vals, strict=True))
-            for vals in zip(*(df_rows[c] for c in EXPOSURE_COLUMNS), strict=True)
-        ]
+        table = self.datacollector.tables["exposures"]
         majorities = self._majorities()
-        for row in rows:
-            known = majorities.get(row["exposure"])
-            row["majority_share"] = None if known is None else known[0]
+        share = {e: m[0] for e, m in majorities.items()}
+        # the table's columns as they are now (copies: the model may go on), no dict per row
+        columns = {c: list(table[c]) for c in EXPOSURE_COLUMNS}
+        columns["majority_share"] = list(map(share.get, columns["exposure"]))
+        rows = ColumnRows(columns)
         stable = self._convergence.ticks[self.stable_for * self.T]
         summary = {
             "n_agents": self.n_agents,

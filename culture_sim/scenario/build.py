@@ -29,6 +29,7 @@ import copy
 import hashlib
 import itertools
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -104,14 +105,15 @@ class RunRecords:
     """What one run produced, ready for the CSV writers.
 
     Attributes:
-        exposures: One dict per agent x exposure, keys ``EXPOSURE_COLUMNS`` in order.
+        exposures: One row per agent x exposure, keys ``EXPOSURE_COLUMNS`` in order (a
+            :class:`~culture_sim.model.rows.ColumnRows`: dicts read from columns).
         run: The runs.csv fields after the run columns (:data:`RUN_FIELDS`).
         ticks: One dict per agent x tick (``agent, exposure, tick, action, state, tip_x,
             tip_y, error``) when the scenario asks for ``output.ticks``, else ``None``.
         tables: The ``diffusion``, ``fidelity_by_distance`` and ``transmission`` rows.
     """
 
-    exposures: list[dict]
+    exposures: Sequence[dict]
     run: dict
     ticks: list[dict] | None
     tables: dict = field(default_factory=dict)
@@ -855,22 +857,26 @@ def _plain_rows(rows: list[dict], columns=None) -> list[dict]:
         columns = tuple(rows[0])
         if any(tuple(r) != columns for r in rows):  # rows of different keys: one by one
             return [{k: _plain(v) for k, v in r.items()} for r in rows]
-    values = []
-    for c in columns:
-        col = [r.get(c) for r in rows]
-        if any(issubclass(t, np.generic) for t in set(map(type, col))):
-            col = [_plain(v) for v in col]
-        values.append(col)
+    values = [_plain_column([r.get(c) for r in rows]) for c in columns]
     return [dict(zip(columns, vals, strict=True)) for vals in zip(*values, strict=True)]
+
+
+def _plain_column(values: list) -> list:
+    """``values`` with numpy scalars as Python values (the list itself if it holds none)."""
+    if any(issubclass(t, np.generic) for t in set(map(type, values))):
+        return [_plain(v) for v in values]
+    return values
 
 
 def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecords:
     """Build and run one run; return its records."""
     from ..model.model import EXPOSURE_COLUMNS
+    from ..model.rows import ColumnRows
 
     # the exposures table is the record here: no DataCollector reporters (their cost)
     result = build_model(spec, record_ticks=record_ticks, collect=False).run()
-    exposures = _plain_rows(result.exposures, EXPOSURE_COLUMNS)
+    table = result.exposures.columns  # column by column, no dict per row
+    exposures = ColumnRows({c: _plain_column(table[c]) for c in EXPOSURE_COLUMNS})
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
     ticks = None
     if result.ticks is not None:
