@@ -749,3 +749,21 @@ def test_exponent_without_a_dot_is_a_number(tmp_path):
     text = yaml.safe_dump(BASE) + "alice: {looseness: 1e-1}\n"
     assert load_scenario(write(tmp_path, text)).alice.looseness == 0.1
     assert yaml.safe_load("a: 1e-1") == {"a": "1e-1"}  # PyYAML's own loader is unchanged
+
+
+def test_a_single_run_is_not_built_again_after_its_check(tmp_path, monkeypatch):
+    # load_scenario checks a scenario by building its agents and graph; its one run takes
+    # those parts instead of building them again (a second of 10,000 arms), and only once
+    from culture_sim.scenario import build
+
+    p = tmp_path / "pop.yaml"
+    p.write_text(yaml.safe_dump(population(assign="alternate")))
+    calls = []
+    real = build.build_parts
+    monkeypatch.setattr(build, "build_parts", lambda sc, seed: calls.append(seed) or real(sc, seed))
+    (spec,) = expand_runs(load_scenario(str(p)))
+    assert len(calls) == 1
+    first = build.execute_run(spec)
+    assert len(calls) == 1
+    again = build.execute_run(spec)  # nothing kept any more: built afresh, the same rows
+    assert len(calls) == 2 and again.exposures == first.exposures and again.run == first.run

@@ -774,6 +774,7 @@ def check_scenario(scenario: Scenario) -> None:
                 "'parquet'",
             )
     runs = expand_runs(scenario)
+    _checked.clear()
     done: set = set()
     for spec in runs:
         sc = Scenario.model_validate(spec.scenario)
@@ -784,7 +785,7 @@ def check_scenario(scenario: Scenario) -> None:
             continue
         done.add(key)
         try:
-            build_parts(sc, spec.seed)
+            parts = build_parts(sc, spec.seed)
         except ScenarioError as e:
             if spec.point:
                 # name the sweep point only when the scenario without the sweep is fine
@@ -794,6 +795,32 @@ def check_scenario(scenario: Scenario) -> None:
                     e.path, f"{e.expected} (at the sweep point {where})", e.got
                 ) from None
             raise
+        if len(runs) == 1:  # kept for the run (its model building would make them again)
+            _checked[_parts_key(sc, spec.seed)] = parts
+
+
+#: The parts :func:`check_scenario` built for a scenario of one run, until its run takes them.
+_checked: dict[str, _Parts] = {}
+
+
+def _parts_key(sc: Scenario, seed: int) -> str:
+    return json.dumps(sc.model_dump(mode="json"), sort_keys=True) + f"#{seed}"
+
+
+def _parts_of_run(sc: Scenario, seed: int) -> _Parts:
+    """:func:`build_parts` of a run, or the parts the check of its scenario made (once).
+
+    A population's parts take a while to make (about a second at 10,000 arms); a scenario
+    of one run is checked by building them, then run in the same process at once. The same
+    scenario and seed give the same parts, and no one else holds the ones kept, so the model
+    may take them as its own.
+    """
+    if _checked:
+        parts = _checked.pop(_parts_key(sc, seed), None)
+        _checked.clear()
+        if parts is not None:
+            return parts
+    return build_parts(sc, seed)
 
 
 # --- models and runs ----------------------------------------------------------------------------
@@ -805,7 +832,7 @@ def model_arguments(sc: Scenario, seed: int, *, record_ticks: bool | None = None
         seed: The run's seed (structure and model).
         record_ticks: Override the scenario's ``output.ticks`` (e.g. to replay a run's traces).
     """
-    parts = build_parts(sc, seed)
+    parts = _parts_of_run(sc, seed)
     return dict(
         agents=parts.specs,
         graph=parts.graph,
