@@ -14,8 +14,10 @@ median over its repeats with the min-max spread beside it.
   p=0.1, mutual observation), 5 demonstrators on pattern (c), action metric, tau = 0.1,
   3 exposures, measures and figures on, ``--workers 1``: agent-steps per second and peak RSS.
 - **W3-CLI** W2 at 100,000 arms with two embodiments (3 and 5 joints); ``--huge`` adds
-  1,000,000 arms (time and peak memory).
-- **figures** ``culture-sim plot`` of the W2-CLI and W3-CLI folders.
+  1,000,000 arms (time and peak memory; stopped, and reported as failed, once its resident
+  memory passes 8 GB, so that it cannot push a shared machine into swap).
+- **figures** what drawing the figures adds to a W2-CLI / W3-CLI run (``run`` against
+  ``run --no-plots``, alternated), and ``culture-sim plot`` of the folder on its own.
 - **reproduce** ``culture-sim reproduce`` (default settings).
 - **pool** ``scenarios/sweep.yaml`` with 1 .. 20 runs on the default pool against
   ``--workers 1``; **pool_long** the same with 1,000 exposures per run: where the pool starts
@@ -38,6 +40,8 @@ ROOT = HERE.parent
 
 W1_RUNS, W1_EXPOSURES, W1_REFERENCE_RUNS = 20, 100, 2
 W2_ARMS, W3_ARMS, HUGE_ARMS, POP_EXPOSURES = 10_000, 100_000, 1_000_000, 3
+#: The 10^6-arm run's memory target: the run is stopped beyond it.
+HUGE_MEMORY_MB = 8192
 POOL_RUNS = (1, 2, 4, 10, 20)
 #: Exposures of the pool series with longer runs (a run of a second or so, where a pool pays).
 POOL_LONG_EXPOSURES = 1000
@@ -100,8 +104,40 @@ alice:
 """
 
 
-def _child(args: list[str], timeout: float = 7200) -> dict:
-    """Run ``python -m culture_sim ARGS``: wall seconds, peak RSS (MB), exit code."""
+class MemoryLimitExceeded(RuntimeError):
+    """A child's resident memory went over the limit it was given: it was stopped."""
+
+
+def _rss_mb(pid: int) -> float:
+    """Resident memory of process ``pid`` now (MB; 0 once it has gone)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return 0.0
+
+
+def _limit_address_space(mb: float):
+    """A ``preexec_fn`` capping the child's address space at ``mb`` (allocations fail)."""
+    import resource
+
+    def limit():
+        b = int(mb * 2**20)
+        resource.setrlimit(resource.RLIMIT_AS, (b, b))
+
+    return limit
+
+
+def _child(args: list[str], timeout: float = 7200, memory_mb: float | None = None) -> dict:
+    """Run ``python -m culture_sim ARGS``: wall seconds, peak RSS (MB), exit code.
+
+    ``memory_mb``: stop the child (:class:`MemoryLimitExceeded`) once its resident memory
+    passes this, rather than let it push the shared machine into swap; its address space is
+    also capped at three times as much, a bound the kernel enforces even between two polls.
+    """
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     w = time.perf_counter()
     p = subprocess.Popen(
@@ -110,20 +146,37 @@ def _child(args: list[str], timeout: float = 7200) -> dict:
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
+        preexec_fn=None if memory_mb is None else _limit_address_space(3 * memory_mb),
     )
     deadline = time.monotonic() + timeout
+    seen = 0.0
     while True:
         pid, status, usage = os.wait4(p.pid, os.WNOHANG)
         if pid:
             break
         if time.monotonic() > deadline:
             p.kill()
+            p.wait()
             raise TimeoutError(f"culture-sim {' '.join(args)} took over {timeout} s")
+        if memory_mb is not None:
+            seen = max(seen, _rss_mb(p.pid))
+            if seen > memory_mb:
+                p.kill()
+                p.wait()
+                raise MemoryLimitExceeded(
+                    f"culture-sim {' '.join(args)}: resident memory passed {memory_mb:.0f} MB "
+                    f"after {time.perf_counter() - w:.1f} s; stopped"
+                )
         time.sleep(0.02)
     wall = time.perf_counter() - w
     err = p.stderr.read().decode(errors="replace") if p.stderr else ""
     p.stderr.close()
     rc = os.waitstatus_to_exitcode(status)
+    if rc and memory_mb is not None and "MemoryError" in err:
+        raise MemoryLimitExceeded(
+            f"culture-sim {' '.join(args)}: out of its {3 * memory_mb:.0f} MB address space "
+            f"after {wall:.1f} s (resident {seen:.0f} MB at the last look)"
+        )
     if rc:
         raise RuntimeError(f"culture-sim {' '.join(args)} exited {rc}: {err[-2000:]}")
     return {
@@ -137,10 +190,10 @@ def _startup(scenario: Path, repeats: int) -> list[float]:
     return [_child(["validate", str(scenario)])["wall_s"] for _ in range(repeats)]
 
 
-def _run(scenario: Path, out: Path, *extra: str) -> dict:
+def _run(scenario: Path, out: Path, *extra: str, memory_mb: float | None = None) -> dict:
     if out.exists():
         shutil.rmtree(out)
-    return _child(["run", str(scenario), "--out", str(out), "--quiet", *extra])
+    return _child(["run", str(scenario), "--out", str(out), "--quiet", *extra], memory_mb=memory_mb)
 
 
 def _ticks(scenario: Path) -> tuple[int, int]:
@@ -187,16 +240,20 @@ def bench_w1_cli(tmp: Path, repeats: int) -> dict:
     return out
 
 
-def _population(tmp: Path, name: str, size: int, embodiments, repeats: int) -> dict:
+def _population(
+    tmp: Path, name: str, size: int, embodiments, repeats: int, memory_mb: float | None = None
+) -> dict:
+    """One population workload: ``run`` with the default outputs, and again with ``--no-plots``.
+
+    ``figures_s`` is what drawing the figures adds to a run (the run against the same run
+    with ``--no-plots``, alternated, pair by pair); ``plot_s`` is ``culture-sim plot`` of the
+    folder on its own, start-up included. ``memory_mb``: the runs are stopped beyond it (the
+    figure then says so instead of a time).
+    """
     sc = tmp / f"{name}.yaml"
     sc.write_text(population_scenario(size, embodiments, POP_EXPOSURES))
     agents, ticks = _ticks(sc) if size <= W3_ARMS else (size, None)
     start = _startup(sc, max(2, repeats))
-    runs, plots = [], []
-    folder = tmp / name
-    for _ in range(repeats):
-        runs.append(_run(sc, folder, "--workers", "1"))
-        plots.append(_child(["plot", str(folder)]))
     s0 = statistics.median(start)
     fig = {
         "arms": size,
@@ -204,16 +261,55 @@ def _population(tmp: Path, name: str, size: int, embodiments, repeats: int) -> d
         "embodiments": embodiments,
         "ticks": ticks,
         "startup_s": _spread(start),
-        "run_s": _spread([r["wall_s"] for r in runs]),
-        "peak_rss_mb": _spread([r["peak_rss_mb"] for r in runs]),
-        "figures_s": _spread([p["wall_s"] - s0 for p in plots]),
-        "figures_peak_rss_mb": _spread([p["peak_rss_mb"] for p in plots]),
     }
+    runs, bare, plots = [], [], []
+    folder = tmp / name
+    try:
+        for _ in range(repeats):
+            runs.append(_run(sc, folder, "--workers", "1", memory_mb=memory_mb))
+            plots.append(_child(["plot", str(folder)]))
+            if memory_mb is None:  # (a huge run is made once, with its figures)
+                bare.append(_run(sc, folder, "--workers", "1", "--no-plots"))
+    except MemoryLimitExceeded as e:
+        fig["failed"] = str(e)
+        fig["memory_limit_mb"] = memory_mb
+        return fig
+    fig["run_s"] = _spread([r["wall_s"] for r in runs])
+    fig["peak_rss_mb"] = _spread([r["peak_rss_mb"] for r in runs])
+    fig["plot_s"] = _spread([p["wall_s"] for p in plots])
+    fig["plot_peak_rss_mb"] = _spread([p["peak_rss_mb"] for p in plots])
+    if bare:
+        fig["run_no_plots_s"] = _spread([r["wall_s"] for r in bare])
+        fig["no_plots_peak_rss_mb"] = _spread([r["peak_rss_mb"] for r in bare])
+        fig["figures_s"] = _spread(
+            [r["wall_s"] - b["wall_s"] for r, b in zip(runs, bare, strict=True)]
+        )
+    if ticks is None:  # not built beforehand (its memory): the run's own count
+        ticks = _ticks_of_folder(folder)
+        fig["ticks"] = ticks
     if ticks is not None:
         steps = agents * ticks
         fig["agent_steps"] = steps
         fig["agent_steps_per_s"] = _spread([steps / (r["wall_s"] - s0) for r in runs])
     return fig
+
+
+def _ticks_of_folder(folder: Path) -> int | None:
+    """The ticks of a finished population run, from its ``exposures.csv`` (no model built).
+
+    An imitator at distance ``d`` from the nearest demonstrator starts ``d`` ticks late (one
+    tick per level), so the run lasts the farthest distance plus its exposures' windows.
+    """
+    import csv
+
+    from culture_sim.rabit.behaviour import resolve_behaviour
+
+    path = folder / "exposures.csv"
+    if not path.exists():
+        return None
+    with open(path, newline="") as f:
+        far = max((int(r["distance"] or 0) for r in csv.DictReader(f)), default=0)
+    return far + POP_EXPOSURES * len(resolve_behaviour("paper.c"))
 
 
 def bench_population_cli(tmp: Path, only: set[str], repeats: int, huge: bool) -> dict:
@@ -225,8 +321,8 @@ def bench_population_cli(tmp: Path, only: set[str], repeats: int, huge: bool) ->
     if "W3-CLI" in only:
         two = [[20, 20, 20], [12] * 5]
         out["W3-CLI"] = _population(tmp, "w3", W3_ARMS, two, max(1, repeats // 2))
-        if huge:
-            out["W3-CLI-1e6"] = _population(tmp, "w3huge", HUGE_ARMS, two, 1)
+        if huge:  # stopped past HUGE_MEMORY_MB rather than swap the machine
+            out["W3-CLI-1e6"] = _population(tmp, "w3huge", HUGE_ARMS, two, 1, HUGE_MEMORY_MB)
     return out
 
 

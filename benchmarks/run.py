@@ -16,7 +16,8 @@ Workloads (figures are medians over ``--repeats`` runs, at least 5 by default):
 - **W3** W2's cost per agent-step at 100, 1,000, 10,000 and 100,000 agents (3 exposures).
 - **W4** wall time of ``culture-sim --help`` and ``culture-sim validate`` on a paper scenario.
 - **W1-CLI, W2-CLI, W3-CLI, POOL, REPRODUCE**: what the command line costs a user, start-up
-  excluded (:mod:`benchmarks.cli`); figures (``culture-sim plot``) are timed with W2/W3-CLI.
+  excluded (:mod:`benchmarks.cli`); figures are timed with W2/W3-CLI (the run against the
+  same run without figures).
 - **ALICE-OPTIONS** (not in the default list): the cost of ``alice.granularity`` (per model
   action, against granularity 1, on both engines), correspondences and the history mechanism
   (:mod:`benchmarks.bench_alice_options`), under ``alice_options``.
@@ -461,11 +462,14 @@ def table(res: dict) -> str:
             )
         v = f["peak_rss_mb"]["max"]
         row(f"{name} peak memory", v, "MB", f"< {mem_target}", v < mem_target)
-        v = f["figures_s"]["median"]
-        ok = v <= 5 if name == "W3-CLI" else None
-        row(f"{name} figures (culture-sim plot)", v, "s", "<= 5 s" if ok is not None else "", ok)
+        if "figures_s" in f:  # what the figures add to the run (run against --no-plots)
+            v = f["figures_s"]["median"]
+            ok = v <= 5 if name == "W3-CLI" else None
+            row(f"{name} figures in the run", v, "s", "<= 5 s" if ok is not None else "", ok)
     f = res.get("W3-CLI-1e6")
-    if f:
+    if f and "failed" in f:
+        row(f"W3-CLI 10^6 arms: {f['failed']}", f["memory_limit_mb"], "MB", "< 8192", False)
+    elif f:
         row("W3-CLI 10^6 arms: run", f["run_s"]["median"], "s", "", None)
         v = f["peak_rss_mb"]["max"]
         row("W3-CLI 10^6 arms: peak memory", v, "MB", "< 8192", v < 8192)
