@@ -507,3 +507,37 @@ def test_granularity_embodiment_schedule_noise_and_turnover():
     tv = TurnoverSettings(every=1, fraction=0.3, embodiments=((L3, 1.0),))
     rr, _ = check(specs, graph, exposures=3, turnover=tv)
     assert any(r["birth"] > 0 for r in rr.exposures)
+
+
+def test_full_key_pools_are_packed_before_they_grow():
+    # segments moved to the top (doubled) leave their old rows behind: a full pool packs the
+    # held segments down over them, each agent's rows unchanged and in order
+    from culture_sim.engine.compiled import _key_room
+
+    rng = np.random.default_rng(2)
+    kcap = np.array([8, 0, 16, 8, 32], dtype=np.int64)
+    kbase = np.array([40, 0, 8, 120, 64], dtype=np.int64)  # rows 0-7, 24-39, 48-63 unused
+    top = np.array([128, 0], dtype=np.int64)
+    ki = np.zeros((128, 5), np.int32)
+    kf = np.zeros((128, 10))
+    ki[:128] = rng.integers(1, 99, (128, 5))
+    kf[:128] = rng.random((128, 10))
+    held = {
+        a: (ki[kbase[a] : kbase[a] + kcap[a]].copy(), kf[kbase[a] : kbase[a] + kcap[a]].copy())
+        for a in range(5)
+        if kcap[a]
+    }
+    ki2, kf2 = _key_room(ki, kf, kbase, kcap, top, 16)
+    assert top[0] == kcap.sum() == 64 and ki2.shape[0] >= 64 + 16
+    order = [a for a in np.argsort([40, 0, 8, 120, 64], kind="stable") if kcap[a]]
+    assert [kbase[a] for a in order] == [0, 16, 24, 56]  # pool order kept
+    for a, (rows_i, rows_f) in held.items():
+        assert np.array_equal(ki2[kbase[a] : kbase[a] + kcap[a]], rows_i)
+        assert np.array_equal(kf2[kbase[a] : kbase[a] + kcap[a]], rows_f)
+    assert not ki2[64:].any() and not kf2[64:].any()
+    # few rows left behind: the pools grow instead, nothing moves
+    kbase2 = kbase.copy()
+    top[0] = ki2.shape[0]
+    kcap[4] = ki2.shape[0] - 32
+    ki3, _ = _key_room(ki2, kf2, kbase, kcap, top, 8)
+    assert ki3.shape[0] >= top[0] + 8 and np.array_equal(kbase, kbase2)

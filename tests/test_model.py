@@ -226,7 +226,28 @@ def test_the_largest_step_is_recorded_exactly(engine):
     model = CultureModel(arms, exposures=2, step=180, rng=3, engine=engine)
     result = model.run()
     lengths, actions = result.behaviours["model0"]
-    assert actions.dtype == np.int64 and actions.tolist() == script.tolist()
+    assert actions.tolist() == script.tolist()
     _, learned = result.behaviours["imitator0"]
     assert set(np.unique(learned).tolist()) <= {-180, 0, 180}
     assert any(r["action_identity_to_model"] is not None for r in result.exposures)
+
+
+@pytest.mark.parametrize("engine", ["fast", "reference"])
+def test_last_behaviours_are_the_last_exposures_actions_kept_in_int16(engine):
+    # one small array per agent for the whole run (10^6 agents): degrees fit 16 bits
+    alice = AliceSettings.of({"metric": PAPER_METRIC, "looseness": 0.1})
+    arms = [AgentSpec("model0", (20, 20, 20), resolve_behaviour("paper.c"))]
+    arms += [
+        AgentSpec(f"imitator{k}", L, alice=alice) for k, L in enumerate([(20,) * 3, (12,) * 5])
+    ]
+    graph = nx.DiGraph([("model0", "imitator0"), ("imitator0", "imitator1")])
+    result = CultureModel(arms, graph, exposures=2, rng=4, engine=engine, record_ticks=True).run()
+    ticks = result.ticks
+    for agent, (lengths, actions) in result.behaviours.items():
+        last = [
+            [int(x) for x in a.split("|")]
+            for a, who, e in zip(ticks["action"], ticks["agent"], ticks["exposure"], strict=True)
+            if who == agent and e == 1
+        ]
+        assert actions.dtype == np.int16 and actions.tolist() == last, agent
+        assert len(lengths) == actions.shape[1]

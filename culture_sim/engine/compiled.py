@@ -745,6 +745,40 @@ def _score_beyond(
     return best, best_e, best_ea, best_es, best_ee
 
 
+@nb.njit(cache=True)
+def _key_room(ki, kf, kbase, kcap, top, cap):
+    """The key pools with room for ``cap`` rows at ``top[0]`` (they may have moved).
+
+    A full segment moves to the top doubled and leaves its old rows unused. When the pools
+    are full and those rows are at least a quarter of the rows in use, the segments are first
+    packed down over them (in pool order, each agent's keys in their order; rows above the
+    top are zero, as in fresh pools), so the pools grow with the keys held rather than with
+    every segment ever made.
+    """
+    if top[0] + cap <= ki.shape[0]:
+        return ki, kf
+    held = 0
+    for a in range(kcap.shape[0]):
+        held += kcap[a]
+    if 4 * (top[0] - held) >= top[0]:
+        r = 0
+        for a in np.argsort(kbase):
+            c = kcap[a]
+            if c == 0:
+                continue
+            b = kbase[a]
+            if b != r:  # down: r < b, so row by row from the first is safe
+                for q in range(c):
+                    ki[r + q] = ki[b + q]
+                    kf[r + q] = kf[b + q]
+                kbase[a] = r
+            r += c
+        ki[r : top[0]] = 0
+        kf[r : top[0]] = 0
+        top[0] = r
+    return _grow_rows(ki, top[0] + cap), _grow_rows(kf, top[0] + cap)
+
+
 @nb.njit(cache=True, inline="always")
 def _add_key(
     i,
@@ -780,8 +814,7 @@ def _add_key(
     o_eff, o_apose, o_spose, o_opose = fo[0], fo[1], fo[2], fo[3]
     if kcount[i] == kcap[i]:  # move the key segment, doubled
         cap = max(INITIAL_KEYS, 2 * kcap[i])
-        ki = _grow_rows(ki, top[0] + cap)
-        kf = _grow_rows(kf, top[0] + cap)
+        ki, kf = _key_room(ki, kf, kbase, kcap, top, cap)
         for r in range(kcount[i]):
             ki[top[0] + r] = ki[kbase[i] + r]
             kf[top[0] + r] = kf[kbase[i] + r]

@@ -108,7 +108,8 @@ class RunResult:
             ``traditions``, ``diversity_shannon``, ``diversity_simpson``, ``consensus``).
         ticks: Per-tick records (``agent, exposure, tick, action, state, tip_x, tip_y, error``)
             as a dict of columns when the model recorded ticks, else ``None``.
-        behaviours: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure.
+        behaviours: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure
+            (actions in degrees, ``(ticks, joints)`` int16).
         tables: The run's ``diffusion``, ``fidelity_by_distance`` and ``transmission`` rows
             (:mod:`culture_sim.diffusion`).
     """
@@ -1164,7 +1165,8 @@ class CultureModel(mesa.Model):
         for k in sorted(first.tolist()):  # the dict's order: agents in the order they first closed
             behaviours.setdefault(ids[idx_l[k]], None)
         for k in last.tolist():
-            behaviours[ids[idx_l[k]]] = (lengths[k], beh[k, :, : nj_l[k]].copy())
+            # int16 (|action| <= 180): a quarter of int64's memory, one array per agent
+            behaviours[ids[idx_l[k]]] = (lengths[k], beh[k, :, : nj_l[k]].astype(np.int16))
 
     def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, list]:
         """Tradition codes and acquisition (``None``: demonstrators) of written windows.
