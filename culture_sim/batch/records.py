@@ -347,9 +347,9 @@ def _exposure_lines(prefix: list, rows, columns: Sequence[str]) -> str:
         rank[a] = r
     ranks = list(map(rank.__getitem__, agents))
     order = sorted(range(len(agents)), key=lambda i: (ranks[i], exposure[i]))
-    values = [list(map(column(c).__getitem__, order)) for c in columns]
+    cols = [column(c).__getitem__ for c in columns]
     return "".join(
-        _lines(prefix, [v[lo : lo + LINES_CHUNK] for v in values])
+        _lines(prefix, [list(map(get, order[lo : lo + LINES_CHUNK])) for get in cols])
         for lo in range(0, len(order), LINES_CHUNK)
     )
 

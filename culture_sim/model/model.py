@@ -1131,9 +1131,11 @@ class CultureModel(mesa.Model):
         table["majority_share"].extend([None] * n)  # known once every imitator closed it
         fidelity_columns = list(measures.FIDELITY_COLUMNS)
         if self.with_measures:  # one compiled pass over the windows
-            origin = [self._origin_of(i) for i in idx_l]
-            demos = sorted({j for j in origin if j is not None})
-            at = {j: r for r, j in enumerate(demos)}
+            origin = self._origin[idx]
+            demos, at = np.unique(origin[origin >= 0], return_inverse=True)
+            origin_of = np.full(n, -1, dtype=np.int64)
+            origin_of[origin >= 0] = at
+            demos = demos.tolist()
             cols = measures.fidelity_columns(
                 beh,
                 nj,
@@ -1141,7 +1143,7 @@ class CultureModel(mesa.Model):
                 c["seen"],
                 c["model_nj"],
                 c["model_lengths"],
-                np.array([-1 if j is None else at[j] for j in origin], dtype=np.int64),
+                origin_of,
                 [(specs[j].lengths, specs[j].behaviour) for j in demos],
                 self.step_deg,
             )
@@ -1226,21 +1228,24 @@ class CultureModel(mesa.Model):
     def _close_window(self, i: int, e: int, mode: int) -> None:
         self._close_windows(np.array([i], dtype=np.int64), np.array([e]), np.array([mode]))
 
-    def _origin_of(self, i: int) -> int | None:
-        if self.specs[i].is_demonstrator or self.generation[i] is None:
-            return None
-        # the nearest demonstrator upstream (ties: the first in agent order); one
-        # breadth-first search per demonstrator, the first time it is asked
+    @property
+    def _origin(self) -> np.ndarray:
+        """Each agent's origin demonstrator (-1: none, and for demonstrators), found once.
+
+        The nearest demonstrator upstream (ties: the first in agent order): one breadth-first
+        search per demonstrator.
+        """
         if not hasattr(self, "_origins"):
-            ids = [s.id for s in self.specs]
-            self._origins: list[int | None] = [None] * self.n_agents
-            found = np.zeros(self.n_agents, bool)
+            origins = np.full(self.n_agents, -1, dtype=np.int64)
+            ids = self._ids
             for j in self.demonstrators:
                 for a, d in nx.single_source_shortest_path_length(self.graph, ids[j]).items():
                     k = self.index[a]
-                    if not found[k] and d == self.generation[k]:
-                        self._origins[k], found[k] = j, True
-        return self._origins[i]
+                    if origins[k] < 0 and d == self.generation[k]:
+                        origins[k] = j
+            origins[self._is_demo] = -1
+            self._origins = origins
+        return self._origins
 
     # --- results ------------------------------------------------------------------------
     def result(self) -> RunResult:
@@ -1249,8 +1254,8 @@ class CultureModel(mesa.Model):
         table = self.datacollector.tables["exposures"]
         majorities = self._majorities()
         share = {e: m[0] for e, m in majorities.items()}
-        # the table's columns as they are now (copies: the model may go on), no dict per row
-        columns = {c: list(table[c]) for c in EXPOSURE_COLUMNS}
+        # the table's columns, no dict per row; copies while the model may still add rows
+        columns = {c: list(table[c]) if self.running else table[c] for c in EXPOSURE_COLUMNS}
         columns["majority_share"] = list(map(share.get, columns["exposure"]))
         rows = ColumnRows(columns)
         stable = self._convergence.ticks[self.stable_for * self.T]
