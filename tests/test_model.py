@@ -230,3 +230,102 @@ def test_the_largest_step_is_recorded_exactly(engine):
     _, learned = result.behaviours["imitator0"]
     assert set(np.unique(learned).tolist()) <= {-180, 0, 180}
     assert any(r["action_identity_to_model"] is not None for r in result.exposures)
+
+
+def _in_kernel_and_per_window(arms, graph=None, **kw):
+    """The same run on the fast engine twice: window boundaries inside the kernel, and not.
+
+    Returns both results and how many kernel calls each made.
+    """
+    out = []
+    for in_kernel in (True, False):
+        model = CultureModel(arms, graph, rng=5, engine="fast", **kw)
+        model.windows_in_kernel = in_kernel
+        calls = []
+
+        def counted(*args, run=model.engine.run, calls=calls, **kw):
+            calls.append(args[:2])
+            return run(*args, **kw)
+
+        model.engine.run = counted
+        out.append((model.run(), len(calls)))
+    return out
+
+
+_L3 = (20, 20, 20)
+
+
+def _w1(alice, n=1, lengths=_L3):
+    """A demonstrator watched by a chain of ``n`` imitators."""
+    arms = [AgentSpec("model0", _L3, resolve_behaviour("paper.c"))]
+    arms += [AgentSpec(f"imitator{k}", lengths, alice=alice) for k in range(n)]
+    return arms
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "section 7.1 loose",
+        "proprioceptive",
+        "chain, no synchronisation",
+        "two joint counts",
+        "granularity",
+        "history and noise",
+        "collect and ticks",
+        "two models: per window",
+    ],
+)
+def test_window_boundaries_inside_the_kernel_give_the_rows_of_the_per_window_path(case):
+    """Many windows per kernel call (resets and window ends compiled) change no number.
+
+    Where the schedule needs a decision between windows (a draw between two models), the
+    model falls back to one kernel call per window.
+    """
+    from test_kernels import same
+
+    from culture_sim.model.transmission import TransmissionSettings
+
+    loose = {"metric": PAPER_METRIC, "looseness": 0.1, "synchronize": True}
+    graph, kw = None, {"collect": False}
+    if case == "section 7.1 loose":
+        arms = _w1(AliceSettings.of(loose))
+    elif case == "proprioceptive":
+        arms = _w1(AliceSettings.of({**loose, "proprioception": True}))
+    elif case == "chain, no synchronisation":
+        arms = _w1(AliceSettings.of({**loose, "synchronize": False, "proposals": 2}), n=3)
+    elif case == "two joint counts":
+        arms = _w1(AliceSettings.of(loose), n=2)
+        arms += [AgentSpec("imitator2", (30, 30), alice=AliceSettings.of(loose))]
+        graph = nx.DiGraph([("model0", "imitator0"), ("imitator0", "imitator1")])
+        graph.add_edge("model0", "imitator2")
+    elif case == "granularity":
+        arms = _w1(AliceSettings.of({**loose, "granularity": 5}), n=2)
+    elif case == "history and noise":
+        noisy = TransmissionSettings(noise=0.1)
+        arms = [AgentSpec("model0", _L3, resolve_behaviour("paper.c"))]
+        arms += [
+            AgentSpec(f"imitator{k}", _L3, alice=AliceSettings.of({**loose, "history": 2}),
+                      transmission=noisy)
+            for k in range(2)
+        ]  # fmt: skip
+    elif case == "collect and ticks":
+        arms = _w1(AliceSettings.of(loose), n=2)
+        kw = {"collect": True, "record_ticks": True}
+    else:  # an imitator watching two demonstrators draws one per window
+        arms = _w1(AliceSettings.of(loose))
+        arms += [AgentSpec("model1", _L3, resolve_behaviour("paper.b"))]
+        graph = nx.DiGraph([("model0", "imitator0"), ("model1", "imitator0")])
+    (fused, calls), (each, per_window) = _in_kernel_and_per_window(arms, graph, exposures=6, **kw)
+    assert same(fused.exposures, each.exposures)
+    assert same(fused.summary, each.summary)
+    assert same(fused.tables, each.tables)
+    assert same(fused.behaviours, each.behaviours)
+    assert same(fused.ticks, each.ticks)
+    assert len({r["error"] for r in fused.exposures if r["error"] is not None}) > 3
+    assert per_window >= 2 * 6  # demonstrators' and imitators' windows start apart
+    if case == "two models: per window":
+        assert calls == per_window
+    elif case == "collect and ticks":  # one call per exposure: the collections cut the blocks
+        assert calls <= 6 + 3
+    else:  # the first windows open one tick after the other, then one call
+        assert calls <= len(arms) + 1

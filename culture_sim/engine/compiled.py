@@ -37,7 +37,16 @@ import numpy as np
 from ..alice.library import EFFECT_TOLERANCE, pose, posed_distance
 from ..rabit.arm import angle_table
 from ..rabit.correspondence import correspondence_matrix, corresponding_joints
-from .contract import BUILTIN_GENERATORS, EXPLOIT, IDLE, LEARN, SCRIPTED, Block, EngineArrays
+from .contract import (
+    BUILTIN_GENERATORS,
+    EXPLOIT,
+    IDLE,
+    LEARN,
+    SCRIPTED,
+    Block,
+    Bounds,
+    EngineArrays,
+)
 
 __all__ = ["FastEngine"]
 
@@ -159,6 +168,16 @@ class Segments(NamedTuple):
     sq: np.ndarray  # (sequences, 1 + R2 nmax): next sequence, then the digits
     scr_i: np.ndarray  # (11, max(K, R2), nmax) int scratch (see _segment_decide)
     scr_f: np.ndarray  # (10, K, 2 nmax) float scratch
+
+
+class Crossings(NamedTuple):
+    """Window boundaries inside a block (:class:`.contract.Bounds`) and what they report."""
+
+    tick: np.ndarray  # (M,) ticks relative to the block's first, non-decreasing
+    agent: np.ndarray  # (M,)
+    reset: np.ndarray  # (M,) bool: restart outstretched
+    keys: np.ndarray  # (M,) out: library keys before the boundary tick
+    acts: np.ndarray  # (M,) out: library actions
 
 
 # Integer columns of a segment key row; the percepts' actions, states and the own state follow.
@@ -1333,8 +1352,14 @@ def _repose_segment_keys(lengths, i, n, sg, cos, sin):
 
 # --- the block kernel ---------------------------------------------------------------------
 @nb.njit(cache=True)
-def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo, sg):
+def _run_block(
+    t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo, sg, cx
+):
     """Step every agent through ticks ``t0 .. t1 - 1`` (see ``ReferenceEngine.run``).
+
+    ``cx``: the window boundaries inside the block (:class:`Crossings`, possibly empty):
+    before its tick, an entry's library size is noted and, if asked, its arm restarts
+    outstretched (``FastEngine.reset``), as the model would between two blocks.
 
     ``sg``: the granularity state (:class:`Segments`), or ``None`` when every imitator reads
     single actions; numba then compiles this kernel without any of the granularity code (the
@@ -1406,9 +1431,23 @@ def _run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, s
         if (mode[i] == LEARN or mode[i] == EXPLOIT) and attend[i] >= 0:
             watched[attend[i]] = True
     observed = np.flatnonzero(watched)
+    c_tick, c_agent, c_reset = cx.tick, cx.agent, cx.reset
+    n_cross = c_tick.shape[0]
+    m = 0
 
     for kt in range(t1 - t0):
         t = t0 + kt
+        while m < n_cross and c_tick[m] == kt:  # window boundaries at this tick
+            i = c_agent[m]
+            if sg is not None and sg.gk[i] > 0:
+                cx.keys[m], cx.acts[m] = sg.kcount[i], sg.nact[i]
+            else:
+                cx.keys[m], cx.acts[m] = kcount[i], nact[i]
+            if c_reset[m]:
+                for q in range(nmax):
+                    state[i, q] = 0
+                mo.hcnt[i] = 0
+            m += 1
         # what each watched arm did on the previous tick, posed once
         for jj in range(observed.shape[0]):
             j = observed[jj]
@@ -1700,26 +1739,39 @@ def _fold_block(
     imitators,
     step,
     codes,
+    out_beh,
+    out_seen,
+    out_err,
 ):
     """The model's per-block bookkeeping (``CultureModel._record``) in one pass.
 
     For each active agent and each of its live ticks (inside one of its recorded windows):
     the executed action into ``beh[i, offset]``, the model's previous action into
     ``seen[i, offset]`` and the tick's errors (NaN as 0) added to ``err[i]`` tick by tick.
+    A window that ends inside the block (its boundary performed by the kernel, see
+    :class:`Crossings`) is copied out, in closing order (by tick, then agent), into the next
+    rows of ``out_beh``, ``out_seen`` and ``out_err``, and the next window's sums start at 0.
     ``codes`` receives the imitators' action codes (``measures.action_codes``).
+
+    Returns:
+        The number of windows copied out.
     """
     b = actions.shape[0]
     nmax = actions.shape[2]
-    for a in range(active.shape[0]):
-        i = active[a]
-        j = attend[i]
-        if j < 0:
-            j = 0
-        for k in range(b):
+    w = 0
+    for k in range(b):
+        for a in range(active.shape[0]):
+            i = active[a]
             d = t0 + k - start[i]
             if d < 0 or d // T >= windows[i]:
                 continue
+            j = attend[i]
+            if j < 0:
+                j = 0
             off = d % T
+            if off == 0 and k > 0:  # a window opened inside the block
+                for q in range(4):
+                    err[i, q] = 0.0
             for q in range(nmax):
                 beh[i, off, q] = actions[k, i, q]
                 seen[i, off, q] = last_actions[j, q] if k == 0 else actions[k - 1, j, q]
@@ -1727,15 +1779,24 @@ def _fold_block(
                 e = errors[k, i, q]
                 if not np.isnan(e):
                     err[i, q] += e
+            if off == T - 1 and k < b - 1:  # the window closes inside the block
+                for u in range(T):
+                    for q in range(nmax):
+                        out_beh[w, u, q] = beh[i, u, q]
+                        out_seen[w, u, q] = seen[i, u, q]
+                for q in range(4):
+                    out_err[w, q] = err[i, q]
+                w += 1
     for k in range(b):
         for a in range(imitators.shape[0]):
             i = imitators[a]
             c = 0
-            w = 1
+            wq = 1
             for q in range(nmax):
-                c += (actions[k, i, q] // step + 1) * w
-                w *= 3
+                c += (actions[k, i, q] // step + 1) * wq
+                wq *= 3
             codes[k, a] = c
+    return w
 
 
 # --- the engine --------------------------------------------------------------------------
@@ -1747,6 +1808,8 @@ class FastEngine:
     """
 
     name = "fast"
+    #: window boundaries that only restart arms can be performed inside a block
+    takes_bounds = True
 
     def __init__(self, arrays: EngineArrays):
         self.arrays = a = arrays
@@ -1845,6 +1908,8 @@ class FastEngine:
         # scripts, packed on demand
         self._script_refs: list = [None] * n
         self._scripts = (np.zeros(n, np.int64), np.ones(n, np.int64), np.zeros((0, nmax), np.int64))
+        none = np.zeros(0, np.int64)
+        self._no_crossings = Crossings(none, none, np.zeros(0, np.bool_), none, none)
 
     @property
     def state(self) -> np.ndarray:
@@ -1937,15 +2002,38 @@ class FastEngine:
         err: np.ndarray,
         last_actions: np.ndarray,
         imitators: np.ndarray,
-    ) -> np.ndarray:
+        closing: int = 0,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Fold a block into the model's open windows of ``T`` ticks (``CultureModel._record``).
 
+        Args:
+            t0: The block's first tick.
+            T: Ticks per window.
+            block: What :meth:`run` returned.
+            active: The agents with a mode, in order.
+            windows: ``(N,)`` windows each agent records.
+            beh: ``(N, T, n_max)`` the open windows' actions (written).
+            seen: ``(N, T, n_max)`` what each agent saw of its model (written).
+            err: ``(N, 4)`` the open windows' error sums (added to).
+            last_actions: ``(N, n_max)`` the actions of the tick before ``t0``.
+            imitators: The agents whose action codes are returned.
+            closing: How many windows end inside the block (their boundaries were
+                :class:`.contract.Bounds` of :meth:`run`).
+
         Returns:
-            The imitators' action codes per tick, ``(B, len(imitators))``.
+            The imitators' action codes per tick, ``(B, len(imitators))``, and the windows
+            that ended inside the block, in closing order: their actions ``(closing, T,
+            n_max)`` int64, what they saw (the dtype of ``seen``) and their error sums
+            ``(closing, 4)``.
         """
         a = self.arrays
         codes = np.empty((block.actions.shape[0], len(imitators)), np.int64)
-        _fold_block(
+        out = (
+            np.empty((closing, *beh.shape[1:]), np.int64),
+            np.empty((closing, *seen.shape[1:]), seen.dtype),
+            np.empty((closing, 4)),
+        )
+        done = _fold_block(
             t0,
             T,
             block.actions,
@@ -1961,8 +2049,11 @@ class FastEngine:
             imitators,
             self.step,
             codes,
+            *out,
         )
-        return codes
+        if done != closing:
+            raise RuntimeError(f"{done} windows ended inside the block, {closing} expected")
+        return codes, out
 
     def _pack_scripts(self) -> None:
         a = self.arrays
@@ -1984,8 +2075,12 @@ class FastEngine:
         pool = np.concatenate(parts) if parts else np.zeros((0, a.n_max), np.int64)
         self._scripts = (base_of, len_of, pool)
 
-    def run(self, t0: int, t1: int, uniforms: np.ndarray) -> Block:
-        """Step all agents through ticks ``t0 .. t1 - 1`` (see ``ReferenceEngine.run``)."""
+    def run(self, t0: int, t1: int, uniforms: np.ndarray, bounds: Bounds | None = None) -> Block:
+        """Step all agents through ticks ``t0 .. t1 - 1`` (see ``ReferenceEngine.run``).
+
+        ``bounds``: window boundaries to perform inside the block (:class:`.contract.Bounds`);
+        the Block then reports the library sizes at them.
+        """
         a = self.arrays
         n, nmax, b = a.n_agents, a.n_max, t1 - t0
         self._pack_scripts()
@@ -2009,6 +2104,18 @@ class FastEngine:
             a.noise,
             a.noise_offset,
         )
+        if bounds is None:
+            cx = self._no_crossings
+        else:
+            m = len(bounds.agent)
+            cx = Crossings(
+                np.asarray(bounds.tick, np.int64),
+                np.asarray(bounds.agent, np.int64),
+                np.asarray(bounds.reset, np.bool_),
+                np.empty(m, np.int64),
+                np.empty(m, np.int64),
+            )
+            out.keys, out.library_actions = cx.keys, cx.acts
         self.library = _run_block(
             t0,
             t1,
@@ -2023,6 +2130,7 @@ class FastEngine:
             self.library,
             self.geometry,
             self._grown_segments(b),
+            cx,
         )
         return out
 

@@ -48,6 +48,7 @@ __all__ = [
     "EXPLOIT",
     "BUILTIN_GENERATORS",
     "Block",
+    "Bounds",
     "Engine",
     "EngineArrays",
     "embodiment_spans",
@@ -151,6 +152,28 @@ class EngineArrays:
 
 
 @dataclass
+class Bounds:
+    """Window boundaries inside a block, performed by the engine (``M`` entries).
+
+    An engine whose ``takes_bounds`` is true (the compiled one) takes, in ``run``, the
+    window boundaries the model would otherwise handle between two blocks, when they only
+    restart arms: before stepping tick ``tick[m]`` of the block it puts arm ``agent[m]``
+    back in the outstretched state if ``reset[m]``, after noting its library's size (what
+    the closing window reports). Entries are in the order the model would handle them: by
+    tick, then agent.
+
+    Attributes:
+        tick: ``(M,)`` ticks relative to the block's first, non-decreasing, in ``1 .. B - 1``.
+        agent: ``(M,)`` the agent at each boundary.
+        reset: ``(M,)`` whether it restarts outstretched.
+    """
+
+    tick: np.ndarray
+    agent: np.ndarray
+    reset: np.ndarray
+
+
+@dataclass
 class Block:
     """What every agent did at each tick of a block (``B`` ticks, ``N`` agents).
 
@@ -160,12 +183,16 @@ class Block:
         tips: ``(B, N, 2)`` tip positions after the action.
         errors: ``(B, N, 4)`` ``error, error_action, error_state, error_effect`` (NaN when the
             agent did not imitate).
+        keys: With :class:`Bounds`, ``(M,)`` each entry's library keys at its boundary.
+        library_actions: With :class:`Bounds`, ``(M,)`` each entry's library actions there.
     """
 
     actions: np.ndarray
     states: np.ndarray
     tips: np.ndarray
     errors: np.ndarray
+    keys: np.ndarray | None = None
+    library_actions: np.ndarray | None = None
 
 
 class Engine(Protocol):
@@ -198,5 +225,9 @@ class Engine(Protocol):
         ...
 
     def run(self, t0: int, t1: int, uniforms: np.ndarray) -> Block:
-        """Step all agents through ticks ``t0 .. t1 - 1`` with ``(t1 - t0, U)`` uniforms."""
+        """Step all agents through ticks ``t0 .. t1 - 1`` with ``(t1 - t0, U)`` uniforms.
+
+        An engine whose ``takes_bounds`` attribute is true also takes ``bounds=`` (:class:`Bounds`)
+        and performs those window boundaries inside the block.
+        """
         ...

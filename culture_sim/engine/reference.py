@@ -24,6 +24,8 @@ class ReferenceEngine:
     """Plain-Python engine: clear, slow, and the definition the compiled engine must match."""
 
     name = "reference"
+    #: window boundaries are the model's, between blocks (no ``bounds`` in :meth:`run`)
+    takes_bounds = False
 
     def __init__(self, arrays: EngineArrays):
         self.arrays = a = arrays

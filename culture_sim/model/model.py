@@ -36,7 +36,7 @@ import networkx as nx
 import numpy as np
 
 from .. import diffusion, measures
-from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, EngineArrays, make_engine
+from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, Bounds, EngineArrays, make_engine
 from ..traditions import ACQUIRED_DISPARITY, ACQUIRED_IDENTITY, STABLE_FOR, TraditionLabeller
 from .agents import AgentSpec, ArmAgent
 from .collect import AGENT_REPORTERS, MODEL_REPORTERS, round_ticks
@@ -161,6 +161,10 @@ class CultureModel(mesa.Model):
     max_block_cells = 2_000_000
     #: Most window cells (agent-ticks x joints) closed but not yet written (bounds their memory).
     max_closed_cells = 2_000_000
+    #: Let an engine that can (the compiled one) perform the window boundaries that only
+    #: restart arms inside a block, so that one kernel call covers many windows
+    #: (:meth:`_crossings`); ``False``: one block per window, the boundaries handled here.
+    windows_in_kernel = True
 
     def __init__(
         self,
@@ -507,6 +511,7 @@ class CultureModel(mesa.Model):
         #: ``(tick, stage, exposure)`` of each round (the DataCollector's collection points).
         self.rounds = round_ticks(self.stages, T)
         self._round_at = {t: r for r, (t, _, _) in enumerate(self.rounds)}
+        self._round_ticks = [t for t, _, _ in self.rounds]
         self._n_rounds_done = 0
         self._handled: tuple[int, int] | None = None
         self._stage = -1
@@ -577,6 +582,33 @@ class CultureModel(mesa.Model):
             by_start.setdefault(start, []).append(i)
         self._due_by_start = {s: np.array(v, dtype=np.int64) for s, v in by_start.items()}
         self._groups = [self._group(s, due) for s, due in self._due_by_start.items()]
+        self._fused_from = self._fusable()
+        # who restarts outstretched at a boundary after the first (concurrent protocol)
+        self._resets = (self._plan_mode == SCRIPTED) | self._sync
+
+    def _fusable(self) -> int | None:
+        """From which tick the engine may perform this stage's window boundaries (``None``).
+
+        When every boundary after an agent's first window only closes the window, restarts
+        the arm (scripts always, learners that synchronise) and reopens it with the same
+        mode and model, nothing the model decides there depends on the run: the engine can
+        perform those boundaries inside a block (:class:`~culture_sim.engine.Bounds`) and
+        the model closes the windows from the block afterwards, the same numbers in the same
+        order. Not so with a draw of the model to watch (or a biased choice), a new script
+        (generational demonstrations), an exploit window, turnover or embodiment changes:
+        those stages keep one block per window.
+        """
+        if not (
+            self.windows_in_kernel
+            and getattr(self.engine, "takes_bounds", False)
+            and self.protocol == "concurrent"
+            and not self._embodiments_change
+            and not self._biased.any()
+            and all(g.attend is not None and not g.in_order for g in self._groups)
+        ):
+            return None
+        # once every agent's first window is open, modes and models stay as they are
+        return int(self.start[self._plan_idx].max(initial=0))
 
     def _group(self, start: int, due: np.ndarray) -> _Due:
         """What stays the same at every window boundary of the agents starting at ``start``."""
@@ -886,9 +918,21 @@ class CultureModel(mesa.Model):
             k = bisect.bisect_right(self._events, self.tick)  # the next event after tick
             t1 = min(self._events[k] if k < len(self._events) else until, until)
             t1 = min(t1, self.tick + longest)
+            crossed = None
+            if self._fused_from is not None and self.tick >= self._fused_from:
+                # the boundaries up to the next collection (or the stage's end) in one block
+                t1 = min(until, self._stage_end, self.tick + longest)
+                if self.collect:
+                    r = bisect.bisect_right(self._round_ticks, self.tick)
+                    if r < len(self._round_ticks):
+                        t1 = min(t1, self._round_ticks[r])
+                crossed = self._crossings(self.tick, t1)
             uniforms = self.rng.random((t1 - self.tick, self.n_uniforms))
-            block = self.engine.run(self.tick, t1, uniforms)
-            self._record(self.tick, block)
+            if crossed is None:
+                block = self.engine.run(self.tick, t1, uniforms)
+            else:
+                block = self.engine.run(self.tick, t1, uniforms, bounds=crossed[0])
+            self._record(self.tick, block, crossed)
             self.tick = t1
             if self.tick == self._stage_end:
                 self._handle_at(self.tick)
@@ -899,6 +943,64 @@ class CultureModel(mesa.Model):
             and self._handled != (self._stage, self.tick)
         ):
             self._handle_at(self.tick)
+
+    def _crossings(self, t0: int, t1: int) -> tuple[Bounds, np.ndarray] | None:
+        """The window boundaries of ticks ``t0 + 1 .. t1 - 1``, for the engine.
+
+        With each one's exposure (the window it opens); ``None`` when there are none. By
+        tick, then agent: the order in which :meth:`_handle_events` handles them.
+        """
+        T, idx = self.T, self._plan_idx
+        starts = self.start[idx]
+        lo = (t0 - starts) // T + 1  # the first boundary after t0 (every agent has started)
+        count = np.maximum((t1 - 1 - starts) // T - lo + 1, 0)
+        total = int(count.sum())
+        if total == 0:
+            return None
+        agent = np.repeat(idx, count)
+        first = np.cumsum(count) - count
+        e = np.repeat(lo, count) + np.arange(total) - np.repeat(first, count)
+        tick = self.start[agent] + e * T - t0
+        order = np.lexsort((agent, tick))
+        agent, e, tick = agent[order], e[order], tick[order]
+        return Bounds(tick, agent, self._resets[agent]), e
+
+    def _close_crossed(self, t0: int, crossed, block: Block, ended) -> None:
+        """Close the windows that ended inside a block (:meth:`_crossings`).
+
+        As :meth:`_close_windows` would have at each boundary: one batch per boundary tick.
+        """
+        bounds, e = crossed
+        closing = e <= self._plan_windows[bounds.agent]  # window e - 1 was recorded
+        if not closing.any():
+            return
+        idx, es = bounds.agent[closing], e[closing] - 1
+        tick = bounds.tick[closing]
+        beh, seen, err = ended
+        batch = {
+            "idx": idx,
+            "es": es,
+            "modes": self._plan_mode[idx],
+            "keys": block.keys[closing],
+            "acts": block.library_actions[closing],
+            "att": self.attend[idx],
+            "err": err,
+            "births": self.birth[idx],
+            "start": t0 + tick - self.T,
+            "beh": beh,
+            "seen": seen if self.with_measures else None,
+        }
+        if self._one_shape:  # the labeller may take them at once (see _write_closed)
+            self._closed.append(batch)
+        else:
+            cuts = (np.flatnonzero(np.diff(tick)) + 1).tolist()
+            for lo, hi in itertools.pairwise([0, *cuts, len(idx)]):
+                self._closed.append({k: None if v is None else v[lo:hi] for k, v in batch.items()})
+        learn = self._plan_mode[bounds.agent] != SCRIPTED
+        np.maximum.at(self._window, bounds.agent[learn], e[learn])
+        self._closed_cells += beh.size
+        if self._closed_cells >= self.max_closed_cells:
+            self._write_closed()
 
     def _handle_at(self, t: int) -> None:
         """The window boundaries at tick ``t`` of this stage, then the collection due at ``t``."""
@@ -948,8 +1050,12 @@ class CultureModel(mesa.Model):
             if saved[1] is not None and self.time != saved[1]:
                 self.time = saved[1]
 
-    def _record(self, t0: int, block: Block) -> None:
-        """Fold a block's ticks into the open windows (and the tick table)."""
+    def _record(self, t0: int, block: Block, crossed=None) -> None:
+        """Fold a block's ticks into the open windows (and the tick table).
+
+        ``crossed``: the window boundaries the engine performed inside the block
+        (:meth:`_crossings`); the windows that ended there are closed here.
+        """
         active = self._plan_idx[self.mode[self._plan_idx] != IDLE]
         if active.size == 0:
             return
@@ -959,7 +1065,10 @@ class CultureModel(mesa.Model):
             ticks = t0 + np.arange(b)
             start = self.start[active]
         if fold is not None:  # the compiled engine folds the block in one pass, same numbers
-            codes = fold(
+            ending = 0
+            if crossed is not None:
+                ending = int((crossed[1] <= self._plan_windows[crossed[0].agent]).sum())
+            codes, ended = fold(
                 t0,
                 self.T,
                 block,
@@ -970,9 +1079,18 @@ class CultureModel(mesa.Model):
                 self._err,
                 self._last_actions,
                 self._imitator_idx,
+                ending,
             )
             self._last_actions = block.actions[-1].copy()
             self._convergence.update(t0, codes)
+            if crossed is not None:
+                self._close_crossed(t0, crossed, block, ended)
+                b = block.actions.shape[0]
+                while (
+                    self._n_rounds_done < len(self.rounds)
+                    and t0 < self._round_ticks[self._n_rounds_done] < t0 + b
+                ):  # rounds completed inside the block (nothing collects: see _advance_to)
+                    self._n_rounds_done += 1
             if self.record_ticks:
                 windows = self._plan_windows[active]
                 live = (ticks[:, None] >= start[None, :]) & (
