@@ -507,3 +507,39 @@ def test_granularity_embodiment_schedule_noise_and_turnover():
     tv = TurnoverSettings(every=1, fraction=0.3, embodiments=((L3, 1.0),))
     rr, _ = check(specs, graph, exposures=3, turnover=tv)
     assert any(r["birth"] > 0 for r in rr.exposures)
+
+
+def test_cached_kernels_load_without_numba_s_compiler():
+    """A command whose kernels are cached does not initialise numba's compiler.
+
+    numba 'refreshes' its target before loading a cached kernel: it imports and registers
+    every typing and lowering implementation it has, which only a compilation needs (about
+    0.2 s of every ``culture-sim run``). The second process finds the kernels cached (the
+    first one compiled them if needed) and must run without importing those modules, with
+    the same numbers.
+    """
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from culture_sim import CultureModel\n"
+        "from culture_sim.alice import AliceSettings\n"
+        "from culture_sim.model import AgentSpec\n"
+        "from culture_sim.rabit.behaviour import resolve_behaviour\n"
+        "alice = AliceSettings.of({'metric': {'action': 1, 'state': 1}, 'looseness': 0.1})\n"
+        "arms = [AgentSpec('m', (20, 20, 20), resolve_behaviour('paper.c')),\n"
+        "        AgentSpec('i', (20, 20, 20), alice=alice)]\n"
+        "rows = CultureModel(arms, exposures=3, rng=1, engine='fast').run().exposures\n"
+        "print([r['error'] for r in rows])\n"
+        "compiler = ('numba.typed.dictimpl', 'numba.np.polynomial.polynomial_core',\n"
+        "            'numba.experimental.jitclass.base', 'numba.cpython.setobj')\n"
+        "print([m for m in compiler if m in sys.modules])\n"
+    )
+    runs = [
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        for _ in range(2)
+    ]
+    errors, compiler = runs[1].stdout.splitlines()
+    assert errors == runs[0].stdout.splitlines()[0] and "None" in errors
+    assert compiler == "[]"
