@@ -137,7 +137,7 @@ def diffusion_graph(res: Results):
     final = dict(zip(last["agent"], last["tradition"], strict=True))
     seeded = list(dict.fromkeys(rows.loc[rows["role"] == "demonstrator", "tradition"]))
     pos = (
-        nx.spring_layout(graph.to_undirected(as_view=True), seed=0)
+        res.spring_positions(graph)  # the network figure's, when it drew the same graph
         if graph.number_of_nodes() <= 300
         else nx.circular_layout(graph)
     )

@@ -76,6 +76,8 @@ FIGURE_MODULES: list[str] = [
 ]
 #: Agents drawn individually at most (beyond, curves are pooled over imitators).
 MAX_AGENT_PANELS = 12
+#: Resolution of the results figures (dots per inch).
+FIGURE_DPI = 120
 #: Arms the figures of a larger population are drawn from: a seeded random sample of this
 #: many (the demonstrators always among them), so that figures cost the same at any size
 #: (the scenario's ``output.figure_arms`` and ``output.figure_seed`` change both).
@@ -278,12 +280,19 @@ def draw_traces(
 
 
 def graph_layout(
-    graph, generations: Mapping | None = None, *, seed: int = 0, spring_limit: int = 300
+    graph,
+    generations: Mapping | None = None,
+    *,
+    seed: int = 0,
+    spring_limit: int = 300,
+    spring: Callable | None = None,
 ) -> dict:
     """Node positions, computed once per graph and cheaply for large ones.
 
     Columns by generation for DAGs whose nodes all have one, a seeded spring layout up to
-    ``spring_limit`` nodes, else a circle in node order (linear time).
+    ``spring_limit`` nodes, else a circle in node order (linear time). ``spring(graph,
+    seed)`` replaces networkx's spring layout (e.g. :meth:`Results.spring_positions`, which
+    keeps it for the other figures of the same graph).
     """
     import networkx as nx
 
@@ -308,6 +317,8 @@ def graph_layout(
             )
         return pos
     if n <= spring_limit:
+        if spring is not None:
+            return spring(graph, seed)
         return nx.spring_layout(graph.to_undirected(as_view=True), seed=seed)
     angles = 2 * np.pi * np.arange(n) / n
     return {v: np.array([np.cos(a), np.sin(a)]) for v, a in zip(nodes, angles, strict=True)}
@@ -518,6 +529,21 @@ class Results:
                 return str(label)
         return ", ".join(f"{p}={v}" for p, v in zip(self.swept, key, strict=True)) or "all runs"
 
+    def spring_positions(self, graph, seed: int = 0) -> dict:
+        """The seeded spring layout of ``graph`` (networkx's), kept for the next figure of it.
+
+        The graph figures (``network``, ``diffusion_graph``) draw the same graph
+        (:func:`graph_records`); its layout is the costliest part of either.
+        """
+        import networkx as nx
+
+        key = ("spring", seed)
+        got = self._cache.get(key)
+        if got is None or got[0] is not graph:
+            got = (graph, nx.spring_layout(graph.to_undirected(as_view=True), seed=seed))
+            self._cache[key] = got
+        return got[1]
+
     def of_point(self, key: tuple):
         """The exposures rows of one sweep point."""
         df = self.exposures
@@ -671,9 +697,18 @@ def plot_results(out_dir: str | Path, names: Sequence[str] | None = None) -> lis
             continue
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f"{name}.png"
-        fig.savefig(path, dpi=120)
+        _save(fig, path)
         written.append(path)
     return written
+
+
+def _save(fig, path: Path) -> None:
+    """Write ``fig`` as a PNG at :data:`FIGURE_DPI`.
+
+    zlib level 1 instead of Pillow's default 6: the same pixels, a quarter less time
+    writing the file (files about a third larger).
+    """
+    fig.savefig(path, dpi=FIGURE_DPI, pil_kwargs={"compress_level": 1})
 
 
 # --- built-in figures -------------------------------------------------------------------------
@@ -848,10 +883,11 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
             return None
         import pandas as pd
 
-        from .scenario.build import execute_run
+        from .scenario.build import build_model
 
-        records = execute_run(spec, record_ticks=True)
-        ticks = pd.DataFrame(records.ticks)
+        # the model's tick table as it is (columns): not the records' rows of plain values
+        # that execute_run would make of it and of the exposures, which this does not read
+        ticks = pd.DataFrame(build_model(spec, record_ticks=True, collect=False).run().ticks)
         ticks["run_id"] = spec.run_id
         run_id = spec.run_id
     ticks = ticks[ticks["run_id"] == run_id]
@@ -897,7 +933,14 @@ def graph_records(res: Results):
     The graph is the scenario's (rebuilt from the manifest) when the folder is small; for a
     sampled population it is the :attr:`Results.neighbourhood` with the edges of who
     attended to whom among it (rebuilding a large population would cost a run's time).
+    Computed once per :class:`Results` (the graph figures share it; do not modify it).
     """
+    if "graph_records" not in res._cache:
+        res._cache["graph_records"] = _graph_records(res)
+    return res._cache["graph_records"]
+
+
+def _graph_records(res: Results):
     import networkx as nx
 
     df = res.exposures
@@ -1021,7 +1064,7 @@ def network(res: Results):
         for a in graph.nodes
         if a in meta.index
     }
-    pos = graph_layout(graph, gens)
+    pos = graph_layout(graph, gens, spring=res.spring_positions)
     xy = np.array(list(pos.values()), dtype=float).reshape(-1, 2)
     extent = np.ptp(xy, axis=0) if len(xy) else np.ones(2)
     flat = extent[1] < 0.25 * max(extent[0], 1e-9)  # a chain laid out in a row

@@ -113,14 +113,12 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
         >>> mean_ci([1.0, 1.0, 1.0, 0.2], bounds=(0, 1))[2] <= 1
         True
     """
-    from scipy import stats
-
     if bounds is not None:
         from .analysis import mean_interval
 
-        est = mean_interval(values, bounds, level)
-        lo, hi = (est.mean, est.mean) if est.n == 1 else (est.low, est.high)
-        return (est.mean, lo, hi)
+        return _mean_lo_hi(mean_interval(values, bounds, level))
+    from scipy import stats
+
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
     if x.size == 0:
@@ -130,6 +128,12 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
         return (m, m, m)
     half = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
     return (m, m - half, m + half)
+
+
+def _mean_lo_hi(est) -> tuple[float, float, float]:
+    """``(mean, lo, hi)`` of an :class:`~culture_sim.analysis.Estimate` (one value: no width)."""
+    lo, hi = (est.mean, est.mean) if est.n == 1 else (est.low, est.high)
+    return (est.mean, lo, hi)
 
 
 def _point_of(df, swept: list[str]):
@@ -215,21 +219,31 @@ def fidelity_by_generation(res: Results):
     df = _last_exposures(df).copy()
     labels = point_labels(res)
     df["point"] = [labels.get(k, str(k)) for k in _point_of(df, res.swept)]
+    from .analysis import mean_intervals
+
+    groups = list(df.groupby(["point", "generation"], sort=False))
+    cells = [(point, gen, g, col) for (point, gen), g in groups for col, _ in FIDELITY_PANELS]
+    # every group's intervals of the measures with the same bounds in one call: samples of
+    # one size are bootstrapped together, with the intervals each would have alone
+    found = {}
+    for bounds in dict.fromkeys(BOUNDS[col] for col, _ in FIDELITY_PANELS):
+        mine = [k for k, c in enumerate(cells) if BOUNDS[c[3]] == bounds]
+        got = mean_intervals([cells[k][2][cells[k][3]] for k in mine], bounds)
+        found.update((k, _mean_lo_hi(est)) for k, est in zip(mine, got, strict=True))
     rows = []
-    for (point, gen), g in df.groupby(["point", "generation"], sort=False):
-        for col, _ in FIDELITY_PANELS:
-            m, lo, hi = mean_ci(g[col], bounds=BOUNDS[col])
-            rows.append(
-                {
-                    "point": point,
-                    "generation": int(gen),
-                    "measure": col,
-                    "mean": m,
-                    "lo": lo,
-                    "hi": hi,
-                    "n": int(g[col].notna().sum()),
-                }
-            )
+    for k, (point, gen, g, col) in enumerate(cells):
+        m, lo, hi = found[k]
+        rows.append(
+            {
+                "point": point,
+                "generation": int(gen),
+                "measure": col,
+                "mean": m,
+                "lo": lo,
+                "hi": hi,
+                "n": int(g[col].notna().sum()),
+            }
+        )
     return pd.DataFrame(rows)
 
 

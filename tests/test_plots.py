@@ -368,3 +368,105 @@ def test_sample_seed_and_default_size(tmp_path):
     assert small.sample is None and small.exposures["agent"].nunique() == plots.FIGURE_ARMS
     big = population_folder(tmp_path / "d", plots.FIGURE_ARMS + 10, exposures=1)
     assert big.sample == {"arms": plots.FIGURE_ARMS, "of": plots.FIGURE_ARMS + 12, "seed": 0}
+
+
+# --- what the figures cost: shared set-up, nothing computed twice ------------------------------
+def test_graph_figures_share_the_graph_and_its_layout(tmp_path, monkeypatch):
+    """network and diffusion_graph draw the same graph: it is built and laid out once."""
+    from culture_sim import diffusion_plots
+    from culture_sim.scenario import build
+
+    rows = [
+        row(0, "m", e, "", generation=0, model="", role="demonstrator", tradition="t0")
+        for e in range(2)
+    ]
+    rows += [
+        row(0, a, e, 1.0, model=m, acquired=str(e == 1), tradition="t0")
+        for a, m in (("i", "m"), ("j", "i"))
+        for e in range(2)
+    ]
+    content = {
+        "name": "share",
+        "exposures": 2,
+        "agents": [
+            {"id": "m", "lengths": [20, 20, 20], "behaviour": "paper.c"},
+            {"id": "i", "lengths": [20, 20, 20]},
+            {"id": "j", "lengths": [20, 20, 20]},
+        ],
+        "graph": {"kind": "edges", "edges": [["m", "i"], ["i", "j"], ["j", "m"]]},
+    }
+    res = folder(tmp_path, rows, manifest={"scenario": {"content": content}})
+    builds, layouts = [], []
+    real_build, real_spring = build.build_parts, nx.spring_layout
+    monkeypatch.setattr(
+        build, "build_parts", lambda *a, **k: builds.append(1) or real_build(*a, **k)
+    )
+    monkeypatch.setattr(
+        nx, "spring_layout", lambda *a, **k: layouts.append(1) or real_spring(*a, **k)
+    )
+    net = plots.network(res)
+    graph = diffusion_plots.diffusion_graph(res)
+    assert net is not None and graph is not None
+    assert len(builds) == 1 and len(layouts) == 1
+    # the same positions in both figures: the nodes are where the network figure put them
+    net_xy = np.vstack([c.get_offsets() for c in net.axes[0].collections if not hasattr(c, "U")])
+    graph_xy = graph.axes[0].collections[-2].get_offsets()  # the nodes (before the rings)
+    np.testing.assert_allclose(np.sort(graph_xy, axis=0), np.sort(net_xy[:3], axis=0))
+
+
+def test_fidelity_bands_are_those_of_each_generation_alone(tmp_path):
+    """The bands of all generations are bootstrapped together: the same as one at a time."""
+    import pandas as pd
+
+    from culture_sim import study_plots
+    from culture_sim.plots import Results
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for run in range(5):
+        for gen in (1, 2, 3, 4):
+            for k in range(1 + gen % 2):  # generations of 5 and of 10 samples
+                rows.append(
+                    {
+                        "run_id": run,
+                        "replicate": run,
+                        "seed": run,
+                        "agent": f"a{gen}_{k}",
+                        "role": "imitator",
+                        "generation": gen,
+                        "exposure": 0,
+                        **{col: rng.uniform(0, 1) for col, _ in study_plots.FIDELITY_PANELS},
+                    }
+                )
+    df = pd.DataFrame(rows)
+    table = study_plots.fidelity_by_generation(Results(tmp_path, df, pd.DataFrame()))
+    assert len(table) == 4 * len(study_plots.FIDELITY_PANELS)
+    for r in table.itertuples():
+        values = df.loc[df["generation"] == r.generation, r.measure]
+        alone = study_plots.mean_ci(values, bounds=study_plots.BOUNDS[r.measure])
+        # (numpy sums a row of a 2-d resample in another order: the last bits may differ)
+        assert (r.mean, r.lo, r.hi) == pytest.approx(alone, rel=1e-12, abs=0), r
+        assert r.n == len(values)
+
+
+def test_figures_are_written_with_their_titles(tmp_path):
+    """What plot_results writes: PNG files, each figure's suptitle drawn (content unchanged)."""
+    rows = demo_rows(0, 2) + demo_rows(1, 2)
+    rows += [row(r, "i", e, 1.0 + e + r) for r in (0, 1) for e in range(2)]
+    folder(tmp_path, rows, manifest={"scenario": {"content": {"name": "titled", "exposures": 2}}})
+    drawn = {}
+    real = plots._save
+
+    def spy(fig, path):
+        drawn[path.name] = fig._suptitle.get_text() if fig._suptitle else ""
+        real(fig, path)
+
+    plots._save = spy
+    try:
+        written = plots.plot_results(tmp_path)
+    finally:
+        plots._save = real
+    assert {p.name for p in written} == set(drawn) and "learning_curves.png" in drawn
+    assert drawn["learning_curves.png"].startswith("titled: learning curves")
+    for path in written:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
