@@ -703,12 +703,26 @@ def plot_results(out_dir: str | Path, names: Sequence[str] | None = None) -> lis
 
 
 def _save(fig, path: Path) -> None:
-    """Write ``fig`` as a PNG at :data:`FIGURE_DPI`.
+    """Write ``fig`` as a PNG at :data:`FIGURE_DPI`: the pixels ``savefig`` draws, for less.
 
-    zlib level 1 instead of Pillow's default 6: the same pixels, a quarter less time
-    writing the file (files about a third larger).
+    ``savefig`` draws a figure with a layout engine twice (once without rendering, to lay it
+    out, then for real); drawn once at the file's resolution, the layout runs inside that
+    draw and gives the same pixels. zlib level 1 instead of Pillow's default 6: the same
+    image, written faster (a larger file).
     """
-    fig.savefig(path, dpi=FIGURE_DPI, pil_kwargs={"compress_level": 1})
+    import matplotlib.image
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig.set_dpi(FIGURE_DPI)  # before the layout: text is measured at the file's resolution
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    matplotlib.image.imsave(
+        path,
+        canvas.buffer_rgba(),
+        format="png",
+        dpi=FIGURE_DPI,
+        pil_kwargs={"compress_level": 1},
+    )
 
 
 # --- built-in figures -------------------------------------------------------------------------

@@ -470,3 +470,25 @@ def test_figures_are_written_with_their_titles(tmp_path):
     assert drawn["learning_curves.png"].startswith("titled: learning curves")
     for path in written:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_figure_is_drawn_once_when_written(tmp_path, monkeypatch):
+    """savefig draws a laid-out figure twice; the figures are drawn once, same pixels."""
+    import io
+
+    from PIL import Image
+
+    rows = demo_rows(0, 2) + demo_rows(1, 2)
+    rows += [row(r, "i", e, 1.0 + e + r) for r in (0, 1) for e in range(2)]
+    res = folder(
+        tmp_path, rows, manifest={"scenario": {"content": {"name": "once", "exposures": 2}}}
+    )
+    draws = []
+    real = Figure.draw
+    monkeypatch.setattr(Figure, "draw", lambda self, r: draws.append(1) or real(self, r))
+    plots._save(plots.learning_curves(res), tmp_path / "a.png")
+    assert len(draws) == 1
+    ref = io.BytesIO()
+    plots.learning_curves(res).savefig(ref, dpi=plots.FIGURE_DPI)
+    ours = np.asarray(Image.open(tmp_path / "a.png"))
+    np.testing.assert_array_equal(ours, np.asarray(Image.open(io.BytesIO(ref.getvalue()))))
