@@ -271,6 +271,80 @@ SEED_CHECKED = ("s7_1", "s7_2", "s7_3")
 CHECK_SEEDS = (1001, 1002, 1003)
 
 
+def _sweeps(exp: Experiment) -> list[tuple[str, int | None]]:
+    """``(folder name, master seed)`` of the experiment's sweeps (``None``: the file's seed)."""
+    reruns = [(f"{exp.key}-seed{s}", s) for s in CHECK_SEEDS] if exp.key in SEED_CHECKED else []
+    return [(exp.key, None), *reruns]
+
+
+def sweep_cost(exp: Experiment, *, quick: bool = False, directory: str | Path | None = None) -> int:
+    """A rough cost of the experiment's sweeps: its agent-ticks, for ordering them.
+
+    Runs x agents x exposures x ticks per exposure, summed over its sweeps; doubled when the
+    per-tick table is written (formatting a tick's row costs about what simulating it does).
+    """
+    from .batch.runner import sweep_of
+
+    sc = load_paper_scenario(exp, quick, directory=directory)
+    n_runs = sweep_of(sc).n_runs or sc.replicates
+    ticks = n_runs * max(len(sc.agents), 1) * sc.exposures * sc.ticks_per_exposure
+    return ticks * (2 if sc.output.ticks else 1) * len(_sweeps(exp))
+
+
+def sweep_order(
+    experiments: Sequence[Experiment],
+    *,
+    quick: bool = False,
+    directory: str | Path | None = None,
+) -> list[tuple[Experiment, str]]:
+    """``(experiment, folder name)`` of every sweep, the costliest experiments first.
+
+    An experiment's reruns under other master seeds follow it. Handing a pool the long
+    sweeps first leaves the short ones to keep its cores busy at the end.
+    """
+    cost = {e.key: sweep_cost(e, quick=quick, directory=directory) for e in experiments}
+    ranked = sorted(experiments, key=lambda e: -cost[e.key])  # stable: ties keep their order
+    return [(e, name) for e in ranked for name, _ in _sweeps(e)]
+
+
+def _run_sweep(
+    exp: Experiment,
+    name: str,
+    seed: int | None,
+    out: Path,
+    *,
+    quick: bool,
+    executor: cf.Executor | None,
+    engine: str | None,
+    directory: str | Path | None,
+    workers: int | None,
+):
+    """Run one of the experiment's sweeps into ``out/<name>``; return its summary."""
+    from .batch.runner import run_scenario
+
+    folder = out / name
+    if folder.exists():
+        if seed is None and not (folder / "manifest.json").exists() and any(folder.iterdir()):
+            raise SystemExit(
+                f"culture-sim reproduce: {folder} is not a results folder; refusing to overwrite it"
+            )
+        shutil.rmtree(folder)
+    return run_scenario(
+        load_paper_scenario(exp, quick, seed=seed, engine=engine, directory=directory),
+        folder,
+        executor,
+        workers=workers if executor is None else None,
+        plots=False,
+        progress=False,
+    )
+
+
+def _log_sweep(log: Callable, key: str, summary, seconds: float) -> None:
+    log(f"  {key:18s} {summary.ok}/{summary.total} runs ok  {seconds:6.1f} s")
+    if summary.failed:
+        log(f"  {key}: failed runs {summary.failures}")
+
+
 def run_experiments(
     experiments: Sequence[Experiment],
     out: Path,
@@ -285,47 +359,108 @@ def run_experiments(
     """Run each experiment's scenario into ``out/<key>``; return ``{key: wall seconds}``.
 
     The experiments of :data:`SEED_CHECKED` also run under each of :data:`CHECK_SEEDS` into
-    ``out/<key>-seed<N>``. Without an ``executor``, each sweep runs on ``workers`` local
-    processes (``1``: in this process; default: the runner's).
+    ``out/<key>-seed<N>``. One sweep after the other; without an ``executor``, each sweep
+    runs on ``workers`` local processes (``1``: in this process; default: the runner's).
     """
-    from .batch.runner import run_scenario
-
     times = {}
     for exp in experiments:
-        folder = out / exp.key
-        if folder.exists():
-            if not (folder / "manifest.json").exists() and any(folder.iterdir()):
-                raise SystemExit(
-                    f"culture-sim reproduce: {folder} is not a results folder; "
-                    "refusing to overwrite it"
-                )
-            shutil.rmtree(folder)
         t0 = time.monotonic()
-        summary = run_scenario(
-            load_paper_scenario(exp, quick, engine=engine, directory=directory),
-            folder,
-            executor,
-            workers=workers if executor is None else None,
-            plots=False,
-            progress=False,
-        )
-        if exp.key in SEED_CHECKED:
-            for seed in CHECK_SEEDS:
-                other = out / f"{exp.key}-seed{seed}"
-                if other.exists():
-                    shutil.rmtree(other)
-                run_scenario(
-                    load_paper_scenario(exp, quick, seed=seed, engine=engine, directory=directory),
-                    other,
-                    executor,
-                    workers=workers if executor is None else None,
-                    plots=False,
-                    progress=False,
-                )
+        summaries = [
+            _run_sweep(
+                exp,
+                name,
+                seed,
+                out,
+                quick=quick,
+                executor=executor,
+                engine=engine,
+                directory=directory,
+                workers=workers,
+            )
+            for name, seed in _sweeps(exp)
+        ]
         times[exp.key] = time.monotonic() - t0
-        log(f"  {exp.key:18s} {summary.ok}/{summary.total} runs ok  {times[exp.key]:6.1f} s")
-        if summary.failed:
-            log(f"  {exp.key}: failed runs {summary.failures}")
+        _log_sweep(log, exp.key, summaries[0], times[exp.key])
+    return times
+
+
+def _drive_sweeps(
+    order: Sequence[tuple[Experiment, str]],
+    out: Path,
+    pool: cf.Executor,
+    then: Callable[[Experiment], None],
+    *,
+    quick: bool,
+    engine: str | None,
+    directory: str | Path | None,
+    drivers: int,
+    log: Callable = print,
+) -> dict:
+    """Run the sweeps of ``order`` on ``pool``, ``drivers`` sweeps at once, in that order.
+
+    One sweep alone leaves the pool's cores idle while its last runs finish (and a sweep of
+    one run uses one core), so ``drivers`` threads of this process each drive one sweep at
+    a time. ``then(experiment)`` is called once the last of an experiment's sweeps has
+    ended. Returns ``{key: wall seconds from its first sweep's start to its last's end}``.
+    The threads are daemons: an interrupted reproduction does not wait for them.
+    """
+    import threading
+
+    seeds = {(e.key, name): seed for e, _ in order for name, seed in _sweeps(e)}
+    left = {e.key: len(_sweeps(e)) for e, _ in order}
+    started: dict[str, float] = {}
+    times: dict[str, float] = {}
+    summaries: dict[str, object] = {}
+    todo = iter(order)
+    lock = threading.Lock()
+    errors: list[BaseException] = []
+
+    def drive() -> None:
+        while True:
+            with lock:
+                task = None if errors else next(todo, None)
+                if task is None:
+                    return
+                exp, name = task
+                started.setdefault(exp.key, time.monotonic())
+            try:
+                summary = _run_sweep(
+                    exp,
+                    name,
+                    seeds[exp.key, name],
+                    out,
+                    quick=quick,
+                    executor=pool,
+                    engine=engine,
+                    directory=directory,
+                    workers=None,
+                )
+                with lock:
+                    if name == exp.key:
+                        summaries[exp.key] = summary
+                    left[exp.key] -= 1
+                    last = left[exp.key] == 0
+                    if last:
+                        times[exp.key] = time.monotonic() - started[exp.key]
+                        _log_sweep(log, exp.key, summaries[exp.key], times[exp.key])
+                if last:
+                    then(exp)
+            except BaseException as exc:  # noqa: BLE001 - raised again in the calling thread
+                with lock:
+                    errors.append(exc)
+                return
+
+    threads = [
+        threading.Thread(target=drive, name=f"culture-sim-reproduce-{k}", daemon=True)
+        for k in range(max(1, drivers))
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        while t.is_alive():
+            t.join(0.5)  # in short waits: Ctrl+C reaches this thread
+    if errors:
+        raise errors[0]
     return times
 
 
@@ -1317,28 +1452,45 @@ def reproduce(
             pool = stack.enter_context(process_pool(workers))
         # Each experiment's analysis goes to the pool as soon as its runs are done, so that
         # it is drawn while the next experiments run (the analyses are independent).
-        analyses = []
-        for e in exps:
-            if not analyse_only:
-                times.update(
-                    run_experiments(
-                        [e],
-                        out,
-                        quick=quick,
-                        executor=pool,
-                        engine=engine,
-                        directory=scenarios,
-                        workers=1 if pool is None else None,
-                    )
-                )
+        analyses: dict[str, cf.Future] = {}
+
+        def analyse_later(e: Experiment) -> None:
             step = analyse_study if e in STUDIES else analyse_experiment
             if pool is None:
-                analyses.append((e, _done(step(e.key, out, fig_dir))))
+                analyses[e.key] = _done(step(e.key, out, fig_dir))
             else:
-                analyses.append((e, pool.submit(step, e.key, out, fig_dir)))
+                analyses[e.key] = pool.submit(step, e.key, out, fig_dir)
+
+        if analyse_only:
+            for e in exps:
+                analyse_later(e)
+        elif pool is None:
+            for e in exps:
+                times.update(
+                    run_experiments(
+                        [e], out, quick=quick, engine=engine, directory=scenarios, workers=1
+                    )
+                )
+                analyse_later(e)
+        else:
+            order = sweep_order(exps, quick=quick, directory=scenarios)
+            times.update(
+                _drive_sweeps(
+                    order,
+                    out,
+                    pool,
+                    analyse_later,
+                    quick=quick,
+                    engine=engine,
+                    directory=scenarios,
+                    drivers=workers,
+                )
+            )
+            times = {e.key: times[e.key] for e in exps}  # the report's order
         t_runs = time.monotonic() - t0
         claims, sections = [], []
-        for e, fut in analyses:
+        for e in exps:
+            fut = analyses[e.key]
             if e in STUDIES:
                 sections.append(fut.result())
                 print(f"  {e.title}: section written")

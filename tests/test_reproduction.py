@@ -219,3 +219,75 @@ def test_report_carries_the_fig10_correspondence_section_from_its_own_runs(tmp_p
     assert 'Closest to "qualitatively very similar"' in section
     assert (tmp_path / "docs" / "reproduction" / "fig10_correspondence.png").stat().st_size > 0
     assert "(reproduction/fig10_correspondence.png)" in section
+
+
+def test_sweeps_are_ordered_longest_first_and_reruns_follow_their_experiment():
+    # reproduce hands the pool the costliest sweeps first (agent-ticks, doubled when the
+    # per-tick table is written), so that the short ones fill the pool's cores at the end
+    exps = reproduce.EXPERIMENTS + reproduce.STUDIES
+    order = reproduce.sweep_order(exps, quick=False, directory=SCENARIOS)
+    cost = {e.key: reproduce.sweep_cost(e, quick=False, directory=SCENARIOS) for e in exps}
+    assert sorted(cost, key=cost.get, reverse=True)[:2] == ["s8_2_ring6", "s8_2_ring6_mixed"]
+    keys = [e.key for e, _ in order]
+    firsts = list(dict.fromkeys(keys))
+    assert [cost[k] for k in firsts] == sorted(cost.values(), reverse=True)
+    assert firsts[-1] == "fig4"  # a single short run
+    for key in reproduce.SEED_CHECKED:
+        names = [name for e, name in order if e.key == key]
+        assert names == [key] + [f"{key}-seed{s}" for s in reproduce.CHECK_SEEDS]
+    assert len(order) == len(exps) + len(reproduce.SEED_CHECKED) * len(reproduce.CHECK_SEEDS)
+
+
+def test_reproduce_drives_sweeps_at_once_and_analyses_each_experiment_when_its_sweeps_end(
+    tmp_path, monkeypatch
+):
+    # Two sweeps are in flight together (the pool is never idle between sweeps): the first
+    # sweep only ends once a second one has started, which a one-after-the-other driver
+    # would never see (it would time out). Each analysis is submitted after the last of its
+    # experiment's sweeps (the reruns under other seeds included) and the report keeps the
+    # paper's order whatever order the sweeps finish in.
+    import concurrent.futures as cf
+    import threading
+
+    from culture_sim.batch import runner
+
+    started, ended, events = [], set(), []
+    second = threading.Event()
+    lock = threading.Lock()
+
+    def fake_sweep(exp, name, seed, out, **kw):
+        with lock:
+            started.append(name)
+            first = len(started) == 1
+            if len(started) == 2:
+                second.set()
+        if first:
+            assert second.wait(30), "the second sweep never started while the first ran"
+        with lock:
+            ended.add(name)
+            events.append(("sweep", name))
+        return type("S", (), {"ok": 1, "total": 1, "failed": 0, "failures": []})()
+
+    def fake_analysis(key, out, fig_dir):
+        with lock:
+            events.append(("analysis", key))
+            names = [key] + (
+                [f"{key}-seed{s}" for s in reproduce.CHECK_SEEDS]
+                if key in reproduce.SEED_CHECKED
+                else []
+            )
+            assert set(names) <= ended
+        return reproduce.Claim(key, f"title {key}", "paper", "rule")
+
+    monkeypatch.setattr(reproduce, "_run_sweep", fake_sweep)
+    monkeypatch.setattr(reproduce, "analyse_experiment", fake_analysis)
+    monkeypatch.setattr(runner, "process_pool", lambda n: cf.ThreadPoolExecutor(n))
+    only = ["fig4", "s7_1", "s8_2_ring3"]
+    code = reproduce.reproduce(
+        out=tmp_path / "paper", docs=tmp_path / "docs", workers=2, only=only, scenarios=SCENARIOS
+    )
+    assert code == 0
+    assert started[0] == "s8_2_ring3" and started[-1] == "fig4"
+    assert sorted(k for kind, k in events if kind == "analysis") == sorted(only)
+    text = (tmp_path / "docs" / "reproduction.md").read_text()
+    assert text.index("title fig4") < text.index("title s7_1") < text.index("title s8_2_ring3")
