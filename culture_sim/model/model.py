@@ -1391,26 +1391,61 @@ class CultureModel(mesa.Model):
         return out
 
     def _tick_table(self) -> dict | None:
+        """The per-tick table: a row per agent and tick it was live, in the order recorded.
+
+        Columns ``agent, exposure, tick, action, state, tip_x, tip_y, error`` of Python
+        values; ``action`` and ``state`` as text (``15|-15|0``, the agent's joint count at
+        the end of the run), ``error`` ``None`` when the agent did not imitate. Made from the
+        recorded blocks with numpy; each distinct action or state is made text once (a run
+        repeats few of them).
+        """
         if not self.record_ticks:
             return None
-        cols = {
-            k: []
-            for k in ("agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error")
-        }
+        names = ("agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error")
+        if not self._ticks_chunks:
+            return {k: [] for k in names}
+        parts: dict[str, list] = {k: [] for k in ("i", "t", "e", "act", "st", "tip", "err")}
         for t0, active, live, block, starts in self._ticks_chunks:
-            for k in range(block.actions.shape[0]):
-                for a_pos, i in enumerate(active):
-                    if not live[k, a_pos]:
-                        continue
-                    nj = int(self.n_joints[i])
-                    t = t0 + k
-                    cols["agent"].append(self.specs[i].id)
-                    cols["exposure"].append(int((t - starts[a_pos]) // self.T))
-                    cols["tick"].append(t)
-                    cols["action"].append("|".join(map(str, block.actions[k, i, :nj])))
-                    cols["state"].append("|".join(map(str, block.states[k, i, :nj])))
-                    cols["tip_x"].append(float(block.tips[k, i, 0]))
-                    cols["tip_y"].append(float(block.tips[k, i, 1]))
-                    e = block.errors[k, i, 0]
-                    cols["error"].append(None if np.isnan(e) else float(e))
-        return cols
+            k, a = np.nonzero(live)  # tick by tick, the active agents in order
+            i = active[a]
+            t = t0 + k
+            parts["i"].append(i)
+            parts["t"].append(t)
+            parts["e"].append((t - starts[a]) // self.T)
+            parts["act"].append(block.actions[k, i])
+            parts["st"].append(block.states[k, i])
+            parts["tip"].append(block.tips[k, i])
+            parts["err"].append(block.errors[k, i, 0])
+        i, t, e, act, st, tip, err = (np.concatenate(parts[k]) for k in parts)
+        ids = np.array([s.id for s in self.specs], dtype=object)
+        error = err.astype(object)
+        error[np.isnan(err)] = None
+        return {
+            "agent": ids[i].tolist(),
+            "exposure": e.tolist(),
+            "tick": t.tolist(),
+            "action": self._vector_texts(act, self.n_joints[i]),
+            "state": self._vector_texts(st, self.n_joints[i]),
+            "tip_x": tip[:, 0].tolist(),
+            "tip_y": tip[:, 1].tolist(),
+            "error": error.tolist(),
+        }
+
+    @staticmethod
+    def _vector_texts(values: np.ndarray, nj: np.ndarray) -> list[str]:
+        """``"|".join`` of the first ``nj[r]`` integers of each row ``r`` of ``values``."""
+        out = np.empty(len(values), dtype=object)
+        for n in np.unique(nj).tolist():
+            rows = nj == n
+            v = values[rows, :n].astype(np.int64)
+            lo = int(v.min(initial=0))
+            span = int(v.max(initial=0)) - lo + 1
+            if span**n < 2**62:  # each row as one integer: a 1-d sort, not a sort of rows
+                code = (v - lo) @ (span ** np.arange(n, dtype=np.int64))
+                _, first, which = np.unique(code, return_index=True, return_inverse=True)
+                distinct = v[first]
+            else:
+                distinct, which = np.unique(v, axis=0, return_inverse=True)
+            texts = np.array(["|".join(map(str, r)) for r in distinct.tolist()], dtype=object)
+            out[rows] = texts[which.reshape(-1)]
+        return out.tolist()

@@ -1,0 +1,76 @@
+"""The per-tick table (``output.ticks``): built from the model's blocks, written as CSV lines."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from culture_sim import reproduce
+from culture_sim.scenario.build import build_model, expand_runs
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "paper"
+
+
+def _tick_table_row_by_row(model) -> dict:
+    """The per-tick table as the model used to build it: one row at a time (the reference)."""
+    names = ("agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error")
+    cols = {k: [] for k in names}
+    for t0, active, live, block, starts in model._ticks_chunks:
+        for k in range(block.actions.shape[0]):
+            for a_pos, i in enumerate(active):
+                if not live[k, a_pos]:
+                    continue
+                nj = int(model.n_joints[i])
+                t = t0 + k
+                cols["agent"].append(model.specs[i].id)
+                cols["exposure"].append(int((t - starts[a_pos]) // model.T))
+                cols["tick"].append(t)
+                cols["action"].append("|".join(map(str, block.actions[k, i, :nj])))
+                cols["state"].append("|".join(map(str, block.states[k, i, :nj])))
+                cols["tip_x"].append(float(block.tips[k, i, 0]))
+                cols["tip_y"].append(float(block.tips[k, i, 1]))
+                e = block.errors[k, i, 0]
+                cols["error"].append(None if np.isnan(e) else float(e))
+    return cols
+
+
+# demonstrators and imitators (fig4, a chain), a growing arm whose joint count changes
+# (s7_4_growth), unsynchronised rings of equal and of mixed joint counts
+@pytest.mark.parametrize(
+    "key", ["fig4", "s7_4_growth", "s7_4_shrink", "s8_1_fig12", "s8_2_ring3", "s8_2_ring6_mixed"]
+)
+@pytest.mark.parametrize("engine", ["fast", "reference"])
+def test_tick_table_from_blocks_is_the_row_by_row_table(key, engine):
+    exp = next(e for e in reproduce.EXPERIMENTS if e.key == key)
+    sc = reproduce.load_paper_scenario(exp, engine=engine, directory=SCENARIOS)
+    exposures = min(sc.exposures, 8)
+    sc = type(sc).model_validate(dict(sc.model_dump(mode="json"), exposures=exposures))
+    for spec in expand_runs(sc)[:2]:
+        model = build_model(spec, collect=False)
+        table = model.run().ticks
+        want = _tick_table_row_by_row(model)
+        assert list(table) == list(want)
+        for name, values in want.items():
+            got = table[name]
+            assert len(got) == len(values) > 0, name
+            assert [type(v) for v in got] == [type(v) for v in map(_plain, values)], name
+            # floats compared by their text: the CSV writes repr, and -0.0 is not 0.0 there
+            assert list(map(repr, got)) == list(map(repr, map(_plain, values))), name
+
+
+def _plain(v):
+    return v.item() if isinstance(v, np.generic) else v
+
+
+@pytest.mark.parametrize("scale", [200, 2**40])  # rows as one integer; too wide for that
+def test_vector_texts_join_each_rows_first_joints(scale):
+    from culture_sim.model.model import CultureModel
+
+    rng = np.random.default_rng(3)
+    values = rng.integers(-scale, scale, size=(500, 6))
+    values[::7] = values[3]  # repeated rows, as in a run
+    nj = rng.choice([2, 3, 6], size=500)
+    want = ["|".join(str(x) for x in row[:n]) for row, n in zip(values, nj, strict=True)]
+    assert CultureModel._vector_texts(values, nj) == want
