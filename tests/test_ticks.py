@@ -74,3 +74,59 @@ def test_vector_texts_join_each_rows_first_joints(scale):
     nj = rng.choice([2, 3, 6], size=500)
     want = ["|".join(str(x) for x in row[:n]) for row, n in zip(values, nj, strict=True)]
     assert CultureModel._vector_texts(values, nj) == want
+
+
+@pytest.mark.parametrize("chunk", [5, 65536])
+def test_tick_lines_from_columns_are_the_old_sorted_lines(monkeypatch, chunk):
+    # format_run writes the per-tick table from its columns (no dict per row), sorted by
+    # agent (natural order), exposure and tick: the text must be that of one csv line per
+    # row of the old sort, whether the rows come as ColumnRows, a dict of columns or dicts
+    import random
+    from types import SimpleNamespace
+
+    from culture_sim.batch import records
+    from culture_sim.model.rows import ColumnRows
+    from culture_sim.scenario.build import RunRecords
+
+    monkeypatch.setattr(records, "LINES_CHUNK", chunk)
+    rnd = random.Random(11)
+    layout = records.TableLayout(swept=(), exposure_columns=("agent", "exposure"), ticks=True)
+    spec = SimpleNamespace(run_id=3, replicate=0, seed=1, point=None)
+    floats = [0.0, -0.0, 0.1 + 0.2, 1e-300, -2.5, float("nan"), 60.0]
+    for n in (0, 1, 9, 60):
+        agents = [rnd.choice(["m10", "m2", "i1", 'a"b', "x,y", "i10"]) for _ in range(n)]
+        cols = {
+            "agent": agents,
+            "exposure": [rnd.randrange(3) for _ in range(n)],
+            "tick": [rnd.randrange(200) for _ in range(n)],
+            "action": [rnd.choice(["15|-15|0", "0|0", "-5"]) for _ in range(n)],
+            "state": [rnd.choice(["15|-15|0", "30|0|0"]) for _ in range(n)],
+            "tip_x": [rnd.choice(floats) for _ in range(n)],
+            "tip_y": [rnd.choice(floats) for _ in range(n)],
+            "error": [rnd.choice([None, *floats]) for _ in range(n)],
+        }
+        dicts = [dict(zip(cols, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
+        key = lambda r: (records.natural_key(r["agent"]), r["exposure"], r["tick"])  # noqa: E731
+        want = "".join(
+            records._line([3, *(r[c] for c in records.TICK_COLUMNS)])
+            for r in sorted(dicts, key=key)
+        )
+        for ticks in (ColumnRows(cols), cols, dicts):
+            out = records.format_run(spec, RunRecords([], {}, ticks), layout, 0.0)
+            assert out.ticks == want
+
+
+def test_float_columns_are_the_cells_of_their_values():
+    # each distinct float is made text once: 0.0 and -0.0 (equal keys), NaNs (never equal)
+    # and None must still come out as cell() writes them one by one
+    import random
+
+    from culture_sim.batch import records
+
+    rnd = random.Random(2)
+    pool = [0.0, -0.0, float("nan"), float("inf"), -float("inf"), 0.1 + 0.2, 1e-300, 5.0, None]
+    for n in (1, 2, 50, 500):
+        values = [rnd.choice(pool) if rnd.random() < 0.7 else rnd.uniform(-9, 9) for _ in range(n)]
+        assert records._column(values) == [records.cell(v) for v in values]
+    assert records._column([-0.0, 0.0, -0.0]) == ["-0.0", "0.0", "-0.0"]
+    assert records._column([1.0, None]) == ["1.0", ""]

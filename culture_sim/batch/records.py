@@ -190,14 +190,35 @@ _CELL_OF_TYPE = {
 }
 
 
+def _float_fields(values: list) -> list[str]:
+    """:func:`cell` of floats and ``None``, each distinct value made text once.
+
+    ``repr`` of a float costs about ten times a dict lookup, and a run's columns repeat
+    their values (tips of the same poses, errors of the same actions).
+    """
+    text = dict.fromkeys(values)
+    for v in text:
+        text[v] = "" if v is None else float.__repr__(v)
+    fields = list(map(text.__getitem__, values))
+    if 0.0 in text:  # 0.0 and -0.0 are one key, but their texts differ
+        fields = [float.__repr__(v) if v == 0 else f for v, f in zip(values, fields, strict=True)]
+    return fields
+
+
 def _column(values: list) -> list[str]:
     """The CSV fields of one column: :func:`cell` of each value, quoted as ``_line`` does."""
     kinds = set(map(type, values))
+    if float in kinds and kinds <= {float, type(None)}:  # (1 == 1.0 == True: not with those)
+        return _float_fields(values)
     if kinds <= _CELL_OF_TYPE.keys():  # numbers and None: nothing to quote
         if len(kinds) == 1:
             return list(map(_CELL_OF_TYPE[kinds.pop()], values))
         return [_CELL_OF_TYPE[type(v)](v) for v in values]
-    texts = [cell(v) for v in values]
+    if kinds == {str}:  # text: cell() only replaces line breaks, and there are rarely any
+        joined = "\x00".join(values)
+        texts = values if "\n" not in joined and "\r" not in joined else [cell(v) for v in values]
+    else:
+        texts = [cell(v) for v in values]
     joined = "\x00".join(texts)
     if "," in joined or '"' in joined or "\n" in joined or "\r" in joined:
         return [_quoted(t) for t in texts]
@@ -299,41 +320,28 @@ def _prefix(spec, layout: TableLayout) -> list:
     ]
 
 
-def _tick_rows(ticks) -> list[dict]:
-    """``RunRecords.ticks`` as rows, whether given as a list of dicts or a dict of columns."""
-    if ticks is None:
-        return []
-    if isinstance(ticks, Mapping):
-        cols = list(ticks)
-        return [
-            dict(zip(cols, vals, strict=True))
-            for vals in zip(*(ticks[c] for c in cols), strict=True)
-        ]
-    return list(ticks)
-
-
-#: Rows formatted at once by :func:`_exposure_lines` (bounds the memory of their fields).
+#: Rows formatted at once by :func:`_sorted_lines` (bounds the memory of their fields).
 LINES_CHUNK = 65536
 
 
-def _exposure_lines(prefix: list, rows, columns: Sequence[str]) -> str:
-    """The ``exposures.csv`` lines of one run's ``rows``, sorted by agent, then exposure.
+def _sorted_lines(prefix: list, rows, columns: Sequence[str], by: Sequence[str]) -> str:
+    """The CSV lines of one run's ``rows``, sorted by agent, then by the columns ``by``.
 
-    ``rows``: dicts, or a :class:`~culture_sim.model.rows.ColumnRows` whose columns are read
-    as they are (no dict per row). Agents sort by :func:`natural_key`; the sort is stable.
-    The same text as one :func:`_line` per sorted row, made :data:`LINES_CHUNK` rows at a
-    time so that the fields of all rows never exist at once.
+    ``rows``: dicts, a :class:`~culture_sim.model.rows.ColumnRows` whose columns are read
+    as they are (no dict per row), or a mapping of columns. Agents sort by
+    :func:`natural_key`; the sort is stable. The same text as one :func:`_line` per sorted
+    row, made :data:`LINES_CHUNK` rows at a time so that the fields of all rows never exist
+    at once.
     """
-    table = getattr(rows, "columns", None)
+    table = rows if isinstance(rows, Mapping) else getattr(rows, "columns", None)
     if table is None:
         rows = list(rows)
         agents = [r["agent"] for r in rows]
-        exposure = [r["exposure"] for r in rows]
 
         def column(c):
             return [r.get(c) for r in rows]
     else:
-        agents, exposure = table["agent"], table["exposure"]
+        agents = table["agent"]
         n = len(agents)
 
         def column(c):
@@ -346,7 +354,8 @@ def _exposure_lines(prefix: list, rows, columns: Sequence[str]) -> str:
             r, last = r + 1, keys[a]
         rank[a] = r
     ranks = list(map(rank.__getitem__, agents))
-    order = sorted(range(len(agents)), key=lambda i: (ranks[i], exposure[i]))
+    sort_keys = list(zip(ranks, *map(column, by), strict=True))
+    order = sorted(range(len(agents)), key=sort_keys.__getitem__)
     values = [list(map(column(c).__getitem__, order)) for c in columns]
     return "".join(
         _lines(prefix, [v[lo : lo + LINES_CHUNK] for v in values])
@@ -357,14 +366,11 @@ def _exposure_lines(prefix: list, rows, columns: Sequence[str]) -> str:
 def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
     """Format one finished run's records (a ``RunRecords``) as CSV blocks."""
     prefix = _prefix(spec, layout)
-    exposures = _exposure_lines(prefix, records.exposures, layout.exposure_columns)
+    exposures = _sorted_lines(prefix, records.exposures, layout.exposure_columns, ("exposure",))
     ticks = ""
-    if layout.ticks:
-        trows = sorted(
-            _tick_rows(records.ticks),
-            key=lambda r: (natural_key(r["agent"]), r["exposure"], r["tick"]),
-        )
-        ticks = "".join(_line([spec.run_id, *(r.get(c) for c in TICK_COLUMNS)]) for r in trows)
+    if layout.ticks and records.ticks is not None:
+        by = ("exposure", "tick")
+        ticks = _sorted_lines([spec.run_id], records.ticks, TICK_COLUMNS, by)
     summary = records.run or {}
     runs = _line([*prefix, "ok", "", f"{wall_s:.3f}", *(summary.get(c) for c in SUMMARY_COLUMNS)])
     extra = getattr(records, "tables", None) or {}

@@ -108,14 +108,15 @@ class RunRecords:
         exposures: One row per agent x exposure, keys ``EXPOSURE_COLUMNS`` in order (a
             :class:`~culture_sim.model.rows.ColumnRows`: dicts read from columns).
         run: The runs.csv fields after the run columns (:data:`RUN_FIELDS`).
-        ticks: One dict per agent x tick (``agent, exposure, tick, action, state, tip_x,
-            tip_y, error``) when the scenario asks for ``output.ticks``, else ``None``.
+        ticks: One row per agent x tick (``agent, exposure, tick, action, state, tip_x,
+            tip_y, error``; a :class:`~culture_sim.model.rows.ColumnRows`) when the scenario
+            asks for ``output.ticks``, else ``None``.
         tables: The ``diffusion``, ``fidelity_by_distance`` and ``transmission`` rows.
     """
 
     exposures: Sequence[dict]
     run: dict
-    ticks: list[dict] | None
+    ticks: Sequence[dict] | None
     tables: dict = field(default_factory=dict)
 
 
@@ -906,11 +907,7 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
     exposures = ColumnRows({c: _plain_column(table[c]) for c in EXPOSURE_COLUMNS})
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
     ticks = None
-    if result.ticks is not None:
-        cols = list(result.ticks)
-        ticks = [
-            dict(zip(cols, (_plain(v) for v in vals), strict=True))
-            for vals in zip(*(result.ticks[c] for c in cols), strict=True)
-        ]
+    if result.ticks is not None:  # column by column too
+        ticks = ColumnRows({c: _plain_column(v) for c, v in result.ticks.items()})
     tables = {name: _plain_rows(rows) for name, rows in result.tables.items()}
     return RunRecords(exposures, run, ticks, tables)
