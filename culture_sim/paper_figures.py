@@ -39,6 +39,7 @@ from .rabit.arm import forward_kinematics
 __all__ = [
     "read_tables",
     "parse_vector",
+    "parse_vectors",
     "exposure_trace",
     "agent_lengths",
     "condition_matrix",
@@ -67,6 +68,25 @@ def read_tables(folder: str | Path) -> dict[str, pd.DataFrame]:
 def parse_vector(text: str) -> np.ndarray:
     """``"10|0|-10"`` (the CSV form of actions, states and lengths) as a numpy array."""
     return np.array([float(x) for x in str(text).split("|")])
+
+
+def parse_vectors(texts: Sequence[str]) -> np.ndarray:
+    """Many texts of :func:`parse_vector`, all of one length ``k``, as an ``(n, k)`` array.
+
+    Each distinct text is parsed once (a column of actions or states repeats few of them).
+
+    Raises:
+        ValueError: The texts hold vectors of different lengths.
+    """
+    texts = texts.tolist() if hasattr(texts, "tolist") else list(texts)
+    if not texts:
+        return np.zeros((0, 0))
+    index = {t: k for k, t in enumerate(dict.fromkeys(texts))}
+    rows = [parse_vector(t) for t in index]
+    if len({len(r) for r in rows}) > 1:
+        raise ValueError(f"vectors of different lengths: {sorted({len(r) for r in rows})}")
+    which = np.fromiter(map(index.__getitem__, texts), dtype=np.intp, count=len(texts))
+    return np.array(rows)[which]
 
 
 def agent_lengths(
@@ -234,17 +254,19 @@ def development_grid(
     fig = Figure(figsize=(1.5 * ncols, 1.6 * nrows + 0.3), layout="constrained")
     axes = np.atleast_2d(fig.subplots(nrows, ncols)).ravel()
     cache: dict[int, np.ndarray] = {}
+    own = ticks[(ticks.run_id == run) & (ticks.agent == agent)]  # filtered once, not per panel
+    recorded = set(rows.exposure)
 
     def trace(e: int) -> np.ndarray:
         if e not in cache:
-            cache[e] = exposure_trace(ticks, run, agent, e, agent_lengths(exposures, run, agent, e))
+            cache[e] = exposure_trace(own, run, agent, e, agent_lengths(rows, run, agent, e))
         return cache[e]
 
     for ax, e in zip(axes, shown, strict=False):
         draw_workspace(ax, reach)
-        past = [k for k in range(e - history, e + 1) if k in set(rows.exposure)]
+        past = [k for k in range(e - history, e + 1) if k in recorded]
         draw_traces(ax, [trace(k) for k in past], color="C0")
-        lengths = agent_lengths(exposures, run, agent, e)
+        lengths = agent_lengths(rows, run, agent, e)
         ax.set_title(f"{e + 1}: [{'|'.join(f'{v:g}' for v in lengths)}]", fontsize=7)
     for ax in axes[len(shown) :]:
         ax.set_axis_off()
@@ -298,17 +320,19 @@ def population_figure(
         w, h = 0.8 / n, 0.8 * 2.4 * n / 2.8 / n
         centres = {a: np.array([(k + 0.5) / n, 0.45]) for k, a in enumerate(agents)}
     last = rows.groupby("agent").exposure.max()
+    run_ticks = ticks[ticks.run_id == run]  # filtered once, not per arm
     for a in agents:
         e = exposure.get(a) if isinstance(exposure, dict) else exposure
         e = int(last[a]) if e is None else int(e)
-        lengths = agent_lengths(exposures, run, a, e)
+        lengths = agent_lengths(rows, run, a, e)
         cx, cy = centres[a]
         ax = fig.add_axes((cx - w / 2, cy - h / 2, w, h))
-        tr = exposure_trace(ticks, run, a, e, lengths)
+        own = run_ticks[run_ticks.agent == a]
+        tr = exposure_trace(own, run, a, e, lengths)
         draw_workspace(ax, float(np.sum(lengths)))
         draw_traces(ax, [tr], color="C0")
         if len(tr):
-            end = ticks[(ticks.run_id == run) & (ticks.agent == a) & (ticks.exposure == e)]
+            end = own[own.exposure == e]
             state = parse_vector(end.sort_values("tick").iloc[-1]["state"])
             draw_arm(ax, lengths, state, linewidth=1.2, joint_size=5)
         ax.set_title(f"{a} [{'|'.join(f'{v:g}' for v in lengths)}]", fontsize=7, pad=2)

@@ -1034,14 +1034,20 @@ def analyse_chain_fig12(tables: dict, fig_dir: Path) -> Claim:
     return claim
 
 
-def _ring_codes(ticks: pd.DataFrame, run: int, agents: list[str]) -> np.ndarray:
-    """``(ticks, agents)`` action codes of one ring run."""
-    rows = ticks[ticks.run_id == run]
-    cols = []
-    for a in agents:
-        r = rows[rows.agent == a].sort_values("tick")
-        acts = np.array([pf.parse_vector(x) for x in r.action]).astype(np.int64)
-        cols.append(measures.action_codes(acts))
+def _tick_groups(ticks: pd.DataFrame) -> dict[tuple[int, str], pd.DataFrame]:
+    """``{(run_id, agent): its rows of ticks.csv in tick order}``, grouped once."""
+    return {
+        (int(run), agent): rows.sort_values("tick", kind="stable")
+        for (run, agent), rows in ticks.groupby(["run_id", "agent"], sort=False)
+    }
+
+
+def _ring_codes(groups: dict, run: int, agents: list[str]) -> np.ndarray:
+    """``(ticks, agents)`` action codes of one ring run (``groups``: :func:`_tick_groups`)."""
+    cols = [
+        measures.action_codes(pf.parse_vectors(groups[run, a].action).astype(np.int64))
+        for a in agents
+    ]
     n = min(len(c) for c in cols)
     return np.stack([c[:n] for c in cols], axis=1)
 
@@ -1075,12 +1081,12 @@ def analyse_ring(
     behaviours, periodic = [], []
     first = agents[0]
     lengths0 = pf.parse_vector(ex[ex.agent == first].lengths.iloc[0])
+    groups = _tick_groups(ticks)
     for run in runs.run_id:
-        codes = _ring_codes(ticks, int(run), agents)
+        codes = _ring_codes(groups, int(run), agents)
         periodic.append(measures.converged_tick(codes, max_period=n, window=T))
-        r = ticks[(ticks.run_id == run) & (ticks.agent == first)]
-        r = r[r.exposure == r.exposure.max()]
-        acts = np.array([pf.parse_vector(x) for x in r.sort_values("tick").action])
+        r = groups[int(run), first]
+        acts = pf.parse_vectors(r[r.exposure == r.exposure.max()].action)
         behaviours.append(measures.cyclic_key(acts.astype(int)))
     labels = {}
     for k, ok in zip(behaviours, converged, strict=True):

@@ -130,3 +130,46 @@ def test_float_columns_are_the_cells_of_their_values():
         assert records._column(values) == [records.cell(v) for v in values]
     assert records._column([-0.0, 0.0, -0.0]) == ["-0.0", "0.0", "-0.0"]
     assert records._column([1.0, None]) == ["1.0", ""]
+
+
+def test_parse_vectors_is_parse_vector_of_each_text():
+    from culture_sim import paper_figures as pf
+
+    rnd = np.random.default_rng(4)
+    texts = ["|".join(map(str, rnd.integers(-30, 31, 4))) for _ in range(50)] * 3
+    texts += ["15|-15|0|1.5"]
+    got = pf.parse_vectors(texts)
+    assert got.shape == (len(texts), 4)
+    assert np.array_equal(got, np.array([pf.parse_vector(t) for t in texts]))
+    assert pf.parse_vectors([]).shape == (0, 0)
+    with pytest.raises(ValueError, match="lengths"):
+        pf.parse_vectors(["1|2", "1|2|3"])
+
+
+def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path):
+    # the ring analysis reads each run's and agent's actions once (grouped) instead of
+    # filtering and parsing the whole table per run and agent: the same codes, in tick order
+    import pandas as pd
+
+    from culture_sim import measures
+    from culture_sim import paper_figures as pf
+    from culture_sim.batch.runner import run_scenario
+
+    exp = next(e for e in reproduce.EXPERIMENTS if e.key == "s8_2_ring6_mixed")
+    sc = reproduce.load_paper_scenario(exp, directory=SCENARIOS)
+    sc = type(sc).model_validate(dict(sc.model_dump(mode="json"), replicates=2, exposures=4))
+    run_scenario(sc, tmp_path / "r", workers=1, plots=False, progress=False)
+    ticks = pf.read_tables(tmp_path / "r")["ticks"]
+    ticks = ticks.sample(frac=1.0, random_state=1)  # the analysis must not rely on the order
+    agents = list(dict.fromkeys(sorted(ticks.agent)))
+    groups = reproduce._tick_groups(ticks)
+    for run in sorted(ticks.run_id.unique()):
+        want = []
+        for a in agents:
+            r = ticks[(ticks.run_id == run) & (ticks.agent == a)].sort_values("tick")
+            acts = np.array([pf.parse_vector(x) for x in r.action]).astype(np.int64)
+            want.append(measures.action_codes(acts))
+        n = min(map(len, want))
+        got = reproduce._ring_codes(groups, int(run), agents)
+        assert np.array_equal(got, np.stack([c[:n] for c in want], axis=1))
+        assert isinstance(groups[int(run), agents[0]], pd.DataFrame)
