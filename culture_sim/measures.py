@@ -1184,6 +1184,24 @@ def _unite_nb(parent, pairs):  # pragma: no cover - compiled
 _PIVOTS = 64
 
 
+#: Behaviours of one shape whose cyclic keys :func:`behaviour_classes` computes at once.
+_KEY_CHUNK = 8192
+
+
+def _exact_key(actions) -> tuple:
+    """A key equal for two action arrays iff they are equal (shape and values).
+
+    The values are compared as int64 (as integers); those that fit 16 bits (every recorded
+    behaviour: actions are at most 180 degrees) are keyed by their int16 bytes, a quarter of
+    the int64 ones, the others by their int64 bytes under another tag (the kinds never meet:
+    whether the values fit is part of what is equal).
+    """
+    a = np.ascontiguousarray(actions, dtype=np.int64)
+    if a.size and -(2**15) <= a.min() and a.max() < 2**15:
+        return a.shape, 16, a.astype(np.int16).tobytes()
+    return a.shape, 64, a.tobytes()
+
+
 def behaviour_classes(
     behaviours: Sequence[tuple[Sequence[float], np.ndarray]],
     threshold: float = TRADITION_THRESHOLD,
@@ -1219,8 +1237,8 @@ def behaviour_classes(
     exact: dict = {}
     exact_of = np.empty(n, dtype=np.int64)
     for i, (_, acts) in enumerate(behaviours):
-        a = np.ascontiguousarray(acts, dtype=np.int64)
-        exact_of[i] = exact.setdefault((a.shape, a.tobytes()), len(exact))
+        exact_of[i] = exact.setdefault(_exact_key(acts), len(exact))
+    del exact  # (its keys: a copy of every distinct behaviour)
     firsts = np.unique(exact_of, return_index=True)[1].tolist()
     # cyclic_key's and cycle_key's keys (as bytes), for all behaviours of one shape at once
     shapes = [np.shape(behaviours[i][1]) for i in firsts]
@@ -1231,12 +1249,14 @@ def behaviour_classes(
         if len(shape) != 2 or 0 in shape:
             continue  # no ticks: the empty key, no cycle
         rows = [e for e, s in enumerate(shapes) if s == shape]
-        acts = np.stack([np.asarray(behaviours[firsts[e]][1], dtype=np.int64) for e in rows])
-        w, period, c = _rotation_keys_nb(np.ascontiguousarray(action_codes(acts, step)))
-        for r, e in enumerate(rows):
-            whole[e] = w[r].tobytes()
-            if 2 * period[r] <= shape[0]:
-                cycle[e] = c[r, : period[r]].tobytes()
+        for lo in range(0, len(rows), _KEY_CHUNK):  # a chunk at a time: bounded int64 copies
+            part = rows[lo : lo + _KEY_CHUNK]
+            acts = np.stack([np.asarray(behaviours[firsts[e]][1], dtype=np.int64) for e in part])
+            w, period, c = _rotation_keys_nb(np.ascontiguousarray(action_codes(acts, step)))
+            for r, e in enumerate(part):
+                whole[e] = w[r].tobytes()
+                if 2 * period[r] <= shape[0]:
+                    cycle[e] = c[r, : period[r]].tobytes()
     keys: dict = {}
     cycles: dict = {}
     group_of_exact = np.empty(len(firsts), dtype=np.int64)

@@ -448,3 +448,36 @@ def test_mixed_ring_forms_one_tradition_across_joint_counts():  # Fig. 14
         assert result.summary["traditions"] == 1, f"seed {seed}"
         assert result.summary["consensus"] == 1.0
     assert converged >= 2
+
+
+def test_behaviour_classes_in_key_chunks_and_compact_exact_keys_change_no_label(monkeypatch):
+    # the cyclic keys of one shape are computed a chunk at a time and identical behaviours
+    # are keyed by int16 bytes where their values fit: the same classes as all at once
+    from culture_sim import measures as m
+
+    rng = np.random.default_rng(11)
+    base = [rng.choice([-10, 0, 10], size=(12, n)) for n in (3, 3, 5)]
+    behaviours = []
+    for k in range(60):
+        b = base[k % 3]
+        shifted = np.roll(b, int(rng.integers(12)), axis=0)
+        if k % 7 == 0:
+            shifted = rng.choice([-10, 0, 10], size=b.shape)
+        lengths = (20.0,) * b.shape[1]
+        behaviours.append((lengths, shifted.astype(np.int16 if k % 2 else np.int64)))
+    whole = m.behaviour_classes(behaviours)
+    monkeypatch.setattr(m, "_KEY_CHUNK", 4)
+    assert m.behaviour_classes(behaviours).tolist() == whole.tolist()
+    assert len(set(whole.tolist())) > 1
+    # exact keys: equal iff equal as integers, whether or not the values fit 16 bits
+    a = np.array([[10, 0, -10]])
+    for x, y, same in [
+        (a, a.astype(np.int16), True),
+        (a, a.astype(float), True),
+        (a * 4000, (a * 4000).astype(float), True),
+        (a * 4000, a, False),
+        (a, a.T, False),
+        (np.zeros((0, 3), int), np.zeros((0, 3), np.int16), True),
+        (np.array([[2**15]]), np.array([[2**15 - 2**16]]), False),
+    ]:
+        assert (m._exact_key(x) == m._exact_key(y)) is same, (x, y)
