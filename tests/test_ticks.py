@@ -151,7 +151,7 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
     # filtering and parsing the whole table per run and agent: the same codes, in tick order
     import pandas as pd
 
-    from culture_sim import measures
+    from culture_sim import measures, paper_claims
     from culture_sim import paper_figures as pf
     from culture_sim.batch.runner import run_scenario
 
@@ -162,7 +162,7 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
     ticks = pf.read_tables(tmp_path / "r")["ticks"]
     ticks = ticks.sample(frac=1.0, random_state=1)  # the analysis must not rely on the order
     agents = list(dict.fromkeys(sorted(ticks.agent)))
-    groups = reproduce._tick_groups(ticks)
+    groups = paper_claims._tick_groups(ticks)
     for run in sorted(ticks.run_id.unique()):
         want = []
         for a in agents:
@@ -170,6 +170,31 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
             acts = np.array([pf.parse_vector(x) for x in r.action]).astype(np.int64)
             want.append(measures.action_codes(acts))
         n = min(map(len, want))
-        got = reproduce._ring_codes(groups, int(run), agents)
+        got = paper_claims._ring_codes(groups, int(run), agents)
         assert np.array_equal(got, np.stack([c[:n] for c in want], axis=1))
         assert isinstance(groups[int(run), agents[0]], pd.DataFrame)
+
+
+def test_manifests_look_each_dependency_version_up_once(tmp_path, monkeypatch):
+    # reproduce writes 44 manifests; each used to read every dependency's installed
+    # metadata twice (about 20 ms a manifest, in the driver)
+    from importlib import metadata
+
+    from culture_sim.batch import records
+
+    calls = []
+
+    def version(name):
+        calls.append(name)
+        return "1.0"
+
+    records._version.cache_clear()
+    monkeypatch.setattr(metadata, "version", version)
+    try:
+        for k in range(3):
+            folder = tmp_path / str(k)
+            folder.mkdir()
+            records.write_manifest(folder, scenario={}, executor={}, runs={}, started="now")
+    finally:
+        records._version.cache_clear()  # the real versions again for the other tests
+    assert sorted(calls) == sorted(set(calls)) and len(calls) == len(records._DEPENDENCIES)

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import csv
 import datetime as _dt
+import functools
 import hashlib
 import io
 import json
@@ -786,6 +787,7 @@ _DEPENDENCIES = (
 )
 
 
+@functools.cache  # installed versions do not change while a process writes its manifests
 def _version(dist: str) -> str | None:
     try:
         return metadata.version(dist)
