@@ -272,6 +272,7 @@ def _w1(alice, n=1, lengths=_L3):
         "granularity",
         "history and noise",
         "collect and ticks",
+        "generational chain",
         "two models: per window",
     ],
 )
@@ -311,6 +312,9 @@ def test_window_boundaries_inside_the_kernel_give_the_rows_of_the_per_window_pat
     elif case == "collect and ticks":
         arms = _w1(AliceSettings.of(loose), n=2)
         kw = {"collect": True, "record_ticks": True}
+    elif case == "generational chain":  # up to each generation's demonstration exposure
+        arms = _w1(AliceSettings.of(loose), n=2, lengths=(30, 30))
+        kw = {"collect": False, "protocol": "generational"}
     else:  # an imitator watching two demonstrators draws one per window
         arms = _w1(AliceSettings.of(loose))
         arms += [AgentSpec("model1", _L3, resolve_behaviour("paper.b"))]
@@ -327,5 +331,7 @@ def test_window_boundaries_inside_the_kernel_give_the_rows_of_the_per_window_pat
         assert calls == per_window
     elif case == "collect and ticks":  # one call per exposure: the collections cut the blocks
         assert calls <= 6 + 3
+    elif case == "generational chain":  # the exploit window's boundaries are the model's
+        assert calls <= 2 * 5 < per_window
     else:  # the first windows open one tick after the other, then one call
         assert calls <= len(arms) + 1

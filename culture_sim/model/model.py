@@ -584,33 +584,37 @@ class CultureModel(mesa.Model):
             by_start.setdefault(start, []).append(i)
         self._due_by_start = {s: np.array(v, dtype=np.int64) for s, v in by_start.items()}
         self._groups = [self._group(s, due) for s, due in self._due_by_start.items()]
-        self._fused_from = self._fusable()
-        # who restarts outstretched at a boundary after the first (concurrent protocol)
+        self._fused = self._fusable()
+        # who restarts outstretched at a boundary after the first (and before a demonstration)
         self._resets = (self._plan_mode == SCRIPTED) | self._sync
 
-    def _fusable(self) -> int | None:
-        """From which tick the engine may perform this stage's window boundaries (``None``).
+    def _fusable(self) -> tuple[int, int] | None:
+        """The ticks ``[from, until)`` whose window boundaries the engine may perform.
 
         When every boundary after an agent's first window only closes the window, restarts
         the arm (scripts always, learners that synchronise) and reopens it with the same
         mode and model, nothing the model decides there depends on the run: the engine can
         perform those boundaries inside a block (:class:`~culture_sim.engine.Bounds`) and
         the model closes the windows from the block afterwards, the same numbers in the same
-        order. Not so with a draw of the model to watch (or a biased choice), a new script
-        (generational demonstrations), an exploit window, turnover or embodiment changes:
-        those stages keep one block per window.
+        order. That holds once every agent's first window is open, and in the generational
+        protocol until the first demonstration (exploit) window opens. Not so with a draw of
+        the model to watch (or a biased choice), turnover or embodiment changes: those stages
+        keep one block per window (``None``).
         """
         if not (
             self.windows_in_kernel
             and getattr(self.engine, "takes_bounds", False)
-            and self.protocol == "concurrent"
             and not self._embodiments_change
             and not self._biased.any()
             and all(g.attend is not None and not g.in_order for g in self._groups)
         ):
             return None
-        # once every agent's first window is open, modes and models stay as they are
-        return int(self.start[self._plan_idx].max(initial=0))
+        idx = self._plan_idx
+        until = self._stage_end
+        if self.protocol == "generational":  # the demonstrations: a mode and a reset
+            learn = idx[self._plan_mode[idx] != SCRIPTED]
+            until = int((self.start[learn] + self.exposures * self.T).min(initial=until))
+        return int(self.start[idx].max(initial=0)), until
 
     def _group(self, start: int, due: np.ndarray) -> _Due:
         """What stays the same at every window boundary of the agents starting at ``start``."""
@@ -921,9 +925,9 @@ class CultureModel(mesa.Model):
             t1 = min(self._events[k] if k < len(self._events) else until, until)
             t1 = min(t1, self.tick + longest)
             crossed = None
-            if self._fused_from is not None and self.tick >= self._fused_from:
+            if self._fused is not None and self._fused[0] <= self.tick < self._fused[1]:
                 # the boundaries up to the next collection (or the stage's end) in one block
-                t1 = min(until, self._stage_end, self.tick + longest)
+                t1 = min(until, self._fused[1], self.tick + longest)
                 if self.collect:
                     r = bisect.bisect_right(self._round_ticks, self.tick)
                     if r < len(self._round_ticks):
