@@ -357,9 +357,9 @@ def _sorted_lines(prefix: list, rows, columns: Sequence[str], by: Sequence[str])
     ranks = list(map(rank.__getitem__, agents))
     sort_keys = list(zip(ranks, *map(column, by), strict=True))
     order = sorted(range(len(agents)), key=sort_keys.__getitem__)
-    values = [list(map(column(c).__getitem__, order)) for c in columns]
+    cols = [column(c).__getitem__ for c in columns]
     return "".join(
-        _lines(prefix, [v[lo : lo + LINES_CHUNK] for v in values])
+        _lines(prefix, [list(map(get, order[lo : lo + LINES_CHUNK])) for get in cols])
         for lo in range(0, len(order), LINES_CHUNK)
     )
 
