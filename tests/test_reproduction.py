@@ -302,3 +302,30 @@ def test_reproduce_drives_sweeps_at_once_and_analyses_each_experiment_when_its_s
     assert sorted(k for kind, k in events if kind == "analysis") == sorted(only)
     text = (tmp_path / "docs" / "reproduction.md").read_text()
     assert text.index("title fig4") < text.index("title s7_1") < text.index("title s8_2_ring3")
+
+
+def test_a_failing_sweep_stops_the_reproduction_and_starts_no_further_sweep(tmp_path, monkeypatch):
+    # an error in one driver thread (here: a results folder that is not one) must end
+    # reproduce with that error, not after every other sweep has run
+    import concurrent.futures as cf
+
+    from culture_sim.batch import runner
+
+    started = []
+
+    def fake_sweep(exp, name, seed, out, **kw):
+        started.append(name)
+        if len(started) == 1:
+            raise SystemExit(f"culture-sim reproduce: {name} is not a results folder")
+        return type("S", (), {"ok": 1, "total": 1, "failed": 0, "failures": []})()
+
+    monkeypatch.setattr(reproduce, "_run_sweep", fake_sweep)
+    monkeypatch.setattr(reproduce, "analyse_experiment", lambda *a: None)
+    monkeypatch.setattr(reproduce, "analyse_study", lambda *a: None)
+    monkeypatch.setattr(runner, "process_pool", lambda n: cf.ThreadPoolExecutor(n))
+    monkeypatch.setattr(reproduce, "_start_fork_server", lambda: None)
+    with pytest.raises(SystemExit, match="not a results folder"):
+        reproduce.reproduce(
+            out=tmp_path / "paper", docs=tmp_path / "docs", workers=2, scenarios=SCENARIOS
+        )
+    assert len(started) <= 4  # not the 22 sweeps: the other thread stops after its own
