@@ -258,15 +258,16 @@ def _sweeps(exp: Experiment) -> list[tuple[str, int | None]]:
 def sweep_cost(exp: Experiment, *, quick: bool = False, directory: str | Path | None = None) -> int:
     """A rough cost of the experiment's sweeps: its agent-ticks, for ordering them.
 
-    Runs x agents x exposures x ticks per exposure, summed over its sweeps; doubled when the
-    per-tick table is written (formatting a tick's row costs about what simulating it does).
+    Runs x agents x exposures x ticks per exposure, summed over its sweeps; tripled when the
+    per-tick table is written (formatting a tick's row costs about what simulating it does,
+    and the experiment's analysis reads the rows back and draws from them).
     """
     from .batch.runner import sweep_of
 
     sc = load_paper_scenario(exp, quick, directory=directory)
     n_runs = sweep_of(sc).n_runs or sc.replicates
     ticks = n_runs * max(len(sc.agents), 1) * sc.exposures * sc.ticks_per_exposure
-    return ticks * (2 if sc.output.ticks else 1) * len(_sweeps(exp))
+    return ticks * (3 if sc.output.ticks else 1) * len(_sweeps(exp))
 
 
 def sweep_order(

@@ -222,7 +222,7 @@ def test_report_carries_the_fig10_correspondence_section_from_its_own_runs(tmp_p
 
 
 def test_sweeps_are_ordered_longest_first_and_reruns_follow_their_experiment():
-    # reproduce hands the pool the costliest sweeps first (agent-ticks, doubled when the
+    # reproduce hands the pool the costliest sweeps first (agent-ticks, tripled when the
     # per-tick table is written), so that the short ones fill the pool's cores at the end
     exps = reproduce.EXPERIMENTS + reproduce.STUDIES
     order = reproduce.sweep_order(exps, quick=False, directory=SCENARIOS)
@@ -232,6 +232,9 @@ def test_sweeps_are_ordered_longest_first_and_reruns_follow_their_experiment():
     firsts = list(dict.fromkeys(keys))
     assert [cost[k] for k in firsts] == sorted(cost.values(), reverse=True)
     assert firsts[-1] == "fig4"  # a single short run
+    # the experiments that write ticks.csv read it back in their analysis (the §7.4 grids of
+    # 21 and 44 panels): not left to the end behind the short §7.1-7.3 sweeps
+    assert firsts.index("s7_4_growth") < min(firsts.index(k) for k in reproduce.SEED_CHECKED)
     for key in reproduce.SEED_CHECKED:
         names = [name for e, name in order if e.key == key]
         assert names == [key] + [f"{key}-seed{s}" for s in reproduce.CHECK_SEEDS]
