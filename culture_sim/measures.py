@@ -38,6 +38,7 @@ import numba
 import numpy as np
 from scipy.spatial import procrustes
 
+from ._jit import load_lightly
 from .rabit.correspondence import corresponding_joints
 
 __all__ = [
@@ -1452,3 +1453,6 @@ def tradition_survival(
             count += 1
             mark = exposure
     return count
+
+
+load_lightly(globals())

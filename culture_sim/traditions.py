@@ -37,6 +37,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
+from ._jit import load_lightly
 from .measures import TRADITION_THRESHOLD, _cos_sin, _disparity_many, _period_linear
 
 __all__ = [
@@ -572,3 +573,6 @@ def tradition_labels(
         L[k, : len(lg)] = lg
     labels, acquired = TraditionLabeller(seeds, **settings).label(beh, nj, L)
     return labels, acquired.tolist()
+
+
+load_lightly(globals())

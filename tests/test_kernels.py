@@ -543,6 +543,22 @@ def test_full_key_pools_are_packed_before_they_grow():
     assert ki3.shape[0] >= top[0] + 8 and np.array_equal(kbase, kbase2)
 
 
+def test_only_culture_sim_s_own_kernels_load_lightly():
+    """The light cache loader is set on culture_sim's dispatchers, not on numba.
+
+    Importing culture_sim must leave numba's cache class as numba has it, so that another
+    package's cached kernels in the same process load the way numba loads them.
+    """
+    from numba.core.caching import Cache
+
+    from culture_sim import _jit, measures, traditions
+    from culture_sim.engine import compiled
+
+    assert Cache.load_overload.__module__ == "numba.core.caching"
+    for kernel in (compiled._run_block, measures._period_linear, traditions._class_keys_nb):
+        assert kernel._cache.load_overload.__func__ is _jit._load_overload
+
+
 def test_cached_kernels_load_without_numba_s_compiler():
     """A command whose kernels are cached does not initialise numba's compiler.
 

@@ -34,6 +34,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from .._jit import load_lightly
 from ..alice.library import EFFECT_TOLERANCE, pose, posed_distance
 from ..rabit.arm import angle_table
 from ..rabit.correspondence import correspondence_matrix, corresponding_joints
@@ -49,37 +50,6 @@ from .contract import (
 )
 
 __all__ = ["FastEngine"]
-
-
-def _load_cached_kernels_lightly() -> None:
-    """Let numba load a cached kernel without first initialising its compiler.
-
-    Before it loads a cached kernel, numba "refreshes" its CPU target: it imports and
-    registers every typing and lowering implementation it has (NumPy, random, typed
-    containers, ...), about 0.1-0.2 s, most of a command's first kernel call. Only compiling
-    reads those; the loaded machine code needs numba's runtime (NRT), which is initialised
-    here instead. A compilation (a kernel not in the cache) still refreshes the target
-    itself first. Left as numba has it when its caching internals are not the expected ones.
-    """
-    try:
-        from numba.core.caching import Cache
-        from numba.core.runtime import rtsys
-    except ImportError:  # pragma: no cover - another numba layout
-        return
-    if not hasattr(Cache, "_load_overload") or getattr(Cache, "_culture_sim_light", False):
-        return  # pragma: no cover
-
-    def load_overload(self, sig, target_context):
-        rtsys.initialize(target_context)
-        with self._guard_against_spurious_io_errors():
-            return self._load_overload(sig, target_context)
-        return None  # an I/O error swallowed by the guard: numba compiles instead
-
-    Cache.load_overload = load_overload
-    Cache._culture_sim_light = True
-
-
-_load_cached_kernels_lightly()
 
 # Integer columns of a key row (ki); the joint-wise columns follow at offsets held in `ioff`.
 K_EMB, K_NJ, K_ABASE, K_ACOUNT, K_ACAP = 0, 1, 2, 3, 4
@@ -2307,3 +2277,6 @@ def _mappings(a: EngineArrays):
             crow[slot, n_m, : len(rows)] = rows
             cnrows[slot, n_m] = max(1, len(rows))
     return cslot, creflect, cw, crow, cnrows
+
+
+load_lightly(globals())
