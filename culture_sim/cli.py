@@ -451,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_OK
     except KeyboardInterrupt as e:  # a Ctrl+C, or SIGTERM/SIGHUP during a run
-        print(f"culture-sim: {e or 'interrupted'}", file=sys.stderr)
+        print(f"culture-sim: {str(e) or 'interrupted'}", file=sys.stderr)
         return 128 + getattr(e, "signum", 2)
     except Exception as e:  # noqa: BLE001 - no traceback for users; CULTURE_SIM_DEBUG shows it
         if os.environ.get("CULTURE_SIM_DEBUG"):

@@ -381,7 +381,8 @@ def _drive_sweeps(
     one run uses one core), so ``drivers`` threads of this process each drive one sweep at
     a time. ``then(experiment)`` is called once the last of an experiment's sweeps has
     ended. Returns ``{key: wall seconds from its first sweep's start to its last's end}``.
-    The threads are daemons: an interrupted reproduction does not wait for them.
+    A stop signal (SIGINT, SIGTERM, SIGHUP) stops every sweep in flight: the threads end their
+    sweeps as interrupted (resumable) before it is raised here.
     """
     import threading
 
@@ -433,11 +434,20 @@ def _drive_sweeps(
         threading.Thread(target=drive, name=f"culture-sim-reproduce-{k}", daemon=True)
         for k in range(max(1, drivers))
     ]
+    from .batch.runner import stop_on_signals
+
     for t in threads:
         t.start()
-    for t in threads:
-        while t.is_alive():
-            t.join(0.5)  # in short waits: Ctrl+C reaches this thread
+    with stop_on_signals():
+        try:
+            for t in threads:
+                while t.is_alive():
+                    t.join(0.5)  # in short waits: a stop signal reaches this thread
+        except KeyboardInterrupt:
+            # each sweep stops at its next look and writes its manifest as interrupted
+            for t in threads:
+                t.join()
+            raise
     if errors:
         raise errors[0]
     return times

@@ -335,6 +335,41 @@ def test_killed_driver_leaves_no_process_and_resumes_to_the_same_bytes(tmp_path,
     same_results(full, out)
 
 
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stopped_reproduction_stops_every_sweep_it_drives(tmp_path, sig):
+    # reproduce drives two sweeps at once from threads of the driver, where Python cannot
+    # catch signals: a stop signal must still end both sweeps cleanly (exit 128 + n with a
+    # message, every manifest complete or interrupted, none left "running", no process left)
+    import psutil
+
+    out = tmp_path / "paper"
+    cmd = [sys.executable, "-m", "culture_sim", "reproduce", "--out", str(out)]
+    cmd += ["--docs", str(tmp_path / "docs")]
+    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    kids = []
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("*/manifest.json")) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.stderr.read().decode()
+            time.sleep(0.05)
+        kids = _descendants(proc.pid)
+        os.kill(proc.pid, sig)
+        proc.wait(timeout=60)
+        gone, alive = psutil.wait_procs(kids, timeout=10)
+        assert not alive, f"still running 10 s after {sig.name}: {alive}"
+    finally:
+        for p in kids:
+            if p.is_running():
+                p.kill()
+        if proc.poll() is None:
+            proc.kill()
+    err = proc.stderr.read().decode()
+    assert proc.returncode == 128 + sig, err
+    assert f"interrupted by {sig.name}" in err
+    statuses = [json.loads(m.read_text())["status"] for m in out.glob("*/manifest.json")]
+    assert "interrupted" in statuses and set(statuses) <= {"complete", "interrupted"}, statuses
+
+
 # --- 6. no hangs ------------------------------------------------------------------------------
 def test_missing_scheduler_file_fails_quickly(tmp_path):
     scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)

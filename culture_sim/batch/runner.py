@@ -315,22 +315,45 @@ STOP_SIGNALS = tuple(
 )
 
 
+class _StopRequest(threading.Event):
+    """A stop signal caught in the main thread, for the sweeps other threads drive.
+
+    Python runs signal handlers in the main thread only. ``culture-sim reproduce`` drives two
+    sweeps at once from threads of its driver: their :func:`_drive` loops look at this every
+    half second and stop the way the main thread's sweep stops, with :class:`RunInterrupted`.
+    """
+
+    signum = 0
+
+    def raise_if_set(self) -> None:
+        """Raise :class:`RunInterrupted` in a thread other than the main one, once set."""
+        if self.is_set() and threading.current_thread() is not threading.main_thread():
+            raise RunInterrupted(self.signum)
+
+
+_STOP = _StopRequest()
+
+
 @contextlib.contextmanager
-def _stop_on_signals():
+def stop_on_signals():
     """Turn the stop signals into :class:`RunInterrupted` while a sweep runs.
 
     After the first one, further stop signals are ignored until the sweep has shut its
     workers down and written its manifest (so that the cleanup itself is not interrupted).
-    Outside the main thread (where Python cannot set handlers) nothing changes.
+    Outside the main thread (where Python cannot set handlers) nothing is installed; the
+    sweeps of such threads stop when the main thread has caught a signal (``_STOP``).
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     old = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    _STOP.clear()
 
     def stop(signum, frame):
         for s in STOP_SIGNALS:
             signal.signal(s, signal.SIG_IGN)
+        _STOP.signum = signum
+        _STOP.set()
         raise RunInterrupted(signum)
 
     for s in STOP_SIGNALS:
@@ -1365,7 +1388,7 @@ def run_scenario(
         raise
     with contextlib.ExitStack() as stack:
         stack.callback(lock.release)
-        stack.enter_context(_stop_on_signals())
+        stack.enter_context(stop_on_signals())
         return _run_locked(
             sweep,
             out,
@@ -1549,7 +1572,9 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
     upcoming = next(todo, None)  # looked ahead: the head start asks whether runs remain
     later = []  # Dask's KilledWorker: rerun alone at the end
     try:
+        in_thread = threading.current_thread() is not threading.main_thread()
         while True:
+            _STOP.raise_if_set()
             engine.check_scheduler()
             engine.poll(more=upcoming is not None)
             while upcoming is not None and len(pending) < engine.capacity():
@@ -1557,9 +1582,10 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
                 upcoming = next(todo, None)
             if not pending:
                 break
-            finished, _ = cf.wait(
-                pending, timeout=engine.wait_timeout(), return_when=cf.FIRST_COMPLETED
-            )
+            timeout = engine.wait_timeout()
+            if in_thread:  # to see a stop signal the main thread caught (_STOP)
+                timeout = 0.5 if timeout is None else min(timeout, 0.5)
+            finished, _ = cf.wait(pending, timeout=timeout, return_when=cf.FIRST_COMPLETED)
             engine.stop_overdue(pending)
             suspects, lost = [], []
             for fut in finished:
