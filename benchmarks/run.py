@@ -74,9 +74,9 @@ def _w1_once(setting: str, engine: str, seed: int) -> dict:
     spent = {"wall": 0.0, "cpu": 0.0}
     run = m.engine.run
 
-    def timed(t0, t1, u):
+    def timed(*args, **kwargs):  # the engine's own arguments (window bounds among them)
         w, c = time.perf_counter(), time.process_time()
-        out = run(t0, t1, u)
+        out = run(*args, **kwargs)
         spent["wall"] += time.perf_counter() - w
         spent["cpu"] += time.process_time() - c
         return out
