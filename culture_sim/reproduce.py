@@ -33,6 +33,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import _forkserver
+
 __all__ = [
     "EXPERIMENTS",
     "STUDIES",
@@ -494,28 +496,6 @@ def analyse_study(key: str, out: Path, fig_dir: Path) -> list[str]:
     return paper_claims.STUDY_SECTIONS[key](out / key, fig_dir, out)
 
 
-#: The module the runner's fork server imports to warm up (``batch.runner._mp_context``).
-WARM_MODULE = "culture_sim.batch.warm"
-
-
-def _start_fork_server() -> None:
-    """Start the worker processes' fork server now, without waiting for it.
-
-    It imports the model and loads the compiled kernels (a second or more) while this
-    process imports the runner (about as long) and loads the scenarios, instead of after
-    them. The runner's pool then forks its workers from it.
-    """
-    import multiprocessing
-
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return
-    from multiprocessing import forkserver
-
-    multiprocessing.get_context("forkserver").set_forkserver_preload([WARM_MODULE])
-    with contextlib.suppress(Exception):  # the pool starts it itself then
-        forkserver.ensure_running()
-
-
 def _load_average() -> float | None:
     try:
         return os.getloadavg()[0]
@@ -654,7 +634,9 @@ def reproduce(
     with contextlib.ExitStack() as stack:
         pool = None
         if workers > 1:
-            _start_fork_server()
+            # it imports the model and loads the kernels while this process imports the
+            # runner and loads the scenarios (about as long), instead of after them
+            _forkserver.start()
             from .batch.runner import process_pool
 
             pool = stack.enter_context(process_pool(workers))

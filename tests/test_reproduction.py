@@ -326,7 +326,7 @@ def test_a_failing_sweep_stops_the_reproduction_and_starts_no_further_sweep(tmp_
     monkeypatch.setattr(reproduce, "analyse_experiment", lambda *a: None)
     monkeypatch.setattr(reproduce, "analyse_study", lambda *a: None)
     monkeypatch.setattr(runner, "process_pool", lambda n: cf.ThreadPoolExecutor(n))
-    monkeypatch.setattr(reproduce, "_start_fork_server", lambda: None)
+    monkeypatch.setattr(reproduce._forkserver, "start", lambda: False)
     with pytest.raises(SystemExit, match="not a results folder"):
         reproduce.reproduce(
             out=tmp_path / "paper", docs=tmp_path / "docs", workers=2, scenarios=SCENARIOS

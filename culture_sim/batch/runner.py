@@ -48,7 +48,6 @@ import importlib
 import importlib.util
 import json
 import logging
-import multiprocessing
 import os
 import signal
 import sys
@@ -60,6 +59,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .._forkserver import mp_context
+from .._forkserver import start as start_fork_server
 from .records import (
     JOURNAL_NAME,
     BatchError,
@@ -472,31 +473,16 @@ def _cores() -> int:
 BROKEN, KILLED, LOST = "broken-pool", "killed-worker", "connection-lost"
 
 
-def _mp_context(preload: Sequence[str] = ("culture_sim.batch.warm",)):
-    """Where worker processes come from: a fork server on POSIX, else fresh interpreters.
-
-    Not the global default: importing Mesa sets it to ``spawn`` (each worker would import
-    everything again), and ``fork`` copies whatever threads the driver has. The fork server
-    imports the model and loads its compiled kernels once (:mod:`.warm`); workers (and the
-    replacements of a broken pool) fork from it warm.
-    """
-    methods = multiprocessing.get_all_start_methods()
-    if "forkserver" not in methods:
-        return multiprocessing.get_context("spawn")
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(list(preload))
-    return ctx
-
-
 def process_pool(workers: int, starts=None) -> cf.ProcessPoolExecutor:
     """A local pool of ``workers`` processes as the runner makes them.
 
-    Forked warm from the fork server (:func:`_mp_context`), ending with the driver, leaving
-    Ctrl+C to it (:func:`_worker_init`). ``starts``: the queue of ``--run-timeout``.
+    Forked warm from the fork server (:func:`culture_sim._forkserver.mp_context`), ending
+    with the driver, leaving Ctrl+C to it (:func:`_worker_init`). ``starts``: the queue of
+    ``--run-timeout``.
     """
     return cf.ProcessPoolExecutor(
         max_workers=workers,
-        mp_context=_mp_context(),
+        mp_context=mp_context(),
         initializer=_worker_init,
         initargs=(os.getpid(), starts),
     )
@@ -520,7 +506,7 @@ def _spare_cores() -> float:
 
 
 def _has_fork_server() -> bool:
-    return _mp_context().get_start_method() == "forkserver"
+    return mp_context().get_start_method() == "forkserver"
 
 
 def _start_fork_server() -> Path | bool:
@@ -538,10 +524,9 @@ def _start_fork_server() -> Path | bool:
     old = os.environ.get(WARM_READY)
     os.environ[WARM_READY] = str(ready)  # the server inherits the environment
     try:
-        forkserver.ensure_running()
-    except Exception:  # noqa: BLE001 - the pool starts it the usual way
-        _forget(ready)
-        return True
+        if not start_fork_server():
+            _forget(ready)
+            return True
     finally:
         if old is None:
             os.environ.pop(WARM_READY, None)
@@ -619,7 +604,7 @@ class _Engine:
             # a run can only be stopped from outside its process: a time limit needs a pool
             pool = n > 1 or run_timeout is not None
             if pool and run_timeout is not None:
-                self._starts = _mp_context().SimpleQueue()
+                self._starts = mp_context().SimpleQueue()
             if workers is None and pool and run_timeout is None and _has_fork_server():
                 # the default pool: runs go to the driver until it is up (see the module doc)
                 self.executor = _DriverThread()
