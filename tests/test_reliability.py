@@ -302,21 +302,20 @@ def _descendants(pid: int) -> list:
     return psutil.Process(pid).children(recursive=True)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, signal.SIGHUP])
-def test_killed_driver_leaves_no_process_and_resumes_to_the_same_bytes(tmp_path, sig):
+def _signal_driver(proc, sig, started, timeout: float = 30) -> list:
+    """Once ``started()`` returns, send ``sig`` to the driver ``proc`` and see it all end.
+
+    Returns the processes the driver had started (taken just before the signal); none of them
+    may be alive 10 s after the driver exited. Whatever happens, nothing is left running.
+    """
     import psutil
 
-    out = tmp_path / "out"
-    env = {**ENV, "CULTURE_SIM_TEST_SWEEP": json.dumps({"replicates": 12, "sleep": 0.1})}
-    cmd = _batch_cmd(out, "--workers", "2")
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     kids = []
     try:
-        _wait_for_lines(out / "runs.csv", 4, proc)
+        started()
         kids = _descendants(proc.pid)
-        assert len(kids) >= 3  # the fork server and two workers (and the resource tracker)
         os.kill(proc.pid, sig)
-        proc.wait(timeout=30)
+        proc.wait(timeout=timeout)
         gone, alive = psutil.wait_procs(kids, timeout=10)
         assert not alive, f"still running 10 s after {sig.name}: {alive}"
     finally:
@@ -325,6 +324,17 @@ def test_killed_driver_leaves_no_process_and_resumes_to_the_same_bytes(tmp_path,
                 p.kill()
         if proc.poll() is None:
             proc.kill()
+    return kids
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, signal.SIGHUP])
+def test_killed_driver_leaves_no_process_and_resumes_to_the_same_bytes(tmp_path, sig):
+    out = tmp_path / "out"
+    env = {**ENV, "CULTURE_SIM_TEST_SWEEP": json.dumps({"replicates": 12, "sleep": 0.1})}
+    cmd = _batch_cmd(out, "--workers", "2")
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    kids = _signal_driver(proc, sig, lambda: _wait_for_lines(out / "runs.csv", 4, proc))
+    assert len(kids) >= 3  # the fork server and two workers (and the resource tracker)
     if sig != signal.SIGKILL:
         assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
         assert proc.returncode == 128 + sig
@@ -340,29 +350,18 @@ def test_a_stopped_reproduction_stops_every_sweep_it_drives(tmp_path, sig):
     # reproduce drives two sweeps at once from threads of the driver, where Python cannot
     # catch signals: a stop signal must still end both sweeps cleanly (exit 128 + n with a
     # message, every manifest complete or interrupted, none left "running", no process left)
-    import psutil
-
     out = tmp_path / "paper"
     cmd = [sys.executable, "-m", "culture_sim", "reproduce", "--out", str(out)]
     cmd += ["--docs", str(tmp_path / "docs")]
     proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    kids = []
-    try:
+
+    def a_sweep_started():
         deadline = time.monotonic() + 120
         while not list(out.glob("*/manifest.json")) and time.monotonic() < deadline:
             assert proc.poll() is None, proc.stderr.read().decode()
             time.sleep(0.05)
-        kids = _descendants(proc.pid)
-        os.kill(proc.pid, sig)
-        proc.wait(timeout=60)
-        gone, alive = psutil.wait_procs(kids, timeout=10)
-        assert not alive, f"still running 10 s after {sig.name}: {alive}"
-    finally:
-        for p in kids:
-            if p.is_running():
-                p.kill()
-        if proc.poll() is None:
-            proc.kill()
+
+    _signal_driver(proc, sig, a_sweep_started, timeout=60)
     err = proc.stderr.read().decode()
     assert proc.returncode == 128 + sig, err
     assert f"interrupted by {sig.name}" in err
