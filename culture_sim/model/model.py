@@ -984,30 +984,26 @@ class CultureModel(mesa.Model):
         idx, es = bounds.agent[closing], e[closing] - 1
         tick = bounds.tick[closing]
         beh, seen, err = ended
-        batch = {
-            "idx": idx,
-            "es": es,
-            "modes": self._plan_mode[idx],
-            "keys": block.keys[closing],
-            "acts": block.library_actions[closing],
-            "att": self.attend[idx],
-            "err": err,
-            "births": self.birth[idx],
-            "start": t0 + tick - self.T,
-            "beh": beh,
-            "seen": seen if self.with_measures else None,
-        }
-        if self._one_shape:  # the labeller may take them at once (see _write_closed)
-            self._closed.append(batch)
-        else:
-            cuts = (np.flatnonzero(np.diff(tick)) + 1).tolist()
-            for lo, hi in itertools.pairwise([0, *cuts, len(idx)]):
-                self._closed.append({k: None if v is None else v[lo:hi] for k, v in batch.items()})
+        batch = self._closed_batch(
+            idx,
+            es,
+            self._plan_mode[idx],
+            (block.keys[closing], block.library_actions[closing]),
+            err,
+            t0 + tick - self.T,
+            beh,
+            seen if self.with_measures else None,
+        )
         learn = self._plan_mode[bounds.agent] != SCRIPTED
         np.maximum.at(self._window, bounds.agent[learn], e[learn])
-        self._closed_cells += beh.size
-        if self._closed_cells >= self.max_closed_cells:
-            self._write_closed()
+        if self._one_shape:  # the labeller may take them at once (see _write_closed)
+            self._queue_closed([batch])
+        else:
+            cuts = (np.flatnonzero(np.diff(tick)) + 1).tolist()
+            self._queue_closed(
+                {k: None if v is None else v[lo:hi] for k, v in batch.items()}
+                for lo, hi in itertools.pairwise([0, *cuts, len(idx)])
+            )
 
     def _handle_at(self, t: int) -> None:
         """The window boundaries at tick ``t`` of this stage, then the collection due at ``t``."""
@@ -1146,28 +1142,50 @@ class CultureModel(mesa.Model):
         if self.protocol == "generational":
             for k in np.flatnonzero(es == self.exposures).tolist():
                 self.script[int(idx[k])] = beh[k, :, : self.n_joints[idx[k]]].copy()
-        closed = {
-            "idx": idx,
-            "es": es,
-            "modes": modes,
-            "keys": keys,
-            "acts": acts,
-            "att": self.attend[idx],
-            "err": self._err[idx],
-            "births": self.birth[idx],
-            "start": np.full(len(idx), self.tick - self.T),
-            "beh": beh,
-            # what each agent saw of its model (only fidelity reads it)
-            "seen": self._seen[idx] if self.with_measures else None,
-        }
+        closed = self._closed_batch(
+            idx,
+            es,
+            modes,
+            (keys, acts),
+            self._err[idx],
+            np.full(len(idx), self.tick - self.T),
+            beh,
+            self._seen[idx] if self.with_measures else None,
+        )
         if self._embodiments_change:  # as they were in the window
             att = np.maximum(closed["att"], 0)
             closed["nj"] = self.n_joints[idx]
             closed["lengths"] = self.lengths[idx]
             closed["model_nj"] = self.n_joints[att]
             closed["model_lengths"] = self.lengths[att]
-        self._closed.append(closed)
-        self._closed_cells += beh.size
+        self._queue_closed([closed])
+
+    def _closed_batch(self, idx, es, modes, library, err, start, beh, seen) -> dict:
+        """Closed windows of agents ``idx`` as :meth:`_write_closed` reads them.
+
+        ``library``: the key and action counts at the window's end; ``seen``: what each agent
+        saw of its model (only fidelity reads it; ``None`` without measures).
+        """
+        keys, acts = library
+        return {
+            "idx": idx,
+            "es": es,
+            "modes": modes,
+            "keys": keys,
+            "acts": acts,
+            "att": self.attend[idx],
+            "err": err,
+            "births": self.birth[idx],
+            "start": start,
+            "beh": beh,
+            "seen": seen,
+        }
+
+    def _queue_closed(self, batches) -> None:
+        """Queue closed-window batches for :meth:`_write_closed`; write once enough wait."""
+        for batch in batches:
+            self._closed.append(batch)
+            self._closed_cells += batch["beh"].size
         if self._closed_cells >= self.max_closed_cells:
             self._write_closed()
 
