@@ -1090,82 +1090,190 @@ def _find_nb(parent, i):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _link_shapes_nb(std, still, joints, parent, threshold, n_pivots):  # pragma: no cover
-    # Unites (in the union-find forest parent) every two rows of different joint counts whose
-    # disparity is below threshold. The angle arccos(s_1 + s_2) is a metric on shapes up to
-    # rotation, scale and mirroring, so a pair is compared only when its angles to n_pivots
-    # far-apart shapes all differ by less than the threshold's angle (the triangle inequality
-    # rules the others out) and its rows are not united yet.
-    n = std.shape[0]
+def _kd_tree_nb(X):  # pragma: no cover - compiled
+    # A k-d tree of the rows of X: node v holds perm[lo[v]:hi[v]] inside the box
+    # lower[v]..upper[v]; an inner node has the children left[v] and left[v] + 1, the halves
+    # of its rows along its box's widest side.
+    N, D = X.shape
+    perm = np.arange(N)
+    size = 2 * N + 1
+    lo = np.zeros(size, dtype=np.int64)
+    hi = np.zeros(size, dtype=np.int64)
+    left = np.full(size, -1, dtype=np.int64)
+    lower = np.empty((size, D))
+    upper = np.empty((size, D))
+    hi[0] = N
+    nodes = 1
+    todo = [0]
+    while todo:
+        v = todo.pop()
+        a, b = lo[v], hi[v]
+        for d in range(D):
+            lower[v, d], upper[v, d] = np.inf, -np.inf
+            for x in range(a, b):
+                lower[v, d] = min(lower[v, d], X[perm[x], d])
+                upper[v, d] = max(upper[v, d], X[perm[x], d])
+        side = np.argmax(upper[v] - lower[v])
+        if b - a <= _LEAF or upper[v, side] <= lower[v, side]:
+            continue
+        part = perm[a:b]
+        perm[a:b] = part[np.argsort(X[part, side])]
+        left[v] = nodes
+        lo[nodes], hi[nodes], lo[nodes + 1], hi[nodes + 1] = a, (a + b) // 2, (a + b) // 2, b
+        todo.append(nodes)
+        todo.append(nodes + 1)
+        nodes += 2
+    return perm, lo[:nodes], hi[:nodes], left[:nodes], lower[:nodes], upper[:nodes]
+
+
+@numba.njit(cache=True)
+def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # pragma: no cover
+    # Unites row rows_q[a] with every row rows_x[x] whose disparity is below threshold. A
+    # pair is tested only when its features (queries[a], X[x]) are within radius, and not
+    # when its rows are one class already; a node of the k-d tree of X whose rows are all of
+    # the query's class is skipped whole.
+    perm, lo, hi, left, lower, upper = _kd_tree_nb(X)
+    X, rows_x = X[perm], rows_x[perm]  # in leaf order: a leaf's rows are read in a row
+    D = X.shape[1]
+    r2 = radius * radius
+    whole = np.zeros(lo.size, dtype=np.bool_)  # all the node's rows one class
+    todo = np.empty(2 * lo.size, dtype=np.int64)
+    for a in range(queries.shape[0]):
+        i, q = rows_q[a], queries[a]
+        todo[0] = 0
+        top = 1
+        while top:
+            top -= 1
+            v = todo[top]
+            far = 0.0  # squared distance from q to the node's box
+            for d in range(D):
+                e = max(lower[v, d] - q[d], q[d] - upper[v, d])
+                if e > 0.0:
+                    far += e * e
+                    if far > r2:
+                        break
+            if far > r2:
+                continue
+            if whole[v] and _find_nb(parent, rows_x[lo[v]]) == _find_nb(parent, i):
+                continue
+            if left[v] >= 0:
+                u = left[v]
+                whole[v] = (
+                    whole[u]
+                    and whole[u + 1]
+                    and _find_nb(parent, rows_x[lo[u]]) == _find_nb(parent, rows_x[lo[u + 1]])
+                )
+                todo[top], todo[top + 1] = u, u + 1
+                top += 2
+                continue
+            for x in range(lo[v], hi[v]):
+                far = 0.0
+                for d in range(D):
+                    far += (X[x, d] - q[d]) ** 2
+                    if far > r2:
+                        break
+                if far > r2:
+                    continue
+                j = rows_x[x]
+                c, e = _find_nb(parent, i), _find_nb(parent, j)
+                if c != e and 1.0 - _fit_nb(std, i, j) < threshold:
+                    parent[max(c, e)] = min(c, e)
+            first = _find_nb(parent, rows_x[lo[v]])
+            whole[v] = True
+            for x in range(lo[v], hi[v]):
+                if _find_nb(parent, rows_x[x]) != first:
+                    whole[v] = False
+                    break
+
+
+#: Rows of a leaf of :func:`_kd_tree_nb` at most.
+_LEAF = 48
+
+
+def _pivot_fits(std: np.ndarray, rows: np.ndarray, pivots: np.ndarray) -> tuple:
+    """``|<p, z>|^2`` and ``|<p, conj z>|^2`` of the rows' traces ``z`` and the pivots ``p``.
+
+    A unit trace of ``P`` points read as a complex vector ``z`` has the projector
+    ``z z^H``; the Frobenius inner product of two projectors is ``|<z_i, z_j>|^2``, the best
+    fit of the two over rotations (over mirrorings: ``conj z_j``).
+    """
+    x, y = std[rows, :, 0], std[rows, :, 1]
+    px, py = pivots[:, :, 0].T, pivots[:, :, 1].T
+    xa, xb, ya, yb = x @ px, x @ py, y @ px, y @ py
+    return (xa + yb) ** 2 + (ya - xb) ** 2, (xa - yb) ** 2 + (ya + xb) ** 2
+
+
+def _shape_features(std: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Features of the rows' traces and of their mirror images, at most a trace distance apart.
+
+    Two unit traces fit (:func:`_fit_nb`, over rotations) with ``f`` iff their projectors
+    ``z z^H`` are ``sqrt(2 - 2 f)`` apart. The features are the projectors' coordinates on
+    orthonormal directions (the principal directions of a sample, in the span of
+    :data:`_PIVOTS` rows' projectors), so two rows' features are never farther apart than
+    their projectors: pairs whose features are farther than the threshold's distance cannot
+    fit well enough, whatever the directions.
+    """
+    m = rows.size
+    pivots = std[rows[np.linspace(0, m - 1, min(_PIVOTS, m)).astype(np.int64)]]
+    gram = _pivot_fits(pivots, np.arange(len(pivots)), pivots)[0]
+    w, v = np.linalg.eigh(gram)
+    keep = w > 1e-6 * w.max()  # independent directions, well conditioned
+    basis = v[:, keep] / np.sqrt(w[keep])  # projectors' coordinates = fits @ basis
+    sample = _pivot_fits(std, rows[:: max(1, m // _KEY_CHUNK)], pivots)[0] @ basis
+    sample -= sample.mean(axis=0)
+    _, axes = np.linalg.eigh(sample.T @ sample)  # principal directions, the widest last
+    basis = basis @ axes[:, ::-1][:, :_DIMS]
+    f, mirrored = np.empty((m, basis.shape[1])), np.empty((m, basis.shape[1]))
+    for lo in range(0, m, _KEY_CHUNK):
+        fits, fits_mirrored = _pivot_fits(std, rows[lo : lo + _KEY_CHUNK], pivots)
+        f[lo : lo + _KEY_CHUNK] = fits @ basis
+        mirrored[lo : lo + _KEY_CHUNK] = fits_mirrored @ basis
+    return f, mirrored
+
+
+#: Pivot traces and feature dimensions of :func:`_shape_features`.
+_PIVOTS, _DIMS = 64, 16
+
+
+def _link_shapes(std, still, joints, parent, threshold: float) -> None:
+    """Unites two rows of different joint counts whose disparity is below ``threshold``.
+
+    The union-find forest ``parent`` is changed in place.
+    Still arms have disparity 0 among themselves and 1 to any drawing. The moving rows are
+    compared through :func:`_shape_features`: each joint count's rows against a k-d tree of
+    another's (their traces and mirror images), so the cost grows with the pairs of similar
+    shapes rather than with all pairs.
+    """
+    n = len(std)
     if threshold <= 0.0:
         return
     if threshold > 1.0:  # every pair of different joint counts is linked (still arms too)
-        for i in range(1, n):
-            a, b = _find_nb(parent, i), _find_nb(parent, 0)
-            if a != b:
-                parent[max(a, b)] = min(a, b)
+        _unite_nb(parent, np.stack([np.zeros(n, dtype=np.int64), np.arange(n)], axis=1))
         return
-    # still arms: disparity 0 among themselves, 1 to any drawing; of two joint counts or
-    # more, every still arm is linked to every still arm of another count: one class
+    # of two joint counts or more, every still arm is linked to every other: one class
     stills = np.nonzero(still)[0]
     if stills.size and (joints[stills] != joints[stills[0]]).any():
-        for i in stills:
-            a, b = _find_nb(parent, i), _find_nb(parent, stills[0])
-            if a != b:
-                parent[max(a, b)] = min(a, b)
+        _unite_nb(parent, np.stack([np.full(stills.size, stills[0]), stills], axis=1))
     moving = np.nonzero(~still)[0]
-    m = moving.size
-    if m < 2:
-        return
-    radius = np.arccos(np.sqrt(max(0.0, 1.0 - threshold))) + 1e-7  # float slack: a superset
-    k = min(n_pivots, m)
-    angle = np.empty((m, k))
-    nearest = np.full(m, np.inf)
-    pivot = 0
-    for q in range(k):  # each pivot the shape farthest from the earlier ones
-        for a in range(m):
-            angle[a, q] = np.arccos(
-                min(1.0, np.sqrt(max(0.0, _fit_nb(std, moving[a], moving[pivot]))))
-            )
-            nearest[a] = min(nearest[a], angle[a, q])
-        pivot = np.argmax(nearest)
-    key = np.argmax(np.array([angle[:, q].std() for q in range(k)]))
     counts = np.unique(joints[moving])
-    rows, angles = [], []  # per joint count: its rows and their angles, sorted by angle[key]
-    for c in counts:
-        mine = np.nonzero(joints[moving] == c)[0]
-        mine = mine[np.argsort(angle[mine, key], kind="mergesort")]
-        rows.append(moving[mine])
-        angles.append(np.ascontiguousarray(angle[mine]))
-    for ca in range(counts.size):
-        ra, aa = rows[ca], angles[ca]
-        for cb in range(ca + 1, counts.size):
-            rb, ab = rows[cb], angles[cb]
-            lo = 0
-            # a tile of a's rows against the b rows of its window: they stay in the cache
-            for x0 in range(0, ra.size, _TILE):
-                x1 = min(x0 + _TILE, ra.size)
-                while lo < rb.size and ab[lo, key] < aa[x0, key] - radius:
-                    lo += 1
-                for y in range(lo, rb.size):
-                    if ab[y, key] > aa[x1 - 1, key] + radius:
-                        break
-                    for x in range(x0, x1):
-                        near = True
-                        for q in range(k):
-                            if abs(aa[x, q] - ab[y, q]) > radius:
-                                near = False
-                                break
-                        if not near:
-                            continue
-                        i, j = ra[x], rb[y]
-                        a, b = _find_nb(parent, i), _find_nb(parent, j)
-                        if a != b and 1.0 - _fit_nb(std, i, j) < threshold:
-                            parent[max(a, b)] = min(a, b)
-
-
-#: Rows of one joint count compared at once with their window of another's.
-_TILE = 128
+    if counts.size < 2:
+        return
+    f, mirrored = _shape_features(std, moving)
+    radius = np.sqrt(2.0 * threshold) * (1.0 + 1e-6) + 1e-9  # float slack: a superset
+    for ca, a in enumerate(counts):
+        mine = np.nonzero(joints[moving] == a)[0]
+        for b in counts[ca + 1 :]:
+            theirs = np.nonzero(joints[moving] == b)[0]
+            _kd_join_nb(
+                std,
+                parent,
+                f[mine],
+                moving[mine],
+                np.concatenate([f[theirs], mirrored[theirs]]),
+                np.concatenate([moving[theirs], moving[theirs]]),
+                float(threshold),
+                radius,
+            )
 
 
 @numba.njit(cache=True)
@@ -1179,10 +1287,6 @@ def _unite_nb(parent, pairs):  # pragma: no cover - compiled
         a, b = _find_nb(parent, pairs[r, 0]), _find_nb(parent, pairs[r, 1])
         if a != b:
             parent[max(a, b)] = min(a, b)
-
-
-#: Pivot shapes of :func:`behaviour_classes`' cross-joint comparisons.
-_PIVOTS = 64
 
 
 #: Behaviours of one shape whose cyclic keys :func:`behaviour_classes` computes at once.
@@ -1218,9 +1322,10 @@ def behaviour_classes(
     order of first appearance. Cross-joint-count comparisons use one representative trace per
     cyclic class (its first member, on its own arm).
 
-    The keys and traces are compiled, and two traces are compared only when their angles to a
-    few pivot shapes do not already prove them far apart, and only while they are in different
-    classes: the cost grows with the pairs of similar shapes rather than with all pairs.
+    The keys and traces are compiled, and two traces are compared only when a few of their
+    rotation-free coordinates (:func:`_shape_features`) do not already prove them far apart,
+    and only while they are in different classes: the cost grows with the pairs of similar
+    shapes rather than with all pairs.
 
     Examples:
         >>> a, b = np.array([[10, 0, 0], [0, 10, 0]] * 2), np.array([[0, 0, 10]] * 4)
@@ -1288,7 +1393,7 @@ def behaviour_classes(
             std[rows], still[rows] = _std_traces_nb(
                 acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
             )
-        _link_shapes_nb(std, still, rep_joints, parent, float(threshold), _PIVOTS)
+        _link_shapes(std, still, rep_joints, parent, float(threshold))
     root = _roots_nb(parent)[group]
     _, first = np.unique(root, return_index=True)
     order = np.empty(len(reps), dtype=np.int64)

@@ -351,6 +351,38 @@ def test_behaviour_classes_across_joint_counts_match_all_pairs(seed):
         assert m.behaviour_classes(beh, threshold).tolist() == _brute_classes(beh, threshold)
 
 
+def _tradition_population(rng, n):
+    """Behaviours on 3-, 4- and 5-joint arms: near-copies of a few base drawings (some
+    mirrored: every angle negated), of every joint count, with a few ticks changed."""
+    arms = {3: L3, 4: (15,) * 4, 5: (12,) * 5}
+    base = [rng.integers(-1, 2, 12) * 10 for _ in range(3)]
+    beh = []
+    for _ in range(n):
+        k = int(rng.choice([3, 4, 5]))
+        a = np.zeros((12, k), dtype=int)
+        a[:, int(rng.integers(k))] = base[int(rng.integers(3))] * (1 if rng.random() < 0.7 else -1)
+        changed = rng.random(12) < 0.15
+        a[changed] = rng.integers(-1, 2, (int(changed.sum()), k)) * 10
+        beh.append((arms[k], a))
+    return beh
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_behaviour_classes_of_many_similar_shapes_match_all_pairs(seed, monkeypatch):
+    """Over 200 behaviours (k-d trees of several leaves), in traditions of near-copies and
+    their mirror images: the classes are those of comparing every pair, with the shape
+    features at their default size and with one feature of three pivots (a weak bound that
+    lets nearly every pair through: the features only decide what is compared)."""
+    beh = _tradition_population(np.random.default_rng(seed), 200)
+    threshold = 0.1
+    expected = _brute_classes(beh, threshold)
+    assert 1 < len(set(expected)) < 150  # traditions form, yet not everything is alike
+    assert m.behaviour_classes(beh, threshold).tolist() == expected
+    monkeypatch.setattr(m, "_PIVOTS", 3)
+    monkeypatch.setattr(m, "_DIMS", 1)
+    assert m.behaviour_classes(beh, threshold).tolist() == expected
+
+
 def test_diversity_over_runs():
     a, d = resolve_behaviour("paper.a"), resolve_behaviour("paper.d")
     runs = [[(L3, a)] * 4, [(L3, np.roll(a, 1, axis=0))] * 3 + [(L3, d)], [(L3, d)] * 2, []]
