@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -667,38 +668,121 @@ def _nearest(rows, start, limit: int) -> list:
     return seen
 
 
-def plot_results(out_dir: str | Path, names: Sequence[str] | None = None) -> list[Path]:
+def import_figure_modules() -> None:
+    """Ready matplotlib (the Agg backend) and register the figures of :data:`FIGURE_MODULES`."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.backends.backend_agg  # noqa: F401 - what _save draws on
+    import matplotlib.figure  # noqa: F401 - what new_figure makes
+
+    for mod in FIGURE_MODULES:
+        importlib.import_module(mod)
+
+
+def first_draw() -> None:
+    """Draw a small figure with text, unsaved: matplotlib's first drawing loads its fonts.
+
+    A figure process does it while it waits, so that its figures (and the processes it
+    forks to draw them) start with the fonts loaded.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig, ax = new_figure()
+    ax.plot([0, 1], [0, 1], label="a")
+    ax.legend()
+    ax.set_title("a")
+    fig.suptitle("a")
+    FigureCanvasAgg(fig).draw()
+
+
+def plot_results(
+    out_dir: str | Path, names: Sequence[str] | None = None, *, processes: int = 1
+) -> list[Path]:
     """Draw every applicable registered figure into ``out_dir/figures/*.png``.
 
     Args:
         out_dir: A results folder (with at least ``exposures.csv``).
         names: Only these figures (default: all registered).
+        processes: Draw the figures over up to this many processes forked from this one
+            once the tables are loaded (where ``fork`` exists; the same files, in less time
+            when cores are free). A figure process of ``culture-sim run`` does; by default
+            they are drawn here.
 
     Returns:
-        The files written.
+        The files written, in the order of :data:`FIGURES`.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    for mod in FIGURE_MODULES:
-        importlib.import_module(mod)
+    import_figure_modules()
     results = load_results(out_dir)
     folder = Path(out_dir) / "figures"
-    written = []
-    for name, fn in list(FIGURES.items()):
-        if names is not None and name not in names:
-            continue
-        try:
-            fig = fn(results)
-        except Exception as e:  # noqa: BLE001 - one broken figure must not hide the others
-            print(f"culture-sim: figure {name!r} failed: {type(e).__name__}: {e}", file=sys.stderr)
-            continue
-        if fig is None:
-            continue
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / f"{name}.png"
-        _save(fig, path)
-        written.append(path)
+    chosen = [n for n in FIGURES if names is None or n in names]
+    processes = min(processes, len(chosen))
+    if processes > 1 and "fork" in _start_methods():
+        written = _draw_forked(results, chosen, folder, processes)
+    else:
+        written = [_draw(results, name, folder) for name in chosen]
+    return [p for p in written if p is not None]
+
+
+def _start_methods() -> list[str]:
+    import multiprocessing
+
+    return multiprocessing.get_all_start_methods()
+
+
+def _draw(results: Results, name: str, folder: Path) -> Path | None:
+    """Draw and save the figure ``name``; ``None`` when it does not apply or failed."""
+    try:
+        fig = FIGURES[name](results)
+    except Exception as e:  # noqa: BLE001 - one broken figure must not hide the others
+        print(f"culture-sim: figure {name!r} failed: {type(e).__name__}: {e}", file=sys.stderr)
+        return None
+    if fig is None:
+        return None
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.png"
+    _save(fig, path)
+    return path
+
+
+#: What the forked drawing processes of :func:`_draw_forked` draw from (inherited, not sent).
+_FORKED: tuple | None = None
+
+
+def _draw_forked_one(name: str) -> Path | None:
+    results, folder = _FORKED
+    return _draw(results, name, folder)
+
+
+def _draw_forked(results: Results, names: list[str], folder: Path, processes: int) -> list:
+    """:func:`_draw` each of ``names`` in ``processes`` processes forked from this one.
+
+    The loaded tables are inherited by the forks (not copied, not pickled); each process
+    takes the next figure when it is free. A process that dies fails its figure, reported
+    like a figure that raises.
+    """
+    import concurrent.futures as cf
+    import multiprocessing
+    from concurrent.futures.process import BrokenProcessPool
+
+    global _FORKED
+    _FORKED = (results, folder)
+    try:
+        ctx = multiprocessing.get_context("fork")
+        with cf.ProcessPoolExecutor(max_workers=processes, mp_context=ctx) as pool:
+            futures = [pool.submit(_draw_forked_one, name) for name in names]
+            written = []
+            for name, fut in zip(names, futures, strict=True):
+                try:
+                    written.append(fut.result())
+                except BrokenProcessPool as e:  # a process died: its figures failed
+                    print(
+                        f"culture-sim: figure {name!r} failed: {type(e).__name__}: {e}",
+                        file=sys.stderr,
+                    )
+                    written.append(None)
+    finally:
+        _FORKED = None
     return written
 
 
@@ -708,7 +792,8 @@ def _save(fig, path: Path) -> None:
     ``savefig`` draws a figure with a layout engine twice (once without rendering, to lay it
     out, then for real); drawn once at the file's resolution, the layout runs inside that
     draw and gives the same pixels. zlib level 1 instead of Pillow's default 6: the same
-    image, written faster (a larger file).
+    image, written faster (a larger file). Written to a hidden file beside ``path`` then
+    renamed, so that ``path`` is either the previous file or the whole new one.
     """
     import matplotlib.image
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -716,13 +801,19 @@ def _save(fig, path: Path) -> None:
     fig.set_dpi(FIGURE_DPI)  # before the layout: text is measured at the file's resolution
     canvas = FigureCanvasAgg(fig)
     canvas.draw()
-    matplotlib.image.imsave(
-        path,
-        canvas.buffer_rgba(),
-        format="png",
-        dpi=FIGURE_DPI,
-        pil_kwargs={"compress_level": 1},
-    )
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        matplotlib.image.imsave(
+            tmp,
+            canvas.buffer_rgba(),
+            format="png",
+            dpi=FIGURE_DPI,
+            pil_kwargs={"compress_level": 1},
+        )
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 # --- built-in figures -------------------------------------------------------------------------

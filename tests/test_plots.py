@@ -492,3 +492,46 @@ def test_a_figure_is_drawn_once_when_written(tmp_path, monkeypatch):
     plots.learning_curves(res).savefig(ref, dpi=plots.FIGURE_DPI)
     ours = np.asarray(Image.open(tmp_path / "a.png"))
     np.testing.assert_array_equal(ours, np.asarray(Image.open(io.BytesIO(ref.getvalue()))))
+
+
+def test_a_figure_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    """A write that fails half-way leaves the previous file (or none), and no temporary file."""
+    import matplotlib.image
+
+    rows = demo_rows(0, 2) + [row(0, "i", e, 1.0 + e) for e in range(2)]
+    res = folder(tmp_path, rows)
+    target = tmp_path / "a.png"
+
+    def half(path, *args, **kwargs):
+        with open(path, "wb") as f:
+            f.write(b"\x89PNG half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.image, "imsave", half)
+    with pytest.raises(OSError):
+        plots._save(plots.learning_curves(res), target)
+    assert list(tmp_path.glob("*a.png*")) == []
+    target.write_bytes(b"before")
+    with pytest.raises(OSError):
+        plots._save(plots.learning_curves(res), target)
+    assert target.read_bytes() == b"before" and list(tmp_path.glob(".*")) == []
+
+
+def test_figures_drawn_over_forked_processes_are_those_drawn_in_one(tmp_path):
+    """plot_results(processes=2): the same files, pixel for pixel, in the same order."""
+    import shutil
+
+    if not hasattr(__import__("os"), "fork"):
+        pytest.skip("no fork here")
+    rows = demo_rows(0, 3) + demo_rows(1, 3)
+    rows += [row(r, "i", e, 1.0 + e + r) for r in (0, 1) for e in range(3)]
+    one = tmp_path / "one"
+    one.mkdir()
+    folder(one, rows, manifest={"scenario": {"content": {"name": "forked", "exposures": 3}}})
+    two = tmp_path / "two"
+    shutil.copytree(one, two)
+    a = plots.plot_results(one)
+    b = plots.plot_results(two, processes=2)
+    assert [p.name for p in a] == [p.name for p in b] and len(a) >= 2
+    for p, q in zip(a, b, strict=True):
+        np.testing.assert_array_equal(matplotlib.image.imread(p), matplotlib.image.imread(q))

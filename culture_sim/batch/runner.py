@@ -1293,7 +1293,7 @@ def run_scenario(
     progress: bool | None = None,
     run_fn: Callable | None = None,
     overrides=None,
-    plots: bool = True,
+    plots=True,
     max_in_flight: int | None = None,
     run_timeout: float | None = None,
 ) -> BatchSummary:
@@ -1313,7 +1313,10 @@ def run_scenario(
         progress: Draw a progress bar on stderr (default: when stderr is a terminal).
         run_fn: Replace the scenario layer's ``execute_run``.
         overrides: ``--set`` overrides (``PATH=VALUE`` strings), when ``scenario`` is a file.
-        plots: Draw the figures at the end (``culture_sim.plots.plot_results``).
+        plots: Draw the figures at the end: ``True`` in this process
+            (``culture_sim.plots.plot_results``), or a figure process started before
+            (``culture_sim.plots_process.start()``, which ``culture-sim run`` uses) that draws
+            them; either way they are written when this returns. ``False``: no figures.
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (local workers or Dask); a run still going then
             is stopped and recorded as failed, and the sweep goes on (default: no limit).
@@ -1347,7 +1350,71 @@ def run_scenario(
         else (len(runs) if hasattr(runs, "__len__") else None)
     )
     run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
+    in_driver = executor is None and not (scheduler or scheduler_file) and run_timeout is None
+    drawer = _figure_process(sweep, in_driver and workers in (None, 1)) if plots is True else None
+    try:
+        return _run_engine(
+            sweep,
+            out,
+            layout,
+            digest,
+            resume,
+            runs,
+            n_runs,
+            run_ids,
+            progress,
+            drawer or plots,
+            t0,
+            executor=executor,
+            workers=workers,
+            scheduler=scheduler,
+            scheduler_file=scheduler_file,
+            max_in_flight=max_in_flight,
+            run_timeout=run_timeout,
+        )
+    finally:
+        if drawer is not None:
+            drawer.close()
 
+
+def _figure_process(sweep: Sweep, runs_here: bool):
+    """Fork the figure process now (:mod:`culture_sim.plots_process`); ``None``: draw here.
+
+    Before the engine and the folder's lock exist, so that the fork holds neither; when the
+    runs go to this process and the traces figure will replay one, after the model is
+    imported here (the runs need it anyway), so that the fork has it too.
+    """
+    if importlib.util.find_spec("culture_sim.plots_process") is None:
+        return None
+    figures = importlib.import_module("culture_sim.plots_process")
+    if not figures.can_start():
+        return None
+    if runs_here and figures.replays(sweep.content):
+        importlib.import_module(figures.REPLAY_MODULE)
+    return figures.start(sweep.content)
+
+
+def _run_engine(
+    sweep,
+    out,
+    layout,
+    digest,
+    resume,
+    runs,
+    n_runs,
+    run_ids,
+    progress,
+    plots,
+    t0,
+    *,
+    executor,
+    workers,
+    scheduler,
+    scheduler_file,
+    max_in_flight,
+    run_timeout,
+) -> BatchSummary:
+    """:func:`run_scenario` once the sweep is read: start the engine, lock the folder, run."""
     engine = _Engine(
         executor,
         workers=workers,
@@ -1512,7 +1579,7 @@ def _run_locked(
         worker_deaths=engine.worker_deaths,
     )
     if plots:
-        summary.plot_error = _plot(out)
+        summary.plot_error = _plot(out, None if plots is True else plots)
         if (out / "figures").is_dir():
             summary.files["figures"] = out / "figures"
     return summary
@@ -1613,15 +1680,18 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
         raise
 
 
-def _plot(out: Path) -> str | None:
-    """Draw the figures if the plotting module exists; return the error, if any."""
-    if importlib.util.find_spec("culture_sim.plots") is None:
+def _plot(out: Path, drawer=None) -> str | None:
+    """Draw the figures (here, or by ``drawer``, a figure process); return the error, if any."""
+    if drawer is not None:
+        msg = drawer.draw(out)
+    elif importlib.util.find_spec("culture_sim.plots") is None:
         return None
-    try:
-        plots = importlib.import_module("culture_sim.plots")
-        plots.plot_results(out)
-    except Exception as exc:  # noqa: BLE001 - the tables stay; the failure is reported
-        msg = _one_line(exc)
+    else:
+        try:
+            importlib.import_module("culture_sim.plots").plot_results(out)
+            msg = None
+        except Exception as exc:  # noqa: BLE001 - the tables stay; the failure is reported
+            msg = _one_line(exc)
+    if msg:
         print(f"culture-sim: the figures of {out} could not be drawn: {msg}", file=sys.stderr)
-        return msg
-    return None
+    return msg

@@ -1,0 +1,174 @@
+"""The figures of a sweep drawn by a process of its own, readied while the runs go.
+
+Drawing a folder's figures starts with about half a second of imports (matplotlib and the
+figure modules) and of matplotlib's first drawing (fonts). The runner forks a figure process
+from the driver before the runs (:func:`start`): it inherits what the driver has imported
+(numpy, pandas, the model...), readies the rest on another core while the runs go, then
+waits. Once the tables are written, the driver hands it the folder
+(:meth:`FigureProcess.draw`): it draws every figure, over several processes forked from it
+when there are cores (:func:`culture_sim.plots.plot_results`), and answers once every file
+is in place. The sweep still ends only after its figures are written, with the same files
+and the same messages as drawing in the driver.
+
+Only where ``fork`` exists, with two cores or more, and while the driver runs no other
+thread (a fork copies only the thread that forks, so a lock held by another thread would
+stay locked in the child): elsewhere the driver draws the figures itself. The process leaves
+stop signals to the driver, which ends it, and it exits when its pipe to the driver closes,
+so it never outlives the driver.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+from pathlib import Path
+
+__all__ = ["FigureProcess", "start"]
+
+#: What the figure process imports when the traces figure will replay a run
+#: (:func:`culture_sim.plots.last_exposure_traces`): the model, its compiled kernels loaded.
+REPLAY_MODULE = "culture_sim.batch.warm"
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def replays(content: dict | None) -> bool:
+    """Whether the traces figure of a folder of this scenario replays its first run.
+
+    The rule of :func:`culture_sim.plots.last_exposure_traces` (no ``ticks.csv``, a small
+    run, every arm drawn), read from the resolved scenario instead of the tables; if unsure,
+    yes.
+    """
+    try:
+        from .plots import MAX_REPLAY_AGENT_TICKS
+
+        out = content.get("output") or {}
+        if out.get("ticks"):
+            return False
+        if content.get("agents") is not None:
+            agents = len(content["agents"])
+        else:
+            agents = (content.get("population") or {}).get("size")
+        if agents is None:
+            return True
+        if agents > int(out.get("figure_arms") or 1000):
+            return False
+        ticks = int(content.get("exposures") or 1) * int(content.get("ticks_per_exposure") or 72)
+        return agents * ticks <= MAX_REPLAY_AGENT_TICKS
+    except Exception:  # noqa: BLE001 - a guess only: importing the model is never wrong
+        return True
+
+
+class FigureProcess:
+    """A started figure process, as the driver sees it: hand it a folder, or end it."""
+
+    def __init__(self, process, conn):
+        self._process = process
+        self._conn = conn
+
+    def draw(self, out: str | Path) -> str | None:
+        """Draw the figures of the results folder ``out``; wait until they are written.
+
+        Messages about single figures go to stderr from the process itself, as
+        :func:`~culture_sim.plots.plot_results` prints them.
+
+        Returns:
+            Why the figures could not be drawn at all (as ``ExceptionType: message``), or
+            ``None``.
+        """
+        try:
+            self._conn.send(("draw", str(out), _cores()))
+            error = self._conn.recv()
+        except (OSError, EOFError):  # it died: a crash, the out-of-memory killer
+            self._process.join()
+            return (
+                f"the figure process ended (exit code {self._process.exitcode}) before drawing them"
+            )
+        self._process.join()
+        return error
+
+    def close(self) -> None:
+        """End the process if it is still there (a stop, an error, or after drawing)."""
+        if self._process.is_alive():
+            self._process.kill()
+        self._process.join()
+        with contextlib.suppress(OSError):
+            self._conn.close()
+
+
+def can_start() -> bool:
+    """Whether :func:`start` would fork now: ``fork`` exists, two cores, no other thread."""
+    import multiprocessing
+
+    return (
+        _cores() >= 2
+        and "fork" in multiprocessing.get_all_start_methods()
+        and threading.active_count() == 1
+    )
+
+
+def start(content: dict | None = None) -> FigureProcess | None:
+    """Fork a figure process that readies itself now; ``None`` where :func:`can_start` is not.
+
+    Args:
+        content: The resolved scenario (to know whether the traces figure replays a run).
+    """
+    import multiprocessing
+
+    if not can_start():
+        return None
+    ctx = multiprocessing.get_context("fork")
+    ours, theirs = ctx.Pipe()
+    process = ctx.Process(
+        target=_serve, args=(theirs, replays(content)), name="culture-sim figures"
+    )
+    try:
+        process.start()
+    except OSError:
+        ours.close()
+        theirs.close()
+        return None
+    theirs.close()
+    return FigureProcess(process, ours)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _serve(conn, replay: bool) -> None:
+    """The figure process: ready the figures, then draw the folder the driver sends."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the driver: its to handle
+    for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if s is not None:
+            signal.signal(s, signal.SIG_DFL)  # not the driver's handlers, copied by the fork
+    failed = None
+    try:
+        from . import plots
+
+        plots.import_figure_modules()
+        plots.first_draw()
+    except Exception as e:  # noqa: BLE001 - reported when the driver asks for the figures
+        failed = _one_line(e)
+    if replay and failed is None:
+        with contextlib.suppress(Exception):
+            __import__(REPLAY_MODULE)
+    try:
+        _, out, processes = conn.recv()
+    except (EOFError, OSError):  # the driver has gone, or drew nothing
+        return
+    if failed is None:
+        try:
+            plots.plot_results(out, processes=processes)
+        except Exception as e:  # noqa: BLE001 - the tables stay; the driver reports it
+            failed = _one_line(e)
+    with contextlib.suppress(OSError):
+        conn.send(failed)

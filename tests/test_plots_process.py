@@ -1,0 +1,122 @@
+"""The figures of a sweep drawn by a process forked before the runs (culture_sim.plots_process).
+
+Each sweep runs in a fresh interpreter (a subprocess): the figure process is forked only from
+a process that runs no other thread, and the point is what the driver imports.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from culture_sim import plots
+
+ROOT = Path(__file__).resolve().parent.parent
+RING = ROOT / "scenarios" / "ring.yaml"
+
+pytestmark = pytest.mark.skipif(
+    not hasattr(os, "fork") or len(os.sched_getaffinity(0)) < 2,
+    reason="the figure process needs fork and two cores",
+)
+
+
+def sweep(tmp_path, out, before="", plots=True, timeout=240):
+    """Run ring.yaml (1 run x 2 exposures, serial) in a fresh interpreter; its report."""
+    script = tmp_path / "sweep.py"
+    script.write_text(
+        textwrap.dedent(
+            f"""
+            import json, os, sys
+            {textwrap.indent(textwrap.dedent(before), " " * 12).strip()}
+            from culture_sim.batch.runner import run_scenario
+            from culture_sim.scenario.load import load_scenario
+
+            sc = load_scenario({str(RING)!r}, ["replicates=1", "exposures=2"])
+            s = run_scenario(sc, {str(out)!r}, workers=1, progress=False, plots={plots!r})
+            import multiprocessing
+            print(json.dumps({{
+                "matplotlib": "matplotlib" in sys.modules,
+                "plot_error": s.plot_error,
+                "figures": sorted(p.name for p in (s.out_dir / "figures").glob("*")),
+                "children": len(multiprocessing.active_children()),
+            }}))
+            """
+        )
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    r = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=timeout
+    )
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+
+def test_the_figures_are_drawn_beside_the_runs_and_all_written_when_the_sweep_returns(tmp_path):
+    out = tmp_path / "r"
+    got, err = sweep(tmp_path, out)
+    # the driver never imported matplotlib: a forked process drew the figures
+    assert got["matplotlib"] is False, err
+    assert got["plot_error"] is None and got["children"] == 0
+    # the same files, with the same pixels, as drawing them in one process
+    again = tmp_path / "again"
+    shutil.copytree(out, again, ignore=shutil.ignore_patterns("figures"))
+    expected = sorted(p.name for p in plots.plot_results(again))
+    assert got["figures"] == expected and "traces.png" in expected
+    for name in expected:
+        a = matplotlib.image.imread(out / "figures" / name)
+        b = matplotlib.image.imread(again / "figures" / name)
+        assert np.array_equal(a, b), name
+
+
+def test_a_figure_that_fails_in_the_figure_process_is_reported_and_the_others_drawn(tmp_path):
+    before = """
+        from culture_sim.plots import figure
+
+        @figure("broken")
+        def broken(res):
+            raise ValueError("boom")
+    """
+    got, err = sweep(tmp_path, tmp_path / "r", before)
+    assert got["matplotlib"] is False
+    assert "culture-sim: figure 'broken' failed: ValueError: boom" in err
+    assert got["plot_error"] is None
+    assert "learning_curves.png" in got["figures"] and "broken.png" not in got["figures"]
+
+
+def test_a_figure_process_that_dies_fails_the_figures_with_a_clear_message(tmp_path):
+    before = """
+        import culture_sim.plots_process as figures
+
+        def die(conn, replay):
+            os._exit(3)
+
+        figures._serve = die
+    """
+    out = tmp_path / "r"
+    got, err = sweep(tmp_path, out, before)
+    assert got["plot_error"] == "the figure process ended (exit code 3) before drawing them"
+    assert f"culture-sim: the figures of {out} could not be drawn: the figure process" in err
+    assert got["figures"] == [] and got["children"] == 0
+    assert (out / "exposures.csv").is_file()  # the tables stay
+
+
+def test_no_figure_process_without_figures(tmp_path):
+    before = """
+        import culture_sim.plots_process as figures
+
+        def never(content=None):
+            raise AssertionError("a figure process was started")
+
+        figures.start = never
+    """
+    got, _ = sweep(tmp_path, tmp_path / "r", before, plots=False)
+    assert got["figures"] == [] and got["plot_error"] is None
