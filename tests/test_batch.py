@@ -448,6 +448,45 @@ def test_rows_written_a_column_at_a_time_read_back_as_their_cells():
         assert row == want
 
 
+def test_a_runs_lines_are_written_chunk_by_chunk_never_as_one_text(monkeypatch, tmp_path):
+    # a large run's csv text is as large as its records: the folder must write the chunks
+    # as format_run makes them, count and hash them as one block, and a worker must still be
+    # able to send the lines to the driver (pickled)
+    import hashlib
+    import pickle
+    from types import SimpleNamespace
+
+    from culture_sim.batch import records
+    from culture_sim.model.rows import ColumnRows
+    from culture_sim.scenario.build import RunRecords
+
+    monkeypatch.setattr(records, "LINES_CHUNK", 3)
+    n = 10
+    cols = {"agent": [f"a{k % 4}" for k in range(n)], "exposure": list(range(n))}
+    layout = records.TableLayout(swept=(), exposure_columns=("agent", "exposure"))
+    spec = SimpleNamespace(run_id=2, replicate=0, seed=1, point={})
+    out = records.format_run(spec, RunRecords(ColumnRows(cols), {}, None), layout, 0.0)
+    ordered = sorted(zip(cols["agent"], cols["exposure"], strict=True))
+    want = "".join(records._line([2, 0, 1, None, a, e]) for a, e in ordered)
+    assert not isinstance(out.exposures, str)  # not one text
+    writes: list[bytes] = []
+    folder = records.ResultsFolder(tmp_path / "out", layout)
+    folder.open()
+    real = folder._files["exposures"].write
+    monkeypatch.setattr(
+        folder._files["exposures"], "write", lambda b: writes.append(bytes(b)) or real(b)
+    )
+    folder.write(out)
+    folder.close()
+    assert [w.count(b"\n") for w in writes] == [3, 3, 3, 1]
+    body = (tmp_path / "out" / "exposures.csv").read_text().split("\n", 1)[1]
+    assert body == want
+    entry = json.loads((tmp_path / "out" / records.JOURNAL_NAME).read_text())
+    assert entry["exposures"] == [n, hashlib.sha256(want.encode()).hexdigest()]
+    sent = pickle.loads(pickle.dumps(out))
+    assert sent.exposures == want and str(sent.exposures) == want
+
+
 @pytest.mark.parametrize("chunk", [3, 65536])
 def test_exposure_lines_from_columns_are_the_sorted_rows_lines(monkeypatch, chunk):
     # format_run reads a ColumnRows' columns (no dict per row) and writes chunk by chunk: the

@@ -148,6 +148,25 @@ def test_no_collector_rows_when_collect_is_off():
     assert len(model.datacollector.tables["exposures"]["agent"]) == 2 * 2
 
 
+def test_a_model_no_longer_used_is_freed_with_its_agents():
+    # Mesa's Agent counts unique ids in a class-level dict keyed by the model: every model
+    # (a population's arrays, graph and rows) stayed alive for the life of the process, and a
+    # sweep of many runs in one worker kept all of them
+    import gc
+    import weakref
+
+    model = CultureModel(arms(2), exposures=1, rng=1)
+    model.run()
+    ids = [a.unique_id for a in model.arms]
+    assert ids == [1, 2, 3]  # Mesa's ids, counted per model from 1
+    gone = weakref.ref(model)
+    del model
+    gc.collect()  # (the agents and the model refer to each other)
+    assert gone() is None
+    again = CultureModel(arms(2), exposures=1, rng=1)
+    assert [a.unique_id for a in again.arms] == ids
+
+
 # --- 4. ArmAgent --------------------------------------------------------------------------------
 def test_arm_agent_state_is_readable():
     model = CultureModel(arms(1, lengths=(30, 30)), exposures=2, rng=4)

@@ -47,7 +47,7 @@ import os
 import platform
 import re
 import sys
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -57,6 +57,7 @@ from ..scenario.build import RUN_FIELDS
 __all__ = [
     "BatchError",
     "ResultsFolderError",
+    "Lines",
     "RunOutput",
     "TableLayout",
     "ResultsFolder",
@@ -282,6 +283,50 @@ class TableLayout:
         return tuple(t for t in TABLES if self.ticks or t != "ticks")
 
 
+class Lines:
+    """CSV lines made chunk by chunk each time they are read, never held as one text.
+
+    A large run's rows would take about as much memory as text as they do as records; the
+    folder writes the chunks as they are made (:meth:`ResultsFolder.write`). Sent to another
+    process (pickled), the lines are made once and travel as their chunks.
+
+    Args:
+        make: Returns an iterator over the chunks (``str``), the same ones at every call.
+    """
+
+    def __init__(self, make: Callable[[], Iterable[str]]):
+        self._make = make
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._make())
+
+    def __str__(self) -> str:
+        return "".join(self)
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, str | Lines):
+            return str(self) == str(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment] - compared by text
+
+    def __repr__(self) -> str:
+        return f"Lines({str(self)!r})"
+
+    def __reduce__(self):
+        return (_made_lines, (list(self),))
+
+
+def _made_lines(chunks: list[str]) -> Lines:
+    """:class:`Lines` over chunks already made (how they arrive from a worker)."""
+    return Lines(lambda: chunks)
+
+
+def _chunks(text: str | Lines) -> Iterable[str]:
+    """The pieces of a table's text: itself, or the chunks of :class:`Lines`."""
+    return (text,) if isinstance(text, str) else text
+
+
 @dataclass(frozen=True)
 class RunOutput:
     """What the driver receives for one run: its rows as CSV text, ready to append.
@@ -290,9 +335,10 @@ class RunOutput:
         run_id: The run.
         ok: Whether the run completed (``status`` ``ok``).
         message: The error message of a failed run (else empty).
-        exposures: Lines of ``exposures.csv`` (sorted by agent, exposure).
+        exposures: Lines of ``exposures.csv`` (sorted by agent, exposure; :class:`Lines`
+            made from the run's records as they are written, or text).
         runs: The run's line of ``runs.csv``.
-        ticks: Lines of ``ticks.csv`` (empty without ``output.ticks``).
+        ticks: Lines of ``ticks.csv`` (empty without ``output.ticks``; as ``exposures``).
         diffusion: Lines of ``diffusion.csv``.
         fidelity_by_distance: Lines of ``fidelity_by_distance.csv``.
         transmission: Lines of ``transmission.csv``.
@@ -301,9 +347,9 @@ class RunOutput:
     run_id: int
     ok: bool
     message: str
-    exposures: str
+    exposures: str | Lines
     runs: str
-    ticks: str = ""
+    ticks: str | Lines = ""
     diffusion: str = ""
     fidelity_by_distance: str = ""
     transmission: str = ""
@@ -325,15 +371,20 @@ def _prefix(spec, layout: TableLayout) -> list:
 LINES_CHUNK = 65536
 
 
-def _sorted_lines(prefix: list, rows, columns: Sequence[str], by: Sequence[str]) -> str:
+def _sorted_lines(prefix: list, rows, columns: Sequence[str], by: Sequence[str]) -> Lines:
     """The CSV lines of one run's ``rows``, sorted by agent, then by the columns ``by``.
 
     ``rows``: dicts, a :class:`~culture_sim.model.rows.ColumnRows` whose columns are read
     as they are (no dict per row), or a mapping of columns. Agents sort by
     :func:`natural_key`; the sort is stable. The same text as one :func:`_line` per sorted
-    row, made :data:`LINES_CHUNK` rows at a time so that the fields of all rows never exist
-    at once.
+    row, made :data:`LINES_CHUNK` rows at a time as they are read (:class:`Lines`), so that
+    neither the fields of all rows nor their whole text ever exist at once.
     """
+    return Lines(lambda: _sorted_chunks(prefix, rows, columns, by))
+
+
+def _sorted_chunks(prefix: list, rows, columns: Sequence[str], by: Sequence[str]):
+    """The chunks of :func:`_sorted_lines` (a generator)."""
     table = rows if isinstance(rows, Mapping) else getattr(rows, "columns", None)
     if table is None:
         rows = list(rows)
@@ -357,11 +408,32 @@ def _sorted_lines(prefix: list, rows, columns: Sequence[str], by: Sequence[str])
     ranks = list(map(rank.__getitem__, agents))
     sort_keys = list(zip(ranks, *map(column, by), strict=True))
     order = sorted(range(len(agents)), key=sort_keys.__getitem__)
+    del sort_keys, ranks
     cols = [column(c).__getitem__ for c in columns]
-    return "".join(
-        _lines(prefix, [list(map(get, order[lo : lo + LINES_CHUNK])) for get in cols])
-        for lo in range(0, len(order), LINES_CHUNK)
-    )
+    for lo in range(0, len(order), LINES_CHUNK):
+        yield _lines(prefix, [list(map(get, order[lo : lo + LINES_CHUNK])) for get in cols])
+
+
+def _table_lines(prefix: list, rows, columns: Sequence[str]) -> str | Lines:
+    """The CSV lines of ``rows`` in their order.
+
+    ``rows``: dicts, or a :class:`~culture_sim.model.rows.ColumnRows` whose columns are read
+    as they are, :data:`LINES_CHUNK` rows at a time, as :class:`Lines`.
+    """
+    table = getattr(rows, "columns", None)
+    if table is None:
+        rows = list(rows)
+        return _lines(prefix, [[r.get(c) for r in rows] for c in columns])
+    n = len(rows)
+
+    def chunks():
+        for lo in range(0, n, LINES_CHUNK):
+            hi = min(n, lo + LINES_CHUNK)
+            yield _lines(
+                prefix, [table[c][lo:hi] if c in table else [None] * (hi - lo) for c in columns]
+            )
+
+    return Lines(chunks)
 
 
 def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
@@ -375,10 +447,9 @@ def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
     summary = records.run or {}
     runs = _line([*prefix, "ok", "", f"{wall_s:.3f}", *(summary.get(c) for c in SUMMARY_COLUMNS)])
     extra = getattr(records, "tables", None) or {}
-    diffusion = {}
-    for t, cols in DIFFUSION_TABLES.items():
-        rows = list(extra.get(t, ()))
-        diffusion[t] = _lines(prefix, [[r.get(c) for r in rows] for c in cols])
+    diffusion = {
+        t: _table_lines(prefix, extra.get(t, ()), cols) for t, cols in DIFFUSION_TABLES.items()
+    }
     return RunOutput(spec.run_id, True, "", exposures, runs, ticks, **diffusion)
 
 
@@ -696,11 +767,15 @@ class ResultsFolder:
         entry: dict = {"run_id": out.run_id, "ok": out.ok}
         for table in ("exposures", "ticks", *DIFFUSION_TABLES, "runs"):
             if table in self._files:
-                data = getattr(out, table).encode()
                 fh = self._files[table]
-                fh.write(data)
+                lines, digest = 0, hashlib.sha256()
+                for chunk in _chunks(getattr(out, table)):  # as they are made
+                    data = chunk.encode()
+                    fh.write(data)
+                    lines += data.count(b"\n")
+                    digest.update(data)
                 fh.flush()
-                entry[table] = [data.count(b"\n"), hashlib.sha256(data).hexdigest()]
+                entry[table] = [lines, digest.hexdigest()]
         fh = self._files["journal"]
         fh.write(json.dumps(entry, sort_keys=True).encode() + b"\n")
         fh.flush()

@@ -13,12 +13,30 @@ Mesa's ``AgentSet`` selects among them, e.g.
 
 from __future__ import annotations
 
+import itertools
+import weakref
+
 import mesa
 import numpy as np
 
 from .specs import AgentSpec, EmbodimentSchedule
 
 __all__ = ["AgentSpec", "ArmAgent", "EmbodimentSchedule"]
+
+
+class _IdCounters(weakref.WeakKeyDictionary):
+    """Mesa's per-model counters of agent ids (from 1), holding the models weakly.
+
+    ``mesa.Agent`` keeps them in a class-level dict keyed by the model, which kept every
+    model, and so every population's arrays, graph and rows, alive until the process ended.
+    """
+
+    def __getitem__(self, model) -> itertools.count:
+        try:
+            return super().__getitem__(model)
+        except KeyError:
+            self[model] = counter = itertools.count(1)
+            return counter
 
 
 class ArmAgent(mesa.Agent):
@@ -29,6 +47,8 @@ class ArmAgent(mesa.Agent):
         index: Its row in the engine's arrays.
         generation: Graph distance from the nearest demonstrator (``None`` if unreachable).
     """
+
+    _ids = _IdCounters()  # (read by mesa.Agent.__init__)
 
     def __init__(self, model, spec: AgentSpec, index: int):
         super().__init__(model)

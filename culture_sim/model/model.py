@@ -1237,12 +1237,10 @@ class CultureModel(mesa.Model):
         self._attended[idx, es] = att
         self._births[idx, es] = c["births"]
         # distinct actions: one base-3 code per row over the agent's own joints
-        digits = beh // self.step_deg + 1
-        q = np.arange(self.n_max)
-        weights = np.where(q[None, :] < nj[:, None], 3 ** q[None, :], 0)  # (A, nmax)
-        tick_codes = (digits * weights[:, None, :]).sum(axis=2)  # (A, T), also for traditions
+        tick_codes = self._tick_codes(beh, nj)  # (A, T), also for traditions
         codes = np.sort(tick_codes, axis=1)
         distinct = 1 + (np.diff(codes, axis=1) != 0).sum(axis=1)
+        del codes
         specs, ids = self.specs, self._ids
         idx_l, nj_l, es_l, att_l = idx.tolist(), nj.tolist(), es.tolist(), att.tolist()
         lengths = [tuple(row[:k]) for row, k in zip(c["lengths"].tolist(), nj_l, strict=True)]
@@ -1276,19 +1274,21 @@ class CultureModel(mesa.Model):
             origin_of = np.full(n, -1, dtype=np.int64)
             origin_of[origin >= 0] = at
             demos = demos.tolist()
-            cols = measures.fidelity_columns(
-                beh,
-                nj,
-                c["lengths"],
-                c["seen"],
-                c["model_nj"],
-                c["model_lengths"],
-                origin_of,
-                [(specs[j].lengths, specs[j].behaviour) for j in demos],
-                self.step_deg,
-            )
-            for col in fidelity_columns:
-                table[col].extend(cols[col])
+            origins = [(specs[j].lengths, specs[j].behaviour) for j in demos]
+            for rows in self._row_chunks(n):  # rows are independent: bounded temporaries
+                cols = measures.fidelity_columns(
+                    beh[rows],
+                    nj[rows],
+                    c["lengths"][rows],
+                    c["seen"][rows],
+                    c["model_nj"][rows],
+                    c["model_lengths"][rows],
+                    origin_of[rows],
+                    origins,
+                    self.step_deg,
+                )
+                for col in fidelity_columns:
+                    table[col].extend(cols[col])
         else:
             for col in fidelity_columns:
                 table[col].extend([None] * n)
@@ -1310,6 +1310,28 @@ class CultureModel(mesa.Model):
             # int16 (|action| <= 180): a quarter of int64's memory, one array per agent
             behaviours[ids[idx_l[k]]] = (lengths[k], beh[k, :, : nj_l[k]].astype(np.int16))
 
+    #: Window cells (rows x ticks x joints) whose measures are computed at once when many
+    #: windows are written (bounds the temporaries of a large population's batch).
+    rows_chunk_cells = 1 << 19
+
+    def _row_chunks(self, n: int) -> list[slice]:
+        """Slices of ``n`` written windows, :attr:`rows_chunk_cells` cells at a time."""
+        step = max(1, self.rows_chunk_cells // max(1, self.T * self.n_max))
+        return [slice(lo, min(n, lo + step)) for lo in range(0, n, step)]
+
+    def _tick_codes(self, beh: np.ndarray, nj: np.ndarray) -> np.ndarray:
+        """``(A, T)`` base-3 code of each tick's action over the arm's own joints.
+
+        Computed a chunk of rows at a time, so that no ``(A, T, nmax)`` temporaries exist.
+        """
+        q = np.arange(self.n_max)
+        out = np.empty(beh.shape[:2], dtype=np.int64)
+        for rows in self._row_chunks(len(beh)):
+            digits = beh[rows] // self.step_deg + 1
+            weights = np.where(q[None, :] < nj[rows, None], 3 ** q[None, :], 0)  # (a, nmax)
+            out[rows] = (digits * weights[:, None, :]).sum(axis=2)
+        return out
+
     def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, list]:
         """Tradition codes and acquisition (``None``: demonstrators) of written windows.
 
@@ -1327,10 +1349,12 @@ class CultureModel(mesa.Model):
         for lo, hi in spans:
             imit = lo + np.flatnonzero(~demo[lo:hi])
             if imit.size:
+                # no demonstrator among them (most batches): views, not copies of the rows
+                rows = slice(lo, hi) if imit.size == hi - lo else imit
                 got, acq = self.labeller.label_codes(
-                    beh[imit], nj[imit], lengths[imit], tick_codes[imit]
+                    beh[rows], nj[rows], lengths[rows], tick_codes[rows]
                 )
-                codes[imit] = got
+                codes[rows] = got
                 for k, a in zip(imit.tolist(), acq.tolist(), strict=True):
                     acquired[k] = a
         for k in np.flatnonzero(demo).tolist():
@@ -1483,24 +1507,18 @@ class CultureModel(mesa.Model):
         model_code = np.where(seed_code[model] >= 0, seed_code[model], model_code)
         own = codes[a_i, a_e]
         ids = self._ids
-        transmission = [
+        # a row per imitator x exposure: kept as columns (a dict per row would cost more
+        # than the columns, see rows.py)
+        transmission = ColumnRows(
             {
-                "agent": ids[imit[i]],
-                "exposure": x,
-                "model": ids[j],
-                "tradition": names[c],
-                "model_tradition": names[mc] if mc >= 0 else None,
-                "same_class": bool(c == mc),
+                "agent": [ids[i] for i in imit[a_i].tolist()],
+                "exposure": a_e.tolist(),
+                "model": [ids[j] for j in model.tolist()],
+                "tradition": [names[c] for c in own.tolist()],
+                "model_tradition": [names[mc] if mc >= 0 else None for mc in model_code.tolist()],
+                "same_class": (own == model_code).tolist(),
             }
-            for i, x, j, c, mc in zip(
-                a_i.tolist(),
-                a_e.tolist(),
-                model.tolist(),
-                own.tolist(),
-                model_code.tolist(),
-                strict=True,
-            )
-        ]
+        )
         return {
             "diffusion": curve,
             "fidelity_by_distance": by_distance,

@@ -26,6 +26,7 @@ Examples:
 from __future__ import annotations
 
 import copy
+import gc
 import hashlib
 import itertools
 import json
@@ -903,11 +904,20 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
 
     # the exposures table is the record here: no DataCollector reporters (their cost)
     result = build_model(spec, record_ticks=record_ticks, collect=False).run()
+    # the model and its agents refer to each other: collect them now, not at some later
+    # collection, so that a large population's arrays and graph are gone while its rows are
+    # converted and written
+    gc.collect()
     table = result.exposures.columns  # column by column, no dict per row
     exposures = ColumnRows({c: _plain_column(table[c]) for c in EXPOSURE_COLUMNS})
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
     ticks = None
     if result.ticks is not None:  # column by column too
         ticks = ColumnRows({c: _plain_column(v) for c, v in result.ticks.items()})
-    tables = {name: _plain_rows(rows) for name, rows in result.tables.items()}
+    tables = {  # a table the model keeps as columns stays columns (transmission)
+        name: ColumnRows({c: _plain_column(v) for c, v in rows.columns.items()})
+        if isinstance(rows, ColumnRows)
+        else _plain_rows(rows)
+        for name, rows in result.tables.items()
+    }
     return RunRecords(exposures, run, ticks, tables)
