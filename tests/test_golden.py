@@ -62,16 +62,21 @@ def _read(path: Path) -> pd.DataFrame:
         return pd.read_csv(fh, dtype=str, keep_default_na=False)
 
 
+def _keys(runs: pd.DataFrame, columns: list[str]) -> list[tuple[str, ...]]:
+    return list(zip(*(runs[c] for c in columns), strict=True))
+
+
 def _compare(golden_dir: Path, out: Path, subset: bool) -> None:
     """Compare the recorded tables with ``out``'s; ``subset``: ``out`` ran fewer replicates."""
     run_ids = None
     if subset:  # fewer replicates: match runs by their seed (stable), translate their run_id
         want_runs, got_runs = _read(golden_dir / "runs.csv.gz"), _read(out / "runs.csv")
-        by_seed = dict(zip(want_runs["seed"], want_runs["run_id"], strict=True))
-        run_ids = {
-            rid: by_seed[seed]
-            for rid, seed in zip(got_runs["run_id"], got_runs["seed"], strict=True)
-        }
+        # A design gives every point the same replicate seeds (common random numbers), so a
+        # seed names a run only together with its point.
+        key = [c for c in ("point_id", "seed") if c in want_runs.columns]
+        by_key = dict(zip(_keys(want_runs, key), want_runs["run_id"], strict=True))
+        assert len(by_key) == len(want_runs), f"runs.csv: {key} do not name one run each"
+        run_ids = dict(zip(got_runs["run_id"], map(by_key.get, _keys(got_runs, key)), strict=True))
     for fixture in sorted(golden_dir.glob("*.csv.gz")):
         table = fixture.name.removesuffix(".gz")
         want, got = _read(fixture), _read(out / table)
