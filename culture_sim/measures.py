@@ -544,22 +544,35 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
                 for q in range(idx.size):
                     x[t, q] = acc[idx[q]]
     else:
-        xa, xb = aa.astype(np.int64), ab.astype(np.int64)
-    if xa.shape == xb.shape and (xa == xb).all():
-        return 0
+        xa, xb = aa, ab
+    if xa.shape == xb.shape:
+        equal = True
+        for t in range(xa.shape[0]):
+            for q in range(xa.shape[1]):
+                if xa[t, q] != xb[t, q]:
+                    equal = False
+                    break
+            if not equal:
+                break
+        if equal:
+            return 0
     off = 0
     for x in (xa, xb):
-        if x.size:
-            off = max(off, np.abs(x).max())
+        for t in range(x.shape[0]):
+            for q in range(x.shape[1]):
+                off = max(off, abs(x[t, q]))
     off //= step
     base = 2 * off + 1
-    w = np.empty(xa.shape[1], dtype=np.int64)
-    acc = 1
-    for q in range(w.size):
-        w[q] = acc
-        acc *= base
-    ca = ((xa // step + off) * w).sum(axis=1)
-    cb = ((xb // step + off) * w).sum(axis=1)
+    # one code per tick: the angles as digits 0 .. 2 off in base 2 off + 1 (element by
+    # element: no temporary arrays per row)
+    ca = np.zeros(xa.shape[0], dtype=np.int64)
+    cb = np.zeros(xb.shape[0], dtype=np.int64)
+    for c, x in ((ca, xa), (cb, xb)):
+        for t in range(x.shape[0]):
+            acc = 1
+            for q in range(x.shape[1]):
+                c[t] += (x[t, q] // step + off) * acc
+                acc *= base
     return _lev_nb(ca, cb)
 
 
@@ -586,9 +599,13 @@ def _compare_nb(
         common = min(T, U)
         if n == rn and common > 0:
             same = 0
-            for t in range(common):
-                if (mine[t] == other[t]).all():
-                    same += 1
+            for t in range(common):  # element by element: no array per tick
+                equal = True
+                for j in range(n):
+                    if mine[t, j] != other[t, j]:
+                        equal = False
+                        break
+                same += equal
             out[a, 2] = same / common
         k = min(n, rn)
         if edit:

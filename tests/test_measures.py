@@ -169,6 +169,18 @@ def test_bit_parallel_levenshtein_equals_the_textbook_one(a, b):
     assert m.levenshtein(a, b) == plain_levenshtein(a, b) == compiled
 
 
+@pytest.mark.parametrize("m_len", [1, 63, 64, 65, 127, 128, 129, 200])
+def test_compiled_levenshtein_across_word_boundaries(m_len):
+    # the compiled distance holds len(a) bits in 64-bit words: lengths on and beside the
+    # words' edges, any integer codes (negative, large, absent from the other sequence)
+    rng = np.random.default_rng(m_len)
+    for n_len in (0, 1, m_len - 1, m_len, m_len + 70):
+        for alphabet in (2, 9):
+            a = rng.integers(-alphabet, alphabet, m_len) * 1_000_003
+            b = rng.integers(-alphabet, alphabet + 2, max(n_len, 0)) * 1_000_003
+            assert m._lev_nb(a, b) == plain_levenshtein(a.tolist(), b.tolist())
+
+
 @given(st.integers(0, 2**31))
 @settings(max_examples=100, deadline=None)
 def test_fidelity_fast_path_equals_the_definitions(seed):
