@@ -509,6 +509,67 @@ def test_granularity_embodiment_schedule_noise_and_turnover():
     assert any(r["birth"] > 0 for r in rr.exposures)
 
 
+def test_action_distance_table_holds_the_reference_distances():
+    # each entry is the reference's posed_distance of two unit actions posed from the
+    # outstretched state with its pose(), rows by embodiment in the order they were met
+    from culture_sim.alice.library import pose, posed_distance
+
+    a = dict(metric={"action": 1}, looseness=0.1)
+    specs = chain(L3, PAT["a"], imit((30.0, 30.0), **a), imit((12.0,) * 5, **a))
+    m = CultureModel(specs, None, engine="fast", exposures=1, rng=1)
+    m.run()
+    geo, step = m.engine.geometry, m.engine.step
+    cos, sin = angle_table(step)
+    embodiments = list(m.engine._emb_ids)
+    assert [len(x) for x in embodiments] == [3, 2, 5]
+    assert geo.eoff.tolist() == [0, 27, 36] and geo.dtab.shape == (279, 279)
+    rng = np.random.default_rng(0)
+
+    def posed(lengths):  # the poses of some unit actions (all of them for up to 3 joints)
+        n = len(lengths)
+        codes = range(3**n) if n <= 3 else rng.choice(3**n, 40, replace=False)
+        digits = {c: [((c // 3**q) % 3 - 1) * step for q in range(n)] for c in codes}
+        return {c: pose(lengths, d, cos, sin, step) for c, d in digits.items()}
+
+    poses = [posed(x) for x in embodiments]
+    for e, pe in enumerate(poses):
+        for f, pf in enumerate(poses):
+            for ca, pa in pe.items():
+                for cb, pb in pf.items():
+                    got = geo.dtab[geo.eoff[e] + ca, geo.eoff[f] + cb]
+                    assert got == posed_distance(pa, pb), (e, ca, f, cb)
+
+
+@pytest.mark.parametrize("limit", [None, 0, 63])
+def test_action_terms_without_the_table(limit, monkeypatch):
+    # the kernel poses and measures an action term itself where the table has no row: a
+    # model that sums several actions a tick (granularity), a table off from the start
+    # (limit 0) or outgrown by an embodiment change (63 rows: the first three embodiments)
+    from culture_sim.engine.compiled import FastEngine
+
+    sizes = []
+    tabulate = FastEngine._tabulate
+
+    def spy(self):
+        tabulate(self)
+        sizes.append(self.geometry.dtab.shape[0])
+
+    monkeypatch.setattr(FastEngine, "_tabulate", spy)
+    if limit is not None:
+        monkeypatch.setattr(FastEngine, "max_table_rows", limit)
+    a = dict(metric=AS, looseness=0.1, proposals=2)
+    grow = EmbodimentSchedule(every=1, add=2, until=L3)
+    specs = chain(
+        L3,
+        PAT["b"],
+        imit((30.0, 30.0), **a, granularity={"model": 2, "imitator": 3}),
+        imit((14.0,) * 3, **a),
+    )
+    specs[2] = AgentSpec(specs[2].id, specs[2].lengths, alice=specs[2].alice, schedule=grow)
+    check(specs, exposures=4)
+    assert sizes == {None: [63, 90, 117], 0: [0, 0, 0], 63: [63, 0, 0]}[limit]
+
+
 def test_full_key_pools_are_packed_before_they_grow():
     # segments moved to the top (doubled) leave their old rows behind: a full pool packs the
     # held segments down over them, each agent's rows unchanged and in order

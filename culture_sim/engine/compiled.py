@@ -16,6 +16,11 @@ joint order, means as ``sum / n``, strict ``<`` in every argmin). What differs i
   its pool with doubled capacity (the pools themselves double when needed, inside the kernel).
 - **One percept per model per tick.** The poses of what an arm did are computed once per tick,
   however many imitators watch it.
+- **Action terms from a table.** The distance between two unit actions depends only on the
+  two embodiments and the two actions, so it is computed once per pair (:class:`Geometry`)
+  and looked up by the loose lookup and the scorer.
+- **No reference counting in the inner loops.** The lookups and scorers are compiled without
+  numba's reference counts (:data:`_uncounted`).
 - **Only the weighted terms in the argmin.** A term with weight 0 adds exactly ``+0.0`` to the
   error, so candidates are scored on the weighted terms and all three terms are computed only
   for the executed action.
@@ -52,8 +57,9 @@ from .contract import (
 __all__ = ["FastEngine"]
 
 # Integer columns of a key row (ki); the joint-wise columns follow at offsets held in `ioff`.
-K_EMB, K_NJ, K_ABASE, K_ACOUNT, K_ACAP = 0, 1, 2, 3, 4
-K_FIXED = 5
+# K_AIDX: the model's action as a row of the action distance table (Geometry.dtab), -1: none.
+K_EMB, K_NJ, K_ABASE, K_ACOUNT, K_ACAP, K_AIDX = 0, 1, 2, 3, 4, 5
+K_FIXED = 6
 
 INITIAL_KEYS = 8  # first key segment of an agent
 INITIAL_ACTIONS = 2  # first action segment of a key
@@ -127,7 +133,16 @@ class Library(NamedTuple):
 
 
 class Geometry(NamedTuple):
-    """The angle table and joint correspondences shared by all arms."""
+    """The angle table, joint correspondences and action distances shared by all arms.
+
+    ``dtab[a, b]`` is the mean distance between the joint ends of two unit actions (every
+    joint turning by -1, 0 or 1 step) posed from the outstretched state, the first on its
+    embodiment as a model, the second as the one compared with it (``_posed_distance``'s
+    ``a`` and ``b``). Row ``eoff[e] + code`` is embodiment ``e``'s action of that
+    :func:`_unit_code`. The action term of a loose lookup and of scoring reads it instead
+    of posing and measuring (the same operations, done once); ``(0, 0)`` when the table
+    would be too large (:attr:`FastEngine.max_table_rows`).
+    """
 
     cos: np.ndarray
     sin: np.ndarray
@@ -135,6 +150,8 @@ class Geometry(NamedTuple):
     corr_a: np.ndarray  # corr_a[na, nb, q]: joint of a corresponding to b's
     corr_b: np.ndarray
     eff_tol: float
+    eoff: np.ndarray  # (embodiments,) first row of each embodiment's unit actions in dtab
+    dtab: np.ndarray  # (S, S) action distances, S the unit actions of all embodiments
 
 
 class Segments(NamedTuple):
@@ -187,6 +204,14 @@ S_FIXED = 7
 
 
 # --- small kernels -----------------------------------------------------------------------
+#: Compiles a function without numba's reference counting (``_nrt=False``), for the parts of a
+#: step that allocate nothing. Every array an inlined helper receives is a new reference,
+#: counted up and down with atomic operations at each call: in the kernel's loops over keys and
+#: candidates that cost about as much as the arithmetic. A function compiled this way is called
+#: (not inlined) and neither it nor the helpers inlined into it count references.
+_uncounted = nb.njit(cache=True, _nrt=False)
+
+
 @nb.njit(cache=True, inline="always")
 def _wrap(k, n_angles):
     """``k mod n_angles`` for ``k`` in ``[-n_angles, 2 n_angles)`` (no integer division)."""
@@ -195,6 +220,20 @@ def _wrap(k, n_angles):
     if k < 0:
         return k + n_angles
     return k
+
+
+@nb.njit(cache=True, inline="always")
+def _unit_code(digits, row, n):
+    """``sum((d_q + 1) * 3**q)`` over a unit action's digits ``d_q`` (each -1, 0 or 1), else -1."""
+    c = 0
+    w = 1
+    for q in range(n):
+        d = digits[row, q]
+        if d < -1 or d > 1:
+            return -1
+        c += (d + 1) * w
+        w *= 3
+    return c
 
 
 @nb.njit(cache=True, inline="always")
@@ -264,7 +303,7 @@ def _imitator_distance(a, ra, na, b, nbj, corr_a, corr_b, slot, reflect, cw, cro
     return total / nr
 
 
-@nb.njit(cache=True)
+@_uncounted
 def _history_window(i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb_j, hw):
     """The history window of imitator ``i`` watching ``j`` (``Imitator._window``).
 
@@ -319,7 +358,7 @@ def _history_window(i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb
     return True
 
 
-@nb.njit(cache=True)
+@_uncounted
 def _remember(i, j, n, nmax, mo, prev_act, prev_eff, best_a, ex, ey, hlen_i, emb_j):
     """Append this tick to imitator ``i``'s history memory, dropping the oldest when full."""
     hcnt, hmact, hmeff, hoact, hoeff = mo.hcnt, mo.hmact, mo.hmeff, mo.hoact, mo.hoeff
@@ -385,7 +424,7 @@ def _repose_own(lengths, i, n, lib, cos, sin):
 
 # --- one ALICE step, in four parts -------------------------------------------------------
 # The helpers take arrays and scalars: the kernel unpacks the named tuples once per block.
-@nb.njit(cache=True, inline="always")
+@_uncounted
 def _exact_lookup(
     kb,
     ke,
@@ -443,7 +482,7 @@ def _exact_lookup(
     return -1
 
 
-@nb.njit(cache=True, inline="always")
+@_uncounted
 def _loose_lookup(
     kb,
     ke,
@@ -470,12 +509,15 @@ def _loose_lookup(
     ey,
     corr_a,
     corr_b,
+    pj,
+    dtab,
 ):
     """Row of the key in ``kb .. ke - 1`` nearest to what model ``j`` did (-1: none).
 
     Distances are the weighted metrics normalised by the model's spans; exploring, only
     keys within the looseness ``th`` count (and with proprioception only keys made in an own
     state within ``th``, ``filt``). Exploiting, the nearest key counts whatever its distance.
+    ``pj``: the model's action as a row of ``dtab`` (-1: not tabulated, posed instead).
     """
     o_eff, o_apose, o_spose, o_opose = fo[0], fo[1], fo[2], fo[3]
     entry = -1
@@ -488,12 +530,12 @@ def _loose_lookup(
         kn = ki[r, K_NJ]
         d = 0.0
         if wa > 0.0:
-            d = (
-                d
-                + wa
-                * _posed_distance(p_apose, j, 0, m_n, kf, r, o_apose, kn, corr_a, corr_b)
-                / span_a
-            )
+            kx = ki[r, K_AIDX]
+            if pj >= 0 and kx >= 0:
+                pd = dtab[pj, kx]
+            else:
+                pd = _posed_distance(p_apose, j, 0, m_n, kf, r, o_apose, kn, corr_a, corr_b)
+            d = d + wa * pd / span_a
         if ws > 0.0:
             d = (
                 d
@@ -509,7 +551,7 @@ def _loose_lookup(
     return entry
 
 
-@nb.njit(cache=True, inline="always")
+@_uncounted
 def _score(
     i,
     j,
@@ -535,24 +577,26 @@ def _score(
     sin,
     corr_a,
     corr_b,
-    cand,
-    cand_a,
-    after,
-    cand_s,
-    best_a,
-    best_s,
+    scratch,
+    pj,
+    irow,
+    dtab,
 ):
     """The candidate with the least error ``e(A)``, into ``best_a`` (its pose: ``best_s``).
 
     The candidates are the entry's ``n_known`` actions at ``ap[abase:]``, then proposals
     (``random``: digits from ``uniforms[kt, lo:]``; else every action in table order).
     Candidates are compared on the weighted terms only (a zero weight adds exactly ``+0.0``);
-    the executed action's three terms are then completed whatever their weights.
+    the executed action's three terms are then completed whatever their weights. With
+    ``pj >= 0`` (the model's action as a row of ``dtab``) the action term is read from the
+    table, at ``irow`` (the imitator's first row) plus the candidate's code: candidates are
+    unit actions. ``scratch``: ``(cand, cand_a, after, cand_s, best_a, best_s)``.
 
     Returns:
         ``(best, e, e_action, e_state, e_effect)``: the winner's candidate index and errors.
     """
     n_angles = cos.shape[0]
+    cand, cand_a, after, cand_s, best_a, best_s = scratch
     wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
     own_x, own_y = own[0, 2 * (n - 1)], own[0, 2 * (n - 1) + 1]
     best = -1
@@ -578,8 +622,11 @@ def _score(
         e_s = 0.0
         e_e = 0.0
         if wa != 0.0:
-            _pose_into(lengths, i, n, cand, 0, cos, sin, cand_a, 0, 0)
-            e_a = _posed_distance(p_apose, j, 0, m_n, cand_a, 0, 0, n, corr_a, corr_b)
+            if pj >= 0:
+                e_a = dtab[pj, irow + _unit_code(cand, 0, n)]
+            else:
+                _pose_into(lengths, i, n, cand, 0, cos, sin, cand_a, 0, 0)
+                e_a = _posed_distance(p_apose, j, 0, m_n, cand_a, 0, 0, n, corr_a, corr_b)
         if posed_after:
             for q in range(n):
                 after[0, q] = _wrap(state[i, q] + cand[0, q], n_angles)
@@ -605,8 +652,11 @@ def _score(
     # the executed action's three terms, whatever their weights: those with a weight were
     # computed in the loop, the others are computed now
     if wa == 0.0:
-        _pose_into(lengths, i, n, best_a, 0, cos, sin, cand_a, 0, 0)
-        best_ea = _posed_distance(p_apose, j, 0, m_n, cand_a, 0, 0, n, corr_a, corr_b)
+        if pj >= 0:
+            best_ea = dtab[pj, irow + _unit_code(best_a, 0, n)]
+        else:
+            _pose_into(lengths, i, n, best_a, 0, cos, sin, cand_a, 0, 0)
+            best_ea = _posed_distance(p_apose, j, 0, m_n, cand_a, 0, 0, n, corr_a, corr_b)
     if not posed_after:
         for q in range(n):
             after[0, q] = _wrap(state[i, q] + best_a[0, q], n_angles)
@@ -620,7 +670,7 @@ def _score(
     return best, best_e, best_ea, best_es, best_ee
 
 
-@nb.njit(cache=True)
+@_uncounted
 def _score_beyond(
     i,
     j,
@@ -824,8 +874,11 @@ def _add_key(
     p_spose,
     own,
     best_a,
+    pj,
 ):
     """A new key of agent ``i`` for what model ``j`` did, holding the executed ``best_a``.
+
+    ``pj``: the model's action as a row of the action distance table (-1: none).
 
     Returns:
         ``(ki, kf, ap)``: the pools (they may have moved).
@@ -845,6 +898,7 @@ def _add_key(
     kcount[i] += 1
     ki[r, K_EMB] = emb_j
     ki[r, K_NJ] = m_n
+    ki[r, K_AIDX] = pj
     for q in range(m_n):
         if o_act >= 0:
             ki[r, o_act + q] = prev_act[j, q]
@@ -1428,6 +1482,7 @@ def _run_block(
     )
     ki, kf, ap = lib.ki, lib.kf, lib.ap
     step, eff_tol, corr_a, corr_b = geo.step, geo.eff_tol, geo.corr_a, geo.corr_b
+    eoff, dtab = geo.eoff, geo.dtab
     hlen, cslot, creflect = st.hlen, st.cslot, st.creflect
     cw, crow, cnrows = st.cw, st.crow, st.cnrows
     p_apose = np.zeros((n_agents, 2 * nmax))
@@ -1450,6 +1505,7 @@ def _run_block(
         best_a,
         best_s,
     )
+    scored = (cand, cand_a, after, cand_s, best_a, best_s)
     cm = (cslot, creflect, cw, crow, cnrows)
     hw = (
         np.zeros((1, nmax), np.int64),
@@ -1459,6 +1515,7 @@ def _run_block(
     )
     new_act = np.zeros((n_agents, nmax), np.int64)
     new_eff = np.zeros((n_agents, 2))
+    pidx = np.full(n_agents, -1, np.int64)  # each watched arm's action as a row of dtab
     # the arms someone imitates in this block
     watched = np.zeros(n_agents, np.bool_)
     for i in range(n_agents):
@@ -1490,6 +1547,9 @@ def _run_block(
             else:  # an arm's action may be the sum of several (imitator > model granularity)
                 _pose_any(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
             _pose_into(lengths, j, nj[j], prev_state, j, cos, sin, p_spose, j, 0)
+            if dtab.shape[0] > 0:
+                c = _unit_code(prev_act, j, nj[j])
+                pidx[j] = eoff[emb[j]] + c if c >= 0 else -1
         for i in range(n_agents):
             n = nj[i]
             md = mode[i]
@@ -1531,6 +1591,7 @@ def _run_block(
                 wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
                 ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
                 kb, ke = kbase[i], kbase[i] + kcount[i]
+                pj = pidx[j]
                 # 1. lookup
                 if explore and tau[i] == 0.0:
                     entry = _exact_lookup(
@@ -1583,6 +1644,8 @@ def _run_block(
                         ey0,
                         corr_a,
                         corr_b,
+                        pj,
+                        dtab,
                     )
                 # 2. candidates: the entry's actions, then the proposals
                 n_known = 0
@@ -1598,7 +1661,7 @@ def _run_block(
                 hist = hlen[i] > 0 and _history_window(
                     i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb[j], hw
                 )
-                if cslot[i] < 0 and not hist:  # the paper's metric: the inlined scorer
+                if cslot[i] < 0 and not hist:  # the paper's metric
                     best, e, e_a, e_s, e_e = _score(
                         i,
                         j,
@@ -1624,14 +1687,12 @@ def _run_block(
                         sin,
                         corr_a,
                         corr_b,
-                        cand,
-                        cand_a,
-                        after,
-                        cand_s,
-                        best_a,
-                        best_s,
+                        scored,
+                        pj,
+                        eoff[emb[i]],
+                        dtab,
                     )
-                else:  # a correspondence or the history window (a call, off the hot path)
+                else:  # a correspondence or the history window
                     best, e, e_a, e_s, e_e = _score_beyond(
                         i,
                         j,
@@ -1693,6 +1754,7 @@ def _run_block(
                         p_spose,
                         own,
                         best_a,
+                        pj,
                     )
                 elif explore and best >= n_known:
                     ap = _add_action(i, entry, n, nact, top, ki, ap, best_a)
@@ -1844,6 +1906,10 @@ class FastEngine:
     name = "fast"
     #: window boundaries that only restart arms can be performed inside a block
     takes_bounds = True
+    #: the most unit actions of all embodiments together whose distances are tabulated
+    #: (:class:`Geometry`; the table holds their square: 1,024 rows are 8 MB); beyond, the
+    #: kernel poses and measures each action term itself
+    max_table_rows = 1024
 
     def __init__(self, arrays: EngineArrays):
         self.arrays = a = arrays
@@ -1852,8 +1918,15 @@ class FastEngine:
         cos, sin = angle_table(self.step)
         self._cos_list, self._sin_list = cos, sin
         self.geometry = Geometry(
-            np.array(cos), np.array(sin), self.step, *_correspondences(nmax), EFFECT_TOLERANCE
+            np.array(cos),
+            np.array(sin),
+            self.step,
+            *_correspondences(nmax),
+            EFFECT_TOLERANCE,
+            np.zeros(0, np.int64),
+            np.zeros((0, 0)),
         )
+        self._tabulated = 0  # embodiments in the action distance table
         # all arm state in units of the step
         hlen = np.array([0 if s is None else s.history for s in a.settings], np.int64)
         hmax = max(1, int(hlen.max()))
@@ -2118,6 +2191,8 @@ class FastEngine:
         a = self.arrays
         n, nmax, b = a.n_agents, a.n_max, t1 - t0
         self._pack_scripts()
+        if self._tabulated != len(self._emb_ids):  # a new embodiment since the last block
+            self._tabulate()
         out = Block(
             np.empty((b, n, nmax), np.int64),
             np.empty((b, n, nmax), np.int64),
@@ -2168,6 +2243,18 @@ class FastEngine:
         )
         return out
 
+    def _tabulate(self) -> None:
+        """The action distance table (:class:`Geometry`) of every embodiment met so far.
+
+        Embodiments are numbered in the order they are met, so a new one adds rows after
+        the others' and the keys' ``K_AIDX`` stay valid.
+        """
+        embodiments = list(self._emb_ids)  # in id order (ids are given in insertion order)
+        geo = self.geometry
+        eoff, dtab = _action_distances(embodiments, geo, self.max_table_rows)
+        self.geometry = geo._replace(eoff=eoff, dtab=dtab)
+        self._tabulated = len(embodiments)
+
     def _grown_segments(self, b: int) -> Segments | None:
         """The granularity state with room in its pools for whatever ``b`` ticks can add.
 
@@ -2200,6 +2287,47 @@ def _correspondences(nmax: int) -> tuple[np.ndarray, np.ndarray]:
             corr_a[na, nbj, : len(ia)] = ia
             corr_b[na, nbj, : len(ib)] = ib
     return corr_a, corr_b
+
+
+def _action_distances(
+    embodiments: list[tuple[float, ...]], geo: Geometry, max_rows: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(eoff, dtab)`` of :class:`Geometry` for ``embodiments`` (lengths, in id order).
+
+    The table is made with numpy's elementwise operations, which are the kernel's
+    (``_pose_into`` then ``_posed_distance``) in the same order, so each entry is the number
+    the kernel would compute. Empty (``(0, 0)``) beyond ``max_rows`` rows.
+    """
+    nj = np.array([len(x) for x in embodiments], np.int64)
+    eoff = np.concatenate([[0], np.cumsum(3**nj)[:-1]]).astype(np.int64)
+    rows = int((3**nj).sum())
+    if rows > max_rows:
+        return eoff, np.zeros((0, 0))
+    n_angles = geo.cos.shape[0]
+    poses = []  # (3**n, n, 2) joint ends of every unit action of each embodiment
+    for lengths in embodiments:
+        codes = np.arange(3 ** len(lengths))
+        k = np.zeros(len(codes), np.int64)
+        x, y = np.zeros(len(codes)), np.zeros(len(codes))
+        pose = np.empty((len(codes), len(lengths), 2))
+        for q, length in enumerate(lengths):
+            k = (k + (codes // 3**q) % 3 - 1) % n_angles
+            x = x + length * geo.cos[k]
+            y = y + length * geo.sin[k]
+            pose[:, q, 0], pose[:, q, 1] = x, y
+        poses.append(pose)
+    dtab = np.empty((rows, rows))
+    for e, (pa, na) in enumerate(zip(poses, nj, strict=True)):
+        for f, (pb, nf) in enumerate(zip(poses, nj, strict=True)):
+            total = np.zeros((len(pa), len(pb)))
+            for q in range(min(na, nf)):
+                ia = q if na == nf else geo.corr_a[na, nf, q]
+                ib = q if na == nf else geo.corr_b[na, nf, q]
+                dx = pa[:, None, ia, 0] - pb[None, :, ib, 0]
+                dy = pa[:, None, ia, 1] - pb[None, :, ib, 1]
+                total = total + np.sqrt(dx * dx + dy * dy)
+            dtab[eoff[e] : eoff[e] + len(pa), eoff[f] : eoff[f] + len(pb)] = total / min(na, nf)
+    return eoff, dtab
 
 
 def _segments(a: EngineArrays) -> Segments | None:
