@@ -71,6 +71,17 @@ def test_run_sets_running_false():
     assert not model.running
 
 
+def test_a_run_that_drops_its_engine_gives_the_same_records():
+    # a batch run only writes the records: the engine (libraries, poses) may go before they
+    # are made, which must not change them
+    kept = CultureModel(arms(2), exposures=2, rng=3).run()
+    model = CultureModel(arms(2), exposures=2, rng=3)
+    dropped = model.run(keep_engine=False)
+    assert model.engine is None
+    assert dropped.exposures == kept.exposures and dropped.summary == kept.summary
+    assert dropped.tables == kept.tables
+
+
 def test_exposure_rows_do_not_depend_on_the_collector_or_on_stepping():
     a = CultureModel(arms(), exposures=3, rng=5, collect=False).run().exposures
     m = CultureModel(arms(), exposures=3, rng=5, step_by="exposure")

@@ -23,3 +23,31 @@ def test_column_rows_read_as_the_list_of_dicts_they_hold():
 def test_column_rows_refuse_columns_of_different_lengths():
     with pytest.raises(ValueError, match="different lengths"):
         ColumnRows({"a": [1, 2], "b": [1]})
+
+
+def test_float_columns_read_as_the_lists_they_replace():
+    # the exposures table keeps its float columns in 9 bytes a value: every read (index,
+    # slice, iteration, take, equality, pickling, a DataFrame) must give what the list gave
+    import math
+    import pickle
+
+    import pandas as pd
+
+    from culture_sim.model.rows import FloatColumn
+
+    values = [0.1 + 0.2, None, -0.0, 1e-300, float("inf"), None, 3.0]
+    col = FloatColumn(values[:2])
+    col.extend(x for x in values[2:4])
+    col.append(values[4])
+    col.extend(values[5:])
+    assert len(col) == len(values) and col == values and list(col) == values
+    assert [col[k] for k in range(len(values))] == values and col[-1] == 3.0
+    assert col[1:4] == values[1:4] and col.take([6, 1, 0]) == [3.0, None, values[0]]
+    assert all(type(v) is type(w) for v, w in zip(col, values, strict=True))
+    assert math.copysign(1, col[2]) == -1  # -0.0 stays -0.0
+    assert pickle.loads(pickle.dumps(col)) == values and col != values[:-1]
+    nan = FloatColumn([float("nan")])
+    assert math.isnan(nan[0]) and nan.take([0]) != [None]
+    frame = pd.DataFrame({"x": col, "n": FloatColumn([None] * len(values))})
+    want = pd.DataFrame({"x": values, "n": [None] * len(values)})
+    pd.testing.assert_frame_equal(frame, want)

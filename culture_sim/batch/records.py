@@ -409,9 +409,14 @@ def _sorted_chunks(prefix: list, rows, columns: Sequence[str], by: Sequence[str]
     sort_keys = list(zip(ranks, *map(column, by), strict=True))
     order = sorted(range(len(agents)), key=sort_keys.__getitem__)
     del sort_keys, ranks
-    cols = [column(c).__getitem__ for c in columns]
+
+    def taker(values):  # a FloatColumn takes its rows itself
+        take = getattr(values, "take", None)
+        return take if take is not None else lambda rows: list(map(values.__getitem__, rows))
+
+    cols = [taker(column(c)) for c in columns]
     for lo in range(0, len(order), LINES_CHUNK):
-        yield _lines(prefix, [list(map(get, order[lo : lo + LINES_CHUNK])) for get in cols])
+        yield _lines(prefix, [take(order[lo : lo + LINES_CHUNK]) for take in cols])
 
 
 def _table_lines(prefix: list, rows, columns: Sequence[str]) -> str | Lines:

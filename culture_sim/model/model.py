@@ -40,7 +40,7 @@ from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, Bounds, EngineArrays
 from ..traditions import ACQUIRED_DISPARITY, ACQUIRED_IDENTITY, STABLE_FOR, TraditionLabeller
 from .agents import AgentSpec, ArmAgent
 from .collect import AGENT_REPORTERS, MODEL_REPORTERS, round_ticks
-from .rows import ColumnRows
+from .rows import ColumnRows, FloatColumn
 from .transmission import NOISE_UNIFORMS, TurnoverSettings, choice_weights, turnover_victims
 
 __all__ = ["CultureModel", "RunResult", "EXPOSURE_COLUMNS"]
@@ -75,6 +75,16 @@ EXPOSURE_COLUMNS = [
     "age",
     "majority_share",
 ]
+
+
+#: The exposures columns of floats (or ``None``), kept as :class:`FloatColumn`.
+FLOAT_COLUMNS = (
+    "error",
+    "error_action",
+    "error_state",
+    "error_effect",
+    *measures.FIDELITY_COLUMNS,
+)
 
 
 class _Due(NamedTuple):
@@ -317,6 +327,10 @@ class CultureModel(mesa.Model):
             agent_reporters=dict(AGENT_REPORTERS) if self.collect else None,
             tables={"exposures": EXPOSURE_COLUMNS},
         )
+        # the float columns (a quarter of a list's memory; they read as the lists would)
+        table = self.datacollector.tables["exposures"]
+        for c in FLOAT_COLUMNS:
+            table[c] = FloatColumn(table[c])
         # each agent's last finished exposure (what its exposures row says; agent reporters)
         self._last_exposure = np.full(n, -1, dtype=np.int64)
         self._last_error = np.full(n, np.nan)
@@ -554,10 +568,12 @@ class CultureModel(mesa.Model):
         self.attend[:] = -1
         n, nmax, T = self.n_agents, self.n_max, self.T
         self._window = np.full(n, -1, dtype=np.int64)
-        # the open windows' actions in degrees (|action| <= step <= 180): int16 holds them in
-        # a quarter of int64's memory, most of a large population's; read widened to int64
-        self._beh = np.zeros((n, T, nmax), dtype=np.int16)
-        self._seen = np.zeros((n, T, nmax), dtype=np.int16)
+        # the open windows' actions in degrees (-step, 0 or step): int8 (int16 for a step
+        # over 127) holds them in an eighth of int64's memory, most of a large population's
+        # while it runs; read widened to int64
+        small = np.int8 if self.step_deg <= np.iinfo(np.int8).max else np.int16
+        self._beh = np.zeros((n, T, nmax), dtype=small)
+        self._seen = np.zeros((n, T, nmax), dtype=small)
         self._err = np.zeros((n, 4))
         self._last_actions = np.zeros((n, nmax), dtype=np.int64)
         # imitators' error sums and counts per exposure of this stage (mean_error)
@@ -899,9 +915,18 @@ class CultureModel(mesa.Model):
         elif self._n_rounds_done < len(self.rounds):
             self._advance(self.rounds[self._n_rounds_done][0], settle=True)
 
-    def run(self) -> RunResult:
-        """Run every stage to the end and return the records."""
+    def run(self, *, keep_engine: bool = True) -> RunResult:
+        """Run every stage to the end and return the records.
+
+        Args:
+            keep_engine: ``False`` drops the engine (the arms' libraries and poses, the
+                largest part of a large population's memory) once the last tick has run,
+                before the records are made; the agents' library sizes and poses can no
+                longer be read. What a batch run, which only writes the records, wants.
+        """
         self._advance(self.total_ticks)
+        if not keep_engine:
+            self.engine = None
         return self.result()
 
     def _advance(self, until: int, *, settle: bool = False) -> None:
@@ -914,6 +939,9 @@ class CultureModel(mesa.Model):
         self._advance_to(until, settle)
         self._write_closed()  # between calls, the records are complete
         self.running = self.tick < self.total_ticks
+        if not self.running and self._stage >= 0:
+            # no window opens again: the open windows' buffers go before the results are made
+            self._beh = self._seen = None
 
     def _advance_to(self, until: int, settle: bool) -> None:
         longest = max(1, self.max_block_cells // max(1, self.n_agents))
@@ -940,6 +968,7 @@ class CultureModel(mesa.Model):
             else:
                 block = self.engine.run(self.tick, t1, uniforms, bounds=crossed[0])
             self._record(self.tick, block, crossed)
+            del block, uniforms, crossed  # before the next block is made (bounded, but large)
             self.tick = t1
             if self.tick == self._stage_end:
                 self._handle_at(self.tick)

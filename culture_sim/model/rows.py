@@ -8,9 +8,69 @@ can work a column at a time (the CSV writer) reads :attr:`ColumnRows.columns` in
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from array import array
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 
-__all__ = ["ColumnRows"]
+__all__ = ["ColumnRows", "FloatColumn"]
+
+
+class FloatColumn(Sequence):
+    """A column of floats and ``None`` stored as 9 bytes a value (a list takes 32).
+
+    Reads give Python ``float`` (or ``None``) like the list it stands for; ``append`` and
+    ``extend`` add to it as Mesa's DataCollector and the model do. Every float is kept as it
+    is, NaN and ``-0.0`` included (``None`` is marked apart).
+
+    Examples:
+        >>> c = FloatColumn([0.5, None])
+        >>> c.append(-0.0)
+        >>> list(c), c == [0.5, None, -0.0], c.take([2, 0])
+        ([0.5, None, -0.0], True, [-0.0, 0.5])
+    """
+
+    __slots__ = ("_values", "_none")
+
+    def __init__(self, values: Iterable = ()):
+        self._values = array("d")
+        self._none = bytearray()
+        self.extend(values)
+
+    def append(self, value) -> None:
+        """Add one value (a float or ``None``)."""
+        self._none.append(value is None)
+        self._values.append(0.0 if value is None else value)
+
+    def extend(self, values: Iterable) -> None:
+        """Add values (floats or ``None``)."""
+        values = values if isinstance(values, list | tuple) else list(values)
+        self._none.extend(v is None for v in values)
+        self._values.extend(0.0 if v is None else v for v in values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return self.take(range(*k.indices(len(self))))
+        return None if self._none[k] else self._values[k]
+
+    def __iter__(self) -> Iterator:
+        return (None if m else v for v, m in zip(self._values, self._none, strict=True))
+
+    def take(self, rows: Iterable[int]) -> list:
+        """The values at ``rows``, as a list."""
+        values, none = self._values, self._none
+        return [None if none[k] else values[k] for k in rows]
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, Sequence) and not isinstance(other, str):
+            return len(self) == len(other) and all(a == b for a, b in zip(self, other, strict=True))
+        return NotImplemented
+
+    __hash__ = None  # mutable, like a list
+
+    def __repr__(self) -> str:
+        return f"FloatColumn({list(self)!r})"
 
 
 class ColumnRows(Sequence):

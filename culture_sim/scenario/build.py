@@ -903,7 +903,7 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
     from ..model.rows import ColumnRows
 
     # the exposures table is the record here: no DataCollector reporters (their cost)
-    result = build_model(spec, record_ticks=record_ticks, collect=False).run()
+    result = build_model(spec, record_ticks=record_ticks, collect=False).run(keep_engine=False)
     # the model and its agents refer to each other: collect them now, not at some later
     # collection, so that a large population's arrays and graph are gone while its rows are
     # converted and written
