@@ -1279,6 +1279,9 @@ def _link_shapes(std, still, joints, parent, threshold: float) -> None:
     radius = np.sqrt(2.0 * threshold) * (1.0 + 1e-6) + 1e-9  # float slack: a superset
     for ca, a in enumerate(counts):
         mine = np.nonzero(joints[moving] == a)[0]
+        # queried in the order of their own k-d tree: one query's neighbours are the next
+        # one's, so the nodes and classes it reads are still in the cache
+        mine = mine[_kd_tree_nb(f[mine])[0]]
         for b in counts[ca + 1 :]:
             theirs = np.nonzero(joints[moving] == b)[0]
             _kd_join_nb(
