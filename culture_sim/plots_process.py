@@ -66,6 +66,18 @@ def replays(content: dict | None) -> bool:
         return True
 
 
+def ahead(content: dict | None) -> list[str]:
+    """What the figure process imports while it waits, beside matplotlib and the figures.
+
+    The model when the traces figure will replay a run (:func:`replays`); for a population,
+    ``scipy.stats`` (the bootstrap bands of ``study_fidelity``, the longest figure there).
+    """
+    modules = [REPLAY_MODULE] if replays(content) else []
+    if (content or {}).get("population") is not None:
+        modules.append("scipy.stats")
+    return modules
+
+
 class FigureProcess:
     """A started figure process, as the driver sees it: hand it a folder, or end it."""
 
@@ -126,9 +138,7 @@ def start(content: dict | None = None) -> FigureProcess | None:
         return None
     ctx = multiprocessing.get_context("fork")
     ours, theirs = ctx.Pipe()
-    process = ctx.Process(
-        target=_serve, args=(theirs, replays(content)), name="culture-sim figures"
-    )
+    process = ctx.Process(target=_serve, args=(theirs, ahead(content)), name="culture-sim figures")
     try:
         process.start()
     except OSError:
@@ -144,7 +154,7 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _serve(conn, replay: bool) -> None:
+def _serve(conn, modules: list[str]) -> None:
     """The figure process: ready the figures, then draw the folder the driver sends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the driver: its to handle
     for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
@@ -158,9 +168,9 @@ def _serve(conn, replay: bool) -> None:
         plots.first_draw()
     except Exception as e:  # noqa: BLE001 - reported when the driver asks for the figures
         failed = _one_line(e)
-    if replay and failed is None:
+    for module in modules if failed is None else ():
         with contextlib.suppress(Exception):
-            __import__(REPLAY_MODULE)
+            __import__(module)
     try:
         _, out, processes = conn.recv()
     except (EOFError, OSError):  # the driver has gone, or drew nothing

@@ -96,7 +96,7 @@ def test_a_figure_process_that_dies_fails_the_figures_with_a_clear_message(tmp_p
     before = """
         import culture_sim.plots_process as figures
 
-        def die(conn, replay):
+        def die(conn, modules):
             os._exit(3)
 
         figures._serve = die
