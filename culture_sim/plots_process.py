@@ -10,9 +10,10 @@ when there are cores (:func:`culture_sim.plots.plot_results`), and answers once 
 is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
 
-Only where ``fork`` exists, with two cores or more, and while the driver runs no other
-thread (a fork copies only the thread that forks, so a lock held by another thread would
-stay locked in the child): elsewhere the driver draws the figures itself. The process leaves
+Only where ``fork`` exists, with two cores or more, half a core idle at least (the load
+average; :data:`IDLE_CORES`), and while the driver runs no other thread (a fork copies only
+the thread that forks, so a lock held by another thread would stay locked in the child):
+elsewhere the driver draws the figures itself. The process leaves
 stop signals to the driver, which ends it, and it exits when its pipe to the driver closes,
 so it never outlives the driver.
 """
@@ -37,6 +38,29 @@ def _cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+#: Cores that must be idle (cores less the 1-minute load average) for the figure process
+#: to be forked: on a busy machine its imports only take turns with the runs on the same
+#: cores, and the fork's copied pages cost more than the overlap gains.
+IDLE_CORES = 0.5
+
+
+def _idle_cores() -> float:
+    """Cores less the 1-minute load average (the cores' count where there is none)."""
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        load = 0.0
+    return _cores() - load
+
+
+def _drawing_processes() -> int:
+    """Processes to draw the figures over: one, and one per other idle core.
+
+    The driver's own core counts as idle (the load average still counts it, but it waits).
+    """
+    return max(1, min(_cores(), int(_idle_cores() + 1)))
 
 
 def replays(content: dict | None) -> bool:
@@ -96,7 +120,7 @@ class FigureProcess:
             ``None``.
         """
         try:
-            self._conn.send(("draw", str(out), _cores()))
+            self._conn.send(("draw", str(out), _drawing_processes()))
             error = self._conn.recv()
         except (OSError, EOFError):  # it died: a crash, the out-of-memory killer
             self._process.join()
@@ -116,13 +140,14 @@ class FigureProcess:
 
 
 def can_start() -> bool:
-    """Whether :func:`start` would fork now: ``fork`` exists, two cores, no other thread."""
+    """Whether :func:`start` would fork: ``fork``, two cores, no other thread, an idle core."""
     import multiprocessing
 
     return (
         _cores() >= 2
         and "fork" in multiprocessing.get_all_start_methods()
         and threading.active_count() == 1
+        and _idle_cores() >= IDLE_CORES
     )
 
 

@@ -36,6 +36,9 @@ def sweep(tmp_path, out, before="", plots=True, timeout=240):
         textwrap.dedent(
             f"""
             import json, os, sys
+            import culture_sim.plots_process
+
+            culture_sim.plots_process.IDLE_CORES = float("-inf")  # fork even on a busy machine
             {textwrap.indent(textwrap.dedent(before), " " * 12).strip()}
             from culture_sim.batch.runner import run_scenario
             from culture_sim.scenario.load import load_scenario
@@ -120,3 +123,14 @@ def test_no_figure_process_without_figures(tmp_path):
     """
     got, _ = sweep(tmp_path, tmp_path / "r", before, plots=False)
     assert got["figures"] == [] and got["plot_error"] is None
+
+
+def test_no_figure_process_on_a_busy_machine(monkeypatch):
+    from culture_sim import plots_process
+
+    monkeypatch.setattr(plots_process.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    assert plots_process.can_start() is False
+    assert plots_process._drawing_processes() == 1
+    monkeypatch.setattr(plots_process.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(plots_process, "_cores", lambda: 2)
+    assert plots_process._drawing_processes() == 2
