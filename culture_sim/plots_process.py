@@ -46,6 +46,13 @@ def _cores() -> int:
 IDLE_CORES = 0.5
 
 
+#: Agent-ticks of a sweep (agents x ticks x runs) beyond which the figure process is forked
+#: even on a busy machine: its imports are then a small part of what the runs take, and drawn
+#: from a process forked before the runs, the figures do not pay the garbage collections of
+#: the driver's large heap (the 10,000-arm W2-CLI at load 7-8: wall 24.0 s against 25.6 s).
+LONG_SWEEP = 1_000_000
+
+
 def _idle_cores() -> float:
     """Cores less the 1-minute load average (the cores' count where there is none)."""
     try:
@@ -63,6 +70,17 @@ def _drawing_processes() -> int:
     return max(1, min(_cores(), int(_idle_cores() + 1)))
 
 
+def _run_size(content: dict | None) -> tuple[int | None, int]:
+    """``(agents, ticks)`` of one run of the resolved scenario (agents ``None``: unknown)."""
+    content = content or {}
+    if content.get("agents") is not None:
+        agents = len(content["agents"])
+    else:
+        agents = (content.get("population") or {}).get("size")
+    ticks = int(content.get("exposures") or 1) * int(content.get("ticks_per_exposure") or 72)
+    return agents, ticks
+
+
 def replays(content: dict | None) -> bool:
     """Whether the traces figure of a folder of this scenario replays its first run.
 
@@ -76,18 +94,23 @@ def replays(content: dict | None) -> bool:
         out = content.get("output") or {}
         if out.get("ticks"):
             return False
-        if content.get("agents") is not None:
-            agents = len(content["agents"])
-        else:
-            agents = (content.get("population") or {}).get("size")
+        agents, ticks = _run_size(content)
         if agents is None:
             return True
         if agents > int(out.get("figure_arms") or 1000):
             return False
-        ticks = int(content.get("exposures") or 1) * int(content.get("ticks_per_exposure") or 72)
         return agents * ticks <= MAX_REPLAY_AGENT_TICKS
     except Exception:  # noqa: BLE001 - a guess only: importing the model is never wrong
         return True
+
+
+def _long(content: dict | None, runs: int | None) -> bool:
+    """Whether the sweep has :data:`LONG_SWEEP` agent-ticks at least (unknown: no)."""
+    try:
+        agents, ticks = _run_size(content)
+        return agents is not None and agents * ticks * int(runs or 1) >= LONG_SWEEP
+    except Exception:  # noqa: BLE001 - a malformed content: no figure process then
+        return False
 
 
 def ahead(content: dict | None) -> list[str]:
@@ -139,27 +162,36 @@ class FigureProcess:
             self._conn.close()
 
 
-def can_start() -> bool:
-    """Whether :func:`start` would fork: ``fork``, two cores, no other thread, an idle core."""
+def can_start(content: dict | None = None, runs: int | None = None) -> bool:
+    """Whether :func:`start` would fork for this sweep now.
+
+    Where ``fork`` exists, with two cores, no other thread in this process, and either an
+    idle core (:data:`IDLE_CORES`) or a long sweep (:data:`LONG_SWEEP`).
+
+    Args:
+        content: The resolved scenario.
+        runs: The number of runs of the sweep.
+    """
     import multiprocessing
 
     return (
         _cores() >= 2
         and "fork" in multiprocessing.get_all_start_methods()
         and threading.active_count() == 1
-        and _idle_cores() >= IDLE_CORES
+        and (_idle_cores() >= IDLE_CORES or _long(content, runs))
     )
 
 
-def start(content: dict | None = None) -> FigureProcess | None:
+def start(content: dict | None = None, runs: int | None = None) -> FigureProcess | None:
     """Fork a figure process that readies itself now; ``None`` where :func:`can_start` is not.
 
     Args:
-        content: The resolved scenario (to know whether the traces figure replays a run).
+        content: The resolved scenario (what the figures will need, how long the sweep is).
+        runs: The number of runs of the sweep.
     """
     import multiprocessing
 
-    if not can_start():
+    if not can_start(content, runs):
         return None
     ctx = multiprocessing.get_context("fork")
     ours, theirs = ctx.Pipe()

@@ -1353,7 +1353,11 @@ def run_scenario(
     )
     run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
     in_driver = executor is None and not (scheduler or scheduler_file) and run_timeout is None
-    drawer = _figure_process(sweep, in_driver and workers in (None, 1)) if plots is True else None
+    drawer = (
+        _figure_process(sweep, in_driver and workers in (None, 1), n_runs)
+        if plots is True
+        else None
+    )
     try:
         return _run_engine(
             sweep,
@@ -1379,7 +1383,7 @@ def run_scenario(
             drawer.close()
 
 
-def _figure_process(sweep: Sweep, runs_here: bool):
+def _figure_process(sweep: Sweep, runs_here: bool, n_runs: int | None):
     """Fork the figure process now (:mod:`culture_sim.plots_process`); ``None``: draw here.
 
     Before the engine and the folder's lock exist, so that the fork holds neither; when the
@@ -1389,11 +1393,11 @@ def _figure_process(sweep: Sweep, runs_here: bool):
     if importlib.util.find_spec("culture_sim.plots_process") is None:
         return None
     figures = importlib.import_module("culture_sim.plots_process")
-    if not figures.can_start():
+    if not figures.can_start(sweep.content, n_runs):
         return None
     if runs_here and figures.replays(sweep.content):
         importlib.import_module(figures.REPLAY_MODULE)
-    return figures.start(sweep.content)
+    return figures.start(sweep.content, n_runs)
 
 
 def _run_engine(
