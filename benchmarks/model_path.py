@@ -42,8 +42,8 @@ def measure(scenario: str, repeats: int) -> dict:
         for spec in sweep.runs:
             out = format_run(spec, execute_run(spec), layout, 0.0)
             for table in ("exposures", "runs", "ticks", *("diffusion", "fidelity_by_distance")):
-                h.update(getattr(out, table).encode())
-            h.update(out.transmission.encode())
+                h.update(str(getattr(out, table)).encode())  # str or records.Lines
+            h.update(str(out.transmission).encode())
         times.append(time.process_time() - t)
         digest = h.hexdigest()[:16]
     return {"cpu_s": times, "runs": len(sweep.runs), "imitator_steps": steps, "sha256": digest}

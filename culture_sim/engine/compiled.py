@@ -424,7 +424,7 @@ def _repose_own(lengths, i, n, lib, cos, sin):
 
 # --- one ALICE step, in four parts -------------------------------------------------------
 # The helpers take arrays and scalars: the kernel unpacks the named tuples once per block.
-@_uncounted
+@nb.njit(cache=True, inline="always")
 def _exact_lookup(
     kb,
     ke,
@@ -482,7 +482,7 @@ def _exact_lookup(
     return -1
 
 
-@_uncounted
+@nb.njit(cache=True, inline="always")
 def _loose_lookup(
     kb,
     ke,
@@ -549,6 +549,32 @@ def _loose_lookup(
             entry = r
             best_d = d
     return entry
+
+
+@_uncounted
+def _lookup(
+    i, j, n, m_n, explore, kb, ke, ki, kf, io, fo, wts, spans, tau, own_span, proprio, emb,
+    own, state, prev_act, prev_state, prev_eff, p_apose, p_spose, eff_tol, corr_a, corr_b, pj,
+    dtab,
+):  # fmt: skip
+    """Row of imitator ``i``'s key for what model ``j`` did (-1: none), rows ``kb .. ke - 1``.
+
+    Exploring with looseness 0, the first equal key (:func:`_exact_lookup`); otherwise the
+    nearest (:func:`_loose_lookup`). One call for both: an array passed to the calls of two
+    branches is counted at every step, whichever branch runs.
+    """
+    wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
+    ex, ey = prev_eff[j, 0], prev_eff[j, 1]
+    if explore and tau[i] == 0.0:
+        return _exact_lookup(
+            kb, ke, ki, kf, io, fo, emb[j], i, j, n, m_n, wa, ws, we, proprio[i], prev_act,
+            prev_state, ex, ey, state, eff_tol,
+        )  # fmt: skip
+    return _loose_lookup(
+        kb, ke, ki, kf, fo, j, n, m_n, wa, ws, we, spans[j, 0], spans[j, 1], spans[j, 2],
+        tau[i], own_span[i], explore, proprio[i] and explore, own, p_apose, p_spose, ex, ey,
+        corr_a, corr_b, pj, dtab,
+    )  # fmt: skip
 
 
 @_uncounted
@@ -1439,6 +1465,31 @@ def _repose_segment_keys(lengths, i, n, sg, cos, sin):
 
 
 # --- the block kernel ---------------------------------------------------------------------
+@_uncounted
+def _pose_arms(
+    lengths, nj, state, own_all, observed, prev_act, prev_state, summed, cos, sin, geo_rows
+):
+    """A tick's poses: every arm's own (``own_all``) and what each watched arm did before.
+
+    ``geo_rows = (p_apose, p_spose, eoff, emb, dtab, pidx)``: the watched arms' previous
+    action and state posed, and that action as a row of ``dtab`` (``pidx``, -1: none).
+    ``summed``: an action may be the sum of several (granularity), posed as any digits.
+    """
+    p_apose, p_spose, eoff, emb, dtab, pidx = geo_rows
+    for i in range(nj.shape[0]):
+        _pose_into(lengths, i, nj[i], state, i, cos, sin, own_all, i, 0)
+    for jj in range(observed.shape[0]):
+        j = observed[jj]
+        if summed:
+            _pose_any(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
+        else:
+            _pose_into(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
+        _pose_into(lengths, j, nj[j], prev_state, j, cos, sin, p_spose, j, 0)
+        if dtab.shape[0] > 0:
+            c = _unit_code(prev_act, j, nj[j])
+            pidx[j] = eoff[emb[j]] + c if c >= 0 else -1
+
+
 @nb.njit(cache=True)
 def _run_block(
     t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo, sg, cx
@@ -1516,6 +1567,15 @@ def _run_block(
     new_act = np.zeros((n_agents, nmax), np.int64)
     new_eff = np.zeros((n_agents, 2))
     pidx = np.full(n_agents, -1, np.int64)  # each watched arm's action as a row of dtab
+    own_all = np.zeros((n_agents, 2 * nmax))
+    # this tick's learners, in agent order: the key's place (-1: a new key), the executed
+    # action before noise and the own state it was chosen in
+    learners = np.zeros(n_agents, np.int64)
+    n_learn = 0
+    learn_entry = np.zeros(n_agents, np.int64)
+    learn_act = np.zeros((n_agents, nmax), np.int64)
+    learn_state = np.zeros((n_agents, nmax), np.int64)
+    geo_rows = (p_apose, p_spose, eoff, emb, dtab, pidx)
     # the arms someone imitates in this block
     watched = np.zeros(n_agents, np.bool_)
     for i in range(n_agents):
@@ -1539,21 +1599,17 @@ def _run_block(
                     state[i, q] = 0
                 mo.hcnt[i] = 0
             m += 1
-        # what each watched arm did on the previous tick, posed once
-        for jj in range(observed.shape[0]):
-            j = observed[jj]
-            if sg is None:
-                _pose_into(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
-            else:  # an arm's action may be the sum of several (imitator > model granularity)
-                _pose_any(lengths, j, nj[j], prev_act, j, cos, sin, p_apose, j, 0)
-            _pose_into(lengths, j, nj[j], prev_state, j, cos, sin, p_spose, j, 0)
-            if dtab.shape[0] > 0:
-                c = _unit_code(prev_act, j, nj[j])
-                pidx[j] = eoff[emb[j]] + c if c >= 0 else -1
+        # every arm's pose, and what each watched arm did on the previous tick, posed once
+        # (an arm's action may be the sum of several when an imitator reads segments)
+        _pose_arms(
+            lengths, nj, state, own_all, observed, prev_act, prev_state, sg is not None, cos,
+            sin, geo_rows,
+        )  # fmt: skip
         for i in range(n_agents):
             n = nj[i]
             md = mode[i]
-            _pose_into(lengths, i, n, state, i, cos, sin, own, 0, 0)
+            for q in range(2 * n):
+                own[0, q] = own_all[i, q]
             own_x = own[0, 2 * (n - 1)]
             own_y = own[0, 2 * (n - 1) + 1]
             have_tip = False  # an imitator's new pose is its executed action's best_s
@@ -1588,65 +1644,15 @@ def _run_block(
                 explore = md == LEARN
                 j = attend[i]
                 m_n = nj[j]
-                wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
                 ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
                 kb, ke = kbase[i], kbase[i] + kcount[i]
                 pj = pidx[j]
                 # 1. lookup
-                if explore and tau[i] == 0.0:
-                    entry = _exact_lookup(
-                        kb,
-                        ke,
-                        ki,
-                        kf,
-                        io,
-                        fo,
-                        emb[j],
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        wa,
-                        ws,
-                        we,
-                        proprio[i],
-                        prev_act,
-                        prev_state,
-                        ex0,
-                        ey0,
-                        state,
-                        eff_tol,
-                    )
-                else:
-                    entry = _loose_lookup(
-                        kb,
-                        ke,
-                        ki,
-                        kf,
-                        fo,
-                        j,
-                        n,
-                        m_n,
-                        wa,
-                        ws,
-                        we,
-                        spans[j, 0],
-                        spans[j, 1],
-                        spans[j, 2],
-                        tau[i],
-                        own_span[i],
-                        explore,
-                        proprio[i] and explore,
-                        own,
-                        p_apose,
-                        p_spose,
-                        ex0,
-                        ey0,
-                        corr_a,
-                        corr_b,
-                        pj,
-                        dtab,
-                    )
+                entry = _lookup(
+                    i, j, n, m_n, explore, kb, ke, ki, kf, io, fo, wts, spans, tau, own_span,
+                    proprio, emb, own, state, prev_act, prev_state, prev_eff, p_apose, p_spose,
+                    eff_tol, corr_a, corr_b, pj, dtab,
+                )  # fmt: skip
                 # 2. candidates: the entry's actions, then the proposals
                 n_known = 0
                 abase = 0
@@ -1728,36 +1734,14 @@ def _run_block(
                 out_err[kt, i, 2] = e_s
                 out_err[kt, i, 3] = e_e
                 have_tip = True
-                # 4. learn
-                if explore and entry < 0:
-                    ki, kf, ap = _add_key(
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        emb[j],
-                        kbase,
-                        kcount,
-                        kcap,
-                        nact,
-                        top,
-                        io,
-                        fo,
-                        ki,
-                        kf,
-                        ap,
-                        prev_act,
-                        prev_state,
-                        prev_eff,
-                        state,
-                        p_apose,
-                        p_spose,
-                        own,
-                        best_a,
-                        pj,
-                    )
-                elif explore and best >= n_known:
-                    ap = _add_action(i, entry, n, nact, top, ki, ap, best_a)
+                # 4. learn: noted here, done once every arm has stepped (see below)
+                if explore and (entry < 0 or best >= n_known):
+                    learners[n_learn] = i
+                    n_learn += 1
+                    learn_entry[i] = entry - kb if entry >= 0 else -1
+                    for q in range(n):
+                        learn_act[i, q] = best_a[0, q]
+                        learn_state[i, q] = state[i, q]
                 if hlen[i] > 0:  # remember the chosen action (as Imitator.step: before noise)
                     _remember(
                         i, j, n, nmax, mo, prev_act, prev_eff, best_a,
@@ -1799,6 +1783,26 @@ def _run_block(
                     new_act[i, q] = 0
                     out_act[kt, i, q] = 0
                     out_state[kt, i, q] = 0
+        # 4. learn, in agent order, with what each learner saw and did (the pools a new key
+        # may move are not reassigned in the loop above: a moved array there is counted up
+        # and down at every arm's step)
+        for k in range(n_learn):
+            i = learners[k]
+            j = attend[i]
+            n = nj[i]
+            for q in range(2 * n):
+                own[0, q] = own_all[i, q]
+            for q in range(n):
+                best_a[0, q] = learn_act[i, q]
+            if learn_entry[i] < 0:
+                ki, kf, ap = _add_key(
+                    i, j, n, nj[j], emb[j], kbase, kcount, kcap, nact, top, io, fo, ki, kf, ap,
+                    prev_act, prev_state, prev_eff, learn_state, p_apose, p_spose, own, best_a,
+                    pidx[j],
+                )  # fmt: skip
+            else:  # a key's rows keep their order within the segment when the pools move
+                ap = _add_action(i, kbase[i] + learn_entry[i], n, nact, top, ki, ap, best_a)
+        n_learn = 0
         # commit: everyone perceives this tick's results on the next one
         for i in range(n_agents):
             for q in range(nmax):
