@@ -1294,7 +1294,7 @@ def run_scenario(
     progress: bool | None = None,
     run_fn: Callable | None = None,
     overrides=None,
-    plots=True,
+    plots: bool = True,
     max_in_flight: int | None = None,
     run_timeout: float | None = None,
 ) -> BatchSummary:
@@ -1314,10 +1314,10 @@ def run_scenario(
         progress: Draw a progress bar on stderr (default: when stderr is a terminal).
         run_fn: Replace the scenario layer's ``execute_run``.
         overrides: ``--set`` overrides (``PATH=VALUE`` strings), when ``scenario`` is a file.
-        plots: Draw the figures at the end: ``True`` in this process
-            (``culture_sim.plots.plot_results``), or a figure process started before
-            (``culture_sim.plots_process.start()``, which ``culture-sim run`` uses) that draws
-            them; either way they are written when this returns. ``False``: no figures.
+        plots: Draw the figures at the end (``culture_sim.plots.plot_results``): by a process
+            forked before the runs, which readies matplotlib meanwhile, where that pays
+            (:mod:`culture_sim.plots_process`), else in this one. Either way they are
+            written when this returns.
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (local workers or Dask); a run still going then
             is stopped and recorded as failed, and the sweep goes on (default: no limit).
