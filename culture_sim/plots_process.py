@@ -3,28 +3,29 @@
 Drawing a folder's figures starts with about half a second of imports (matplotlib and the
 figure modules) and of matplotlib's first drawing (fonts). The runner forks a figure process
 from the driver before the runs (:func:`start`): it inherits what the driver has imported
-(numpy, pandas, the model...), readies the rest on another core while the runs go, then
+(numpy, the model...), readies the rest on another core while the runs go, then
 waits. Once the tables are written, the driver hands it the folder
 (:meth:`FigureProcess.draw`): it draws every figure, over several processes forked from it
 when there are cores (:func:`culture_sim.plots.plot_results`), and answers once every file
 is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
 
-Only where ``fork`` exists, with two cores or more, half a core idle at least (the load
-average; :data:`IDLE_CORES`), and while the driver runs no other thread (a fork copies only
-the thread that forks, so a lock held by another thread would stay locked in the child):
-elsewhere the driver draws the figures itself. The process leaves
-stop signals to the driver, which ends it, and it exits when its pipe to the driver closes,
-so it never outlives the driver.
+Only where ``fork`` exists, with two cores or more, while the driver runs no other thread (a
+fork copies only the thread that forks, so a lock held by another thread would stay locked
+in the child), and with half a core spare (:data:`IDLE_CORES`) or a long sweep
+(:data:`LONG_SWEEP`): elsewhere the driver draws the figures itself. The process leaves stop
+signals to the driver, which ends it, and it exits when its pipe to the driver closes, so it
+never outlives the driver.
 """
 
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import threading
 from pathlib import Path
+
+from .batch.runner import _cores, _one_line, _spare_cores
 
 __all__ = ["FigureProcess", "start"]
 
@@ -33,16 +34,10 @@ __all__ = ["FigureProcess", "start"]
 REPLAY_MODULE = "culture_sim.batch.warm"
 
 
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-#: Cores that must be idle (cores less the 1-minute load average) for the figure process
-#: to be forked: on a busy machine its imports only take turns with the runs on the same
-#: cores, and the fork's copied pages cost more than the overlap gains.
+#: Cores that must be spare (the load average's measure, the driver's own core counted free:
+#: :func:`culture_sim.batch.runner._spare_cores`) for the figure process to be forked: on a
+#: busy machine its imports only take turns with the runs on the same cores, and the fork's
+#: shared pages copied cost more than the overlap gains.
 IDLE_CORES = 0.5
 
 
@@ -53,21 +48,12 @@ IDLE_CORES = 0.5
 LONG_SWEEP = 1_000_000
 
 
-def _idle_cores() -> float:
-    """Cores less the 1-minute load average (the cores' count where there is none)."""
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):
-        load = 0.0
-    return _cores() - load
-
-
 def _drawing_processes() -> int:
-    """Processes to draw the figures over: one, and one per other idle core.
+    """Processes to draw the figures over: one, and one per other spare core.
 
-    The driver's own core counts as idle (the load average still counts it, but it waits).
+    The driver waits meanwhile: its core is counted spare.
     """
-    return max(1, min(_cores(), int(_idle_cores() + 1)))
+    return max(1, min(_cores(), int(_spare_cores() + 1)))
 
 
 def _run_size(content: dict | None) -> tuple[int | None, int]:
@@ -166,7 +152,7 @@ def can_start(content: dict | None = None, runs: int | None = None) -> bool:
     """Whether :func:`start` would fork for this sweep now.
 
     Where ``fork`` exists, with two cores, no other thread in this process, and either an
-    idle core (:data:`IDLE_CORES`) or a long sweep (:data:`LONG_SWEEP`).
+    spare core (:data:`IDLE_CORES`) or a long sweep (:data:`LONG_SWEEP`).
 
     Args:
         content: The resolved scenario.
@@ -178,7 +164,7 @@ def can_start(content: dict | None = None, runs: int | None = None) -> bool:
         _cores() >= 2
         and "fork" in multiprocessing.get_all_start_methods()
         and threading.active_count() == 1
-        and (_idle_cores() >= IDLE_CORES or _long(content, runs))
+        and (_spare_cores() >= IDLE_CORES or _long(content, runs))
     )
 
 
@@ -204,11 +190,6 @@ def start(content: dict | None = None, runs: int | None = None) -> FigureProcess
         return None
     theirs.close()
     return FigureProcess(process, ours)
-
-
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def _serve(conn, modules: list[str]) -> None:

@@ -128,7 +128,7 @@ def test_no_figure_process_without_figures(tmp_path):
 def test_no_figure_process_on_a_busy_machine(monkeypatch):
     from culture_sim import plots_process
 
-    monkeypatch.setattr(plots_process.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    monkeypatch.setattr(os, "getloadavg", lambda: (50.0, 50.0, 50.0))
     monkeypatch.setattr(plots_process.threading, "active_count", lambda: 1)
     assert plots_process.can_start() is False
     assert plots_process._drawing_processes() == 1
@@ -136,6 +136,6 @@ def test_no_figure_process_on_a_busy_machine(monkeypatch):
     big = {"population": {"size": 10_000}, "exposures": 3, "ticks_per_exposure": 72}
     assert plots_process.can_start(big, 1) is True
     assert plots_process.can_start({**big, "population": {"size": 100}}, 20) is False
-    monkeypatch.setattr(plots_process.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     monkeypatch.setattr(plots_process, "_cores", lambda: 2)
     assert plots_process._drawing_processes() == 2
