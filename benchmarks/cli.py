@@ -15,7 +15,8 @@ median over its repeats with the min-max spread beside it.
   3 exposures, measures and figures on, ``--workers 1``: agent-steps per second and peak RSS.
 - **W3-CLI** W2 at 100,000 arms with two embodiments (3 and 5 joints); ``--huge`` adds
   1,000,000 arms (time and peak memory; stopped, and reported as failed, once its resident
-  memory passes 8 GB, so that it cannot push a shared machine into swap).
+  memory passes 8 GB, so that it cannot push a shared machine into swap). ``--only
+  W3-CLI-1e6`` runs that one alone (one ``validate``, one run with the default outputs).
 - **figures** what drawing the figures adds to a W2-CLI / W3-CLI run (``run`` against
   ``run --no-plots``, alternated), and ``culture-sim plot`` of the folder on its own.
 - **reproduce** ``culture-sim reproduce`` (default settings).
@@ -253,7 +254,7 @@ def _population(
     sc = tmp / f"{name}.yaml"
     sc.write_text(population_scenario(size, embodiments, POP_EXPOSURES))
     agents, ticks = _ticks(sc) if size <= W3_ARMS else (size, None)
-    start = _startup(sc, max(2, repeats))
+    start = _startup(sc, 1 if memory_mb is not None else max(2, repeats))  # (huge: minutes)
     s0 = statistics.median(start)
     fig = {
         "arms": size,
@@ -318,11 +319,12 @@ def bench_population_cli(tmp: Path, only: set[str], repeats: int, huge: bool) ->
     if "W2-CLI" in only:
         embodiments = [[20, 20, 20], [15] * 4, [12] * 5]
         out["W2-CLI"] = _population(tmp, "w2", W2_ARMS, embodiments, repeats)
+    two = [[20, 20, 20], [12] * 5]
     if "W3-CLI" in only:
-        two = [[20, 20, 20], [12] * 5]
         out["W3-CLI"] = _population(tmp, "w3", W3_ARMS, two, max(1, repeats // 2))
-        if huge:  # stopped past HUGE_MEMORY_MB rather than swap the machine
-            out["W3-CLI-1e6"] = _population(tmp, "w3huge", HUGE_ARMS, two, 1, HUGE_MEMORY_MB)
+    if huge and "W3-CLI" in only or "W3-CLI-1E6" in only:
+        # stopped past HUGE_MEMORY_MB rather than swap the machine
+        out["W3-CLI-1e6"] = _population(tmp, "w3huge", HUGE_ARMS, two, 1, HUGE_MEMORY_MB)
     return out
 
 
@@ -379,7 +381,7 @@ def run_all(only: set[str], repeats: int, huge: bool = False) -> dict:
         _run(warm, tmp / "warm", "--workers", "1")
         if "W1-CLI" in only:
             res["W1-CLI"] = bench_w1_cli(tmp, repeats)
-        if "W2-CLI" in only or "W3-CLI" in only:
+        if only & {"W2-CLI", "W3-CLI", "W3-CLI-1E6"}:
             res.update(bench_population_cli(tmp, only, repeats, huge))
         if "POOL" in only:
             res["pool"] = bench_pool(tmp, repeats)

@@ -29,9 +29,9 @@ figures are the steadier ones. ``results.json`` records both, the machine, the v
 the load average before and after.
 
 Options: ``--repeats N``, ``--quick`` (fewer repeats and smaller W3), ``--only W1,W2,...``,
-``--no-extra``, ``--huge`` (W3-CLI at 10^6 arms too), ``--out PATH``. Workloads not run keep
-their figures from an existing ``--out`` file; each workload records the load average and
-the time it was measured at.
+``--no-extra``, ``--huge`` (W3-CLI at 10^6 arms too; ``--only W3-CLI-1e6``: that run
+alone), ``--out PATH``. Workloads not run keep their figures from an existing ``--out``
+file; each workload records the load average and the time it was measured at.
 """
 
 from __future__ import annotations
@@ -548,7 +548,7 @@ def main(argv=None) -> int:
         from benchmarks import bench_alice_options
 
         measure("alice_options", bench_alice_options.run, repeats)
-    cli_only = only & {"W1-CLI", "W2-CLI", "W3-CLI", "POOL", "REPRODUCE"}
+    cli_only = only & {"W1-CLI", "W2-CLI", "W3-CLI", "W3-CLI-1E6", "POOL", "REPRODUCE"}
     if cli_only:
         from benchmarks import cli
 
