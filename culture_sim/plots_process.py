@@ -10,9 +10,10 @@ when there are cores (:func:`culture_sim.plots.plot_results`), and answers once 
 is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
 
-Only where ``fork`` exists, with two cores or more, and while the driver runs no other
-thread (a fork copies only the thread that forks, so a lock held by another thread would
-stay locked in the child): elsewhere the driver draws the figures itself. The process leaves
+Only where ``fork`` exists, with two cores or more, half a core idle at least (the load
+average; :data:`IDLE_CORES`), and while the driver runs no other thread (a fork copies only
+the thread that forks, so a lock held by another thread would stay locked in the child):
+elsewhere the driver draws the figures itself. The process leaves
 stop signals to the driver, which ends it, and it exits when its pipe to the driver closes,
 so it never outlives the driver.
 """
@@ -39,6 +40,47 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
+#: Cores that must be idle (cores less the 1-minute load average) for the figure process
+#: to be forked: on a busy machine its imports only take turns with the runs on the same
+#: cores, and the fork's copied pages cost more than the overlap gains.
+IDLE_CORES = 0.5
+
+
+#: Agent-ticks of a sweep (agents x ticks x runs) beyond which the figure process is forked
+#: even on a busy machine: its imports are then a small part of what the runs take, and drawn
+#: from a process forked before the runs, the figures do not pay the garbage collections of
+#: the driver's large heap (the 10,000-arm W2-CLI at load 7-8: wall 24.0 s against 25.6 s).
+LONG_SWEEP = 1_000_000
+
+
+def _idle_cores() -> float:
+    """Cores less the 1-minute load average (the cores' count where there is none)."""
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        load = 0.0
+    return _cores() - load
+
+
+def _drawing_processes() -> int:
+    """Processes to draw the figures over: one, and one per other idle core.
+
+    The driver's own core counts as idle (the load average still counts it, but it waits).
+    """
+    return max(1, min(_cores(), int(_idle_cores() + 1)))
+
+
+def _run_size(content: dict | None) -> tuple[int | None, int]:
+    """``(agents, ticks)`` of one run of the resolved scenario (agents ``None``: unknown)."""
+    content = content or {}
+    if content.get("agents") is not None:
+        agents = len(content["agents"])
+    else:
+        agents = (content.get("population") or {}).get("size")
+    ticks = int(content.get("exposures") or 1) * int(content.get("ticks_per_exposure") or 72)
+    return agents, ticks
+
+
 def replays(content: dict | None) -> bool:
     """Whether the traces figure of a folder of this scenario replays its first run.
 
@@ -52,18 +94,35 @@ def replays(content: dict | None) -> bool:
         out = content.get("output") or {}
         if out.get("ticks"):
             return False
-        if content.get("agents") is not None:
-            agents = len(content["agents"])
-        else:
-            agents = (content.get("population") or {}).get("size")
+        agents, ticks = _run_size(content)
         if agents is None:
             return True
         if agents > int(out.get("figure_arms") or 1000):
             return False
-        ticks = int(content.get("exposures") or 1) * int(content.get("ticks_per_exposure") or 72)
         return agents * ticks <= MAX_REPLAY_AGENT_TICKS
     except Exception:  # noqa: BLE001 - a guess only: importing the model is never wrong
         return True
+
+
+def _long(content: dict | None, runs: int | None) -> bool:
+    """Whether the sweep has :data:`LONG_SWEEP` agent-ticks at least (unknown: no)."""
+    try:
+        agents, ticks = _run_size(content)
+        return agents is not None and agents * ticks * int(runs or 1) >= LONG_SWEEP
+    except Exception:  # noqa: BLE001 - a malformed content: no figure process then
+        return False
+
+
+def ahead(content: dict | None) -> list[str]:
+    """What the figure process imports while it waits, beside matplotlib and the figures.
+
+    The model when the traces figure will replay a run (:func:`replays`); for a population,
+    ``scipy.stats`` (the bootstrap bands of ``study_fidelity``, the longest figure there).
+    """
+    modules = [REPLAY_MODULE] if replays(content) else []
+    if (content or {}).get("population") is not None:
+        modules.append("scipy.stats")
+    return modules
 
 
 class FigureProcess:
@@ -84,7 +143,7 @@ class FigureProcess:
             ``None``.
         """
         try:
-            self._conn.send(("draw", str(out), _cores()))
+            self._conn.send(("draw", str(out), _drawing_processes()))
             error = self._conn.recv()
         except (OSError, EOFError):  # it died: a crash, the out-of-memory killer
             self._process.join()
@@ -103,32 +162,40 @@ class FigureProcess:
             self._conn.close()
 
 
-def can_start() -> bool:
-    """Whether :func:`start` would fork now: ``fork`` exists, two cores, no other thread."""
+def can_start(content: dict | None = None, runs: int | None = None) -> bool:
+    """Whether :func:`start` would fork for this sweep now.
+
+    Where ``fork`` exists, with two cores, no other thread in this process, and either an
+    idle core (:data:`IDLE_CORES`) or a long sweep (:data:`LONG_SWEEP`).
+
+    Args:
+        content: The resolved scenario.
+        runs: The number of runs of the sweep.
+    """
     import multiprocessing
 
     return (
         _cores() >= 2
         and "fork" in multiprocessing.get_all_start_methods()
         and threading.active_count() == 1
+        and (_idle_cores() >= IDLE_CORES or _long(content, runs))
     )
 
 
-def start(content: dict | None = None) -> FigureProcess | None:
+def start(content: dict | None = None, runs: int | None = None) -> FigureProcess | None:
     """Fork a figure process that readies itself now; ``None`` where :func:`can_start` is not.
 
     Args:
-        content: The resolved scenario (to know whether the traces figure replays a run).
+        content: The resolved scenario (what the figures will need, how long the sweep is).
+        runs: The number of runs of the sweep.
     """
     import multiprocessing
 
-    if not can_start():
+    if not can_start(content, runs):
         return None
     ctx = multiprocessing.get_context("fork")
     ours, theirs = ctx.Pipe()
-    process = ctx.Process(
-        target=_serve, args=(theirs, replays(content)), name="culture-sim figures"
-    )
+    process = ctx.Process(target=_serve, args=(theirs, ahead(content)), name="culture-sim figures")
     try:
         process.start()
     except OSError:
@@ -144,7 +211,7 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _serve(conn, replay: bool) -> None:
+def _serve(conn, modules: list[str]) -> None:
     """The figure process: ready the figures, then draw the folder the driver sends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the driver: its to handle
     for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
@@ -158,9 +225,9 @@ def _serve(conn, replay: bool) -> None:
         plots.first_draw()
     except Exception as e:  # noqa: BLE001 - reported when the driver asks for the figures
         failed = _one_line(e)
-    if replay and failed is None:
+    for module in modules if failed is None else ():
         with contextlib.suppress(Exception):
-            __import__(REPLAY_MODULE)
+            __import__(module)
     try:
         _, out, processes = conn.recv()
     except (EOFError, OSError):  # the driver has gone, or drew nothing
