@@ -707,6 +707,23 @@ def test_execute_run_records(tmp_path):
     assert again.exposures == rec.exposures and again.ticks == rec.ticks
 
 
+def test_execute_run_collects_garbage_only_after_a_large_population(tmp_path, monkeypatch):
+    """A full collection costs tens of ms in a busy driver: a sweep of small runs (the paper's
+    20 runs of one imitator) must not pay it per run; a large population frees its arrays."""
+    import gc
+
+    from culture_sim.scenario import build
+
+    calls = []
+    monkeypatch.setattr(gc, "collect", lambda *a: calls.append(a) or 0)
+    s = load_scenario(write(tmp_path, with_()))
+    execute_run(expand_runs(s)[0])
+    assert calls == []
+    monkeypatch.setattr(build, "COLLECT_FROM_AGENTS", 3)  # the 3 arms count as large now
+    execute_run(expand_runs(s)[0])
+    assert len(calls) == 1
+
+
 def test_generational_records_one_demonstration_exposure_more(tmp_path):
     s = load_scenario(write(tmp_path, with_(protocol="generational")))
     rec = execute_run(expand_runs(s)[0])
