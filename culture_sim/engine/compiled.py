@@ -1505,7 +1505,9 @@ def _run_block(
     ``sg is None`` branches are pruned), so the default path pays nothing for it.
 
     Returns:
-        The library (its pools may have moved).
+        ``(ki, kf, ap)``: the library's pools (they may have moved; the rest of the library
+        is changed in place). Three arrays, not the library: each array returned is boxed
+        into a new Python object at every call.
     """
     n_agents = ar.nj.shape[0]
     nmax = mo.state.shape[1]
@@ -1819,7 +1821,7 @@ def _run_block(
                 sg.rec_eff[i, h, 0] = new_eff[i, 0]
                 sg.rec_eff[i, h, 1] = new_eff[i, 1]
             sg.head[0] = (h + 1) % sg.rec_act.shape[1]
-    return Library(kbase, kcount, kcap, nact, top, io, fo, ki, kf, ap)
+    return ki, kf, ap
 
 
 @nb.njit(cache=True)
@@ -2229,7 +2231,7 @@ class FastEngine:
                 np.empty(m, np.int64),
             )
             out.keys, out.library_actions = cx.keys, cx.acts
-        self.library = _run_block(
+        ki, kf, ap = _run_block(
             t0,
             t1,
             uniforms,
@@ -2245,6 +2247,7 @@ class FastEngine:
             self._grown_segments(b),
             cx,
         )
+        self.library = self.library._replace(ki=ki, kf=kf, ap=ap)
         return out
 
     def _tabulate(self) -> None:
