@@ -3,28 +3,29 @@
 Drawing a folder's figures starts with about half a second of imports (matplotlib and the
 figure modules) and of matplotlib's first drawing (fonts). The runner forks a figure process
 from the driver before the runs (:func:`start`): it inherits what the driver has imported
-(numpy, pandas, the model...), readies the rest on another core while the runs go, then
+(numpy, the model...), readies the rest on another core while the runs go, then
 waits. Once the tables are written, the driver hands it the folder
 (:meth:`FigureProcess.draw`): it draws every figure, over several processes forked from it
 when there are cores (:func:`culture_sim.plots.plot_results`), and answers once every file
 is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
 
-Only where ``fork`` exists, with two cores or more, half a core idle at least (the load
-average; :data:`IDLE_CORES`), and while the driver runs no other thread (a fork copies only
-the thread that forks, so a lock held by another thread would stay locked in the child):
-elsewhere the driver draws the figures itself. The process leaves
-stop signals to the driver, which ends it, and it exits when its pipe to the driver closes,
-so it never outlives the driver.
+Only where ``fork`` exists, with two cores or more, while the driver runs no other thread (a
+fork copies only the thread that forks, so a lock held by another thread would stay locked
+in the child), and with half a core spare (:data:`IDLE_CORES`) or a long sweep
+(:data:`LONG_SWEEP`): elsewhere the driver draws the figures itself. The process leaves stop
+signals to the driver, which ends it, and it exits when its pipe to the driver closes, so it
+never outlives the driver.
 """
 
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import threading
 from pathlib import Path
+
+from .batch.runner import _cores, _one_line, _spare_cores
 
 __all__ = ["FigureProcess", "start"]
 
@@ -33,34 +34,37 @@ __all__ = ["FigureProcess", "start"]
 REPLAY_MODULE = "culture_sim.batch.warm"
 
 
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-#: Cores that must be idle (cores less the 1-minute load average) for the figure process
-#: to be forked: on a busy machine its imports only take turns with the runs on the same
-#: cores, and the fork's copied pages cost more than the overlap gains.
+#: Cores that must be spare (the load average's measure, the driver's own core counted free:
+#: :func:`culture_sim.batch.runner._spare_cores`) for the figure process to be forked: on a
+#: busy machine its imports only take turns with the runs on the same cores, and the fork's
+#: shared pages copied cost more than the overlap gains.
 IDLE_CORES = 0.5
 
 
-def _idle_cores() -> float:
-    """Cores less the 1-minute load average (the cores' count where there is none)."""
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):
-        load = 0.0
-    return _cores() - load
+#: Agent-ticks of a sweep (agents x ticks x runs) beyond which the figure process is forked
+#: even on a busy machine: its imports are then a small part of what the runs take, and drawn
+#: from a process forked before the runs, the figures do not pay the garbage collections of
+#: the driver's large heap (the 10,000-arm W2-CLI at load 7-8: wall 24.0 s against 25.6 s).
+LONG_SWEEP = 1_000_000
 
 
 def _drawing_processes() -> int:
-    """Processes to draw the figures over: one, and one per other idle core.
+    """Processes to draw the figures over: one, and one per other spare core.
 
-    The driver's own core counts as idle (the load average still counts it, but it waits).
+    The driver waits meanwhile: its core is counted spare.
     """
-    return max(1, min(_cores(), int(_idle_cores() + 1)))
+    return max(1, min(_cores(), int(_spare_cores() + 1)))
+
+
+def _run_size(content: dict | None) -> tuple[int | None, int]:
+    """``(agents, ticks)`` of one run of the resolved scenario (agents ``None``: unknown)."""
+    content = content or {}
+    if content.get("agents") is not None:
+        agents = len(content["agents"])
+    else:
+        agents = (content.get("population") or {}).get("size")
+    ticks = int(content.get("exposures") or 1) * int(content.get("ticks_per_exposure") or 72)
+    return agents, ticks
 
 
 def replays(content: dict | None) -> bool:
@@ -76,18 +80,23 @@ def replays(content: dict | None) -> bool:
         out = content.get("output") or {}
         if out.get("ticks"):
             return False
-        if content.get("agents") is not None:
-            agents = len(content["agents"])
-        else:
-            agents = (content.get("population") or {}).get("size")
+        agents, ticks = _run_size(content)
         if agents is None:
             return True
         if agents > int(out.get("figure_arms") or 1000):
             return False
-        ticks = int(content.get("exposures") or 1) * int(content.get("ticks_per_exposure") or 72)
         return agents * ticks <= MAX_REPLAY_AGENT_TICKS
     except Exception:  # noqa: BLE001 - a guess only: importing the model is never wrong
         return True
+
+
+def _long(content: dict | None, runs: int | None) -> bool:
+    """Whether the sweep has :data:`LONG_SWEEP` agent-ticks at least (unknown: no)."""
+    try:
+        agents, ticks = _run_size(content)
+        return agents is not None and agents * ticks * int(runs or 1) >= LONG_SWEEP
+    except Exception:  # noqa: BLE001 - a malformed content: no figure process then
+        return False
 
 
 def ahead(content: dict | None) -> list[str]:
@@ -139,27 +148,36 @@ class FigureProcess:
             self._conn.close()
 
 
-def can_start() -> bool:
-    """Whether :func:`start` would fork: ``fork``, two cores, no other thread, an idle core."""
+def can_start(content: dict | None = None, runs: int | None = None) -> bool:
+    """Whether :func:`start` would fork for this sweep now.
+
+    Where ``fork`` exists, with two cores, no other thread in this process, and either an
+    spare core (:data:`IDLE_CORES`) or a long sweep (:data:`LONG_SWEEP`).
+
+    Args:
+        content: The resolved scenario.
+        runs: The number of runs of the sweep.
+    """
     import multiprocessing
 
     return (
         _cores() >= 2
         and "fork" in multiprocessing.get_all_start_methods()
         and threading.active_count() == 1
-        and _idle_cores() >= IDLE_CORES
+        and (_spare_cores() >= IDLE_CORES or _long(content, runs))
     )
 
 
-def start(content: dict | None = None) -> FigureProcess | None:
+def start(content: dict | None = None, runs: int | None = None) -> FigureProcess | None:
     """Fork a figure process that readies itself now; ``None`` where :func:`can_start` is not.
 
     Args:
-        content: The resolved scenario (to know whether the traces figure replays a run).
+        content: The resolved scenario (what the figures will need, how long the sweep is).
+        runs: The number of runs of the sweep.
     """
     import multiprocessing
 
-    if not can_start():
+    if not can_start(content, runs):
         return None
     ctx = multiprocessing.get_context("fork")
     ours, theirs = ctx.Pipe()
@@ -172,11 +190,6 @@ def start(content: dict | None = None) -> FigureProcess | None:
         return None
     theirs.close()
     return FigureProcess(process, ours)
-
-
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def _serve(conn, modules: list[str]) -> None:

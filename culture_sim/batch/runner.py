@@ -1294,7 +1294,7 @@ def run_scenario(
     progress: bool | None = None,
     run_fn: Callable | None = None,
     overrides=None,
-    plots=True,
+    plots: bool = True,
     max_in_flight: int | None = None,
     run_timeout: float | None = None,
 ) -> BatchSummary:
@@ -1314,10 +1314,10 @@ def run_scenario(
         progress: Draw a progress bar on stderr (default: when stderr is a terminal).
         run_fn: Replace the scenario layer's ``execute_run``.
         overrides: ``--set`` overrides (``PATH=VALUE`` strings), when ``scenario`` is a file.
-        plots: Draw the figures at the end: ``True`` in this process
-            (``culture_sim.plots.plot_results``), or a figure process started before
-            (``culture_sim.plots_process.start()``, which ``culture-sim run`` uses) that draws
-            them; either way they are written when this returns. ``False``: no figures.
+        plots: Draw the figures at the end (``culture_sim.plots.plot_results``): by a process
+            forked before the runs, which readies matplotlib meanwhile, where that pays
+            (:mod:`culture_sim.plots_process`), else in this one. Either way they are
+            written when this returns.
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (local workers or Dask); a run still going then
             is stopped and recorded as failed, and the sweep goes on (default: no limit).
@@ -1353,7 +1353,11 @@ def run_scenario(
     )
     run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
     in_driver = executor is None and not (scheduler or scheduler_file) and run_timeout is None
-    drawer = _figure_process(sweep, in_driver and workers in (None, 1)) if plots is True else None
+    drawer = (
+        _figure_process(sweep, in_driver and workers in (None, 1), n_runs)
+        if plots is True
+        else None
+    )
     try:
         return _run_engine(
             sweep,
@@ -1379,7 +1383,7 @@ def run_scenario(
             drawer.close()
 
 
-def _figure_process(sweep: Sweep, runs_here: bool):
+def _figure_process(sweep: Sweep, runs_here: bool, n_runs: int | None):
     """Fork the figure process now (:mod:`culture_sim.plots_process`); ``None``: draw here.
 
     Before the engine and the folder's lock exist, so that the fork holds neither; when the
@@ -1389,11 +1393,11 @@ def _figure_process(sweep: Sweep, runs_here: bool):
     if importlib.util.find_spec("culture_sim.plots_process") is None:
         return None
     figures = importlib.import_module("culture_sim.plots_process")
-    if not figures.can_start():
+    if not figures.can_start(sweep.content, n_runs):
         return None
     if runs_here and figures.replays(sweep.content):
         importlib.import_module(figures.REPLAY_MODULE)
-    return figures.start(sweep.content)
+    return figures.start(sweep.content, n_runs)
 
 
 def _run_engine(
