@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -21,6 +22,22 @@ def fresh(code: str) -> dict:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
+@functools.cache
+def mesa_needs_pandas() -> bool:
+    """Whether this Mesa imports pandas outside its DataCollector (Mesa 3.5's ``mesa.agent``
+    does): then the driver has pandas whatever we do, and ``import_mesa`` is a plain import."""
+    return fresh(
+        "import json, sys\n"
+        "sys.modules['pandas'] = None\n"
+        "try:\n"
+        "    import mesa\n"
+        "    needs = False\n"
+        "except ImportError:\n"
+        "    needs = True\n"
+        "print(json.dumps({'needs': needs}))\n"
+    )["needs"]
+
+
 def test_a_run_imports_neither_pandas_nor_matplotlib_in_the_driver(tmp_path):
     got = fresh(
         "import json, sys\n"
@@ -31,7 +48,7 @@ def test_a_run_imports_neither_pandas_nor_matplotlib_in_the_driver(tmp_path):
         "print(json.dumps({'rc': rc, 'mods': sorted(m for m in ('pandas', 'matplotlib',"
         " 'mesa') if m in sys.modules)}))\n"
     )
-    assert got == {"rc": 0, "mods": ["mesa"]}
+    assert got == {"rc": 0, "mods": ["mesa", "pandas"] if mesa_needs_pandas() else ["mesa"]}
     assert (tmp_path / "r" / "exposures.csv").is_file()
 
 
@@ -49,4 +66,5 @@ def test_mesa_imported_without_pandas_still_makes_its_dataframes():
         "print(json.dumps({'before': before, 'frame': isinstance(df, pandas.DataFrame),"
         " 'x': df['x'].tolist(), 'same': mesa.datacollection.pd is pandas}))\n"
     )
-    assert got == {"before": False, "frame": True, "x": [7], "same": True}
+    want = {"before": mesa_needs_pandas(), "frame": True, "x": [7], "same": True}
+    assert got == want
