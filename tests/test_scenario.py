@@ -724,6 +724,66 @@ def test_execute_run_collects_garbage_only_after_a_large_population(tmp_path, mo
     assert len(calls) == 1
 
 
+def test_execute_run_builds_and_runs_with_the_collector_paused(tmp_path, monkeypatch):
+    """Automatic cyclic collection walks every object of the process at each allocation
+    burst of a build (about a tenth of a 10,000-arm run's CPU): it is off while the model
+    is built and run, and back on once the run ends, even when the run fails."""
+    import gc
+
+    from culture_sim.scenario import build
+
+    real, seen = build.build_model, []
+
+    def spy(*args, fail=False, **kwargs):
+        seen.append(("build", gc.isenabled()))
+        model = real(*args, **kwargs)
+        run = model.run
+
+        def run_spy(**kw):
+            seen.append(("run", gc.isenabled()))
+            if fail:
+                raise RuntimeError("the run failed")
+            return run(**kw)
+
+        model.run = run_spy
+        return model
+
+    s = load_scenario(write(tmp_path, with_()))
+    assert gc.isenabled()
+    monkeypatch.setattr(build, "build_model", spy)
+    execute_run(expand_runs(s)[0])
+    assert seen == [("build", False), ("run", False)]
+    assert gc.isenabled()
+    monkeypatch.setattr(build, "build_model", lambda *a, **k: spy(*a, fail=True, **k))
+    with pytest.raises(RuntimeError, match="the run failed"):
+        execute_run(expand_runs(s)[0])
+    assert gc.isenabled()
+    gc.disable()  # a caller that turned the collector off keeps it off
+    try:
+        with pytest.raises(RuntimeError):
+            execute_run(expand_runs(s)[0])
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+
+
+def test_overlapping_pauses_restore_the_collector_when_the_last_ends():
+    """Runs of one process may overlap in threads (the driver's head start, reproduce):
+    the first to end must not turn the collector back on under the other."""
+    import gc
+
+    from culture_sim._gc import paused_collection
+
+    assert gc.isenabled()
+    first, second = paused_collection(), paused_collection()
+    first.__enter__()
+    second.__enter__()
+    first.__exit__(None, None, None)
+    assert not gc.isenabled()
+    second.__exit__(None, None, None)
+    assert gc.isenabled()
+
+
 def test_generational_records_one_demonstration_exposure_more(tmp_path):
     s = load_scenario(write(tmp_path, with_(protocol="generational")))
     rec = execute_run(expand_runs(s)[0])

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._gc import paused_collection
 from ..engine.contract import BUILTIN_GENERATORS
 from .errors import ScenarioError, format_path
 from .graphs import build_graph, file_agent_ids
@@ -906,8 +907,12 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
     from ..model.model import EXPOSURE_COLUMNS
     from ..model.rows import ColumnRows
 
-    # the exposures table is the record here: no DataCollector reporters (their cost)
-    result = build_model(spec, record_ticks=record_ticks, collect=False).run(keep_engine=False)
+    # the exposures table is the record here: no DataCollector reporters (their cost); the
+    # cyclic collector is paused meanwhile (what it would walk at each allocation burst)
+    with paused_collection():
+        model = build_model(spec, record_ticks=record_ticks, collect=False)
+        result = model.run(keep_engine=False)
+        del model
     # the model and its agents refer to each other: collect a large population now, not at
     # some later collection, so that its arrays and graph are gone while its rows are
     # converted and written; a small run is not worth a full collection (tens of ms in a
