@@ -1313,6 +1313,24 @@ def _unite_nb(parent, pairs):  # pragma: no cover - compiled
 _KEY_CHUNK = 8192
 
 
+def _code_bytes(codes: np.ndarray, lengths: np.ndarray) -> list[bytes]:
+    """The bytes of each row's first ``lengths[r]`` codes, equal iff the codes are equal.
+
+    A row whose codes fit a byte (every row of arms up to five joints: the codes are below
+    3^5) is held as uint8, an eighth of its int64 bytes; the others as int64. A first byte
+    tells the two kinds apart, so they never meet.
+    """
+    inside = np.arange(codes.shape[1])[None, :] < lengths[:, None]
+    lo = np.where(inside, codes, 0).min(axis=1, initial=0)
+    hi = np.where(inside, codes, 0).max(axis=1, initial=0)
+    fits = ((lo >= 0) & (hi < 256)).tolist()
+    narrow = codes.astype(np.uint8)
+    return [
+        b"\x01" + narrow[r, :k].tobytes() if ok else b"\x08" + codes[r, :k].tobytes()
+        for r, (k, ok) in enumerate(zip(lengths.tolist(), fits, strict=True))
+    ]
+
+
 def _exact_key(actions) -> tuple:
     """A key equal for two action arrays iff they are equal (shape and values).
 
@@ -1379,10 +1397,12 @@ def behaviour_classes(
             part = rows[lo : lo + _KEY_CHUNK]
             acts = np.stack([np.asarray(behaviours[firsts[e]][1], dtype=np.int64) for e in part])
             w, period, c = _rotation_keys_nb(np.ascontiguousarray(action_codes(acts, step)))
+            w_keys = _code_bytes(w, np.full(len(part), shape[0]))
+            c_keys = _code_bytes(c, period)
             for r, e in enumerate(part):
-                whole[e] = w[r].tobytes()
+                whole[e] = w_keys[r]
                 if 2 * period[r] <= shape[0]:
-                    cycle[e] = c[r, : period[r]].tobytes()
+                    cycle[e] = c_keys[r]
     keys: dict = {}
     cycles: dict = {}
     group_of_exact = np.empty(len(firsts), dtype=np.int64)
@@ -1407,12 +1427,14 @@ def behaviour_classes(
         still = np.zeros(len(reps), dtype=bool)
         cos_t, sin_t = _cos_sin(int(step))
         for nj in set(rep_joints.tolist()):
-            rows = np.nonzero(rep_joints == nj)[0]
-            acts = np.stack([np.asarray(behaviours[reps[r]][1])[: P - 1] for r in rows])
-            lengths = np.array([behaviours[reps[r]][0] for r in rows], dtype=float)
-            std[rows], still[rows] = _std_traces_nb(
-                acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
-            )
+            every = np.nonzero(rep_joints == nj)[0]
+            for lo in range(0, every.size, _KEY_CHUNK):  # bounded int64 copies, as above
+                rows = every[lo : lo + _KEY_CHUNK]
+                acts = np.stack([np.asarray(behaviours[reps[r]][1])[: P - 1] for r in rows])
+                lengths = np.array([behaviours[reps[r]][0] for r in rows], dtype=float)
+                std[rows], still[rows] = _std_traces_nb(
+                    acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
+                )
         _link_shapes(std, still, rep_joints, parent, float(threshold))
     root = _roots_nb(parent)[group]
     _, first = np.unique(root, return_index=True)

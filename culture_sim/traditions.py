@@ -58,6 +58,9 @@ ACQUIRED_DISPARITY = 0.1
 STABLE_FOR = 3
 
 _M1 = 2_147_483_629  # a prime below 2^31: codes of arms beyond 39 joints are reduced by it
+#: Behaviours widened to int64 at once where :meth:`TraditionLabeller.label_codes` needs them
+#: so (a batch is held in its own, narrower dtype: bounded copies).
+_WIDEN_CHUNK = 4096
 _BASE = np.uint64(0x9E3779B97F4A7C15)  # odd 64-bit multiplier of the rotation hashes
 
 
@@ -405,7 +408,8 @@ class TraditionLabeller:
         ``tick_codes`` ``(A, T)``: the base-3 action codes of the behaviours over each arm's
         own joints (:func:`culture_sim.measures.action_codes`), when the caller has them.
         """
-        beh = np.asarray(behaviours, dtype=np.int64)
+        # in their own dtype (a model's closed windows are int8): widened a chunk at a time
+        beh = np.asarray(behaviours)
         nj = np.asarray(n_joints, dtype=np.int64)
         lengths = np.asarray(lengths, dtype=float)
         A = beh.shape[0]
@@ -437,9 +441,20 @@ class TraditionLabeller:
             sstd, sstill = self._seed_std(P)
             if sstd.shape[1] == P:
                 c, s_ = _cos_sin(self.step)
-                d = _seed_disparity_nb(
-                    beh, lengths, nj, cand, c, s_, self.step, np.ascontiguousarray(sstd), sstill
-                )  # (len(cand), K)
+                d = np.empty((cand.size, len(self._seed)))
+                for lo in range(0, cand.size, _WIDEN_CHUNK):
+                    rows = cand[lo : lo + _WIDEN_CHUNK]
+                    d[lo : lo + rows.size] = _seed_disparity_nb(
+                        beh[rows].astype(np.int64),
+                        lengths[rows],
+                        nj[rows],
+                        np.arange(rows.size),
+                        c,
+                        s_,
+                        self.step,
+                        np.ascontiguousarray(sstd),
+                        sstill,
+                    )  # (len(cand), K)
                 for k in range(len(self._seed)):
                     other = nj[cand] != seed_joints[k]
                     ok = other & (d[:, k] <= self.acquired_disparity) & (d[:, k] < best_disp[cand])

@@ -654,3 +654,67 @@ def test_cached_kernels_load_without_numba_s_compiler():
     errors, compiler = runs[1].stdout.splitlines()
     assert errors == runs[0].stdout.splitlines()[0] and "None" in errors
     assert compiler == "[]"
+
+
+def _population_run(tmp_path, monkeypatch, n=400, ticks=12, spy_fold=None):
+    """The benchmarks' Watts-Strogatz population (two embodiments) at ``n`` arms, as
+    ``culture-sim run`` builds it, run in blocks of ``ticks``; each kernel call's pools noted.
+    """
+    import culture_sim.engine.compiled as compiled
+    from benchmarks.cli import population_scenario
+    from culture_sim.scenario.build import build_model, expand_runs
+    from culture_sim.scenario.load import load_scenario
+
+    moved, kernel = [], compiled._run_block
+
+    def spy(*args):
+        lib = args[10]
+        ki, kf, ap = kernel(*args)
+        moved.append((ki is not lib.ki, kf is not lib.kf, ap is not lib.ap))
+        return ki, kf, ap
+
+    monkeypatch.setattr(compiled, "_run_block", spy)
+    path = tmp_path / "population.yaml"
+    path.write_text(population_scenario(n, [[20, 20, 20], [12, 12, 12, 12, 12]], 3))
+    monkeypatch.setattr(CultureModel, "max_block_cells", ticks * n)
+    model = build_model(expand_runs(load_scenario(str(path)))[0], collect=False)
+    model.run()
+    return model, moved
+
+
+def test_library_pools_do_not_grow_inside_a_block(tmp_path, monkeypatch):
+    # growing a pool inside the kernel copies it (the old and the new pool at once, the new
+    # one written in full): a large population's largest passing peak. The pools are
+    # reserved and, if need be, grown between blocks instead
+    _, moved = _population_run(tmp_path, monkeypatch)
+    assert len(moved) > 5
+    assert not any(any(m) for m in moved)
+
+
+def test_key_pools_are_packed_between_blocks(tmp_path, monkeypatch):
+    # the rows moved segments leave behind are packed away between blocks, not only when a
+    # pool is full (reserved pools seldom are): the rows in use stay within a third above
+    # the rows held, plus what one block adds
+    model, _ = _population_run(tmp_path, monkeypatch)
+    lib = model.engine.library
+    held = int(lib.kcap.sum())
+    assert held > 0
+    assert lib.top[0] <= held * 4 / 3 + 12 * len(lib.kcap)
+
+
+def test_closed_windows_keep_the_buffers_dtype(tmp_path, monkeypatch):
+    # the windows closed between blocks or inside one (by the kernel's fold) wait to be
+    # written in the window buffers' narrow dtype (int8 for a 10-degree step), not widened
+    # to int64 (eight times the memory of a batch)
+    got = []
+    queue = CultureModel._queue_closed
+
+    def spy(self, batches):
+        batches = list(batches)
+        got.extend((self._beh.dtype, b["beh"].dtype, len(b["beh"])) for b in batches)
+        return queue(self, batches)
+
+    monkeypatch.setattr(CultureModel, "_queue_closed", spy)
+    _population_run(tmp_path, monkeypatch, n=100, ticks=30)
+    assert sum(k for _, _, k in got) >= 3 * 95  # every imitator's 3 windows
+    assert all(out == buf == np.int8 for buf, out, _ in got)

@@ -525,3 +525,48 @@ def test_behaviour_classes_in_key_chunks_and_compact_exact_keys_change_no_label(
         (np.array([[2**15]]), np.array([[2**15 - 2**16]]), False),
     ]:
         assert (m._exact_key(x) == m._exact_key(y)) is same, (x, y)
+
+
+def test_behaviour_classes_widen_and_key_their_rows_a_chunk_at_a_time(monkeypatch):
+    # across joint counts every class's first behaviour is traced: its actions are widened
+    # to int64 (2.9 KB a 72-tick, five-joint behaviour) a chunk at a time, not all at once,
+    # and its cyclic keys hold a byte per code where the codes fit one (an eighth of int64)
+    import tracemalloc
+
+    from culture_sim import measures as m
+
+    monkeypatch.setattr(m, "_KEY_CHUNK", 512)
+    rng = np.random.default_rng(3)
+    T, n = 72, 4000
+    unit = np.array([-10, 0, 10], np.int16)
+    behaviours = [
+        ((20.0,) * 3, rng.choice(unit, (T, 3)))
+        if k % 2
+        else ((12.0,) * 5, rng.choice(unit, (T, 5)))
+        for k in range(n)
+    ]
+    m.behaviour_classes(behaviours[:10])  # kernels loaded
+    tracemalloc.start()
+    try:
+        labels = m.behaviour_classes(behaviours)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert labels.max() + 1 == n  # random behaviours: all different
+    # the traces (73 x 2 floats, 1.2 KB each) and the exact keys (up to 0.7 KB) are held for
+    # all; 18.6 MB when the 2,000 five-joint ones were widened at once and keyed as int64
+    assert peak < 3.5e3 * n, peak / 1e6
+
+
+def test_code_bytes_are_equal_iff_the_codes_are():
+    from culture_sim.measures import _code_bytes
+
+    codes = np.array([[1, 2, 3, 9], [1, 2, 3, 7], [1, 2, 300, 0], [1, 2, 300, 5], [-1, 0, 0, 0]])
+    got = _code_bytes(codes, np.array([3, 3, 3, 3, 1]))
+    assert got[0] == got[1]  # the first three codes
+    assert got[2] == got[3] != got[0]  # int64 (300 does not fit a byte)
+    assert got[4] not in got[:4]
+    # a narrow row never equals a wide row of the same bytes (257 as int64: 1, 1, 0, ...)
+    wide = _code_bytes(np.array([[256 + 1]]), np.array([1]))[0]
+    narrow = _code_bytes(np.array([[1, 1, 0, 0, 0, 0, 0, 0]]), np.array([8]))[0]
+    assert wide[1:] == narrow[1:] and wide != narrow

@@ -202,3 +202,30 @@ def test_class_keys_of_long_aperiodic_rows():
     periods, hashes = _class_keys_nb(rows, _BASE)
     assert periods.tolist() == [T, 4] * 20
     assert len(set(hashes[::2].tolist())) == 1 and len(set(hashes[1::2].tolist())) == 1
+
+
+def test_a_narrow_batch_is_labelled_without_a_wide_copy():
+    # a model's closed windows are int8: labelling them must not widen the whole batch to
+    # int64 (eight times its memory; a large population closes ~10^5 windows at once), and
+    # gives the labels of the same batch given as int64
+    import tracemalloc
+
+    rng = np.random.default_rng(5)
+    A, T = 20_000, 72
+    seed = _random_behaviour(rng)
+    beh = rng.choice(np.array([-10, 0, 10], dtype=np.int8), size=(A, T, 5))
+    nj = np.where(np.arange(A) % 2 == 0, 3, 5)
+    beh[nj == 3, :, 3:] = 0
+    beh[:50, :, :3] = np.roll(seed, 3, axis=0)  # some acquire the seed
+    lengths = np.where(nj[:, None] == 3, [20.0] * 3 + [0.0] * 2, [12.0] * 5)
+    want = TraditionLabeller([("demo", ARM3, seed)]).label_codes(beh.astype(np.int64), nj, lengths)
+    lab = TraditionLabeller([("demo", ARM3, seed)])
+    tracemalloc.start()
+    try:
+        got = lab.label_codes(beh, nj, lengths)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert got[0].tolist() == want[0].tolist() and got[1].tolist() == want[1].tolist()
+    assert got[1][:50:2].all()  # the three-joint ones
+    assert peak < beh.nbytes * 8, peak / 1e6  # the int64 copy alone: 57.6 MB (134 before)

@@ -853,26 +853,41 @@ def _key_room(ki, kf, kbase, kcap, top, cap):
     """
     if top[0] + cap <= ki.shape[0]:
         return ki, kf
+    _pack_keys(ki, kf, kbase, kcap, top)
+    return _grow_rows(ki, top[0] + cap), _grow_rows(kf, top[0] + cap)
+
+
+@nb.njit(cache=True)
+def _pack_keys(ki, kf, kbase, kcap, top):
+    """Pack the key segments down over the rows moved segments left behind.
+
+    Only when those rows are at least a quarter of the rows in use; in pool order, each
+    agent's keys in their order; rows above the top are zero, as in fresh pools.
+
+    Returns:
+        Whether it packed.
+    """
     held = 0
     for a in range(kcap.shape[0]):
         held += kcap[a]
-    if 4 * (top[0] - held) >= top[0]:
-        r = 0
-        for a in np.argsort(kbase):
-            c = kcap[a]
-            if c == 0:
-                continue
-            b = kbase[a]
-            if b != r:  # down: r < b, so row by row from the first is safe
-                for q in range(c):
-                    ki[r + q] = ki[b + q]
-                    kf[r + q] = kf[b + q]
-                kbase[a] = r
-            r += c
-        ki[r : top[0]] = 0
-        kf[r : top[0]] = 0
-        top[0] = r
-    return _grow_rows(ki, top[0] + cap), _grow_rows(kf, top[0] + cap)
+    if 4 * (top[0] - held) < top[0]:
+        return False
+    r = 0
+    for a in np.argsort(kbase):
+        c = kcap[a]
+        if c == 0:
+            continue
+        b = kbase[a]
+        if b != r:  # down: r < b, so row by row from the first is safe
+            for q in range(c):
+                ki[r + q] = ki[b + q]
+                kf[r + q] = kf[b + q]
+            kbase[a] = r
+        r += c
+    ki[r : top[0]] = 0
+    kf[r : top[0]] = 0
+    top[0] = r
+    return True
 
 
 @nb.njit(cache=True, inline="always")
@@ -1916,6 +1931,10 @@ class FastEngine:
     #: (:class:`Geometry`; the table holds their square: 1,024 rows are 8 MB); beyond, the
     #: kernel poses and measures each action term itself
     max_table_rows = 1024
+    #: key rows and action rows reserved per imitator in the library pools (see
+    #: :meth:`_pool_room`; the 10^5-arm Watts-Strogatz population uses about 16 and 56)
+    key_rows_reserved = 32
+    action_rows_reserved = 96
 
     def __init__(self, arrays: EngineArrays):
         self.arrays = a = arrays
@@ -2001,6 +2020,11 @@ class FastEngine:
                 foff[c] = col
                 col += w
         n_fcols = col
+        # the pools are reserved at once for what a population's libraries usually reach:
+        # numpy's zeros of a large array are pages the system maps when first written, so the
+        # rows never used cost no memory, and the kernel seldom has to grow a pool (a copy:
+        # the old and the new pool at once, the new one written in full)
+        n_imi = int(imi.sum())
         self.library = Library(
             np.zeros(n, np.int64),
             np.zeros(n, np.int64),
@@ -2009,9 +2033,9 @@ class FastEngine:
             np.zeros(2, np.int64),
             ioff,
             foff,
-            np.zeros((0, n_icols), np.int32),
-            np.zeros((0, n_fcols)),
-            np.zeros((0, nmax), np.int8),
+            np.zeros((self.key_rows_reserved * n_imi, n_icols), np.int32),
+            np.zeros((self.key_rows_reserved * n_imi, n_fcols)),
+            np.zeros((self.action_rows_reserved * n_imi, nmax), np.int8),
         )
         # embodiment-derived values
         self._emb_ids: dict[tuple[float, ...], int] = {}
@@ -2136,13 +2160,13 @@ class FastEngine:
         Returns:
             The imitators' action codes per tick, ``(B, len(imitators))``, and the windows
             that ended inside the block, in closing order: their actions ``(closing, T,
-            n_max)`` int64, what they saw (the dtype of ``seen``) and their error sums
-            ``(closing, 4)``.
+            n_max)`` and what they saw (the dtypes of ``beh`` and ``seen``) and their error
+            sums ``(closing, 4)``.
         """
         a = self.arrays
         codes = np.empty((block.actions.shape[0], len(imitators)), np.int64)
         out = (
-            np.empty((closing, *beh.shape[1:]), np.int64),
+            np.empty((closing, *beh.shape[1:]), beh.dtype),
             np.empty((closing, *seen.shape[1:]), seen.dtype),
             np.empty((closing, 4)),
         )
@@ -2231,6 +2255,7 @@ class FastEngine:
                 np.empty(m, np.int64),
             )
             out.keys, out.library_actions = cx.keys, cx.acts
+        self._pool_room()
         ki, kf, ap = _run_block(
             t0,
             t1,
@@ -2249,6 +2274,28 @@ class FastEngine:
         )
         self.library = self.library._replace(ki=ki, kf=kf, ap=ap)
         return out
+
+    def _pool_room(self) -> None:
+        """Keep the library pools from growing inside a block, where growing copies them.
+
+        Between blocks, the key segments are packed once the rows moved segments left are a
+        quarter of those in use (the kernel packs only a full pool), and a pool three
+        quarters full is reserved anew at twice its rows: only the rows in use are copied,
+        and the rows above them cost no memory until written.
+        """
+        lib = self.library
+        top = lib.top
+        if top[0] > 0:
+            _pack_keys(lib.ki, lib.kf, lib.kbase, lib.kcap, top)
+        grown = {}
+        for name, used in (("ki", top[0]), ("kf", top[0]), ("ap", top[1])):
+            pool = getattr(lib, name)
+            if 4 * used > 3 * len(pool):
+                new = np.zeros((max(2 * len(pool), 64), pool.shape[1]), pool.dtype)
+                new[:used] = pool[:used]
+                grown[name] = new
+        if grown:
+            self.library = lib._replace(**grown)
 
     def _tabulate(self) -> None:
         """The action distance table (:class:`Geometry`) of every embodiment met so far.

@@ -1166,11 +1166,11 @@ class CultureModel(mesa.Model):
         latest when :meth:`_advance` returns, and before anything reads those values.
         """
         keys, acts = self.engine.library_counts(idx)
-        beh = self._beh[idx].astype(np.int64)  # (A, T, nmax), a copy
+        beh = self._beh[idx]  # (A, T, nmax), a copy in the buffer's narrow dtype
         es = np.asarray(es, dtype=np.int64)
         if self.protocol == "generational":
             for k in np.flatnonzero(es == self.exposures).tolist():
-                self.script[int(idx[k])] = beh[k, :, : self.n_joints[idx[k]]].copy()
+                self.script[int(idx[k])] = beh[k, :, : self.n_joints[idx[k]]].astype(np.int64)
         closed = self._closed_batch(
             idx,
             es,
