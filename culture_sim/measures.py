@@ -471,18 +471,67 @@ def _pair_nb(ta, tb):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _lev_nb(a, b):  # pragma: no cover - compiled
+    # levenshtein's bit-parallel columns, the bit vectors of len(a) bits held in 64-bit
+    # words; the addition's carry and the shifted-out bits pass from each word to the next
+    # (bits beyond len(a) in the last word take any values: nothing flows down from them)
+    if a.shape[0] > b.shape[0]:  # the shorter one as the bit vectors: fewer words
+        a, b = b, a
     m, n = a.shape[0], b.shape[0]
-    prev = np.arange(n + 1)
-    cur = np.empty(n + 1, dtype=np.int64)
-    for i in range(1, m + 1):
-        cur[0] = i
-        x = a[i - 1]
-        for j in range(1, n + 1):
-            c = prev[j - 1] + (0 if x == b[j - 1] else 1)
-            c = min(c, prev[j] + 1)
-            cur[j] = min(c, cur[j - 1] + 1)
-        prev, cur = cur, prev
-    return prev[n]
+    if m == 0:
+        return n
+    if n == 0:
+        return m
+    words = (m + 63) // 64
+    one, zero = np.uint64(1), np.uint64(0)
+    # peq[s, w]: where the s-th distinct element of a stands, word by word
+    order = np.argsort(a)
+    sym = np.empty(m, dtype=np.int64)
+    distinct = np.empty(m, dtype=a.dtype)
+    k = -1
+    for r in range(m):
+        i = order[r]
+        if k < 0 or a[i] != distinct[k]:
+            k += 1
+            distinct[k] = a[i]
+        sym[i] = k
+    distinct = distinct[: k + 1]
+    peq = np.zeros((k + 1, words), dtype=np.uint64)
+    for i in range(m):
+        peq[sym[i], i // 64] |= one << np.uint64(i % 64)
+    at = np.searchsorted(distinct, b)
+    pv = np.full(words, ~zero, dtype=np.uint64)
+    mv = np.zeros(words, dtype=np.uint64)
+    top = one << np.uint64((m - 1) % 64)
+    last = words - 1
+    score = m
+    for j in range(n):
+        s = at[j]
+        found = s < distinct.shape[0] and distinct[s] == b[j]
+        carry, ph_in, mh_in = zero, one, zero  # ph_in: the top row's +1 (D[0, j] = j)
+        for w in range(words):
+            eq = peq[s, w] if found else zero
+            p, q = pv[w], mv[w]
+            xv = eq | q
+            x = eq & p
+            t = x + p
+            c1 = t < x
+            t2 = t + carry
+            carry = one if (c1 or t2 < t) else zero
+            xh = (t2 ^ p) | eq
+            ph = q | ~(xh | p)
+            mh = p & xh
+            if w == last:
+                if ph & top:
+                    score += 1
+                elif mh & top:
+                    score -= 1
+            ph_out, mh_out = ph >> np.uint64(63), mh >> np.uint64(63)
+            ph = (ph << one) | ph_in
+            mh = (mh << one) | mh_in
+            ph_in, mh_in = ph_out, mh_out
+            pv[w] = mh | ~(xv | ph)
+            mv[w] = ph & xv
+    return score
 
 
 def _fast_trace(lengths, actions, step) -> np.ndarray:

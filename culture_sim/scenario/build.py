@@ -913,12 +913,12 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
         model = build_model(spec, record_ticks=record_ticks, collect=False)
         result = model.run(keep_engine=False)
         del model
-    # the model and its agents refer to each other: collect a large population now, not at
-    # some later collection, so that its arrays and graph are gone while its rows are
-    # converted and written; a small run is not worth a full collection (tens of ms in a
-    # driver holding many objects, paid by every run of a sweep)
-    if (result.summary.get("n_agents") or 0) >= COLLECT_FROM_AGENTS:
-        gc.collect()
+        # the model and its agents refer to each other: collect a large population now, not
+        # at some later collection, so that its arrays and graph are gone while its rows are
+        # converted and written; a small run is not worth a full collection (tens of ms in
+        # a driver holding many objects, paid by every run of a sweep)
+        if (result.summary.get("n_agents") or 0) >= COLLECT_FROM_AGENTS:
+            gc.collect()
     table = result.exposures.columns  # column by column, no dict per row
     exposures = ColumnRows({c: _plain_column(table[c]) for c in EXPOSURE_COLUMNS})
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
