@@ -626,12 +626,25 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _compare_nb(
-    beh, nj, lengths, ref, ref_nj, ref_len, ref_T, which, corr, cos_t, sin_t, step, edit
-):  # pragma: no cover - compiled
+def _traces_nb(lengths, beh, nj, T, cos_t, sin_t, step):  # pragma: no cover - compiled
+    # row a's trace (_trace_nb of its first T[a] actions over its nj[a] joints) in
+    # out[a, : T[a] + 1]
+    out = np.zeros((beh.shape[0], beh.shape[1] + 1, 2))
+    for a in range(beh.shape[0]):
+        n, U = nj[a], T[a]
+        if n > 0:
+            out[a, : U + 1] = _trace_nb(lengths[a, :n], beh[a, :U, :n], cos_t, sin_t, step)
+    return out
+
+
+@numba.njit(cache=True)
+def _compare_nb(beh, nj, traces, ref, ref_nj, ref_traces, ref_T, which, corr, step, edit):
+    # pragma: no cover - compiled
     # per row a with which[a] >= 0, against reference r = which[a] (fidelity's compare):
     # trace distance, shape disparity, action identity (nan across joint counts), edit
-    # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints)
+    # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints);
+    # traces, ref_traces: each row's and each reference's trace (_traces_nb), made once
+    # for all the comparisons they enter
     A, T = beh.shape[0], beh.shape[1]
     out = np.full((A, 4), np.nan)
     for a in range(A):
@@ -640,10 +653,7 @@ def _compare_nb(
             continue
         n, rn, U = nj[a], ref_nj[r], ref_T[r]
         mine, other = beh[a, :, :n], ref[r, :U, :rn]
-        dist, disp = _pair_nb(
-            _trace_nb(lengths[a, :n], mine, cos_t, sin_t, step),
-            _trace_nb(ref_len[r, :rn], other, cos_t, sin_t, step),
-        )
+        dist, disp = _pair_nb(traces[a, : T + 1], ref_traces[r, : U + 1])
         out[a, 0], out[a, 1] = dist, disp
         common = min(T, U)
         if n == rn and common > 0:
@@ -715,18 +725,20 @@ def fidelity_columns(
     # to the model: row a against models[a]
     mj = np.asarray(model_joints, dtype=np.int64)
     which = np.where(mj > 0, np.arange(A), -1)
+    traces = _traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_t, sin_t, int(step))
+    seen = np.ascontiguousarray(models, dtype=np.int64)
+    seen_T = np.full(A, seen.shape[1], dtype=np.int64)
+    ml = np.ascontiguousarray(model_lengths, dtype=float)
     got = _compare_nb(
         beh,
         nj,
-        L,
-        np.ascontiguousarray(models, dtype=np.int64),
+        traces,
+        seen,
         mj,
-        np.ascontiguousarray(model_lengths, dtype=float),
-        np.full(A, np.shape(models)[1], dtype=np.int64),
+        _traces_nb(ml, seen, mj, seen_T, cos_t, sin_t, int(step)),
+        seen_T,
         which,
         _correspondences(nj, mj),
-        cos_t,
-        sin_t,
         int(step),
         False,
     )
@@ -745,15 +757,13 @@ def fidelity_columns(
     got = _compare_nb(
         beh,
         nj,
-        L,
+        traces,
         ref,
         rn,
-        rL,
+        _traces_nb(rL, ref, rn, rT, cos_t, sin_t, int(step)),
         rT,
         which,
         _correspondences(nj, np.where(which >= 0, rn[which], 0) if R else np.zeros(A, int)),
-        cos_t,
-        sin_t,
         int(step),
         True,
     )
