@@ -51,3 +51,23 @@ def test_float_columns_read_as_the_lists_they_replace():
     frame = pd.DataFrame({"x": col, "n": FloatColumn([None] * len(values))})
     want = pd.DataFrame({"x": values, "n": [None] * len(values)})
     pd.testing.assert_frame_equal(frame, want)
+
+
+def test_a_float_column_is_plain_without_reading_its_values():
+    """A run's float columns (11 of the exposures table, a value per row) hold Python floats
+    and ``None`` by construction: making the run's records does not read them one by one
+    to look for numpy scalars."""
+    import numpy as np
+
+    from culture_sim.model.rows import FloatColumn
+    from culture_sim.scenario.build import _plain_column
+
+    class Unread(FloatColumn):
+        __slots__ = ()
+
+        def __iter__(self):
+            raise AssertionError("read value by value")
+
+    col = Unread([0.5, None])
+    assert _plain_column(col) is col
+    assert _plain_column([np.float64(0.5), None]) == [0.5, None]

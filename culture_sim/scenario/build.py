@@ -893,6 +893,10 @@ def _plain_rows(rows: list[dict], columns=None) -> list[dict]:
 
 def _plain_column(values: list) -> list:
     """``values`` with numpy scalars as Python values (the list itself if it holds none)."""
+    from ..model.rows import FloatColumn
+
+    if isinstance(values, FloatColumn):  # Python floats and None by construction: not read
+        return values
     if any(issubclass(t, np.generic) for t in set(map(type, values))):
         return [_plain(v) for v in values]
     return values
