@@ -575,4 +575,45 @@ def tradition_labels(
     return labels, acquired.tolist()
 
 
+@numba.njit(cache=True)
+def _window_codes_nb(beh, nj, step):  # pragma: no cover - compiled
+    A, T, nmax = beh.shape
+    codes = np.empty((A, T), dtype=np.int64)
+    distinct = np.empty(A, dtype=np.int64)
+    for a in range(A):
+        for t in range(T):
+            c = 0
+            w = 1
+            for q in range(nj[a]):  # int64 wraps beyond 39 joints, as numpy's powers do
+                c += (beh[a, t, q] // step + 1) * w
+                w *= 3
+            codes[a, t] = c
+        row = np.sort(codes[a])
+        k = 1  # (as 1 + the changes in the sorted row, an empty row included)
+        for t in range(1, T):
+            k += row[t] != row[t - 1]
+        distinct[a] = k
+    return codes, distinct
+
+
+def window_codes(beh: np.ndarray, nj: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each window's tick codes and its number of distinct actions, in one compiled pass.
+
+    Args:
+        beh: ``(A, T, nmax)`` actions in degrees (columns beyond a row's joints ignored).
+        nj: ``(A,)`` each row's joint count.
+        step: The joint angle step in degrees.
+
+    Returns:
+        ``(codes, distinct)``: ``(A, T)`` base-3 codes of each tick's joint changes over the
+        row's own joints (digits ``action // step + 1``), and ``(A,)`` the distinct codes of
+        each row.
+    """
+    return _window_codes_nb(
+        np.ascontiguousarray(beh, dtype=np.int64),
+        np.ascontiguousarray(nj, dtype=np.int64),
+        int(step),
+    )
+
+
 load_lightly(globals())

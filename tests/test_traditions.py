@@ -202,3 +202,29 @@ def test_class_keys_of_long_aperiodic_rows():
     periods, hashes = _class_keys_nb(rows, _BASE)
     assert periods.tolist() == [T, 4] * 20
     assert len(set(hashes[::2].tolist())) == 1 and len(set(hashes[1::2].tolist())) == 1
+
+
+@pytest.mark.parametrize("nmax", [3, 5, 41])
+def test_window_codes_are_each_rows_base_3_codes_and_distinct_actions(nmax):
+    """The closed windows' tick codes (one per tick over each arm's own joints) and distinct
+    action counts, made in one compiled pass, equal the per-row definitions: base-3 digits
+    of the joint changes (wrapping like int64 beyond 39 joints) and the number of distinct
+    actions."""
+    from culture_sim.traditions import window_codes
+
+    rng = np.random.default_rng(nmax)
+    A, T, step = 40, 25, 10
+    nj = rng.integers(1, nmax + 1, A)
+    nj[0] = nmax
+    beh = rng.integers(-1, 2, (A, T, nmax)) * step
+    beh[1] = 0  # one action throughout
+    beh[2, :, :] = beh[2, :1, :]
+    codes, distinct = window_codes(beh, nj, step)
+    w = 3 ** np.arange(nmax, dtype=np.int64)  # (int64 powers wrap beyond 3^39)
+    for a in range(A):
+        n = nj[a]
+        own = beh[a, :, :n]
+        expected = (own // step + 1) @ w[:n]
+        assert codes[a].tolist() == expected.tolist()
+        assert distinct[a] == len({tuple(r) for r in own.tolist()})
+    assert distinct[1] == 1 and distinct[2] == 1

@@ -37,7 +37,13 @@ import numpy as np
 
 from .. import diffusion, measures
 from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, Bounds, EngineArrays, make_engine
-from ..traditions import ACQUIRED_DISPARITY, ACQUIRED_IDENTITY, STABLE_FOR, TraditionLabeller
+from ..traditions import (
+    ACQUIRED_DISPARITY,
+    ACQUIRED_IDENTITY,
+    STABLE_FOR,
+    TraditionLabeller,
+    window_codes,
+)
 from .agents import AgentSpec, ArmAgent
 from .collect import AGENT_REPORTERS, MODEL_REPORTERS, round_ticks
 from .rows import ColumnRows, FloatColumn
@@ -1266,10 +1272,7 @@ class CultureModel(mesa.Model):
         self._attended[idx, es] = att
         self._births[idx, es] = c["births"]
         # distinct actions: one base-3 code per row over the agent's own joints
-        tick_codes = self._tick_codes(beh, nj)  # (A, T), also for traditions
-        codes = np.sort(tick_codes, axis=1)
-        distinct = 1 + (np.diff(codes, axis=1) != 0).sum(axis=1)
-        del codes
+        tick_codes, distinct = window_codes(beh, nj, self.step_deg)  # (A, T), for traditions
         specs, ids = self.specs, self._ids
         idx_l, nj_l, es_l, att_l = idx.tolist(), nj.tolist(), es.tolist(), att.tolist()
         lengths = [tuple(row[:k]) for row, k in zip(c["lengths"].tolist(), nj_l, strict=True)]
@@ -1347,19 +1350,6 @@ class CultureModel(mesa.Model):
         """Slices of ``n`` written windows, :attr:`rows_chunk_cells` cells at a time."""
         step = max(1, self.rows_chunk_cells // max(1, self.T * self.n_max))
         return [slice(lo, min(n, lo + step)) for lo in range(0, n, step)]
-
-    def _tick_codes(self, beh: np.ndarray, nj: np.ndarray) -> np.ndarray:
-        """``(A, T)`` base-3 code of each tick's action over the arm's own joints.
-
-        Computed a chunk of rows at a time, so that no ``(A, T, nmax)`` temporaries exist.
-        """
-        q = np.arange(self.n_max)
-        out = np.empty(beh.shape[:2], dtype=np.int64)
-        for rows in self._row_chunks(len(beh)):
-            digits = beh[rows] // self.step_deg + 1
-            weights = np.where(q[None, :] < nj[rows, None], 3 ** q[None, :], 0)  # (a, nmax)
-            out[rows] = (digits * weights[:, None, :]).sum(axis=2)
-        return out
 
     def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, list]:
         """Tradition codes and acquisition (``None``: demonstrators) of written windows.
