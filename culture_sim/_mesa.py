@@ -1,4 +1,4 @@
-"""Import Mesa without importing pandas until something asks for a DataFrame.
+"""Import Mesa without what the runs never use: pandas, and ``mesa.experimental``.
 
 Mesa 3.3's ``mesa.datacollection`` imports pandas when it is imported (about 0.2 s), for
 its ``get_*_dataframe`` methods only, and tolerates its absence (``with
@@ -6,13 +6,25 @@ contextlib.suppress(ImportError): import pandas as pd``). The runs of a sweep ne
 DataFrame, so :func:`import_mesa` imports Mesa with pandas hidden, then gives
 ``mesa.datacollection`` a stand-in that imports pandas, and takes its place, the first
 time it is used: Mesa works as before, and pandas is imported by whatever needs it.
-Standard library only.
+
+Mesa's package also imports ``mesa.experimental`` (``import mesa.experimental as
+experimental``), whose continuous space imports ``scipy.spatial``: about 0.2 s, for
+features the model does not use. :func:`import_mesa` puts an unexecuted module of that
+package in its place first (:class:`_Deferred`): its code runs, in that same module, the
+first time one of its names is asked for, and importing one of its submodules works as
+always. Standard library only.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.machinery
+import importlib.util
 import sys
+import types
+
+#: The packages Mesa imports that the runs never use, executed when first used.
+DEFERRED = ("mesa.experimental",)
 
 
 class _Pandas:
@@ -28,6 +40,41 @@ class _Pandas:
         return getattr(pandas, name)
 
 
+class _Deferred(types.ModuleType):
+    """A package imported but not yet executed: its code runs on the first missing name.
+
+    What the import system reads (``__spec__``, ``__path__``, ``__name__``...) is set
+    beforehand, so ``import a.b``, ``import a.b as c`` and the import of a submodule do not
+    execute it; ``getattr`` of any other name does, once, then the module is an ordinary one.
+    """
+
+    def __getattr__(self, name):
+        self.__class__ = types.ModuleType  # from now on an ordinary module: no second run
+        try:
+            self.__spec__.loader.exec_module(self)
+        except BaseException:
+            sys.modules.pop(self.__name__, None)  # as a failed import leaves it
+            raise
+        return getattr(self, name)
+
+
+def _defer(name: str) -> None:
+    """Put a :class:`_Deferred` module of the package ``name`` in ``sys.modules``.
+
+    Nothing is done where the package is not found or not a package of source files.
+    """
+    parent, _, _ = name.rpartition(".")
+    top = importlib.util.find_spec(parent)  # finds the package, does not import it
+    if top is None or not top.submodule_search_locations:
+        return
+    spec = importlib.machinery.PathFinder.find_spec(name, top.submodule_search_locations)
+    if spec is None or not isinstance(spec.loader, importlib.machinery.SourceFileLoader):
+        return
+    module = importlib.util.module_from_spec(spec)
+    module.__class__ = _Deferred
+    sys.modules[name] = module
+
+
 def _forget_mesa() -> None:
     for name in [m for m in sys.modules if m == "mesa" or m.startswith("mesa.")]:
         del sys.modules[name]
@@ -36,10 +83,14 @@ def _forget_mesa() -> None:
 def import_mesa():
     """Import and return ``mesa``, its DataCollector's pandas imported on first use.
 
-    Where Mesa or pandas are imported already, or Mesa does not import as expected (another
-    version), this is a plain ``import mesa``.
+    Where Mesa is imported already, this is a plain ``import mesa``; where pandas is, or
+    Mesa does not import without it (another version), pandas is left as it is.
     """
-    if "mesa" in sys.modules or "pandas" in sys.modules:
+    if "mesa" in sys.modules:
+        return importlib.import_module("mesa")
+    for name in DEFERRED:
+        _defer(name)
+    if "pandas" in sys.modules:
         return importlib.import_module("mesa")
     sys.modules["pandas"] = None  # `import pandas` raises ImportError while Mesa imports
     try:

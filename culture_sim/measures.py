@@ -36,7 +36,6 @@ from functools import lru_cache
 
 import numba
 import numpy as np
-from scipy.spatial import procrustes
 
 from ._jit import load_lightly
 from .rabit.correspondence import corresponding_joints
@@ -199,6 +198,8 @@ def shape_disparity(ta: np.ndarray, tb: np.ndarray) -> float:
     sa, sb = _standardise(a), _standardise(b)
     if sa is None or sb is None:
         return _degenerate_disparity(sa is None, sb is None)
+    from scipy.spatial import procrustes  # here: 0.2 s of import that most runs never use
+
     return _clean(min(1.0, max(0.0, procrustes(a, b)[2])))
 
 

@@ -68,3 +68,85 @@ def test_mesa_imported_without_pandas_still_makes_its_dataframes():
     )
     want = {"before": mesa_needs_pandas(), "frame": True, "x": [7], "same": True}
     assert got == want
+
+
+def test_a_run_leaves_mesa_experimental_and_scipy_spatial_unimported(tmp_path):
+    # Mesa's package imports mesa.experimental (its continuous space imports scipy.spatial,
+    # 0.2 s); the runs use neither, nor do the measures but for one shape comparison
+    got = fresh(
+        "import json, sys\n"
+        "from culture_sim.cli import main\n"
+        f"rc = main(['run', {str(ROOT / 'scenarios' / 'ring.yaml')!r}, '--workers', '1',"
+        f" '--quiet', '--out', {str(tmp_path / 'r')!r}, '--set', 'replicates=1',"
+        " '--set', 'exposures=2', '--no-plots'])\n"
+        "print(json.dumps({'rc': rc, 'mods': sorted(m for m in ('scipy.spatial',"
+        " 'mesa.experimental.continuous_space', 'mesa.experimental.devs') if m in sys.modules)}))\n"
+    )
+    assert got == {"rc": 0, "mods": []}
+
+
+#: The §7.1 setting, one demonstrator and one imitator (one tradition), two short runs.
+PAIR = """name: pair
+seed: 71
+replicates: 2
+exposures: 2
+agents:
+  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
+  - {id: imitator, lengths: [20, 20, 20]}
+graph: {kind: edges, edges: [[model0, imitator]]}
+alice: {metric: {action: 1, state: 1, effect: 0}, synchronize: true, looseness: 0.1}
+"""
+
+
+def test_a_run_of_one_tradition_on_the_fast_engine_imports_no_scipy_linalg(tmp_path):
+    # a kernel's cached machine code that refers to numba.np.arraymath (np.flatnonzero...)
+    # imports that module when loaded, and with it scipy.linalg (0.16 s), whose BLAS it
+    # checks; the reach of several traditions needs scipy.sparse, one tradition does not
+    (tmp_path / "pair.yaml").write_text(PAIR)
+    got = fresh(
+        "import json, sys\n"
+        "from culture_sim.cli import main\n"
+        f"rc = main(['run', {str(tmp_path / 'pair.yaml')!r}, '--workers', '1',"
+        f" '--quiet', '--out', {str(tmp_path / 'r')!r}, '--set', 'engine=fast', '--no-plots'])\n"
+        "import numba.core.environment as e\n"
+        "print(json.dumps({'rc': rc, 'loaded': len(e.Environment._memo) > 0,"
+        " 'mods': sorted(m for m in ('scipy.linalg', 'scipy.sparse', 'numba.np.arraymath')"
+        " if m in sys.modules)}))\n"
+    )
+    assert got == {"rc": 0, "loaded": True, "mods": []}
+
+
+def test_mesa_experimental_deferred_still_works_when_used():
+    got = fresh(
+        "import json, sys\n"
+        "from culture_sim._mesa import import_mesa\n"
+        "mesa = import_mesa()\n"
+        "before = 'mesa.experimental.devs' in sys.modules\n"
+        "from mesa.experimental.devs import ABMSimulator\n"
+        "import mesa.experimental as ex\n"
+        "from mesa.experimental.continuous_space import ContinuousSpace\n"
+        "print(json.dumps({'before': before, 'same': ex is mesa.experimental"
+        " is sys.modules['mesa.experimental'], 'all': sorted(ex.__all__),"
+        " 'devs': ex.devs.ABMSimulator is ABMSimulator,"
+        " 'space': ex.continuous_space.ContinuousSpace is ContinuousSpace}))\n"
+    )
+    assert got == {
+        "before": False,
+        "same": True,
+        "all": ["continuous_space", "devs", "mesa_signals", "meta_agents"],
+        "devs": True,
+        "space": True,
+    }
+
+
+def test_shape_disparity_imports_scipy_when_used():
+    got = fresh(
+        "import json, sys\n"
+        "import numpy as np\n"
+        "from culture_sim import measures\n"
+        "before = 'scipy.spatial' in sys.modules\n"
+        "sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])\n"
+        "d = measures.shape_disparity(sq, np.array([[0, 0], [1, 0], [2, 0], [3, 0]]))\n"
+        "print(json.dumps({'before': before, 'd': round(d, 3)}))\n"
+    )
+    assert got == {"before": False, "d": 0.6}

@@ -1583,7 +1583,15 @@ def _run_block(
     for i in range(n_agents):
         if (mode[i] == LEARN or mode[i] == EXPLOIT) and attend[i] >= 0:
             watched[attend[i]] = True
-    observed = np.flatnonzero(watched)
+    # not np.flatnonzero: its machine code refers to numba.np.arraymath, whose import when the
+    # kernel is loaded from the cache imports scipy.linalg (0.16 s)
+    observed = np.empty(n_agents, np.int64)
+    n_observed = 0
+    for i in range(n_agents):
+        if watched[i]:
+            observed[n_observed] = i
+            n_observed += 1
+    observed = observed[:n_observed]
     c_tick, c_agent, c_reset = cx.tick, cx.agent, cx.reset
     n_cross = c_tick.shape[0]
     m = 0

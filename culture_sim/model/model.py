@@ -1566,14 +1566,14 @@ class CultureModel(mesa.Model):
 
     def _reach(self) -> np.ndarray:
         """``(K, n)``: whether seeded tradition ``k`` can reach each agent along the graph."""
-        from scipy.sparse import csr_matrix
-        from scipy.sparse.csgraph import breadth_first_order
-
         K = len(self.labeller.traditions)
         out = np.zeros((K, self.n_agents), dtype=bool)
         if K == 1:  # one tradition reaches whom some demonstrator reaches
             out[0] = np.array([g is not None and g > 0 for g in self.generation])
             return out
+        from scipy.sparse import csr_matrix  # here: 0.2 s of import that one tradition skips
+        from scipy.sparse.csgraph import breadth_first_order
+
         idx = self.index
         src = np.array([idx[u] for u, _ in self.graph.edges], dtype=np.int64)
         dst = np.array([idx[v] for _, v in self.graph.edges], dtype=np.int64)
