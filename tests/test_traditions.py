@@ -229,3 +229,54 @@ def test_a_narrow_batch_is_labelled_without_a_wide_copy():
     assert got[0].tolist() == want[0].tolist() and got[1].tolist() == want[1].tolist()
     assert got[1][:50:2].all()  # the three-joint ones
     assert peak < beh.nbytes * 8, peak / 1e6  # the int64 copy alone: 57.6 MB (134 before)
+
+
+@pytest.mark.parametrize("nmax", [3, 5, 41])
+def test_window_codes_are_each_rows_base_3_codes_and_distinct_actions(nmax):
+    """The closed windows' tick codes (one per tick over each arm's own joints) and distinct
+    action counts, made in one compiled pass, equal the per-row definitions: base-3 digits
+    of the joint changes (wrapping like int64 beyond 39 joints) and the number of distinct
+    actions."""
+    from culture_sim.traditions import window_codes
+
+    rng = np.random.default_rng(nmax)
+    A, T, step = 40, 25, 10
+    nj = rng.integers(1, nmax + 1, A)
+    nj[0] = nmax
+    beh = rng.integers(-1, 2, (A, T, nmax)) * step
+    beh[1] = 0  # one action throughout
+    beh[2, :, :] = beh[2, :1, :]
+    codes, distinct = window_codes(beh, nj, step)
+    w = 3 ** np.arange(nmax, dtype=np.int64)  # (int64 powers wrap beyond 3^39)
+    for a in range(A):
+        n = nj[a]
+        own = beh[a, :, :n]
+        expected = (own // step + 1) @ w[:n]
+        assert codes[a].tolist() == expected.tolist()
+        assert distinct[a] == len({tuple(r) for r in own.tolist()})
+    assert distinct[1] == 1 and distinct[2] == 1
+
+
+def test_window_codes_of_narrow_windows_widen_a_chunk_at_a_time(monkeypatch):
+    # the closed windows are int8: their codes are those of the int64 windows, and the whole
+    # batch is never widened at once (57.6 MB here; the codes themselves are 11.5 MB)
+    import tracemalloc
+
+    import culture_sim.traditions as tr
+
+    rng = np.random.default_rng(8)
+    A, T = 20_000, 72
+    beh = rng.choice(np.array([-10, 0, 10], dtype=np.int8), size=(A, T, 5))
+    nj = np.where(np.arange(A) % 2 == 0, 3, 5)
+    want = tr.window_codes(beh.astype(np.int64), nj, 10)
+    tracemalloc.start()
+    try:
+        got = tr.window_codes(beh, nj, 10)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    assert peak < want[0].nbytes + beh.nbytes * 8 / 2, peak / 1e6
+    monkeypatch.setattr(tr, "_WIDEN_CHUNK", 7)
+    small = tr.window_codes(beh[:50], nj[:50], 10)
+    assert np.array_equal(small[0], want[0][:50]) and np.array_equal(small[1], want[1][:50])
