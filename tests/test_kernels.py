@@ -718,3 +718,13 @@ def test_closed_windows_keep_the_buffers_dtype(tmp_path, monkeypatch):
     _population_run(tmp_path, monkeypatch, n=100, ticks=30)
     assert sum(k for _, _, k in got) >= 3 * 95  # every imitator's 3 windows
     assert all(out == buf == np.int8 for buf, out, _ in got)
+
+
+def test_rows_and_last_behaviours_share_each_embodiments_lengths(tmp_path, monkeypatch):
+    # a population has few embodiments and many windows: each embodiment's lengths are held
+    # as one tuple (the last behaviours) and one text (the rows), not one per window
+    model, _ = _population_run(tmp_path, monkeypatch, n=100, ticks=30)
+    last = model.last_behaviours.values()
+    assert len({id(lengths) for lengths, _ in last}) == len({lengths for lengths, _ in last}) == 2
+    texts = model.datacollector.tables["exposures"]["lengths"]
+    assert len(texts) > 200 and len({id(t) for t in texts}) == len(set(texts)) == 2

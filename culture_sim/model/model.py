@@ -350,6 +350,10 @@ class CultureModel(mesa.Model):
         #: closed windows whose rows are not written yet (see :meth:`_close_windows`)
         self._closed: list[dict] = []
         self._closed_cells = 0
+        # each embodiment's lengths as one tuple and one text, shared by every row and last
+        # behaviour of its arms (few embodiments, many windows: a tuple of floats and a text
+        # per window were most of the records' memory beside the actions)
+        self._lengths_shared: dict[tuple, tuple[tuple, str]] = {}
         self._is_demo = np.array([s.is_demonstrator for s in self.specs], dtype=bool)
         shapes = {len(s.lengths) for s in self.specs if not s.is_demonstrator}
         if turnover is not None and turnover.embodiment == "population":
@@ -1275,7 +1279,9 @@ class CultureModel(mesa.Model):
         tick_codes, distinct = window_codes(beh, nj, self.step_deg)  # (A, T), for traditions
         specs, ids = self.specs, self._ids
         idx_l, nj_l, es_l, att_l = idx.tolist(), nj.tolist(), es.tolist(), att.tolist()
+        shared = self._lengths_shared
         lengths = [tuple(row[:k]) for row, k in zip(c["lengths"].tolist(), nj_l, strict=True)]
+        lengths = [shared.get(x) or shared.setdefault(x, (x, _lengths_text(x))) for x in lengths]
         learned_l = learned.tolist()
         table = self.datacollector.tables["exposures"]
         table["agent"].extend(ids[i] for i in idx_l)
@@ -1285,7 +1291,8 @@ class CultureModel(mesa.Model):
             "demonstrator" if specs[i].is_demonstrator else "imitator" for i in idx_l
         )
         table["n_joints"].extend(nj_l)
-        table["lengths"].extend(_lengths_text(x) for x in lengths)
+        table["lengths"].extend(text for _, text in lengths)
+        lengths = [x for x, _ in lengths]
         table["exposure"].extend(es_l)
         err = err.tolist()
         for col, name in enumerate(("error", "error_action", "error_state", "error_effect")):
