@@ -139,3 +139,88 @@ def test_no_figure_process_on_a_busy_machine(monkeypatch):
     monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     monkeypatch.setattr(plots_process, "_cores", lambda: 2)
     assert plots_process._drawing_processes() == 2
+
+
+def command(tmp_path, args, before=""):
+    """``culture-sim ARGS`` in a fresh interpreter whose figure process may always fork.
+
+    Its report: the exit code, whether a figure process had been forked when the scenario
+    was read, whether the driver imported matplotlib, the processes left.
+    """
+    script = tmp_path / "command.py"
+    script.write_text(
+        textwrap.dedent(
+            f"""
+            import json, sys
+            import culture_sim.plots_process as figures
+            import culture_sim.scenario.load as load
+
+            figures.IDLE_CORES = float("-inf")  # fork even on a busy machine
+            {textwrap.indent(textwrap.dedent(before), " " * 12).strip()}
+            seen = []
+            read = load.load_scenario
+
+            def load_scenario(*a, **k):
+                seen.append(figures.prestarted())
+                return read(*a, **k)
+
+            load.load_scenario = load_scenario
+            from culture_sim.cli import main
+
+            rc = main({args!r})
+            import multiprocessing
+            print(json.dumps({{
+                "rc": rc,
+                "forked_before_reading": seen,
+                "matplotlib": "matplotlib" in sys.modules,
+                "children": len(multiprocessing.active_children()),
+            }}))
+            """
+        )
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    r = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=240
+    )
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+
+def test_a_serial_run_forks_its_figure_process_before_reading_the_scenario(tmp_path):
+    # so that matplotlib's imports overlap the validation and the model's imports too
+    out = tmp_path / "r"
+    args = ["run", str(RING), "--workers", "1", "--quiet", "--out", str(out)]
+    got, err = command(tmp_path, [*args, "--set", "replicates=1", "--set", "exposures=2"])
+    assert got == {
+        "rc": 0,
+        "forked_before_reading": [True],
+        "matplotlib": False,
+        "children": 0,
+    }, err
+    again = tmp_path / "again"
+    shutil.copytree(out, again, ignore=shutil.ignore_patterns("figures"))
+    expected = sorted(p.name for p in plots.plot_results(again))
+    assert sorted(p.name for p in (out / "figures").glob("*")) == expected
+    assert "traces.png" in expected  # its replay needs the model, imported when told
+    for name in expected:
+        a = matplotlib.image.imread(out / "figures" / name)
+        b = matplotlib.image.imread(again / "figures" / name)
+        assert np.array_equal(a, b), name
+
+
+def test_a_figure_process_forked_for_an_invalid_scenario_is_ended(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(RING.read_text().replace("exposures:", "exposures: -3\nx_exposures:", 1))
+    out = tmp_path / "r"
+    got, err = command(tmp_path, ["run", str(bad), "--workers", "1", "--out", str(out)])
+    assert got["rc"] == 2 and "bad.yaml" in err
+    assert got["forked_before_reading"] == [True] and got["children"] == 0
+    assert not out.exists()
+
+
+def test_no_figure_process_forked_early_without_figures_or_for_a_pool(tmp_path):
+    common = ["run", str(RING), "--quiet", "--set", "replicates=1", "--set", "exposures=2"]
+    for extra in (["--workers", "1", "--no-plots"], ["--workers", "2"]):
+        got, err = command(tmp_path, [*common, *extra, "--out", str(tmp_path / extra[-1])])
+        assert got["rc"] == 0 and got["forked_before_reading"] == [False], err
+        assert got["children"] == 0
