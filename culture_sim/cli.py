@@ -228,36 +228,6 @@ def _cmd_run(args) -> int:
         raise CommandError(f"--run-timeout: expected seconds > 0, got {args.run_timeout:g}")
     if args.sweep and args.scenario:
         raise CommandError("give a scenario file or --sweep, not both")
-    figures = _prestart_figures(args)
-    try:
-        return _run(args)
-    finally:
-        if figures is not None:
-            figures.discard()  # (once a sweep took it, the runner has ended it)
-
-
-def _prestart_figures(args):
-    """For a serial run with figures: fork the figure process before reading the scenario.
-
-    It then readies matplotlib while the scenario is validated and the model imported
-    (:func:`culture_sim.plots_process.prestart`). Returns the module, or ``None``.
-    """
-    if args.workers != 1 or args.no_plots or args.sweep or args.scheduler or args.scheduler_file:
-        return None
-    if args.run_timeout is not None:  # its runs go to a worker process, not to this one
-        return None
-    import importlib.util
-
-    if importlib.util.find_spec("culture_sim.plots_process") is None:
-        return None
-    from . import plots_process
-
-    plots_process.prestart()
-    return plots_process
-
-
-def _run(args) -> int:
-    """``culture-sim run`` once its options are checked."""
     if args.sweep:
         scenario, overrides, plots = _load_sweep(args.sweep), args.overrides or None, True
     else:

@@ -118,14 +118,6 @@ class FigureProcess:
         self._process = process
         self._conn = conn
 
-    def prepare(self, modules: list[str]) -> bool:
-        """Have the process import ``modules`` too while it waits (``False``: it has died)."""
-        try:
-            self._conn.send(("ahead", modules))
-        except OSError:
-            return False
-        return self._process.is_alive()
-
     def draw(self, out: str | Path) -> str | None:
         """Draw the figures of the results folder ``out``; wait until they are written.
 
@@ -176,65 +168,20 @@ def can_start(content: dict | None = None, runs: int | None = None) -> bool:
     )
 
 
-#: The figure process :func:`prestart` forked, until :func:`start` takes it.
-_EARLY: FigureProcess | None = None
-
-
-def prestart() -> None:
-    """Fork the figure process now, before the scenario is even read, where a core is spare.
-
-    ``culture-sim run`` calls this first: the process imports matplotlib and the figure
-    modules while this one validates the scenario, imports the model and runs; :func:`start`
-    then hands it over, told what else the sweep's figures need (:func:`ahead`), and
-    :func:`discard` ends it if no sweep takes it (an invalid scenario, no figures). Only
-    where :func:`can_start` without a scenario (a spare core: the sweep's length is unknown).
-    """
-    global _EARLY
-    if _EARLY is None and can_start():
-        _EARLY = _fork(None)
-
-
-def prestarted() -> bool:
-    """Whether a process from :func:`prestart` waits for :func:`start` to take it."""
-    return _EARLY is not None
-
-
-def discard() -> None:
-    """End the process from :func:`prestart` if no sweep took it."""
-    global _EARLY
-    early, _EARLY = _EARLY, None
-    if early is not None:
-        early.close()
-
-
 def start(content: dict | None = None, runs: int | None = None) -> FigureProcess | None:
-    """A figure process that readies itself now; ``None`` where :func:`can_start` is not.
-
-    The one :func:`prestart` forked, if any (it then imports :func:`ahead` too), else one
-    forked now.
+    """Fork a figure process that readies itself now; ``None`` where :func:`can_start` is not.
 
     Args:
         content: The resolved scenario (what the figures will need, how long the sweep is).
         runs: The number of runs of the sweep.
     """
-    global _EARLY
-    early, _EARLY = _EARLY, None
-    if early is not None:
-        if early.prepare(ahead(content)):
-            return early
-        early.close()  # it died: fork another if a new one may start
-    if not can_start(content, runs):
-        return None
-    return _fork(ahead(content))
-
-
-def _fork(modules: list[str] | None) -> FigureProcess | None:
-    """Fork the figure process (``modules``: what it imports beside; ``None``: told later)."""
     import multiprocessing
 
+    if not can_start(content, runs):
+        return None
     ctx = multiprocessing.get_context("fork")
     ours, theirs = ctx.Pipe()
-    process = ctx.Process(target=_serve, args=(theirs, modules), name="culture-sim figures")
+    process = ctx.Process(target=_serve, args=(theirs, ahead(content)), name="culture-sim figures")
     try:
         process.start()
     except OSError:
@@ -245,11 +192,8 @@ def _fork(modules: list[str] | None) -> FigureProcess | None:
     return FigureProcess(process, ours)
 
 
-def _serve(conn, modules: list[str] | None) -> None:
-    """The figure process: ready the figures, then draw the folder the driver sends.
-
-    ``modules`` ``None``: the driver sends them (``("ahead", modules)``) before the folder.
-    """
+def _serve(conn, modules: list[str]) -> None:
+    """The figure process: ready the figures, then draw the folder the driver sends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the driver: its to handle
     for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if s is not None:
@@ -262,14 +206,11 @@ def _serve(conn, modules: list[str] | None) -> None:
         plots.first_draw()
     except Exception as e:  # noqa: BLE001 - reported when the driver asks for the figures
         failed = _one_line(e)
+    for module in modules if failed is None else ():
+        with contextlib.suppress(Exception):
+            __import__(module)
     try:
-        message = ("ahead", modules or [])
-        while message[0] == "ahead":
-            for module in message[1] if failed is None else ():
-                with contextlib.suppress(Exception):
-                    __import__(module)
-            message = conn.recv()
-        _, out, processes = message
+        _, out, processes = conn.recv()
     except (EOFError, OSError):  # the driver has gone, or drew nothing
         return
     if failed is None:

@@ -1393,8 +1393,6 @@ def _figure_process(sweep: Sweep, runs_here: bool, n_runs: int | None):
     if importlib.util.find_spec("culture_sim.plots_process") is None:
         return None
     figures = importlib.import_module("culture_sim.plots_process")
-    if figures.prestarted():  # by the command line, before it read the scenario
-        return figures.start(sweep.content, n_runs)
     if not figures.can_start(sweep.content, n_runs):
         return None
     if runs_here and figures.replays(sweep.content):
