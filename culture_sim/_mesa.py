@@ -12,14 +12,25 @@ experimental``), whose continuous space imports ``scipy.spatial``: about 0.2 s, 
 features the model does not use. :func:`import_mesa` puts an unexecuted module of that
 package in its place first (:class:`_Deferred`): its code runs, in that same module, the
 first time one of its names is asked for, and importing one of its submodules works as
-always. Standard library only.
+always.
+
+Mesa's ``method_logger`` takes the name of the class it decorates from
+``inspect.getouterframes``, which looks up the source file of every frame on the stack (for
+the import system's frozen frames, by going over every imported module), and its module
+logger finds its module with ``inspect.getmodule`` (over every imported module's file too):
+0.04 s or more in a driver holding numpy, pydantic and networkx, for names the frames give.
+While Mesa is imported, ``getouterframes`` gives the frames without their source and
+``getmodule`` a frame's module by its name (:func:`_frames_only`).
+Standard library only.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.machinery
 import importlib.util
+import inspect
 import sys
 import types
 
@@ -75,6 +86,41 @@ def _defer(name: str) -> None:
     sys.modules[name] = module
 
 
+def _outer_frames(frame, context=1):
+    """``inspect.getouterframes`` without the source: file, line and function of each frame."""
+    out = []
+    while frame is not None:
+        code = frame.f_code
+        out.append(
+            inspect.FrameInfo(frame, code.co_filename, frame.f_lineno, code.co_name, None, None)
+        )
+        frame = frame.f_back
+    return out
+
+
+def _module_of(obj, _filename=None):
+    """``inspect.getmodule``, a frame's module taken from its globals' ``__name__``."""
+    if inspect.isframe(obj):
+        module = sys.modules.get(obj.f_globals.get("__name__"))
+        if module is not None:
+            return module
+    return _getmodule(obj, _filename)
+
+
+_getmodule = inspect.getmodule
+
+
+@contextlib.contextmanager
+def _frames_only():
+    """Inside (Mesa's import only): :func:`_outer_frames` and :func:`_module_of` in inspect."""
+    saved = inspect.getouterframes, inspect.getmodule
+    inspect.getouterframes, inspect.getmodule = _outer_frames, _module_of
+    try:
+        yield
+    finally:
+        inspect.getouterframes, inspect.getmodule = saved
+
+
 def _forget_mesa() -> None:
     for name in [m for m in sys.modules if m == "mesa" or m.startswith("mesa.")]:
         del sys.modules[name]
@@ -90,6 +136,11 @@ def import_mesa():
         return importlib.import_module("mesa")
     for name in DEFERRED:
         _defer(name)
+    with _frames_only():
+        return _import_mesa()
+
+
+def _import_mesa():
     if "pandas" in sys.modules:
         return importlib.import_module("mesa")
     sys.modules["pandas"] = None  # `import pandas` raises ImportError while Mesa imports

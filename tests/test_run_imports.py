@@ -150,3 +150,34 @@ def test_shape_disparity_imports_scipy_when_used():
         "print(json.dumps({'before': before, 'd': round(d, 3)}))\n"
     )
     assert got == {"before": False, "d": 0.6}
+
+
+def test_mesa_imported_without_looking_up_every_frames_source_and_its_logging_names_right():
+    # Mesa's method_logger names the class it decorates from inspect.getouterframes: with
+    # each outer frame's source file looked up (0.04 s over the modules a driver holds),
+    # for a name that the frame's code already gives
+    got = fresh(
+        "import inspect, json, logging\n"
+        "import numpy, networkx, pydantic\n"
+        "calls = []\n"
+        "looked = inspect.getsourcefile\n"
+        "inspect.getsourcefile = lambda o: calls.append(1) or looked(o)\n"
+        "from culture_sim._mesa import import_mesa\n"
+        "mesa = import_mesa()\n"
+        "inspect.getsourcefile = looked\n"
+        "seen = []\n"
+        "class H(logging.Handler):\n"
+        "    def emit(self, record):\n"
+        "        seen.append(record.getMessage())\n"
+        "log = logging.getLogger('MESA.mesa.model')\n"
+        "log.addHandler(H()); log.setLevel(logging.DEBUG)\n"
+        "mesa.Model(seed=1)\n"
+        "print(json.dumps({'lookups': len(calls), 'restored': [inspect.getouterframes.__module__,"
+        " inspect.getmodule.__module__],"
+        " 'logged': [m.split(' with')[0] for m in seen if m.startswith('calling')]}))\n"
+    )
+    assert got == {
+        "lookups": 0,
+        "restored": ["inspect", "inspect"],
+        "logged": ["calling Model.__init__"],
+    }
