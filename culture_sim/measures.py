@@ -1143,6 +1143,20 @@ def _kd_tree_nb(X):  # pragma: no cover - compiled
     return perm, lo[:nodes], hi[:nodes], left[:nodes], lower[:nodes], upper[:nodes]
 
 
+@numba.njit(cache=True, fastmath=True)
+def _leaf_distances_nb(X, lo, hi, q, out):  # pragma: no cover - compiled
+    # out[x - lo]: the squared distance from q to X[x], for the rows lo <= x < hi of a leaf.
+    # Summed in any order (fastmath: SIMD, about half the join's time saved over an early
+    # exit per row): the distances only choose which pairs are tested, with the radius's
+    # slack far above the rounding, so the classes do not change.
+    for x in range(lo, hi):
+        far = 0.0
+        for d in range(X.shape[1]):
+            e = X[x, d] - q[d]
+            far += e * e
+        out[x - lo] = far
+
+
 @numba.njit(cache=True)
 def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # pragma: no cover
     # Unites row rows_q[a] with every row rows_x[x] whose disparity is below threshold. A
@@ -1155,6 +1169,7 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
     r2 = radius * radius
     whole = np.zeros(lo.size, dtype=np.bool_)  # all the node's rows one class
     todo = np.empty(2 * lo.size, dtype=np.int64)
+    far_x = np.empty((hi - lo).max())  # squared distances from q to a leaf's rows
     for a in range(queries.shape[0]):
         i, q = rows_q[a], queries[a]
         todo[0] = 0
@@ -1183,13 +1198,9 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
                 todo[top], todo[top + 1] = u, u + 1
                 top += 2
                 continue
+            _leaf_distances_nb(X, lo[v], hi[v], q, far_x)
             for x in range(lo[v], hi[v]):
-                far = 0.0
-                for d in range(D):
-                    far += (X[x, d] - q[d]) ** 2
-                    if far > r2:
-                        break
-                if far > r2:
+                if far_x[x - lo[v]] > r2:
                     continue
                 j = rows_x[x]
                 c, e = _find_nb(parent, i), _find_nb(parent, j)
