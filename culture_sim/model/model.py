@@ -137,7 +137,10 @@ class CultureModel(mesa.Model):
     Args:
         agents: The arms, in order (demonstrators have a ``behaviour``).
         graph: Observation graph over the agents' ids (``u -> v``: v observes u); default a
-            chain in the order given.
+            chain in the order given. A graph whose nodes are the ids in agent order, without
+            self-loops (what a scenario builds), becomes :attr:`graph` as it is, no copy; any
+            other is copied over the ids (names as ``str``, self-loops left out). The model
+            never changes either: it reads the graph once, as arrays, while it is built.
         exposures: Learning exposures (per generation in the generational protocol).
         protocol: ``concurrent`` or ``generational``.
         ticks_per_exposure: Window length where no demonstrator fixes it.
@@ -237,6 +240,7 @@ class CultureModel(mesa.Model):
         self.index = {a: i for i, a in enumerate(ids)}
         self._ids = ids
         self.graph = self._check_graph(graph, ids)
+        self._read_graph()
         self._check_specs()
 
         n = len(self.specs)
@@ -272,14 +276,11 @@ class CultureModel(mesa.Model):
             i: self.labeller.traditions.index(lab)
             for i, lab in zip(self.demonstrators, self.labeller.seed_label, strict=True)
         }
-        self._models = [sorted(self.index[u] for u in self.graph.predecessors(a)) for a in ids]
-        self._weights = [
-            np.array(
-                [self.graph.edges[ids[j], a].get("weight", 1.0) for j in self._models[i]],
-                dtype=float,
-            )
-            for i, a in enumerate(ids)
-        ]
+        # each agent's models (its predecessors, sorted) and their edge weights
+        models = self._pred_src.tolist()
+        off = self._pred_off.tolist()
+        self._models = [models[off[i] : off[i + 1]] for i in range(n)]
+        self._weights = np.split(self._pred_w, self._pred_off[1:-1])
 
         # Control arrays read by the engine.
         self.mode = np.full(n, IDLE, dtype=np.int64)
@@ -390,7 +391,7 @@ class CultureModel(mesa.Model):
         """
         if name not in self._prestige:
             if name == "in_degree":
-                values = [self.graph.out_degree(a) for a in self._ids]
+                values = np.bincount(self._src, minlength=self.n_agents).tolist()
             else:
                 values = []
                 for a in self._ids:
@@ -411,6 +412,10 @@ class CultureModel(mesa.Model):
             graph.add_edges_from(zip(ids, ids[1:], strict=False))
         if not isinstance(graph, nx.DiGraph):
             raise TypeError("graph must be a networkx.DiGraph (u -> v: v observes u)")
+        # already the observation graph over the ids: a copy would cost more than the rest
+        # of building a large population (and the model never changes its graph)
+        if list(graph) == ids and nx.number_of_selfloops(graph) == 0:
+            return graph
         unknown = sorted(set(map(str, graph.nodes)) - set(ids))
         if unknown:
             raise ValueError(f"graph names unknown agents: {unknown[:5]}")
@@ -421,8 +426,43 @@ class CultureModel(mesa.Model):
         g.add_edges_from((str(u), str(v), d) for u, v, d in graph.edges(data=True) if u != v)
         return g
 
+    def _read_graph(self) -> None:
+        """The graph's edges as arrays, once: what every use of the graph reads.
+
+        ``_src``, ``_dst`` (agent indices) and ``_w`` (weights, 1 where none) in the graph's
+        edge order; ``_pred_src`` and ``_pred_w`` the same edges by target, each target's
+        sources sorted, from ``_pred_off[v]`` to ``_pred_off[v + 1]`` (its in-degree).
+        """
+        n, index = len(self._ids), self.index
+        edges = self.graph.edges(data="weight", default=1.0)
+        m = len(edges)
+        us, vs, ws = zip(*edges) if m else ((), (), ())
+        self._src = np.fromiter(map(index.__getitem__, us), dtype=np.int64, count=m)
+        self._dst = np.fromiter(map(index.__getitem__, vs), dtype=np.int64, count=m)
+        self._w = np.array(ws, dtype=float)
+        order = np.lexsort((self._src, self._dst))
+        self._pred_src, self._pred_w = self._src[order], self._w[order]
+        self._pred_off = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(self._dst, minlength=n), out=self._pred_off[1:])
+
+    def _adjacency(self):
+        """The graph as a ``scipy.sparse`` matrix (``[u, v] = 1``: v observes u)."""
+        from scipy.sparse import csr_matrix
+
+        n = self.n_agents
+        return csr_matrix((np.ones(len(self._src)), (self._src, self._dst)), shape=(n, n))
+
+    def _hops(self, sources) -> np.ndarray:
+        """Hops from the nearest of ``sources`` (agent indices) to every agent, ``inf`` if none."""
+        from scipy.sparse.csgraph import dijkstra
+
+        if len(sources) == 0:
+            return np.full(self.n_agents, np.inf)
+        return dijkstra(self._adjacency(), indices=sources, unweighted=True, min_only=True)
+
     def _check_specs(self) -> None:
-        for s in self.specs:
+        observed = np.diff(self._pred_off).tolist()  # each agent's in-degree
+        for s, models in zip(self.specs, observed, strict=True):
             if s.is_demonstrator:
                 b = np.asarray(s.behaviour)
                 if b.ndim != 2 or b.shape[1] != len(s.lengths) or len(b) == 0:
@@ -435,7 +475,7 @@ class CultureModel(mesa.Model):
                         f"agent {s.id}: behaviour values must be in "
                         f"{{-{self.step_deg}, 0, {self.step_deg}}}"
                     )
-            elif self.graph.in_degree(s.id) == 0:
+            elif models == 0:
                 raise ValueError(
                     f"imitator {s.id} observes nobody: give it an in-edge "
                     "(u -> v means v observes u)"
@@ -451,15 +491,12 @@ class CultureModel(mesa.Model):
                         )
 
     def _generations(self) -> list[int | None]:
-        ids = [s.id for s in self.specs]
-        dist = (
-            nx.multi_source_dijkstra_path_length(
-                self.graph, [ids[i] for i in self.demonstrators], weight=lambda u, v, d: 1
-            )
-            if self.demonstrators
-            else {}
-        )
-        gens = [dist.get(a) for a in ids]
+        ids = self._ids
+        hops = self._hops(self.demonstrators)
+        reached = np.isfinite(hops)
+        gens: list[int | None] = np.where(reached, hops, -1).astype(np.int64).tolist()
+        for i in np.flatnonzero(~reached).tolist():
+            gens[i] = None
         if self.protocol == "generational":
             if not self.demonstrators:
                 raise ValueError("the generational protocol needs at least one demonstrator")
@@ -867,17 +904,21 @@ class CultureModel(mesa.Model):
         if self._biased[idx].any():
             return self._choose_biased(idx)
         if not hasattr(self, "_csr_cw"):
-            deg = np.array([len(m) for m in self._models], dtype=np.int64)
-            off = np.concatenate([[0], np.cumsum(deg)])
-            cw = [np.cumsum(w) / w.sum() if len(w) > 1 else w[:0] for w in self._weights]
-            self._csr_ok = all(
-                bool(np.all(np.isfinite(w)) and np.all(w >= 0)) for w in self._weights
-            )
-            self._csr_deg, self._csr_off = deg, off
-            self._csr_models = np.array([j for m in self._models for j in m], dtype=np.int64)
-            self._csr_cw = np.zeros(int(off[-1]))
-            for i, c in enumerate(cw):
-                self._csr_cw[off[i] : off[i] + len(c)] = c
+            off = self._pred_off
+            deg = np.diff(off)
+            w = self._pred_w
+            self._csr_ok = bool(np.all(np.isfinite(w)) and np.all(w >= 0))
+            self._csr_deg, self._csr_off = deg, off[:-1]
+            self._csr_models = self._pred_src
+            self._csr_cw = np.zeros(len(w))
+            if np.all(w == 1.0):  # (k + 1) / deg: exactly what the cumulative sums give
+                rank = np.arange(len(w)) - np.repeat(off[:-1], deg)
+                of = np.repeat(deg, deg)
+                self._csr_cw[:] = np.where(of > 1, (rank + 1.0) / of, 0.0)
+            else:
+                for i, c in enumerate(self._weights):
+                    if len(c) > 1:
+                        self._csr_cw[off[i] : off[i + 1]] = np.cumsum(c) / c.sum()
         if not self._csr_ok:
             return np.array([self._choose_model(int(i)) for i in idx], dtype=np.int64)
         deg, off = self._csr_deg[idx], self._csr_off[idx]
@@ -1430,12 +1471,9 @@ class CultureModel(mesa.Model):
         """
         if not hasattr(self, "_origins"):
             origins = np.full(self.n_agents, -1, dtype=np.int64)
-            ids = self._ids
+            gen = np.array([-1 if g is None else g for g in self.generation], dtype=float)
             for j in self.demonstrators:
-                for a, d in nx.single_source_shortest_path_length(self.graph, ids[j]).items():
-                    k = self.index[a]
-                    if origins[k] < 0 and d == self.generation[k]:
-                        origins[k] = j
+                origins[(origins < 0) & (self._hops([j]) == gen)] = j
             origins[self._is_demo] = -1
             self._origins = origins
         return self._origins
@@ -1454,7 +1492,7 @@ class CultureModel(mesa.Model):
         stable = self._convergence.ticks[self.stable_for * self.T]
         summary = {
             "n_agents": self.n_agents,
-            "n_edges": self.graph.number_of_edges(),
+            "n_edges": len(self._src),
             # kept for compatibility: the same as stable_tick (docs/measures.md)
             "converged_tick": stable,
             "stable_tick": stable,
@@ -1558,15 +1596,18 @@ class CultureModel(mesa.Model):
     def _component(self) -> np.ndarray:
         """Weakly connected component of each agent (computed once)."""
         if not hasattr(self, "_components"):
-            comp = np.zeros(self.n_agents, dtype=np.int64)
-            for k, nodes in enumerate(nx.weakly_connected_components(self.graph)):
-                comp[[self.index[a] for a in nodes]] = k
-            self._components = comp
+            from scipy.sparse.csgraph import connected_components
+
+            comp = connected_components(self._adjacency(), directed=True, connection="weak")[1]
+            # numbered in agent order of their first member (as networkx finds them)
+            first = np.unique(comp, return_index=True)[1]
+            number = np.empty(len(first), dtype=np.int64)
+            number[comp[np.sort(first)]] = np.arange(len(first))
+            self._components = number[comp]
         return self._components
 
     def _reach(self) -> np.ndarray:
         """``(K, n)``: whether seeded tradition ``k`` can reach each agent along the graph."""
-        from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import breadth_first_order
 
         K = len(self.labeller.traditions)
@@ -1574,10 +1615,7 @@ class CultureModel(mesa.Model):
         if K == 1:  # one tradition reaches whom some demonstrator reaches
             out[0] = np.array([g is not None and g > 0 for g in self.generation])
             return out
-        idx = self.index
-        src = np.array([idx[u] for u, _ in self.graph.edges], dtype=np.int64)
-        dst = np.array([idx[v] for _, v in self.graph.edges], dtype=np.int64)
-        adj = csr_matrix((np.ones(len(src)), (src, dst)), shape=(self.n_agents,) * 2)
+        adj = self._adjacency()
         for j, k in self._seed_code.items():
             out[k, breadth_first_order(adj, j, directed=True, return_predecessors=False)] = True
         for j in self.demonstrators:  # a demonstrator is not reached by itself

@@ -1,0 +1,136 @@
+"""The model's observation graph: taken without a copy when it can be, read as arrays.
+
+What the model derives from the graph (models and weights of each arm, generations, origins,
+components, reach) is checked against networkx's own algorithms on random graphs.
+"""
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from culture_sim import CultureModel
+from culture_sim.alice import AliceSettings
+from culture_sim.model import AgentSpec
+from culture_sim.rabit.behaviour import resolve_behaviour
+
+L3 = (20, 20, 20)
+
+
+def _specs(n, demonstrators, prefix="a"):
+    demo = resolve_behaviour("paper.c")
+    alice = AliceSettings()
+    return [
+        AgentSpec(f"{prefix}{k}", L3, demo)
+        if k in demonstrators
+        else AgentSpec(f"{prefix}{k}", L3, alice=alice)
+        for k in range(n)
+    ]
+
+
+def _snapshot(g):
+    return (
+        list(g.nodes(data=True)),
+        [(u, v, dict(d)) for u, v, d in g.edges(data=True)],
+        dict(g.graph),
+    )
+
+
+def test_a_graph_over_the_agent_ids_in_their_order_is_taken_as_it_is():
+    """No copy of a graph whose nodes are the ids in agent order, without self-loops (what a
+    scenario builds): the model holds the same object, and does not change it."""
+    specs = _specs(6, {0})
+    g = nx.DiGraph()
+    g.add_nodes_from(s.id for s in specs)
+    g.add_edges_from((f"a{k}", f"a{k + 1}", {"weight": 1.0 + k}) for k in range(5))
+    g.nodes["a0"]["prestige"] = 3
+    before = _snapshot(g)
+    model = CultureModel(specs, g, exposures=2, rng=0)
+    assert model.graph is g
+    model.run()
+    assert _snapshot(g) == before
+
+
+@pytest.mark.parametrize("case", ["int nodes", "other order", "self-loop", "missing node"])
+def test_other_graphs_are_copied_over_the_ids_and_left_as_they_were(case):
+    specs = _specs(5, {0}, prefix="" if case == "int nodes" else "a")
+    ids = [s.id for s in specs]
+    edges = [(ids[k], ids[k + 1]) for k in range(4)]
+    g = nx.DiGraph()
+    if case == "int nodes":  # named by the ids' numbers
+        g.add_nodes_from(range(5))
+        g.add_edges_from((int(u), int(v), {"weight": 2.0}) for u, v in edges)
+    elif case == "other order":
+        g.add_nodes_from(reversed(ids))
+        g.add_edges_from(edges)
+    elif case == "self-loop":
+        g.add_nodes_from(ids)
+        g.add_edges_from(edges + [(ids[2], ids[2])])
+    else:
+        g.add_edges_from(edges[1:] + [(ids[0], ids[2]), (ids[2], ids[1])])
+        g.remove_node(ids[1])
+        g.add_edge(ids[0], ids[1])
+        g.remove_node(ids[4])
+        g.add_edge(ids[3], ids[4])
+    g.graph["name"] = "user's"
+    before = _snapshot(g)
+    model = CultureModel(specs, g, exposures=2, rng=0)
+    assert model.graph is not g
+    assert list(model.graph) == ids
+    assert nx.number_of_selfloops(model.graph) == 0
+    assert sorted(model.graph.edges(data=True)) == sorted(
+        (str(u), str(v), d) for u, v, d in g.edges(data=True) if u != v
+    )
+    model.run()
+    assert _snapshot(g) == before
+
+
+def _random_graph(rng, n):
+    g = nx.gnp_random_graph(
+        n, float(rng.uniform(0.02, 0.12)), seed=int(rng.integers(2**31)), directed=True
+    )
+    g = nx.relabel_nodes(g, {k: f"a{k}" for k in range(n)})
+    for u, v in list(g.edges):
+        g.edges[u, v]["weight"] = float(rng.choice([1.0, 0.5, 2.0, 3.0]))
+    return g
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_what_the_model_reads_from_the_graph_equals_networkx(seed):
+    """Models (sorted predecessors) and their weights, generations (hop distances from the
+    nearest demonstrator), origins (the first demonstrator in agent order at that distance),
+    weakly connected components and the edge count, on random directed graphs with
+    unreachable arms and several demonstrators."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(20, 60))
+    demos = set(rng.choice(n, int(rng.integers(1, 5)), replace=False).tolist())
+    specs = _specs(n, demos)
+    ids = [s.id for s in specs]
+    g = _random_graph(rng, n)
+    for k in range(n):  # every imitator observes somebody
+        if k not in demos and g.in_degree(ids[k]) == 0:
+            g.add_edge(ids[int(rng.integers(n))] if k else ids[1], ids[k])
+    g.remove_edges_from(list(nx.selfloop_edges(g)))
+    for k in range(n):
+        if k not in demos and g.in_degree(ids[k]) == 0:
+            g.add_edge(ids[(k + 1) % n], ids[k])
+    model = CultureModel(specs, g, exposures=1, rng=0)
+
+    index = {a: k for k, a in enumerate(ids)}
+    for k, a in enumerate(ids):
+        preds = sorted(index[u] for u in g.predecessors(a))
+        assert model._models[k] == preds
+        assert model._weights[k].tolist() == [g.edges[ids[j], a].get("weight", 1.0) for j in preds]
+    dist = nx.multi_source_dijkstra_path_length(g, [ids[j] for j in sorted(demos)], weight=None)
+    assert model.generation == [dist.get(a) for a in ids]
+    assert all(type(x) is int for x in model.generation if x is not None)
+    origins = np.full(n, -1)
+    for j in sorted(demos):
+        for a, d in nx.single_source_shortest_path_length(g, ids[j]).items():
+            if origins[index[a]] < 0 and d == dist.get(a):
+                origins[index[a]] = j
+    origins[sorted(demos)] = -1
+    assert model._origin.tolist() == origins.tolist()
+    comps = {frozenset(index[a] for a in c) for c in nx.weakly_connected_components(g)}
+    comp = model._component
+    assert {frozenset(np.flatnonzero(comp == c).tolist()) for c in set(comp.tolist())} == comps
+    assert model.result().summary["n_edges"] == g.number_of_edges()
