@@ -436,7 +436,7 @@ class CultureModel(mesa.Model):
         n, index = len(self._ids), self.index
         edges = self.graph.edges(data="weight", default=1.0)
         m = len(edges)
-        us, vs, ws = zip(*edges) if m else ((), (), ())
+        us, vs, ws = zip(*edges, strict=True) if m else ((), (), ())
         self._src = np.fromiter(map(index.__getitem__, us), dtype=np.int64, count=m)
         self._dst = np.fromiter(map(index.__getitem__, vs), dtype=np.int64, count=m)
         self._w = np.array(ws, dtype=float)
@@ -445,20 +445,38 @@ class CultureModel(mesa.Model):
         self._pred_off = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.bincount(self._dst, minlength=n), out=self._pred_off[1:])
 
-    def _adjacency(self):
-        """The graph as a ``scipy.sparse`` matrix (``[u, v] = 1``: v observes u)."""
-        from scipy.sparse import csr_matrix
+    def _bfs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Hops from the nearest demonstrator to each agent (-1: none reaches it), and which.
 
+        A breadth-first search from all demonstrators at once, a level at a time over the
+        edge arrays. An agent's origin is the first demonstrator (in agent order) at its
+        distance: the least origin among its predecessors one hop nearer (a demonstrator's
+        own is itself).
+        """
         n = self.n_agents
-        return csr_matrix((np.ones(len(self._src)), (self._src, self._dst)), shape=(n, n))
-
-    def _hops(self, sources) -> np.ndarray:
-        """Hops from the nearest of ``sources`` (agent indices) to every agent, ``inf`` if none."""
-        from scipy.sparse.csgraph import dijkstra
-
-        if len(sources) == 0:
-            return np.full(self.n_agents, np.inf)
-        return dijkstra(self._adjacency(), indices=sources, unweighted=True, min_only=True)
+        order = np.argsort(self._src, kind="stable")
+        targets = self._dst[order]
+        off = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(self._src, minlength=n), out=off[1:])
+        hops = np.full(n, -1, dtype=np.int64)
+        origin = np.full(n, n, dtype=np.int64)
+        frontier = np.array(self.demonstrators, dtype=np.int64)
+        hops[frontier] = 0
+        origin[frontier] = frontier
+        d = 0
+        while frontier.size:
+            d += 1
+            deg = off[frontier + 1] - off[frontier]
+            total = int(deg.sum())
+            at = np.repeat(off[frontier] - np.cumsum(deg) + deg, deg) + np.arange(total)
+            v, o = targets[at], np.repeat(origin[frontier], deg)
+            new = hops[v] < 0
+            v, o = v[new], o[new]
+            hops[v] = d
+            np.minimum.at(origin, v, o)
+            frontier = np.unique(v)
+        origin[hops < 0] = -1
+        return hops, origin
 
     def _check_specs(self) -> None:
         observed = np.diff(self._pred_off).tolist()  # each agent's in-degree
@@ -492,10 +510,10 @@ class CultureModel(mesa.Model):
 
     def _generations(self) -> list[int | None]:
         ids = self._ids
-        hops = self._hops(self.demonstrators)
-        reached = np.isfinite(hops)
-        gens: list[int | None] = np.where(reached, hops, -1).astype(np.int64).tolist()
-        for i in np.flatnonzero(~reached).tolist():
+        hops, self._origins = self._bfs()
+        self._origins[self.demonstrators] = -1
+        gens: list[int | None] = hops.tolist()
+        for i in np.flatnonzero(hops < 0).tolist():
             gens[i] = None
         if self.protocol == "generational":
             if not self.demonstrators:
@@ -1464,18 +1482,11 @@ class CultureModel(mesa.Model):
 
     @property
     def _origin(self) -> np.ndarray:
-        """Each agent's origin demonstrator (-1: none, and for demonstrators), found once.
+        """Each agent's origin demonstrator (-1: none, and for demonstrators).
 
-        The nearest demonstrator upstream (ties: the first in agent order): one breadth-first
-        search per demonstrator.
+        The nearest demonstrator upstream (ties: the first in agent order), found with the
+        generations (:meth:`_bfs`).
         """
-        if not hasattr(self, "_origins"):
-            origins = np.full(self.n_agents, -1, dtype=np.int64)
-            gen = np.array([-1 if g is None else g for g in self.generation], dtype=float)
-            for j in self.demonstrators:
-                origins[(origins < 0) & (self._hops([j]) == gen)] = j
-            origins[self._is_demo] = -1
-            self._origins = origins
         return self._origins
 
     # --- results ------------------------------------------------------------------------
@@ -1596,26 +1607,25 @@ class CultureModel(mesa.Model):
     def _component(self) -> np.ndarray:
         """Weakly connected component of each agent (computed once)."""
         if not hasattr(self, "_components"):
-            from scipy.sparse.csgraph import connected_components
-
-            comp = connected_components(self._adjacency(), directed=True, connection="weak")[1]
-            # numbered in agent order of their first member (as networkx finds them)
-            first = np.unique(comp, return_index=True)[1]
-            number = np.empty(len(first), dtype=np.int64)
-            number[comp[np.sort(first)]] = np.arange(len(first))
-            self._components = number[comp]
+            # union-find over the edges: a component's root is its first member, and the
+            # components are numbered in that order (as networkx finds them)
+            parent = np.arange(self.n_agents, dtype=np.int64)
+            measures._unite_nb(parent, np.stack([self._src, self._dst], axis=1))
+            self._components = np.unique(measures._roots_nb(parent), return_inverse=True)[1]
         return self._components
 
     def _reach(self) -> np.ndarray:
         """``(K, n)``: whether seeded tradition ``k`` can reach each agent along the graph."""
-        from scipy.sparse.csgraph import breadth_first_order
-
         K = len(self.labeller.traditions)
         out = np.zeros((K, self.n_agents), dtype=bool)
         if K == 1:  # one tradition reaches whom some demonstrator reaches
             out[0] = np.array([g is not None and g > 0 for g in self.generation])
             return out
-        adj = self._adjacency()
+        from scipy.sparse import csr_matrix  # here: 0.2 s of import that one tradition skips
+        from scipy.sparse.csgraph import breadth_first_order
+
+        n = self.n_agents
+        adj = csr_matrix((np.ones(len(self._src)), (self._src, self._dst)), shape=(n, n))
         for j, k in self._seed_code.items():
             out[k, breadth_first_order(adj, j, directed=True, return_predecessors=False)] = True
         for j in self.demonstrators:  # a demonstrator is not reached by itself
