@@ -36,7 +36,6 @@ from functools import lru_cache
 
 import numba
 import numpy as np
-from scipy.spatial import procrustes
 
 from ._jit import load_lightly
 from .rabit.correspondence import corresponding_joints
@@ -199,6 +198,8 @@ def shape_disparity(ta: np.ndarray, tb: np.ndarray) -> float:
     sa, sb = _standardise(a), _standardise(b)
     if sa is None or sb is None:
         return _degenerate_disparity(sa is None, sb is None)
+    from scipy.spatial import procrustes  # here: 0.2 s of import that most runs never use
+
     return _clean(min(1.0, max(0.0, procrustes(a, b)[2])))
 
 
@@ -471,18 +472,78 @@ def _pair_nb(ta, tb):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _lev_nb(a, b):  # pragma: no cover - compiled
+    # levenshtein's bit-parallel columns, the bit vectors of len(a) bits held in 64-bit
+    # words; the addition's carry and the shifted-out bits pass from each word to the next
+    # (bits beyond len(a) in the last word take any values: nothing flows down from them)
+    if a.shape[0] > b.shape[0]:  # the shorter one as the bit vectors: fewer words
+        a, b = b, a
     m, n = a.shape[0], b.shape[0]
-    prev = np.arange(n + 1)
-    cur = np.empty(n + 1, dtype=np.int64)
-    for i in range(1, m + 1):
-        cur[0] = i
-        x = a[i - 1]
-        for j in range(1, n + 1):
-            c = prev[j - 1] + (0 if x == b[j - 1] else 1)
-            c = min(c, prev[j] + 1)
-            cur[j] = min(c, cur[j - 1] + 1)
-        prev, cur = cur, prev
-    return prev[n]
+    if m == 0:
+        return n
+    if n == 0:
+        return m
+    words = (m + 63) // 64
+    one, zero = np.uint64(1), np.uint64(0)
+    # peq[s, w]: where the s-th distinct element of a stands, word by word
+    order = np.argsort(a)
+    sym = np.empty(m, dtype=np.int64)
+    distinct = np.empty(m, dtype=a.dtype)
+    k = -1
+    for r in range(m):
+        i = order[r]
+        if k < 0 or a[i] != distinct[k]:
+            k += 1
+            distinct[k] = a[i]
+        sym[i] = k
+    distinct = distinct[: k + 1]
+    peq = np.zeros((k + 1, words), dtype=np.uint64)
+    for i in range(m):
+        peq[sym[i], i // 64] |= one << np.uint64(i % 64)
+    # where each element of b stands among them, by bisection: not np.searchsorted, whose
+    # cached code imports numba.np.arraymath (and with it scipy.linalg, 0.16 s) when loaded
+    at = np.empty(n, dtype=np.int64)
+    for j in range(n):
+        lo, hi = 0, k + 1
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if distinct[mid] < b[j]:
+                lo = mid + 1
+            else:
+                hi = mid
+        at[j] = lo
+    pv = np.full(words, ~zero, dtype=np.uint64)
+    mv = np.zeros(words, dtype=np.uint64)
+    top = one << np.uint64((m - 1) % 64)
+    last = words - 1
+    score = m
+    for j in range(n):
+        s = at[j]
+        found = s < distinct.shape[0] and distinct[s] == b[j]
+        carry, ph_in, mh_in = zero, one, zero  # ph_in: the top row's +1 (D[0, j] = j)
+        for w in range(words):
+            eq = peq[s, w] if found else zero
+            p, q = pv[w], mv[w]
+            xv = eq | q
+            x = eq & p
+            t = x + p
+            c1 = t < x
+            t2 = t + carry
+            carry = one if (c1 or t2 < t) else zero
+            xh = (t2 ^ p) | eq
+            ph = q | ~(xh | p)
+            mh = p & xh
+            if w == last:
+                if ph & top:
+                    score += 1
+                elif mh & top:
+                    score -= 1
+            ph_out, mh_out = ph >> np.uint64(63), mh >> np.uint64(63)
+            ph = (ph << one) | ph_in
+            mh = (mh << one) | mh_in
+            ph_in, mh_in = ph_out, mh_out
+            pv[w] = mh | ~(xv | ph)
+            mv[w] = ph & xv
+    return score
 
 
 def _fast_trace(lengths, actions, step) -> np.ndarray:
@@ -577,12 +638,25 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _compare_nb(
-    beh, nj, lengths, ref, ref_nj, ref_len, ref_T, which, corr, cos_t, sin_t, step, edit
-):  # pragma: no cover - compiled
+def _traces_nb(lengths, beh, nj, T, cos_t, sin_t, step):  # pragma: no cover - compiled
+    # row a's trace (_trace_nb of its first T[a] actions over its nj[a] joints) in
+    # out[a, : T[a] + 1]
+    out = np.zeros((beh.shape[0], beh.shape[1] + 1, 2))
+    for a in range(beh.shape[0]):
+        n, U = nj[a], T[a]
+        if n > 0:
+            out[a, : U + 1] = _trace_nb(lengths[a, :n], beh[a, :U, :n], cos_t, sin_t, step)
+    return out
+
+
+@numba.njit(cache=True)
+def _compare_nb(beh, nj, traces, ref, ref_nj, ref_traces, ref_T, which, corr, step, edit):
+    # pragma: no cover - compiled
     # per row a with which[a] >= 0, against reference r = which[a] (fidelity's compare):
     # trace distance, shape disparity, action identity (nan across joint counts), edit
-    # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints)
+    # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints);
+    # traces, ref_traces: each row's and each reference's trace (_traces_nb), made once
+    # for all the comparisons they enter
     A, T = beh.shape[0], beh.shape[1]
     out = np.full((A, 4), np.nan)
     for a in range(A):
@@ -591,10 +665,7 @@ def _compare_nb(
             continue
         n, rn, U = nj[a], ref_nj[r], ref_T[r]
         mine, other = beh[a, :, :n], ref[r, :U, :rn]
-        dist, disp = _pair_nb(
-            _trace_nb(lengths[a, :n], mine, cos_t, sin_t, step),
-            _trace_nb(ref_len[r, :rn], other, cos_t, sin_t, step),
-        )
+        dist, disp = _pair_nb(traces[a, : T + 1], ref_traces[r, : U + 1])
         out[a, 0], out[a, 1] = dist, disp
         common = min(T, U)
         if n == rn and common > 0:
@@ -666,18 +737,20 @@ def fidelity_columns(
     # to the model: row a against models[a]
     mj = np.asarray(model_joints, dtype=np.int64)
     which = np.where(mj > 0, np.arange(A), -1)
+    traces = _traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_t, sin_t, int(step))
+    seen = np.ascontiguousarray(models, dtype=np.int64)
+    seen_T = np.full(A, seen.shape[1], dtype=np.int64)
+    ml = np.ascontiguousarray(model_lengths, dtype=float)
     got = _compare_nb(
         beh,
         nj,
-        L,
-        np.ascontiguousarray(models, dtype=np.int64),
+        traces,
+        seen,
         mj,
-        np.ascontiguousarray(model_lengths, dtype=float),
-        np.full(A, np.shape(models)[1], dtype=np.int64),
+        _traces_nb(ml, seen, mj, seen_T, cos_t, sin_t, int(step)),
+        seen_T,
         which,
         _correspondences(nj, mj),
-        cos_t,
-        sin_t,
         int(step),
         False,
     )
@@ -696,15 +769,13 @@ def fidelity_columns(
     got = _compare_nb(
         beh,
         nj,
-        L,
+        traces,
         ref,
         rn,
-        rL,
+        _traces_nb(rL, ref, rn, rT, cos_t, sin_t, int(step)),
         rT,
         which,
         _correspondences(nj, np.where(which >= 0, rn[which], 0) if R else np.zeros(A, int)),
-        cos_t,
-        sin_t,
         int(step),
         True,
     )
