@@ -37,7 +37,13 @@ import numpy as np
 
 from .. import diffusion, measures
 from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, Bounds, EngineArrays, make_engine
-from ..traditions import ACQUIRED_DISPARITY, ACQUIRED_IDENTITY, STABLE_FOR, TraditionLabeller
+from ..traditions import (
+    ACQUIRED_DISPARITY,
+    ACQUIRED_IDENTITY,
+    STABLE_FOR,
+    TraditionLabeller,
+    window_codes,
+)
 from .agents import AgentSpec, ArmAgent
 from .collect import AGENT_REPORTERS, MODEL_REPORTERS, round_ticks
 from .rows import ColumnRows, FloatColumn
@@ -137,7 +143,10 @@ class CultureModel(mesa.Model):
     Args:
         agents: The arms, in order (demonstrators have a ``behaviour``).
         graph: Observation graph over the agents' ids (``u -> v``: v observes u); default a
-            chain in the order given.
+            chain in the order given. A graph whose nodes are the ids in agent order, without
+            self-loops (what a scenario builds), becomes :attr:`graph` as it is, no copy; any
+            other is copied over the ids (names as ``str``, self-loops left out). The model
+            never changes either: it reads the graph once, as arrays, while it is built.
         exposures: Learning exposures (per generation in the generational protocol).
         protocol: ``concurrent`` or ``generational``.
         ticks_per_exposure: Window length where no demonstrator fixes it.
@@ -237,6 +246,7 @@ class CultureModel(mesa.Model):
         self.index = {a: i for i, a in enumerate(ids)}
         self._ids = ids
         self.graph = self._check_graph(graph, ids)
+        self._read_graph()
         self._check_specs()
 
         n = len(self.specs)
@@ -272,14 +282,11 @@ class CultureModel(mesa.Model):
             i: self.labeller.traditions.index(lab)
             for i, lab in zip(self.demonstrators, self.labeller.seed_label, strict=True)
         }
-        self._models = [sorted(self.index[u] for u in self.graph.predecessors(a)) for a in ids]
-        self._weights = [
-            np.array(
-                [self.graph.edges[ids[j], a].get("weight", 1.0) for j in self._models[i]],
-                dtype=float,
-            )
-            for i, a in enumerate(ids)
-        ]
+        # each agent's models (its predecessors, sorted) and their edge weights
+        models = self._pred_src.tolist()
+        off = self._pred_off.tolist()
+        self._models = [models[off[i] : off[i + 1]] for i in range(n)]
+        self._weights = np.split(self._pred_w, self._pred_off[1:-1])
 
         # Control arrays read by the engine.
         self.mode = np.full(n, IDLE, dtype=np.int64)
@@ -390,7 +397,7 @@ class CultureModel(mesa.Model):
         """
         if name not in self._prestige:
             if name == "in_degree":
-                values = [self.graph.out_degree(a) for a in self._ids]
+                values = np.bincount(self._src, minlength=self.n_agents).tolist()
             else:
                 values = []
                 for a in self._ids:
@@ -411,6 +418,10 @@ class CultureModel(mesa.Model):
             graph.add_edges_from(zip(ids, ids[1:], strict=False))
         if not isinstance(graph, nx.DiGraph):
             raise TypeError("graph must be a networkx.DiGraph (u -> v: v observes u)")
+        # already the observation graph over the ids: a copy would cost more than the rest
+        # of building a large population (and the model never changes its graph)
+        if list(graph) == ids and nx.number_of_selfloops(graph) == 0:
+            return graph
         unknown = sorted(set(map(str, graph.nodes)) - set(ids))
         if unknown:
             raise ValueError(f"graph names unknown agents: {unknown[:5]}")
@@ -421,8 +432,61 @@ class CultureModel(mesa.Model):
         g.add_edges_from((str(u), str(v), d) for u, v, d in graph.edges(data=True) if u != v)
         return g
 
+    def _read_graph(self) -> None:
+        """The graph's edges as arrays, once: what every use of the graph reads.
+
+        ``_src``, ``_dst`` (agent indices) and ``_w`` (weights, 1 where none) in the graph's
+        edge order; ``_pred_src`` and ``_pred_w`` the same edges by target, each target's
+        sources sorted, from ``_pred_off[v]`` to ``_pred_off[v + 1]`` (its in-degree).
+        """
+        n, index = len(self._ids), self.index
+        edges = self.graph.edges(data="weight", default=1.0)
+        m = len(edges)
+        us, vs, ws = zip(*edges, strict=True) if m else ((), (), ())
+        self._src = np.fromiter(map(index.__getitem__, us), dtype=np.int64, count=m)
+        self._dst = np.fromiter(map(index.__getitem__, vs), dtype=np.int64, count=m)
+        self._w = np.array(ws, dtype=float)
+        order = np.lexsort((self._src, self._dst))
+        self._pred_src, self._pred_w = self._src[order], self._w[order]
+        self._pred_off = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(self._dst, minlength=n), out=self._pred_off[1:])
+
+    def _bfs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Hops from the nearest demonstrator to each agent (-1: none reaches it), and which.
+
+        A breadth-first search from all demonstrators at once, a level at a time over the
+        edge arrays. An agent's origin is the first demonstrator (in agent order) at its
+        distance: the least origin among its predecessors one hop nearer (a demonstrator's
+        own is itself).
+        """
+        n = self.n_agents
+        order = np.argsort(self._src, kind="stable")
+        targets = self._dst[order]
+        off = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(self._src, minlength=n), out=off[1:])
+        hops = np.full(n, -1, dtype=np.int64)
+        origin = np.full(n, n, dtype=np.int64)
+        frontier = np.array(self.demonstrators, dtype=np.int64)
+        hops[frontier] = 0
+        origin[frontier] = frontier
+        d = 0
+        while frontier.size:
+            d += 1
+            deg = off[frontier + 1] - off[frontier]
+            total = int(deg.sum())
+            at = np.repeat(off[frontier] - np.cumsum(deg) + deg, deg) + np.arange(total)
+            v, o = targets[at], np.repeat(origin[frontier], deg)
+            new = hops[v] < 0
+            v, o = v[new], o[new]
+            hops[v] = d
+            np.minimum.at(origin, v, o)
+            frontier = np.unique(v)
+        origin[hops < 0] = -1
+        return hops, origin
+
     def _check_specs(self) -> None:
-        for s in self.specs:
+        observed = np.diff(self._pred_off).tolist()  # each agent's in-degree
+        for s, models in zip(self.specs, observed, strict=True):
             if s.is_demonstrator:
                 b = np.asarray(s.behaviour)
                 if b.ndim != 2 or b.shape[1] != len(s.lengths) or len(b) == 0:
@@ -435,7 +499,7 @@ class CultureModel(mesa.Model):
                         f"agent {s.id}: behaviour values must be in "
                         f"{{-{self.step_deg}, 0, {self.step_deg}}}"
                     )
-            elif self.graph.in_degree(s.id) == 0:
+            elif models == 0:
                 raise ValueError(
                     f"imitator {s.id} observes nobody: give it an in-edge "
                     "(u -> v means v observes u)"
@@ -451,15 +515,12 @@ class CultureModel(mesa.Model):
                         )
 
     def _generations(self) -> list[int | None]:
-        ids = [s.id for s in self.specs]
-        dist = (
-            nx.multi_source_dijkstra_path_length(
-                self.graph, [ids[i] for i in self.demonstrators], weight=lambda u, v, d: 1
-            )
-            if self.demonstrators
-            else {}
-        )
-        gens = [dist.get(a) for a in ids]
+        ids = self._ids
+        hops, self._origins = self._bfs()
+        self._origins[self.demonstrators] = -1
+        gens: list[int | None] = hops.tolist()
+        for i in np.flatnonzero(hops < 0).tolist():
+            gens[i] = None
         if self.protocol == "generational":
             if not self.demonstrators:
                 raise ValueError("the generational protocol needs at least one demonstrator")
@@ -867,17 +928,21 @@ class CultureModel(mesa.Model):
         if self._biased[idx].any():
             return self._choose_biased(idx)
         if not hasattr(self, "_csr_cw"):
-            deg = np.array([len(m) for m in self._models], dtype=np.int64)
-            off = np.concatenate([[0], np.cumsum(deg)])
-            cw = [np.cumsum(w) / w.sum() if len(w) > 1 else w[:0] for w in self._weights]
-            self._csr_ok = all(
-                bool(np.all(np.isfinite(w)) and np.all(w >= 0)) for w in self._weights
-            )
-            self._csr_deg, self._csr_off = deg, off
-            self._csr_models = np.array([j for m in self._models for j in m], dtype=np.int64)
-            self._csr_cw = np.zeros(int(off[-1]))
-            for i, c in enumerate(cw):
-                self._csr_cw[off[i] : off[i] + len(c)] = c
+            off = self._pred_off
+            deg = np.diff(off)
+            w = self._pred_w
+            self._csr_ok = bool(np.all(np.isfinite(w)) and np.all(w >= 0))
+            self._csr_deg, self._csr_off = deg, off[:-1]
+            self._csr_models = self._pred_src
+            self._csr_cw = np.zeros(len(w))
+            if np.all(w == 1.0):  # (k + 1) / deg: exactly what the cumulative sums give
+                rank = np.arange(len(w)) - np.repeat(off[:-1], deg)
+                of = np.repeat(deg, deg)
+                self._csr_cw[:] = np.where(of > 1, (rank + 1.0) / of, 0.0)
+            else:
+                for i, c in enumerate(self._weights):
+                    if len(c) > 1:
+                        self._csr_cw[off[i] : off[i + 1]] = np.cumsum(c) / c.sum()
         if not self._csr_ok:
             return np.array([self._choose_model(int(i)) for i in idx], dtype=np.int64)
         deg, off = self._csr_deg[idx], self._csr_off[idx]
@@ -1266,10 +1331,7 @@ class CultureModel(mesa.Model):
         self._attended[idx, es] = att
         self._births[idx, es] = c["births"]
         # distinct actions: one base-3 code per row over the agent's own joints
-        tick_codes = self._tick_codes(beh, nj)  # (A, T), also for traditions
-        codes = np.sort(tick_codes, axis=1)
-        distinct = 1 + (np.diff(codes, axis=1) != 0).sum(axis=1)
-        del codes
+        tick_codes, distinct = window_codes(beh, nj, self.step_deg)  # (A, T), for traditions
         specs, ids = self.specs, self._ids
         idx_l, nj_l, es_l, att_l = idx.tolist(), nj.tolist(), es.tolist(), att.tolist()
         lengths = [tuple(row[:k]) for row, k in zip(c["lengths"].tolist(), nj_l, strict=True)]
@@ -1348,19 +1410,6 @@ class CultureModel(mesa.Model):
         step = max(1, self.rows_chunk_cells // max(1, self.T * self.n_max))
         return [slice(lo, min(n, lo + step)) for lo in range(0, n, step)]
 
-    def _tick_codes(self, beh: np.ndarray, nj: np.ndarray) -> np.ndarray:
-        """``(A, T)`` base-3 code of each tick's action over the arm's own joints.
-
-        Computed a chunk of rows at a time, so that no ``(A, T, nmax)`` temporaries exist.
-        """
-        q = np.arange(self.n_max)
-        out = np.empty(beh.shape[:2], dtype=np.int64)
-        for rows in self._row_chunks(len(beh)):
-            digits = beh[rows] // self.step_deg + 1
-            weights = np.where(q[None, :] < nj[rows, None], 3 ** q[None, :], 0)  # (a, nmax)
-            out[rows] = (digits * weights[:, None, :]).sum(axis=2)
-        return out
-
     def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, list]:
         """Tradition codes and acquisition (``None``: demonstrators) of written windows.
 
@@ -1423,21 +1472,11 @@ class CultureModel(mesa.Model):
 
     @property
     def _origin(self) -> np.ndarray:
-        """Each agent's origin demonstrator (-1: none, and for demonstrators), found once.
+        """Each agent's origin demonstrator (-1: none, and for demonstrators).
 
-        The nearest demonstrator upstream (ties: the first in agent order): one breadth-first
-        search per demonstrator.
+        The nearest demonstrator upstream (ties: the first in agent order), found with the
+        generations (:meth:`_bfs`).
         """
-        if not hasattr(self, "_origins"):
-            origins = np.full(self.n_agents, -1, dtype=np.int64)
-            ids = self._ids
-            for j in self.demonstrators:
-                for a, d in nx.single_source_shortest_path_length(self.graph, ids[j]).items():
-                    k = self.index[a]
-                    if origins[k] < 0 and d == self.generation[k]:
-                        origins[k] = j
-            origins[self._is_demo] = -1
-            self._origins = origins
         return self._origins
 
     # --- results ------------------------------------------------------------------------
@@ -1454,7 +1493,7 @@ class CultureModel(mesa.Model):
         stable = self._convergence.ticks[self.stable_for * self.T]
         summary = {
             "n_agents": self.n_agents,
-            "n_edges": self.graph.number_of_edges(),
+            "n_edges": len(self._src),
             # kept for compatibility: the same as stable_tick (docs/measures.md)
             "converged_tick": stable,
             "stable_tick": stable,
@@ -1558,10 +1597,11 @@ class CultureModel(mesa.Model):
     def _component(self) -> np.ndarray:
         """Weakly connected component of each agent (computed once)."""
         if not hasattr(self, "_components"):
-            comp = np.zeros(self.n_agents, dtype=np.int64)
-            for k, nodes in enumerate(nx.weakly_connected_components(self.graph)):
-                comp[[self.index[a] for a in nodes]] = k
-            self._components = comp
+            # union-find over the edges: a component's root is its first member, and the
+            # components are numbered in that order (as networkx finds them)
+            parent = np.arange(self.n_agents, dtype=np.int64)
+            measures._unite_nb(parent, np.stack([self._src, self._dst], axis=1))
+            self._components = np.unique(measures._roots_nb(parent), return_inverse=True)[1]
         return self._components
 
     def _reach(self) -> np.ndarray:
@@ -1574,10 +1614,8 @@ class CultureModel(mesa.Model):
         from scipy.sparse import csr_matrix  # here: 0.2 s of import that one tradition skips
         from scipy.sparse.csgraph import breadth_first_order
 
-        idx = self.index
-        src = np.array([idx[u] for u, _ in self.graph.edges], dtype=np.int64)
-        dst = np.array([idx[v] for _, v in self.graph.edges], dtype=np.int64)
-        adj = csr_matrix((np.ones(len(src)), (src, dst)), shape=(self.n_agents,) * 2)
+        n = self.n_agents
+        adj = csr_matrix((np.ones(len(self._src)), (self._src, self._dst)), shape=(n, n))
         for j, k in self._seed_code.items():
             out[k, breadth_first_order(adj, j, directed=True, return_predecessors=False)] = True
         for j in self.demonstrators:  # a demonstrator is not reached by itself
