@@ -1214,6 +1214,20 @@ def _kd_tree_nb(X):  # pragma: no cover - compiled
     return perm, lo[:nodes], hi[:nodes], left[:nodes], lower[:nodes], upper[:nodes]
 
 
+@numba.njit(cache=True, fastmath=True)
+def _leaf_distances_nb(X, lo, hi, q, out):  # pragma: no cover - compiled
+    # out[x - lo]: the squared distance from q to X[x], for the rows lo <= x < hi of a leaf.
+    # Summed in any order (fastmath: SIMD, about half the join's time saved over an early
+    # exit per row): the distances only choose which pairs are tested, with the radius's
+    # slack far above the rounding, so the classes do not change.
+    for x in range(lo, hi):
+        far = 0.0
+        for d in range(X.shape[1]):
+            e = X[x, d] - q[d]
+            far += e * e
+        out[x - lo] = far
+
+
 @numba.njit(cache=True)
 def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # pragma: no cover
     # Unites row rows_q[a] with every row rows_x[x] whose disparity is below threshold. A
@@ -1226,6 +1240,7 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
     r2 = radius * radius
     whole = np.zeros(lo.size, dtype=np.bool_)  # all the node's rows one class
     todo = np.empty(2 * lo.size, dtype=np.int64)
+    far_x = np.empty((hi - lo).max())  # squared distances from q to a leaf's rows
     for a in range(queries.shape[0]):
         i, q = rows_q[a], queries[a]
         todo[0] = 0
@@ -1254,13 +1269,9 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
                 todo[top], todo[top + 1] = u, u + 1
                 top += 2
                 continue
+            _leaf_distances_nb(X, lo[v], hi[v], q, far_x)
             for x in range(lo[v], hi[v]):
-                far = 0.0
-                for d in range(D):
-                    far += (X[x, d] - q[d]) ** 2
-                    if far > r2:
-                        break
-                if far > r2:
+                if far_x[x - lo[v]] > r2:
                     continue
                 j = rows_x[x]
                 c, e = _find_nb(parent, i), _find_nb(parent, j)
@@ -1384,6 +1395,24 @@ def _unite_nb(parent, pairs):  # pragma: no cover - compiled
 _KEY_CHUNK = 8192
 
 
+def _code_bytes(codes: np.ndarray, lengths: np.ndarray) -> list[bytes]:
+    """The bytes of each row's first ``lengths[r]`` codes, equal iff the codes are equal.
+
+    A row whose codes fit a byte (every row of arms up to five joints: the codes are below
+    3^5) is held as uint8, an eighth of its int64 bytes; the others as int64. A first byte
+    tells the two kinds apart, so they never meet.
+    """
+    inside = np.arange(codes.shape[1])[None, :] < lengths[:, None]
+    lo = np.where(inside, codes, 0).min(axis=1, initial=0)
+    hi = np.where(inside, codes, 0).max(axis=1, initial=0)
+    fits = ((lo >= 0) & (hi < 256)).tolist()
+    narrow = codes.astype(np.uint8)
+    return [
+        b"\x01" + narrow[r, :k].tobytes() if ok else b"\x08" + codes[r, :k].tobytes()
+        for r, (k, ok) in enumerate(zip(lengths.tolist(), fits, strict=True))
+    ]
+
+
 def _exact_key(actions) -> tuple:
     """A key equal for two action arrays iff they are equal (shape and values).
 
@@ -1450,10 +1479,12 @@ def behaviour_classes(
             part = rows[lo : lo + _KEY_CHUNK]
             acts = np.stack([np.asarray(behaviours[firsts[e]][1], dtype=np.int64) for e in part])
             w, period, c = _rotation_keys_nb(np.ascontiguousarray(action_codes(acts, step)))
+            w_keys = _code_bytes(w, np.full(len(part), shape[0]))
+            c_keys = _code_bytes(c, period)
             for r, e in enumerate(part):
-                whole[e] = w[r].tobytes()
+                whole[e] = w_keys[r]
                 if 2 * period[r] <= shape[0]:
-                    cycle[e] = c[r, : period[r]].tobytes()
+                    cycle[e] = c_keys[r]
     keys: dict = {}
     cycles: dict = {}
     group_of_exact = np.empty(len(firsts), dtype=np.int64)
@@ -1478,12 +1509,14 @@ def behaviour_classes(
         still = np.zeros(len(reps), dtype=bool)
         cos_t, sin_t = _cos_sin(int(step))
         for nj in set(rep_joints.tolist()):
-            rows = np.nonzero(rep_joints == nj)[0]
-            acts = np.stack([np.asarray(behaviours[reps[r]][1])[: P - 1] for r in rows])
-            lengths = np.array([behaviours[reps[r]][0] for r in rows], dtype=float)
-            std[rows], still[rows] = _std_traces_nb(
-                acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
-            )
+            every = np.nonzero(rep_joints == nj)[0]
+            for lo in range(0, every.size, _KEY_CHUNK):  # bounded int64 copies, as above
+                rows = every[lo : lo + _KEY_CHUNK]
+                acts = np.stack([np.asarray(behaviours[reps[r]][1])[: P - 1] for r in rows])
+                lengths = np.array([behaviours[reps[r]][0] for r in rows], dtype=float)
+                std[rows], still[rows] = _std_traces_nb(
+                    acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
+                )
         _link_shapes(std, still, rep_joints, parent, float(threshold))
     root = _roots_nb(parent)[group]
     _, first = np.unique(root, return_index=True)
