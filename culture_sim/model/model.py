@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import bisect
 import itertools
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -135,6 +136,26 @@ class RunResult:
     ticks: dict | None = None
     behaviours: dict = field(default_factory=dict)
     tables: dict = field(default_factory=dict)
+
+
+class _Segments(Sequence):
+    """Segment ``i`` of ``values``: ``values[offsets[i]:offsets[i + 1]]`` (a view, made on use)."""
+
+    __slots__ = ("values", "offsets")
+
+    def __init__(self, values: np.ndarray, offsets: np.ndarray):
+        self.values, self.offsets = values, offsets
+
+    def __len__(self) -> int:
+        return len(self.offsets) - 1
+
+    def __getitem__(self, i):
+        if not isinstance(i, int | np.integer):
+            raise TypeError("a segment index is an integer")
+        if not -len(self) <= i < len(self):
+            raise IndexError(i)
+        i %= len(self)
+        return self.values[self.offsets[i] : self.offsets[i + 1]]
 
 
 class CultureModel(mesa.Model):
@@ -286,7 +307,7 @@ class CultureModel(mesa.Model):
         models = self._pred_src.tolist()
         off = self._pred_off.tolist()
         self._models = [models[off[i] : off[i + 1]] for i in range(n)]
-        self._weights = np.split(self._pred_w, self._pred_off[1:-1])
+        self._weights = _Segments(self._pred_w, self._pred_off)
 
         # Control arrays read by the engine.
         self.mode = np.full(n, IDLE, dtype=np.int64)
@@ -440,12 +461,16 @@ class CultureModel(mesa.Model):
         sources sorted, from ``_pred_off[v]`` to ``_pred_off[v + 1]`` (its in-degree).
         """
         n, index = len(self._ids), self.index
-        edges = self.graph.edges(data="weight", default=1.0)
-        m = len(edges)
-        us, vs, ws = zip(*edges, strict=True) if m else ((), (), ())
-        self._src = np.fromiter(map(index.__getitem__, us), dtype=np.int64, count=m)
-        self._dst = np.fromiter(map(index.__getitem__, vs), dtype=np.int64, count=m)
-        self._w = np.array(ws, dtype=float)
+        # networkx's own successor dicts (what graph.edges walks), read by C-level maps: a
+        # sixth of the time of a view's (u, v, weight) per edge at 10^5 arms
+        succ = self.graph._succ
+        chain = itertools.chain.from_iterable
+        out = np.fromiter(map(len, succ.values()), dtype=np.int64, count=len(succ))
+        m = int(out.sum())
+        self._src = np.repeat(np.fromiter(map(index.__getitem__, succ), dtype=np.int64), out)
+        self._dst = np.fromiter(map(index.__getitem__, chain(succ.values())), np.int64, count=m)
+        data = chain(map(operator.methodcaller("values"), succ.values()))
+        self._w = np.array(list(map(operator.methodcaller("get", "weight", 1.0), data)), float)
         order = np.lexsort((self._src, self._dst))
         self._pred_src, self._pred_w = self._src[order], self._w[order]
         self._pred_off = np.zeros(n + 1, dtype=np.int64)
