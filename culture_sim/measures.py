@@ -1215,6 +1215,16 @@ def _kd_tree_nb(X):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, fastmath=True)
+def _box_distance_nb(lower, upper, q):  # pragma: no cover - compiled
+    # The squared distance from q to the box lower..upper (as _leaf_distances_nb: SIMD).
+    far = 0.0
+    for d in range(q.shape[0]):
+        e = max(lower[d] - q[d], q[d] - upper[d], 0.0)
+        far += e * e
+    return far
+
+
+@numba.njit(cache=True, fastmath=True)
 def _leaf_distances_nb(X, lo, hi, q, out):  # pragma: no cover - compiled
     # out[x - lo]: the squared distance from q to X[x], for the rows lo <= x < hi of a leaf.
     # Summed in any order (fastmath: SIMD, about half the join's time saved over an early
@@ -1236,7 +1246,6 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
     # the query's class is skipped whole.
     perm, lo, hi, left, lower, upper = _kd_tree_nb(X)
     X, rows_x = X[perm], rows_x[perm]  # in leaf order: a leaf's rows are read in a row
-    D = X.shape[1]
     r2 = radius * radius
     whole = np.zeros(lo.size, dtype=np.bool_)  # all the node's rows one class
     todo = np.empty(2 * lo.size, dtype=np.int64)
@@ -1248,14 +1257,7 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
         while top:
             top -= 1
             v = todo[top]
-            far = 0.0  # squared distance from q to the node's box
-            for d in range(D):
-                e = max(lower[v, d] - q[d], q[d] - upper[v, d])
-                if e > 0.0:
-                    far += e * e
-                    if far > r2:
-                        break
-            if far > r2:
+            if _box_distance_nb(lower[v], upper[v], q) > r2:
                 continue
             if whole[v] and _find_nb(parent, rows_x[lo[v]]) == _find_nb(parent, i):
                 continue
