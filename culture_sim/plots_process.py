@@ -103,11 +103,11 @@ def ahead(content: dict | None) -> list[str]:
     """What the figure process imports while it waits, beside matplotlib and the figures.
 
     The model when the traces figure will replay a run (:func:`replays`); for a population,
-    ``scipy.stats`` (the bootstrap bands of ``study_fidelity``, the longest figure there).
+    ``scipy.special`` (the t quantile of ``study_fidelity``'s bands).
     """
     modules = [REPLAY_MODULE] if replays(content) else []
     if (content or {}).get("population") is not None:
-        modules.append("scipy.stats")
+        modules.append("scipy.special")
     return modules
 
 

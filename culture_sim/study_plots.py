@@ -5,8 +5,8 @@ Registered with :func:`culture_sim.plots.figure`, drawn by :func:`culture_sim.pl
 
 ``study_fidelity``
     Replication fidelity against the origin (and the parent) by generation, mean over replicates
-    with a 95 % confidence band (Student t), one line per sweep point. Applies to chains and
-    trees with at least three imitator generations.
+    with a 95 % confidence band (Student t, clipped to the measure's bounds), one line per
+    sweep point. Applies to chains and trees with at least three imitator generations.
 ``study_convergence``
     ``converged_tick`` (in exposure windows) of every run by sweep point, with the mean and its
     95 % interval over the runs that converged, and the share of runs that converged. Applies to
@@ -100,11 +100,14 @@ def point_labels(res: Results) -> dict[tuple, str]:
 
 
 def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, float]:
-    """Mean and a confidence interval of the mean; NaNs ignored.
+    """Mean and its Student-t confidence interval; NaNs ignored.
 
-    Without ``bounds``, the Student-t interval. With ``bounds`` (the values the measure can
-    take), the bootstrap interval of :func:`culture_sim.analysis.mean_interval`, which stays
-    inside them (a symmetric t interval of a share near 1 goes above 1).
+    With ``bounds`` (the values the measure can take), the interval is clipped to them (a
+    symmetric interval of a share near 1 goes above 1). The figures' bands are computed this
+    way rather than bootstrapped (:func:`culture_sim.analysis.mean_interval`, which
+    ``culture-sim analyse`` reports): importing ``scipy.stats`` and resampling the thousands
+    of arms of a population's generation cost more than the rest of its figure, and with
+    many values the two intervals agree.
 
     Examples:
         >>> m, lo, hi = mean_ci([1.0, 2.0, 3.0])
@@ -113,12 +116,6 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
         >>> mean_ci([1.0, 1.0, 1.0, 0.2], bounds=(0, 1))[2] <= 1
         True
     """
-    if bounds is not None:
-        from .analysis import mean_interval
-
-        return _mean_lo_hi(mean_interval(values, bounds, level))
-    from scipy import stats
-
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
     if x.size == 0:
@@ -126,14 +123,13 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
     m = float(x.mean())
     if x.size == 1:
         return (m, m, m)
-    half = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
-    return (m, m - half, m + half)
+    # scipy.special's t quantile: scipy.stats (0.6 s of imports) only wraps it
+    from scipy.special import stdtrit
 
-
-def _mean_lo_hi(est) -> tuple[float, float, float]:
-    """``(mean, lo, hi)`` of an :class:`~culture_sim.analysis.Estimate` (one value: no width)."""
-    lo, hi = (est.mean, est.mean) if est.n == 1 else (est.low, est.high)
-    return (est.mean, lo, hi)
+    half = float(stdtrit(x.size - 1, 0.5 + level / 2) * x.std(ddof=1) / np.sqrt(x.size))
+    if bounds is None:
+        return (m, m - half, m + half)
+    return (m, max(m - half, bounds[0]), min(m + half, bounds[1]))
 
 
 def _point_of(df, swept: list[str]):
@@ -219,17 +215,9 @@ def fidelity_by_generation(res: Results):
     df = _last_exposures(df).copy()
     labels = point_labels(res)
     df["point"] = [labels.get(k, str(k)) for k in _point_of(df, res.swept)]
-    from .analysis import mean_intervals
-
     groups = list(df.groupby(["point", "generation"], sort=False))
     cells = [(point, gen, g, col) for (point, gen), g in groups for col, _ in FIDELITY_PANELS]
-    # every group's intervals of the measures with the same bounds in one call: samples of
-    # one size are bootstrapped together, with the intervals each would have alone
-    found = {}
-    for bounds in dict.fromkeys(BOUNDS[col] for col, _ in FIDELITY_PANELS):
-        mine = [k for k, c in enumerate(cells) if BOUNDS[c[3]] == bounds]
-        got = mean_intervals([cells[k][2][cells[k][3]] for k in mine], bounds)
-        found.update((k, _mean_lo_hi(est)) for k, est in zip(mine, got, strict=True))
+    found = {k: mean_ci(g[col], bounds=BOUNDS[col]) for k, (_, _, g, col) in enumerate(cells)}
     rows = []
     for k, (point, gen, g, col) in enumerate(cells):
         m, lo, hi = found[k]

@@ -243,3 +243,38 @@ def test_full_alice_option_study(name, tmp_path):
     assert (
         table["runs"] == yaml.safe_load((STUDIES / f"{name}.yaml").read_text())["replicates"]
     ).all()
+
+
+def test_bounded_bands_are_the_student_t_interval_clipped_to_the_bounds():
+    # the figures' bands are computed, not bootstrapped (scipy.stats' import and 10^4
+    # resamples of thousands of arms cost more than the rest of a population's figure)
+    from scipy import stats
+
+    x = np.array([0.9, 1.0, 1.0, 0.6, 1.0, 1.0])
+    m = x.mean()
+    half = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size)
+    assert m + half > 1  # the t interval leaves the bounds: clipped
+    assert study_plots.mean_ci(x, bounds=(0, 1)) == pytest.approx((m, m - half, 1.0), rel=1e-9)
+    assert study_plots.mean_ci([3.0, 5.0, np.nan], bounds=(0, np.inf))[1] == 0.0
+    assert study_plots.mean_ci([0.5], bounds=(0, 1)) == (0.5, 0.5, 0.5)
+
+
+def test_drawing_study_fidelity_imports_no_scipy_stats():
+    code = (
+        "import sys\n"
+        "import numpy as np, pandas as pd\n"
+        "from culture_sim import study_plots\n"
+        "from culture_sim.plots import Results\n"
+        "rng = np.random.default_rng(0)\n"
+        "rows = [dict(run_id=r, replicate=r, seed=r, agent=f'a{g}', role='imitator',\n"
+        "             generation=g, exposure=0,\n"
+        "             **{c: rng.uniform(0, 1) for c, _ in study_plots.FIDELITY_PANELS})\n"
+        "        for r in range(5) for g in (1, 2, 3)]\n"
+        "res = Results(__import__('pathlib').Path('.'), pd.DataFrame(rows), pd.DataFrame())\n"
+        "assert study_plots.study_fidelity(res) is not None\n"
+        "print(sorted(m for m in sys.modules if m.startswith('scipy.stats')))\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert r.stdout.strip() == "[]", r.stdout + r.stderr
