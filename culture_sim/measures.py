@@ -120,6 +120,17 @@ def _cos_sin(step: int) -> tuple[np.ndarray, np.ndarray]:
     return np.cos(k), np.sin(k)
 
 
+def _cos_sin_by_degree(step: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_cos_sin`'s values read at ``angle // step`` for every angle in ``[0, 360)``.
+
+    The compiled traces index these by ``angle % 360`` (a constant divisor) instead of
+    dividing by the step at every joint of every tick; the values are the same floats.
+    """
+    c, s = _cos_sin(step)
+    k = np.arange(360) // step
+    return c[k], s[k]
+
+
 def trace(lengths: Sequence[float], actions: np.ndarray, step: int = 10) -> np.ndarray:
     """Tip positions of ``actions`` replayed from the outstretched state, start included.
 
@@ -400,7 +411,8 @@ def replication_outcome(
 # Per agent and exposure: the model's entry point
 # --------------------------------------------------------------------------------------------
 @numba.njit(cache=True)
-def _trace_nb(lengths, actions, cos_t, sin_t, step):  # pragma: no cover - compiled
+def _trace_nb(lengths, actions, cos_d, sin_d):  # pragma: no cover - compiled
+    # cos_d, sin_d: by degree (_cos_sin_by_degree)
     T, n = actions.shape
     out = np.empty((T + 1, 2))
     state = np.zeros(n, dtype=np.int64)
@@ -413,9 +425,9 @@ def _trace_nb(lengths, actions, cos_t, sin_t, step):  # pragma: no cover - compi
         y = 0.0
         for j in range(n):
             ang += state[j]
-            k = (ang % 360) // step
-            x += lengths[j] * cos_t[k]
-            y += lengths[j] * sin_t[k]
+            k = ang % 360
+            x += lengths[j] * cos_d[k]
+            y += lengths[j] * sin_d[k]
         out[t, 0] = x
         out[t, 1] = y
     return out
@@ -547,13 +559,9 @@ def _lev_nb(a, b):  # pragma: no cover - compiled
 
 
 def _fast_trace(lengths, actions, step) -> np.ndarray:
-    c, s = _cos_sin(int(step))
+    c, s = _cos_sin_by_degree(int(step))
     return _trace_nb(
-        np.asarray(lengths, dtype=float),
-        np.ascontiguousarray(actions, dtype=np.int64),
-        c,
-        s,
-        int(step),
+        np.asarray(lengths, dtype=float), np.ascontiguousarray(actions, dtype=np.int64), c, s
     )
 
 
@@ -638,14 +646,14 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _traces_nb(lengths, beh, nj, T, cos_t, sin_t, step):  # pragma: no cover - compiled
+def _traces_nb(lengths, beh, nj, T, cos_d, sin_d):  # pragma: no cover - compiled
     # row a's trace (_trace_nb of its first T[a] actions over its nj[a] joints) in
     # out[a, : T[a] + 1]
     out = np.zeros((beh.shape[0], beh.shape[1] + 1, 2))
     for a in range(beh.shape[0]):
         n, U = nj[a], T[a]
         if n > 0:
-            out[a, : U + 1] = _trace_nb(lengths[a, :n], beh[a, :U, :n], cos_t, sin_t, step)
+            out[a, : U + 1] = _trace_nb(lengths[a, :n], beh[a, :U, :n], cos_d, sin_d)
     return out
 
 
@@ -732,12 +740,12 @@ def fidelity_columns(
     A, T = beh.shape[:2]
     nj = np.asarray(n_joints, dtype=np.int64)
     L = np.ascontiguousarray(lengths, dtype=float)
-    cos_t, sin_t = _cos_sin(int(step))
+    cos_d, sin_d = _cos_sin_by_degree(int(step))
     out: dict[str, list] = {}
     # to the model: row a against models[a]
     mj = np.asarray(model_joints, dtype=np.int64)
     which = np.where(mj > 0, np.arange(A), -1)
-    traces = _traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_t, sin_t, int(step))
+    traces = _traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_d, sin_d)
     seen = np.ascontiguousarray(models, dtype=np.int64)
     seen_T = np.full(A, seen.shape[1], dtype=np.int64)
     ml = np.ascontiguousarray(model_lengths, dtype=float)
@@ -747,7 +755,7 @@ def fidelity_columns(
         traces,
         seen,
         mj,
-        _traces_nb(ml, seen, mj, seen_T, cos_t, sin_t, int(step)),
+        _traces_nb(ml, seen, mj, seen_T, cos_d, sin_d),
         seen_T,
         which,
         _correspondences(nj, mj),
@@ -772,7 +780,7 @@ def fidelity_columns(
         traces,
         ref,
         rn,
-        _traces_nb(rL, ref, rn, rT, cos_t, sin_t, int(step)),
+        _traces_nb(rL, ref, rn, rT, cos_d, sin_d),
         rT,
         which,
         _correspondences(nj, np.where(which >= 0, rn[which], 0) if R else np.zeros(A, int)),
@@ -1134,14 +1142,14 @@ def _rotation_keys_nb(codes):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _std_traces_nb(beh, lengths, cos_t, sin_t, step):  # pragma: no cover - compiled
+def _std_traces_nb(beh, lengths, cos_d, sin_d):  # pragma: no cover - compiled
     # per row of beh (R, P - 1, n): its trace (as _trace_nb) centred and scaled to unit norm
     # (as _standardise), and whether it is a still arm
     R, T, n = beh.shape
     std = np.zeros((R, T + 1, 2))
     still = np.zeros(R, dtype=np.bool_)
     for r in range(R):
-        tr = _trace_nb(lengths[r], beh[r], cos_t, sin_t, step)
+        tr = _trace_nb(lengths[r], beh[r], cos_d, sin_d)
         mx = tr[:, 0].mean()
         my = tr[:, 1].mean()
         norm = 0.0
@@ -1507,7 +1515,7 @@ def behaviour_classes(
         P = min(len(behaviours[r][1]) for r in reps) + 1
         std = np.zeros((len(reps), P, 2))
         still = np.zeros(len(reps), dtype=bool)
-        cos_t, sin_t = _cos_sin(int(step))
+        cos_d, sin_d = _cos_sin_by_degree(int(step))
         for nj in set(rep_joints.tolist()):
             every = np.nonzero(rep_joints == nj)[0]
             for lo in range(0, every.size, _KEY_CHUNK):  # bounded int64 copies, as above
@@ -1515,7 +1523,7 @@ def behaviour_classes(
                 acts = np.stack([np.asarray(behaviours[reps[r]][1])[: P - 1] for r in rows])
                 lengths = np.array([behaviours[reps[r]][0] for r in rows], dtype=float)
                 std[rows], still[rows] = _std_traces_nb(
-                    acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
+                    acts.astype(np.int64), lengths, cos_d, sin_d
                 )
         _link_shapes(std, still, rep_joints, parent, float(threshold))
     root = _roots_nb(parent)[group]
