@@ -102,13 +102,10 @@ def _long(content: dict | None, runs: int | None) -> bool:
 def ahead(content: dict | None) -> list[str]:
     """What the figure process imports while it waits, beside matplotlib and the figures.
 
-    The model when the traces figure will replay a run (:func:`replays`); for a population,
-    ``scipy.special`` (the t quantile of ``study_fidelity``'s bands).
+    The model when the traces figure will replay a run (:func:`replays`). (The figures need
+    no scipy: ``study_fidelity``'s bands are computed with numpy.)
     """
-    modules = [REPLAY_MODULE] if replays(content) else []
-    if (content or {}).get("population") is not None:
-        modules.append("scipy.special")
-    return modules
+    return [REPLAY_MODULE] if replays(content) else []
 
 
 class FigureProcess:

@@ -26,7 +26,9 @@ Registered with :func:`culture_sim.plots.figure`, drawn by :func:`culture_sim.pl
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 
 import numpy as np
 
@@ -37,6 +39,7 @@ from .scenario.design import short_value
 __all__ = [
     "point_labels",
     "mean_ci",
+    "t_quantile",
     "emergent_behaviours",
     "fidelity_by_generation",
     "majority_by_exposure",
@@ -123,13 +126,50 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
     m = float(x.mean())
     if x.size == 1:
         return (m, m, m)
-    # scipy.special's t quantile: scipy.stats (0.6 s of imports) only wraps it
-    from scipy.special import stdtrit
-
-    half = float(stdtrit(x.size - 1, 0.5 + level / 2) * x.std(ddof=1) / np.sqrt(x.size))
+    half = t_quantile(0.5 + level / 2, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
     if bounds is None:
         return (m, m - half, m + half)
     return (m, max(m - half, bounds[0]), min(m + half, bounds[1]))
+
+
+@functools.cache
+def t_quantile(p: float, df: int) -> float:
+    """The ``p`` quantile of Student's t with ``df`` (a whole number) degrees of freedom.
+
+    Computed here rather than with scipy, whose import (``scipy.stats`` or ``scipy.special``,
+    0.2-0.6 s) would cost more than the figure: for a whole ``df``,
+    ``P(|T| < t) = A(theta)`` with ``theta = atan(t / sqrt(df))`` is a finite series
+    (Abramowitz and Stegun 26.7.3-4), increasing in ``theta``, solved by bisection to the
+    last bits.
+
+    Examples:
+        >>> round(t_quantile(0.975, 1), 4), round(t_quantile(0.975, 10), 4)
+        (12.7062, 2.2281)
+    """
+    if not 0.0 < p < 1.0 or df < 1:
+        raise ValueError(f"t_quantile needs 0 < p < 1 and df >= 1, got p={p}, df={df}")
+    if p < 0.5:
+        return -t_quantile(1.0 - p, df)
+    if df == 1:  # the Cauchy distribution
+        return math.tan(math.pi * (p - 0.5))
+    target = 2.0 * p - 1.0
+    k = np.arange(1, (df - 1) // 2 + (df % 2 == 0))
+    if df % 2:  # odd: 1, 2/3, (2 4)/(3 5), ... of cos^2k
+        coef = np.concatenate([[1.0], np.cumprod(2 * k / (2 * k + 1.0))])
+    else:  # even: 1, 1/2, (1 3)/(2 4), ...
+        coef = np.concatenate([[1.0], np.cumprod((2 * k - 1) / (2.0 * k))])
+    powers = np.arange(coef.size)
+
+    def share(theta: float) -> float:
+        c, s = math.cos(theta), math.sin(theta)
+        series = float(coef @ (c * c) ** powers)
+        return (2 / math.pi) * (theta + s * c * series) if df % 2 else s * series
+
+    lo, hi = 0.0, math.pi / 2
+    for _ in range(64):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if share(mid) < target else (lo, mid)
+    return math.sqrt(df) * math.tan((lo + hi) / 2)
 
 
 def _point_of(df, swept: list[str]):
