@@ -1423,6 +1423,8 @@ def _exact_key(actions) -> tuple:
     the int64 ones, the others by their int64 bytes under another tag (the kinds never meet:
     whether the values fit is part of what is equal).
     """
+    if isinstance(actions, np.ndarray) and actions.dtype == np.int16 and actions.size:
+        return actions.shape, 16, actions.tobytes()  # what a model keeps: no conversions
     a = np.ascontiguousarray(actions, dtype=np.int64)
     if a.size and -(2**15) <= a.min() and a.max() < 2**15:
         return a.shape, 16, a.astype(np.int16).tobytes()

@@ -395,6 +395,15 @@ def test_behaviour_classes_of_many_similar_shapes_match_all_pairs(seed, monkeypa
     assert m.behaviour_classes(beh, threshold).tolist() == expected
 
 
+def test_exact_keys_of_int16_actions_are_those_of_the_same_values_in_int64():
+    """The model keeps behaviours in int16; their keys are the generic ones (not copies)."""
+    a = np.array([[10, 0, -10], [0, 0, 10]], dtype=np.int16)
+    for other in (a.astype(np.int64), a.tolist(), np.asfortranarray(a)):
+        assert m._exact_key(a) == m._exact_key(other)
+    assert m._exact_key(a) != m._exact_key(a.T) != m._exact_key(a[:1])
+    assert m._exact_key(a[:0]) == m._exact_key(np.zeros((0, 3), dtype=np.int64))
+
+
 def test_diversity_over_runs():
     a, d = resolve_behaviour("paper.a"), resolve_behaviour("paper.d")
     runs = [[(L3, a)] * 4, [(L3, np.roll(a, 1, axis=0))] * 3 + [(L3, d)], [(L3, d)] * 2, []]
