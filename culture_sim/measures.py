@@ -120,6 +120,17 @@ def _cos_sin(step: int) -> tuple[np.ndarray, np.ndarray]:
     return np.cos(k), np.sin(k)
 
 
+def _cos_sin_by_degree(step: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_cos_sin`'s values read at ``angle // step`` for every angle in ``[0, 360)``.
+
+    The compiled traces index these by ``angle % 360`` (a constant divisor) instead of
+    dividing by the step at every joint of every tick; the values are the same floats.
+    """
+    c, s = _cos_sin(step)
+    k = np.arange(360) // step
+    return c[k], s[k]
+
+
 def trace(lengths: Sequence[float], actions: np.ndarray, step: int = 10) -> np.ndarray:
     """Tip positions of ``actions`` replayed from the outstretched state, start included.
 
@@ -400,7 +411,8 @@ def replication_outcome(
 # Per agent and exposure: the model's entry point
 # --------------------------------------------------------------------------------------------
 @numba.njit(cache=True)
-def _trace_nb(lengths, actions, cos_t, sin_t, step):  # pragma: no cover - compiled
+def _trace_nb(lengths, actions, cos_d, sin_d):  # pragma: no cover - compiled
+    # cos_d, sin_d: by degree (_cos_sin_by_degree)
     T, n = actions.shape
     out = np.empty((T + 1, 2))
     state = np.zeros(n, dtype=np.int64)
@@ -413,9 +425,9 @@ def _trace_nb(lengths, actions, cos_t, sin_t, step):  # pragma: no cover - compi
         y = 0.0
         for j in range(n):
             ang += state[j]
-            k = (ang % 360) // step
-            x += lengths[j] * cos_t[k]
-            y += lengths[j] * sin_t[k]
+            k = ang % 360
+            x += lengths[j] * cos_d[k]
+            y += lengths[j] * sin_d[k]
         out[t, 0] = x
         out[t, 1] = y
     return out
@@ -547,13 +559,9 @@ def _lev_nb(a, b):  # pragma: no cover - compiled
 
 
 def _fast_trace(lengths, actions, step) -> np.ndarray:
-    c, s = _cos_sin(int(step))
+    c, s = _cos_sin_by_degree(int(step))
     return _trace_nb(
-        np.asarray(lengths, dtype=float),
-        np.ascontiguousarray(actions, dtype=np.int64),
-        c,
-        s,
-        int(step),
+        np.asarray(lengths, dtype=float), np.ascontiguousarray(actions, dtype=np.int64), c, s
     )
 
 
@@ -638,14 +646,14 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _traces_nb(lengths, beh, nj, T, cos_t, sin_t, step):  # pragma: no cover - compiled
+def _traces_nb(lengths, beh, nj, T, cos_d, sin_d):  # pragma: no cover - compiled
     # row a's trace (_trace_nb of its first T[a] actions over its nj[a] joints) in
     # out[a, : T[a] + 1]
     out = np.zeros((beh.shape[0], beh.shape[1] + 1, 2))
     for a in range(beh.shape[0]):
         n, U = nj[a], T[a]
         if n > 0:
-            out[a, : U + 1] = _trace_nb(lengths[a, :n], beh[a, :U, :n], cos_t, sin_t, step)
+            out[a, : U + 1] = _trace_nb(lengths[a, :n], beh[a, :U, :n], cos_d, sin_d)
     return out
 
 
@@ -732,12 +740,12 @@ def fidelity_columns(
     A, T = beh.shape[:2]
     nj = np.asarray(n_joints, dtype=np.int64)
     L = np.ascontiguousarray(lengths, dtype=float)
-    cos_t, sin_t = _cos_sin(int(step))
+    cos_d, sin_d = _cos_sin_by_degree(int(step))
     out: dict[str, list] = {}
     # to the model: row a against models[a]
     mj = np.asarray(model_joints, dtype=np.int64)
     which = np.where(mj > 0, np.arange(A), -1)
-    traces = _traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_t, sin_t, int(step))
+    traces = _traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_d, sin_d)
     seen = np.ascontiguousarray(models, dtype=np.int64)
     seen_T = np.full(A, seen.shape[1], dtype=np.int64)
     ml = np.ascontiguousarray(model_lengths, dtype=float)
@@ -747,7 +755,7 @@ def fidelity_columns(
         traces,
         seen,
         mj,
-        _traces_nb(ml, seen, mj, seen_T, cos_t, sin_t, int(step)),
+        _traces_nb(ml, seen, mj, seen_T, cos_d, sin_d),
         seen_T,
         which,
         _correspondences(nj, mj),
@@ -772,7 +780,7 @@ def fidelity_columns(
         traces,
         ref,
         rn,
-        _traces_nb(rL, ref, rn, rT, cos_t, sin_t, int(step)),
+        _traces_nb(rL, ref, rn, rT, cos_d, sin_d),
         rT,
         which,
         _correspondences(nj, np.where(which >= 0, rn[which], 0) if R else np.zeros(A, int)),
@@ -1134,14 +1142,14 @@ def _rotation_keys_nb(codes):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _std_traces_nb(beh, lengths, cos_t, sin_t, step):  # pragma: no cover - compiled
+def _std_traces_nb(beh, lengths, cos_d, sin_d):  # pragma: no cover - compiled
     # per row of beh (R, P - 1, n): its trace (as _trace_nb) centred and scaled to unit norm
     # (as _standardise), and whether it is a still arm
     R, T, n = beh.shape
     std = np.zeros((R, T + 1, 2))
     still = np.zeros(R, dtype=np.bool_)
     for r in range(R):
-        tr = _trace_nb(lengths[r], beh[r], cos_t, sin_t, step)
+        tr = _trace_nb(lengths[r], beh[r], cos_d, sin_d)
         mx = tr[:, 0].mean()
         my = tr[:, 1].mean()
         norm = 0.0
@@ -1215,6 +1223,16 @@ def _kd_tree_nb(X):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, fastmath=True)
+def _box_distance_nb(lower, upper, q):  # pragma: no cover - compiled
+    # The squared distance from q to the box lower..upper (as _leaf_distances_nb: SIMD).
+    far = 0.0
+    for d in range(q.shape[0]):
+        e = max(lower[d] - q[d], q[d] - upper[d], 0.0)
+        far += e * e
+    return far
+
+
+@numba.njit(cache=True, fastmath=True)
 def _leaf_distances_nb(X, lo, hi, q, out):  # pragma: no cover - compiled
     # out[x - lo]: the squared distance from q to X[x], for the rows lo <= x < hi of a leaf.
     # Summed in any order (fastmath: SIMD, about half the join's time saved over an early
@@ -1236,7 +1254,6 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
     # the query's class is skipped whole.
     perm, lo, hi, left, lower, upper = _kd_tree_nb(X)
     X, rows_x = X[perm], rows_x[perm]  # in leaf order: a leaf's rows are read in a row
-    D = X.shape[1]
     r2 = radius * radius
     whole = np.zeros(lo.size, dtype=np.bool_)  # all the node's rows one class
     todo = np.empty(2 * lo.size, dtype=np.int64)
@@ -1248,14 +1265,7 @@ def _kd_join_nb(std, parent, queries, rows_q, X, rows_x, threshold, radius):  # 
         while top:
             top -= 1
             v = todo[top]
-            far = 0.0  # squared distance from q to the node's box
-            for d in range(D):
-                e = max(lower[v, d] - q[d], q[d] - upper[v, d])
-                if e > 0.0:
-                    far += e * e
-                    if far > r2:
-                        break
-            if far > r2:
+            if _box_distance_nb(lower[v], upper[v], q) > r2:
                 continue
             if whole[v] and _find_nb(parent, rows_x[lo[v]]) == _find_nb(parent, i):
                 continue
@@ -1421,6 +1431,8 @@ def _exact_key(actions) -> tuple:
     the int64 ones, the others by their int64 bytes under another tag (the kinds never meet:
     whether the values fit is part of what is equal).
     """
+    if isinstance(actions, np.ndarray) and actions.dtype == np.int16 and actions.size:
+        return actions.shape, 16, actions.tobytes()  # what a model keeps: no conversions
     a = np.ascontiguousarray(actions, dtype=np.int64)
     if a.size and -(2**15) <= a.min() and a.max() < 2**15:
         return a.shape, 16, a.astype(np.int16).tobytes()
@@ -1507,7 +1519,7 @@ def behaviour_classes(
         P = min(len(behaviours[r][1]) for r in reps) + 1
         std = np.zeros((len(reps), P, 2))
         still = np.zeros(len(reps), dtype=bool)
-        cos_t, sin_t = _cos_sin(int(step))
+        cos_d, sin_d = _cos_sin_by_degree(int(step))
         for nj in set(rep_joints.tolist()):
             every = np.nonzero(rep_joints == nj)[0]
             for lo in range(0, every.size, _KEY_CHUNK):  # bounded int64 copies, as above
@@ -1515,7 +1527,7 @@ def behaviour_classes(
                 acts = np.stack([np.asarray(behaviours[reps[r]][1])[: P - 1] for r in rows])
                 lengths = np.array([behaviours[reps[r]][0] for r in rows], dtype=float)
                 std[rows], still[rows] = _std_traces_nb(
-                    acts.astype(np.int64), lengths, cos_t, sin_t, int(step)
+                    acts.astype(np.int64), lengths, cos_d, sin_d
                 )
         _link_shapes(std, still, rep_joints, parent, float(threshold))
     root = _roots_nb(parent)[group]

@@ -5,8 +5,8 @@ Registered with :func:`culture_sim.plots.figure`, drawn by :func:`culture_sim.pl
 
 ``study_fidelity``
     Replication fidelity against the origin (and the parent) by generation, mean over replicates
-    with a 95 % confidence band (Student t), one line per sweep point. Applies to chains and
-    trees with at least three imitator generations.
+    with a 95 % confidence band (Student t, clipped to the measure's bounds), one line per
+    sweep point. Applies to chains and trees with at least three imitator generations.
 ``study_convergence``
     ``converged_tick`` (in exposure windows) of every run by sweep point, with the mean and its
     95 % interval over the runs that converged, and the share of runs that converged. Applies to
@@ -26,7 +26,9 @@ Registered with :func:`culture_sim.plots.figure`, drawn by :func:`culture_sim.pl
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 
 import numpy as np
 
@@ -37,6 +39,7 @@ from .scenario.design import short_value
 __all__ = [
     "point_labels",
     "mean_ci",
+    "t_quantile",
     "emergent_behaviours",
     "fidelity_by_generation",
     "majority_by_exposure",
@@ -100,11 +103,14 @@ def point_labels(res: Results) -> dict[tuple, str]:
 
 
 def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, float]:
-    """Mean and a confidence interval of the mean; NaNs ignored.
+    """Mean and its Student-t confidence interval; NaNs ignored.
 
-    Without ``bounds``, the Student-t interval. With ``bounds`` (the values the measure can
-    take), the bootstrap interval of :func:`culture_sim.analysis.mean_interval`, which stays
-    inside them (a symmetric t interval of a share near 1 goes above 1).
+    With ``bounds`` (the values the measure can take), the interval is clipped to them (a
+    symmetric interval of a share near 1 goes above 1). The figures' bands are computed this
+    way rather than bootstrapped (:func:`culture_sim.analysis.mean_interval`, which
+    ``culture-sim analyse`` reports): importing ``scipy.stats`` and resampling the thousands
+    of arms of a population's generation cost more than the rest of its figure, and with
+    many values the two intervals agree.
 
     Examples:
         >>> m, lo, hi = mean_ci([1.0, 2.0, 3.0])
@@ -113,12 +119,6 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
         >>> mean_ci([1.0, 1.0, 1.0, 0.2], bounds=(0, 1))[2] <= 1
         True
     """
-    if bounds is not None:
-        from .analysis import mean_interval
-
-        return _mean_lo_hi(mean_interval(values, bounds, level))
-    from scipy import stats
-
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
     if x.size == 0:
@@ -126,14 +126,50 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
     m = float(x.mean())
     if x.size == 1:
         return (m, m, m)
-    half = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
-    return (m, m - half, m + half)
+    half = t_quantile(0.5 + level / 2, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
+    if bounds is None:
+        return (m, m - half, m + half)
+    return (m, max(m - half, bounds[0]), min(m + half, bounds[1]))
 
 
-def _mean_lo_hi(est) -> tuple[float, float, float]:
-    """``(mean, lo, hi)`` of an :class:`~culture_sim.analysis.Estimate` (one value: no width)."""
-    lo, hi = (est.mean, est.mean) if est.n == 1 else (est.low, est.high)
-    return (est.mean, lo, hi)
+@functools.cache
+def t_quantile(p: float, df: int) -> float:
+    """The ``p`` quantile of Student's t with ``df`` (a whole number) degrees of freedom.
+
+    Computed here rather than with scipy, whose import (``scipy.stats`` or ``scipy.special``,
+    0.2-0.6 s) would cost more than the figure: for a whole ``df``,
+    ``P(|T| < t) = A(theta)`` with ``theta = atan(t / sqrt(df))`` is a finite series
+    (Abramowitz and Stegun 26.7.3-4), increasing in ``theta``, solved by bisection to the
+    last bits.
+
+    Examples:
+        >>> round(t_quantile(0.975, 1), 4), round(t_quantile(0.975, 10), 4)
+        (12.7062, 2.2281)
+    """
+    if not 0.0 < p < 1.0 or df < 1:
+        raise ValueError(f"t_quantile needs 0 < p < 1 and df >= 1, got p={p}, df={df}")
+    if p < 0.5:
+        return -t_quantile(1.0 - p, df)
+    if df == 1:  # the Cauchy distribution
+        return math.tan(math.pi * (p - 0.5))
+    target = 2.0 * p - 1.0
+    k = np.arange(1, (df - 1) // 2 + (df % 2 == 0))
+    if df % 2:  # odd: 1, 2/3, (2 4)/(3 5), ... of cos^2k
+        coef = np.concatenate([[1.0], np.cumprod(2 * k / (2 * k + 1.0))])
+    else:  # even: 1, 1/2, (1 3)/(2 4), ...
+        coef = np.concatenate([[1.0], np.cumprod((2 * k - 1) / (2.0 * k))])
+    powers = np.arange(coef.size)
+
+    def share(theta: float) -> float:
+        c, s = math.cos(theta), math.sin(theta)
+        series = float(coef @ (c * c) ** powers)
+        return (2 / math.pi) * (theta + s * c * series) if df % 2 else s * series
+
+    lo, hi = 0.0, math.pi / 2
+    for _ in range(64):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if share(mid) < target else (lo, mid)
+    return math.sqrt(df) * math.tan((lo + hi) / 2)
 
 
 def _point_of(df, swept: list[str]):
@@ -219,17 +255,9 @@ def fidelity_by_generation(res: Results):
     df = _last_exposures(df).copy()
     labels = point_labels(res)
     df["point"] = [labels.get(k, str(k)) for k in _point_of(df, res.swept)]
-    from .analysis import mean_intervals
-
     groups = list(df.groupby(["point", "generation"], sort=False))
     cells = [(point, gen, g, col) for (point, gen), g in groups for col, _ in FIDELITY_PANELS]
-    # every group's intervals of the measures with the same bounds in one call: samples of
-    # one size are bootstrapped together, with the intervals each would have alone
-    found = {}
-    for bounds in dict.fromkeys(BOUNDS[col] for col, _ in FIDELITY_PANELS):
-        mine = [k for k, c in enumerate(cells) if BOUNDS[c[3]] == bounds]
-        got = mean_intervals([cells[k][2][cells[k][3]] for k in mine], bounds)
-        found.update((k, _mean_lo_hi(est)) for k, est in zip(mine, got, strict=True))
+    found = {k: mean_ci(g[col], bounds=BOUNDS[col]) for k, (_, _, g, col) in enumerate(cells)}
     rows = []
     for k, (point, gen, g, col) in enumerate(cells):
         m, lo, hi = found[k]
