@@ -845,3 +845,21 @@ def test_a_single_run_is_not_built_again_after_its_check(tmp_path, monkeypatch):
     assert len(calls) == 1
     again = build.execute_run(spec)  # nothing kept any more: built afresh, the same rows
     assert len(calls) == 2 and again.exposures == first.exposures and again.run == first.run
+
+
+def test_a_generators_graph_is_freed_without_the_cyclic_collector():
+    """A run pauses the cyclic collector (culture_sim._gc), so a graph left in a reference
+    cycle (networkx's cached views refer back to their graph) would hold its nodes and edges
+    until the run ends: the generator's own graph, once relabelled, must not be such garbage."""
+    import gc
+
+    from culture_sim._gc import paused_collection
+
+    ids = [str(k) for k in range(2000)]
+    block = {"kind": "generator", "name": "watts_strogatz_graph", "params": {"k": 4, "p": 0.1}}
+    gc.collect()
+    with paused_collection():
+        g = build_graph(block, ids, 1)
+        left = gc.collect()  # what reference counting did not free: cyclic garbage
+    assert g.number_of_nodes() == 2000
+    assert left < 200  # not one (or more) dict per node
