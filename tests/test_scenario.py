@@ -767,6 +767,31 @@ def test_execute_run_builds_and_runs_with_the_collector_paused(tmp_path, monkeyp
         gc.enable()
 
 
+def test_loading_builds_the_agents_and_graph_with_the_collector_paused(tmp_path, monkeypatch):
+    """Checking a scenario builds its agents and graph (at 10,000 arms three full
+    collections, about 90 ms, walked every object meanwhile): automatic collection is off
+    while they are built, and back on after, also when the scenario is invalid."""
+    import gc
+
+    from culture_sim.scenario import build
+
+    real, seen = build.build_parts, []
+
+    def spy(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(build, "build_parts", spy)
+    assert gc.isenabled()
+    load_scenario(write(tmp_path, with_()))
+    assert seen == [False] and gc.isenabled()
+    bad = with_()
+    bad["graph"] = {"kind": "edges", "edges": [["m", "nobody"]]}
+    with pytest.raises(ScenarioError):
+        load_scenario(write(tmp_path, bad))
+    assert seen == [False, False] and gc.isenabled()
+
+
 def test_overlapping_pauses_restore_the_collector_when_the_last_ends():
     """Runs of one process may overlap in threads (the driver's head start, reproduce):
     the first to end must not turn the collector back on under the other."""

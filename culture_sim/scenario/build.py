@@ -778,6 +778,11 @@ def check_scenario(scenario: Scenario) -> None:
             )
     runs = expand_runs(scenario)
     _checked.clear()
+    with paused_collection():  # as a run's build (execute_run): little to free meanwhile
+        _check_runs(scenario, runs)
+
+
+def _check_runs(scenario: Scenario, runs: list[RunSpec]) -> None:
     done: set = set()
     for spec in runs:
         sc = Scenario.model_validate(spec.scenario)
