@@ -611,11 +611,16 @@ def _window_codes_nb(beh, nj, step):  # pragma: no cover - compiled
     return codes, distinct
 
 
+#: the action types :func:`window_codes` reads as they are (the windows' int8 or int16)
+_READ_AS_IS = (np.dtype(np.int8), np.dtype(np.int16), np.dtype(np.int64))
+
+
 def window_codes(beh: np.ndarray, nj: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
     """Each window's tick codes and its number of distinct actions, in one compiled pass.
 
     Args:
-        beh: ``(A, T, nmax)`` actions in degrees (columns beyond a row's joints ignored).
+        beh: ``(A, T, nmax)`` integer actions in degrees (columns beyond a row's joints
+            ignored); int8, int16 and int64 are read without a copy.
         nj: ``(A,)`` each row's joint count.
         step: The joint angle step in degrees.
 
@@ -625,17 +630,11 @@ def window_codes(beh: np.ndarray, nj: np.ndarray, step: int) -> tuple[np.ndarray
         each row.
     """
     nj = np.ascontiguousarray(nj, dtype=np.int64)
-    if beh.dtype == np.int64 or len(beh) <= _WIDEN_CHUNK:
-        return _window_codes_nb(np.ascontiguousarray(beh, dtype=np.int64), nj, int(step))
-    # a model's closed windows are narrow (int8): widened a chunk at a time
-    codes = np.empty(beh.shape[:2], dtype=np.int64)
-    distinct = np.empty(len(beh), dtype=np.int64)
-    for lo in range(0, len(beh), _WIDEN_CHUNK):
-        rows = slice(lo, lo + _WIDEN_CHUNK)
-        codes[rows], distinct[rows] = _window_codes_nb(
-            np.ascontiguousarray(beh[rows], dtype=np.int64), nj[rows], int(step)
-        )
-    return codes, distinct
+    # a model's closed windows are narrow: read as they are (the compiled pass, made for
+    # each integer type, widens each action as it reads it), not through an int64 copy
+    if beh.dtype not in _READ_AS_IS:
+        beh = beh.astype(np.int64)
+    return _window_codes_nb(np.ascontiguousarray(beh), nj, int(step))
 
 
 load_lightly(globals())

@@ -257,26 +257,26 @@ def test_window_codes_are_each_rows_base_3_codes_and_distinct_actions(nmax):
     assert distinct[1] == 1 and distinct[2] == 1
 
 
-def test_window_codes_of_narrow_windows_widen_a_chunk_at_a_time(monkeypatch):
-    # the closed windows are int8: their codes are those of the int64 windows, and the whole
-    # batch is never widened at once (57.6 MB here; the codes themselves are 11.5 MB)
+def test_window_codes_read_narrow_windows_as_they_are():
+    # the closed windows are int8 (int16 for a step over 127): their codes are those of the
+    # int64 windows, read without a widened copy (a 4096-row chunk widened was 11.8 MB here,
+    # the int8 batch itself 7.2 MB): what is made is the codes and counts
     import tracemalloc
 
     import culture_sim.traditions as tr
 
     rng = np.random.default_rng(8)
     A, T = 20_000, 72
-    beh = rng.choice(np.array([-10, 0, 10], dtype=np.int8), size=(A, T, 5))
-    nj = np.where(np.arange(A) % 2 == 0, 3, 5)
-    want = tr.window_codes(beh.astype(np.int64), nj, 10)
-    tracemalloc.start()
-    try:
-        got = tr.window_codes(beh, nj, 10)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
-    assert peak < want[0].nbytes + beh.nbytes * 8 / 2, peak / 1e6
-    monkeypatch.setattr(tr, "_WIDEN_CHUNK", 7)
-    small = tr.window_codes(beh[:50], nj[:50], 10)
-    assert np.array_equal(small[0], want[0][:50]) and np.array_equal(small[1], want[1][:50])
+    for dtype, step in ((np.int8, 10), (np.int16, 150)):
+        beh = rng.choice(np.array([-step, 0, step], dtype=dtype), size=(A, T, 5))
+        nj = np.where(np.arange(A) % 2 == 0, 3, 5)
+        want = tr.window_codes(beh.astype(np.int64), nj, step)
+        tr.window_codes(beh[:1], nj[:1], step)  # compiled (or loaded) outside the tracing
+        tracemalloc.start()
+        try:
+            got = tr.window_codes(beh, nj, step)
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        assert peak < want[0].nbytes + want[1].nbytes + beh.nbytes / 2, peak / 1e6
