@@ -410,12 +410,14 @@ def replication_outcome(
 # --------------------------------------------------------------------------------------------
 # Per agent and exposure: the model's entry point
 # --------------------------------------------------------------------------------------------
-@numba.njit(cache=True)
-def _trace_nb(lengths, actions, cos_d, sin_d):  # pragma: no cover - compiled
-    # cos_d, sin_d: by degree (_cos_sin_by_degree)
+@numba.njit(cache=True, inline="always")
+def _trace_into(lengths, actions, cos_d, sin_d, state, out):  # pragma: no cover - compiled
+    # the tip positions of actions (T, n) (any integer type) over lengths (n,) into out
+    # (T + 1, 2), start included; cos_d, sin_d: by degree (_cos_sin_by_degree); state: an
+    # int64 scratch row of at least n
     T, n = actions.shape
-    out = np.empty((T + 1, 2))
-    state = np.zeros(n, dtype=np.int64)
+    for j in range(n):
+        state[j] = 0
     for t in range(T + 1):
         if t > 0:
             for j in range(n):
@@ -430,6 +432,12 @@ def _trace_nb(lengths, actions, cos_d, sin_d):  # pragma: no cover - compiled
             y += lengths[j] * sin_d[k]
         out[t, 0] = x
         out[t, 1] = y
+
+
+@numba.njit(cache=True)
+def _trace_nb(lengths, actions, cos_d, sin_d):  # pragma: no cover - compiled
+    out = np.empty((actions.shape[0] + 1, 2))
+    _trace_into(lengths, actions, cos_d, sin_d, np.zeros(actions.shape[1], np.int64), out)
     return out
 
 
@@ -650,10 +658,11 @@ def _traces_nb(lengths, beh, nj, T, cos_d, sin_d):  # pragma: no cover - compile
     # row a's trace (_trace_nb of its first T[a] actions over its nj[a] joints) in
     # out[a, : T[a] + 1]
     out = np.zeros((beh.shape[0], beh.shape[1] + 1, 2))
+    state = np.zeros(beh.shape[2], dtype=np.int64)
     for a in range(beh.shape[0]):
         n, U = nj[a], T[a]
         if n > 0:
-            out[a, : U + 1] = _trace_nb(lengths[a, :n], beh[a, :U, :n], cos_d, sin_d)
+            _trace_into(lengths[a, :n], beh[a, :U, :n], cos_d, sin_d, state, out[a, : U + 1])
     return out
 
 

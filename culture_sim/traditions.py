@@ -38,7 +38,14 @@ import numba
 import numpy as np
 
 from ._jit import load_lightly
-from .measures import TRADITION_THRESHOLD, _cos_sin, _disparity_many, _period_linear
+from .measures import (
+    TRADITION_THRESHOLD,
+    _cos_sin_by_degree,
+    _disparity_many,
+    _period_linear,
+    _trace_into,
+    _traces_nb,
+)
 
 __all__ = [
     "ACQUIRED_IDENTITY",
@@ -58,9 +65,9 @@ ACQUIRED_DISPARITY = 0.1
 STABLE_FOR = 3
 
 _M1 = 2_147_483_629  # a prime below 2^31: codes of arms beyond 39 joints are reduced by it
-#: Behaviours widened to int64 at once where :meth:`TraditionLabeller.label_codes` needs them
-#: so (a batch is held in its own, narrower dtype: bounded copies).
-_WIDEN_CHUNK = 4096
+#: The action types the compiled passes read as they are (a model's windows are int8, or
+#: int16 for a step over 127): numba makes them for each type, widening each action it reads.
+_READ_AS_IS = (np.dtype(np.int8), np.dtype(np.int16), np.dtype(np.int64))
 _BASE = np.uint64(0x9E3779B97F4A7C15)  # odd 64-bit multiplier of the rotation hashes
 
 
@@ -124,6 +131,11 @@ def cyclic_identity(codes: np.ndarray, ref: np.ndarray, need: float = 0.0) -> np
     return out
 
 
+def _as_is(beh: np.ndarray) -> np.ndarray:
+    """``beh`` for a compiled pass: as it is when of :data:`_READ_AS_IS`, else as int64."""
+    return np.ascontiguousarray(beh, dtype=None if beh.dtype in _READ_AS_IS else np.int64)
+
+
 def traces_many(
     beh: np.ndarray, lengths: np.ndarray, n_joints: np.ndarray, step: int = 10
 ) -> np.ndarray:
@@ -145,55 +157,22 @@ def traces_many(
         ...                  trace((20, 20, 20), b[0])))
         True
     """
-    c, s = _cos_sin(int(step))
+    c, s = _cos_sin_by_degree(int(step))
+    nj = np.ascontiguousarray(n_joints, dtype=np.int64)
     return _traces_nb(
-        np.ascontiguousarray(beh, dtype=np.int64),
         np.ascontiguousarray(lengths, dtype=float),
-        np.ascontiguousarray(n_joints, dtype=np.int64),
+        _as_is(beh),
+        nj,
+        np.full(len(nj), beh.shape[1], dtype=np.int64),
         c,
         s,
-        int(step),
     )
 
 
-@numba.njit(cache=True, inline="always")
-def _trace_into(beh, lengths, a, n, cos_t, sin_t, step, state, tr):  # pragma: no cover
-    # agent a's trace into tr (T + 1, 2): the same numbers as measures.trace (angles through
-    # the table of the step's multiples); state is an (nmax,) scratch row
-    for j in range(n):
-        state[j] = 0
-    for t in range(tr.shape[0]):
-        if t > 0:
-            for j in range(n):
-                state[j] += beh[a, t - 1, j]
-        ang = 0
-        x = 0.0
-        y = 0.0
-        for j in range(n):
-            ang += state[j]
-            k = (ang % 360) // step
-            x += lengths[a, j] * cos_t[k]
-            y += lengths[a, j] * sin_t[k]
-        tr[t, 0] = x
-        tr[t, 1] = y
-
-
 @numba.njit(cache=True)
-def _traces_nb(beh, lengths, n_joints, cos_t, sin_t, step):  # pragma: no cover - compiled
-    # one pass per agent and tick, no (A, T, nmax) temporaries: the same numbers as
-    # measures.trace (angles through the table of the step's multiples)
-    A, T, nmax = beh.shape
-    out = np.empty((A, T + 1, 2))
-    state = np.zeros(nmax, dtype=np.int64)
-    for a in range(A):
-        _trace_into(beh, lengths, a, n_joints[a], cos_t, sin_t, step, state, out[a])
-    return out
-
-
-@numba.njit(cache=True)
-def _seed_disparity_nb(beh, lengths, n_joints, rows, cos_t, sin_t, step, seed_std, seed_still):
+def _seed_disparity_nb(beh, lengths, n_joints, rows, cos_d, sin_d, seed_std, seed_still):
     # pragma: no cover - compiled
-    # per agent of rows: its trace (as _traces_nb), standardised (as _standardise_many), and
+    # per agent of rows: its trace (as traces_many), standardised (as _standardise_many), and
     # the closed-form Procrustes disparity to each standardised seed trace (as _disparities)
     A, T, nmax = beh.shape
     K, P = seed_std.shape[0], seed_std.shape[1]
@@ -202,7 +181,8 @@ def _seed_disparity_nb(beh, lengths, n_joints, rows, cos_t, sin_t, step, seed_st
     state = np.zeros(nmax, dtype=np.int64)
     for r in range(rows.shape[0]):
         a = rows[r]
-        _trace_into(beh, lengths, a, n_joints[a], cos_t, sin_t, step, state, tr)
+        n = n_joints[a]
+        _trace_into(lengths[a, :n], beh[a, :, :n], cos_d, sin_d, state, tr)
         mx = 0.0
         my = 0.0
         scale = 1.0
@@ -440,21 +420,17 @@ class TraditionLabeller:
             P = T + 1
             sstd, sstill = self._seed_std(P)
             if sstd.shape[1] == P:
-                c, s_ = _cos_sin(self.step)
-                d = np.empty((cand.size, len(self._seed)))
-                for lo in range(0, cand.size, _WIDEN_CHUNK):
-                    rows = cand[lo : lo + _WIDEN_CHUNK]
-                    d[lo : lo + rows.size] = _seed_disparity_nb(
-                        beh[rows].astype(np.int64),
-                        lengths[rows],
-                        nj[rows],
-                        np.arange(rows.size),
-                        c,
-                        s_,
-                        self.step,
-                        np.ascontiguousarray(sstd),
-                        sstill,
-                    )  # (len(cand), K)
+                c, s_ = _cos_sin_by_degree(self.step)
+                d = _seed_disparity_nb(  # (len(cand), K); the batch read as it is
+                    _as_is(beh),
+                    np.ascontiguousarray(lengths, dtype=float),
+                    np.ascontiguousarray(nj, dtype=np.int64),
+                    cand,
+                    c,
+                    s_,
+                    np.ascontiguousarray(sstd),
+                    sstill,
+                )
                 for k in range(len(self._seed)):
                     other = nj[cand] != seed_joints[k]
                     ok = other & (d[:, k] <= self.acquired_disparity) & (d[:, k] < best_disp[cand])
@@ -611,10 +587,6 @@ def _window_codes_nb(beh, nj, step):  # pragma: no cover - compiled
     return codes, distinct
 
 
-#: the action types :func:`window_codes` reads as they are (the windows' int8 or int16)
-_READ_AS_IS = (np.dtype(np.int8), np.dtype(np.int16), np.dtype(np.int64))
-
-
 def window_codes(beh: np.ndarray, nj: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
     """Each window's tick codes and its number of distinct actions, in one compiled pass.
 
@@ -630,11 +602,7 @@ def window_codes(beh: np.ndarray, nj: np.ndarray, step: int) -> tuple[np.ndarray
         each row.
     """
     nj = np.ascontiguousarray(nj, dtype=np.int64)
-    # a model's closed windows are narrow: read as they are (the compiled pass, made for
-    # each integer type, widens each action as it reads it), not through an int64 copy
-    if beh.dtype not in _READ_AS_IS:
-        beh = beh.astype(np.int64)
-    return _window_codes_nb(np.ascontiguousarray(beh), nj, int(step))
+    return _window_codes_nb(_as_is(beh), nj, int(step))
 
 
 load_lightly(globals())

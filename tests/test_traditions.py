@@ -231,6 +231,38 @@ def test_a_narrow_batch_is_labelled_without_a_wide_copy():
     assert peak < beh.nbytes * 8, peak / 1e6  # the int64 copy alone: 57.6 MB (134 before)
 
 
+def test_traces_of_many_rows_are_measures_traces_read_without_a_wide_copy():
+    # traditions' traces are measures' (one trace loop): per row, the fidelity measures'
+    # compiled trace of its own joints (negative actions, angles past 360, a still arm), the
+    # same floats, and measures.trace's values; an int8 batch is read as it is, not through
+    # an int64 copy (11.5 MB here, the batch 1.4 MB)
+    import tracemalloc
+
+    from culture_sim.measures import _fast_trace, trace
+    from culture_sim.traditions import traces_many
+
+    rng = np.random.default_rng(3)
+    A, T, step = 4000, 72, 15
+    beh = rng.choice(np.array([-step, 0, step], dtype=np.int8), size=(A, T, 5))
+    beh[0] = 0
+    beh[1, :, 0] = step  # round and round
+    nj = rng.integers(1, 6, A)
+    lengths = rng.uniform(5, 25, (A, 5))
+    want = np.array([_fast_trace(lengths[a, : nj[a]], beh[a, :, : nj[a]], step) for a in range(A)])
+    assert np.allclose(
+        want[:50], [trace(lengths[a, : nj[a]], beh[a, :, : nj[a]], step) for a in range(50)]
+    )
+    traces_many(beh[:1], lengths[:1], nj[:1], step)  # compiled (or loaded) outside the tracing
+    tracemalloc.start()
+    try:
+        got = traces_many(beh, lengths, nj, step)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert got.tobytes() == want.tobytes()
+    assert peak < got.nbytes + beh.nbytes, peak / 1e6
+
+
 @pytest.mark.parametrize("nmax", [3, 5, 41])
 def test_window_codes_are_each_rows_base_3_codes_and_distinct_actions(nmax):
     """The closed windows' tick codes (one per tick over each arm's own joints) and distinct
