@@ -134,3 +134,30 @@ def test_what_the_model_reads_from_the_graph_equals_networkx(seed):
     comp = model._component
     assert {frozenset(np.flatnonzero(comp == c).tolist()) for c in set(comp.tolist())} == comps
     assert model.result().summary["n_edges"] == g.number_of_edges()
+
+
+def test_weighted_model_choices_are_each_agents_cumulative_weights():
+    """Drawing the models of many agents at once gives each agent's own draw: its cumulative
+    edge weights over their sum, the same floats as numpy's sums of its weights alone (sums
+    of 8 or more weights are pairwise), whatever the in-degrees (2 to 150 here)."""
+    rng = np.random.default_rng(4)
+    degrees = [2, 3, 7, 8, 9, 16, 31, 129, 150]
+    n = len(degrees) + max(degrees) + 1
+    specs = _specs(n, set(range(len(degrees), n)))
+    ids = [s.id for s in specs]
+    g = nx.DiGraph()
+    g.add_nodes_from(ids)
+    for k, d in enumerate(degrees):
+        for j in rng.choice(np.arange(len(degrees), n), d, replace=False):
+            g.add_edge(ids[j], ids[k], weight=float(rng.uniform(0.1, 3.0)))
+    model = CultureModel(specs, g, exposures=1, rng=0)
+    model._choose_models(np.arange(len(degrees)))  # makes the cumulative weights
+    for k in range(len(degrees)):
+        w = np.asarray(model._weights[k])
+        cw = model._csr_cw[model._pred_off[k] : model._pred_off[k + 1]]
+        assert cw.tobytes() == (np.cumsum(w) / w.sum()).tobytes()
+    state = model.rng.bit_generator.state
+    each = [model._choose_model(k) for k in range(len(degrees)) for _ in range(5)]
+    model.rng.bit_generator.state = state
+    idx = np.repeat(np.arange(len(degrees)), 5)
+    assert model._choose_models(idx).tolist() == each

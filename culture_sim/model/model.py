@@ -968,10 +968,11 @@ class CultureModel(mesa.Model):
                 rank = np.arange(len(w)) - np.repeat(off[:-1], deg)
                 of = np.repeat(deg, deg)
                 self._csr_cw[:] = np.where(of > 1, (rank + 1.0) / of, 0.0)
-            else:
-                for i, c in enumerate(self._weights):
-                    if len(c) > 1:
-                        self._csr_cw[off[i] : off[i + 1]] = np.cumsum(c) / c.sum()
+            else:  # by in-degree: numpy sums each row of a block as it sums the row alone
+                for d in np.unique(deg[deg > 1]).tolist():
+                    at = off[:-1][deg == d, None] + np.arange(d)
+                    c = w[at]
+                    self._csr_cw[at] = np.cumsum(c, axis=1) / c.sum(axis=1, keepdims=True)
         if not self._csr_ok:
             return np.array([self._choose_model(int(i)) for i in idx], dtype=np.int64)
         deg, off = self._csr_deg[idx], self._csr_off[idx]
