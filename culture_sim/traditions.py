@@ -282,6 +282,44 @@ def _class_keys(codes: np.ndarray, n_joints: int) -> np.ndarray:
         )
 
 
+class _Names(Sequence):
+    """The label of each tradition code: the seeded traditions' ids, then ``e<k>``.
+
+    An emergent label is made when it is read, from its number (one int per class, not a
+    text: a large population has about one emergent class per arm).
+    """
+
+    def __init__(self, seeded: Sequence[str]):
+        self._seeded = list(seeded)
+        self._numbers = np.zeros(16, dtype=np.int64)
+        self._count = 0
+
+    def append_emergent(self, number: int) -> None:
+        """Give the next code the label ``e<number>``."""
+        if self._count == len(self._numbers):
+            self._numbers = np.concatenate([self._numbers, np.zeros_like(self._numbers)])
+        self._numbers[self._count] = number
+        self._count += 1
+
+    def __len__(self) -> int:
+        return len(self._seeded) + self._count
+
+    def __getitem__(self, code):
+        if isinstance(code, slice):
+            return [self[k] for k in range(len(self))[code]]
+        k = len(self._seeded)
+        if code < 0:
+            code += len(self)
+        if code < k:
+            return self._seeded[code]
+        if code >= len(self):
+            raise IndexError(code)
+        return f"e{self._numbers[code - k]}"
+
+    def __eq__(self, other):
+        return list(self) == list(other) if isinstance(other, Sequence) else NotImplemented
+
+
 class TraditionLabeller:
     """Tradition labels of a run, handed out so that a class keeps its label through the run.
 
@@ -330,8 +368,11 @@ class TraditionLabeller:
             self.seed_label.append(seen[key])
         self._taken = set(self.traditions)
         #: Label of each code: the seeded traditions, then the emergent classes.
-        self.names: list[str] = list(self.traditions)
-        self._emergent: dict[int, int] = {}  # class key -> code
+        self.names = _Names(self.traditions)
+        # class key -> code, as two arrays sorted by key (a dict entry and an int per class
+        # were most of a large population's labeller: nearly every class has one holder)
+        self._keys = np.zeros(0, dtype=np.uint64)
+        self._codes = np.zeros(0, dtype=np.int64)
         # shared emergent classes compared across joint counts: joints, trace, still, code
         self._rep_joints: list[int] = []
         self._rep_std: list[np.ndarray] = []
@@ -463,13 +504,16 @@ class TraditionLabeller:
                 name = f"e{self._n_emergent}"
                 if name not in self._taken:
                     break
-            self.names.append(name)
+            self.names.append_emergent(self._n_emergent)
         return list(range(start, start + count))
 
     def _emergent_codes(self, keys, beh, nj, lengths) -> np.ndarray:
         """Codes of behaviours that acquired no seeded tradition, from their class keys."""
-        reg = self._emergent
-        got = np.array([reg.get(k, -1) for k in keys.tolist()], dtype=np.int64)
+        at = np.searchsorted(self._keys, keys)
+        got = np.full(len(keys), -1, dtype=np.int64)
+        known = at < len(self._keys)
+        known[known] = self._keys[at[known]] == keys[known]
+        got[known] = self._codes[at[known]]
         new = np.nonzero(got < 0)[0]
         if not new.size:
             return got
@@ -528,7 +572,9 @@ class TraditionLabeller:
             codes[u] = code
         plain = order[~shared[order]]
         codes[plain] = self._new_names(len(plain))
-        reg.update(zip(uniq.tolist(), codes.tolist(), strict=True))
+        where = np.searchsorted(self._keys, uniq)  # uniq: sorted, none of them known
+        self._keys = np.insert(self._keys, where, uniq)
+        self._codes = np.insert(self._codes, where, codes)
         got[new] = codes[inv.ravel()]
         return got
 

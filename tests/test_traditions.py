@@ -312,3 +312,33 @@ def test_window_codes_read_narrow_windows_as_they_are():
             tracemalloc.stop()
         assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
         assert peak < want[0].nbytes + want[1].nbytes + beh.nbytes / 2, peak / 1e6
+
+
+def test_the_labeller_holds_little_per_single_member_class():
+    # a large population has about one emergent class per arm, nearly all held by one arm:
+    # the labeller's memory per class (its key, code and label) must stay a few words
+    import gc
+    import tracemalloc
+
+    rng = np.random.default_rng(3)
+    A = 4000
+    beh = rng.integers(-1, 2, size=(A, 12, 3)).astype(np.int8) * 10
+    nj = np.full(A, 3)
+    lengths = np.tile(ARM3, (A, 1))
+    lab = TraditionLabeller()
+    lab.label_codes(beh[:10], nj[:10], lengths[:10])  # compiled, warm
+    gc.collect()
+    tracemalloc.start()
+    before = tracemalloc.get_traced_memory()[0]
+    codes, _ = lab.label_codes(beh, nj, lengths)
+    del _
+    gc.collect()
+    held = tracemalloc.get_traced_memory()[0] - before - codes.nbytes
+    tracemalloc.stop()
+    classes = len(set(codes.tolist()))
+    assert classes > A * 0.9  # random rows: (nearly) every one its own class
+    assert held / classes < 64  # bytes per class (a dict entry and a text: about 180)
+    # labels read back as before: e<k> in order of first holder, again when seen again
+    again, _ = lab.label_codes(beh[::-1], nj, lengths)
+    assert [lab.names[c] for c in again[::-1].tolist()] == [lab.names[c] for c in codes.tolist()]
+    assert lab.names[codes[0]] == "e1" and lab.names[-1] == f"e{len(lab.names)}"
