@@ -356,3 +356,31 @@ def test_window_boundaries_inside_the_kernel_give_the_rows_of_the_per_window_pat
         assert calls <= 2 * 5 < per_window
     else:  # the first windows open one tick after the other, then one call
         assert calls <= len(arms) + 1
+
+
+def test_last_behaviours_hold_about_one_byte_per_action():
+    # every agent's last behaviour is held for the whole run (10^6 agents): one array of the
+    # window buffers' narrow dtype for all of them, not an array, a tuple and a dict entry each
+    import gc
+    import tracemalloc
+
+    alice = AliceSettings.of({"metric": PAPER_METRIC, "looseness": 0.1})
+    n = 400
+    arms = [AgentSpec("model0", (20, 20, 20), resolve_behaviour("paper.c"))]
+    arms += [AgentSpec(f"i{k}", (20,) * 3 if k % 2 else (12,) * 5, alice=alice) for k in range(n)]
+    ring = [("model0", "i0")] + [(f"i{k}", f"i{(k + 1) % n}") for k in range(n)]
+    tracemalloc.start()
+    model = CultureModel(arms, nx.DiGraph(ring), exposures=2, rng=4, engine="fast")
+    model._advance(model.total_ticks)
+    last = model.last_behaviours
+    assert len(last) == n + 1 and list(last)[:2] == ["model0", "i0"]
+    lengths, actions = last["i1"]
+    assert lengths == (20.0,) * 3 and actions.dtype == np.int16 and actions.shape == (model.T, 3)
+    del lengths, actions, last
+    gc.collect()
+    held = tracemalloc.get_traced_memory()[0]
+    model.last_behaviours = None
+    gc.collect()
+    freed = held - tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    assert freed / (n + 1) <= model.T * model.n_max + 32  # bytes per agent

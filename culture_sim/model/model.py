@@ -27,7 +27,7 @@ from __future__ import annotations
 import bisect
 import itertools
 import operator
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import NamedTuple
@@ -126,7 +126,8 @@ class RunResult:
         ticks: Per-tick records (``agent, exposure, tick, action, state, tip_x, tip_y, error``)
             as a dict of columns when the model recorded ticks, else ``None``.
         behaviours: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure
-            (actions in degrees, ``(ticks, joints)`` int16).
+            (actions in degrees, ``(ticks, joints)`` int16), a read-only mapping
+            (:class:`LastBehaviours`).
         tables: The run's ``diffusion``, ``fidelity_by_distance`` and ``transmission`` rows
             (:mod:`culture_sim.diffusion`).
     """
@@ -134,8 +135,86 @@ class RunResult:
     exposures: ColumnRows
     summary: dict
     ticks: dict | None = None
-    behaviours: dict = field(default_factory=dict)
+    behaviours: Mapping = field(default_factory=dict)
     tables: dict = field(default_factory=dict)
+
+
+class LastBehaviours(Mapping):
+    """``{agent id: (lengths, actions)}`` of each agent's last recorded exposure, read-only.
+
+    Held for the whole run, for every agent: one array of the window buffers' dtype (int8
+    when every action fits) for all agents, rather than an array, a tuple and a dict entry
+    per agent. ``actions`` is handed out as an int16 ``(ticks, joints)`` copy. Agents come
+    in the order their first exposure was recorded.
+
+    Args:
+        ids: The model's agent ids (index order).
+        index: ``{agent id: index}``.
+    """
+
+    def __init__(self, ids: Sequence[str], index: dict[str, int]):
+        self._ids, self._index = ids, index
+        self._beh: np.ndarray | None = None  # (agents, ticks, joints), made at the first record
+        self._lengths: list = [None] * len(ids)
+        self._held = np.zeros(len(ids), dtype=bool)
+        self._order = np.empty(len(ids), dtype=np.int64)
+        self._count = 0
+
+    def record(self, idx: np.ndarray, beh: np.ndarray, lengths: list, last: np.ndarray) -> None:
+        """Record windows ``last`` of a batch (one per agent) of agents ``idx``.
+
+        Args:
+            idx: ``(rows,)`` the agent of each window, in the order they closed.
+            beh: ``(rows, ticks, joints)`` their actions.
+            lengths: Per window, the agent's lengths (a tuple).
+            last: The rows to keep: each agent's last window of the batch.
+        """
+        _, first = np.unique(idx, return_index=True)
+        seen = idx[np.sort(first)]
+        new = seen[~self._held[seen]]
+        self._order[self._count : self._count + len(new)] = new
+        self._count += len(new)
+        self._held[new] = True
+        store = self._beh
+        if store is None:
+            store = np.zeros((len(self._ids), *beh.shape[1:]), dtype=beh.dtype)
+        elif store.shape[1:] != beh.shape[1:] or np.result_type(store, beh) != store.dtype:
+            wide = np.zeros(
+                (len(self._ids), *np.maximum(store.shape[1:], beh.shape[1:])),
+                dtype=np.result_type(store, beh),
+            )
+            wide[:, : store.shape[1], : store.shape[2]] = store
+            store = wide
+        self._beh = store
+        agents = idx[last]
+        store[agents, : beh.shape[1], : beh.shape[2]] = beh[last]
+        for i, k in zip(agents.tolist(), last.tolist(), strict=True):
+            self._lengths[i] = lengths[k]
+
+    def copy(self) -> LastBehaviours:
+        """A copy that later records do not change."""
+        out = LastBehaviours(self._ids, self._index)
+        out._beh = None if self._beh is None else self._beh.copy()
+        out._lengths, out._held = list(self._lengths), self._held.copy()
+        out._order, out._count = self._order.copy(), self._count
+        return out
+
+    def __getitem__(self, agent: str) -> tuple[tuple, np.ndarray]:
+        i = self._index[agent]
+        if not self._held[i]:
+            raise KeyError(agent)
+        lengths = self._lengths[i]
+        return lengths, self._beh[i, :, : len(lengths)].astype(np.int16)
+
+    def __contains__(self, agent) -> bool:
+        i = self._index.get(agent)
+        return i is not None and bool(self._held[i])
+
+    def __iter__(self):
+        return (self._ids[i] for i in self._order[: self._count].tolist())
+
+    def __len__(self) -> int:
+        return self._count
 
 
 class _Segments(Sequence):
@@ -367,7 +446,7 @@ class CultureModel(mesa.Model):
         self._last_model = np.full(n, -1, dtype=np.int64)
         self.tick = 0
         #: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure.
-        self.last_behaviours: dict[str, tuple] = {}
+        self.last_behaviours = LastBehaviours(self._ids, self.index)
         self._ticks_chunks: list = []
         #: closed windows whose rows are not written yet (see :meth:`_close_windows`)
         self._closed: list[dict] = []
@@ -1426,13 +1505,7 @@ class CultureModel(mesa.Model):
         table["distance"].extend(self.generation[i] for i in idx_l)
         table["tradition"].extend(names[code] for code in labels.tolist())
         table["acquired"].extend(acquired)
-        behaviours = self.last_behaviours
-        _, first = np.unique(idx, return_index=True)
-        for k in sorted(first.tolist()):  # the dict's order: agents in the order they first closed
-            behaviours.setdefault(ids[idx_l[k]], None)
-        for k in last.tolist():
-            # int16 (|action| <= 180): a quarter of int64's memory, one array per agent
-            behaviours[ids[idx_l[k]]] = (lengths[k], beh[k, :, : nj_l[k]].astype(np.int16))
+        self.last_behaviours.record(idx, beh, lengths, last)
 
     #: Window cells (rows x ticks x joints) whose measures are computed at once when many
     #: windows are written (bounds the temporaries of a large population's batch).
@@ -1532,7 +1605,7 @@ class CultureModel(mesa.Model):
             "stable_tick": stable,
         }
         tables = self._diffusion(summary)
-        last = dict(self.last_behaviours)
+        last = self.last_behaviours.copy()
         summary.update(
             measures.emergence(
                 [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]
