@@ -6,6 +6,7 @@ states exactly (floats with ``==``, NaN equal to NaN).
 """
 
 import math
+from collections.abc import Mapping
 
 import networkx as nx
 import numpy as np
@@ -33,7 +34,7 @@ def same(a, b) -> bool:
             and isinstance(b, float)
             and (a == b or (math.isnan(a) and math.isnan(b)))
         )
-    if isinstance(a, dict) and isinstance(b, dict):
+    if isinstance(a, Mapping) and isinstance(b, Mapping):  # RunResult.behaviours: a Mapping
         return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
