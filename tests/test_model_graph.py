@@ -94,12 +94,15 @@ def _random_graph(rng, n):
     return g
 
 
+@pytest.mark.parametrize("narrow", [0, 10**9], ids=["levels-in-numpy", "levels-in-python"])
 @pytest.mark.parametrize("seed", range(8))
-def test_what_the_model_reads_from_the_graph_equals_networkx(seed):
+def test_what_the_model_reads_from_the_graph_equals_networkx(seed, narrow, monkeypatch):
     """Models (sorted predecessors) and their weights, generations (hop distances from the
     nearest demonstrator), origins (the first demonstrator in agent order at that distance),
     weakly connected components and the edge count, on random directed graphs with
-    unreachable arms and several demonstrators."""
+    unreachable arms and several demonstrators; the graph search's levels all taken in numpy
+    or all in Python (``NARROW_LEVEL``)."""
+    monkeypatch.setattr("culture_sim.model.model.NARROW_LEVEL", narrow)
     rng = np.random.default_rng(seed)
     n = int(rng.integers(20, 60))
     demos = set(rng.choice(n, int(rng.integers(1, 5)), replace=False).tolist())

@@ -158,6 +158,29 @@ class _Segments(Sequence):
         return self.values[self.offsets[i] : self.offsets[i + 1]]
 
 
+#: Levels of the graph search narrower than this are taken one arm at a time (``_bfs``).
+NARROW_LEVEL = 64
+
+
+def _narrow_level(frontier, d, off, targets, hops, origin) -> np.ndarray:
+    """One level ``d`` of :meth:`CultureModel._bfs` from the arms ``frontier``, in Python.
+
+    The same as the numpy level: an arm first reached at ``d`` takes hops ``d`` and the least
+    origin among the frontier arms that reach it. Returns the next frontier, sorted.
+    """
+    reached = {}
+    for u in frontier:
+        o = int(origin[u])
+        for v in targets[off[u] : off[u + 1]]:
+            if hops[v] < 0 and o < reached.get(v, o + 1):
+                reached[v] = o
+    nxt = sorted(reached)
+    for v in nxt:
+        hops[v] = d
+        origin[v] = reached[v]
+    return np.array(nxt, dtype=np.int64)
+
+
 class CultureModel(mesa.Model):
     """Rabit arms imitating each other over an observation graph.
 
@@ -486,7 +509,9 @@ class CultureModel(mesa.Model):
         A breadth-first search from all demonstrators at once, a level at a time over the
         edge arrays. An agent's origin is the first demonstrator (in agent order) at its
         distance: the least origin among its predecessors one hop nearer (a demonstrator's
-        own is itself).
+        own is itself). A wide level is taken in a few numpy calls; a level narrower than
+        :data:`NARROW_LEVEL` arms one arm at a time in Python, since numpy's cost per call
+        would otherwise make a long chain (one arm a level) quadratic-looking: 10^5 levels.
         """
         n = self.n_agents
         order = np.argsort(self._src, kind="stable")
@@ -498,9 +523,15 @@ class CultureModel(mesa.Model):
         frontier = np.array(self.demonstrators, dtype=np.int64)
         hops[frontier] = 0
         origin[frontier] = frontier
+        lists = None  # off and targets as lists, for the narrow levels
         d = 0
         while frontier.size:
             d += 1
+            if frontier.size < NARROW_LEVEL:
+                if lists is None:
+                    lists = off.tolist(), targets.tolist()
+                frontier = _narrow_level(frontier.tolist(), d, *lists, hops, origin)
+                continue
             deg = off[frontier + 1] - off[frontier]
             total = int(deg.sum())
             at = np.repeat(off[frontier] - np.cumsum(deg) + deg, deg) + np.arange(total)
