@@ -38,16 +38,32 @@ def mesa_needs_pandas() -> bool:
     )["needs"]
 
 
-def test_a_run_imports_neither_pandas_nor_matplotlib_in_the_driver(tmp_path):
-    got = fresh(
+def plain_mesa_imports(names) -> list[str]:
+    """Which of ``names`` a run cannot leave unimported: none where ``import_mesa`` can defer
+    them (Mesa 3.3), what a plain ``import mesa`` imports where it is a plain import (a Mesa
+    that needs pandas outside its DataCollector, 3.5, whose own modules import scipy and
+    ``mesa.experimental``)."""
+    if not mesa_needs_pandas():
+        return []
+    got = fresh("import json, sys\nimport mesa\nprint(json.dumps({'mods': sorted(sys.modules)}))\n")
+    return sorted(set(got["mods"]).intersection(names))
+
+
+def _imported_by_a_run(tmp_path, names):
+    """``{rc, mods}``: a short ring run's exit code, and which of ``names`` it imported."""
+    return fresh(
         "import json, sys\n"
         "from culture_sim.cli import main\n"
         f"rc = main(['run', {str(ROOT / 'scenarios' / 'ring.yaml')!r}, '--workers', '1',"
         f" '--quiet', '--out', {str(tmp_path / 'r')!r}, '--set', 'replicates=1',"
         " '--set', 'exposures=2', '--no-plots'])\n"
-        "print(json.dumps({'rc': rc, 'mods': sorted(m for m in ('pandas', 'matplotlib',"
-        " 'mesa') if m in sys.modules)}))\n"
+        f"print(json.dumps({{'rc': rc, 'mods': sorted(m for m in {tuple(names)!r}"
+        " if m in sys.modules)}))\n"
     )
+
+
+def test_a_run_imports_neither_pandas_nor_matplotlib_in_the_driver(tmp_path):
+    got = _imported_by_a_run(tmp_path, ("pandas", "matplotlib", "mesa"))
     assert got == {"rc": 0, "mods": ["mesa", "pandas"] if mesa_needs_pandas() else ["mesa"]}
     assert (tmp_path / "r" / "exposures.csv").is_file()
 
@@ -73,16 +89,9 @@ def test_mesa_imported_without_pandas_still_makes_its_dataframes():
 def test_a_run_leaves_mesa_experimental_and_scipy_spatial_unimported(tmp_path):
     # Mesa's package imports mesa.experimental (its continuous space imports scipy.spatial,
     # 0.2 s); the runs use neither, nor do the measures but for one shape comparison
-    got = fresh(
-        "import json, sys\n"
-        "from culture_sim.cli import main\n"
-        f"rc = main(['run', {str(ROOT / 'scenarios' / 'ring.yaml')!r}, '--workers', '1',"
-        f" '--quiet', '--out', {str(tmp_path / 'r')!r}, '--set', 'replicates=1',"
-        " '--set', 'exposures=2', '--no-plots'])\n"
-        "print(json.dumps({'rc': rc, 'mods': sorted(m for m in ('scipy.spatial',"
-        " 'mesa.experimental.continuous_space', 'mesa.experimental.devs') if m in sys.modules)}))\n"
-    )
-    assert got == {"rc": 0, "mods": []}
+    names = ("scipy.spatial", "mesa.experimental.continuous_space", "mesa.experimental.devs")
+    got = _imported_by_a_run(tmp_path, names)
+    assert got == {"rc": 0, "mods": plain_mesa_imports(names)}
 
 
 #: The §7.1 setting, one demonstrator and one imitator (one tradition), two short runs.
@@ -98,6 +107,10 @@ alice: {metric: {action: 1, state: 1, effect: 0}, synchronize: true, looseness: 
 """
 
 
+#: What a loaded kernel can drag in (numba.np.arraymath imports scipy.linalg), and the reach.
+NUMBA_SCIPY = ("numba.np.arraymath", "scipy.linalg", "scipy.sparse")
+
+
 def test_a_run_of_one_tradition_on_the_fast_engine_imports_no_scipy_linalg(tmp_path):
     # a kernel's cached machine code that refers to numba.np.arraymath (np.flatnonzero...)
     # imports that module when loaded, and with it scipy.linalg (0.16 s), whose BLAS it
@@ -110,10 +123,9 @@ def test_a_run_of_one_tradition_on_the_fast_engine_imports_no_scipy_linalg(tmp_p
         f" '--quiet', '--out', {str(tmp_path / 'r')!r}, '--set', 'engine=fast', '--no-plots'])\n"
         "import numba.core.environment as e\n"
         "print(json.dumps({'rc': rc, 'loaded': len(e.Environment._memo) > 0,"
-        " 'mods': sorted(m for m in ('scipy.linalg', 'scipy.sparse', 'numba.np.arraymath')"
-        " if m in sys.modules)}))\n"
+        f" 'mods': sorted(m for m in {NUMBA_SCIPY!r} if m in sys.modules)}}))\n"
     )
-    assert got == {"rc": 0, "loaded": True, "mods": []}
+    assert got == {"rc": 0, "loaded": True, "mods": plain_mesa_imports(NUMBA_SCIPY)}
 
 
 def test_mesa_experimental_deferred_still_works_when_used():
@@ -131,7 +143,7 @@ def test_mesa_experimental_deferred_still_works_when_used():
         " 'space': ex.continuous_space.ContinuousSpace is ContinuousSpace}))\n"
     )
     assert got == {
-        "before": False,
+        "before": bool(plain_mesa_imports(["mesa.experimental.devs"])),
         "same": True,
         "all": ["continuous_space", "devs", "mesa_signals", "meta_agents"],
         "devs": True,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import tracemalloc
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -204,12 +206,20 @@ def test_class_keys_of_long_aperiodic_rows():
     assert len(set(hashes[::2].tolist())) == 1 and len(set(hashes[1::2].tolist())) == 1
 
 
+def _traced_peak(f, *args):
+    """``f(*args)`` and the peak of the memory Python allocated while it ran (tracemalloc)."""
+    tracemalloc.start()
+    try:
+        got = f(*args)
+        return got, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
 def test_a_narrow_batch_is_labelled_without_a_wide_copy():
     # a model's closed windows are int8: labelling them must not widen the whole batch to
     # int64 (eight times its memory; a large population closes ~10^5 windows at once), and
     # gives the labels of the same batch given as int64
-    import tracemalloc
-
     rng = np.random.default_rng(5)
     A, T = 20_000, 72
     seed = _random_behaviour(rng)
@@ -220,12 +230,7 @@ def test_a_narrow_batch_is_labelled_without_a_wide_copy():
     lengths = np.where(nj[:, None] == 3, [20.0] * 3 + [0.0] * 2, [12.0] * 5)
     want = TraditionLabeller([("demo", ARM3, seed)]).label_codes(beh.astype(np.int64), nj, lengths)
     lab = TraditionLabeller([("demo", ARM3, seed)])
-    tracemalloc.start()
-    try:
-        got = lab.label_codes(beh, nj, lengths)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    got, peak = _traced_peak(lab.label_codes, beh, nj, lengths)
     assert got[0].tolist() == want[0].tolist() and got[1].tolist() == want[1].tolist()
     assert got[1][:50:2].all()  # the three-joint ones
     assert peak < beh.nbytes * 8, peak / 1e6  # the int64 copy alone: 57.6 MB (134 before)
@@ -236,8 +241,6 @@ def test_traces_of_many_rows_are_measures_traces_read_without_a_wide_copy():
     # compiled trace of its own joints (negative actions, angles past 360, a still arm), the
     # same floats, and measures.trace's values; an int8 batch is read as it is, not through
     # an int64 copy (11.5 MB here, the batch 1.4 MB)
-    import tracemalloc
-
     from culture_sim.measures import _fast_trace, trace
     from culture_sim.traditions import traces_many
 
@@ -253,12 +256,7 @@ def test_traces_of_many_rows_are_measures_traces_read_without_a_wide_copy():
         want[:50], [trace(lengths[a, : nj[a]], beh[a, :, : nj[a]], step) for a in range(50)]
     )
     traces_many(beh[:1], lengths[:1], nj[:1], step)  # compiled (or loaded) outside the tracing
-    tracemalloc.start()
-    try:
-        got = traces_many(beh, lengths, nj, step)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    got, peak = _traced_peak(traces_many, beh, lengths, nj, step)
     assert got.tobytes() == want.tobytes()
     assert peak < got.nbytes + beh.nbytes, peak / 1e6
 
@@ -293,8 +291,6 @@ def test_window_codes_read_narrow_windows_as_they_are():
     # the closed windows are int8 (int16 for a step over 127): their codes are those of the
     # int64 windows, read without a widened copy (a 4096-row chunk widened was 11.8 MB here,
     # the int8 batch itself 7.2 MB): what is made is the codes and counts
-    import tracemalloc
-
     import culture_sim.traditions as tr
 
     rng = np.random.default_rng(8)
@@ -304,12 +300,7 @@ def test_window_codes_read_narrow_windows_as_they_are():
         nj = np.where(np.arange(A) % 2 == 0, 3, 5)
         want = tr.window_codes(beh.astype(np.int64), nj, step)
         tr.window_codes(beh[:1], nj[:1], step)  # compiled (or loaded) outside the tracing
-        tracemalloc.start()
-        try:
-            got = tr.window_codes(beh, nj, step)
-            peak = tracemalloc.get_traced_memory()[1]
-        finally:
-            tracemalloc.stop()
+        got, peak = _traced_peak(tr.window_codes, beh, nj, step)
         assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
         assert peak < want[0].nbytes + want[1].nbytes + beh.nbytes / 2, peak / 1e6
 
