@@ -3,8 +3,11 @@
 Every figure is measured by running ``python -m culture_sim ...`` in a child process with the
 default outputs (exposures.csv, runs.csv, manifest.json, figures/), and the median start-up
 time of ``culture-sim validate`` on the same scenario subtracted ("all in, start-up
-excluded"). Peak memory is the child's maximum resident set (``wait4``). Each figure is the
-median over its repeats with the min-max spread beside it.
+excluded"). Peak memory is the whole command's: the memory its process tree holds at once
+(``tree_pss_peak_mb``: the processes' proportional set sizes summed, so that the pages a
+forked process shares with the driver count once), beside the largest single process's
+resident set (``peak_rss_mb``, ``wait4``'s ``ru_maxrss``). Each figure is the median over its
+repeats with the min-max spread beside it.
 
 - **W1-CLI** the §7.1 setting (one demonstrator, one ``[20,20,20]`` imitator, pattern (c),
   1/2 action + 1/2 state, synchronised): 20 runs x 100 exposures, loose (tau = 0.1) and
@@ -14,8 +17,8 @@ median over its repeats with the min-max spread beside it.
   p=0.1, mutual observation), 5 demonstrators on pattern (c), action metric, tau = 0.1,
   3 exposures, measures and figures on, ``--workers 1``: agent-steps per second and peak RSS.
 - **W3-CLI** W2 at 100,000 arms with two embodiments (3 and 5 joints); ``--huge`` adds
-  1,000,000 arms (time and peak memory; stopped, and reported as failed, once its resident
-  memory passes 8 GB, so that it cannot push a shared machine into swap). ``--only
+  1,000,000 arms (time and peak memory; stopped, and reported as failed, once the memory of
+  its processes together passes 8 GB, so that it cannot push a shared machine into swap). ``--only
   W3-CLI-1e6`` runs that one alone (one ``validate``, one run with the default outputs).
 - **figures** what drawing the figures adds to a W2-CLI / W3-CLI run (``run`` against
   ``run --no-plots``, alternated), and ``culture-sim plot`` of the folder on its own.
@@ -27,8 +30,10 @@ median over its repeats with the min-max spread beside it.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -109,16 +114,51 @@ class MemoryLimitExceeded(RuntimeError):
     """A child's resident memory went over the limit it was given: it was stopped."""
 
 
-def _rss_mb(pid: int) -> float:
-    """Resident memory of process ``pid`` now (MB; 0 once it has gone)."""
+def _tree(pid: int) -> list[int]:
+    """Process ``pid`` and its descendants now (those that end meanwhile are left out)."""
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        found.append(p)
+        try:
+            tasks = os.listdir(f"/proc/{p}/task")
+        except OSError:
+            continue
+        for t in tasks:  # a child is listed under the thread that forked it
+            try:
+                with open(f"/proc/{p}/task/{t}/children") as f:
+                    todo += [int(c) for c in f.read().split()]
+            except OSError:
+                pass
+    return found
+
+
+def _pss_mb(pid: int) -> float:
+    """Proportional set size of process ``pid`` now (MB; 0 once it has gone).
+
+    A page shared by ``n`` processes (a fork's copy-on-write pages, libraries) counts
+    ``1/n`` in each, so that summed over processes it counts once.
+    """
     try:
-        with open(f"/proc/{pid}/status") as f:
+        with open(f"/proc/{pid}/smaps_rollup") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
+                if line.startswith("Pss:"):
                     return int(line.split()[1]) / 1024
     except OSError:
         pass
     return 0.0
+
+
+def tree_pss_mb(pid: int) -> float:
+    """The memory process ``pid`` and its descendants hold together now (MB, PSS summed)."""
+    return sum(_pss_mb(p) for p in _tree(pid))
+
+
+def _kill_tree(pid: int) -> None:
+    """Stop process ``pid`` and every descendant (a figure process, a pool's workers)."""
+    for p in _tree(pid):
+        with contextlib.suppress(OSError):
+            os.kill(p, signal.SIGKILL)
 
 
 def _limit_address_space(mb: float):
@@ -132,69 +172,121 @@ def _limit_address_space(mb: float):
     return limit
 
 
-def _child(args: list[str], timeout: float = 7200, memory_mb: float | None = None) -> dict:
-    """Run ``python -m culture_sim ARGS``: wall seconds, peak RSS (MB), exit code.
+#: Seconds between two looks at a command's memory, at least; more when one look takes
+#: longer than 1/20 of it (reading a process's page counts takes ~3 ms per GB it holds).
+MEMORY_POLL_S = 0.1
 
-    ``memory_mb``: stop the child (:class:`MemoryLimitExceeded`) once its resident memory
-    passes this, rather than let it push the shared machine into swap; its address space is
-    also capped at three times as much, a bound the kernel enforces even between two polls.
+
+def _child(
+    args: list[str], timeout: float = 7200, memory_mb: float | None = None, tree: bool = False
+) -> dict:
+    """Run ``python -m culture_sim ARGS`` (:func:`_watch`)."""
+    return _watch(
+        [sys.executable, "-m", "culture_sim", *args],
+        timeout=timeout,
+        memory_mb=memory_mb,
+        tree=tree,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        cwd=ROOT,
+    )
+
+
+def _watch(
+    cmd: list[str],
+    *,
+    timeout: float = 7200,
+    memory_mb: float | None = None,
+    tree: bool = False,
+    env: dict | None = None,
+    cwd: Path | None = None,
+) -> dict:
+    """Run the command ``cmd``: wall seconds, CPU seconds, peak memory (MB), exit code.
+
+    ``peak_rss_mb`` is the largest resident set of one of its processes (``wait4``'s
+    ``ru_maxrss``: the command's own or a child's it waited for). A command may hold memory
+    in several processes at once (the figure process ``run`` forks): with ``tree`` or
+    ``memory_mb``, ``tree_pss_peak_mb`` is the largest memory the command's whole process
+    tree held at once, its processes' PSS summed (pages shared copy-on-write counted once),
+    looked at every :data:`MEMORY_POLL_S` or so (a peak shorter than that can be missed).
+
+    ``memory_mb``: stop the command and its descendants (:class:`MemoryLimitExceeded`) once
+    that tree's memory passes this, rather than let it push the shared machine into swap;
+    each process's address space is also capped at three times as much, a bound the kernel
+    enforces even between two looks.
     """
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
     w = time.perf_counter()
     p = subprocess.Popen(
-        [sys.executable, "-m", "culture_sim", *args],
-        cwd=ROOT,
+        cmd,
+        cwd=cwd,
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         preexec_fn=None if memory_mb is None else _limit_address_space(3 * memory_mb),
     )
     deadline = time.monotonic() + timeout
-    seen = 0.0
-    while True:
-        pid, status, usage = os.wait4(p.pid, os.WNOHANG)
-        if pid:
-            break
-        if time.monotonic() > deadline:
-            p.kill()
-            p.wait()
-            raise TimeoutError(f"culture-sim {' '.join(args)} took over {timeout} s")
-        if memory_mb is not None:
-            seen = max(seen, _rss_mb(p.pid))
-            if seen > memory_mb:
-                p.kill()
-                p.wait()
-                raise MemoryLimitExceeded(
-                    f"culture-sim {' '.join(args)}: resident memory passed {memory_mb:.0f} MB "
-                    f"after {time.perf_counter() - w:.1f} s; stopped"
-                )
-        time.sleep(0.02)
+    seen, look = 0.0, time.monotonic()
+    try:
+        while True:
+            pid, status, usage = os.wait4(p.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{_named(cmd)} took over {timeout} s")
+            if (tree or memory_mb is not None) and time.monotonic() >= look:
+                t = time.monotonic()
+                seen = max(seen, tree_pss_mb(p.pid))
+                look = time.monotonic() + max(MEMORY_POLL_S, 20 * (time.monotonic() - t))
+                if memory_mb is not None and seen > memory_mb:
+                    raise MemoryLimitExceeded(
+                        f"{_named(cmd)}: the memory of its processes passed {memory_mb:.0f} MB "
+                        f"after {time.perf_counter() - w:.1f} s; stopped"
+                    )
+            time.sleep(0.02)
+    except BaseException:  # a limit, a timeout, Ctrl+C: none of its processes stays
+        _kill_tree(p.pid)
+        p.wait()
+        p.stderr.close()
+        raise
     wall = time.perf_counter() - w
     err = p.stderr.read().decode(errors="replace") if p.stderr else ""
     p.stderr.close()
     rc = os.waitstatus_to_exitcode(status)
     if rc and memory_mb is not None and "MemoryError" in err:
         raise MemoryLimitExceeded(
-            f"culture-sim {' '.join(args)}: out of its {3 * memory_mb:.0f} MB address space "
-            f"after {wall:.1f} s (resident {seen:.0f} MB at the last look)"
+            f"{_named(cmd)}: out of its {3 * memory_mb:.0f} MB address space "
+            f"after {wall:.1f} s (its processes held {seen:.0f} MB at the last look)"
         )
     if rc:
-        raise RuntimeError(f"culture-sim {' '.join(args)} exited {rc}: {err[-2000:]}")
-    return {
+        raise RuntimeError(f"{_named(cmd)} exited {rc}: {err[-2000:]}")
+    out = {
         "wall_s": wall,
         "peak_rss_mb": usage.ru_maxrss / 1024,
         "cpu_s": usage.ru_utime + usage.ru_stime,
     }
+    if tree or memory_mb is not None:
+        out["tree_pss_peak_mb"] = seen
+    return out
+
+
+def _named(cmd: list[str]) -> str:
+    """How a message names the command ``cmd`` (``culture-sim ARGS`` for ours)."""
+    if cmd[1:3] == ["-m", "culture_sim"]:
+        return "culture-sim " + " ".join(cmd[3:])
+    return " ".join(cmd)
 
 
 def _startup(scenario: Path, repeats: int) -> list[float]:
     return [_child(["validate", str(scenario)])["wall_s"] for _ in range(repeats)]
 
 
-def _run(scenario: Path, out: Path, *extra: str, memory_mb: float | None = None) -> dict:
+def _run(
+    scenario: Path, out: Path, *extra: str, memory_mb: float | None = None, tree: bool = False
+) -> dict:
     if out.exists():
         shutil.rmtree(out)
-    return _child(["run", str(scenario), "--out", str(out), "--quiet", *extra], memory_mb=memory_mb)
+    return _child(
+        ["run", str(scenario), "--out", str(out), "--quiet", *extra], memory_mb=memory_mb, tree=tree
+    )
 
 
 def _ticks(scenario: Path) -> tuple[int, int]:
@@ -267,21 +359,24 @@ def _population(
     folder = tmp / name
     try:
         for _ in range(repeats):
-            runs.append(_run(sc, folder, "--workers", "1", memory_mb=memory_mb))
-            plots.append(_child(["plot", str(folder)]))
+            runs.append(_run(sc, folder, "--workers", "1", memory_mb=memory_mb, tree=True))
+            plots.append(_child(["plot", str(folder)], tree=True))
             if memory_mb is None:  # (a huge run is made once, with its figures)
-                bare.append(_run(sc, folder, "--workers", "1", "--no-plots"))
+                bare.append(_run(sc, folder, "--workers", "1", "--no-plots", tree=True))
     except MemoryLimitExceeded as e:
         fig["failed"] = str(e)
         fig["memory_limit_mb"] = memory_mb
         return fig
     fig["run_s"] = _spread([r["wall_s"] for r in runs])
     fig["peak_rss_mb"] = _spread([r["peak_rss_mb"] for r in runs])
+    fig["tree_pss_peak_mb"] = _spread([r["tree_pss_peak_mb"] for r in runs])
     fig["plot_s"] = _spread([p["wall_s"] for p in plots])
     fig["plot_peak_rss_mb"] = _spread([p["peak_rss_mb"] for p in plots])
+    fig["plot_tree_pss_peak_mb"] = _spread([p["tree_pss_peak_mb"] for p in plots])
     if bare:
         fig["run_no_plots_s"] = _spread([r["wall_s"] for r in bare])
         fig["no_plots_peak_rss_mb"] = _spread([r["peak_rss_mb"] for r in bare])
+        fig["no_plots_tree_pss_peak_mb"] = _spread([r["tree_pss_peak_mb"] for r in bare])
         fig["figures_s"] = _spread(
             [r["wall_s"] - b["wall_s"] for r, b in zip(runs, bare, strict=True)]
         )

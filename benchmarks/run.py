@@ -460,8 +460,9 @@ def table(res: dict) -> str:
             row(
                 f"{name} agent-steps/s all in", v, "/s", f">= {steps_target:.0e}", v >= steps_target
             )
-        v = f["peak_rss_mb"]["max"]
-        row(f"{name} peak memory", v, "MB", f"< {mem_target}", v < mem_target)
+        v = f["tree_pss_peak_mb"]["max"]
+        row(f"{name} peak memory, all processes", v, "MB", f"< {mem_target}", v < mem_target)
+        row(f"{name} peak memory, largest process", f["peak_rss_mb"]["max"], "MB", "", None)
         if "figures_s" in f:  # what the figures add to the run (run against --no-plots)
             v = f["figures_s"]["median"]
             ok = v <= 5 if name == "W3-CLI" else None
@@ -471,8 +472,9 @@ def table(res: dict) -> str:
         row(f"W3-CLI 10^6 arms: {f['failed']}", f["memory_limit_mb"], "MB", "< 8192", False)
     elif f:
         row("W3-CLI 10^6 arms: run", f["run_s"]["median"], "s", "", None)
-        v = f["peak_rss_mb"]["max"]
-        row("W3-CLI 10^6 arms: peak memory", v, "MB", "< 8192", v < 8192)
+        v = f["tree_pss_peak_mb"]["max"]
+        row("W3-CLI 10^6 arms: peak memory, all processes", v, "MB", "< 8192", v < 8192)
+        row("W3-CLI 10^6 arms: largest process", f["peak_rss_mb"]["max"], "MB", "", None)
     f = res.get("reproduce")
     if f:
         v = f["wall_s"]["median"]
