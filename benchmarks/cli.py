@@ -203,7 +203,8 @@ def _watch(
     """Run the command ``cmd``: wall seconds, CPU seconds, peak memory (MB), exit code.
 
     ``peak_rss_mb`` is the largest resident set of one of its processes (``wait4``'s
-    ``ru_maxrss``: the command's own or a child's it waited for). A command may hold memory
+    ``ru_maxrss``: the command's own or a child's it waited for; Linux starts it at the
+    resident set of the process that started the command, this one). A command may hold memory
     in several processes at once (the figure process ``run`` forks): with ``tree`` or
     ``memory_mb``, ``tree_pss_peak_mb`` is the largest memory the command's whole process
     tree held at once, its processes' PSS summed (pages shared copy-on-write counted once),

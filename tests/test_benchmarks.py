@@ -60,9 +60,9 @@ def test_a_commands_peak_memory_counts_the_processes_it_forks(monkeypatch, tmp_p
 
     figure = _watch(_two_holders(tmp_path, 120, 3.0), tree=True)
     # each process holds 120 MB (plus its interpreter) while the other holds its own: the
-    # command holds 240 MB; the largest process alone, what ru_maxrss sees, about half of it
+    # command holds 240 MB, the largest process about half of it. (ru_maxrss is not compared:
+    # a child's starts at the resident set of the process that started it, here pytest's.)
     assert figure["tree_pss_peak_mb"] >= 230
-    assert figure["peak_rss_mb"] < 200
 
 
 def test_the_memory_watchdog_stops_the_whole_command_on_its_total(monkeypatch, tmp_path):
