@@ -512,7 +512,8 @@ def test_granularity_embodiment_schedule_noise_and_turnover():
 
 def test_action_distance_table_holds_the_reference_distances():
     # each entry is the reference's posed_distance of two unit actions posed from the
-    # outstretched state with its pose(), rows by embodiment in the order they were met
+    # outstretched state with its pose(), rows by embodiment in the order they were met; the
+    # unit actions' poses are pose()'s
     from culture_sim.alice.library import pose, posed_distance
 
     a = dict(metric={"action": 1}, looseness=0.1)
@@ -534,6 +535,12 @@ def test_action_distance_table_holds_the_reference_distances():
 
     poses = [posed(x) for x in embodiments]
     for e, pe in enumerate(poses):
+        for c, p in pe.items():  # what a key of that action would hold, in the kernel's layout
+            row = geo.upose[geo.eoff[e] + c]
+            assert (
+                row[: 2 * len(p)].tolist() == [v for xy in p for v in xy]
+                and not row[2 * len(p) :].any()
+            )
         for f, pf in enumerate(poses):
             for ca, pa in pe.items():
                 for cb, pb in pf.items():
@@ -701,6 +708,24 @@ def test_key_pools_are_packed_between_blocks(tmp_path, monkeypatch):
     held = int(lib.kcap.sum())
     assert held > 0
     assert lib.top[0] <= held * 4 / 3 + 12 * len(lib.kcap)
+
+
+def test_tabulated_keys_hold_no_action_pose(tmp_path, monkeypatch):
+    # a key whose model action has a row of the action distance table needs only its
+    # integer columns (embodiment, joints, action segment, table row: K_FIXED int32): the
+    # action's pose is the same for every key of that row, so it is held once per table
+    # row, not in every key row (it was 10 float64 for 5-joint arms, 80 bytes a row: with
+    # about 20 key rows per arm, 1.6 KB per arm of the benchmarks' 10^5-arm population)
+    from culture_sim.engine.compiled import K_AIDX, K_FIXED
+
+    model, _ = _population_run(tmp_path, monkeypatch)
+    lib = model.engine.library
+    rows = np.concatenate(
+        [np.arange(b, b + c) for b, c in zip(lib.kbase, lib.kcount, strict=True) if c]
+    )
+    assert len(rows) > len(lib.kbase) and (lib.ki[rows, K_AIDX] >= 0).all()
+    per_row = lib.ki.itemsize * lib.ki.shape[1] + lib.kf.itemsize * lib.kf.shape[1]
+    assert per_row <= K_FIXED * 4
 
 
 def test_closed_windows_keep_the_buffers_dtype(tmp_path, monkeypatch):

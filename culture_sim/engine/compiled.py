@@ -10,7 +10,9 @@ joint order, means as ``sum / n``, strict ``<`` in every argmin). What differs i
 - **Keys with their poses.** A key row holds the model's action pose, state pose and effect (and
   the imitator's own pose with proprioception) as computed when the key was made, so loose
   lookup is a scan of contiguous floats. Only the components some imitator's weights use are
-  stored (column offsets are fixed per model).
+  stored (column offsets are fixed per model, but for the action pose's: see the next point).
+  A key whose model action has a row of the action distance table holds no action pose: the
+  table's poses (``Geometry.upose``) are the same numbers, held once per unit action.
 - **Per-agent growable segments.** Each agent's keys occupy a contiguous segment of one shared
   pool, and each key's actions a segment of the action pool; a full segment moves to the end of
   its pool with doubled capacity (the pools themselves double when needed, inside the kernel).
@@ -60,6 +62,10 @@ __all__ = ["FastEngine"]
 # K_AIDX: the model's action as a row of the action distance table (Geometry.dtab), -1: none.
 K_EMB, K_NJ, K_ABASE, K_ACOUNT, K_ACAP, K_AIDX = 0, 1, 2, 3, 4, 5
 K_FIXED = 6
+# `foff`'s action pose column while no key has needed one: every key's model action had a
+# row of the action distance table, whose pose (Geometry.upose) stands for it. The first key
+# without one adds the columns (_pose_columns).
+POSE_IN_TABLE = -2
 
 INITIAL_KEYS = 8  # first key segment of an agent
 INITIAL_ACTIONS = 2  # first action segment of a key
@@ -126,7 +132,8 @@ class Library(NamedTuple):
     nact: np.ndarray  # actions in the agent's library
     top: np.ndarray  # (2,) first free row of the key pool, of the action pool
     ioff: np.ndarray  # (3,) columns of action, state, own state in ki (-1: not stored)
-    foff: np.ndarray  # (4,) columns of effect, action pose, state pose, own pose in kf
+    foff: np.ndarray  # (4,) columns of effect, action pose, state pose, own pose in kf (-1:
+    # not stored; the action pose POSE_IN_TABLE: only tabulated keys so far, none stored)
     ki: np.ndarray  # (keys, cols) int32 key rows
     kf: np.ndarray  # (keys, cols) float key rows
     ap: np.ndarray  # (actions, nmax) int8 action pool
@@ -142,6 +149,10 @@ class Geometry(NamedTuple):
     :func:`_unit_code`. The action term of a loose lookup and of scoring reads it instead
     of posing and measuring (the same operations, done once); ``(0, 0)`` when the table
     would be too large (:attr:`FastEngine.max_table_rows`).
+
+    ``upose[r]`` is the pose of the unit action of row ``r`` (``_pose_into``'s numbers): what
+    a key of that model action would hold. It outlives a table outgrown by a new embodiment
+    (the keys made before keep their rows).
     """
 
     cos: np.ndarray
@@ -152,6 +163,7 @@ class Geometry(NamedTuple):
     eff_tol: float
     eoff: np.ndarray  # (embodiments,) first row of each embodiment's unit actions in dtab
     dtab: np.ndarray  # (S, S) action distances, S the unit actions of all embodiments
+    upose: np.ndarray  # (S, 2 nmax) the unit actions' poses
 
 
 class Segments(NamedTuple):
@@ -511,13 +523,15 @@ def _loose_lookup(
     corr_b,
     pj,
     dtab,
+    upose,
 ):
     """Row of the key in ``kb .. ke - 1`` nearest to what model ``j`` did (-1: none).
 
     Distances are the weighted metrics normalised by the model's spans; exploring, only
     keys within the looseness ``th`` count (and with proprioception only keys made in an own
     state within ``th``, ``filt``). Exploiting, the nearest key counts whatever its distance.
-    ``pj``: the model's action as a row of ``dtab`` (-1: not tabulated, posed instead).
+    ``pj``: the model's action as a row of ``dtab`` (-1: not tabulated, posed instead); a
+    key's action pose is its table row's in ``upose`` if it has one, else its own.
     """
     o_eff, o_apose, o_spose, o_opose = fo[0], fo[1], fo[2], fo[3]
     entry = -1
@@ -533,6 +547,8 @@ def _loose_lookup(
             kx = ki[r, K_AIDX]
             if pj >= 0 and kx >= 0:
                 pd = dtab[pj, kx]
+            elif kx >= 0:
+                pd = _posed_distance(p_apose, j, 0, m_n, upose, kx, 0, kn, corr_a, corr_b)
             else:
                 pd = _posed_distance(p_apose, j, 0, m_n, kf, r, o_apose, kn, corr_a, corr_b)
             d = d + wa * pd / span_a
@@ -555,7 +571,7 @@ def _loose_lookup(
 def _lookup(
     i, j, n, m_n, explore, kb, ke, ki, kf, io, fo, wts, spans, tau, own_span, proprio, emb,
     own, state, prev_act, prev_state, prev_eff, p_apose, p_spose, eff_tol, corr_a, corr_b, pj,
-    dtab,
+    dtab, upose,
 ):  # fmt: skip
     """Row of imitator ``i``'s key for what model ``j`` did (-1: none), rows ``kb .. ke - 1``.
 
@@ -573,7 +589,7 @@ def _lookup(
     return _loose_lookup(
         kb, ke, ki, kf, fo, j, n, m_n, wa, ws, we, spans[j, 0], spans[j, 1], spans[j, 2],
         tau[i], own_span[i], explore, proprio[i] and explore, own, p_apose, p_spose, ex, ey,
-        corr_a, corr_b, pj, dtab,
+        corr_a, corr_b, pj, dtab, upose,
     )  # fmt: skip
 
 
@@ -851,7 +867,7 @@ def _key_room(ki, kf, kbase, kcap, top, cap):
     top are zero, as in fresh pools), so the pools grow with the keys held rather than with
     every segment ever made.
     """
-    if top[0] + cap <= ki.shape[0]:
+    if top[0] + cap <= min(ki.shape[0], kf.shape[0]):  # (kf is narrower once widened)
         return ki, kf
     _pack_keys(ki, kf, kbase, kcap, top)
     return _grow_rows(ki, top[0] + cap), _grow_rows(kf, top[0] + cap)
@@ -890,6 +906,21 @@ def _pack_keys(ki, kf, kbase, kcap, top):
     return True
 
 
+@nb.njit(cache=True)
+def _pose_columns(kf, fo, rows, width):
+    """The float key pool with ``width`` columns more for the action pose (``fo[1]``: the first).
+
+    Made for the first key whose model action has no row of the action distance table (a
+    sum of several actions, an action beyond one step a joint, a table outgrown). Rows
+    ``0 .. rows - 1`` are copied into a pool of twice as many (at least 64); the keys made
+    before keep their table rows' poses, so their new columns stay zero.
+    """
+    out = np.zeros((max(2 * rows, 64), kf.shape[1] + width))
+    out[:rows, : kf.shape[1]] = kf[:rows]
+    fo[1] = kf.shape[1]
+    return out
+
+
 @nb.njit(cache=True, inline="always")
 def _add_key(
     i,
@@ -919,13 +950,13 @@ def _add_key(
 ):
     """A new key of agent ``i`` for what model ``j`` did, holding the executed ``best_a``.
 
-    ``pj``: the model's action as a row of the action distance table (-1: none).
+    ``pj``: the model's action as a row of the action distance table (-1: none; the key
+    then holds the action's pose).
 
     Returns:
         ``(ki, kf, ap)``: the pools (they may have moved).
     """
     o_act, o_st, o_own = io[0], io[1], io[2]
-    o_eff, o_apose, o_spose, o_opose = fo[0], fo[1], fo[2], fo[3]
     if kcount[i] == kcap[i]:  # move the key segment, doubled
         cap = max(INITIAL_KEYS, 2 * kcap[i])
         ki, kf = _key_room(ki, kf, kbase, kcap, top, cap)
@@ -935,6 +966,9 @@ def _add_key(
         kbase[i] = top[0]
         kcap[i] = cap
         top[0] += cap
+    if pj < 0 and fo[1] == POSE_IN_TABLE:
+        kf = _pose_columns(kf, fo, top[0], p_apose.shape[1])
+    o_eff, o_apose, o_spose, o_opose = fo[0], fo[1], fo[2], fo[3]
     r = kbase[i] + kcount[i]
     kcount[i] += 1
     ki[r, K_EMB] = emb_j
@@ -952,7 +986,7 @@ def _add_key(
         kf[r, o_eff] = prev_eff[j, 0]
         kf[r, o_eff + 1] = prev_eff[j, 1]
     for q in range(2 * m_n):
-        if o_apose >= 0:
+        if o_apose >= 0 and pj < 0:  # (a tabulated action's pose is upose[pj])
             kf[r, o_apose + q] = p_apose[j, q]
         if o_spose >= 0:
             kf[r, o_spose + q] = p_spose[j, q]
@@ -1550,7 +1584,7 @@ def _run_block(
     )
     ki, kf, ap = lib.ki, lib.kf, lib.ap
     step, eff_tol, corr_a, corr_b = geo.step, geo.eff_tol, geo.corr_a, geo.corr_b
-    eoff, dtab = geo.eoff, geo.dtab
+    eoff, dtab, upose = geo.eoff, geo.dtab, geo.upose
     hlen, cslot, creflect = st.hlen, st.cslot, st.creflect
     cw, crow, cnrows = st.cw, st.crow, st.cnrows
     p_apose = np.zeros((n_agents, 2 * nmax))
@@ -1676,7 +1710,7 @@ def _run_block(
                 entry = _lookup(
                     i, j, n, m_n, explore, kb, ke, ki, kf, io, fo, wts, spans, tau, own_span,
                     proprio, emb, own, state, prev_act, prev_state, prev_eff, p_apose, p_spose,
-                    eff_tol, corr_a, corr_b, pj, dtab,
+                    eff_tol, corr_a, corr_b, pj, dtab, upose,
                 )  # fmt: skip
                 # 2. candidates: the entry's actions, then the proposals
                 n_known = 0
@@ -1958,6 +1992,7 @@ class FastEngine:
             EFFECT_TOLERANCE,
             np.zeros(0, np.int64),
             np.zeros((0, 0)),
+            np.zeros((0, 2 * nmax)),
         )
         self._tabulated = 0  # embodiments in the action distance table
         # all arm state in units of the step
@@ -2002,6 +2037,11 @@ class FastEngine:
         )
         imi = np.array([s is not None for s in a.settings], bool)
         exact = imi & (tau == 0)
+        # embodiment ids, and whether the action distance table will hold the first ones
+        self._emb_ids: dict[tuple[float, ...], int] = {}
+        self._own_span_cache: dict[tuple[float, ...], float] = {}
+        self._refresh_embodiment(range(n))
+        tabulated = sum(3 ** len(x) for x in self._emb_ids) <= self.max_table_rows
         # which key components are stored (column offsets; -1 = not stored)
         widths_i = [
             (exact & (wts[:, 0] > 0)).any(),
@@ -2015,9 +2055,10 @@ class FastEngine:
                 ioff[c] = col
                 col += nmax
         n_icols = col
+        weighs_action = (wts[:, 0] > 0).any()
         widths_f = [
             (2, (wts[:, 2] > 0).any()),
-            (2 * nmax, (wts[:, 0] > 0).any()),
+            (2 * nmax, weighs_action and not tabulated),
             (2 * nmax, (wts[:, 1] > 0).any()),
             (2 * nmax, (imi & proprio & (tau > 0)).any()),
         ]
@@ -2028,6 +2069,8 @@ class FastEngine:
                 foff[c] = col
                 col += w
         n_fcols = col
+        if weighs_action and tabulated:  # the table's poses stand for the keys' (upose)
+            foff[1] = POSE_IN_TABLE
         # the pools are reserved at once for what a population's libraries usually reach:
         # numpy's zeros of a large array are pages the system maps when first written, so the
         # rows never used cost no memory, and the kernel seldom has to grow a pool (a copy:
@@ -2045,10 +2088,6 @@ class FastEngine:
             np.zeros((self.key_rows_reserved * n_imi, n_fcols)),
             np.zeros((self.action_rows_reserved * n_imi, nmax), np.int8),
         )
-        # embodiment-derived values
-        self._emb_ids: dict[tuple[float, ...], int] = {}
-        self._own_span_cache: dict[tuple[float, ...], float] = {}
-        self._refresh_embodiment(range(n))
         self.segments = _segments(a)
         # scripts, packed on demand
         self._script_refs: list = [None] * n
@@ -2298,8 +2337,11 @@ class FastEngine:
         grown = {}
         for name, used in (("ki", top[0]), ("kf", top[0]), ("ap", top[1])):
             pool = getattr(lib, name)
-            if 4 * used > 3 * len(pool):
-                new = np.zeros((max(2 * len(pool), 64), pool.shape[1]), pool.dtype)
+            rows = max(2 * len(pool), 64) if 4 * used > 3 * len(pool) else len(pool)
+            if name == "kf":  # as many rows as the key pool (fewer once _pose_columns widened it)
+                rows = max(rows, len(grown.get("ki", lib.ki)))
+            if rows > len(pool):
+                new = np.zeros((rows, pool.shape[1]), pool.dtype)
                 new[:used] = pool[:used]
                 grown[name] = new
         if grown:
@@ -2309,12 +2351,15 @@ class FastEngine:
         """The action distance table (:class:`Geometry`) of every embodiment met so far.
 
         Embodiments are numbered in the order they are met, so a new one adds rows after
-        the others' and the keys' ``K_AIDX`` stay valid.
+        the others' and the keys' ``K_AIDX`` stay valid; a table outgrown keeps its poses
+        for the keys made before.
         """
         embodiments = list(self._emb_ids)  # in id order (ids are given in insertion order)
         geo = self.geometry
-        eoff, dtab = _action_distances(embodiments, geo, self.max_table_rows)
-        self.geometry = geo._replace(eoff=eoff, dtab=dtab)
+        eoff, dtab, upose = _action_distances(embodiments, geo, self.max_table_rows)
+        if not len(dtab):
+            upose = geo.upose
+        self.geometry = geo._replace(eoff=eoff, dtab=dtab, upose=upose)
         self._tabulated = len(embodiments)
 
     def _grown_segments(self, b: int) -> Segments | None:
@@ -2353,21 +2398,23 @@ def _correspondences(nmax: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _action_distances(
     embodiments: list[tuple[float, ...]], geo: Geometry, max_rows: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(eoff, dtab)`` of :class:`Geometry` for ``embodiments`` (lengths, in id order).
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(eoff, dtab, upose)`` of :class:`Geometry` for ``embodiments`` (lengths, in id order).
 
     The table is made with numpy's elementwise operations, which are the kernel's
     (``_pose_into`` then ``_posed_distance``) in the same order, so each entry is the number
-    the kernel would compute. Empty (``(0, 0)``) beyond ``max_rows`` rows.
+    the kernel would compute. Empty (no rows) beyond ``max_rows`` rows.
     """
     nj = np.array([len(x) for x in embodiments], np.int64)
     eoff = np.concatenate([[0], np.cumsum(3**nj)[:-1]]).astype(np.int64)
     rows = int((3**nj).sum())
+    nmax = geo.corr_a.shape[2]
     if rows > max_rows:
-        return eoff, np.zeros((0, 0))
+        return eoff, np.zeros((0, 0)), np.zeros((0, 2 * nmax))
     n_angles = geo.cos.shape[0]
+    upose = np.zeros((rows, 2 * nmax))
     poses = []  # (3**n, n, 2) joint ends of every unit action of each embodiment
-    for lengths in embodiments:
+    for e, lengths in enumerate(embodiments):
         codes = np.arange(3 ** len(lengths))
         k = np.zeros(len(codes), np.int64)
         x, y = np.zeros(len(codes)), np.zeros(len(codes))
@@ -2378,6 +2425,7 @@ def _action_distances(
             y = y + length * geo.sin[k]
             pose[:, q, 0], pose[:, q, 1] = x, y
         poses.append(pose)
+        upose[eoff[e] : eoff[e] + len(codes), : 2 * len(lengths)] = pose.reshape(len(codes), -1)
     dtab = np.empty((rows, rows))
     for e, (pa, na) in enumerate(zip(poses, nj, strict=True)):
         for f, (pb, nf) in enumerate(zip(poses, nj, strict=True)):
@@ -2389,7 +2437,7 @@ def _action_distances(
                 dy = pa[:, None, ia, 1] - pb[None, :, ib, 1]
                 total = total + np.sqrt(dx * dx + dy * dy)
             dtab[eoff[e] : eoff[e] + len(pa), eoff[f] : eoff[f] + len(pb)] = total / min(na, nf)
-    return eoff, dtab
+    return eoff, dtab, upose
 
 
 def _segments(a: EngineArrays) -> Segments | None:
