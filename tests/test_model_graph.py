@@ -121,7 +121,7 @@ def test_what_the_model_reads_from_the_graph_equals_networkx(seed, narrow, monke
     index = {a: k for k, a in enumerate(ids)}
     for k, a in enumerate(ids):
         preds = sorted(index[u] for u in g.predecessors(a))
-        assert model._models[k] == preds
+        assert model._models[k].tolist() == preds
         assert model._weights[k].tolist() == [g.edges[ids[j], a].get("weight", 1.0) for j in preds]
     dist = nx.multi_source_dijkstra_path_length(g, [ids[j] for j in sorted(demos)], weight=None)
     assert model.generation == [dist.get(a) for a in ids]
@@ -164,3 +164,23 @@ def test_weighted_model_choices_are_each_agents_cumulative_weights():
     model.rng.bit_generator.state = state
     idx = np.repeat(np.arange(len(degrees)), 5)
     assert model._choose_models(idx).tolist() == each
+
+
+def test_the_arms_models_are_read_from_the_edge_arrays():
+    # each arm's models are a segment of the predecessor array the model holds anyway, not a
+    # Python list (and int objects) per arm: at 10^6 arms that was about 0.2 KB an arm
+    import gc
+    import tracemalloc
+
+    n = 2000
+    specs = _specs(n, {0})
+    g = nx.relabel_nodes(nx.watts_strogatz_graph(n, 4, 0.1, seed=1), {k: f"a{k}" for k in range(n)})
+    tracemalloc.start()
+    model = CultureModel(specs, g.to_directed(), exposures=1, rng=0)
+    gc.collect()
+    held = tracemalloc.get_traced_memory()[0]
+    model._models = None
+    gc.collect()
+    freed = held - tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    assert freed / n <= 8  # bytes per arm: at most an offset each

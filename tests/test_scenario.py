@@ -888,3 +888,15 @@ def test_a_generators_graph_is_freed_without_the_cyclic_collector():
         left = gc.collect()  # what reference counting did not free: cyclic garbage
     assert g.number_of_nodes() == 2000
     assert left < 200  # not one (or more) dict per node
+
+
+def test_a_populations_arms_share_their_embodiments_lengths():
+    # a population of 10^6 arms has a few embodiments: one lengths tuple each, not one per arm
+    # (the demonstrators' lengths equal the first embodiment's here)
+    from benchmarks.cli import population_scenario
+
+    text = population_scenario(300, [[20, 20, 20], [12, 12, 12, 12, 12]], 3)
+    parts = build_parts(Scenario.model_validate(yaml.safe_load(text)), 1)
+    assert len(parts.specs) == 300
+    assert {s.lengths for s in parts.specs} == {(20.0,) * 3, (12.0,) * 5}
+    assert len({id(s.lengths) for s in parts.specs}) == 2

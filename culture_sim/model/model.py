@@ -405,10 +405,9 @@ class CultureModel(mesa.Model):
             i: self.labeller.traditions.index(lab)
             for i, lab in zip(self.demonstrators, self.labeller.seed_label, strict=True)
         }
-        # each agent's models (its predecessors, sorted) and their edge weights
-        models = self._pred_src.tolist()
-        off = self._pred_off.tolist()
-        self._models = [models[off[i] : off[i + 1]] for i in range(n)]
+        # each agent's models (its predecessors, sorted) and their edge weights: segments of
+        # the edge arrays, not a list per agent
+        self._models = _Segments(self._pred_src, self._pred_off)
         self._weights = _Segments(self._pred_w, self._pred_off)
 
         # Control arrays read by the engine.
@@ -837,7 +836,7 @@ class CultureModel(mesa.Model):
         """What stays the same at every window boundary of the agents starting at ``start``."""
         mode = self._plan_mode[due]
         learn = due[mode != SCRIPTED]
-        multi = any(len(self._models[i]) > 1 for i in learn.tolist())
+        multi = bool((self._pred_off[learn + 1] - self._pred_off[learn] > 1).any())
         return _Due(
             start=start,
             idx=due,
@@ -1018,7 +1017,7 @@ class CultureModel(mesa.Model):
         labels = None
         conformist = [int(i) for i in idx if self.specs[i].transmission.choice == "conformist"]
         if conformist:
-            js = sorted({j for i in conformist for j in self._models[i]})
+            js = sorted({j for i in conformist for j in self._models[i].tolist()})
             labels = np.full(self.n_agents, -1, dtype=np.int64)
             labels[js] = self._classes_of(js)
         out = np.full(len(idx), -1, dtype=np.int64)
@@ -1052,10 +1051,10 @@ class CultureModel(mesa.Model):
             return int(self._choose_biased(np.array([i]))[0])
         models = self._models[i]
         if len(models) == 1:
-            return models[0]
+            return int(models[0])
         w = self._weights[i]
         k = int(np.searchsorted(np.cumsum(w) / w.sum(), self.rng.random(), side="right"))
-        return models[min(k, len(models) - 1)]
+        return int(models[min(k, len(models) - 1)])
 
     def _choose_models(self, idx: np.ndarray) -> np.ndarray:
         """:meth:`_choose_model` for ``idx`` in order: one draw per agent with several models.

@@ -581,7 +581,10 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
     # the settings of one override block are made once: a population's imitators share theirs
     alice_of: dict = {}
     transmission_of: dict = {}
+    lengths_of: dict = {}  # and the arms of one embodiment its lengths tuple
     for p, aid, lengths, beh, bpath, (alice_o, apath), sched, spath, (tr_o, tpath) in entries:
+        own_lengths = tuple(float(x) for x in lengths)
+        own_lengths = lengths_of.setdefault(own_lengths, own_lengths)
         tpaths.append(tpath if tr_o is not None else "transmission")
         if beh is not None:
             actions = _behaviour(beh, lengths, step, bpath)
@@ -594,7 +597,7 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                     "demonstrator performs one exposure in the same time)",
                     f"{len(actions)} actions",
                 )
-            specs.append(AgentSpec(aid, tuple(float(x) for x in lengths), actions))
+            specs.append(AgentSpec(aid, own_lengths, actions))
         else:
             own = (alice_o or {}).get("correspondence") is not None
             corr_paths[len(specs)] = f"{apath}.correspondence" if own else "alice.correspondence"
@@ -627,7 +630,7 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
             specs.append(
                 AgentSpec(
                     aid,
-                    tuple(float(x) for x in lengths),
+                    own_lengths,
                     alice=settings,
                     schedule=schedule,
                     transmission=transmission_of[id(tr_o), tpath],
