@@ -900,3 +900,31 @@ def test_a_populations_arms_share_their_embodiments_lengths():
     assert len(parts.specs) == 300
     assert {s.lengths for s in parts.specs} == {(20.0,) * 3, (12.0,) * 5}
     assert len({id(s.lengths) for s in parts.specs}) == 2
+
+
+def test_a_batch_run_holds_no_graph_while_it_runs(monkeypatch):
+    # the model reads its observation graph as arrays when it is built and never again: a
+    # batch run lets go of it before the first tick (networkx's dicts are about 0.75 KB an
+    # arm), and it is freed then, without the cyclic collector (paused during a run)
+    import weakref
+
+    from benchmarks.cli import population_scenario
+    from culture_sim.model.model import CultureModel
+
+    refs, alive = [], []
+    init, advance = CultureModel.__init__, CultureModel._advance
+
+    def built(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        refs.append(weakref.ref(self.graph))
+
+    def advanced(self, *args, **kwargs):
+        alive.append(refs[-1]() is not None)
+        return advance(self, *args, **kwargs)
+
+    monkeypatch.setattr(CultureModel, "__init__", built)
+    monkeypatch.setattr(CultureModel, "_advance", advanced)
+    text = population_scenario(60, [[20, 20, 20], [12, 12, 12, 12, 12]], 1)
+    records = execute_run(expand_runs(Scenario.model_validate(yaml.safe_load(text)))[0])
+    assert len(records.exposures) > 0 and len(refs) == 1
+    assert alive == [False]

@@ -1119,7 +1119,7 @@ class CultureModel(mesa.Model):
         elif self._n_rounds_done < len(self.rounds):
             self._advance(self.rounds[self._n_rounds_done][0], settle=True)
 
-    def run(self, *, keep_engine: bool = True) -> RunResult:
+    def run(self, *, keep_engine: bool = True, keep_graph: bool = True) -> RunResult:
         """Run every stage to the end and return the records.
 
         Args:
@@ -1127,7 +1127,13 @@ class CultureModel(mesa.Model):
                 largest part of a large population's memory) once the last tick has run,
                 before the records are made; the agents' library sizes and poses can no
                 longer be read. What a batch run, which only writes the records, wants.
+            keep_graph: ``False`` lets go of the observation graph before the first tick
+                (:attr:`graph` becomes ``None``; the graph itself is not changed). The model
+                read what it needs of it as arrays when it was built; networkx's dicts take
+                about 0.75 KB an arm. What a batch run wants too.
         """
+        if not keep_graph:
+            self.graph = None
         self._advance(self.total_ticks)
         if not keep_engine:
             self.engine = None

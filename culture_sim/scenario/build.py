@@ -681,9 +681,7 @@ def _drop_isolated(specs, graph) -> list[int]:
     """
     keep = list(range(len(specs)))
     while True:
-        gone = [
-            k for k in keep if not specs[k].is_demonstrator and graph.in_degree(specs[k].id) == 0
-        ]
+        gone = [k for k in keep if not specs[k].is_demonstrator and not graph.pred[specs[k].id]]
         if not gone:
             break
         graph.remove_nodes_from(specs[k].id for k in gone)
@@ -714,7 +712,9 @@ def _check_graph(sc: Scenario, specs, paths, graph) -> None:
 
     generational = sc.protocol == "generational"
     for s, p in zip(specs, paths, strict=True):
-        if not s.is_demonstrator and graph.in_degree(s.id) == 0:
+        # (graph.pred, not graph.in_degree: a degree view refers back to its graph, and that
+        # cycle would keep the graph until the cyclic collector runs, see execute_run)
+        if not s.is_demonstrator and not graph.pred[s.id]:
             if generational:
                 raise ScenarioError(
                     "graph",
@@ -923,7 +923,7 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
     # cyclic collector is paused meanwhile (what it would walk at each allocation burst)
     with paused_collection():
         model = build_model(spec, record_ticks=record_ticks, collect=False)
-        result = model.run(keep_engine=False)
+        result = model.run(keep_engine=False, keep_graph=False)
         del model
         # the model and its agents refer to each other: collect a large population now, not
         # at some later collection, so that its arrays and graph are gone while its rows are
