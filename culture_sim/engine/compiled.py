@@ -547,10 +547,9 @@ def _loose_lookup(
             kx = ki[r, K_AIDX]
             if pj >= 0 and kx >= 0:
                 pd = dtab[pj, kx]
-            elif kx >= 0:
-                pd = _posed_distance(p_apose, j, 0, m_n, upose, kx, 0, kn, corr_a, corr_b)
-            else:
-                pd = _posed_distance(p_apose, j, 0, m_n, kf, r, o_apose, kn, corr_a, corr_b)
+            else:  # the key's action pose: its table row's if it has one, else its own
+                poses, row, col = (upose, kx, 0) if kx >= 0 else (kf, r, o_apose)
+                pd = _posed_distance(p_apose, j, 0, m_n, poses, row, col, kn, corr_a, corr_b)
             d = d + wa * pd / span_a
         if ws > 0.0:
             d = (
