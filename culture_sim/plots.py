@@ -65,10 +65,17 @@ __all__ = [
     "agent_color",
     "last_exposure_traces",
     "graph_records",
+    "Ahead",
+    "draw_ahead",
+    "png_bytes",
+    "FIRST_RUN_FIGURES",
 ]
 
 #: Registered results-folder figures, name -> function(results) -> Figure | None.
 FIGURES: dict[str, Callable] = {}
+#: The registered figures drawn from the first run alone (``@figure(name, first_run=True)``):
+#: a figure process may draw them while the runs go (:func:`draw_ahead`).
+FIRST_RUN_FIGURES: set[str] = set()
 #: Modules imported by :func:`plot_results` so that their ``@figure`` functions register.
 FIGURE_MODULES: list[str] = [
     "culture_sim.study_plots",
@@ -109,13 +116,26 @@ PALETTE = [
 ]
 
 
-def figure(name: str):
-    """Register ``fn(results) -> Figure | None`` as the results figure ``figures/name.png``."""
+def figure(name: str, *, first_run: bool = False):
+    """Register ``fn(results) -> Figure | None`` as the results figure ``figures/name.png``.
+
+    Args:
+        name: The file's name, without ``.png``.
+        first_run: In a folder without ``ticks.csv`` and without a sample of the arms, the
+            figure reads nothing but the manifest's scenario (:attr:`Results.content` and
+            its path) and the first run's rows of ``exposures`` (the lowest ``run_id``):
+            a figure process may then draw it from a replay of that run while the other
+            runs go (:func:`draw_ahead`).
+    """
     if not name or "/" in name or name.startswith("."):
         raise ValueError(f"a figure name is a plain file name, got {name!r}")
 
     def register(fn):
         FIGURES[name] = fn
+        if first_run:
+            FIRST_RUN_FIGURES.add(name)
+        else:
+            FIRST_RUN_FIGURES.discard(name)
         return fn
 
     return register
@@ -697,7 +717,11 @@ def first_draw() -> None:
 
 
 def plot_results(
-    out_dir: str | Path, names: Sequence[str] | None = None, *, processes: int = 1
+    out_dir: str | Path,
+    names: Sequence[str] | None = None,
+    *,
+    processes: int = 1,
+    ahead: Ahead | None = None,
 ) -> list[Path]:
     """Draw every applicable registered figure into ``out_dir/figures/*.png``.
 
@@ -708,6 +732,9 @@ def plot_results(
             once the tables are loaded (where ``fork`` exists; the same files, in less time
             when cores are free). A figure process of ``culture-sim run`` does; by default
             they are drawn here.
+        ahead: First-run figures drawn before the tables existed (:func:`draw_ahead`):
+            written as they are if the folder's first run is the one they were drawn from
+            (:meth:`Ahead.figures_for`), else drawn again.
 
     Returns:
         The files written, in the order of :data:`FIGURES`.
@@ -716,12 +743,19 @@ def plot_results(
     results = load_results(out_dir)
     folder = Path(out_dir) / "figures"
     chosen = [n for n in FIGURES if names is None or n in names]
-    processes = min(processes, len(chosen))
+    drawn = ahead.figures_for(results) if ahead is not None else {}
+    written = {}
+    for name in chosen:
+        if drawn.get(name) is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+            written[name] = _write_png(folder / f"{name}.png", drawn[name])
+    rest = [n for n in chosen if n not in drawn]
+    processes = min(processes, len(rest))
     if processes > 1 and "fork" in _start_methods():
-        written = _draw_forked(results, chosen, folder, processes)
+        written.update(zip(rest, _draw_forked(results, rest, folder, processes), strict=True))
     else:
-        written = [_draw(results, name, folder) for name in chosen]
-    return [p for p in written if p is not None]
+        written.update((name, _draw(results, name, folder)) for name in rest)
+    return [written[n] for n in chosen if written.get(n) is not None]
 
 
 def _start_methods() -> list[str]:
@@ -787,33 +821,156 @@ def _draw_forked(results: Results, names: list[str], folder: Path, processes: in
 
 
 def _save(fig, path: Path) -> None:
-    """Write ``fig`` as a PNG at :data:`FIGURE_DPI`: the pixels ``savefig`` draws, for less.
+    """Write ``fig`` as a PNG (:func:`png_bytes`) to ``path`` (:func:`_write_png`)."""
+    _write_png(path, png_bytes(fig))
+
+
+def png_bytes(fig) -> bytes:
+    """``fig`` as a PNG at :data:`FIGURE_DPI`: the pixels ``savefig`` draws, for less.
 
     ``savefig`` draws a figure with a layout engine twice (once without rendering, to lay it
     out, then for real); drawn once at the file's resolution, the layout runs inside that
     draw and gives the same pixels. zlib level 1 instead of Pillow's default 6: the same
-    image, written faster (a larger file). Written to a hidden file beside ``path`` then
-    renamed, so that ``path`` is either the previous file or the whole new one.
+    image, written faster (a larger file).
     """
+    import io
+
     import matplotlib.image
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     fig.set_dpi(FIGURE_DPI)  # before the layout: text is measured at the file's resolution
     canvas = FigureCanvasAgg(fig)
     canvas.draw()
+    buf = io.BytesIO()
+    matplotlib.image.imsave(
+        buf, canvas.buffer_rgba(), format="png", dpi=FIGURE_DPI, pil_kwargs={"compress_level": 1}
+    )
+    return buf.getvalue()
+
+
+def _write_png(path: Path, data: bytes) -> Path:
+    """Write ``data`` to a hidden file beside ``path``, then rename it to ``path``.
+
+    So that ``path`` is either the previous file or the whole new one.
+    """
     tmp = path.with_name(f".{path.name}.tmp")
     try:
-        matplotlib.image.imsave(
-            tmp,
-            canvas.buffer_rgba(),
-            format="png",
-            dpi=FIGURE_DPI,
-            pil_kwargs={"compress_level": 1},
-        )
+        tmp.write_bytes(data)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    return path
+
+
+# --- first-run figures drawn ahead ----------------------------------------------------------
+@dataclass
+class Ahead:
+    """The first-run figures drawn before the tables existed (:func:`draw_ahead`).
+
+    Attributes:
+        rows: The first run's ``exposures`` rows they were drawn from, as a folder of that
+            run alone reads them.
+        scenario: The manifest's ``content`` and ``path`` of the scenario they were drawn
+            from, as read back.
+        pngs: ``{name: PNG bytes, or None when the figure does not apply}``; a figure that
+            failed, or was not reached, is not there.
+    """
+
+    rows: object
+    scenario: dict
+    pngs: dict
+
+    def figures_for(self, res: Results) -> dict:
+        """:attr:`pngs` if ``res`` would give the same figures, else ``{}``.
+
+        That is: the folder has no ``ticks.csv``, no sample of the arms, the same scenario
+        and, as its first run, the same rows (values, columns, types, order and index).
+        Otherwise (a failed first run, another scenario, a column typed otherwise in the
+        whole table than in one run...) they are drawn again from the folder.
+        """
+        if res.sample is not None or res.ticks is not None or not self.pngs:
+            return {}
+        scen = (res.manifest or {}).get("scenario") or {}
+        if {k: scen.get(k) for k in ("content", "path")} != self.scenario:
+            return {}
+        ex = res.exposures
+        first = ex[ex["run_id"] == ex["run_id"].min()] if len(ex) else ex
+        mine = self.rows
+        same = (
+            first.columns.equals(mine.columns)
+            and first.index.equals(mine.index)
+            and first.dtypes.equals(mine.dtypes)
+            and first.equals(mine)
+        )
+        return dict(self.pngs) if same else {}
+
+
+def draw_ahead(
+    layout, scenario: Mapping, points=None, stop: Callable[[], bool] | None = None
+) -> Ahead | None:
+    """Draw the first-run figures (:data:`FIRST_RUN_FIGURES`) before the tables exist.
+
+    The scenario's first run is replayed with its ticks (the replay the traces figure makes
+    anyway), its records written as a results folder of that run alone, in a temporary
+    directory removed once read, and the figures drawn from it. They are kept in memory:
+    nothing is written where the results go; :func:`plot_results` writes them once the
+    tables exist, if they match (:meth:`Ahead.figures_for`).
+
+    Args:
+        layout: The sweep's :class:`~culture_sim.batch.records.TableLayout`.
+        scenario: The ``path`` and ``content`` (resolved) the manifest records.
+        points: ``(paths, points)`` of the sweep's ``points.csv``, if it has one.
+        stop: Asked before each figure; once it answers true, the figures not drawn yet
+            are left to :func:`plot_results`.
+
+    Returns:
+        The figures, or ``None`` when the scenario has no run.
+    """
+    import shutil
+    import tempfile
+
+    from .batch.records import ResultsFolder, format_run, now, write_manifest, write_points
+    from .scenario.build import run_records
+
+    import_figure_modules()
+    content, source = scenario.get("content"), scenario.get("path")
+    spec = _run_spec(content, source, None)
+    if spec is None:
+        return None
+    run_id, result, ticks = _replay(spec)
+    one_run = format_run(spec, run_records(result), layout, 0.0)
+    del result
+    tmp = Path(tempfile.mkdtemp(prefix="culture-sim-ahead-"))
+    try:
+        folder = ResultsFolder(tmp / "results", layout)
+        folder.open()
+        folder.write(one_run)
+        folder.finalize()
+        if points is not None:
+            write_points(tmp / "results", *points)
+        write_manifest(
+            tmp / "results",
+            scenario={"path": source, "content": content},
+            executor={},
+            runs={},
+            started=now(),
+        )
+        res = load_results(tmp / "results")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    res._cache["replayed"] = (run_id, None, ticks)
+    pngs: dict = {}
+    for name in [n for n in FIGURES if n in FIRST_RUN_FIGURES]:
+        if stop is not None and stop():
+            break
+        try:
+            fig = FIGURES[name](res)
+        except Exception:  # noqa: BLE001, S112 - drawn again from the folder, which reports it
+            continue
+        pngs[name] = None if fig is None else png_bytes(fig)
+    scen = res.manifest.get("scenario") or {}
+    return Ahead(res.exposures, {k: scen.get(k) for k in ("content", "path")}, pngs)
 
 
 # --- built-in figures -------------------------------------------------------------------------
@@ -960,15 +1117,37 @@ def _first_run_spec(res: Results):
     c = res.content
     if not c:
         return None
+    src = (res.manifest.get("scenario") or {}).get("path")
+    return _run_spec(c, src, int(res.exposures["run_id"].min()))
+
+
+def _run_spec(content: dict, source: str | None, run_id: int | None):
+    """The run ``run_id`` of the resolved scenario ``content`` (``None``: its lowest id)."""
     from .scenario.build import expand_runs
     from .scenario.schema import Scenario
 
-    sc = Scenario.model_validate(c)
-    src = (res.manifest.get("scenario") or {}).get("path")
-    if src:
-        sc._source = str(Path(src).resolve())
-    first = int(res.exposures["run_id"].min())
-    return next((s for s in expand_runs(sc) if s.run_id == first), None)
+    sc = Scenario.model_validate(content)
+    if source:
+        sc._source = str(Path(source).resolve())
+    if run_id is None:
+        return min(expand_runs(sc), key=lambda s: s.run_id, default=None)
+    return next((s for s in expand_runs(sc) if s.run_id == run_id), None)
+
+
+def _replay(spec):
+    """``(run_id, model result, ticks)``: the run ``spec`` again, its ticks recorded.
+
+    The ticks are the model's tick table as it is (columns), not the records' rows of plain
+    values that ``execute_run`` would make of it.
+    """
+    import pandas as pd
+
+    from .scenario.build import build_model
+
+    result = build_model(spec, record_ticks=True, collect=False).run()
+    ticks = pd.DataFrame(result.ticks)
+    ticks["run_id"] = spec.run_id
+    return spec.run_id, result, ticks
 
 
 def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
@@ -986,15 +1165,10 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
         spec = _first_run_spec(res)
         if spec is None:
             return None
-        import pandas as pd
-
-        from .scenario.build import build_model
-
-        # the model's tick table as it is (columns): not the records' rows of plain values
-        # that execute_run would make of it and of the exposures, which this does not read
-        ticks = pd.DataFrame(build_model(spec, record_ticks=True, collect=False).run().ticks)
-        ticks["run_id"] = spec.run_id
-        run_id = spec.run_id
+        replayed = res._cache.get("replayed")  # by draw_ahead, which replayed it already
+        if replayed is None or replayed[0] != spec.run_id:
+            replayed = _replay(spec)
+        run_id, _, ticks = replayed
     ticks = ticks[ticks["run_id"] == run_id]
     meta = res.exposures[res.exposures["run_id"] == run_id].drop_duplicates("agent")
     lengths = {
@@ -1097,7 +1271,7 @@ def _resets(content: dict | None, agent: str, meta) -> bool:
     return bool(sync)
 
 
-@figure("traces")
+@figure("traces", first_run=True)
 def traces(res: Results):
     """The paint trace of each agent's last exposure in the first run (demonstrators first)."""
     got = last_exposure_traces(res)
@@ -1138,7 +1312,7 @@ def _generation(meta, agent) -> float:
     return float(g.iloc[0]) if len(g) and not _isnan(g.iloc[0]) else 1e9
 
 
-@figure("network")
+@figure("network", first_run=True)
 def network(res: Results):
     """The observation graph of the first run, arrows in the direction of transmission.
 

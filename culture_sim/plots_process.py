@@ -10,6 +10,13 @@ when there are cores (:func:`culture_sim.plots.plot_results`), and answers once 
 is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
 
+When the traces figure replays the first run (a small run), the process, once ready and
+while the runs still go, replays it and draws the figures that read nothing else
+(:func:`culture_sim.plots.draw_ahead`). They stay in memory: once the tables exist, they
+are written if the folder's first run is the replayed one, row for row, else drawn again
+(:meth:`culture_sim.plots.Ahead.figures_for`). A sweep that fails or is stopped ends the
+process with them: nothing of them reaches the folder.
+
 Only where ``fork`` exists, with two cores or more, while the driver runs no other thread (a
 fork copies only the thread that forks, so a lock held by another thread would stay locked
 in the child), and with half a core spare (:data:`IDLE_CORES`) or a long sweep
@@ -165,12 +172,18 @@ def can_start(content: dict | None = None, runs: int | None = None) -> bool:
     )
 
 
-def start(content: dict | None = None, runs: int | None = None) -> FigureProcess | None:
+def start(
+    content: dict | None = None, runs: int | None = None, first_run: dict | None = None
+) -> FigureProcess | None:
     """Fork a figure process that readies itself now; ``None`` where :func:`can_start` is not.
 
     Args:
         content: The resolved scenario (what the figures will need, how long the sweep is).
         runs: The number of runs of the sweep.
+        first_run: What :func:`culture_sim.plots.draw_ahead` needs (``layout``,
+            ``scenario``, ``points``) to draw the first-run figures while the runs go, once
+            the process is ready and if the driver has not asked for the figures yet
+            (``None``: they are drawn with the others).
     """
     import multiprocessing
 
@@ -178,7 +191,9 @@ def start(content: dict | None = None, runs: int | None = None) -> FigureProcess
         return None
     ctx = multiprocessing.get_context("fork")
     ours, theirs = ctx.Pipe()
-    process = ctx.Process(target=_serve, args=(theirs, ahead(content)), name="culture-sim figures")
+    process = ctx.Process(
+        target=_serve, args=(theirs, ahead(content), first_run), name="culture-sim figures"
+    )
     try:
         process.start()
     except OSError:
@@ -189,8 +204,13 @@ def start(content: dict | None = None, runs: int | None = None) -> FigureProcess
     return FigureProcess(process, ours)
 
 
-def _serve(conn, modules: list[str]) -> None:
-    """The figure process: ready the figures, then draw the folder the driver sends."""
+def _serve(conn, modules: list[str], first_run: dict | None = None) -> None:
+    """The figure process: ready the figures, then draw the folder the driver sends.
+
+    Meanwhile, given ``first_run``, it draws the first-run figures ahead, unless the driver
+    has already asked (:func:`culture_sim.plots.draw_ahead`): they stay in memory until the
+    driver sends the folder, and die with the process if the sweep fails or is stopped.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the driver: its to handle
     for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if s is not None:
@@ -206,13 +226,19 @@ def _serve(conn, modules: list[str]) -> None:
     for module in modules if failed is None else ():
         with contextlib.suppress(Exception):
             __import__(module)
+    drawn = None
+    if failed is None and first_run is not None and not conn.poll():
+        try:
+            drawn = plots.draw_ahead(**first_run, stop=conn.poll)
+        except Exception:  # noqa: BLE001 - an optimisation only: drawn from the folder then
+            drawn = None
     try:
         _, out, processes = conn.recv()
     except (EOFError, OSError):  # the driver has gone, or drew nothing
         return
     if failed is None:
         try:
-            plots.plot_results(out, processes=processes)
+            plots.plot_results(out, processes=processes, ahead=drawn)
         except Exception as e:  # noqa: BLE001 - the tables stay; the driver reports it
             failed = _one_line(e)
     with contextlib.suppress(OSError):

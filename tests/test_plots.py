@@ -496,22 +496,23 @@ def test_a_figure_is_drawn_once_when_written(tmp_path, monkeypatch):
 
 def test_a_figure_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
     """A write that fails half-way leaves the previous file (or none), and no temporary file."""
-    import matplotlib.image
+    from pathlib import Path
 
     rows = demo_rows(0, 2) + [row(0, "i", e, 1.0 + e) for e in range(2)]
     res = folder(tmp_path, rows)
     target = tmp_path / "a.png"
 
-    def half(path, *args, **kwargs):
+    def half(path, data):
         with open(path, "wb") as f:
-            f.write(b"\x89PNG half")
+            f.write(data[:10])
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(matplotlib.image, "imsave", half)
+    monkeypatch.setattr(Path, "write_bytes", half)
     with pytest.raises(OSError):
         plots._save(plots.learning_curves(res), target)
     assert list(tmp_path.glob("*a.png*")) == []
-    target.write_bytes(b"before")
+    with open(target, "wb") as f:  # not Path.write_bytes: the one that fails here
+        f.write(b"before")
     with pytest.raises(OSError):
         plots._save(plots.learning_curves(res), target)
     assert target.read_bytes() == b"before" and list(tmp_path.glob(".*")) == []
@@ -535,3 +536,93 @@ def test_figures_drawn_over_forked_processes_are_those_drawn_in_one(tmp_path):
     assert [p.name for p in a] == [p.name for p in b] and len(a) >= 2
     for p, q in zip(a, b, strict=True):
         np.testing.assert_array_equal(matplotlib.image.imread(p), matplotlib.image.imread(q))
+
+
+#: A §7.1-like pair (a demonstrator on paper.c, one imitator), small: the first-run figures
+#: (traces, network, diffusion_graph) all apply to it.
+PAIR = """\
+name: pair
+seed: 71
+replicates: 3
+exposures: 3
+agents:
+  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
+  - {id: imitator, lengths: [20, 20, 20]}
+graph: {kind: edges, edges: [[model0, imitator]]}
+alice: {synchronize: true, generator: random, looseness: 0.1}
+"""
+
+
+def _pair_sweep(tmp_path, text=PAIR):
+    """``(sweep, results folder)``: PAIR run without figures."""
+    from culture_sim.batch.runner import run_scenario, sweep_of
+    from culture_sim.scenario.load import load_scenario
+
+    path = tmp_path / "pair.yaml"
+    path.write_text(text)
+    out = tmp_path / "r"
+    run_scenario(load_scenario(path), out, workers=1, progress=False, plots=False)
+    return sweep_of(load_scenario(path)), out
+
+
+def _ahead_of(sweep):
+    points = None if sweep.points is None else (sweep.paths, sweep.points)
+    scenario = {"path": sweep.source, "content": sweep.content}
+    return plots.draw_ahead(sweep.layout(), scenario, points)
+
+
+def test_first_run_figures_drawn_ahead_are_the_bytes_drawn_from_the_folder(tmp_path):
+    """Drawn from a replay before the tables exist: the same PNG files, byte for byte."""
+    sweep, out = _pair_sweep(tmp_path)
+    ahead = _ahead_of(sweep)
+    res = plots.load_results(out)
+    drawn = ahead.figures_for(res)
+    assert set(drawn) == {"traces", "network", "diffusion_graph"} == plots.FIRST_RUN_FIGURES
+    for name, data in drawn.items():
+        assert data == plots.png_bytes(plots.FIGURES[name](plots.load_results(out))), name
+    # and plot_results writes them as they are, the others drawn from the folder
+    written = plots.plot_results(out, ahead=ahead)
+    for name, data in drawn.items():
+        assert (out / "figures" / f"{name}.png").read_bytes() == data
+    assert {p.name for p in written} >= {"learning_curves.png", "traces.png"}
+
+
+def test_first_run_figures_drawn_ahead_are_not_used_for_another_first_run(tmp_path):
+    """A first run whose rows differ from the replay's (or another scenario): drawn again."""
+    import shutil
+
+    sweep, out = _pair_sweep(tmp_path)
+    ahead = _ahead_of(sweep)
+    assert ahead.figures_for(plots.load_results(out))
+    lines = (out / "exposures.csv").read_text().splitlines(keepends=True)
+    head = lines[0].split(",")
+    error = head.index("error")
+    cells = lines[1].split(",")
+    cells[error] = "12345.5"  # the first run's first row, not as the replay made it
+    changed = tmp_path / "changed"
+    shutil.copytree(out, changed)
+    (changed / "exposures.csv").write_text("".join([lines[0], ",".join(cells), *lines[2:]]))
+    assert ahead.figures_for(plots.load_results(changed)) == {}
+    # without its first run, another is the first: not the one drawn ahead
+    no_first = tmp_path / "no_first"
+    shutil.copytree(out, no_first)
+    run_id = head.index("run_id")
+    first = lines[1].split(",")[run_id]
+    kept = [ln for ln in lines[1:] if ln.split(",")[run_id] != first]
+    (no_first / "exposures.csv").write_text("".join([lines[0], *kept]))
+    assert ahead.figures_for(plots.load_results(no_first)) == {}
+    # another scenario's manifest
+    other = tmp_path / "other"
+    shutil.copytree(out, other)
+    manifest = json.loads((other / "manifest.json").read_text())
+    manifest["scenario"]["content"]["name"] = "another"
+    (other / "manifest.json").write_text(json.dumps(manifest))
+    assert ahead.figures_for(plots.load_results(other)) == {}
+    # in each case plot_results draws them from the folder, as without ahead
+    again = tmp_path / "again"
+    shutil.copytree(changed, again)
+    plots.plot_results(changed, ahead=ahead)
+    plots.plot_results(again)
+    for name in plots.FIRST_RUN_FIGURES:
+        a, b = changed / "figures" / f"{name}.png", again / "figures" / f"{name}.png"
+        assert a.read_bytes() == b.read_bytes(), name

@@ -99,7 +99,7 @@ def test_a_figure_process_that_dies_fails_the_figures_with_a_clear_message(tmp_p
     before = """
         import culture_sim.plots_process as figures
 
-        def die(conn, modules):
+        def die(conn, *args):
             os._exit(3)
 
         figures._serve = die
@@ -139,3 +139,113 @@ def test_no_figure_process_on_a_busy_machine(monkeypatch):
     monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     monkeypatch.setattr(plots_process, "_cores", lambda: 2)
     assert plots_process._drawing_processes() == 2
+
+
+#: A §7.1-like pair (a demonstrator on paper.c, one imitator), 3 runs: every first-run figure
+#: applies to it (traces, network, diffusion_graph).
+PAIR = """\
+name: pair
+seed: 71
+replicates: 3
+exposures: 3
+agents:
+  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
+  - {id: imitator, lengths: [20, 20, 20]}
+graph: {kind: edges, edges: [[model0, imitator]]}
+alice: {synchronize: true, generator: random, looseness: 0.1}
+"""
+
+
+def pair_sweep(tmp_path, out, then: str):
+    """Run PAIR in a fresh interpreter with the figure process forced on; its report.
+
+    The figure process marks ``tmp_path/ahead`` once it has drawn ahead (with the names it
+    drew) and ``tmp_path/used`` with the names ``plot_results`` took from them; the
+    sweep's second run waits for the first mark, then does ``then`` (Python, ``spec`` in
+    scope). ``TMPDIR`` is ``tmp_path/tmp``.
+    """
+    scenario = tmp_path / "pair.yaml"
+    scenario.write_text(PAIR)
+    (tmp_path / "tmp").mkdir()
+    script = tmp_path / "sweep.py"
+    script.write_text(
+        textwrap.dedent(
+            f"""
+            import json, os, signal, sys, time
+            from pathlib import Path
+            import culture_sim.plots_process
+            from culture_sim import plots
+
+            culture_sim.plots_process.IDLE_CORES = float("-inf")  # fork even on a busy machine
+            here = Path({str(tmp_path)!r})
+            real_ahead, real_for = plots.draw_ahead, plots.Ahead.figures_for
+
+            def draw_ahead(*args, **kwargs):
+                got = real_ahead(*args, **kwargs)
+                (here / "ahead").write_text(json.dumps(sorted(got.pngs)))
+                return got
+
+            def figures_for(self, res):
+                got = real_for(self, res)
+                (here / "used").write_text(json.dumps(sorted(got)))
+                return got
+
+            plots.draw_ahead, plots.Ahead.figures_for = draw_ahead, figures_for
+            from culture_sim.batch.runner import run_scenario
+            from culture_sim.scenario.build import execute_run
+            from culture_sim.scenario.load import load_scenario
+
+            def run(spec):
+                if spec.replicate == 1:  # the first run is done: wait for the figures ahead
+                    for _ in range(600):
+                        if (here / "ahead").exists():
+                            break
+                        time.sleep(0.1)
+                    {then}
+                return execute_run(spec)
+
+            try:
+                s = run_scenario(
+                    load_scenario({str(scenario)!r}), {str(out)!r}, workers=1,
+                    progress=False, run_fn=run,
+                )
+                error = s.plot_error
+            except BaseException as e:  # RunInterrupted
+                error = type(e).__name__
+            print(json.dumps({{"error": error}}))
+            """
+        )
+    )
+    env = dict(
+        os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore", TMPDIR=str(tmp_path / "tmp")
+    )
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+
+def test_first_run_figures_drawn_while_the_runs_go_are_the_bytes_drawn_afterwards(tmp_path):
+    out = tmp_path / "r"
+    got, err = pair_sweep(tmp_path, out, "pass")
+    assert got["error"] is None, err
+    first_run = ["diffusion_graph", "network", "traces"]
+    assert json.loads((tmp_path / "ahead").read_text()) == first_run
+    assert json.loads((tmp_path / "used").read_text()) == first_run
+    again = tmp_path / "again"
+    shutil.copytree(out, again, ignore=shutil.ignore_patterns("figures"))
+    expected = sorted(p.name for p in plots.plot_results(again))
+    assert sorted(p.name for p in (out / "figures").iterdir()) == expected
+    for name in expected:
+        assert (out / "figures" / name).read_bytes() == (again / "figures" / name).read_bytes()
+    assert list((tmp_path / "tmp").iterdir()) == []  # the replay's one-run folder is gone
+
+
+def test_a_stopped_sweep_leaves_no_figure_drawn_ahead(tmp_path):
+    out = tmp_path / "r"
+    got, err = pair_sweep(tmp_path, out, "os.kill(os.getpid(), signal.SIGINT); time.sleep(5)")
+    assert got["error"] == "RunInterrupted", err
+    assert json.loads((tmp_path / "ahead").read_text()) != []  # they were drawn
+    assert not (out / "figures").exists()
+    assert [p.name for p in out.rglob("*.png*")] == []
+    assert not (tmp_path / "used").exists()
+    assert list((tmp_path / "tmp").iterdir()) == []

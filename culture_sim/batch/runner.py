@@ -1354,7 +1354,7 @@ def run_scenario(
     run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
     in_driver = executor is None and not (scheduler or scheduler_file) and run_timeout is None
     drawer = (
-        _figure_process(sweep, in_driver and workers in (None, 1), n_runs)
+        _figure_process(sweep, layout, resume, in_driver and workers in (None, 1), n_runs)
         if plots is True
         else None
     )
@@ -1383,21 +1383,33 @@ def run_scenario(
             drawer.close()
 
 
-def _figure_process(sweep: Sweep, runs_here: bool, n_runs: int | None):
+def _figure_process(sweep: Sweep, layout, resume: bool, runs_here: bool, n_runs: int | None):
     """Fork the figure process now (:mod:`culture_sim.plots_process`); ``None``: draw here.
 
     Before the engine and the folder's lock exist, so that the fork holds neither; when the
     runs go to this process and the traces figure will replay one, after the model is
-    imported here (the runs need it anyway), so that the fork has it too.
+    imported here (the runs need it anyway), so that the fork has it too. When the traces
+    figure replays the first run, the process draws the first-run figures from that replay
+    while the runs go (not for a resumed folder, whose first run may be older).
     """
     if importlib.util.find_spec("culture_sim.plots_process") is None:
         return None
     figures = importlib.import_module("culture_sim.plots_process")
     if not figures.can_start(sweep.content, n_runs):
         return None
-    if runs_here and figures.replays(sweep.content):
+    replays = figures.replays(sweep.content)
+    if runs_here and replays:
         importlib.import_module(figures.REPLAY_MODULE)
-    return figures.start(sweep.content, n_runs)
+    first_run = None
+    if replays and not resume and sweep.format == "csv":
+        # the first-run figures drawn while the runs go, from the replay the traces figure
+        # makes anyway (a small run: the rule of replays)
+        first_run = {
+            "layout": layout,
+            "scenario": {"path": sweep.source, "content": sweep.content},
+            "points": None if sweep.points is None else (sweep.paths, sweep.points),
+        }
+    return figures.start(sweep.content, n_runs, first_run)
 
 
 def _run_engine(

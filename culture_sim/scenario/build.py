@@ -49,6 +49,7 @@ __all__ = [
     "expand_runs",
     "build_model",
     "execute_run",
+    "run_records",
     "check_scenario",
     "derive_seed",
     "resolve_point",
@@ -913,9 +914,6 @@ COLLECT_FROM_AGENTS = 10_000
 
 def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecords:
     """Build and run one run; return its records."""
-    from ..model.model import EXPOSURE_COLUMNS
-    from ..model.rows import ColumnRows
-
     # the exposures table is the record here: no DataCollector reporters (their cost); the
     # cyclic collector is paused meanwhile (what it would walk at each allocation burst)
     with paused_collection():
@@ -928,6 +926,14 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
         # a driver holding many objects, paid by every run of a sweep)
         if (result.summary.get("n_agents") or 0) >= COLLECT_FROM_AGENTS:
             gc.collect()
+    return run_records(result)
+
+
+def run_records(result) -> RunRecords:
+    """The records of a finished run (a model's ``run()`` result), as :func:`execute_run`'s."""
+    from ..model.model import EXPOSURE_COLUMNS
+    from ..model.rows import ColumnRows
+
     table = result.exposures.columns  # column by column, no dict per row
     exposures = ColumnRows({c: _plain_column(table[c]) for c in EXPOSURE_COLUMNS})
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
