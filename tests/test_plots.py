@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import networkx as nx  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+import test_run_imports  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from culture_sim import plots  # noqa: E402
@@ -538,19 +539,8 @@ def test_figures_drawn_over_forked_processes_are_those_drawn_in_one(tmp_path):
         np.testing.assert_array_equal(matplotlib.image.imread(p), matplotlib.image.imread(q))
 
 
-#: A §7.1-like pair (a demonstrator on paper.c, one imitator), small: the first-run figures
-#: (traces, network, diffusion_graph) all apply to it.
-PAIR = """\
-name: pair
-seed: 71
-replicates: 3
-exposures: 3
-agents:
-  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
-  - {id: imitator, lengths: [20, 20, 20]}
-graph: {kind: edges, edges: [[model0, imitator]]}
-alice: {synchronize: true, generator: random, looseness: 0.1}
-"""
+#: A demonstrator and one imitator, two short runs: every first-run figure applies to it.
+PAIR = test_run_imports.PAIR
 
 
 def _pair_sweep(tmp_path, text=PAIR):

@@ -17,6 +17,7 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
+from test_run_imports import PAIR  # a demonstrator and one imitator: every first-run figure
 
 from culture_sim import plots
 
@@ -139,21 +140,6 @@ def test_no_figure_process_on_a_busy_machine(monkeypatch):
     monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     monkeypatch.setattr(plots_process, "_cores", lambda: 2)
     assert plots_process._drawing_processes() == 2
-
-
-#: A §7.1-like pair (a demonstrator on paper.c, one imitator), 3 runs: every first-run figure
-#: applies to it (traces, network, diffusion_graph).
-PAIR = """\
-name: pair
-seed: 71
-replicates: 3
-exposures: 3
-agents:
-  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
-  - {id: imitator, lengths: [20, 20, 20]}
-graph: {kind: edges, edges: [[model0, imitator]]}
-alice: {synchronize: true, generator: random, looseness: 0.1}
-"""
 
 
 def pair_sweep(tmp_path, out, then: str):
