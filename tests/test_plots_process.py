@@ -17,7 +17,7 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
-from test_run_imports import PAIR  # a demonstrator and one imitator: every first-run figure
+from test_run_imports import PAIR  # one demonstrator, one imitator, two short runs
 
 from culture_sim import plots
 
