@@ -743,13 +743,18 @@ def plot_results(
     results = load_results(out_dir)
     folder = Path(out_dir) / "figures"
     chosen = [n for n in FIGURES if names is None or n in names]
-    drawn = ahead.figures_for(results) if ahead is not None else {}
+    drawn = ahead.figures_for(results) if ahead is not None else None
+    if drawn is None:
+        drawn = {}
+    elif ahead.replayed is not None:
+        results._cache["replayed"] = ahead.replayed  # its first run: the same replay
     written = {}
     for name in chosen:
         if drawn.get(name) is not None:
             folder.mkdir(parents=True, exist_ok=True)
             written[name] = _write_png(folder / f"{name}.png", drawn[name])
-    rest = [n for n in chosen if n not in drawn]
+    # the first-run figures first: the graph figures and the replayed traces are the longest
+    rest = sorted((n for n in chosen if n not in drawn), key=lambda n: n not in FIRST_RUN_FIGURES)
     processes = min(processes, len(rest))
     if processes > 1 and "fork" in _start_methods():
         written.update(zip(rest, _draw_forked(results, rest, folder, processes), strict=True))
@@ -875,25 +880,28 @@ class Ahead:
             from, as read back.
         pngs: ``{name: PNG bytes, or None when the figure does not apply}``; a figure that
             failed, or was not reached, is not there.
+        replayed: The replay of the first run (``(run_id, None, ticks)``), for the traces
+            figure if it was not reached.
     """
 
     rows: object
     scenario: dict
     pngs: dict
+    replayed: tuple | None = None
 
-    def figures_for(self, res: Results) -> dict:
-        """:attr:`pngs` if ``res`` would give the same figures, else ``{}``.
+    def figures_for(self, res: Results) -> dict | None:
+        """:attr:`pngs` if ``res`` would give the same figures, else ``None``.
 
         That is: the folder has no ``ticks.csv``, no sample of the arms, the same scenario
         and, as its first run, the same rows (values, columns, types, order and index).
         Otherwise (a failed first run, another scenario, a column typed otherwise in the
         whole table than in one run...) they are drawn again from the folder.
         """
-        if res.sample is not None or res.ticks is not None or not self.pngs:
-            return {}
+        if res.sample is not None or res.ticks is not None:
+            return None
         scen = (res.manifest or {}).get("scenario") or {}
         if {k: scen.get(k) for k in ("content", "path")} != self.scenario:
-            return {}
+            return None
         ex = res.exposures
         first = ex[ex["run_id"] == ex["run_id"].min()] if len(ex) else ex
         mine = self.rows
@@ -903,7 +911,7 @@ class Ahead:
             and first.dtypes.equals(mine.dtypes)
             and first.equals(mine)
         )
-        return dict(self.pngs) if same else {}
+        return dict(self.pngs) if same else None
 
 
 def draw_ahead(
@@ -970,7 +978,9 @@ def draw_ahead(
             continue
         pngs[name] = None if fig is None else png_bytes(fig)
     scen = res.manifest.get("scenario") or {}
-    return Ahead(res.exposures, {k: scen.get(k) for k in ("content", "path")}, pngs)
+    return Ahead(
+        res.exposures, {k: scen.get(k) for k in ("content", "path")}, pngs, res._cache["replayed"]
+    )
 
 
 # --- built-in figures -------------------------------------------------------------------------

@@ -592,7 +592,7 @@ def test_first_run_figures_drawn_ahead_are_not_used_for_another_first_run(tmp_pa
     changed = tmp_path / "changed"
     shutil.copytree(out, changed)
     (changed / "exposures.csv").write_text("".join([lines[0], ",".join(cells), *lines[2:]]))
-    assert ahead.figures_for(plots.load_results(changed)) == {}
+    assert ahead.figures_for(plots.load_results(changed)) is None
     # without its first run, another is the first: not the one drawn ahead
     no_first = tmp_path / "no_first"
     shutil.copytree(out, no_first)
@@ -600,14 +600,14 @@ def test_first_run_figures_drawn_ahead_are_not_used_for_another_first_run(tmp_pa
     first = lines[1].split(",")[run_id]
     kept = [ln for ln in lines[1:] if ln.split(",")[run_id] != first]
     (no_first / "exposures.csv").write_text("".join([lines[0], *kept]))
-    assert ahead.figures_for(plots.load_results(no_first)) == {}
+    assert ahead.figures_for(plots.load_results(no_first)) is None
     # another scenario's manifest
     other = tmp_path / "other"
     shutil.copytree(out, other)
     manifest = json.loads((other / "manifest.json").read_text())
     manifest["scenario"]["content"]["name"] = "another"
     (other / "manifest.json").write_text(json.dumps(manifest))
-    assert ahead.figures_for(plots.load_results(other)) == {}
+    assert ahead.figures_for(plots.load_results(other)) is None
     # in each case plot_results draws them from the folder, as without ahead
     again = tmp_path / "again"
     shutil.copytree(changed, again)
@@ -616,3 +616,29 @@ def test_first_run_figures_drawn_ahead_are_not_used_for_another_first_run(tmp_pa
     for name in plots.FIRST_RUN_FIGURES:
         a, b = changed / "figures" / f"{name}.png", again / "figures" / f"{name}.png"
         assert a.read_bytes() == b.read_bytes(), name
+
+
+def test_first_run_figures_not_reached_ahead_are_drawn_from_the_folder_without_a_replay(
+    tmp_path, monkeypatch
+):
+    """Asked for before any was drawn: drawn after, from the replay made ahead."""
+    import shutil
+
+    sweep, out = _pair_sweep(tmp_path)
+    points = None if sweep.points is None else (sweep.paths, sweep.points)
+    scenario = {"path": sweep.source, "content": sweep.content}
+    ahead = plots.draw_ahead(sweep.layout(), scenario, points, stop=lambda: True)
+    assert ahead.pngs == {} and ahead.figures_for(plots.load_results(out)) == {}
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    expected = plots.plot_results(again)
+
+    def no_replay(spec):
+        raise AssertionError("replayed again")
+
+    monkeypatch.setattr(plots, "_replay", no_replay)
+    got = plots.plot_results(out, ahead=ahead)
+    assert [p.name for p in got] == [p.name for p in expected]
+    assert "traces.png" in {p.name for p in got}
+    for p, q in zip(got, expected, strict=True):
+        assert p.read_bytes() == q.read_bytes(), p.name

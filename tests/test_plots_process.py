@@ -173,7 +173,7 @@ def pair_sweep(tmp_path, out, then: str):
 
             def figures_for(self, res):
                 got = real_for(self, res)
-                (here / "used").write_text(json.dumps(sorted(got)))
+                (here / "used").write_text(json.dumps(None if got is None else sorted(got)))
                 return got
 
             plots.draw_ahead, plots.Ahead.figures_for = draw_ahead, figures_for
