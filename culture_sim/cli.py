@@ -200,10 +200,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # --- commands -------------------------------------------------------------------------------
-def _load(path: str | None, overrides: list[str]):
+def _load(path: str | None, overrides: list[str], check: bool = True):
     from .scenario.load import EMBEDDED_DEFAULT, load_scenario
 
-    return load_scenario(path or EMBEDDED_DEFAULT, overrides)
+    return load_scenario(path or EMBEDDED_DEFAULT, overrides, check=check)
 
 
 def _load_sweep(spec: str):
@@ -231,7 +231,8 @@ def _cmd_run(args) -> int:
     if args.sweep:
         scenario, overrides, plots = _load_sweep(args.sweep), args.overrides or None, True
     else:
-        scenario, overrides = _load(args.scenario, args.overrides), None
+        # checked by the runner: after a long sweep's figure process is forked
+        scenario, overrides = _load(args.scenario, args.overrides, check=False), None
         plots = scenario.output.figures
     try:
         from .batch.runner import run_scenario
@@ -255,6 +256,7 @@ def _cmd_run(args) -> int:
             overrides=overrides,
             plots=plots and not args.no_plots,
             run_timeout=args.run_timeout,
+            checked=False,
         )
     except ResultsWriteError as e:
         print(f"culture-sim: error: {e}", file=sys.stderr)
@@ -273,11 +275,11 @@ def describe(scenario) -> str:
     """What a scenario would run, followed by its content with every default filled in."""
     import yaml
 
-    from .scenario.build import build_parts, expand_runs
+    from .scenario.build import expand_runs, parts_of_run
     from .scenario.schema import Scenario
 
     runs = expand_runs(scenario)
-    first = build_parts(Scenario.model_validate(runs[0].scenario), runs[0].seed)
+    first = parts_of_run(Scenario.model_validate(runs[0].scenario), runs[0].seed)
     n_demo = sum(s.is_demonstrator for s in first.specs)
     lines = [
         f"scenario {scenario.name}: valid" + (f" ({scenario.source})" if scenario.source else ""),

@@ -4,10 +4,11 @@ Drawing a folder's figures starts with about half a second of imports (matplotli
 figure modules) and of matplotlib's first drawing (fonts). The runner forks a figure process
 from the driver before the runs (:func:`start`): it inherits what the driver has imported
 (numpy, the model...), readies the rest on another core while the runs go, then
-waits. Once the tables are written, the driver hands it the folder
-(:meth:`FigureProcess.draw`): it draws every figure, over several processes forked from it
-when there are cores (:func:`culture_sim.plots.plot_results`), and answers once every file
-is in place. The sweep still ends only after its figures are written, with the same files
+waits (a long sweep's before the scenario's check builds the population, so that it holds
+no copy of it: :func:`forks_early`). Once the tables are written, the driver hands it the
+folder (:meth:`FigureProcess.draw`): it draws every figure, over several processes forked
+from it when there are cores (:func:`culture_sim.plots.plot_results`), and answers once
+every file is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
 
 Only where ``fork`` exists, with two cores or more, while the driver runs no other thread (a
@@ -28,6 +29,18 @@ from pathlib import Path
 from .batch.runner import _cores, _one_line, _spare_cores
 
 __all__ = ["FigureProcess", "start"]
+
+#: What the driver imports before its runs, whatever they are: the scenario's check
+#: (:func:`culture_sim.scenario.load.check_loaded`: the agents' specs, the behaviours) and the
+#: results folder's layout (the model, hence numba and the measures). Imported before a
+#: figure process is forked ahead of the check (:func:`forks_early`), so that the process
+#: has them too, as a process forked after the check has: its figures use numba and the
+#: measures.
+DRIVER_MODULES = (
+    "culture_sim.scenario.build",
+    "culture_sim.rabit.behaviour",
+    "culture_sim.model.model",
+)
 
 #: What the figure process imports when the traces figure will replay a run
 #: (:func:`culture_sim.plots.last_exposure_traces`): the model, its compiled kernels loaded.
@@ -97,6 +110,18 @@ def _long(content: dict | None, runs: int | None) -> bool:
         return agents is not None and agents * ticks * int(runs or 1) >= LONG_SWEEP
     except Exception:  # noqa: BLE001 - a malformed content: no figure process then
         return False
+
+
+def forks_early(content: dict | None, runs: int | None) -> bool:
+    """Whether the figure process of this sweep is forked before the scenario is checked.
+
+    For a long sweep (:data:`LONG_SWEEP`), forked whatever the load: the check builds its
+    first run's population and keeps it for the run, and a process forked after it would
+    share those pages, then hold them as its own once the driver writes to them (about
+    1.8 GB at 10^6 arms). A short sweep's is forked after the check, whose imports (numpy,
+    networkx) it then shares.
+    """
+    return _long(content, runs)
 
 
 def ahead(content: dict | None) -> list[str]:

@@ -367,6 +367,30 @@ def test_validate_prints_runs_and_every_default(capsys):
     assert resolved["ticks_per_exposure"] == 72
 
 
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_a_scenario_of_one_run_is_built_once_by_its_check_and_its_command(
+    command, tmp_path, monkeypatch, capsys
+):
+    from culture_sim.scenario import build
+
+    made = []
+
+    def counted(sc, seed):
+        made.append(seed)
+        return build_parts(sc, seed)
+
+    build_parts = build.build_parts
+    monkeypatch.setattr(build, "build_parts", counted)
+    args = [command, str(SCENARIOS / "small_world.yaml"), "--set", "replicates=1"]
+    if command == "run":
+        args += ["--set", "exposures=1", "--out", str(tmp_path / "r"), "--no-plots"]
+        args += ["--workers", "1", "--quiet"]
+    assert main(args) == 0
+    capsys.readouterr()
+    # the check's agents and graph are the run's (describe's, for validate): one build
+    assert len(made) == 1
+
+
 def test_schema_is_json(capsys):
     assert main(["schema"]) == 0
     schema = json.loads(capsys.readouterr().out)

@@ -139,3 +139,59 @@ def test_no_figure_process_on_a_busy_machine(monkeypatch):
     monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     monkeypatch.setattr(plots_process, "_cores", lambda: 2)
     assert plots_process._drawing_processes() == 2
+
+
+def _anon_at_fork(tmp_path, arms: int, exposures: int) -> float:
+    """``culture-sim run`` of a population (a long sweep: its figure process is forked
+    whatever the load): the anonymous memory (MB) the figure process holds once forked.
+
+    The run itself is not made: the driver stops when its first run would start.
+    """
+    from benchmarks.cli import population_scenario
+
+    sc = tmp_path / f"p{arms}.yaml"
+    sc.write_text(population_scenario(arms, [[20, 20, 20], [12] * 5], exposures))
+    record = tmp_path / f"anon{arms}"
+    script = tmp_path / "held.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import os, sys, time
+            import culture_sim.plots_process as figures
+            from culture_sim import cli
+            from culture_sim.scenario import build
+
+            scenario, out, record = sys.argv[1:]
+
+            def held(conn, modules):  # the figure process: what it holds, as it starts
+                with open("/proc/self/status") as f:
+                    anon = next(line.split()[1] for line in f if line.startswith("RssAnon:"))
+                with open(record + ".part", "w") as f:
+                    f.write(anon)
+                os.rename(record + ".part", record)
+
+            def stop(spec, **kw):  # the driver, at its first run: once the process has said
+                while not os.path.exists(record):
+                    time.sleep(0.01)
+                os._exit(0)
+
+            figures._serve = held
+            build.execute_run = stop
+            cli.main(["run", scenario, "--out", out, "--workers", "1", "--quiet"])
+            """
+        )
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    cmd = [sys.executable, str(script), str(sc), str(tmp_path / f"out{arms}"), str(record)]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=240)
+    assert r.returncode == 0 and record.exists(), r.stderr
+    return int(record.read_text()) / 1024
+
+
+def test_the_figure_process_does_not_hold_the_population_its_driver_builds(tmp_path):
+    # both sweeps are long (1,000 arms x 14 exposures, 40,000 arms x 1): the process is
+    # forked before the scenario's check builds the population (about 2 KB an arm, 80 MB
+    # at 40,000 arms), so it holds no copy of it, and no more for the larger one
+    small = _anon_at_fork(tmp_path, 1000, 14)
+    large = _anon_at_fork(tmp_path, 40_000, 1)
+    assert large - small < 20, (small, large)

@@ -1297,6 +1297,7 @@ def run_scenario(
     plots: bool = True,
     max_in_flight: int | None = None,
     run_timeout: float | None = None,
+    checked: bool = True,
 ) -> BatchSummary:
     """Run every replicate of every sweep point and write the results folder.
 
@@ -1321,11 +1322,17 @@ def run_scenario(
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (local workers or Dask); a run still going then
             is stopped and recorded as failed, and the sweep goes on (default: no limit).
+        checked: Whether the loaded ``scenario`` was checked (``load_scenario``'s
+            ``check``; a :class:`Sweep`: not read). If not, it is checked here first, as
+            ``load_scenario`` would (a scenario file is loaded so): the figure process of a
+            long sweep is then forked before the check builds the population, so that it
+            holds no copy of it.
 
     Returns:
         The :class:`BatchSummary`; its ``exit_code`` is 1 if some runs failed.
 
     Raises:
+        ScenarioError: The check of a scenario not checked yet failed. Nothing is written.
         ResultsFolderError: ``out_dir`` escapes its parent, is not empty (without
             ``resume``), holds another sweep's results, or is being written by another
             process. Nothing is written.
@@ -1338,27 +1345,37 @@ def run_scenario(
     if run_timeout is not None and not run_timeout > 0:
         raise BatchError(f"--run-timeout: expected a number of seconds > 0, got {run_timeout}")
     import_mesa()  # before the model imports it: without pandas, which the runs never use
-    sweep = sweep_of(scenario, run_fn, overrides)
-    out = resolve_results_folder(out_dir, sweep.name)
-    check_empty(out, resume)
-    layout = sweep.layout()
-    digest = content_sha256(sweep.content)
-    if resume:
-        _resumable(out, digest, sweep.files)
-    runs = sweep.runs
-    n_runs = (
-        sweep.n_runs
-        if sweep.n_runs is not None
-        else (len(runs) if hasattr(runs, "__len__") else None)
-    )
-    run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
+    if isinstance(scenario, (str, os.PathLike)):
+        from ..scenario.load import load_scenario
+
+        scenario, overrides = load_scenario(str(scenario), list(overrides or []), check=False), None
+        checked = False
     in_driver = executor is None and not (scheduler or scheduler_file) and run_timeout is None
-    drawer = (
-        _figure_process(sweep, in_driver and workers in (None, 1), n_runs)
-        if plots is True
-        else None
-    )
+    runs_here = in_driver and workers in (None, 1)
+    drawer = None
     try:
+        if not checked and not isinstance(scenario, Sweep):
+            if plots is True:  # a long sweep's, before the check builds its population
+                drawer = _figure_process(_dump(scenario), runs_here, scenario.n_runs, early=True)
+            from ..scenario.load import check_loaded
+
+            check_loaded(scenario)
+        sweep = sweep_of(scenario, run_fn, overrides)
+        out = resolve_results_folder(out_dir, sweep.name)
+        check_empty(out, resume)
+        layout = sweep.layout()
+        digest = content_sha256(sweep.content)
+        if resume:
+            _resumable(out, digest, sweep.files)
+        runs = sweep.runs
+        n_runs = (
+            sweep.n_runs
+            if sweep.n_runs is not None
+            else (len(runs) if hasattr(runs, "__len__") else None)
+        )
+        run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
+        if drawer is None and plots is True:
+            drawer = _figure_process(sweep.content, runs_here, n_runs)
         return _run_engine(
             sweep,
             out,
@@ -1383,21 +1400,28 @@ def run_scenario(
             drawer.close()
 
 
-def _figure_process(sweep: Sweep, runs_here: bool, n_runs: int | None):
+def _figure_process(content: dict, runs_here: bool, n_runs: int | None, early: bool = False):
     """Fork the figure process now (:mod:`culture_sim.plots_process`); ``None``: draw here.
 
     Before the engine and the folder's lock exist, so that the fork holds neither; when the
     runs go to this process and the traces figure will replay one, after the model is
-    imported here (the runs need it anyway), so that the fork has it too.
+    imported here (the runs need it anyway), so that the fork has it too. ``early``: before
+    the scenario's check, only for a sweep whose figure process forks before it
+    (:func:`~culture_sim.plots_process.forks_early`), after what this process imports before
+    its runs anyway (:data:`~culture_sim.plots_process.DRIVER_MODULES`).
     """
     if importlib.util.find_spec("culture_sim.plots_process") is None:
         return None
     figures = importlib.import_module("culture_sim.plots_process")
-    if not figures.can_start(sweep.content, n_runs):
+    if early and not figures.forks_early(content, n_runs):
         return None
-    if runs_here and figures.replays(sweep.content):
+    if not figures.can_start(content, n_runs):
+        return None
+    for module in figures.DRIVER_MODULES if early else ():
+        importlib.import_module(module)
+    if runs_here and figures.replays(content):
         importlib.import_module(figures.REPLAY_MODULE)
-    return figures.start(sweep.content, n_runs)
+    return figures.start(content, n_runs)
 
 
 def _run_engine(

@@ -53,6 +53,7 @@ __all__ = [
     "derive_seed",
     "resolve_point",
     "build_parts",
+    "parts_of_run",
     "RUN_FIELDS",
     "MAX_ACTIONS",
 ]
@@ -815,13 +816,13 @@ def _parts_key(sc: Scenario, seed: int) -> str:
     return json.dumps(sc.model_dump(mode="json"), sort_keys=True) + f"#{seed}"
 
 
-def _parts_of_run(sc: Scenario, seed: int) -> _Parts:
+def parts_of_run(sc: Scenario, seed: int) -> _Parts:
     """:func:`build_parts` of a run, or the parts the check of its scenario made (once).
 
     A population's parts take a while to make (about a second at 10,000 arms); a scenario
-    of one run is checked by building them, then run in the same process at once. The same
-    scenario and seed give the same parts, and no one else holds the ones kept, so the model
-    may take them as its own.
+    of one run is checked by building them, then run (or described, by ``culture-sim
+    validate``) in the same process at once. The same scenario and seed give the same parts,
+    and no one else holds the ones kept, so the model may take them as its own.
     """
     if _checked:
         parts = _checked.pop(_parts_key(sc, seed), None)
@@ -840,7 +841,7 @@ def model_arguments(sc: Scenario, seed: int, *, record_ticks: bool | None = None
         seed: The run's seed (structure and model).
         record_ticks: Override the scenario's ``output.ticks`` (e.g. to replay a run's traces).
     """
-    parts = _parts_of_run(sc, seed)
+    parts = parts_of_run(sc, seed)
     return dict(
         agents=parts.specs,
         graph=parts.graph,

@@ -34,6 +34,7 @@ from .schema import UNION_TAGS, Scenario
 
 __all__ = [
     "load_scenario",
+    "check_loaded",
     "load_yaml",
     "parse_path",
     "set_path",
@@ -476,11 +477,26 @@ def load_scenario(
     scenario._source = None if str(path).startswith("embedded:") else str(Path(path).resolve())
     scenario._sha256 = hashlib.sha256(data).hexdigest()
     scenario._raw = raw
+    scenario._file = display
     if check:
-        from .build import check_scenario
-
-        try:
-            check_scenario(scenario)
-        except ScenarioError as e:
-            raise e.with_file(display) from None
+        check_loaded(scenario)
     return scenario
+
+
+def check_loaded(scenario: Scenario) -> None:
+    """The check of :func:`load_scenario` (``check=True``), for a scenario loaded without it.
+
+    Every run's agents and graph are built once
+    (:func:`~culture_sim.scenario.build.check_scenario`).
+
+    Raises:
+        ScenarioError: Naming the scenario's file, as :func:`load_scenario` does.
+    """
+    from .build import check_scenario
+
+    try:
+        check_scenario(scenario)
+    except ScenarioError as e:
+        if scenario._file is None:  # not loaded from a file
+            raise
+        raise e.with_file(scenario._file) from None

@@ -596,6 +596,7 @@ class Scenario(_Strict):
     _source: str | None = PrivateAttr(None)
     _sha256: str | None = PrivateAttr(None)
     _raw: dict | None = PrivateAttr(None)
+    _file: str | None = PrivateAttr(None)  # as its errors name it
     _runs_cache: tuple | None = PrivateAttr(None)
     _design_cache: tuple | None = PrivateAttr(None)
 
