@@ -195,3 +195,47 @@ def test_the_figure_process_does_not_hold_the_population_its_driver_builds(tmp_p
     small = _anon_at_fork(tmp_path, 1000, 14)
     large = _anon_at_fork(tmp_path, 40_000, 1)
     assert large - small < 20, (small, large)
+
+
+def test_a_long_sweep_that_fails_its_check_ends_its_figure_process_and_writes_nothing(tmp_path):
+    from benchmarks.cli import population_scenario
+
+    sc = tmp_path / "p.yaml"
+    sc.write_text(population_scenario(10_000, [[20, 20, 20]], 3))
+    out = tmp_path / "r"
+    script = textwrap.dedent(
+        """
+        import json, multiprocessing, sys
+        import culture_sim.plots_process as figures
+        from culture_sim import cli
+
+        started = []
+        start = figures.start
+
+        def counted(*a, **k):
+            started.append(start(*a, **k))
+            return started[-1]
+
+        figures.start = counted
+        # no arm observes another: the check (which builds the population) refuses it
+        code = cli.main(["run", sys.argv[1], "--set", "graph.params.k=0", "--out", sys.argv[2]])
+        print(json.dumps({
+            "code": code,
+            "forked": [s is not None for s in started],
+            "children": len(multiprocessing.active_children()),
+        }))
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    r = subprocess.run(
+        [sys.executable, "-c", script, str(sc), str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=240,
+    )
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    # forked before the check (a long sweep), ended once it failed
+    assert got == {"code": 2, "forked": [True], "children": 0}, r.stderr
+    assert f"{sc}: graph: expected an in-edge for imitator" in r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
