@@ -1356,7 +1356,7 @@ def run_scenario(
     try:
         if not checked and not isinstance(scenario, Sweep):
             if plots is True:  # a long sweep's, before the check builds its population
-                drawer = _figure_process(_dump(scenario), runs_here, scenario.n_runs, early=True)
+                drawer = _figure_process(_dump(scenario), runs_here, scenario.n_runs)
             from ..scenario.load import check_loaded
 
             check_loaded(scenario)
@@ -1375,7 +1375,7 @@ def run_scenario(
         )
         run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
         if drawer is None and plots is True:
-            drawer = _figure_process(sweep.content, runs_here, n_runs)
+            drawer = _figure_process(sweep.content, runs_here, n_runs, sweep, layout, resume)
         return _run_engine(
             sweep,
             out,
@@ -1400,28 +1400,49 @@ def run_scenario(
             drawer.close()
 
 
-def _figure_process(content: dict, runs_here: bool, n_runs: int | None, early: bool = False):
+def _figure_process(
+    content: dict,
+    runs_here: bool,
+    n_runs: int | None,
+    sweep: Sweep | None = None,
+    layout=None,
+    resume: bool = False,
+):
     """Fork the figure process now (:mod:`culture_sim.plots_process`); ``None``: draw here.
 
     Before the engine and the folder's lock exist, so that the fork holds neither; when the
     runs go to this process and the traces figure will replay one, after the model is
-    imported here (the runs need it anyway), so that the fork has it too. ``early``: before
-    the scenario's check, only for a sweep whose figure process forks before it
-    (:func:`~culture_sim.plots_process.forks_early`), after what this process imports before
-    its runs anyway (:data:`~culture_sim.plots_process.DRIVER_MODULES`).
+    imported here (the runs need it anyway), so that the fork has it too. When the traces
+    figure replays the first run, the process draws the first-run figures from that replay
+    while the runs go (not for a resumed folder, whose first run may be older).
+
+    Without ``sweep``: before the scenario's check, only for a sweep whose figure process
+    forks before it (:func:`~culture_sim.plots_process.forks_early`), after what this
+    process imports before its runs anyway (:data:`~culture_sim.plots_process.DRIVER_MODULES`).
     """
     if importlib.util.find_spec("culture_sim.plots_process") is None:
         return None
     figures = importlib.import_module("culture_sim.plots_process")
+    early = sweep is None
     if early and not figures.forks_early(content, n_runs):
         return None
     if not figures.can_start(content, n_runs):
         return None
     for module in figures.DRIVER_MODULES if early else ():
         importlib.import_module(module)
-    if runs_here and figures.replays(content):
+    replays = figures.replays(content)
+    if runs_here and replays:
         importlib.import_module(figures.REPLAY_MODULE)
-    return figures.start(content, n_runs)
+    first_run = None
+    if replays and not early and not resume and sweep.format == "csv":
+        # the first-run figures drawn while the runs go, from the replay the traces figure
+        # makes anyway (a small run: the rule of replays; never forked early)
+        first_run = {
+            "layout": layout,
+            "scenario": {"path": sweep.source, "content": sweep.content},
+            "points": None if sweep.points is None else (sweep.paths, sweep.points),
+        }
+    return figures.start(content, n_runs, first_run)
 
 
 def _run_engine(
