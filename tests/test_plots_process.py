@@ -142,6 +142,125 @@ def test_no_figure_process_on_a_busy_machine(monkeypatch):
     assert plots_process._drawing_processes() == 2
 
 
+def _anon_at_fork(tmp_path, arms: int, exposures: int) -> float:
+    """``culture-sim run`` of a population (a long sweep: its figure process is forked
+    whatever the load): the anonymous memory (MB) the figure process holds once forked.
+
+    The run itself is not made: the driver stops when its first run would start.
+    """
+    from benchmarks.cli import population_scenario
+    from culture_sim.plots_process import forks_early
+    from culture_sim.scenario.load import load_scenario
+
+    sc = tmp_path / f"p{arms}.yaml"
+    sc.write_text(population_scenario(arms, [[20, 20, 20], [12] * 5], exposures))
+    assert forks_early(load_scenario(str(sc), check=False).model_dump(mode="json"), 1)
+    record = tmp_path / f"anon{arms}"
+    script = tmp_path / "held.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import os, sys, time
+            import culture_sim.plots_process as figures
+            from culture_sim import cli
+            from culture_sim.scenario import build
+
+            scenario, out, record = sys.argv[1:]
+
+            def held(*args):  # the figure process: what it holds, as it starts
+                with open("/proc/self/status") as f:
+                    anon = next(line.split()[1] for line in f if line.startswith("RssAnon:"))
+                with open(record + ".part", "w") as f:
+                    f.write(anon)
+                os.rename(record + ".part", record)
+
+            def stop(spec, **kw):  # the driver, at its first run: once the process has said
+                end = time.monotonic() + 120
+                while not os.path.exists(record) and time.monotonic() < end:
+                    time.sleep(0.01)
+                os._exit(0)
+
+            figures._serve = held
+            build.execute_run = stop
+            cli.main(["run", scenario, "--out", out, "--workers", "1", "--quiet"])
+            """
+        )
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    cmd = [sys.executable, str(script), str(sc), str(tmp_path / f"out{arms}"), str(record)]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=240)
+    assert r.returncode == 0 and record.exists(), r.stderr
+    return int(record.read_text()) / 1024
+
+
+def test_the_figure_process_does_not_hold_the_population_its_driver_builds(tmp_path):
+    # both sweeps are long (1,000 arms x 14 exposures, 40,000 arms x 1): the process is
+    # forked before the scenario's check builds the population (about 2 KB an arm, 80 MB
+    # at 40,000 arms), so it holds no copy of it, and no more for the larger one
+    small = _anon_at_fork(tmp_path, 1000, 14)
+    large = _anon_at_fork(tmp_path, 40_000, 1)
+    assert large - small < 20, (small, large)
+
+
+def test_a_long_sweep_that_fails_its_check_ends_its_figure_process_and_writes_nothing(tmp_path):
+    from benchmarks.cli import population_scenario
+
+    sc = tmp_path / "p.yaml"
+    sc.write_text(population_scenario(10_000, [[20, 20, 20]], 3))
+    out = tmp_path / "r"
+    script = textwrap.dedent(
+        """
+        import json, multiprocessing, sys
+        import culture_sim.plots_process as figures
+        from culture_sim import cli
+
+        started = []
+        start = figures.start
+
+        def counted(*a, **k):
+            started.append(start(*a, **k))
+            return started[-1]
+
+        figures.start = counted
+        # no arm observes another: the check (which builds the population) refuses it
+        code = cli.main(["run", sys.argv[1], "--set", "graph.params.k=0", "--out", sys.argv[2]])
+        print(json.dumps({
+            "code": code,
+            "forked": [s is not None for s in started],
+            "children": len(multiprocessing.active_children()),
+        }))
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    r = subprocess.run(
+        [sys.executable, "-c", script, str(sc), str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=240,
+    )
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    # forked before the check (a long sweep), ended once it failed
+    assert got == {"code": 2, "forked": [True], "children": 0}, r.stderr
+    assert f"{sc}: graph: expected an in-edge for imitator" in r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
+
+
+#: A §7.1-like pair (a demonstrator on paper.c, one imitator), 3 runs: every first-run figure
+#: applies to it (traces, network, diffusion_graph).
+PAIR = """\
+name: pair
+seed: 71
+replicates: 3
+exposures: 3
+agents:
+  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
+  - {id: imitator, lengths: [20, 20, 20]}
+graph: {kind: edges, edges: [[model0, imitator]]}
+alice: {synchronize: true, generator: random, looseness: 0.1}
+"""
+
+
 def pair_sweep(tmp_path, out, then: str):
     """Run PAIR in a fresh interpreter with the figure process forced on; its report.
 
