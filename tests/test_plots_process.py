@@ -246,21 +246,6 @@ def test_a_long_sweep_that_fails_its_check_ends_its_figure_process_and_writes_no
     assert "Traceback" not in r.stderr and not out.exists()
 
 
-#: A §7.1-like pair (a demonstrator on paper.c, one imitator), 3 runs: every first-run figure
-#: applies to it (traces, network, diffusion_graph).
-PAIR = """\
-name: pair
-seed: 71
-replicates: 3
-exposures: 3
-agents:
-  - {id: model0, lengths: [20, 20, 20], behaviour: paper.c}
-  - {id: imitator, lengths: [20, 20, 20]}
-graph: {kind: edges, edges: [[model0, imitator]]}
-alice: {synchronize: true, generator: random, looseness: 0.1}
-"""
-
-
 def pair_sweep(tmp_path, out, then: str):
     """Run PAIR in a fresh interpreter with the figure process forced on; its report.
 
