@@ -4,11 +4,19 @@ Drawing a folder's figures starts with about half a second of imports (matplotli
 figure modules) and of matplotlib's first drawing (fonts). The runner forks a figure process
 from the driver before the runs (:func:`start`): it inherits what the driver has imported
 (numpy, the model...), readies the rest on another core while the runs go, then
-waits. Once the tables are written, the driver hands it the folder
-(:meth:`FigureProcess.draw`): it draws every figure, over several processes forked from it
-when there are cores (:func:`culture_sim.plots.plot_results`), and answers once every file
-is in place. The sweep still ends only after its figures are written, with the same files
+waits (a long sweep's before the scenario's check builds the population, so that it holds
+no copy of it: :func:`forks_early`). Once the tables are written, the driver hands it the
+folder (:meth:`FigureProcess.draw`): it draws every figure, over several processes forked
+from it when there are cores (:func:`culture_sim.plots.plot_results`), and answers once
+every file is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
+
+When the traces figure replays the first run (a small run), the process, once ready and
+while the runs still go, replays it and draws the figures that read nothing else
+(:func:`culture_sim.plots.draw_ahead`). They stay in memory: once the tables exist, they
+are written if the folder's first run is the replayed one, row for row, else drawn again
+(:meth:`culture_sim.plots.Ahead.figures_for`). A sweep that fails or is stopped ends the
+process with them: nothing of them reaches the folder.
 
 Only where ``fork`` exists, with two cores or more, while the driver runs no other thread (a
 fork copies only the thread that forks, so a lock held by another thread would stay locked
@@ -28,6 +36,18 @@ from pathlib import Path
 from .batch.runner import _cores, _one_line, _spare_cores
 
 __all__ = ["FigureProcess", "start"]
+
+#: What the driver imports before its runs, whatever they are: the scenario's check
+#: (:func:`culture_sim.scenario.load.check_loaded`: the agents' specs, the behaviours) and the
+#: results folder's layout (the model, hence numba and the measures). Imported before a
+#: figure process is forked ahead of the check (:func:`forks_early`), so that the process
+#: has them too, as a process forked after the check has: its figures use numba and the
+#: measures.
+DRIVER_MODULES = (
+    "culture_sim.scenario.build",
+    "culture_sim.rabit.behaviour",
+    "culture_sim.model.model",
+)
 
 #: What the figure process imports when the traces figure will replay a run
 #: (:func:`culture_sim.plots.last_exposure_traces`): the model, its compiled kernels loaded.
@@ -99,6 +119,20 @@ def _long(content: dict | None, runs: int | None) -> bool:
         return False
 
 
+def forks_early(content: dict | None, runs: int | None) -> bool:
+    """Whether the figure process of this sweep is forked before the scenario is checked.
+
+    For a long sweep (:data:`LONG_SWEEP`), forked whatever the load, unless the traces
+    figure replays its first run (:func:`replays`: a small population, and the process
+    draws that run's figures ahead from the results folder's layout, made after the
+    check). The check builds the first run's population and keeps it for the run: a
+    process forked after it would share those pages, then hold them as its own once the
+    driver writes to them (about 1.8 GB at 10^6 arms). Any other sweep's is forked after
+    the check.
+    """
+    return _long(content, runs) and not replays(content)
+
+
 def ahead(content: dict | None) -> list[str]:
     """What the figure process imports while it waits, beside matplotlib and the figures.
 
@@ -165,12 +199,18 @@ def can_start(content: dict | None = None, runs: int | None = None) -> bool:
     )
 
 
-def start(content: dict | None = None, runs: int | None = None) -> FigureProcess | None:
+def start(
+    content: dict | None = None, runs: int | None = None, first_run: dict | None = None
+) -> FigureProcess | None:
     """Fork a figure process that readies itself now; ``None`` where :func:`can_start` is not.
 
     Args:
         content: The resolved scenario (what the figures will need, how long the sweep is).
         runs: The number of runs of the sweep.
+        first_run: What :func:`culture_sim.plots.draw_ahead` needs (``layout``,
+            ``scenario``, ``points``) to draw the first-run figures while the runs go, once
+            the process is ready and if the driver has not asked for the figures yet
+            (``None``: they are drawn with the others).
     """
     import multiprocessing
 
@@ -178,7 +218,9 @@ def start(content: dict | None = None, runs: int | None = None) -> FigureProcess
         return None
     ctx = multiprocessing.get_context("fork")
     ours, theirs = ctx.Pipe()
-    process = ctx.Process(target=_serve, args=(theirs, ahead(content)), name="culture-sim figures")
+    process = ctx.Process(
+        target=_serve, args=(theirs, ahead(content), first_run), name="culture-sim figures"
+    )
     try:
         process.start()
     except OSError:
@@ -189,8 +231,13 @@ def start(content: dict | None = None, runs: int | None = None) -> FigureProcess
     return FigureProcess(process, ours)
 
 
-def _serve(conn, modules: list[str]) -> None:
-    """The figure process: ready the figures, then draw the folder the driver sends."""
+def _serve(conn, modules: list[str], first_run: dict | None = None) -> None:
+    """The figure process: ready the figures, then draw the folder the driver sends.
+
+    Meanwhile, given ``first_run``, it draws the first-run figures ahead, unless the driver
+    has already asked (:func:`culture_sim.plots.draw_ahead`): they stay in memory until the
+    driver sends the folder, and die with the process if the sweep fails or is stopped.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the driver: its to handle
     for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if s is not None:
@@ -206,13 +253,19 @@ def _serve(conn, modules: list[str]) -> None:
     for module in modules if failed is None else ():
         with contextlib.suppress(Exception):
             __import__(module)
+    drawn = None
+    if failed is None and first_run is not None and not conn.poll():
+        try:
+            drawn = plots.draw_ahead(**first_run, stop=conn.poll)
+        except Exception:  # noqa: BLE001 - an optimisation only: drawn from the folder then
+            drawn = None
     try:
         _, out, processes = conn.recv()
     except (EOFError, OSError):  # the driver has gone, or drew nothing
         return
     if failed is None:
         try:
-            plots.plot_results(out, processes=processes)
+            plots.plot_results(out, processes=processes, ahead=drawn)
         except Exception as e:  # noqa: BLE001 - the tables stay; the driver reports it
             failed = _one_line(e)
     with contextlib.suppress(OSError):

@@ -49,10 +49,12 @@ __all__ = [
     "expand_runs",
     "build_model",
     "execute_run",
+    "run_records",
     "check_scenario",
     "derive_seed",
     "resolve_point",
     "build_parts",
+    "parts_of_run",
     "RUN_FIELDS",
     "MAX_ACTIONS",
 ]
@@ -818,13 +820,13 @@ def _parts_key(sc: Scenario, seed: int) -> str:
     return json.dumps(sc.model_dump(mode="json"), sort_keys=True) + f"#{seed}"
 
 
-def _parts_of_run(sc: Scenario, seed: int) -> _Parts:
+def parts_of_run(sc: Scenario, seed: int) -> _Parts:
     """:func:`build_parts` of a run, or the parts the check of its scenario made (once).
 
     A population's parts take a while to make (about a second at 10,000 arms); a scenario
-    of one run is checked by building them, then run in the same process at once. The same
-    scenario and seed give the same parts, and no one else holds the ones kept, so the model
-    may take them as its own.
+    of one run is checked by building them, then run (or described, by ``culture-sim
+    validate``) in the same process at once. The same scenario and seed give the same parts,
+    and no one else holds the ones kept, so the model may take them as its own.
     """
     if _checked:
         parts = _checked.pop(_parts_key(sc, seed), None)
@@ -843,7 +845,7 @@ def model_arguments(sc: Scenario, seed: int, *, record_ticks: bool | None = None
         seed: The run's seed (structure and model).
         record_ticks: Override the scenario's ``output.ticks`` (e.g. to replay a run's traces).
     """
-    parts = _parts_of_run(sc, seed)
+    parts = parts_of_run(sc, seed)
     return dict(
         agents=parts.specs,
         graph=parts.graph,
@@ -916,9 +918,6 @@ COLLECT_FROM_AGENTS = 10_000
 
 def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecords:
     """Build and run one run; return its records."""
-    from ..model.model import EXPOSURE_COLUMNS
-    from ..model.rows import ColumnRows
-
     # the exposures table is the record here: no DataCollector reporters (their cost); the
     # cyclic collector is paused meanwhile (what it would walk at each allocation burst)
     with paused_collection():
@@ -931,6 +930,14 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
         # a driver holding many objects, paid by every run of a sweep)
         if (result.summary.get("n_agents") or 0) >= COLLECT_FROM_AGENTS:
             gc.collect()
+    return run_records(result)
+
+
+def run_records(result) -> RunRecords:
+    """The records of a finished run (a model's ``run()`` result), as :func:`execute_run`'s."""
+    from ..model.model import EXPOSURE_COLUMNS
+    from ..model.rows import ColumnRows
+
     table = result.exposures.columns  # column by column, no dict per row
     exposures = ColumnRows({c: _plain_column(table[c]) for c in EXPOSURE_COLUMNS})
     run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
