@@ -247,7 +247,8 @@ def _serve(conn, modules: list[str], first_run: dict | None = None) -> None:
         from . import plots
 
         plots.import_figure_modules()
-        plots.first_draw()
+        if not conn.poll():  # still waiting: load the fonts now (asked: drawing loads them)
+            plots.first_draw()
     except Exception as e:  # noqa: BLE001 - reported when the driver asks for the figures
         failed = _one_line(e)
     for module in modules if failed is None else ():

@@ -339,3 +339,73 @@ def test_a_stopped_sweep_leaves_no_figure_drawn_ahead(tmp_path):
     assert [p.name for p in out.rglob("*.png*")] == []
     assert not (tmp_path / "used").exists()
     assert list((tmp_path / "tmp").iterdir()) == []
+
+
+class _Conn:
+    """The figure process's end of the pipe, for a driver that asks ``after`` polls."""
+
+    def __init__(self, out, after: int):
+        self.out, self.after, self.sent = out, after, []
+
+    def poll(self):
+        self.after -= 1
+        return self.after < 0
+
+    def recv(self):
+        return ("draw", str(self.out), 1)
+
+    def send(self, msg):
+        self.sent.append(msg)
+
+
+@pytest.mark.parametrize("asked", [True, False])
+def test_the_warm_up_drawing_is_made_only_while_the_driver_has_not_asked(
+    tmp_path, monkeypatch, asked
+):
+    # matplotlib's first drawing (fonts) readies a waiting process; when the folder is
+    # already there it would only delay the figures, whose drawing loads the fonts anyway
+    from culture_sim import plots_process
+
+    calls = []
+    monkeypatch.setattr(plots_process.signal, "signal", lambda *a: None)  # not pytest's
+    monkeypatch.setattr(plots, "first_draw", lambda: calls.append("first_draw"))
+    monkeypatch.setattr(plots, "plot_results", lambda out, **kw: calls.append("plot"))
+    conn = _Conn(tmp_path, 0 if asked else 10)
+    plots_process._serve(conn, [], None)
+    assert calls == (["plot"] if asked else ["first_draw", "plot"])
+    assert conn.sent == [None]
+
+
+def test_figures_drawn_without_the_warm_up_are_the_bytes_drawn_in_one_process(tmp_path):
+    out = tmp_path / "r"
+    before = f"""
+        import time
+        from pathlib import Path
+        from culture_sim import plots
+
+        real_imports, real_first = plots.import_figure_modules, plots.first_draw
+        manifest = Path({str(out / "manifest.json")!r})
+
+        def late_imports():  # ready only once the driver has asked for the figures
+            real_imports()
+            for _ in range(600):
+                if manifest.exists() and '"complete"' in manifest.read_text():
+                    break
+                time.sleep(0.1)
+            time.sleep(0.5)
+
+        def first_draw():
+            Path({str(tmp_path / "first_draw")!r}).write_text("")
+            real_first()
+
+        plots.import_figure_modules, plots.first_draw = late_imports, first_draw
+    """
+    got, err = sweep(tmp_path, out, before)
+    assert got["plot_error"] is None and got["matplotlib"] is False, err
+    assert not (tmp_path / "first_draw").exists()
+    again = tmp_path / "again"
+    shutil.copytree(out, again, ignore=shutil.ignore_patterns("figures"))
+    expected = sorted(p.name for p in plots.plot_results(again))
+    assert got["figures"] == expected and "traces.png" in expected
+    for name in expected:
+        assert (out / "figures" / name).read_bytes() == (again / "figures" / name).read_bytes()
