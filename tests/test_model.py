@@ -358,6 +358,46 @@ def test_window_boundaries_inside_the_kernel_give_the_rows_of_the_per_window_pat
         assert calls <= len(arms) + 1
 
 
+def test_the_emergence_measures_read_the_last_behaviours_as_they_are_held(monkeypatch):
+    # result() hands measures.emergence the agents' last behaviours as the model holds them
+    # (one byte an action), each made when read, not a list of int16 copies of all of them
+    # (about 0.75 KB an arm of the benchmarks' populations, at the end of a run's peak), and
+    # once the run is over it no longer copies them for the RunResult (nothing changes them)
+    import tracemalloc
+
+    from culture_sim import measures
+
+    marks = {}
+    diffusion, emergence = CultureModel._diffusion, measures.emergence
+
+    def after_diffusion(self, summary):
+        out = diffusion(self, summary)
+        marks["diffusion"] = tracemalloc.get_traced_memory()[0]
+        return out
+
+    def at_emergence(behaviours, *args, **kwargs):
+        marks["emergence"] = tracemalloc.get_traced_memory()[0]
+        marks["measured"] = len(behaviours)
+        return emergence(behaviours, *args, **kwargs)
+
+    monkeypatch.setattr(CultureModel, "_diffusion", after_diffusion)
+    monkeypatch.setattr(measures, "emergence", at_emergence)
+    alice = AliceSettings.of({"metric": PAPER_METRIC, "looseness": 0.1})
+    n = 400
+    arms = [AgentSpec("model0", (20, 20, 20), resolve_behaviour("paper.c"))]
+    arms += [AgentSpec(f"i{k}", (20,) * 3 if k % 2 else (12,) * 5, alice=alice) for k in range(n)]
+    ring = [("model0", "i0")] + [(f"i{k}", f"i{(k + 1) % n}") for k in range(n)]
+    model = CultureModel(arms, nx.DiGraph(ring), exposures=2, rng=4, engine="fast")
+    model._advance(model.total_ticks)
+    tracemalloc.start()
+    result = model.result()
+    tracemalloc.stop()
+    assert marks["measured"] == n and result.summary["traditions"] >= 1
+    assert list(result.behaviours) == list(model.last_behaviours)
+    assert np.array_equal(result.behaviours["i7"][1], model.last_behaviours["i7"][1])
+    assert (marks["emergence"] - marks["diffusion"]) / n <= 16  # bytes per arm: a reference
+
+
 def test_last_behaviours_hold_about_one_byte_per_action():
     # every agent's last behaviour is held for the whole run (10^6 agents): one array of the
     # window buffers' narrow dtype for all of them, not an array, a tuple and a dict entry each

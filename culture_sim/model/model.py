@@ -217,6 +217,27 @@ class LastBehaviours(Mapping):
         return self._count
 
 
+class _Behaviours(Sequence):
+    """The ``(lengths, actions)`` of agents ``ids`` in a :class:`LastBehaviours`, made when read.
+
+    What :func:`culture_sim.measures.emergence` reads: a list would hold an int16 copy of
+    every agent's behaviour at once, beside the store.
+    """
+
+    __slots__ = ("_last", "_ids")
+
+    def __init__(self, last: LastBehaviours, ids: list[str]):
+        self._last, self._ids = last, ids
+
+    def __len__(self) -> int:
+        return len(self._ids)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self._last[a] for a in self._ids[k]]
+        return self._last[self._ids[k]]
+
+
 class _Segments(Sequence):
     """Segment ``i`` of ``values``: ``values[offsets[i]:offsets[i + 1]]`` (a view, made on use)."""
 
@@ -1641,10 +1662,13 @@ class CultureModel(mesa.Model):
             "stable_tick": stable,
         }
         tables = self._diffusion(summary)
-        last = self.last_behaviours.copy()
+        # a run that is over records nothing more: its last behaviours need no copy
+        last = self.last_behaviours.copy() if self.running else self.last_behaviours
         summary.update(
             measures.emergence(
-                [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]
+                _Behaviours(
+                    last, [s.id for s in self.specs if not s.is_demonstrator and s.id in last]
+                )
                 if self.with_measures
                 else []
             )
