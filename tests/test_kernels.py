@@ -728,6 +728,20 @@ def test_tabulated_keys_hold_no_action_pose(tmp_path, monkeypatch):
     assert per_row <= K_FIXED * 4
 
 
+def test_arm_state_without_the_history_mechanism_holds_no_history():
+    # per arm the engine's motion needs its state, the previous tick's action, state and
+    # effect, and the history's count and embodiment (int64 / float64 each); the history's
+    # remembered ticks only with alice.history (they took 112 bytes an arm of 5 joints)
+    from culture_sim.engine.compiled import FastEngine
+
+    specs = chain(L3, PAT["a"], imit((12.0,) * 5, metric=AS, looseness=0.1))
+    m = CultureModel(specs, None, engine="fast", exposures=1, rng=1)
+    assert isinstance(m.engine, FastEngine)
+    nmax = m.n_max
+    per_arm = sum(a.nbytes for a in m.engine.motion) / m.n_agents
+    assert per_arm <= (3 * nmax + 2 + 2) * 8
+
+
 def test_closed_windows_keep_the_buffers_dtype(tmp_path, monkeypatch):
     # the windows closed between blocks or inside one (by the kernel's fold) wait to be
     # written in the window buffers' narrow dtype (int8 for a 10-degree step), not widened

@@ -184,3 +184,20 @@ def test_the_arms_models_are_read_from_the_edge_arrays():
     freed = held - tracemalloc.get_traced_memory()[0]
     tracemalloc.stop()
     assert freed / n <= 8  # bytes per arm: at most an offset each
+
+
+def test_the_edge_weights_are_held_once():
+    # the weights by target (what the model's choice reads) and their cumulative sums for
+    # the choice; the weights in the graph's edge order were only a step towards them
+    n = 300
+    specs = _specs(n, {0})
+    g = nx.relabel_nodes(nx.watts_strogatz_graph(n, 4, 0.1, seed=2), {k: f"a{k}" for k in range(n)})
+    model = CultureModel(specs, g.to_directed(), exposures=1, rng=0)
+    model.run()
+    m = len(model._src)
+    floats = [
+        k
+        for k, v in vars(model).items()
+        if isinstance(v, np.ndarray) and v.dtype.kind == "f" and v.shape == (m,)
+    ]
+    assert sorted(floats) == ["_csr_cw", "_pred_w"]

@@ -1996,7 +1996,7 @@ class FastEngine:
         self._tabulated = 0  # embodiments in the action distance table
         # all arm state in units of the step
         hlen = np.array([0 if s is None else s.history for s in a.settings], np.int64)
-        hmax = max(1, int(hlen.max()))
+        hmax = int(hlen.max(initial=0))  # (no remembered ticks without the mechanism)
         self.motion = Motion(
             np.zeros((n, nmax), np.int64),
             np.zeros((n, nmax), np.int64),

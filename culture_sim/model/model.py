@@ -582,8 +582,8 @@ class CultureModel(mesa.Model):
     def _read_graph(self) -> None:
         """The graph's edges as arrays, once: what every use of the graph reads.
 
-        ``_src``, ``_dst`` (agent indices) and ``_w`` (weights, 1 where none) in the graph's
-        edge order; ``_pred_src`` and ``_pred_w`` the same edges by target, each target's
+        ``_src``, ``_dst`` (agent indices) in the graph's edge order; ``_pred_src`` and
+        ``_pred_w`` (weights, 1 where none) the same edges by target, each target's
         sources sorted, from ``_pred_off[v]`` to ``_pred_off[v + 1]`` (its in-degree).
         """
         n, index = len(self._ids), self.index
@@ -596,9 +596,9 @@ class CultureModel(mesa.Model):
         self._src = np.repeat(np.fromiter(map(index.__getitem__, succ), dtype=np.int64), out)
         self._dst = np.fromiter(map(index.__getitem__, chain(succ.values())), np.int64, count=m)
         data = chain(map(operator.methodcaller("values"), succ.values()))
-        self._w = np.array(list(map(operator.methodcaller("get", "weight", 1.0), data)), float)
+        w = np.array(list(map(operator.methodcaller("get", "weight", 1.0), data)), float)
         order = np.lexsort((self._src, self._dst))
-        self._pred_src, self._pred_w = self._src[order], self._w[order]
+        self._pred_src, self._pred_w = self._src[order], w[order]
         self._pred_off = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.bincount(self._dst, minlength=n), out=self._pred_off[1:])
 
