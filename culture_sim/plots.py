@@ -753,10 +753,12 @@ def plot_results(
         if drawn.get(name) is not None:
             folder.mkdir(parents=True, exist_ok=True)
             written[name] = _write_png(folder / f"{name}.png", drawn[name])
-    # the first-run figures first: the graph figures and the replayed traces are the longest
-    rest = sorted((n for n in chosen if n not in drawn), key=lambda n: n not in FIRST_RUN_FIGURES)
+    rest = [n for n in chosen if n not in drawn]
     processes = min(processes, len(rest))
     if processes > 1 and "fork" in _start_methods():
+        # the first-run figures first: the graph figures and the replayed traces are the
+        # longest (in one process the registered order stays: the messages' order)
+        rest.sort(key=lambda n: n not in FIRST_RUN_FIGURES)
         written.update(zip(rest, _draw_forked(results, rest, folder, processes), strict=True))
     else:
         written.update((name, _draw(results, name, folder)) for name in rest)

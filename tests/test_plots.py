@@ -642,3 +642,16 @@ def test_first_run_figures_not_reached_ahead_are_drawn_from_the_folder_without_a
     assert "traces.png" in {p.name for p in got}
     for p, q in zip(got, expected, strict=True):
         assert p.read_bytes() == q.read_bytes(), p.name
+
+
+def test_figures_drawn_in_one_process_are_drawn_in_their_registered_order(tmp_path, monkeypatch):
+    """Their messages keep that order; only the forked drawing hands first-run ones first."""
+    rows = demo_rows(0, 2) + [row(0, "i", e, 1.0 + e) for e in range(2)]
+    folder(tmp_path, rows)
+    calls = []
+    figures = {n: (lambda res, n=n: calls.append(n)) for n in ("a", "b", "c")}
+    monkeypatch.setattr(plots, "FIGURES", figures)
+    monkeypatch.setattr(plots, "FIRST_RUN_FIGURES", {"c"})
+    monkeypatch.setattr(plots, "import_figure_modules", lambda: None)
+    plots.plot_results(tmp_path)
+    assert calls == ["a", "b", "c"]
