@@ -217,6 +217,27 @@ class LastBehaviours(Mapping):
         return self._count
 
 
+class _Behaviours(Sequence):
+    """The ``(lengths, actions)`` of agents ``ids`` in a :class:`LastBehaviours`, made when read.
+
+    What :func:`culture_sim.measures.emergence` reads: a list would hold an int16 copy of
+    every agent's behaviour at once, beside the store.
+    """
+
+    __slots__ = ("_last", "_ids")
+
+    def __init__(self, last: LastBehaviours, ids: list[str]):
+        self._last, self._ids = last, ids
+
+    def __len__(self) -> int:
+        return len(self._ids)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self._last[a] for a in self._ids[k]]
+        return self._last[self._ids[k]]
+
+
 class _Segments(Sequence):
     """Segment ``i`` of ``values``: ``values[offsets[i]:offsets[i + 1]]`` (a view, made on use)."""
 
@@ -561,8 +582,8 @@ class CultureModel(mesa.Model):
     def _read_graph(self) -> None:
         """The graph's edges as arrays, once: what every use of the graph reads.
 
-        ``_src``, ``_dst`` (agent indices) and ``_w`` (weights, 1 where none) in the graph's
-        edge order; ``_pred_src`` and ``_pred_w`` the same edges by target, each target's
+        ``_src``, ``_dst`` (agent indices) in the graph's edge order; ``_pred_src`` and
+        ``_pred_w`` (weights, 1 where none) the same edges by target, each target's
         sources sorted, from ``_pred_off[v]`` to ``_pred_off[v + 1]`` (its in-degree).
         """
         n, index = len(self._ids), self.index
@@ -575,9 +596,9 @@ class CultureModel(mesa.Model):
         self._src = np.repeat(np.fromiter(map(index.__getitem__, succ), dtype=np.int64), out)
         self._dst = np.fromiter(map(index.__getitem__, chain(succ.values())), np.int64, count=m)
         data = chain(map(operator.methodcaller("values"), succ.values()))
-        self._w = np.array(list(map(operator.methodcaller("get", "weight", 1.0), data)), float)
+        w = np.array(list(map(operator.methodcaller("get", "weight", 1.0), data)), float)
         order = np.lexsort((self._src, self._dst))
-        self._pred_src, self._pred_w = self._src[order], self._w[order]
+        self._pred_src, self._pred_w = self._src[order], w[order]
         self._pred_off = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.bincount(self._dst, minlength=n), out=self._pred_off[1:])
 
@@ -1641,10 +1662,13 @@ class CultureModel(mesa.Model):
             "stable_tick": stable,
         }
         tables = self._diffusion(summary)
-        last = self.last_behaviours.copy()
+        # a run that is over records nothing more: its last behaviours need no copy
+        last = self.last_behaviours.copy() if self.running else self.last_behaviours
         summary.update(
             measures.emergence(
-                [last[s.id] for s in self.specs if not s.is_demonstrator and s.id in last]
+                _Behaviours(
+                    last, [s.id for s in self.specs if not s.is_demonstrator and s.id in last]
+                )
                 if self.with_measures
                 else []
             )
