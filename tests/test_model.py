@@ -3,6 +3,7 @@
 import networkx as nx
 import numpy as np
 import pytest
+from held import freed_by_dropping
 
 from culture_sim import CultureModel
 from culture_sim.alice import AliceSettings
@@ -401,7 +402,6 @@ def test_the_emergence_measures_read_the_last_behaviours_as_they_are_held(monkey
 def test_last_behaviours_hold_about_one_byte_per_action():
     # every agent's last behaviour is held for the whole run (10^6 agents): one array of the
     # window buffers' narrow dtype for all of them, not an array, a tuple and a dict entry each
-    import gc
     import tracemalloc
 
     alice = AliceSettings.of({"metric": PAPER_METRIC, "looseness": 0.1})
@@ -417,10 +417,5 @@ def test_last_behaviours_hold_about_one_byte_per_action():
     lengths, actions = last["i1"]
     assert lengths == (20.0,) * 3 and actions.dtype == np.int16 and actions.shape == (model.T, 3)
     del lengths, actions, last
-    gc.collect()
-    held = tracemalloc.get_traced_memory()[0]
-    model.last_behaviours = None
-    gc.collect()
-    freed = held - tracemalloc.get_traced_memory()[0]
-    tracemalloc.stop()
+    freed = freed_by_dropping(model, "last_behaviours")
     assert freed / (n + 1) <= model.T * model.n_max + 32  # bytes per agent

@@ -7,6 +7,7 @@ components, reach) is checked against networkx's own algorithms on random graphs
 import networkx as nx
 import numpy as np
 import pytest
+from held import freed_by_dropping
 
 from culture_sim import CultureModel
 from culture_sim.alice import AliceSettings
@@ -169,7 +170,6 @@ def test_weighted_model_choices_are_each_agents_cumulative_weights():
 def test_the_arms_models_are_read_from_the_edge_arrays():
     # each arm's models are a segment of the predecessor array the model holds anyway, not a
     # Python list (and int objects) per arm: at 10^6 arms that was about 0.2 KB an arm
-    import gc
     import tracemalloc
 
     n = 2000
@@ -177,13 +177,7 @@ def test_the_arms_models_are_read_from_the_edge_arrays():
     g = nx.relabel_nodes(nx.watts_strogatz_graph(n, 4, 0.1, seed=1), {k: f"a{k}" for k in range(n)})
     tracemalloc.start()
     model = CultureModel(specs, g.to_directed(), exposures=1, rng=0)
-    gc.collect()
-    held = tracemalloc.get_traced_memory()[0]
-    model._models = None
-    gc.collect()
-    freed = held - tracemalloc.get_traced_memory()[0]
-    tracemalloc.stop()
-    assert freed / n <= 8  # bytes per arm: at most an offset each
+    assert freed_by_dropping(model, "_models") / n <= 8  # bytes per arm: at most an offset each
 
 
 def test_the_edge_weights_are_held_once():
