@@ -901,8 +901,7 @@ class Ahead:
         """
         if res.sample is not None or res.ticks is not None:
             return None
-        scen = (res.manifest or {}).get("scenario") or {}
-        if {k: scen.get(k) for k in ("content", "path")} != self.scenario:
+        if _drawn_from(res) != self.scenario:
             return None
         ex = res.exposures
         first = ex[ex["run_id"] == ex["run_id"].min()] if len(ex) else ex
@@ -979,10 +978,13 @@ def draw_ahead(
         except Exception:  # noqa: BLE001, S112 - drawn again from the folder, which reports it
             continue
         pngs[name] = None if fig is None else png_bytes(fig)
-    scen = res.manifest.get("scenario") or {}
-    return Ahead(
-        res.exposures, {k: scen.get(k) for k in ("content", "path")}, pngs, res._cache["replayed"]
-    )
+    return Ahead(res.exposures, _drawn_from(res), pngs, res._cache["replayed"])
+
+
+def _drawn_from(res: Results) -> dict:
+    """The manifest's scenario ``content`` and ``path`` of ``res``: what its figures show."""
+    scen = (res.manifest or {}).get("scenario") or {}
+    return {k: scen.get(k) for k in ("content", "path")}
 
 
 # --- built-in figures -------------------------------------------------------------------------
