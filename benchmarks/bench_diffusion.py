@@ -6,8 +6,8 @@ cost) runs with the new measures and, alternated in the same process, with them 
 stubs (the *baseline*). Two figures:
 
 - ``share_in_run``: the time spent inside the tradition labelling
-  (:meth:`culture_sim.traditions.TraditionLabeller.label_codes`) and the end-of-run diffusion
-  measures and tables (``CultureModel._diffusion``), over the rest of the same run;
+  (:meth:`~culture_sim.measures.traditions.TraditionLabeller.label_codes`) and the end-of-run
+  diffusion measures and tables (``CultureModel._diffusion``), over the rest of the same run;
 - ``ratio_to_baseline``: median wall time with the measures over median wall time without.
 
 The target is at most 1.10. Run alone with ``python -m benchmarks.bench_diffusion [repeats]``.

@@ -21,7 +21,7 @@ from pathlib import Path
 
 def _writer():
     """How the checkout writes a figure (older checkouts: ``savefig`` at 120 dpi)."""
-    from culture_sim import plots
+    from culture_sim.figures import core as plots
 
     save = getattr(plots, "_save", None)
     return save or (lambda fig, path: fig.savefig(path, dpi=120))
@@ -35,7 +35,7 @@ def measure(folder: str, repeats: int) -> dict:
     matplotlib.use("Agg")
     import matplotlib.figure  # noqa: F401
 
-    from culture_sim import plots
+    from culture_sim.figures import core as plots
 
     for mod in plots.FIGURE_MODULES:
         importlib.import_module(mod)

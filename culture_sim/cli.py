@@ -340,7 +340,7 @@ def _cmd_plot(args) -> int:
         raise CommandError(
             f"{out}: expected a results folder with exposures.csv (written by culture-sim run)"
         )
-    from .plots import plot_results
+    from .figures.core import plot_results
 
     written = plot_results(out)
     for path in written:
@@ -352,7 +352,7 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_analyse(args) -> int:
-    from .analysis import AnalysisError, analyse
+    from .analysis.summary import AnalysisError, analyse
 
     try:
         files = analyse(args.dir, args.measure or None)
@@ -403,7 +403,7 @@ def _check_port_free(host: str, port: int) -> None:
 def _cmd_reproduce(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise CommandError("--workers: expected an integer >= 1")
-    mod = _lazy("culture_sim.reproduce", "the paper reproduction")
+    mod = _lazy("culture_sim.paper.reproduce", "the paper reproduction")
     known = [e.key for e in getattr(mod, "EXPERIMENTS", []) + getattr(mod, "STUDIES", [])]
     unknown = [k for k in args.only or [] if known and k not in known]
     if unknown:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from culture_sim import analysis
+from culture_sim.analysis import summary as analysis
 from culture_sim.cli import main
 from culture_sim.scenario.design import Parameter, sample_design
 
@@ -199,7 +199,7 @@ def test_learning_curves_keep_their_axes_and_bands_at_many_points(tmp_path):
     p = write(tmp_path, design=design)
     out = tmp_path / "out"
     assert main(["run", str(p), "--out", str(out), "--workers", "1", "--quiet"]) == 0
-    from culture_sim.plots import learning_curves, load_results
+    from culture_sim.figures.core import learning_curves, load_results
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # constrained_layout collapsing the axes warns
@@ -220,8 +220,8 @@ def test_learning_curves_keep_their_axes_and_bands_at_many_points(tmp_path):
 def test_fidelity_bands_stay_inside_the_measures_bounds(tmp_path):
     import pandas as pd
 
-    from culture_sim.plots import Results
-    from culture_sim.study_plots import fidelity_by_generation
+    from culture_sim.figures.core import Results
+    from culture_sim.figures.study import fidelity_by_generation
 
     rng = np.random.default_rng(0)
     rows = []
@@ -244,7 +244,7 @@ def test_fidelity_bands_stay_inside_the_measures_bounds(tmp_path):
                 }
             )
     table = fidelity_by_generation(Results(tmp_path, pd.DataFrame(rows), pd.DataFrame()))
-    from culture_sim.study_plots import BOUNDS
+    from culture_sim.figures.study import BOUNDS
 
     for r in table.itertuples():
         lo, hi = BOUNDS[r.measure]
@@ -255,8 +255,8 @@ def test_fidelity_bands_stay_inside_the_measures_bounds(tmp_path):
 def test_per_point_study_figures_leave_many_points_to_analyse(tmp_path, n_points, drawn):
     import pandas as pd
 
-    from culture_sim.plots import Results
-    from culture_sim.study_plots import study_convergence
+    from culture_sim.figures.core import Results
+    from culture_sim.figures.study import study_convergence
 
     ex, runs = [], []
     for run in range(2 * n_points):

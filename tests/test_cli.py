@@ -415,7 +415,7 @@ def test_schema_is_json(capsys):
     "command,module",
     [
         (["view", "SCEN"], "culture_sim.viz.app"),
-        (["reproduce", "--quick"], "culture_sim.reproduce"),
+        (["reproduce", "--quick"], "culture_sim.paper.reproduce"),
     ],
 )
 def test_missing_optional_modules_exit_2(monkeypatch, capsys, command, module):
@@ -432,10 +432,10 @@ def test_view_and_reproduce_call_the_other_layers(monkeypatch):
     calls = {}
     app = types.ModuleType("culture_sim.viz.app")
     app.serve = lambda path, host, port: calls.setdefault("serve", (path, host, port))
-    rep = types.ModuleType("culture_sim.reproduce")
+    rep = types.ModuleType("culture_sim.paper.reproduce")
     rep.reproduce = lambda **kw: calls.setdefault("reproduce", kw) and 0
     monkeypatch.setitem(sys.modules, "culture_sim.viz.app", app)
-    monkeypatch.setitem(sys.modules, "culture_sim.reproduce", rep)
+    monkeypatch.setitem(sys.modules, "culture_sim.paper.reproduce", rep)
     chain = str(SCENARIOS / "chain.yaml")
     assert main(["view", chain, "--port", "8999"]) == 0
     assert calls["serve"] == (chain, "127.0.0.1", 8999)

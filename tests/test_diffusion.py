@@ -12,7 +12,7 @@ import pytest
 
 from culture_sim import CultureModel
 from culture_sim.alice import AliceSettings
-from culture_sim.diffusion import acquisition_exposure, consensus_exposure
+from culture_sim.measures.diffusion import acquisition_exposure, consensus_exposure
 from culture_sim.model import AgentSpec
 from culture_sim.rabit.behaviour import resolve_behaviour
 
@@ -89,7 +89,7 @@ def test_stable_with_several_classes_is_no_consensus():
 
 
 def test_stable_tick_needs_stable_for_exposures():
-    from culture_sim.measures import ConvergenceDetector
+    from culture_sim.measures.fidelity import ConvergenceDetector
 
     # one agent repeats an action for one window of 4 ticks, then changes: stable for one
     # window, not for two

@@ -620,8 +620,10 @@ def test_only_culture_sim_s_own_kernels_load_lightly():
     """
     from numba.core.caching import Cache
 
-    from culture_sim import _jit, measures, traditions
+    from culture_sim import _jit
     from culture_sim.engine import compiled
+    from culture_sim.measures import fidelity as measures
+    from culture_sim.measures import traditions
 
     assert Cache.load_overload.__module__ == "numba.core.caching"
     for kernel in (compiled._run_block, measures._period_linear, traditions._class_keys_nb):

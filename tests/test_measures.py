@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import procrustes
 
-from culture_sim import measures as m
 from culture_sim.alice.settings import AliceSettings
+from culture_sim.measures import fidelity as m
 from culture_sim.model import AgentSpec, CultureModel
 from culture_sim.rabit.arm import Arm
 from culture_sim.rabit.behaviour import parse_behaviour, resolve_behaviour
@@ -506,7 +506,7 @@ def test_mixed_ring_forms_one_tradition_across_joint_counts():  # Fig. 14
 def test_behaviour_classes_in_key_chunks_and_compact_exact_keys_change_no_label(monkeypatch):
     # the cyclic keys of one shape are computed a chunk at a time and identical behaviours
     # are keyed by int16 bytes where their values fit: the same classes as all at once
-    from culture_sim import measures as m
+    from culture_sim.measures import fidelity as m
 
     rng = np.random.default_rng(11)
     base = [rng.choice([-10, 0, 10], size=(12, n)) for n in (3, 3, 5)]
@@ -542,7 +542,7 @@ def test_behaviour_classes_widen_and_key_their_rows_a_chunk_at_a_time(monkeypatc
     # and its cyclic keys hold a byte per code where the codes fit one (an eighth of int64)
     import tracemalloc
 
-    from culture_sim import measures as m
+    from culture_sim.measures import fidelity as m
 
     monkeypatch.setattr(m, "_KEY_CHUNK", 512)
     rng = np.random.default_rng(3)
@@ -568,7 +568,7 @@ def test_behaviour_classes_widen_and_key_their_rows_a_chunk_at_a_time(monkeypatc
 
 
 def test_code_bytes_are_equal_iff_the_codes_are():
-    from culture_sim.measures import _code_bytes
+    from culture_sim.measures.fidelity import _code_bytes
 
     codes = np.array([[1, 2, 3, 9], [1, 2, 3, 7], [1, 2, 300, 0], [1, 2, 300, 5], [-1, 0, 0, 0]])
     got = _code_bytes(codes, np.array([3, 3, 3, 3, 1]))

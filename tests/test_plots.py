@@ -15,7 +15,7 @@ import pytest  # noqa: E402
 import test_run_imports  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from culture_sim import plots  # noqa: E402
+from culture_sim.figures import core as plots  # noqa: E402
 from culture_sim.model.model import EXPOSURE_COLUMNS  # noqa: E402
 
 HEAD = ["run_id", "replicate", "seed"]
@@ -374,7 +374,7 @@ def test_sample_seed_and_default_size(tmp_path):
 # --- what the figures cost: shared set-up, nothing computed twice ------------------------------
 def test_graph_figures_share_the_graph_and_its_layout(tmp_path, monkeypatch):
     """network and diffusion_graph draw the same graph: it is built and laid out once."""
-    from culture_sim import diffusion_plots
+    from culture_sim.figures import diffusion as diffusion_plots
     from culture_sim.scenario import build
 
     rows = [
@@ -419,8 +419,8 @@ def test_fidelity_bands_are_those_of_each_generation_alone(tmp_path):
     """The bands of all generations are bootstrapped together: the same as one at a time."""
     import pandas as pd
 
-    from culture_sim import study_plots
-    from culture_sim.plots import Results
+    from culture_sim.figures import study as study_plots
+    from culture_sim.figures.core import Results
 
     rng = np.random.default_rng(3)
     rows = []

@@ -1,4 +1,4 @@
-"""The figures of a sweep drawn by a process forked before the runs (culture_sim.plots_process).
+"""The figures of a sweep drawn by a process forked before the runs (culture_sim.figures.process).
 
 Each sweep runs in a fresh interpreter (a subprocess): the figure process is forked only from
 a process that runs no other thread, and the point is what the driver imports.
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from test_run_imports import PAIR  # one demonstrator, one imitator, two short runs
 
-from culture_sim import plots
+from culture_sim.figures import core as plots
 
 ROOT = Path(__file__).resolve().parent.parent
 RING = ROOT / "scenarios" / "ring.yaml"
@@ -37,9 +37,9 @@ def sweep(tmp_path, out, before="", plots=True, timeout=240):
         textwrap.dedent(
             f"""
             import json, os, sys
-            import culture_sim.plots_process
+            import culture_sim.figures.process
 
-            culture_sim.plots_process.IDLE_CORES = float("-inf")  # fork even on a busy machine
+            culture_sim.figures.process.IDLE_CORES = float("-inf")  # fork even on a busy machine
             {textwrap.indent(textwrap.dedent(before), " " * 12).strip()}
             from culture_sim.batch.runner import run_scenario
             from culture_sim.scenario.load import load_scenario
@@ -83,7 +83,7 @@ def test_the_figures_are_drawn_beside_the_runs_and_all_written_when_the_sweep_re
 
 def test_a_figure_that_fails_in_the_figure_process_is_reported_and_the_others_drawn(tmp_path):
     before = """
-        from culture_sim.plots import figure
+        from culture_sim.figures.core import figure
 
         @figure("broken")
         def broken(res):
@@ -98,7 +98,7 @@ def test_a_figure_that_fails_in_the_figure_process_is_reported_and_the_others_dr
 
 def test_a_figure_process_that_dies_fails_the_figures_with_a_clear_message(tmp_path):
     before = """
-        import culture_sim.plots_process as figures
+        import culture_sim.figures.process as figures
 
         def die(conn, *args):
             os._exit(3)
@@ -115,7 +115,7 @@ def test_a_figure_process_that_dies_fails_the_figures_with_a_clear_message(tmp_p
 
 def test_no_figure_process_without_figures(tmp_path):
     before = """
-        import culture_sim.plots_process as figures
+        import culture_sim.figures.process as figures
 
         def never(content=None):
             raise AssertionError("a figure process was started")
@@ -127,7 +127,7 @@ def test_no_figure_process_without_figures(tmp_path):
 
 
 def test_no_figure_process_on_a_busy_machine(monkeypatch):
-    from culture_sim import plots_process
+    from culture_sim.figures import process as plots_process
 
     monkeypatch.setattr(os, "getloadavg", lambda: (50.0, 50.0, 50.0))
     monkeypatch.setattr(plots_process.threading, "active_count", lambda: 1)
@@ -149,7 +149,7 @@ def _anon_at_fork(tmp_path, arms: int, exposures: int) -> float:
     The run itself is not made: the driver stops when its first run would start.
     """
     from benchmarks.cli import population_scenario
-    from culture_sim.plots_process import forks_early
+    from culture_sim.figures.process import forks_early
     from culture_sim.scenario.load import load_scenario
 
     sc = tmp_path / f"p{arms}.yaml"
@@ -161,7 +161,7 @@ def _anon_at_fork(tmp_path, arms: int, exposures: int) -> float:
         textwrap.dedent(
             """
             import os, sys, time
-            import culture_sim.plots_process as figures
+            import culture_sim.figures.process as figures
             from culture_sim import cli
             from culture_sim.scenario import build
 
@@ -211,7 +211,7 @@ def test_a_long_sweep_that_fails_its_check_ends_its_figure_process_and_writes_no
     script = textwrap.dedent(
         """
         import json, multiprocessing, sys
-        import culture_sim.plots_process as figures
+        import culture_sim.figures.process as figures
         from culture_sim import cli
 
         started = []
@@ -263,10 +263,10 @@ def pair_sweep(tmp_path, out, then: str):
             f"""
             import json, os, signal, sys, time
             from pathlib import Path
-            import culture_sim.plots_process
-            from culture_sim import plots
+            import culture_sim.figures.process
+            from culture_sim.figures import core as plots
 
-            culture_sim.plots_process.IDLE_CORES = float("-inf")  # fork even on a busy machine
+            culture_sim.figures.process.IDLE_CORES = float("-inf")  # fork even on a busy machine
             here = Path({str(tmp_path)!r})
             real_ahead, real_for = plots.draw_ahead, plots.Ahead.figures_for
 
@@ -364,7 +364,7 @@ def test_the_warm_up_drawing_is_made_only_while_the_driver_has_not_asked(
 ):
     # matplotlib's first drawing (fonts) readies a waiting process; when the folder is
     # already there it would only delay the figures, whose drawing loads the fonts anyway
-    from culture_sim import plots_process
+    from culture_sim.figures import process as plots_process
 
     calls = []
     monkeypatch.setattr(plots_process.signal, "signal", lambda *a: None)  # not pytest's
@@ -381,7 +381,7 @@ def test_figures_drawn_without_the_warm_up_are_the_bytes_drawn_in_one_process(tm
     before = f"""
         import time
         from pathlib import Path
-        from culture_sim import plots
+        from culture_sim.figures import core as plots
 
         real_imports, real_first = plots.import_figure_modules, plots.first_draw
         manifest = Path({str(out / "manifest.json")!r})

@@ -247,7 +247,7 @@ def test_default_run_limit_is_a_million():
 def test_period_and_rotation_are_linear_in_the_exposure_length():
     import tracemalloc
 
-    from culture_sim.measures import cyclic_key, minimal_period
+    from culture_sim.measures.fidelity import cyclic_key, minimal_period
 
     T = 100_000
     codes = np.tile(np.array([4, 1, 7, 1], dtype=np.int64), T // 4)
@@ -266,7 +266,7 @@ def test_period_and_rotation_are_linear_in_the_exposure_length():
 
 
 def test_minimal_period_and_rotation_agree_with_brute_force():
-    from culture_sim.measures import (
+    from culture_sim.measures.fidelity import (
         _min_rotation,
         _period_linear,
         _rotation_linear,
@@ -549,7 +549,7 @@ def test_nan_weight_is_reported_as_nan(tmp_path, capsys):
 
 
 def test_plot_exits_non_zero_when_every_figure_failed(tmp_path, monkeypatch, capsys):
-    import culture_sim.plots as plots
+    import culture_sim.figures.core as plots
 
     scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
     out = tmp_path / "out"

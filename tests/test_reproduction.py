@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from culture_sim import paper_figures as pf
-from culture_sim import reproduce
 from culture_sim.batch.runner import run_scenario
+from culture_sim.figures import paper as pf
+from culture_sim.paper import reproduce
 
 # the repository's scenarios, wherever pytest runs from and however the package is installed
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "paper"

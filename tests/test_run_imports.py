@@ -155,7 +155,7 @@ def test_shape_disparity_imports_scipy_when_used():
     got = fresh(
         "import json, sys\n"
         "import numpy as np\n"
-        "from culture_sim import measures\n"
+        "from culture_sim.measures import fidelity as measures\n"
         "before = 'scipy.spatial' in sys.modules\n"
         "sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])\n"
         "d = measures.shape_disparity(sq, np.array([[0, 0], [1, 0], [2, 0], [3, 0]]))\n"

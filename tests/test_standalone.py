@@ -100,7 +100,7 @@ def test_every_module_with_examples_has_its_doctests_run():
 
 
 def test_figure_modules_exist():
-    from culture_sim import plots
+    from culture_sim.figures import core as plots
 
     for name in plots.FIGURE_MODULES:
         importlib.import_module(name)
@@ -131,7 +131,7 @@ def _png_dpi(path: Path) -> tuple[float, int]:
 
 
 def test_reproduction_figures_are_legible():
-    from culture_sim import reproduce
+    from culture_sim.paper import reproduce
 
     assert reproduce.FIGURE_DPI >= 150
     figures = sorted((ROOT / "docs" / "reproduction").glob("*.png"))

@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from culture_sim import study_plots
 from culture_sim.batch.runner import run_scenario
-from culture_sim.plots import load_results
+from culture_sim.figures import study as study_plots
+from culture_sim.figures.core import load_results
 
 STUDIES = Path(__file__).resolve().parents[1] / "scenarios" / "studies"
 
@@ -263,8 +263,8 @@ def test_drawing_study_fidelity_imports_no_scipy_stats_or_special():
     code = (
         "import sys\n"
         "import numpy as np, pandas as pd\n"
-        "from culture_sim import study_plots\n"
-        "from culture_sim.plots import Results\n"
+        "from culture_sim.figures import study as study_plots\n"
+        "from culture_sim.figures.core import Results\n"
         "rng = np.random.default_rng(0)\n"
         "rows = [dict(run_id=r, replicate=r, seed=r, agent=f'a{g}', role='imitator',\n"
         "             generation=g, exposure=0,\n"

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from culture_sim import reproduce
+from culture_sim.paper import reproduce
 from culture_sim.scenario.build import build_model, expand_runs
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "paper"
@@ -133,7 +133,7 @@ def test_float_columns_are_the_cells_of_their_values():
 
 
 def test_parse_vectors_is_parse_vector_of_each_text():
-    from culture_sim import paper_figures as pf
+    from culture_sim.figures import paper as pf
 
     rnd = np.random.default_rng(4)
     texts = ["|".join(map(str, rnd.integers(-30, 31, 4))) for _ in range(50)] * 3
@@ -151,9 +151,10 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
     # filtering and parsing the whole table per run and agent: the same codes, in tick order
     import pandas as pd
 
-    from culture_sim import measures, paper_claims
-    from culture_sim import paper_figures as pf
     from culture_sim.batch.runner import run_scenario
+    from culture_sim.figures import paper as pf
+    from culture_sim.measures import fidelity as measures
+    from culture_sim.paper import claims as paper_claims
 
     exp = next(e for e in reproduce.EXPERIMENTS if e.key == "s8_2_ring6_mixed")
     sc = reproduce.load_paper_scenario(exp, directory=SCENARIOS)

@@ -1,4 +1,4 @@
-"""Known answers for the tradition labels (culture_sim.traditions)."""
+"""Known answers for the tradition labels (culture_sim.measures.traditions)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from culture_sim.measures import behaviour_classes, shape_disparity, trace
-from culture_sim.traditions import TraditionLabeller, cyclic_identity, tradition_labels
+from culture_sim.measures.fidelity import behaviour_classes, shape_disparity, trace
+from culture_sim.measures.traditions import TraditionLabeller, cyclic_identity, tradition_labels
 
 ARM3 = (20.0, 20.0, 20.0)
 ARM6 = (10.0,) * 6
@@ -187,7 +187,7 @@ def _brute_period(row) -> int:
 )
 @settings(max_examples=200, deadline=None)
 def test_class_key_periods_agree_with_the_definition(rows):
-    from culture_sim.traditions import _BASE, _class_keys_nb
+    from culture_sim.measures.traditions import _BASE, _class_keys_nb
 
     periods, _ = _class_keys_nb(np.array(rows, dtype=np.int64), _BASE)
     assert periods.tolist() == [_brute_period(r) for r in rows]
@@ -195,7 +195,7 @@ def test_class_key_periods_agree_with_the_definition(rows):
 
 @pytest.mark.timeout(120)  # a hang guard, not a benchmark: the quadratic search took minutes
 def test_class_keys_of_long_aperiodic_rows():
-    from culture_sim.traditions import _BASE, _class_keys_nb
+    from culture_sim.measures.traditions import _BASE, _class_keys_nb
 
     T = 100_000
     rows = np.zeros((40, T), dtype=np.int64)
@@ -241,8 +241,8 @@ def test_traces_of_many_rows_are_measures_traces_read_without_a_wide_copy():
     # compiled trace of its own joints (negative actions, angles past 360, a still arm), the
     # same floats, and measures.trace's values; an int8 batch is read as it is, not through
     # an int64 copy (11.5 MB here, the batch 1.4 MB)
-    from culture_sim.measures import _fast_trace, trace
-    from culture_sim.traditions import traces_many
+    from culture_sim.measures.fidelity import _fast_trace, trace
+    from culture_sim.measures.traditions import traces_many
 
     rng = np.random.default_rng(3)
     A, T, step = 4000, 72, 15
@@ -267,7 +267,7 @@ def test_window_codes_are_each_rows_base_3_codes_and_distinct_actions(nmax):
     action counts, made in one compiled pass, equal the per-row definitions: base-3 digits
     of the joint changes (wrapping like int64 beyond 39 joints) and the number of distinct
     actions."""
-    from culture_sim.traditions import window_codes
+    from culture_sim.measures.traditions import window_codes
 
     rng = np.random.default_rng(nmax)
     A, T, step = 40, 25, 10
@@ -291,7 +291,7 @@ def test_window_codes_read_narrow_windows_as_they_are():
     # the closed windows are int8 (int16 for a step over 127): their codes are those of the
     # int64 windows, read without a widened copy (a 4096-row chunk widened was 11.8 MB here,
     # the int8 batch itself 7.2 MB): what is made is the codes and counts
-    import culture_sim.traditions as tr
+    import culture_sim.measures.traditions as tr
 
     rng = np.random.default_rng(8)
     A, T = 20_000, 72

@@ -89,7 +89,7 @@ RUN_COLUMNS = ["status", "message", "wall_s", *SUMMARY_COLUMNS]
 #: ``ticks.csv`` columns after ``run_id``.
 TICK_COLUMNS = ["agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error"]
 
-#: The diffusion tables (run columns, then :mod:`culture_sim.diffusion`'s columns).
+#: The diffusion tables (run columns, then :mod:`culture_sim.measures.diffusion`'s columns).
 DIFFUSION_TABLES = {
     "diffusion": ("exposure", "tradition", "adopters", "reachable", "share"),
     "fidelity_by_distance": (

@@ -1315,9 +1315,9 @@ def run_scenario(
         progress: Draw a progress bar on stderr (default: when stderr is a terminal).
         run_fn: Replace the scenario layer's ``execute_run``.
         overrides: ``--set`` overrides (``PATH=VALUE`` strings), when ``scenario`` is a file.
-        plots: Draw the figures at the end (``culture_sim.plots.plot_results``): by a process
+        plots: Draw the figures at the end (``culture_sim.figures.core.plot_results``): by a process
             forked before the runs, which readies matplotlib meanwhile, where that pays
-            (:mod:`culture_sim.plots_process`), else in this one. Either way they are
+            (:mod:`culture_sim.figures.process`), else in this one. Either way they are
             written when this returns.
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (local workers or Dask); a run still going then
@@ -1408,7 +1408,7 @@ def _figure_process(
     layout=None,
     resume: bool = False,
 ):
-    """Fork the figure process now (:mod:`culture_sim.plots_process`); ``None``: draw here.
+    """Fork the figure process now (:mod:`culture_sim.figures.process`); ``None``: draw here.
 
     Before the engine and the folder's lock exist, so that the fork holds neither; when the
     runs go to this process and the traces figure will replay one, after the model is
@@ -1417,12 +1417,12 @@ def _figure_process(
     while the runs go (not for a resumed folder, whose first run may be older).
 
     Without ``sweep``: before the scenario's check, only for a sweep whose figure process
-    forks before it (:func:`~culture_sim.plots_process.forks_early`), after what this
-    process imports before its runs anyway (:data:`~culture_sim.plots_process.DRIVER_MODULES`).
+    forks before it (:func:`~culture_sim.figures.process.forks_early`), after what this
+    process imports before its runs anyway (:data:`~culture_sim.figures.process.DRIVER_MODULES`).
     """
-    if importlib.util.find_spec("culture_sim.plots_process") is None:
+    if importlib.util.find_spec("culture_sim.figures.process") is None:
         return None
-    figures = importlib.import_module("culture_sim.plots_process")
+    figures = importlib.import_module("culture_sim.figures.process")
     early = sweep is None
     if early and not figures.forks_early(content, n_runs):
         return None
@@ -1735,11 +1735,11 @@ def _plot(out: Path, drawer=None) -> str | None:
     """Draw the figures (here, or by ``drawer``, a figure process); return the error, if any."""
     if drawer is not None:
         msg = drawer.draw(out)
-    elif importlib.util.find_spec("culture_sim.plots") is None:
+    elif importlib.util.find_spec("culture_sim.figures.core") is None:
         return None
     else:
         try:
-            importlib.import_module("culture_sim.plots").plot_results(out)
+            importlib.import_module("culture_sim.figures.core").plot_results(out)
             msg = None
         except Exception as exc:  # noqa: BLE001 - the tables stay; the failure is reported
             msg = _one_line(exc)

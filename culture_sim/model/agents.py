@@ -132,7 +132,7 @@ class ArmAgent(mesa.Agent):
         """The tradition performed in the last finished exposure (the exposures row's label).
 
         A demonstrator's id for a seeded tradition, else an emergent class ``e1``, ``e2``, ...
-        (:mod:`culture_sim.traditions`); ``None`` before the first exposure.
+        (:mod:`culture_sim.measures.traditions`); ``None`` before the first exposure.
         """
         e = int(self.model._last_exposure[self.index])
         code = int(self.model._tradition[self.index, e]) if e >= 0 else -1

@@ -12,8 +12,9 @@ order; ``get_agent_vars_dataframe()`` is indexed by ``(Step, AgentID)``, where `
 tick of the round (when the model steps tick by tick) or the round number (when it steps
 exposure by exposure, see :class:`~culture_sim.model.model.CultureModel`'s ``step_by``).
 
-``tradition`` is the exposures table's label (:mod:`culture_sim.traditions`: a demonstrator's id,
-or an emergent class ``e1``, ``e2``, ...); ``majority_share`` is the share of the imitators
+``tradition`` is the exposures table's label (:mod:`~culture_sim.measures.traditions`: a
+demonstrator's id, or an emergent class ``e1``, ``e2``, ...); ``majority_share`` is the share of the
+imitators
 performing the most common one. ``traditions`` and ``consensus`` are computed as in ``runs.csv``,
 over the behaviour classes of the imitators' last exposures.
 """

@@ -36,9 +36,10 @@ import mesa
 import networkx as nx
 import numpy as np
 
-from .. import diffusion, measures
 from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, Bounds, EngineArrays, make_engine
-from ..traditions import (
+from ..measures import diffusion
+from ..measures import fidelity as measures
+from ..measures.traditions import (
     ACQUIRED_DISPARITY,
     ACQUIRED_IDENTITY,
     STABLE_FOR,
@@ -129,7 +130,7 @@ class RunResult:
             (actions in degrees, ``(ticks, joints)`` int16), a read-only mapping
             (:class:`LastBehaviours`).
         tables: The run's ``diffusion``, ``fidelity_by_distance`` and ``transmission`` rows
-            (:mod:`culture_sim.diffusion`).
+            (:mod:`culture_sim.measures.diffusion`).
     """
 
     exposures: ColumnRows
@@ -220,7 +221,7 @@ class LastBehaviours(Mapping):
 class _Behaviours(Sequence):
     """The ``(lengths, actions)`` of agents ``ids`` in a :class:`LastBehaviours`, made when read.
 
-    What :func:`culture_sim.measures.emergence` reads: a list would hold an int16 copy of
+    What :func:`culture_sim.measures.fidelity.emergence` reads: a list would hold an int16 copy of
     every agent's behaviour at once, beside the store.
     """
 
@@ -1016,7 +1017,7 @@ class CultureModel(mesa.Model):
     def _classes_of(self, js: list[int]) -> np.ndarray:
         """Behaviour class of what each agent of ``js`` did in its last exposure.
 
-        The tradition labels of the ``tradition`` column (:mod:`culture_sim.traditions`); a
+        The tradition labels of the ``tradition`` column (:mod:`culture_sim.measures.traditions`); a
         demonstrator that has not performed yet counts with its seeded tradition, imitators
         with no exposure behind them form one class (they have only stood outstretched).
         """

@@ -15,7 +15,7 @@ disparity, then the first demonstrator). An imitator that acquired none gets an 
 class label ``e1``, ``e2``, ...: behaviours agreeing up to a cyclic shift, or repeating the
 same cycle seen at another phase, share a label; across joint counts a new class held by two
 or more agents of the batch joins an existing one (among the most held) whose traces are
-within :data:`~culture_sim.measures.TRADITION_THRESHOLD`. Labels
+within :data:`~culture_sim.measures.fidelity.TRADITION_THRESHOLD`. Labels
 are handed out by one :class:`TraditionLabeller` per run, so a class keeps its label through
 the run.
 
@@ -37,8 +37,8 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from ._jit import load_lightly
-from .measures import (
+from .._jit import load_lightly
+from .fidelity import (
     TRADITION_THRESHOLD,
     _cos_sin_by_degree,
     _disparity_many,
@@ -139,7 +139,7 @@ def _as_is(beh: np.ndarray) -> np.ndarray:
 def traces_many(
     beh: np.ndarray, lengths: np.ndarray, n_joints: np.ndarray, step: int = 10
 ) -> np.ndarray:
-    """Tip traces of many behaviours at once: :func:`culture_sim.measures.trace` per row.
+    """Tip traces of many behaviours at once: :func:`culture_sim.measures.fidelity.trace` per row.
 
     Args:
         beh: ``(A, T, nmax)`` actions (columns beyond an arm's joints are ignored).
@@ -151,7 +151,7 @@ def traces_many(
         ``(A, T + 1, 2)`` tip positions, start point included.
 
     Examples:
-        >>> from culture_sim.measures import trace
+        >>> from culture_sim.measures.fidelity import trace
         >>> b = np.array([[[10, 0, 0], [0, 10, 0]]])
         >>> bool(np.allclose(traces_many(b, np.array([[20., 20, 20]]), np.array([3]))[0],
         ...                  trace((20, 20, 20), b[0])))
@@ -268,8 +268,8 @@ def _class_keys(codes: np.ndarray, n_joints: int) -> np.ndarray:
 
     A behaviour whose minimal period ``p`` shows at least twice (``2 p <= T``) is keyed by its
     cycle (the first ``p`` ticks, up to rotation), so two windows cut at different phases of one
-    cycle agree (as :func:`culture_sim.measures.cycle_key`); any other by all its ticks up to
-    rotation (:func:`culture_sim.measures.cyclic_key`). The key mixes the rotation hash with
+    cycle agree (as :func:`~.fidelity.cycle_key`); any other by all its ticks up to
+    rotation (:func:`~.fidelity.cyclic_key`). The key mixes the rotation hash with
     ``p`` and the joint count.
     """
     A, T = codes.shape
@@ -427,7 +427,7 @@ class TraditionLabeller:
         """:meth:`label` as integer codes into :attr:`names` (seeded traditions first).
 
         ``tick_codes`` ``(A, T)``: the base-3 action codes of the behaviours over each arm's
-        own joints (:func:`culture_sim.measures.action_codes`), when the caller has them.
+        own joints (:func:`culture_sim.measures.fidelity.action_codes`), when the caller has them.
         """
         # in their own dtype (a model's closed windows are int8): widened a chunk at a time
         beh = np.asarray(behaviours)

@@ -1,6 +1,7 @@
 """Figures of the cultural-transmission studies (``scenarios/studies/``), in the plots registry.
 
-Registered with :func:`culture_sim.plots.figure`, drawn by :func:`culture_sim.plots.plot_results`
+Registered with :func:`~culture_sim.figures.core.figure`, drawn by
+:func:`~culture_sim.figures.core.plot_results`
 (``culture-sim plot DIR``, and after ``culture-sim run``) for every results folder they apply to:
 
 ``study_fidelity``
@@ -20,7 +21,7 @@ Registered with :func:`culture_sim.plots.figure`, drawn by :func:`culture_sim.pl
 ``study_diversity``
     Within runs: ``traditions`` and ``consensus`` by sweep point. Across replicates: how many
     different emergent behaviours the runs of each point produced and their Gini-Simpson
-    diversity (:func:`culture_sim.measures.diversity_over_runs`), from ``ticks.csv`` when the
+    diversity (:func:`~culture_sim.measures.diversity_over_runs`), from ``ticks.csv`` when the
     folder has it, else by replaying the runs (they are deterministic).
 """
 
@@ -32,9 +33,9 @@ import math
 
 import numpy as np
 
-from . import measures
-from .plots import Results, _title, figure, new_figure
-from .scenario.design import short_value
+from ..measures import fidelity as measures
+from ..scenario.design import short_value
+from .core import Results, _title, figure, new_figure
 
 __all__ = [
     "point_labels",
@@ -107,7 +108,7 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
 
     With ``bounds`` (the values the measure can take), the interval is clipped to them (a
     symmetric interval of a share near 1 goes above 1). The figures' bands are computed this
-    way rather than bootstrapped (:func:`culture_sim.analysis.mean_interval`, which
+    way rather than bootstrapped (:func:`culture_sim.analysis.summary.mean_interval`, which
     ``culture-sim analyse`` reports): importing ``scipy.stats`` and resampling the thousands
     of arms of a population's generation cost more than the rest of its figure, and with
     many values the two intervals agree.
@@ -421,8 +422,8 @@ def emergent_behaviours(res: Results, max_replayed: int = MAX_REPLAYED_RUNS) -> 
         if not c or len(wanted) > max_replayed:
             out = None
         else:
-            from .scenario.build import build_model, expand_runs
-            from .scenario.schema import Scenario
+            from ..scenario.build import build_model, expand_runs
+            from ..scenario.schema import Scenario
 
             sc = Scenario.model_validate(c)
             src = ((res.manifest or {}).get("scenario") or {}).get("path")

@@ -325,7 +325,7 @@ def run_measures(path: str | Path) -> Folder:
     """
     import pandas as pd
 
-    from .batch.records import read_table
+    from ..batch.records import read_table
 
     folder = Path(path)
     try:
@@ -354,7 +354,7 @@ def run_measures(path: str | Path) -> Folder:
         codes = pd.factorize(keys)[0] if keys is not None else np.zeros(len(runs), int)
         runs = runs.assign(point_id=codes)
     if points is None:
-        from .scenario.design import point_label
+        from ..scenario.design import point_label
 
         first = runs.drop_duplicates("point_id").sort_values("point_id")
         points = pd.DataFrame(
@@ -397,7 +397,7 @@ def _exposure_measures(folder: Path, content):
     """The imitators' measures in their last learning exposure, averaged per run."""
     import pandas as pd
 
-    from .batch.records import read_table
+    from ..batch.records import read_table
 
     try:
         ex = read_table(folder, "exposures")
@@ -561,7 +561,7 @@ def sensitivity(design, outputs: dict, level: float = 0.95, seed: int = 0):
     """
     import pandas as pd
 
-    from .scenario.design import _salib
+    from ..scenario.design import _salib
 
     rows = []
     problem = design.problem()
@@ -630,8 +630,8 @@ def _design(folder: Folder):
     c = folder.content
     if not c or not c.get("design"):
         return None
-    from .scenario.design import design_of
-    from .scenario.schema import Scenario
+    from ..scenario.design import design_of
+    from ..scenario.schema import Scenario
 
     return design_of(Scenario.model_validate(c))
 
@@ -679,7 +679,7 @@ def analyse(path: str | Path, measures: Sequence[str] | None = None) -> dict[str
         chosen = [m for m in available if folder.runs[m].notna().any()]
     design = _design(folder)
     if design is not None and design.kind in ("sobol", "morris"):
-        from .scenario.design import _salib
+        from ..scenario.design import _salib
 
         try:
             _salib("SALib", design.kind)
@@ -696,7 +696,7 @@ def analyse(path: str | Path, measures: Sequence[str] | None = None) -> dict[str
     if design is not None and design.kind in ("sobol", "morris"):
         sens = sensitivity_table(folder, design, chosen)
         files["sensitivity"] = _write_csv(sens, out / "sensitivity.csv")
-    from .analysis_report import write_report
+    from .report import write_report
 
     files.update(write_report(folder, design, chosen, summary, comps, sens))
     return files
@@ -707,7 +707,7 @@ def _write_csv(frame, path: Path) -> Path:
     import csv
     import io
 
-    from .batch.records import cell
+    from ..batch.records import cell
 
     tmp = path.with_name(f".{path.name}.tmp")
     buf = io.StringIO()

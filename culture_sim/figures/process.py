@@ -7,15 +7,15 @@ from the driver before the runs (:func:`start`): it inherits what the driver has
 waits (a long sweep's before the scenario's check builds the population, so that it holds
 no copy of it: :func:`forks_early`). Once the tables are written, the driver hands it the
 folder (:meth:`FigureProcess.draw`): it draws every figure, over several processes forked
-from it when there are cores (:func:`culture_sim.plots.plot_results`), and answers once
+from it when there are cores (:func:`culture_sim.figures.core.plot_results`), and answers once
 every file is in place. The sweep still ends only after its figures are written, with the same files
 and the same messages as drawing in the driver.
 
 When the traces figure replays the first run (a small run), the process, once ready and
 while the runs still go, replays it and draws the figures that read nothing else
-(:func:`culture_sim.plots.draw_ahead`). They stay in memory: once the tables exist, they
+(:func:`culture_sim.figures.core.draw_ahead`). They stay in memory: once the tables exist, they
 are written if the folder's first run is the replayed one, row for row, else drawn again
-(:meth:`culture_sim.plots.Ahead.figures_for`). A sweep that fails or is stopped ends the
+(:meth:`culture_sim.figures.core.Ahead.figures_for`). A sweep that fails or is stopped ends the
 process with them: nothing of them reaches the folder.
 
 Only where ``fork`` exists, with two cores or more, while the driver runs no other thread (a
@@ -33,7 +33,7 @@ import signal
 import threading
 from pathlib import Path
 
-from .batch.runner import _cores, _one_line, _spare_cores
+from ..batch.runner import _cores, _one_line, _spare_cores
 
 __all__ = ["FigureProcess", "start"]
 
@@ -50,7 +50,7 @@ DRIVER_MODULES = (
 )
 
 #: What the figure process imports when the traces figure will replay a run
-#: (:func:`culture_sim.plots.last_exposure_traces`): the model, its compiled kernels loaded.
+#: (:func:`culture_sim.figures.core.last_exposure_traces`): the model, its compiled kernels loaded.
 REPLAY_MODULE = "culture_sim.batch.warm"
 
 
@@ -90,12 +90,12 @@ def _run_size(content: dict | None) -> tuple[int | None, int]:
 def replays(content: dict | None) -> bool:
     """Whether the traces figure of a folder of this scenario replays its first run.
 
-    The rule of :func:`culture_sim.plots.last_exposure_traces` (no ``ticks.csv``, a small
+    The rule of :func:`culture_sim.figures.core.last_exposure_traces` (no ``ticks.csv``, a small
     run, every arm drawn), read from the resolved scenario instead of the tables; if unsure,
     yes.
     """
     try:
-        from .plots import MAX_REPLAY_AGENT_TICKS
+        from .core import MAX_REPLAY_AGENT_TICKS
 
         out = content.get("output") or {}
         if out.get("ticks"):
@@ -153,7 +153,7 @@ class FigureProcess:
         """Draw the figures of the results folder ``out``; wait until they are written.
 
         Messages about single figures go to stderr from the process itself, as
-        :func:`~culture_sim.plots.plot_results` prints them.
+        :func:`~culture_sim.figures.core.plot_results` prints them.
 
         Returns:
             Why the figures could not be drawn at all (as ``ExceptionType: message``), or
@@ -207,7 +207,7 @@ def start(
     Args:
         content: The resolved scenario (what the figures will need, how long the sweep is).
         runs: The number of runs of the sweep.
-        first_run: What :func:`culture_sim.plots.draw_ahead` needs (``layout``,
+        first_run: What :func:`culture_sim.figures.core.draw_ahead` needs (``layout``,
             ``scenario``, ``points``) to draw the first-run figures while the runs go, once
             the process is ready and if the driver has not asked for the figures yet
             (``None``: they are drawn with the others).
@@ -235,7 +235,7 @@ def _serve(conn, modules: list[str], first_run: dict | None = None) -> None:
     """The figure process: ready the figures, then draw the folder the driver sends.
 
     Meanwhile, given ``first_run``, it draws the first-run figures ahead, unless the driver
-    has already asked (:func:`culture_sim.plots.draw_ahead`): they stay in memory until the
+    has already asked (:func:`culture_sim.figures.core.draw_ahead`): they stay in memory until the
     driver sends the folder, and die with the process if the sweep fails or is stopped.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the driver: its to handle
@@ -244,7 +244,7 @@ def _serve(conn, modules: list[str], first_run: dict | None = None) -> None:
             signal.signal(s, signal.SIG_DFL)  # not the driver's handlers, copied by the fork
     failed = None
     try:
-        from . import plots
+        from . import core as plots
 
         plots.import_figure_modules()
         if not conn.poll():  # still waiting: load the fonts now (asked: drawing loads them)

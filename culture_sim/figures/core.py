@@ -14,10 +14,10 @@ returns a ``matplotlib.figure.Figure`` or ``None`` when it does not apply, and i
 
 Adding a figure from another module (studies, the paper's figures)::
 
-    from culture_sim.plots import figure, new_figure
+    from culture_sim.figures.core import figure, new_figure
 
     @figure("looseness_ratio")
-    def looseness_ratio(results):            # results: culture_sim.plots.Results
+    def looseness_ratio(results):            # results: culture_sim.figures.core.Results
         if "alice.looseness" not in results.swept:
             return None                      # not applicable to this folder
         fig, ax = new_figure()
@@ -78,9 +78,9 @@ FIGURES: dict[str, Callable] = {}
 FIRST_RUN_FIGURES: set[str] = set()
 #: Modules imported by :func:`plot_results` so that their ``@figure`` functions register.
 FIGURE_MODULES: list[str] = [
-    "culture_sim.study_plots",
-    "culture_sim.paper_figures",
-    "culture_sim.diffusion_plots",
+    "culture_sim.figures.study",
+    "culture_sim.figures.paper",
+    "culture_sim.figures.diffusion",
 ]
 #: Agents drawn individually at most (beyond, curves are pooled over imitators).
 MAX_AGENT_PANELS = 12
@@ -226,7 +226,7 @@ def draw_arm(
     from matplotlib.collections import LineCollection
     from matplotlib.colors import to_rgba
 
-    from .rabit.arm import forward_kinematics
+    from ..rabit.arm import forward_kinematics
 
     pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)]) + np.asarray(at, float)
     ax.add_collection(
@@ -591,7 +591,7 @@ def load_results(out_dir: str | Path) -> Results:
     """
     import pandas as pd
 
-    from .batch.records import read_table
+    from ..batch.records import read_table
 
     out = Path(out_dir)
 
@@ -939,8 +939,8 @@ def draw_ahead(
     import shutil
     import tempfile
 
-    from .batch.records import ResultsFolder, format_run, now, write_manifest, write_points
-    from .scenario.build import run_records
+    from ..batch.records import ResultsFolder, format_run, now, write_manifest, write_points
+    from ..scenario.build import run_records
 
     import_figure_modules()
     content, source = scenario.get("content"), scenario.get("path")
@@ -1137,8 +1137,8 @@ def _first_run_spec(res: Results):
 
 def _run_spec(content: dict, source: str | None, run_id: int | None):
     """The run ``run_id`` of the resolved scenario ``content`` (``None``: its lowest id)."""
-    from .scenario.build import expand_runs
-    from .scenario.schema import Scenario
+    from ..scenario.build import expand_runs
+    from ..scenario.schema import Scenario
 
     sc = Scenario.model_validate(content)
     if source:
@@ -1156,7 +1156,7 @@ def _replay(spec):
     """
     import pandas as pd
 
-    from .scenario.build import build_model
+    from ..scenario.build import build_model
 
     result = build_model(spec, record_ticks=True, collect=False).run()
     ticks = pd.DataFrame(result.ticks)
@@ -1251,8 +1251,8 @@ def _graph_records(res: Results):
     except Exception:  # noqa: BLE001 - fall back on the attention records
         spec = None
     if spec is not None:
-        from .scenario.build import build_parts
-        from .scenario.schema import Scenario
+        from ..scenario.build import build_parts
+        from ..scenario.schema import Scenario
 
         graph = build_parts(Scenario.model_validate(spec.scenario), spec.seed).graph
     return rows, graph

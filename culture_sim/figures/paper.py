@@ -11,7 +11,7 @@ pandas DataFrames and returns a ``matplotlib.figure.Figure`` laid out as in the 
 - :func:`population_figure`: Figs. 10-16, the trace of every arm of a chain or a ring, with
   the arrows of transmission (model -> imitator).
 
-The arm and trace drawings are the shared primitives of :mod:`culture_sim.plots` (the same
+The arm and trace drawings are the shared primitives of :mod:`culture_sim.figures.core` (the same
 pictures as ``culture-sim plot``).
 
 Typical use::
@@ -33,8 +33,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import FancyArrowPatch
 
-from .plots import draw_arm, draw_traces, draw_workspace, figure
-from .rabit.arm import forward_kinematics
+from ..rabit.arm import forward_kinematics
+from .core import draw_arm, draw_traces, draw_workspace, figure
 
 __all__ = [
     "read_tables",
@@ -401,7 +401,7 @@ def points_figure(
     """One measure of each agent by sweep point: every run as a dot, the mean as a bar.
 
     ``last``: one row per run and agent with a ``point`` column
-    (:func:`culture_sim.study_plots.imitator_exposures`); ``line``: a reference level.
+    (:func:`culture_sim.figures.study.imitator_exposures`); ``line``: a reference level.
     """
     points = list(dict.fromkeys(last["point"]))
     fig = Figure(figsize=(1.1 * len(points) + 1.6, 3.0), layout="constrained")

@@ -1,9 +1,9 @@
 """The report of ``culture-sim analyse``: ``report.md`` and ``figures/analysis_*.png``.
 
 Figures keep their axes whatever the number of points: interval plots show at most
-:data:`~culture_sim.analysis.MAX_SHOWN` points (the lowest and highest means) and grow with
+:data:`~culture_sim.analysis.summary.MAX_SHOWN` points (the lowest and highest means) and grow with
 them; designs are drawn as one panel per parameter (facets) of every run's value; intervals come
-from :mod:`culture_sim.analysis` and stay inside each measure's bounds.
+from :mod:`culture_sim.analysis.summary` and stay inside each measure's bounds.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import MAX_SHOWN, Folder, _measure
+from .summary import MAX_SHOWN, Folder, _measure
 
 __all__ = ["write_report"]
 
@@ -208,7 +208,7 @@ def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
 
 # --- figures --------------------------------------------------------------------------------
 def _interval_figure(summary, m: str):
-    from .plots import new_figure
+    from ..figures.core import new_figure
 
     sub = summary[summary["measure"] == m].dropna(subset=["mean"])
     if sub.empty:
@@ -236,7 +236,7 @@ def _interval_figure(summary, m: str):
 
 
 def _design_figure(folder: Folder, design, m: str):
-    from .plots import new_figure
+    from ..figures.core import new_figure
 
     params = list(design.parameters)
     runs = folder.runs.merge(folder.points, on="point_id", how="left")
@@ -287,7 +287,7 @@ def _category(text: str, code: dict) -> float:
 
 
 def _sensitivity_figure(sens, measures):
-    from .plots import new_figure
+    from ..figures.core import new_figure
 
     if sens is None or sens.empty:
         return None

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import Results, _title, agent_color, draw_graph, figure, graph_records, new_figure
+from .core import Results, _title, agent_color, draw_graph, figure, graph_records, new_figure
 
 __all__ = ["MAX_NODES", "diffusion_graph", "diffusion_curves", "fidelity_distance"]
 

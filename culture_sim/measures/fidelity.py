@@ -37,8 +37,8 @@ from functools import lru_cache
 import numba
 import numpy as np
 
-from ._jit import load_lightly
-from .rabit.correspondence import corresponding_joints
+from .._jit import load_lightly
+from ..rabit.correspondence import corresponding_joints
 
 __all__ = [
     "FIDELITY_COLUMNS",
@@ -1016,7 +1016,7 @@ def minimal_period(codes: Sequence[int]) -> int:
 def _period_linear(c):  # pragma: no cover - compiled
     """:func:`minimal_period` of int64 codes in O(T): ``T`` minus the longest proper border.
 
-    The border comes from the KMP prefix function; :mod:`culture_sim.traditions` calls this
+    The border comes from the KMP prefix function; :mod:`culture_sim.measures.traditions` calls this
     from its own compiled class keys.
     """
     T = len(c)
