@@ -17,7 +17,20 @@ imitator, the probability of attending to each of its models:
     proportional to ``weight * prestige ** prestige_exponent``;
 ``success``
     proportional to ``weight * exp(-selectivity * error)``, ``error`` the model's mean error
-    in its last exposure (0 for demonstrators).
+    in its last exposure (0 for demonstrators);
+``payoff``
+    proportional to ``weight * payoff``, the payoff of the tradition the model performed in
+    its last exposure (``payoffs`` by tradition label, ``default_payoff`` for the rest): a
+    content bias.
+
+Every rule is a product of factors, computed as a sum of logarithms when the product would
+overflow or underflow, so that an extreme setting (``conformity: 700``, ``selectivity: 50``
+with errors of 15-25) gives the extreme choice rather than a meaningless one.
+
+``naive`` says what the rules that read behaviour classes (``conformist`` and ``payoff``) do
+with arms that have not performed yet (no exposure behind them, no initial behaviour):
+``count`` (the default) lets them form one class of their own, ``ignore`` leaves them out
+while some other model has performed.
 
 The two-stage conformist draw is one draw from the product distribution
 ``P(class) * weight / weight of the class``, so every rule costs one uniform of the run's
@@ -51,6 +64,7 @@ from ..engine.contract import NOISE_UNIFORMS, perturb
 
 __all__ = [
     "CHOICES",
+    "NAIVE",
     "TransmissionSettings",
     "TurnoverSettings",
     "choice_weights",
@@ -61,7 +75,10 @@ __all__ = [
 ]
 
 #: The model-choice rules.
-CHOICES = ("weight", "uniform", "conformist", "prestige", "success")
+CHOICES = ("weight", "uniform", "conformist", "prestige", "success", "payoff")
+
+#: What the class-reading rules do with arms that have not performed yet.
+NAIVE = ("count", "ignore")
 
 
 @dataclass(frozen=True)
@@ -75,6 +92,10 @@ class TransmissionSettings:
         prestige_exponent: Exponent of prestige in the ``prestige`` rule.
         selectivity: ``success`` rule's sensitivity to the model's error (>= 0).
         noise: Per-tick probability that one joint of the executed action is redrawn.
+        payoffs: ``payoff`` rule: the payoff of each tradition, by label (> 0), as a mapping
+            or ``(label, payoff)`` pairs.
+        default_payoff: Payoff of the traditions ``payoffs`` does not list (> 0).
+        naive: One of :data:`NAIVE`.
     """
 
     choice: str = "weight"
@@ -83,8 +104,20 @@ class TransmissionSettings:
     prestige_exponent: float = 1.0
     selectivity: float = 1.0
     noise: float = 0.0
+    payoffs: tuple[tuple[str, float], ...] = ()
+    default_payoff: float = 1.0
+    naive: str = "count"
 
     def __post_init__(self):
+        pairs = self.payoffs.items() if isinstance(self.payoffs, dict) else self.payoffs
+        object.__setattr__(self, "payoffs", tuple((str(k), float(v)) for k, v in pairs))
+        for label, v in self.payoffs:
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"payoff of {label} must be a finite number > 0, got {v}")
+        if not (math.isfinite(self.default_payoff) and self.default_payoff > 0):
+            raise ValueError(f"default_payoff must be a finite number > 0, got {self.default_payoff}")
+        if self.naive not in NAIVE:
+            raise ValueError(f"naive must be one of {', '.join(NAIVE)}, got {self.naive!r}")
         if self.choice not in CHOICES:
             raise ValueError(f"choice must be one of {', '.join(CHOICES)}, got {self.choice!r}")
         if not (math.isfinite(self.conformity) and self.conformity > 0):
@@ -100,6 +133,15 @@ class TransmissionSettings:
     def is_default(self) -> bool:
         """Whether this is the original rule without noise (today's results)."""
         return self.choice == "weight" and self.noise == 0
+
+    @property
+    def reads_classes(self) -> bool:
+        """Whether the rule reads the models' behaviour classes (tradition labels)."""
+        return self.choice in ("conformist", "payoff")
+
+    def payoff_of(self, label: str) -> float:
+        """The payoff of tradition ``label``."""
+        return dict(self.payoffs).get(label, self.default_payoff)
 
 
 @dataclass(frozen=True)
@@ -148,40 +190,100 @@ def choice_weights(
     labels: np.ndarray | None = None,
     prestige: np.ndarray | None = None,
     errors: np.ndarray | None = None,
+    payoffs: np.ndarray | None = None,
 ) -> np.ndarray:
     """Probability of attending to each of one imitator's models (the readable definition).
 
     Args:
         settings: The imitator's rule.
         weights: Edge weights of its in-neighbours, in model order.
-        labels: ``conformist``: each model's behaviour class in its last exposure.
+        labels: ``conformist`` and ``payoff``: each model's behaviour class in its last
+            exposure (< 0: it has not performed yet).
         prestige: ``prestige``: each model's prestige (> 0).
         errors: ``success``: each model's mean error in its last exposure.
+        payoffs: ``payoff``: the payoff of each model's tradition.
 
     Returns:
         Probabilities summing to 1, in model order.
     """
     w = np.asarray(weights, dtype=float)
     c = settings.choice
-    if c == "weight":
-        p = w
-    elif c == "uniform":
-        p = np.ones_like(w)
-    elif c == "conformist":
-        lab = np.asarray(labels)
-        classes, inv, counts = np.unique(lab, return_inverse=True, return_counts=True)
-        p_class = counts.astype(float) ** settings.conformity
-        p_class /= p_class.sum()
-        w_class = np.bincount(inv, weights=w, minlength=len(classes))
-        p = p_class[inv] * w / w_class[inv]
-    elif c == "prestige":
-        p = w * np.asarray(prestige, dtype=float) ** settings.prestige_exponent
-    else:  # success
-        p = w * np.exp(-settings.selectivity * np.asarray(errors, dtype=float))
-    total = p.sum()
-    if not (total > 0 and math.isfinite(total)):  # every factor underflowed: no preference
-        p, total = np.ones_like(w), float(len(w))
-    return p / total
+    keep = None
+    if settings.reads_classes and settings.naive == "ignore":
+        performed = np.asarray(labels) >= 0
+        if performed.any() and not performed.all():
+            keep = performed
+    if c == "conformist":
+        return _conformist(settings.conformity, w, np.asarray(labels), keep)
+    with np.errstate(divide="ignore", over="ignore"):
+        if c == "weight":
+            factor, log_factor = 1.0, 0.0
+        elif c == "uniform":
+            w = np.ones_like(w)
+            factor, log_factor = 1.0, 0.0
+        elif c == "prestige":
+            v = np.asarray(prestige, dtype=float)
+            factor = v**settings.prestige_exponent
+            log_factor = settings.prestige_exponent * np.log(v)
+        elif c == "success":
+            e = -settings.selectivity * np.asarray(errors, dtype=float)
+            factor, log_factor = np.exp(e), e
+        else:  # payoff
+            v = np.asarray(payoffs, dtype=float)
+            factor, log_factor = v, np.log(v)
+        if keep is not None:
+            w = np.where(keep, w, 0.0)
+        with np.errstate(over="ignore", invalid="ignore"):
+            p = w * factor
+        return _normalised(p, lambda: np.log(w) + log_factor)
+
+
+def _conformist(
+    conformity: float, w: np.ndarray, labels: np.ndarray, keep: np.ndarray | None
+) -> np.ndarray:
+    """``P(class) * weight / weight of the class``, ``P(class) ~ count ** conformity``."""
+    if keep is not None:  # naive arms form no class and are never attended
+        p = np.zeros_like(w)
+        p[keep] = _conformist(conformity, w[keep], labels[keep], None)
+        return p
+    classes, inv, counts = np.unique(labels, return_inverse=True, return_counts=True)
+    with np.errstate(over="ignore"):
+        p_class = counts.astype(float) ** conformity
+    p_class = _normalised(p_class, lambda: conformity * np.log(counts))
+    w_class = np.bincount(inv, weights=w, minlength=len(classes))
+    p = p_class[inv] * w / w_class[inv]
+    return p / p.sum()
+
+
+#: The smallest largest-factor at which the plain product keeps every ratio that can matter
+#: to a draw (a factor below ``2**-60`` of the largest is never drawn): smaller ones, or an
+#: overflow, are computed in log space.
+_PLAIN_FLOOR = np.finfo(float).tiny * 2.0**60
+
+
+def _normalised(p: np.ndarray, log_p) -> np.ndarray:
+    """``p / p.sum()``, or from ``log_p()`` (logarithms) when ``p`` over- or underflowed.
+
+    The plain quotient keeps the results of the rules as they were; the logarithms take
+    over only where it is meaningless. With every factor zero (no model has any weight)
+    every model is equally likely.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = p.sum()
+        top = p.max(initial=0.0)
+    if math.isfinite(total) and top >= _PLAIN_FLOOR and np.all(np.isfinite(p)):
+        return p / total
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lp = np.asarray(log_p(), dtype=float)
+    lp = np.where(np.isnan(lp), -np.inf, lp)
+    m = lp.max(initial=-np.inf)
+    if not math.isfinite(m):
+        if m == np.inf:  # an infinite factor wins over every finite one
+            q = (lp == np.inf).astype(float)
+            return q / q.sum()
+        return np.full(len(p), 1.0 / len(p))
+    q = np.exp(lp - m)
+    return q / q.sum()
 
 
 def turnover_count(settings: TurnoverSettings, n_imitators: int) -> int:
