@@ -96,3 +96,177 @@ def test_bad_transmission_settings_are_refused():
     ):
         with pytest.raises(ValueError):
             TransmissionSettings(**kw)
+
+
+# --- ideal learners -----------------------------------------------------------------------
+from culture_sim.alice import AliceSettings  # noqa: E402
+from culture_sim.model import CultureModel  # noqa: E402
+from culture_sim.model.specs import AgentSpec  # noqa: E402
+from culture_sim.rabit.behaviour import parse_behaviour  # noqa: E402
+
+L3 = (20.0, 20.0, 20.0)
+A = parse_behaviour("[10,0,0]^2 [0,10,0]^2")
+C = parse_behaviour("[0,0,-10]^2 [-10,0,0]^2")
+
+
+def ideal(name, initial=None, label=None, lengths=L3, corr=None, **transmission):
+    alice = AliceSettings.of({"correspondence": corr}) if corr else AliceSettings()
+    return AgentSpec(
+        name,
+        lengths,
+        alice=alice,
+        learner="ideal",
+        initial=initial,
+        initial_label=label,
+        transmission=TransmissionSettings(**transmission),
+    )
+
+
+def both_engines(specs, graph, **kw):
+    """Run on both engines; the exposures rows must be equal; return the reference's model."""
+    models = [CultureModel(specs, graph, engine=e, **kw) for e in ("reference", "fast")]
+    out = [m.run() for m in models]
+    a, b = (r.exposures for r in out)
+    assert len(a) == len(b) > 0
+    for x, y in zip(a, b, strict=True):
+        assert x.keys() == y.keys()
+        for k in x:
+            assert x[k] == y[k] or (x[k] != x[k] and y[k] != y[k]), (k, x[k], y[k])
+    models[0].exposures = a
+    return models[0]
+
+
+def test_ideal_chain_performs_the_demonstration_exactly():
+    demo = AgentSpec("d", L3, behaviour=parse_behaviour("([10,0,0]^3 [0,-10,10]^3)^2"))
+    specs = [demo, ideal("i0"), ideal("i1")]
+    g = nx.DiGraph([("d", "i0"), ("i0", "i1")])
+    r = both_engines(specs, g, exposures=3, rng=1)
+    rows = [x for x in r.exposures if x["role"] == "imitator"]
+    assert len(rows) == 6
+    for x in rows:
+        # i1 first copies i0 before i0 has performed: it stands outstretched
+        first = (x["agent"], x["exposure"]) == ("i1", 0)
+        assert (x["tradition"] == "d") != first and x["acquired"] is not first
+        assert x["error"] is None and x["library_keys"] is None
+    # i0 performs d's behaviour from its first exposure, i1 from its second (i0's first)
+    assert np.array_equal(r.last_behaviours["i1"][1], demo.behaviour)
+    ident = {(x["agent"], x["exposure"]): x["action_identity_to_origin"] for x in rows}
+    assert ident[("i0", 0)] == 1.0 and ident[("i1", 1)] == 1.0 and ident[("i1", 0)] < 1.0
+
+
+def test_ideal_learner_of_another_embodiment_copies_through_the_correspondence():
+    beh = parse_behaviour("[10,10,-10]^2 [0,-10,0]^2")
+    specs = [AgentSpec("d", L3, behaviour=beh), ideal("two", lengths=(30.0, 30.0))]
+    r = both_engines(specs, nx.DiGraph([("d", "two")]), exposures=2, rng=1)
+    # clamp from 3 joints to 2: the smaller arm's joints 1, 2 correspond to joints 2, 3
+    assert np.array_equal(r.last_behaviours["two"][1], beh[:, 1:])
+    specs = [AgentSpec("d", L3, behaviour=beh), ideal("two", lengths=(30.0, 30.0), corr="mirror")]
+    r = both_engines(specs, nx.DiGraph([("d", "two")]), exposures=2, rng=1)
+    assert np.array_equal(r.last_behaviours["two"][1], -beh[:, 1:])
+
+
+def test_initial_behaviours_are_classes_before_the_first_exposure():
+    # five naive neighbours beside one that starts with a behaviour: D = 3 attends it with
+    # probability 1 / (1 + 5^3) counting the naive, 1 ignoring them
+    for naive, expected in (("ignore", 1.0), ("count", 1 / 126)):
+        picks = []
+        for seed in range(40):
+            specs = [ideal("x", choice="conformist", conformity=3.0, naive=naive)]
+            specs += [ideal("a", initial=A, label="A")] + [ideal(f"n{k}") for k in range(5)]
+            g = nx.DiGraph([(s.id, "x") for s in specs[1:]] + [("x", s.id) for s in specs[1:]])
+            r = CultureModel(specs, g, exposures=1, ticks_per_exposure=4, rng=seed).run()
+            row = next(x for x in r.exposures if x["agent"] == "x")
+            picks.append(row["model"] == "a")
+            assert (row["tradition"] == "A") == (row["model"] == "a")
+        if expected == 1.0:
+            assert all(picks)
+        else:  # 40 draws at 1/126: at most 3 with probability > 0.999
+            assert sum(picks) <= 3
+
+
+# --- the textbook models on a complete graph of ideal learners ----------------------------
+def complete_population(n_a: int, n: int, **transmission):
+    specs = [
+        ideal(str(k), A if k < n_a else C, "A" if k < n_a else "C", **transmission)
+        for k in range(n)
+    ]
+    g = nx.complete_graph([s.id for s in specs], create_using=nx.DiGraph)
+    return specs, g
+
+
+def shares_after(n_a, n, rounds, replicates, **transmission):
+    """Share of A after each round, per replicate: ``(replicates, rounds)``."""
+    specs, g = complete_population(n_a, n, **transmission)
+    out = np.zeros((replicates, rounds))
+    for r in range(replicates):
+        res = CultureModel(
+            specs,
+            g,
+            exposures=rounds,
+            ticks_per_exposure=4,
+            rng=1000 + r,
+            engine="fast",
+            measures=False,
+        ).run()
+        for x in res.exposures:
+            out[r, x["exposure"]] += (x["tradition"] == "A") / n
+    return out
+
+
+def one_round_expectation(n_a, n, attraction):
+    """Expected share of A after one round, each learner excluding itself from its models.
+
+    ``attraction(a, c)``: probability of copying A with ``a`` models of A and ``c`` of C.
+    Returns the expected share and its per-replicate variance (independent draws).
+    """
+    q = [attraction(n_a - 1, n - n_a)] * n_a + [attraction(n_a, n - n_a - 1)] * (n - n_a)
+    q = np.array(q)
+    return q.mean(), float((q * (1 - q)).sum()) / n**2
+
+
+def assert_mean(shares, mean, var, replicates):
+    se = math.sqrt(var / replicates)  # binomial standard error of the replicates' mean
+    assert abs(shares.mean() - mean) < 4 * se, (shares.mean(), mean, se)
+
+
+@pytest.mark.parametrize("d", [2.0, 3.0])
+def test_conformist_round_meets_the_textbook_share(d):
+    n, n_a, reps = 40, 24, 150
+    shares = shares_after(n_a, n, 1, reps, choice="conformist", conformity=d)[:, 0]
+    mean, var = one_round_expectation(n_a, n, lambda a, c: a**d / (a**d + c**d))
+    p = n_a / n
+    # the large-population formula, for scale: it differs from the exact mean by < 0.01 here
+    assert abs(mean - p**d / (p**d + (1 - p) ** d)) < 0.01
+    assert_mean(shares, mean, var, reps)
+
+
+def test_unbiased_copying_keeps_the_share_with_binomial_drift():
+    n, n_a, reps = 40, 16, 300
+    shares = shares_after(n_a, n, 1, reps, choice="uniform")[:, 0]
+    mean, var = one_round_expectation(n_a, n, lambda a, c: a / (a + c))
+    assert mean == pytest.approx(n_a / n)  # exactly p, self-exclusion and all
+    assert var == pytest.approx((n_a / n) * (1 - n_a / n) / n, rel=0.01)
+    assert_mean(shares, mean, var, reps)
+    # sample variance of a normal-ish mean: its standard error is var * sqrt(2 / (reps - 1))
+    assert abs(shares.var(ddof=1) - var) < 4 * var * math.sqrt(2 / (reps - 1))
+
+
+def test_payoff_bias_follows_the_replicator_map():
+    n, n_a, reps, b_a, b_c = 40, 12, 150, 3.0, 1.0
+    shares = shares_after(n_a, n, 1, reps, choice="payoff", payoffs={"A": b_a})[:, 0]
+    mean, var = one_round_expectation(n_a, n, lambda a, c: a * b_a / (a * b_a + c * b_c))
+    p = n_a / n
+    assert abs(mean - p * b_a / (p * b_a + (1 - p) * b_c)) < 0.01
+    assert_mean(shares, mean, var, reps)
+
+
+@pytest.mark.slow
+def test_unbiased_drift_over_many_rounds_keeps_p_in_expectation():
+    n, n_a, reps, rounds = 40, 16, 400, 10
+    shares = shares_after(n_a, n, rounds, reps, choice="uniform")
+    p = n_a / n
+    # Wright-Fisher: E[p_t] = p; Var[p_t] = p(1-p)(1 - (1 - 1/N)^t) with N = n
+    final = shares[:, -1]
+    var_t = p * (1 - p) * (1 - (1 - 1 / n) ** rounds)
+    assert abs(final.mean() - p) < 4 * math.sqrt(var_t / reps)
+    assert abs(final.var(ddof=1) - var_t) < 4 * var_t * math.sqrt(2 / (reps - 1))

@@ -72,12 +72,14 @@ class ReferenceEngine:
     def replace(self, idx) -> None:
         """Naive learners take over imitators ``idx``.
 
-        Empty library, outstretched, with the current lengths.
+        Empty library, outstretched, with the current lengths (an arm without ALICE
+        settings, which the model scripts, is only put outstretched).
         """
         m = self.arrays
         for i in np.atleast_1d(idx).tolist():
             lengths = tuple(m.lengths[i, : m.n_joints[i]].tolist())
-            self.imitators[i] = Imitator(m.settings[i], lengths, self.step)
+            if m.settings[i] is not None:
+                self.imitators[i] = Imitator(m.settings[i], lengths, self.step)
             self.state[i] = 0
 
     def state_of(self, i: int) -> np.ndarray:

@@ -49,7 +49,13 @@ from ..measures.traditions import (
 from .agents import AgentSpec, ArmAgent
 from .collect import AGENT_REPORTERS, MODEL_REPORTERS, round_ticks
 from .rows import ColumnRows, FloatColumn
-from .transmission import NOISE_UNIFORMS, TurnoverSettings, choice_weights, turnover_victims
+from .transmission import (
+    NOISE_UNIFORMS,
+    TurnoverSettings,
+    choice_weights,
+    copied_behaviour,
+    turnover_victims,
+)
 
 __all__ = ["CultureModel", "RunResult", "EXPOSURE_COLUMNS"]
 
@@ -414,18 +420,23 @@ class CultureModel(mesa.Model):
             )
         self.T = lens.pop() if lens else int(ticks_per_exposure)
         self.generation = self._generations()
+        self._check_initial()
+        seeds = self._initial_seeds()
         self.labeller = TraditionLabeller(
             [
                 (self.specs[i].id, self.specs[i].lengths, self.specs[i].behaviour)
                 for i in self.demonstrators
-            ],
+            ]
+            + seeds,
             acquired_identity=acquired_identity,
             acquired_disparity=acquired_disparity,
             step=self.step_deg,
         )
+        self._label_initials(seeds)
+        labels = self.labeller.seed_label
         self._seed_code = {
             i: self.labeller.traditions.index(lab)
-            for i, lab in zip(self.demonstrators, self.labeller.seed_label, strict=True)
+            for i, lab in zip(self.demonstrators, labels[: len(self.demonstrators)], strict=True)
         }
         # each agent's models (its predecessors, sorted) and their edge weights: segments of
         # the edge arrays, not a list per agent
@@ -437,13 +448,16 @@ class CultureModel(mesa.Model):
         self.attend = np.full(n, -1, dtype=np.int64)
         self.start = np.zeros(n, dtype=np.int64)
         self.script: list[np.ndarray | None] = [s.behaviour for s in self.specs]
+        #: ideal learners: scripted by the model at each window from what they attend to
+        self._ideal = np.array([s.is_ideal for s in self.specs], dtype=bool)
         self._sync = np.array(
-            [not s.is_demonstrator and s.alice.synchronize for s in self.specs], dtype=bool
+            [s.is_ideal or (not s.is_demonstrator and s.alice.synchronize) for s in self.specs],
+            dtype=bool,
         )
         self.u_offset = np.zeros(n, dtype=np.int64)
         total = 0
         for i, s in enumerate(self.specs):
-            if not s.is_demonstrator and s.alice.generator == "random":
+            if not s.is_demonstrator and not s.is_ideal and s.alice.generator == "random":
                 self.u_offset[i] = total
                 # a proposal is a sequence of up to `imitator` actions (granularity); a
                 # newcomer (turnover) may have more joints than the node's first occupant
@@ -453,7 +467,7 @@ class CultureModel(mesa.Model):
         self.noise = np.zeros(n)
         self.noise_offset = np.zeros(n, dtype=np.int64)
         for i, s in enumerate(self.specs):
-            if not s.is_demonstrator and s.transmission.noise > 0:
+            if not s.is_demonstrator and not s.is_ideal and s.transmission.noise > 0:
                 self.noise[i] = s.transmission.noise
                 self.noise_offset[i] = total
                 total += NOISE_UNIFORMS
@@ -531,6 +545,9 @@ class CultureModel(mesa.Model):
         self.birth = np.zeros(n, dtype=np.int64)
         #: tradition code (``labeller.names``) of each agent's last recorded exposure (-1: none)
         self._last_code = np.full(n, -1, dtype=np.int64)
+        for i, s in enumerate(self.specs):  # an initial behaviour: what it performed before
+            if s.initial is not None:
+                self._last_code[i] = self.labeller.traditions.index(self._initial_label[i])
         self._prestige: dict[str, np.ndarray] = {}
         self._victims: dict[int, tuple[np.ndarray, list]] = {}
         for s in self.specs:  # a missing prestige attribute fails before the run
@@ -708,7 +725,7 @@ class CultureModel(mesa.Model):
             start=self.start,
             u_offset=self.u_offset,
             script=self.script,
-            settings=[None if s.is_demonstrator else s.alice for s in self.specs],
+            settings=[None if s.is_demonstrator or s.is_ideal else s.alice for s in self.specs],
             agent_seed=self._agent_seed,
             noise=self.noise,
             noise_offset=self.noise_offset,
@@ -844,6 +861,7 @@ class CultureModel(mesa.Model):
             and getattr(self.engine, "takes_bounds", False)
             and not self._embodiments_change
             and not self._biased.any()
+            and not self._ideal.any()
             and all(g.attend is not None and not g.in_order for g in self._groups)
         ):
             return None
@@ -915,6 +933,7 @@ class CultureModel(mesa.Model):
         self.mode[idx] = np.where(exploit, EXPLOIT, LEARN)
         self.attend[idx] = self._choose_models(idx)
         self._err[idx] = 0.0
+        self._copy_attended(idx)
 
     def _handle_group(self, t: int, g: _Due) -> None:
         """:meth:`_handle_events` when one group of agents is due (they share the exposure)."""
@@ -945,6 +964,7 @@ class CultureModel(mesa.Model):
         self.mode[idx] = EXPLOIT if exploit else LEARN
         self.attend[idx] = self._choose_models(idx) if g.attend is None else g.attend
         self._err[idx] = 0.0
+        self._copy_attended(idx)
 
     def _handle_events_in_order(self, t: int) -> None:
         """:meth:`_handle_events`, one agent after the other (embodiment changes)."""
@@ -976,6 +996,7 @@ class CultureModel(mesa.Model):
             self.mode[i] = EXPLOIT if exploit else LEARN
             self.attend[i] = self._choose_model(i)
             self._err[i] = 0.0
+            self._copy_attended(np.array([i], dtype=np.int64))
 
     # --- turnover -------------------------------------------------------------------------
     def _replace_due(self, idx: np.ndarray, es: np.ndarray) -> None:
@@ -1037,9 +1058,9 @@ class CultureModel(mesa.Model):
         idx = np.asarray(idx, dtype=np.int64)
         self._write_closed()  # the conformist rule reads the last tradition labels
         labels = None
-        conformist = [int(i) for i in idx if self.specs[i].transmission.choice == "conformist"]
-        if conformist:
-            js = sorted({j for i in conformist for j in self._models[i].tolist()})
+        classed = [int(i) for i in idx if self.specs[i].transmission.reads_classes]
+        if classed:
+            js = sorted({j for i in classed for j in self._models[i].tolist()})
             labels = np.full(self.n_agents, -1, dtype=np.int64)
             labels[js] = self._classes_of(js)
         out = np.full(len(idx), -1, dtype=np.int64)
@@ -1058,6 +1079,7 @@ class CultureModel(mesa.Model):
                     labels=None if labels is None else labels[m],
                     prestige=self._prestige_of(t.prestige)[m] if t.choice == "prestige" else None,
                     errors=self._model_error[m],
+                    payoffs=self._payoffs_of(t, labels[m]) if t.choice == "payoff" else None,
                 )
             )
             multi.append(k)
@@ -1067,6 +1089,89 @@ class CultureModel(mesa.Model):
             models = self._models[int(idx[k])]
             out[k] = models[min(pick, len(models) - 1)]
         return out
+
+    def _payoffs_of(self, t, labels: np.ndarray) -> np.ndarray:
+        """The payoff of each model's tradition (``default_payoff`` if it has not performed)."""
+        names = self.labeller.names
+        return np.array(
+            [t.payoff_of(names[c]) if c >= 0 else t.default_payoff for c in labels.tolist()]
+        )
+
+    # --- ideal learners -------------------------------------------------------------------
+    def _check_initial(self) -> None:
+        """Initial behaviours: one exposure of the arm's own joints, in the action alphabet."""
+        self._initial_label: dict[int, str] = {}
+        for i, s in enumerate(self.specs):
+            if s.initial is None:
+                continue
+            b = np.asarray(s.initial)
+            if b.shape != (self.T, len(s.lengths)):
+                raise ValueError(
+                    f"agent {s.id}: an initial behaviour of {self.T} actions (one exposure) "
+                    f"of {len(s.lengths)} joint changes each, got shape {b.shape}"
+                )
+            if not np.all(np.isin(b, (-self.step_deg, 0, self.step_deg))):
+                raise ValueError(
+                    f"agent {s.id}: initial behaviour values must be in "
+                    f"{{-{self.step_deg}, 0, {self.step_deg}}}"
+                )
+            self._initial_label[i] = s.initial_label or s.id
+
+    def _initial_seeds(self) -> list[tuple]:
+        """The initial behaviours as seeded traditions: one per label, its first arm's."""
+        taken = {self.specs[i].id for i in self.demonstrators}
+        seeds = []
+        for i, label in self._initial_label.items():
+            if label not in taken:
+                taken.add(label)
+                seeds.append((label, self.specs[i].lengths, self.specs[i].initial))
+        return seeds
+
+    def _label_initials(self, seeds: list[tuple]) -> None:
+        """Each initial behaviour's label: a demonstrator's (or an earlier seed's) if equal."""
+        given = self.labeller.seed_label[len(self.demonstrators) :]
+        label_of = {sd[0]: g for sd, g in zip(seeds, given, strict=True)}
+        for i, label in self._initial_label.items():
+            self._initial_label[i] = label_of.get(label, label)
+
+    def _shown_by(self, j: int) -> tuple[tuple, np.ndarray]:
+        """``(lengths, actions)`` of the behaviour arm ``j`` shows an ideal learner now.
+
+        A scripted arm's script; else what it did in its last exposure (nothing, outstretched,
+        if that was a previous occupant's, before turnover), or its initial behaviour.
+        """
+        s = self.specs[j]
+        lengths = tuple(self.lengths[j, : self.n_joints[j]].tolist())
+        if s.is_demonstrator or self._plan_now.get(j, (None,))[0] == SCRIPTED:
+            return lengths, self.script[j]
+        last = self._last_exposure[j]
+        if last >= 0 and last >= self.birth[j]:
+            return self.last_behaviours[s.id]
+        if last < 0 and s.initial is not None:
+            return s.lengths, s.initial
+        return lengths, np.zeros((self.T, len(lengths)), dtype=np.int64)
+
+    def _copy_attended(self, idx: np.ndarray) -> None:
+        """Ideal learners among ``idx`` perform what they attend to (their own, exploiting)."""
+        ideal = idx[self._ideal[idx]]
+        if not ideal.size:
+            return
+        self._write_closed()  # they read the last behaviours
+        for i in ideal.tolist():
+            s = self.specs[i]
+            j = i if self.mode[i] == EXPLOIT else int(self.attend[i])
+            _, actions = self._shown_by(j)
+            noise = s.transmission.noise
+            u = self.rng.random((self.T, NOISE_UNIFORMS)) if noise > 0 and j != i else None
+            self.script[i] = copied_behaviour(
+                actions,
+                int(self.n_joints[i]),
+                self.step_deg,
+                s.alice.correspondence,
+                noise if u is not None else 0.0,
+                u,
+            )
+            self.mode[i] = SCRIPTED
 
     def _choose_model(self, i: int) -> int:
         if self._biased[i]:
@@ -1476,7 +1581,7 @@ class CultureModel(mesa.Model):
             c["model_nj"], c["model_lengths"] = self.n_joints[model], self.lengths[model]
         nj = c["nj"]
         c["model_nj"] = np.where(att >= 0, c["model_nj"], 0)
-        learned = c["modes"] != SCRIPTED
+        learned = (c["modes"] != SCRIPTED) & ~self._ideal[idx]
         err = c["err"] / self.T
         n = len(idx)
         # an agent may close several windows here: its last one is the last in the order

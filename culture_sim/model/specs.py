@@ -13,7 +13,10 @@ import numpy as np
 from ..alice.settings import AliceSettings
 from .transmission import TransmissionSettings
 
-__all__ = ["AgentSpec", "EmbodimentSchedule"]
+__all__ = ["AgentSpec", "EmbodimentSchedule", "LEARNERS"]
+
+#: How an arm that is not a demonstrator learns: ALICE, or the ideal copier of discrete traits.
+LEARNERS = ("alice", "ideal")
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,12 @@ class AgentSpec:
         schedule: Optional embodiment changes during learning.
         transmission: Whom the imitator attends to and its copy noise (ignored for
             demonstrators).
+        learner: One of :data:`LEARNERS`: ``alice`` learns by ALICE; ``ideal`` performs, in
+            each exposure, exactly the behaviour its model showed in the model's last one
+            (mapped through the correspondence onto another embodiment).
+        initial: ``(T, n)`` actions in degrees the learner has performed before its first
+            exposure (``ideal`` learners only), or ``None`` (it starts outstretched).
+        initial_label: The tradition label of ``initial`` (its name in the scenario).
     """
 
     id: str
@@ -89,6 +98,23 @@ class AgentSpec:
     alice: AliceSettings = field(default_factory=AliceSettings)
     schedule: EmbodimentSchedule | None = None
     transmission: TransmissionSettings = field(default_factory=TransmissionSettings)
+    learner: str = "alice"
+    initial: np.ndarray | None = None
+    initial_label: str | None = None
+
+    def __post_init__(self):
+        if self.learner not in LEARNERS:
+            raise ValueError(f"learner must be one of {', '.join(LEARNERS)}, got {self.learner!r}")
+        if self.initial is not None and (self.is_demonstrator or self.learner != "ideal"):
+            raise ValueError(
+                f"agent {self.id}: an initial behaviour needs learner ideal (a demonstrator "
+                "performs its own; an ALICE learner learns its behaviour by watching)"
+            )
+
+    @property
+    def is_ideal(self) -> bool:
+        """Whether this is an ideal learner (a copier of discrete traits)."""
+        return not self.is_demonstrator and self.learner == "ideal"
 
     @property
     def is_demonstrator(self) -> bool:

@@ -61,6 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..engine.contract import NOISE_UNIFORMS, perturb
+from ..rabit.correspondence import Correspondence, correspondence_matrix
 
 __all__ = [
     "CHOICES",
@@ -68,6 +69,7 @@ __all__ = [
     "TransmissionSettings",
     "TurnoverSettings",
     "choice_weights",
+    "copied_behaviour",
     "perturb",
     "turnover_count",
     "turnover_victims",
@@ -115,7 +117,9 @@ class TransmissionSettings:
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"payoff of {label} must be a finite number > 0, got {v}")
         if not (math.isfinite(self.default_payoff) and self.default_payoff > 0):
-            raise ValueError(f"default_payoff must be a finite number > 0, got {self.default_payoff}")
+            raise ValueError(
+                f"default_payoff must be a finite number > 0, got {self.default_payoff}"
+            )
         if self.naive not in NAIVE:
             raise ValueError(f"naive must be one of {', '.join(NAIVE)}, got {self.naive!r}")
         if self.choice not in CHOICES:
@@ -284,6 +288,52 @@ def _normalised(p: np.ndarray, log_p) -> np.ndarray:
         return np.full(len(p), 1.0 / len(p))
     q = np.exp(lp - m)
     return q / q.sum()
+
+
+def copied_behaviour(
+    actions: np.ndarray,
+    n_joints: int,
+    step: int,
+    correspondence: Correspondence | None = None,
+    noise: float = 0.0,
+    uniforms: np.ndarray | None = None,
+) -> np.ndarray:
+    """What an ideal learner of ``n_joints`` joints performs after watching ``actions``.
+
+    The same actions on the same joint count. Onto another joint count, each tick's action
+    goes through the correspondence matrix ``W_hat`` (imitator joints x model joints): joint
+    ``i`` turns by ``sum_j W_hat[i, j] a_j`` rounded to the nearest of ``-step, 0, step``
+    (half to even), negated with ``mirror``. With copy noise, tick ``t`` is then perturbed
+    with ``uniforms[t]`` (:func:`perturb`, :data:`NOISE_UNIFORMS` per tick).
+
+    Args:
+        actions: ``(T, n_model)`` the model's actions in degrees.
+        n_joints: The learner's joint count.
+        step: Joint angle step in degrees.
+        correspondence: The learner's correspondence (default ``clamp``).
+        noise: Per-tick probability that one joint is redrawn.
+        uniforms: ``(T, NOISE_UNIFORMS)`` with ``noise > 0``.
+
+    Returns:
+        ``(T, n_joints)`` int64 actions in degrees.
+
+    Examples:
+        >>> copied_behaviour(np.array([[10, -10, 0]]), 3, 10).tolist()
+        [[10, -10, 0]]
+        >>> copied_behaviour(np.array([[10, 10, -10]]), 2, 10).tolist()  # clamp: joints 2, 3
+        [[10, -10]]
+    """
+    a = np.asarray(actions, dtype=np.int64)
+    digits = a // step
+    if a.shape[1] != n_joints:
+        corr = Correspondence.of(correspondence)
+        w = correspondence_matrix(corr, n_joints, a.shape[1])
+        digits = np.clip(np.rint(digits @ w.T), -1, 1).astype(np.int64)
+        if corr.reflect:
+            digits = -digits
+    if noise > 0:
+        digits = np.stack([perturb(d, u, noise) for d, u in zip(digits, uniforms, strict=True)])
+    return digits * step
 
 
 def turnover_count(settings: TurnoverSettings, n_imitators: int) -> int:

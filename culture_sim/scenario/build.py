@@ -31,7 +31,7 @@ import hashlib
 import itertools
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -357,7 +357,7 @@ def _behaviour(text: str, lengths: list[float], step: int, path: str) -> np.ndar
             f"{e.expected}" + ("" if got else f" (at character {e.position})"),
             got,
         ) from None
-    n = len(lengths)
+    n = actions.shape[1] if lengths is None else len(lengths)
     if actions.shape[1] != n:
         raise ScenarioError(
             path,
@@ -432,6 +432,53 @@ def _turnover(data: dict, specs, sc: Scenario):
     )
 
 
+def _initial_layout(pop: dict, demos: dict, seed: int) -> dict[int, str]:
+    """Which learner node of a population starts with which ``population.initial`` behaviour.
+
+    Largest-remainder counts of the learners (shares summing below 1 leave the rest
+    outstretched), laid on the learner nodes in an order shuffled per run.
+    """
+    shares = pop.get("initial") or {}
+    if not shares:
+        return {}
+    learners = [n for n in range(pop["size"]) if n not in demos]
+    texts = list(shares)
+    rest = max(0.0, 1.0 - sum(shares.values()))
+    counts = _shares(len(learners), [shares[t] for t in texts] + [rest])
+    order = np.random.default_rng([seed, 3]).permutation(len(learners)).tolist()
+    out, k = {}, 0
+    for text, c in zip(texts, counts, strict=False):
+        for node in order[k : k + c]:
+            out[learners[node]] = text
+        k += c
+    return out
+
+
+def _set_initials(specs: list, initials: list, ticks: int, step: int) -> None:
+    """Give the ideal learners of ``initials`` their initial behaviour (one exposure long).
+
+    A behaviour written for another joint count is mapped onto the arm through its
+    correspondence, as the arm would copy it.
+    """
+    from ..model.transmission import copied_behaviour
+
+    parsed: dict = {}
+    for k, text, path in initials:
+        s = specs[k]
+        if text not in parsed:
+            parsed[text] = _behaviour(text, None, step, path)
+        actions = parsed[text]
+        if len(actions) != ticks:
+            raise ScenarioError(
+                path,
+                f"a behaviour of {ticks} actions (one exposure, as long as the demonstrators' "
+                "or ticks_per_exposure)",
+                f"{len(actions)} actions in {text!r}",
+            )
+        actions = copied_behaviour(actions, len(s.lengths), step, s.alice.correspondence)
+        specs[k] = replace(s, initial=actions, initial_label=text)
+
+
 def _check_prestige(specs, paths, tpaths, graph) -> None:
     """A prestige attribute must be a number > 0 on every node."""
     checked = {"in_degree"}
@@ -501,6 +548,11 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                     f"{p}.embodiment_schedule",
                     "no embodiment schedule on a demonstrator (schedules change learners)",
                 )
+            for key in ("learner", "initial"):
+                if a["behaviour"] is not None and a[key] is not None:
+                    raise ScenarioError(
+                        f"{p}.{key}", f"no {key} on a demonstrator (it performs its behaviour)"
+                    )
             entries.append(
                 (
                     p,
@@ -512,6 +564,11 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                     a["embodiment_schedule"],
                     f"{p}.embodiment_schedule",
                     (a["transmission"], f"{p}.transmission"),
+                    (
+                        a["learner"] or data["learner"],
+                        f"{p}.learner" if a["learner"] else "learner",
+                    ),
+                    (a["initial"], f"{p}.initial"),
                 )
             )
     else:
@@ -553,6 +610,11 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                     str(d["node"]),
                 )
             demos[d["node"]] = (k, d)
+        initial = _initial_layout(pop, demos, seed)
+        learner = (
+            pop["learner"] or data["learner"],
+            "population.learner" if pop["learner"] else "learner",
+        )
         for node in range(pop["size"]):
             p = f"population (node {node})"
             lengths = pop["embodiments"][layout[node]]["lengths"]
@@ -574,6 +636,8 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                     None,
                     "",
                     (pop["transmission"], "population.transmission"),
+                    learner,
+                    (initial.get(node), "population.initial"),
                 )
             )
 
@@ -584,7 +648,10 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
     alice_of: dict = {}
     transmission_of: dict = {}
     lengths_of: dict = {}  # and the arms of one embodiment its lengths tuple
-    for p, aid, lengths, beh, bpath, (alice_o, apath), sched, spath, (tr_o, tpath) in entries:
+    initials = []  # (spec index, text, path)
+    for entry in entries:
+        p, aid, lengths, beh, bpath, (alice_o, apath), sched, spath, (tr_o, tpath) = entry[:9]
+        (learner, lpath), (initial, ipath) = entry[9:]
         own_lengths = tuple(float(x) for x in lengths)
         own_lengths = lengths_of.setdefault(own_lengths, own_lengths)
         tpaths.append(tpath if tr_o is not None else "transmission")
@@ -629,6 +696,14 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                         )
             if (id(tr_o), tpath) not in transmission_of:
                 transmission_of[id(tr_o), tpath] = _transmission(data["transmission"], tr_o, tpath)
+            if initial is not None:
+                if learner != "ideal":
+                    raise ScenarioError(
+                        ipath,
+                        f"learner: ideal for an initial behaviour (set at {lpath}; an ALICE "
+                        "learner acquires its behaviour by watching)",
+                    )
+                initials.append((len(specs), initial, ipath))
             specs.append(
                 AgentSpec(
                     aid,
@@ -636,9 +711,11 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
                     alice=settings,
                     schedule=schedule,
                     transmission=transmission_of[id(tr_o), tpath],
+                    learner=learner,
                 )
             )
         paths.append(p)
+    _set_initials(specs, initials, first_len[0] if first_len else sc.ticks_per_exposure, step)
 
     from .limits import check_run_memory
 
@@ -758,6 +835,8 @@ def _check_graph(sc: Scenario, specs, paths, graph) -> None:
 
 
 def _structure_depends_on_seed(sc: Scenario) -> bool:
+    if sc.population is not None and sc.population.initial:
+        return True
     if (
         sc.population is not None
         and sc.population.assign == "random"

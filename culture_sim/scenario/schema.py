@@ -183,7 +183,10 @@ class AliceOverride(_Strict):
 
 
 # --- transmission and turnover ---------------------------------------------------------------
-Choice = Literal["weight", "uniform", "conformist", "prestige", "success"]
+Choice = Literal["weight", "uniform", "conformist", "prestige", "success", "payoff"]
+Naive = Literal["count", "ignore"]
+Payoff = Annotated[float, Field(gt=0, le=MAX_MAGNITUDE, allow_inf_nan=False)]
+Learner = Literal["alice", "ideal"]
 
 
 class TransmissionBlock(_Strict):
@@ -192,7 +195,7 @@ class TransmissionBlock(_Strict):
     choice: Choice = Field(
         "weight",
         description="model choice: weight (edge weight, the default) | uniform | conformist "
-        "| prestige | success",
+        "| prestige | success | payoff",
     )
     conformity: float = Field(
         1.0,
@@ -219,6 +222,15 @@ class TransmissionBlock(_Strict):
         description="copy noise: per tick, probability that one joint of the executed "
         "action is redrawn",
     )
+    payoffs: dict[str, Payoff] = Field(
+        {}, description="payoff: P(model) ~ weight * payoff of its tradition, by label"
+    )
+    default_payoff: Payoff = Field(1.0, description="payoff of the traditions not listed")
+    naive: Naive = Field(
+        "count",
+        description="conformist and payoff: arms that have not performed yet form one class "
+        "(count) or none (ignore)",
+    )
 
 
 class TransmissionOverride(_Strict):
@@ -233,6 +245,9 @@ class TransmissionOverride(_Strict):
     prestige_exponent: float | None = Field(None, allow_inf_nan=False)
     selectivity: float | None = Field(None, ge=0, allow_inf_nan=False)
     noise: float | None = Field(None, ge=0, le=1)
+    payoffs: dict[str, Payoff] | None = None
+    default_payoff: Payoff | None = None
+    naive: Naive | None = None
 
 
 class TurnoverBlock(_Strict):
@@ -313,6 +328,12 @@ class AgentEntry(_Strict):
     alice: AliceOverride | None = None
     embodiment_schedule: Schedule | None = None
     transmission: TransmissionOverride | None = None
+    learner: Learner | None = Field(None, description="alice | ideal (default: the scenario's)")
+    initial: str | None = Field(
+        None,
+        max_length=MAX_BEHAVIOUR_CHARS,
+        description="an ideal learner's behaviour before its first exposure",
+    )
 
 
 class Embodiment(_Strict):
@@ -355,6 +376,22 @@ class Population(_Strict):
     transmission: TransmissionOverride | None = Field(
         None, description="transmission settings of the population's imitators"
     )
+    learner: Learner | None = Field(None, description="alice | ideal (default: the scenario's)")
+    initial: dict[str, Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]] | None = Field(
+        None,
+        description="behaviour -> share of the learners performing it before their first "
+        "exposure (ideal learners; shares sum to at most 1, the rest start outstretched)",
+    )
+
+    @field_validator("initial")
+    @classmethod
+    def _shares_at_most_one(cls, v):
+        if v is not None:
+            if not v:
+                raise ValueError("at least one behaviour (or no initial)")
+            if sum(v.values()) > 1 + 1e-9:
+                raise ValueError(f"shares summing to at most 1, got {sum(v.values()):g}")
+        return v
 
 
 # --- graphs -----------------------------------------------------------------------------------
@@ -577,6 +614,10 @@ class Scenario(_Strict):
     graph: Graph = Field(ChainGraph())
     alice: AliceBlock = Field(AliceBlock())
     transmission: TransmissionBlock = Field(TransmissionBlock())
+    learner: Learner = Field(
+        "alice",
+        description="how learners learn: alice, or ideal (perform exactly what they attend to)",
+    )
     turnover: TurnoverBlock | None = None
     sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
         {}, description="dotted path -> values; the full grid is run"
