@@ -270,3 +270,154 @@ def test_unbiased_drift_over_many_rounds_keeps_p_in_expectation():
     var_t = p * (1 - p) * (1 - (1 - 1 / n) ** rounds)
     assert abs(final.mean() - p) < 4 * math.sqrt(var_t / reps)
     assert abs(final.var(ddof=1) - var_t) < 4 * var_t * math.sqrt(2 / (reps - 1))
+
+
+# --- scenario keys ------------------------------------------------------------------------
+import copy  # noqa: E402
+import csv  # noqa: E402
+
+import yaml  # noqa: E402
+
+from culture_sim.cli import main  # noqa: E402
+
+SCENARIO = {
+    "name": "traits",
+    "seed": 2,
+    "exposures": 2,
+    "learner": "ideal",
+    "ticks_per_exposure": 4,
+    "population": {
+        "size": 10,
+        "embodiments": [{"lengths": [20, 20, 20]}],
+        "initial": {"[10,0,0]^4": 0.6, "[0,0,10]^4": 0.4},
+    },
+    "graph": {"kind": "complete"},
+    "transmission": {"choice": "payoff", "payoffs": {"[10,0,0]^4": 2.0}, "naive": "ignore"},
+    "output": {"figures": False},
+}
+
+
+def write(tmp_path, d, name="s.yaml"):
+    f = tmp_path / name
+    f.write_text(yaml.safe_dump(d))
+    return f
+
+
+def read(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_population_initial_shares_and_payoff_run_from_the_command_line(tmp_path):
+    d = copy.deepcopy(SCENARIO)
+    d["sweep"] = {"transmission.default_payoff": [0.5, 1.0]}
+    f = write(tmp_path, d)
+    assert main(["run", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    rows = read(tmp_path / "out" / "exposures.csv")
+    assert {r["transmission.default_payoff"] for r in rows} == {"0.5", "1.0"}
+    assert {r["tradition"] for r in rows} <= {"[10,0,0]^4", "[0,0,10]^4"}
+    assert all(r["error"] == "" and r["role"] == "imitator" for r in rows)
+
+
+def test_initial_counts_are_the_shares_of_the_learners(tmp_path):
+    # uniform copying for one exposure of 0 rounds is not possible: count the initial layout
+    from culture_sim.scenario import load_scenario
+    from culture_sim.scenario.build import build_parts
+
+    d = copy.deepcopy(SCENARIO)
+    d["population"]["size"] = 9
+    d["population"]["demonstrators"] = [{"node": 0, "behaviour": "[10,0,0]^4"}]
+    d["population"]["initial"] = {"[0,0,10]^4": 0.5}  # half of 8 learners; the rest naive
+    sc = load_scenario(write(tmp_path, d))
+    for seed in (1, 2):
+        specs = build_parts(sc, seed).specs
+        assert sum(s.initial is not None for s in specs) == 4
+        assert specs[0].initial is None and specs[0].is_demonstrator
+
+
+BAD = [
+    (("learner",), "copy", "learner"),
+    (("population", "learner"), "textbook", "population.learner"),
+    (("transmission", "naive"), "skip", "transmission.naive"),
+    (("transmission", "default_payoff"), 0, "transmission.default_payoff"),
+    (("transmission", "payoffs"), {"m": -1}, "transmission.payoffs.m"),
+    (("transmission", "choice"), "payof", "transmission.choice"),
+    (("population", "initial"), {"[10,0,0]^4": 0.7, "[0,0,10]^4": 0.4}, "population.initial"),
+    (("population", "initial"), {"[10,0,0]^3": 1.0}, "population.initial"),
+    (("population", "initial"), {"[20,0,0]^4": 1.0}, "population.initial"),
+    (("population", "initial"), {"paper.z": 1.0}, "population.initial"),
+]
+
+
+@pytest.mark.parametrize("path,value,field", BAD, ids=[b[2] + str(k) for k, b in enumerate(BAD)])
+def test_bad_trait_keys_exit_2_naming_the_field(tmp_path, capsys, path, value, field):
+    d = copy.deepcopy(SCENARIO)
+    cur = d
+    for p in path[:-1]:
+        cur = cur[p]
+    cur[path[-1]] = value
+    f = write(tmp_path, d)
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(f) in err and field in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+def test_initial_needs_an_ideal_learner_and_no_demonstrator(tmp_path, capsys):
+    d = {
+        "name": "a",
+        "agents": [
+            {"id": "d", "lengths": [20, 20, 20], "behaviour": "[10,0,0]^4"},
+            {"id": "i", "lengths": [20, 20, 20], "initial": "[0,0,10]^4"},
+        ],
+        "output": {"figures": False},
+    }
+    f = write(tmp_path, d)
+    assert main(["validate", str(f)]) == 2
+    assert "agents[1].initial" in capsys.readouterr().err
+    d["agents"][1]["learner"] = "ideal"
+    assert main(["validate", str(write(tmp_path, d))]) == 0
+    d["agents"][0]["initial"] = "[0,0,10]^4"
+    assert main(["validate", str(write(tmp_path, d))]) == 2
+    assert "agents[0].initial" in capsys.readouterr().err
+
+
+def test_set_overrides_the_learner_and_the_rule(tmp_path):
+    d = copy.deepcopy(SCENARIO)
+    f = write(tmp_path, d)
+    out = tmp_path / "out"
+    args = ["--set", "transmission.choice=conformist", "--set", "transmission.conformity=700"]
+    assert main(["run", str(f), "--out", str(out), "--quiet", *args]) == 0
+    rows = read(out / "exposures.csv")
+    # D = 700 on 6 : 4 (each excluding itself, 5 : 4 at worst): every learner copies the majority
+    assert {r["tradition"] for r in rows} == {"[10,0,0]^4"}
+    assert main(["run", str(f), "--out", str(tmp_path / "o2"), "--set", "learner=ideals"]) == 2
+
+
+def test_schema_lists_the_new_keys():
+    from culture_sim.scenario.schema import json_schema
+
+    text = str(json_schema())
+    for key in ("learner", "initial", "payoffs", "default_payoff", "naive", "payoff"):
+        assert key in text
+
+
+def test_learner_is_sweepable_beside_alice(tmp_path):
+    d = {
+        "name": "side-by-side",
+        "exposures": 2,
+        "agents": [
+            {"id": "d", "lengths": [20, 20, 20], "behaviour": "([10,0,0]^3 [0,10,0]^3)^2"},
+            {"id": "i", "lengths": [20, 20, 20]},
+        ],
+        "sweep": {"learner": ["alice", "ideal"]},
+        "output": {"figures": False},
+    }
+    out = tmp_path / "out"
+    assert main(["run", str(write(tmp_path, d)), "--out", str(out), "--quiet"]) == 0
+    rows = [r for r in read(out / "exposures.csv") if r["agent"] == "i"]
+    alice = [r for r in rows if r["learner"] == "alice"]
+    ideal_rows = [r for r in rows if r["learner"] == "ideal"]
+    assert all(r["error"] != "" for r in alice) and all(r["error"] == "" for r in ideal_rows)
+    assert all(float(r["action_identity_to_origin"]) == 1.0 for r in ideal_rows)
