@@ -12,6 +12,8 @@
     culture-sim view SCENARIO.yaml [--port PORT]
     culture-sim reproduce [--out DIR] [--quick] [--docs DIR] [--workers N] [--engine E]
                           [--only KEY ...] [--analyse-only] [--scenarios DIR]
+    culture-sim nbda [FOLDER] [--acquisitions CSV --network EDGES] [--out DIR] [--end T]
+                     [--undirected]
 
 :func:`build_parser` is the one argument parser of the package: every subcommand and every
 option is parsed here, and the layers below take plain arguments (``python -m
@@ -196,7 +198,32 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder of the paper's scenarios (default scenarios/paper in the current directory)",
     )
+    _add_nbda(sub)
     return parser
+
+
+def _add_nbda(sub) -> None:
+    p = sub.add_parser(
+        "nbda",
+        help="network-based diffusion analysis (OADA, TADA) of a results folder or your data",
+        description="Fit the social transmission rate s (OADA and TADA, with its profile-"
+        "likelihood 95%% interval and AICc against the asocial model) and write nbda.csv and "
+        "nbda.md (docs/nbda.md).",
+    )
+    p.add_argument("folder", nargs="?", default=None, help="a results folder of culture-sim run")
+    p.add_argument(
+        "--acquisitions", default=None, metavar="CSV", help="individual,time (or order) CSV"
+    )
+    p.add_argument(
+        "--network", default=None, metavar="EDGES", help="edge list (u v [weight]) or GraphML"
+    )
+    p.add_argument(
+        "--out", default=None, metavar="DIR", help="output folder (default: the data's folder)"
+    )
+    p.add_argument("--end", type=float, default=None, metavar="T", help="end of the observation")
+    p.add_argument(
+        "--undirected", action="store_true", help="edge-list edges go both ways (association)"
+    )
 
 
 # --- commands -------------------------------------------------------------------------------
@@ -421,6 +448,35 @@ def _cmd_reproduce(args) -> int:
     return int(result) if isinstance(result, int) else EXIT_OK
 
 
+def _cmd_nbda(args) -> int:
+    if (args.folder is None) == (args.acquisitions is None):
+        raise CommandError("give a results FOLDER, or --acquisitions CSV with --network EDGES")
+    if args.acquisitions is not None and args.network is None:
+        raise CommandError("--acquisitions needs --network EDGES")
+    if args.folder is not None and (args.network or args.end is not None or args.undirected):
+        raise CommandError("--network, --end and --undirected go with --acquisitions")
+    from .inference.nbda import run_nbda
+    from .scenario.errors import ScenarioError
+
+    try:
+        written = run_nbda(
+            args.folder,
+            acquisitions=args.acquisitions,
+            network=args.network,
+            out=args.out,
+            end=args.end,
+            undirected=args.undirected,
+        )
+    except ScenarioError as e:
+        raise CommandError(str(e)) from None
+    except OSError as e:
+        print(f"culture-sim: error: could not write the results: {e}", file=sys.stderr)
+        return EXIT_WRITE
+    for path in written:
+        print(path)
+    return EXIT_OK
+
+
 _COMMANDS = {
     "run": _cmd_run,
     "validate": _cmd_validate,
@@ -429,6 +485,7 @@ _COMMANDS = {
     "analyse": _cmd_analyse,
     "view": _cmd_view,
     "reproduce": _cmd_reproduce,
+    "nbda": _cmd_nbda,
 }
 
 

@@ -16,11 +16,12 @@ model by AICc:
 - **OADA** (order of acquisition): the likelihood of who acquired next, given who could;
   ``lambda0`` cancels. Individuals recorded at the same time (or the same order) are a tied
   group: each was at risk with the network as it was before any of them acquired (none of
-  them learns from another), and the group's probability is Efron's approximation of the
-  probability of every order of the group (OADA is a proportional-hazards partial
-  likelihood, and Efron's is the standard treatment of tied times there);
+  them learns from another), and the group's probability, the sum over its orders, is
+  ``d!`` times Efron's approximation of the mean over them (OADA is a proportional-hazards
+  partial likelihood, and Efron's is the standard treatment of tied times there; it is
+  exact when the tied have the same rate);
 - **TADA** (time of acquisition, constant ``lambda0``), in discrete time: the observation is
-  cut at every recorded time; during an interval ``(t_{k-1}, t_k]`` the rate stays as the
+  cut at every recorded time (and, in a results folder, at every exposure); during an interval ``(t_{k-1}, t_k]`` the rate stays as the
   network was at ``t_{k-1}``, so an individual recorded at ``t_k`` acquired in that interval
   with probability ``1 - exp(-rate * (t_k - t_{k-1}))``, and one still naive survived it
   with ``exp(-rate * (t_k - t_{k-1}))``. This is the exact likelihood of data recorded at
@@ -52,7 +53,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import optimize, sparse, stats
+from scipy import optimize, sparse, special, stats
 
 from ..scenario.errors import ScenarioError
 
@@ -105,6 +106,8 @@ class Diffusion:
         end: The end of the observation (individuals never seen to acquire were naive until
             then).
         timed: ``False`` when ``times`` are an order only (no TADA).
+        observed: The times of observation, when known (every exposure of a run); by default
+            the recorded times and ``end``. TADA's intervals end at these times.
     """
 
     individuals: list[str]
@@ -112,6 +115,7 @@ class Diffusion:
     times: np.ndarray
     end: float
     timed: bool = True
+    observed: np.ndarray | None = None
 
 
 @dataclass
@@ -188,6 +192,8 @@ class Fit:
 def _intervals(d: Diffusion) -> np.ndarray:
     """The ends of the intervals the observation is cut into (acquisition times, then end)."""
     t = d.times[np.isfinite(d.times) & (d.times > 0)]
+    if d.observed is not None:
+        t = np.concatenate([t, d.observed])
     ends = np.unique(t)
     if d.timed and (len(ends) == 0 or d.end > ends[-1]):
         ends = np.append(ends, d.end)
@@ -253,13 +259,14 @@ def _efron_fractions(interval: np.ndarray) -> np.ndarray:
 
 
 def oada_loglik(ev: Events, s: float) -> float:
-    """The OADA log-likelihood of ``s`` (Efron's treatment of tied acquisitions)."""
+    """The OADA log-likelihood of ``s`` (a tie of ``d``: ``d!`` times Efron's mean order)."""
     w = 1.0 + s * ev.c
     risk = ev.at_risk + s * ev.c_at_risk
     tied = np.bincount(ev.interval, weights=w, minlength=len(risk))
     fraction = _efron_fractions(ev.interval)
     denominators = risk[ev.interval] - fraction * tied[ev.interval]
-    return float(np.log(w).sum() - np.log(denominators).sum())
+    orders = float(np.sum(special.gammaln(np.bincount(ev.interval) + 1.0)))  # log d! per tie
+    return float(np.log(w).sum() - np.log(denominators).sum() + orders)
 
 
 def tada_loglik(ev: Events, lambda0: float, s: float) -> float:
@@ -281,7 +288,8 @@ def _tada_lambda0(ev: Events, s: float) -> float:
 
     def slope(lam):  # d LL / d lambda0, times lambda0: decreasing in lambda0
         x = lam * rate_dt
-        return float(np.sum(x / np.expm1(x))) - lam * exposure
+        with np.errstate(over="ignore"):  # x / expm1(x) -> 0 for large x
+            return float(np.sum(x / np.expm1(x))) - lam * exposure
 
     high = ev.n / exposure  # where slope < 0 (x / expm1(x) < 1)
     low = high * 1e-6
@@ -434,7 +442,8 @@ def simulate(
             times[new] = step
             knows |= new
     names = individuals or [str(k) for k in range(n)]
-    return Diffusion(names, w, times, float(end), True)
+    steps = None if continuous else np.arange(1.0, int(end) + 1)
+    return Diffusion(names, w, times, float(end), True, steps)
 
 
 # --- reading data -----------------------------------------------------------------------------
@@ -496,8 +505,8 @@ def _csv_rows(path: Path):
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
             rows = [(reader_line, row) for reader_line, row in _numbered(csv.reader(fh))]
-    except (UnicodeDecodeError, csv.Error) as e:
-        raise _bad(path, "", "a UTF-8 CSV file", f"a {type(e).__name__}") from None
+    except (UnicodeDecodeError, csv.Error, OSError) as e:
+        raise _bad(path, "", "a readable UTF-8 CSV file", f"a {type(e).__name__}") from None
     if not rows:
         raise _bad(path, "", "a header line with the columns individual and time (or order)")
     header = [h.strip() for h in rows[0][1]]
@@ -662,9 +671,9 @@ def _run_diffusion(spec, rows, file: Path) -> Diffusion:
     for s in parts.specs:
         if s.is_demonstrator:
             times[index[s.id]] = 0.0
-    return Diffusion(
-        nodes, _weights(parts.graph, nodes, attention=True), times, float(exposures), True
-    )
+    weights = _weights(parts.graph, nodes, attention=True)
+    steps = np.arange(1.0, exposures + 1)  # every exposure is an observation
+    return Diffusion(nodes, weights, times, float(exposures), True, steps)
 
 
 def folder_diffusions(folder) -> Dataset:
@@ -778,10 +787,11 @@ within chi-squared(1, 0.95) / 2 = {drop:.3f} log-likelihood units of the maximum
 maximised over `lambda0` at each `s`), AICc with the number of acquisition events as the
 sample size (OADA: 1 parameter against 0; TADA: 2 against 1). Diffusions of a group are
 pooled (one `s` and one `lambda0`). TADA is in discrete time: the observation is cut at every
-recorded time, the rates of an interval are those of the network at its start, and an
+recorded time (in a results folder: at every exposure), the rates of an interval are those of the network at its start, and an
 individual recorded at `t_k` acquired somewhere in `(t_(k-1), t_k]`. Individuals recorded at
-the same time are tied: none of them learned from another, and OADA gives the group Efron's
-approximation of the probability of its orders.
+the same time are tied: none of them learned from another, and OADA gives the group the
+probability of any of its orders (`d!` times Efron's approximation of their mean, exact when
+the tied have the same rate).
 """
 
 
