@@ -21,13 +21,13 @@ model by AICc:
   partial likelihood, and Efron's is the standard treatment of tied times there; it is
   exact when the tied have the same rate);
 - **TADA** (time of acquisition, constant ``lambda0``), in discrete time: the observation is
-  cut at every recorded time (and, in a results folder, at every exposure); during an interval ``(t_{k-1}, t_k]`` the rate stays as the
-  network was at ``t_{k-1}``, so an individual recorded at ``t_k`` acquired in that interval
-  with probability ``1 - exp(-rate * (t_k - t_{k-1}))``, and one still naive survived it
-  with ``exp(-rate * (t_k - t_{k-1}))``. This is the exact likelihood of data recorded at
-  discrete times (observation sessions; the exposures of a culture_sim run) and handles ties
-  the same way; individuals never seen to acquire are censored at the end of the
-  observation.
+  cut at every recorded time (and, in a results folder, at every exposure); during an
+  interval ``(t_{k-1}, t_k]`` the rate stays as the network was at ``t_{k-1}``, so an
+  individual recorded at ``t_k`` acquired in that interval with probability
+  ``1 - exp(-rate * (t_k - t_{k-1}))``, and one still naive survived it with
+  ``exp(-rate * (t_k - t_{k-1}))``. This is the exact likelihood of data recorded at discrete
+  times (observation sessions; the exposures of a culture_sim run) and handles ties the same
+  way; individuals never seen to acquire are censored at the end of the observation.
 
 The 95 % interval of ``s`` is the profile-likelihood one: every ``s >= 0`` whose profile
 log-likelihood (maximised over ``lambda0`` for TADA) is within ``chi2_1(0.95) / 2`` of the
@@ -787,11 +787,11 @@ within chi-squared(1, 0.95) / 2 = {drop:.3f} log-likelihood units of the maximum
 maximised over `lambda0` at each `s`), AICc with the number of acquisition events as the
 sample size (OADA: 1 parameter against 0; TADA: 2 against 1). Diffusions of a group are
 pooled (one `s` and one `lambda0`). TADA is in discrete time: the observation is cut at every
-recorded time (in a results folder: at every exposure), the rates of an interval are those of the network at its start, and an
-individual recorded at `t_k` acquired somewhere in `(t_(k-1), t_k]`. Individuals recorded at
-the same time are tied: none of them learned from another, and OADA gives the group the
-probability of any of its orders (`d!` times Efron's approximation of their mean, exact when
-the tied have the same rate).
+recorded time (in a results folder: at every exposure), the rates of an interval are those of
+the network at its start, and an individual recorded at `t_k` acquired somewhere in
+`(t_(k-1), t_k]`. Individuals recorded at the same time are tied: none of them learned from
+another, and OADA gives the group the probability of any of its orders (`d!` times Efron's
+approximation of their mean, exact when the tied have the same rate).
 """
 
 
