@@ -826,7 +826,11 @@ def _markdown(data: Dataset, fits: dict[str, list[Fit]]) -> str:
 
 def write_results(out, data: Dataset, fits: dict[str, list[Fit]]) -> list[Path]:
     """Write ``nbda.csv`` and ``nbda.md`` into ``out`` (each whole, or not at all)."""
-    from ..batch.records import cell
+
+    def cell(value) -> str:  # as the results tables write numbers: repr, empty for None
+        return (
+            "" if value is None else repr(float(value)) if isinstance(value, float) else str(value)
+        )
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
