@@ -13,7 +13,7 @@
     culture-sim reproduce [--out DIR] [--quick] [--docs DIR] [--workers N] [--engine E]
                           [--only KEY ...] [--analyse-only] [--scenarios DIR]
     culture-sim nbda [FOLDER] [--acquisitions CSV --network EDGES] [--out DIR] [--end T]
-                     [--undirected]
+                     [--undirected] [--ties apart|together]
 
 :func:`build_parser` is the one argument parser of the package: every subcommand and every
 option is parsed here, and the layers below take plain arguments (``python -m
@@ -223,6 +223,13 @@ def _add_nbda(sub) -> None:
     p.add_argument("--end", type=float, default=None, metavar="T", help="end of the observation")
     p.add_argument(
         "--undirected", action="store_true", help="edge-list edges go both ways (association)"
+    )
+    p.add_argument(
+        "--ties",
+        choices=("apart", "together"),
+        default=None,
+        help="individuals recorded at the same time did not learn from each other (apart; "
+        "default for your data) or did (together; default for a results folder)",
     )
 
 
@@ -466,6 +473,7 @@ def _cmd_nbda(args) -> int:
             out=args.out,
             end=args.end,
             undirected=args.undirected,
+            ties=args.ties,
         )
     except ScenarioError as e:
         raise CommandError(str(e)) from None

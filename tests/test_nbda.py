@@ -19,6 +19,7 @@ from culture_sim.inference.nbda import (
     aicc,
     events,
     fit,
+    folder_diffusions,
     oada_loglik,
     simulate,
     tada_loglik,
@@ -301,24 +302,41 @@ def test_command_on_a_results_folder_pools_its_runs(tmp_path):
     assert main(["nbda", str(folder)]) == 0
     rows = _table(folder / "nbda.csv")
     assert [r["model"] for r in rows] == ["oada", "tada"] and rows[0]["n"] == "4"
+    assert "ties together" in (folder / "nbda.md").read_text()
 
-    # OADA by hand, the connection being the share of attention on knowledgeable models
-    # (x watches d only; y watches x; z watches y with weight 1 and d with weight 3):
-    # run 0, exposure 0: at risk x, y, z with connections (1, 0, 3/4); x acquires
-    # run 0, exposure 1: at risk y, z with (1, 3/4); y acquires
-    # run 1, exposure 0: at risk x, y, z with (1, 0, 3/4); y acquires (from nobody)
-    # run 1, exposure 1: at risk x, z with (1, 1/4 + 3/4); x acquires
-    def ll(s):
-        return (
-            math.log((1 + s) / (3 + 1.75 * s))
-            + math.log((1 + s) / (2 + 1.75 * s))
-            + math.log(1 / (3 + 1.75 * s))
-            + math.log((1 + s) / (2 + 2 * s))
-        )
 
-    s = float(rows[0]["s"])
-    assert float(rows[0]["log_likelihood"]) == pytest.approx(ll(s), rel=1e-9)
-    assert ll(s) >= max(ll(s * 1.01), ll(s * 0.99))
+# OADA by hand on the fixture, the connection being the share of attention on knowledgeable
+# models (x watches d only; y watches x; z watches y with weight 1 and d with weight 3).
+# Ties apart (knowledge counts from the next exposure):
+#   run 0, exposure 0: at risk x, y, z with connections (1, 0, 3/4); x acquires
+#   run 0, exposure 1: at risk y, z with (1, 3/4); y acquires
+#   run 1, exposure 0: at risk x, y, z with (1, 0, 3/4); y acquires (from nobody)
+#   run 1, exposure 1: at risk x, z with (1, 1/4 + 3/4); x acquires
+# Ties together (knowledge counts from the exposure of acquisition):
+#   run 0, exposure 0: (1, 1, 3/4), x acquires; exposure 1: (1, 1/4 + 3/4), y acquires
+#   run 1, exposure 0: (1, 0, 1), y acquires; exposure 1: (1, 1), x acquires
+FOLDER_BY_HAND = {
+    "apart": lambda s: (
+        math.log((1 + s) / (3 + 1.75 * s))
+        + math.log((1 + s) / (2 + 1.75 * s))
+        + math.log(1 / (3 + 1.75 * s))
+        + math.log((1 + s) / (2 + 2 * s))
+    ),
+    "together": lambda s: (
+        math.log((1 + s) / (3 + 2.75 * s))
+        + math.log((1 + s) / (2 + 2 * s))
+        + math.log(1 / (3 + 2 * s))
+        + math.log((1 + s) / (2 + 2 * s))
+    ),
+}
+
+
+@pytest.mark.parametrize("ties", ["apart", "together"])
+def test_a_results_folder_rebuilds_each_runs_graph_and_attention(tmp_path, ties):
+    data = folder_diffusions(_folder(tmp_path), ties)
+    ev = events(data.groups[""])
+    for s in (0.5, 1.0, 4.0):
+        assert oada_loglik(ev, s) == pytest.approx(FOLDER_BY_HAND[ties](s), rel=1e-12)
 
 
 @pytest.mark.parametrize(

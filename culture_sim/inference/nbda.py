@@ -108,6 +108,11 @@ class Diffusion:
         timed: ``False`` when ``times`` are an order only (no TADA).
         observed: The times of observation, when known (every exposure of a run); by default
             the recorded times and ``end``. TADA's intervals end at these times.
+        ties: ``apart`` (the standard model): individuals recorded at the same time did not
+            learn from each other, the rates of an interval are the network's at its start;
+            ``together``: they count as knowledgeable to each other (and to everyone at
+            risk) during the interval in which they acquired, as when all perform at once
+            and watch each other's performance of that interval.
     """
 
     individuals: list[str]
@@ -116,6 +121,7 @@ class Diffusion:
     end: float
     timed: bool = True
     observed: np.ndarray | None = None
+    ties: str = "apart"
 
 
 @dataclass
@@ -216,6 +222,8 @@ def _diffusion_events(d: Diffusion) -> dict:
         stop = int(np.searchsorted(t_sorted, end, side="right"))
         risk, acquired = order[start:], order[start:stop]
         dt = end - previous
+        if d.ties == "together" and len(acquired):  # known to the others from this interval
+            connection += np.asarray(by_column[:, acquired].sum(axis=1)).ravel()
         c_risk, c_acq = float(connection[risk].sum()), connection[acquired]
         cens0 += (len(risk) - len(acquired)) * dt
         cens1 += (c_risk - float(c_acq.sum())) * dt
@@ -225,7 +233,8 @@ def _diffusion_events(d: Diffusion) -> dict:
             out["dt"].append(np.full(len(acquired), dt))
             out["at_risk"].append(len(risk))
             out["c_at_risk"].append(c_risk)
-            connection += np.asarray(by_column[:, acquired].sum(axis=1)).ravel()
+            if d.ties != "together":
+                connection += np.asarray(by_column[:, acquired].sum(axis=1)).ravel()
         start, previous = stop, end
     out["censored"] = (cens0, cens1)
     return out
@@ -536,7 +545,12 @@ def _number(text: str, path, field: str, what: str) -> float:
 
 
 def read_user_data(
-    acquisitions, network, *, end: float | None = None, undirected: bool = False
+    acquisitions,
+    network,
+    *,
+    end: float | None = None,
+    undirected: bool = False,
+    ties: str = "apart",
 ) -> Dataset:
     """A diffusion from a CSV of acquisitions and a network file.
 
@@ -611,10 +625,19 @@ def read_user_data(
     d = Diffusion(
         nodes, _weights(graph, nodes), t, last if end is None else float(end), column == "time"
     )
+    d.ties = ties
+    notes.append(_TIES[ties])
     source = f"acquisitions {path}, network {network}" + (" (undirected)" if undirected else "")
     return Dataset({"": [d]}, source, notes, path.parent)
 
 
+#: What each treatment of ties means, for ``nbda.md``.
+_TIES = {
+    "apart": "ties apart: individuals recorded at the same time did not learn from each other",
+    "together": "ties together: individuals recorded at the same time count as knowledgeable "
+    "to everyone observing them from that time on (in a run, an imitator watches its "
+    "model's performance of the same exposure, which may be the model's first of it)",
+}
 #: The columns of a results folder's acquisitions.csv the fit reads.
 _ACQUISITION_COLUMNS = ("run_id", "agent", "first_exposure")
 
@@ -647,7 +670,7 @@ def _folder_scenario(folder: Path):
         ) from None
 
 
-def _run_diffusion(spec, rows, file: Path) -> Diffusion:
+def _run_diffusion(spec, rows, file: Path, ties: str) -> Diffusion:
     """The diffusion of one run: its graph rebuilt, its acquisitions from ``rows``."""
     from ..scenario.build import build_parts
     from ..scenario.schema import Scenario
@@ -673,16 +696,19 @@ def _run_diffusion(spec, rows, file: Path) -> Diffusion:
             times[index[s.id]] = 0.0
     weights = _weights(parts.graph, nodes, attention=True)
     steps = np.arange(1.0, exposures + 1)  # every exposure is an observation
-    return Diffusion(nodes, weights, times, float(exposures), True, steps)
+    return Diffusion(nodes, weights, times, float(exposures), True, steps, ties)
 
 
-def folder_diffusions(folder) -> Dataset:
+def folder_diffusions(folder, ties: str = "together") -> Dataset:
     """The diffusions of a results folder: one per run, pooled per sweep point.
 
     Each run's graph is rebuilt from the manifest's scenario and seed. Time ``k`` is the end
     of exposure ``k - 1`` (an arm whose ``first_exposure`` is ``e`` acquired during exposure
-    ``e``, from the arms knowledgeable when it began); demonstrators know the behaviour from
-    the start; the observation ends after the last exposure. The weight ``a_ji`` is the
+    ``e``); demonstrators know the behaviour from the start; the observation ends after the
+    last exposure. By default (``ties="together"``) an arm counts as knowledgeable to the
+    others from the exposure in which it acquired: an imitator watches its model's
+    performance of the same exposure, and in the karate study more than a quarter of the
+    acquisitions followed a model that acquired in that exposure. The weight ``a_ji`` is the
     probability that ``i`` attends to ``j`` in an exposure (the edge's weight over the sum
     of ``i``'s incoming weights), so a connection of 1 means every model ``i`` may watch
     knows the behaviour.
@@ -718,7 +744,7 @@ def folder_diffusions(folder) -> Dataset:
         spec = specs.get(int(run_id))
         if spec is None:
             raise _bad(file, "run_id", "a run of the folder's scenario", f"{run_id}")
-        groups.setdefault(spec.point_id, []).append(_run_diffusion(spec, rows, file))
+        groups.setdefault(spec.point_id, []).append(_run_diffusion(spec, rows, file, ties))
     if not groups:
         raise _bad(file, "", "at least one run's acquisitions")
     n_runs = sum(len(v) for v in groups.values())
@@ -726,6 +752,7 @@ def folder_diffusions(folder) -> Dataset:
         f"runs: {n_runs}, pooled per sweep point ({len(groups)} point(s)); one exposure = one "
         "unit of time; the network weights are attention probabilities",
     ]
+    notes.append(_TIES[ties])
     if "tradition" in frame.columns and frame["tradition"].nunique() > 1:
         notes.append(
             f"{frame['tradition'].nunique()} traditions were acquired: the fit is of "
@@ -859,15 +886,21 @@ def run_nbda(
     out=None,
     end: float | None = None,
     undirected: bool = False,
+    ties: str | None = None,
 ) -> list[Path]:
     """``culture-sim nbda``: read the data, fit OADA and TADA, write nbda.csv and nbda.md.
+
+    ``ties`` (``apart`` or ``together``, see :class:`Diffusion`) defaults to ``together`` for
+    a results folder and ``apart`` (the standard model) for other data.
 
     Raises:
         ScenarioError: Bad input (nothing is written).
     """
     if folder is not None:
-        data = folder_diffusions(folder)
+        data = folder_diffusions(folder, ties or "together")
     else:
-        data = read_user_data(acquisitions, network, end=end, undirected=undirected)
+        data = read_user_data(
+            acquisitions, network, end=end, undirected=undirected, ties=ties or "apart"
+        )
     fits = {group: fit(diffusions) for group, diffusions in data.groups.items()}
     return write_results(out if out is not None else data.out, data, fits)
