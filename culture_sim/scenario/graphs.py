@@ -148,6 +148,134 @@ def _relabel(
     return out
 
 
+#: Most ``tries`` a generator may make (networkx's default is 100; ``random_powerlaw_tree``
+#: draws a list of ``tries`` numbers at once, so the number bounds its memory).
+MAX_TRIES = 10_000
+#: Most dimensions of ``random_geometric_graph`` (it holds ``n x dim`` coordinates).
+MAX_DIM = 100
+#: Work budget of a generator's parameters: ``n x tries`` (each try redraws the graph or a
+#: degree sequence) at most this.
+MAX_GENERATOR_WORK = 10**8
+
+
+def _whole(lo, hi):
+    return ("int", lo, hi)
+
+
+def _real(lo, hi):
+    return ("float", lo, hi)
+
+
+_P = _real(0.0, 1.0)
+_POSITIVE = _real(0.0, MAX_MAGNITUDE)
+
+
+def _tries(n: int) -> tuple:
+    return _whole(1, max(1, min(MAX_TRIES, MAX_GENERATOR_WORK // max(n, 1))))
+
+
+#: Per generator and parameter: ``(type, low, high)`` or a function of ``n`` giving it. Every
+#: parameter a scenario may give is bounded here before networkx is called, so that the work
+#: of building the graph is bounded by the number of agents.
+_BOUNDS = {
+    "watts_strogatz_graph": {"k": lambda n: _whole(0, max(n - 1, 0)), "p": _P},
+    "newman_watts_strogatz_graph": {"k": lambda n: _whole(0, max(n - 1, 0)), "p": _P},
+    "connected_watts_strogatz_graph": {
+        "k": lambda n: _whole(0, max(n - 1, 0)),
+        "p": _P,
+        "tries": _tries,
+    },
+    "barabasi_albert_graph": {"m": lambda n: _whole(1, max(n - 1, 1))},
+    "dual_barabasi_albert_graph": {
+        "m1": lambda n: _whole(1, max(n - 1, 1)),
+        "m2": lambda n: _whole(1, max(n - 1, 1)),
+        "p": _P,
+    },
+    "extended_barabasi_albert_graph": {"m": lambda n: _whole(1, max(n - 1, 1)), "p": _P, "q": _P},
+    "powerlaw_cluster_graph": {"m": lambda n: _whole(1, max(n - 1, 1)), "p": _P},
+    "erdos_renyi_graph": {"p": _P, "directed": ("bool",)},
+    "gnp_random_graph": {"p": _P, "directed": ("bool",)},
+    "fast_gnp_random_graph": {"p": _P, "directed": ("bool",)},
+    "gnm_random_graph": {"m": lambda n: _whole(0, n * (n - 1)), "directed": ("bool",)},
+    "dense_gnm_random_graph": {"m": lambda n: _whole(0, n * (n - 1) // 2)},
+    "random_regular_graph": {"d": lambda n: _whole(0, max(n - 1, 0))},
+    "random_powerlaw_tree": {"gamma": _real(1.0, 1e3), "tries": _tries},
+    "random_geometric_graph": {
+        "radius": _POSITIVE,
+        "dim": _whole(1, MAX_DIM),
+        "p": _real(1.0, 1e3),
+    },
+    "circulant_graph": {"offsets": lambda n: ("list", 0, max(n - 1, 0))},
+    "gnr_graph": {"p": _P},
+    "scale_free_graph": {
+        "alpha": _P,
+        "beta": _P,
+        "gamma": _P,
+        "delta_in": _POSITIVE,
+        "delta_out": _POSITIVE,
+    },
+    "random_k_out_graph": {
+        "k": lambda n: _whole(0, n),
+        "alpha": _real(0.0, MAX_MAGNITUDE),
+        "self_loops": ("bool",),
+    },
+}
+
+
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _whole_in(value, lo: int, hi: int) -> int | None:
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    return value if isinstance(value, int) and lo <= value <= hi else None
+
+
+def _bounded(name: str, key: str, value, n: int):
+    """``value`` of parameter ``key`` of generator ``name``, checked against its bounds.
+
+    Raises:
+        ScenarioError: The value is of the wrong type or outside the bounds (for ``n``
+            agents), named ``graph.params.<key>``.
+    """
+    spec = _BOUNDS.get(name, {}).get(key)
+    if spec is None:  # every allowed parameter has bounds; this one has none
+        raise ScenarioError(f"graph.params.{key}", f"no parameter {key} for {name}", repr(key))
+    if callable(spec):
+        spec = spec(n)
+    kind, where = spec[0], f"graph.params.{key}"
+    if kind == "bool":
+        if isinstance(value, bool):
+            return value
+        raise ScenarioError(where, "true or false", _short(value))
+    lo, hi = spec[1], spec[2]
+    if kind == "int":
+        checked = _whole_in(value, lo, hi)
+        if checked is None:
+            raise ScenarioError(
+                where, f"a whole number from {lo:,} to {hi:,} (for {n:,} agents)", _short(value)
+            )
+        return checked
+    if kind == "list":
+        ok = isinstance(value, list) and 0 < len(value) <= max(n, 1)
+        if ok and all(_whole_in(v, lo, hi) is not None for v in value):
+            return [int(v) for v in value]
+        raise ScenarioError(
+            where,
+            f"a list of at most {max(n, 1):,} whole numbers from {lo:,} to {hi:,} "
+            f"(for {n:,} agents)",
+            _short(value),
+        )
+    w = None if isinstance(value, bool) or not isinstance(value, int | float) else float(value)
+    if w is None or not lo <= w <= hi:
+        raise ScenarioError(where, f"a number from {lo:g} to {hi:g}", _short(value))
+    return w
+
+
 def _generator(block: dict, ids: list[str], seed: int | None) -> nx.DiGraph:
     name = block["name"]
     if name not in GENERATOR_ALLOW_LIST or not hasattr(nx, name):
@@ -169,6 +297,9 @@ def _generator(block: dict, ids: list[str], seed: int | None) -> nx.DiGraph:
             raise ScenarioError(
                 f"graph.params.{key}", "a number, boolean, string or list", type(value).__name__
             )
+    n = len(ids)
+    for key, value in params.items():
+        params[key] = _bounded(name, key, value, n)
     sig = inspect.signature(getattr(nx, name)).parameters
     kwargs = dict(params)
     kwargs["n"] = len(ids)
