@@ -10,13 +10,10 @@ from __future__ import annotations
 import functools
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import networkx as nx
 import pytest
-from batch_fake import small_scenario
 
 from culture_sim.cli import main as cli
 
