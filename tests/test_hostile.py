@@ -10,10 +10,14 @@ from __future__ import annotations
 import functools
 import json
 import os
+import resource
+import subprocess
+import sys
 from pathlib import Path
 
 import networkx as nx
 import pytest
+from batch_fake import small_scenario
 
 from culture_sim.cli import main as cli
 
@@ -87,3 +91,50 @@ def test_generator_parameters_within_bounds_still_build(tmp_path, capsys, name, 
     assert cli(["validate", str(_generator_scenario(tmp_path, name, params))]) == 0, (
         capsys.readouterr().err
     )
+
+
+def _limited(args, *, gb: float = 2.0, **kw) -> subprocess.CompletedProcess:
+    """``culture-sim ARGS`` in a process whose address space is capped at ``gb`` GiB."""
+
+    def cap():
+        limit = int(gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    return subprocess.run(
+        [sys.executable, "-m", "culture_sim", *map(str, args)],
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=240,
+        preexec_fn=cap,
+        **kw,
+    )
+
+
+def test_scheduler_file_is_read_with_a_size_cap(tmp_path):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    out = tmp_path / "o"
+    r = _limited(["run", scen, "--out", out, "--scheduler-file", "/dev/zero"])
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert "/dev/zero" in r.stderr and "bytes" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_a_big_scheduler_file_is_not_echoed(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    big = tmp_path / "sched.json"
+    big.write_text(json.dumps({"address": "tcp://" + "x" * 30_000}))
+    args = ["run", str(scen), "--out", str(tmp_path / "o"), "--scheduler-file", str(big)]
+    assert cli(args) == 2
+    err = capsys.readouterr().err
+    assert "sched.json" in err and len(err) < 1000
+
+
+@pytest.mark.parametrize("value", ["-5", "nan", "inf", "soon"])
+def test_a_bad_connect_timeout_names_the_variable(tmp_path, capsys, monkeypatch, value):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    monkeypatch.setenv("CULTURE_SIM_CONNECT_TIMEOUT", value)
+    args = ["run", str(scen), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]
+    assert cli(args) == 2
+    err = capsys.readouterr().err
+    assert "CULTURE_SIM_CONNECT_TIMEOUT" in err and "127.0.0.1:9" not in err

@@ -978,33 +978,66 @@ CONNECT_TIMEOUT = 30.0
 
 
 def _connect_timeout() -> float:
-    try:
-        return float(os.environ.get("CULTURE_SIM_CONNECT_TIMEOUT", CONNECT_TIMEOUT))
-    except ValueError:
+    """``CULTURE_SIM_CONNECT_TIMEOUT`` (seconds, a finite number > 0), 30 s if unset."""
+    text = os.environ.get("CULTURE_SIM_CONNECT_TIMEOUT")
+    if not text:
         return CONNECT_TIMEOUT
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 < value < 1e6:
+        raise BatchError(
+            "CULTURE_SIM_CONNECT_TIMEOUT: expected a number of seconds > 0 and below 10^6, "
+            f"got {_shown(text)}"
+        )
+    return value
+
+
+#: Largest scheduler file read (the file ``dask scheduler --scheduler-file`` writes is
+#: a few hundred bytes).
+MAX_SCHEDULER_FILE_BYTES = 64 * 1024
+#: Longest scheduler address taken from a file.
+_MAX_ADDRESS = 500
+
+
+def _shown(text, limit: int = 200) -> str:
+    """``text`` quoted for a message, cut to ``limit`` characters."""
+    text = repr(str(text))
+    return text if len(text) <= limit else text[: limit - 4] + "...'"
 
 
 def _scheduler_address(scheduler_file: str) -> str:
     """The address in a Dask scheduler file; a missing or garbled file is an error at once.
 
-    (``distributed`` itself waits for ever for a file that does not exist.)
+    (``distributed`` itself waits for ever for a file that does not exist.) At most
+    :data:`MAX_SCHEDULER_FILE_BYTES` are read, and nothing of the file is echoed.
     """
+    name = _shown(scheduler_file)
     try:
-        info = json.loads(Path(scheduler_file).read_text())
+        with open(scheduler_file, "rb") as fh:
+            data = fh.read(MAX_SCHEDULER_FILE_BYTES + 1)
     except FileNotFoundError:
-        raise BatchError(f"scheduler file {scheduler_file}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BatchError(f"scheduler file {scheduler_file}: cannot read it ({exc})") from None
-    except ValueError:
+        raise BatchError(f"scheduler file {name}: no such file") from None
+    except OSError as exc:
+        raise BatchError(f"scheduler file {name}: cannot read it ({exc.strerror})") from None
+    if len(data) > MAX_SCHEDULER_FILE_BYTES:
         raise BatchError(
-            f"scheduler file {scheduler_file}: expected the JSON file written by "
+            f"scheduler file {name}: expected the small JSON file written by dask scheduler "
+            f"--scheduler-file, got more than {MAX_SCHEDULER_FILE_BYTES:,} bytes"
+        )
+    try:
+        info = json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError):
+        raise BatchError(
+            f"scheduler file {name}: expected the JSON file written by "
             "dask-scheduler --scheduler-file (with an address)"
         ) from None
     address = info.get("address") if isinstance(info, dict) else None
-    if not isinstance(address, str) or not address:
+    if not isinstance(address, str) or not address or len(address) > _MAX_ADDRESS:
         raise BatchError(
-            f"scheduler file {scheduler_file}: expected a JSON object with an 'address' "
-            "(as written by dask-scheduler --scheduler-file)"
+            f"scheduler file {name}: expected a JSON object with an 'address' of at most "
+            f"{_MAX_ADDRESS} characters (as written by dask-scheduler --scheduler-file)"
         )
     return address
 
