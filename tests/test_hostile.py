@@ -20,6 +20,7 @@ import pytest
 from batch_fake import small_scenario
 
 from culture_sim.cli import main as cli
+from culture_sim.scenario.limits import GRAPH_LINE_BYTES
 
 TESTS = Path(__file__).parent
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
@@ -37,6 +38,21 @@ population:
 graph: {{kind: generator, name: {name}, params: {params}, undirected: true}}
 output: {{figures: false}}
 """
+
+
+FILE_SCENARIO = """\
+name: file
+exposures: 2
+population:
+  embodiments: [{lengths: [20, 20, 20]}]
+  demonstrators: [{node: 0, behaviour: "([10,10,0]^3 [0,10,0]^3)^2"}]
+graph: {kind: file, path: g.txt, undirected: true}
+output: {figures: false}
+"""
+
+
+def _refuse(*args, **kwargs):
+    raise AssertionError("the work began before its bounds were checked")
 
 
 def _generator_scenario(tmp_path, name, params) -> Path:
@@ -138,3 +154,51 @@ def test_a_bad_connect_timeout_names_the_variable(tmp_path, capsys, monkeypatch,
     assert cli(args) == 2
     err = capsys.readouterr().err
     assert "CULTURE_SIM_CONNECT_TIMEOUT" in err and "127.0.0.1:9" not in err
+
+
+def test_edge_list_memory_is_bounded_by_its_size(tmp_path):
+    import tracemalloc
+
+    from culture_sim.scenario.graphs import file_agent_ids, read_graph_file
+
+    path = tmp_path / "g.txt"
+    n = 20_000
+    path.write_text("".join(f"{k} {(k * 7919) % k if k else 1}\n" for k in range(1, n)))
+    size = path.stat().st_size
+    tracemalloc.start()
+    try:
+        ids = file_agent_ids(str(path))  # the names only: no graph is built for them
+        names_peak = tracemalloc.get_traced_memory()[1]
+        del ids
+        tracemalloc.reset_peak()
+        graph = read_graph_file(str(path), undirected=True)
+        graph_peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert graph.number_of_nodes() == n
+    # a name costs a str, a dict slot and two list slots (about 250 bytes with the sorted copy
+    # and the numbered names compared) for about 7 bytes of file (a line holds two names)
+    assert names_peak < 40 * size
+    # the graph: what the limits count per line before building it
+    assert graph_peak < GRAPH_LINE_BYTES * (n - 1)
+
+
+def test_an_edge_list_too_big_for_the_memory_limit_is_refused_before_it_is_built(
+    tmp_path, capsys, monkeypatch
+):
+    (tmp_path / "g.txt").write_text("".join(f"{k} {k + 1}\n" for k in range(2000)))
+    scen = tmp_path / "s.yaml"
+    scen.write_text(FILE_SCENARIO)
+    monkeypatch.setenv("CULTURE_SIM_MAX_RUN_BYTES", "1.5e6")
+    monkeypatch.setattr(nx.DiGraph, "add_edge", _refuse)
+    assert cli(["validate", str(scen)]) == 2
+    err = capsys.readouterr().err
+    assert "graph.path" in err and "2,000 edges" in err and "1.5 MB" in err
+
+
+def test_memory_limits_are_shown_in_readable_units(tmp_path, capsys, monkeypatch):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    monkeypatch.setenv("CULTURE_SIM_MAX_RUN_BYTES", "1e3")
+    assert cli(["validate", str(scen)]) == 2
+    err = capsys.readouterr().err
+    assert "1,000 bytes" in err and "0.0 GB" not in err

@@ -17,12 +17,13 @@ Examples:
 from __future__ import annotations
 
 import inspect
+from collections.abc import Iterator
 from pathlib import Path
 
 import networkx as nx
 
 from .errors import ScenarioError
-from .limits import MAX_MAGNITUDE, check_graph_file
+from .limits import MAX_MAGNITUDE, check_graph_file, check_graph_memory
 
 __all__ = [
     "build_graph",
@@ -325,28 +326,90 @@ def _generator(block: dict, ids: list[str], seed: int | None) -> nx.DiGraph:
     return out
 
 
+def _format_of(p: Path, fmt: str) -> str:
+    if fmt != "auto":
+        return fmt
+    return "graphml" if p.suffix.lower() in (".graphml", ".xml") else "edgelist"
+
+
+def _edge_lines(p: Path) -> Iterator[tuple[int, list[str]]]:
+    """``(line number, fields)`` of each edge line of an edge list, read line by line.
+
+    Raises:
+        ScenarioError: A line that is not ``u v`` or ``u v weight``, or a file that is not
+            UTF-8 (located by line, never quoted).
+    """
+    lineno = 0
+    try:
+        with open(p, encoding="utf-8") as fh:
+            for lineno, line in enumerate(fh, 1):
+                line = line.split("#", 1)[0].strip()
+                if not line:
+                    continue
+                parts = line.replace(",", " ").split()
+                if len(parts) not in (2, 3):
+                    # the number of fields only: the file's content is never shown
+                    raise ScenarioError(
+                        f"graph.path (line {lineno})",
+                        "'u v' or 'u v weight'",
+                        f"{len(parts)} fields",
+                    )
+                yield lineno, parts
+    except UnicodeDecodeError:
+        raise ScenarioError(
+            f"graph.path (line {lineno + 1})", "a UTF-8 edge-list file", repr(str(p))
+        ) from None
+
+
+def _checked_file(path: str) -> Path:
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError("graph.path", "an existing GraphML or edge-list file", repr(path))
+    check_graph_file(p)
+    return p
+
+
 def file_agent_ids(path: str, fmt: str = "auto") -> list[str]:
     """The agent ids a population on this graph file gets, in order.
 
     Nodes named ``0 .. n-1`` (in any order) keep numbering the agents (agent ``k`` is node
     ``k``); any other names become the agents in file order (first appearance in an edge list),
-    with the names as ids.
+    with the names as ids. An edge list's names are read line by line, without its graph.
     """
-    names = list(read_graph_file(path, fmt).nodes)
+    p = _checked_file(path)
+    if _format_of(p, fmt) == "graphml":
+        names = list(read_graph_file(path, fmt).nodes)
+    else:
+        seen: dict[str, None] = {}
+        for _, parts in _edge_lines(p):
+            seen.setdefault(parts[0])
+            seen.setdefault(parts[1])
+        names = list(seen)
     numbered = [str(k) for k in range(len(names))]
     return numbered if sorted(names) == sorted(numbered) else names
 
 
-def read_graph_file(path: str, fmt: str = "auto", undirected: bool = False) -> nx.DiGraph:
-    """Read a GraphML or edge-list file into an observation DiGraph over string node names."""
+def place_in_file(path: str, fmt: str, name: str) -> str:
+    """Where node ``name`` first appears in a graph file (for messages, never its content)."""
     p = Path(path)
-    if not p.is_file():
-        raise ScenarioError("graph.path", "an existing GraphML or edge-list file", repr(path))
-    check_graph_file(p)
-    if fmt == "auto":
-        fmt = "graphml" if p.suffix.lower() in (".graphml", ".xml") else "edgelist"
+    if _format_of(p, fmt) == "graphml":
+        nodes = list(read_graph_file(path, fmt).nodes)
+        return f"node {nodes.index(name) + 1} of the file" if name in nodes else "the file"
+    for lineno, parts in _edge_lines(p):
+        if name in parts[:2]:
+            return f"line {lineno}"
+    return "the file"
+
+
+def read_graph_file(path: str, fmt: str = "auto", undirected: bool = False) -> nx.DiGraph:
+    """Read a GraphML or edge-list file into an observation DiGraph over string node names.
+
+    The file's size is checked first (:func:`~culture_sim.scenario.limits.check_graph_file`);
+    an edge list is read line by line, so that the memory is that of the graph alone.
+    """
+    p = _checked_file(path)
     out = nx.DiGraph()
-    if fmt == "graphml":
+    if _format_of(p, fmt) == "graphml":
         try:
             g = nx.read_graphml(p)
         except Exception as e:  # noqa: BLE001 - any parse problem is a scenario error
@@ -354,8 +417,7 @@ def read_graph_file(path: str, fmt: str = "auto", undirected: bool = False) -> n
             raise ScenarioError(
                 "graph.path", "a readable GraphML file", f"a {type(e).__name__}"
             ) from None
-        for k, (n, d) in enumerate(g.nodes(data=True)):  # node attributes: e.g. prestige
-            out.add_node(str(n), **d, where=f"node {k + 1} of the file")
+        out.add_nodes_from((str(n), d) for n, d in g.nodes(data=True))  # e.g. prestige
         for k, (u, v, d) in enumerate(g.edges(data=True)):
             w = {}
             if "weight" in d:
@@ -365,25 +427,11 @@ def read_graph_file(path: str, fmt: str = "auto", undirected: bool = False) -> n
             else:
                 _add_undirected(out, str(u), str(v), w)
         return out
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ScenarioError("graph.path", "a UTF-8 edge-list file", repr(path)) from None
-    for lineno, line in enumerate(text.splitlines(), 1):
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        parts = line.replace(",", " ").split()
-        where = f"graph.path (line {lineno})"
-        if len(parts) not in (2, 3):
-            # the number of fields only: the file's content is never shown
-            raise ScenarioError(where, "'u v' or 'u v weight'", f"{len(parts)} fields")
+    check_graph_memory(p, sum(1 for _ in _edge_lines(p)))  # counted before it is built
+    for lineno, parts in _edge_lines(p):
         d = {}
         if len(parts) == 3:
-            d["weight"] = _weight(parts[2], where, echo=False)
-        for node in parts[:2]:
-            if node not in out:
-                out.add_node(node, where=f"line {lineno}")
+            d["weight"] = _weight(parts[2], f"graph.path (line {lineno})", echo=False)
         if undirected:
             _add_undirected(out, parts[0], parts[1], d)
         else:
@@ -457,14 +505,14 @@ def build_graph(block: dict, ids: list[str], seed: int | None = None) -> nx.DiGr
         unknown = [n for n in read.nodes if n not in idset]
         if unknown:
             shown = ", ".join(ids[:8]) + (", ..." if len(ids) > 8 else "")
-            where = read.nodes[unknown[0]].get("where", "the file")
+            where = place_in_file(block["path"], block.get("format", "auto"), unknown[0])
             raise ScenarioError(
                 "graph.path",
                 f"node names that are agent ids ({shown})",
                 f"{len(unknown)} other node name(s), the first at {where}",
             )
         for n, d in read.nodes(data=True):
-            g.nodes[n].update({k: v for k, v in d.items() if k != "where"})  # where: messages
+            g.nodes[n].update(d)
         g.add_edges_from((u, v, d) for u, v, d in read.edges(data=True) if u != v)
     else:  # the schema refuses other kinds
         raise ScenarioError("graph.kind", "a known graph kind", repr(kind))

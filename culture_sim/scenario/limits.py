@@ -37,6 +37,8 @@ __all__ = [
     "check_run_count",
     "check_run_memory",
     "check_graph_file",
+    "check_graph_memory",
+    "GRAPH_LINE_BYTES",
 ]
 
 #: Default largest number of runs (sweep points x replicates) of one scenario.
@@ -46,6 +48,9 @@ DEFAULT_MAX_GRAPH_BYTES = 100 * 10**6
 #: Largest segment length, attention weight or metric weight: sums and squares of such
 #: numbers stay finite (``1e308`` would overflow to ``inf`` and make every error 0 or inf).
 MAX_MAGNITUDE = 1e9
+#: Bytes the graph of an edge list takes per line (an upper estimate: a line's two directed
+#: edges and up to two new nodes, each a few dicts in networkx; measured 500 to 720).
+GRAPH_LINE_BYTES = 1_000
 #: Bytes per recorded tick row (``output.ticks``), an upper estimate of the formatted row.
 _TICK_ROW_BYTES = 120
 
@@ -95,6 +100,21 @@ def check_graph_file(path) -> None:
         )
 
 
+def check_graph_memory(path, lines: int) -> None:
+    """Refuse an edge list whose graph (``lines x GRAPH_LINE_BYTES``) would not fit in memory.
+
+    Counted before the graph is built, against :func:`max_run_bytes`.
+    """
+    need, limit = lines * GRAPH_LINE_BYTES, max_run_bytes()
+    if need > limit:
+        raise ScenarioError(
+            "graph.path",
+            f"a graph that fits in memory: {lines:,} edges need about {_gb(need)}, more than "
+            f"the limit of {_gb(limit)} (set CULTURE_SIM_MAX_RUN_BYTES to change it)",
+            repr(str(path)),
+        )
+
+
 def run_bytes(*, agents: int, ticks: int, joints: int, exposures: int, record_ticks: bool) -> int:
     """Estimated memory of one run: the per-exposure arrays, plus the tick rows if recorded."""
     per_exposure = 2 * agents * ticks * joints * 8
@@ -103,7 +123,12 @@ def run_bytes(*, agents: int, ticks: int, joints: int, exposures: int, record_ti
 
 
 def _gb(n: float) -> str:
-    return f"{n / 1e9:,.1f} GB"
+    """``n`` bytes for a message: GB from 0.1 GB, else MB or bytes (never "0.0 GB")."""
+    if n >= 1e8:
+        return f"{n / 1e9:,.1f} GB"
+    if n >= 1e5:
+        return f"{n / 1e6:,.1f} MB"
+    return f"{n:,.0f} bytes"
 
 
 def check_run_count(scenario) -> None:
