@@ -508,12 +508,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_INVALID
+    from .batch.safe_io import PlantedLinkError
     from .scenario.errors import ScenarioError
 
     try:
         return _COMMANDS[args.command](args)
     except ScenarioError as e:
         return _error(f"invalid scenario\n{e}")
+    except PlantedLinkError as e:
+        return _error(f"invalid results folder: {e}")
     except CommandError as e:
         return _error(str(e))
     except BrokenPipeError:  # e.g. `culture-sim schema | head`: the reader has gone

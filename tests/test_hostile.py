@@ -11,6 +11,7 @@ import functools
 import json
 import os
 import resource
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -202,3 +203,73 @@ def test_memory_limits_are_shown_in_readable_units(tmp_path, capsys, monkeypatch
     assert cli(["validate", str(scen)]) == 2
     err = capsys.readouterr().err
     assert "1,000 bytes" in err and "0.0 GB" not in err
+
+
+# --- no write through a planted link ---------------------------------------------------------
+def _ran(tmp_path, figures: bool = False) -> tuple[Path, Path]:
+    """A small scenario and its complete results folder."""
+    scen = small_scenario(tmp_path / "s.yaml", replicates=2, ticks=False)
+    if figures:
+        scen.write_text(scen.read_text().replace("figures: false", "figures: true"))
+    out = tmp_path / "out"
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--workers", "1"]) == 0
+    return scen, out
+
+
+def _outside(tmp_path) -> Path:
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    return victim
+
+
+def test_a_lock_file_planted_as_a_link_is_not_written_through(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    victim = _outside(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".culture-sim.lock").symlink_to(victim)
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--workers", "1"]) == 2
+    assert victim.read_text() == "precious\n"
+    err = capsys.readouterr().err
+    assert ".culture-sim.lock" in err and "link" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["resume", "plot", "analyse"])
+def test_figures_linked_elsewhere_get_no_png(tmp_path, capsys, command):
+    scen, out = _ran(tmp_path, figures=command == "resume")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    shutil.rmtree(out / "figures", ignore_errors=True)
+    (out / "figures").symlink_to(elsewhere, target_is_directory=True)
+    args = {
+        "resume": ["run", str(scen), "--out", str(out), "--quiet", "--resume"],
+        "plot": ["plot", str(out)],
+        "analyse": ["analyse", str(out)],
+    }[command]
+    cli(args)
+    assert list(elsewhere.iterdir()) == []
+    assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", [".summary.csv.tmp", "summary.csv", "report.md", ".report.md.tmp"])
+def test_analyse_does_not_write_through_a_planted_file_link(tmp_path, name):
+    _, out = _ran(tmp_path)
+    victim = _outside(tmp_path)
+    (out / name).symlink_to(victim)
+    cli(["analyse", str(out)])
+    assert victim.read_text() == "precious\n"
+    for written in ("summary.csv", "report.md"):
+        assert not (out / written).is_symlink()
+
+
+@pytest.mark.parametrize(
+    "name", ["runs.csv", "exposures.csv", ".culture-sim.journal", ".runs.csv.tmp", "points.csv"]
+)
+def test_resume_does_not_write_through_a_planted_table_link(tmp_path, capsys, name):
+    scen, out = _ran(tmp_path)
+    victim = _outside(tmp_path)
+    (out / name).unlink(missing_ok=True)
+    (out / name).symlink_to(victim)
+    cli(["run", str(scen), "--out", str(out), "--quiet", "--resume"])
+    assert victim.read_text() == "precious\n"
+    assert "Traceback" not in capsys.readouterr().err

@@ -497,23 +497,27 @@ def test_a_figure_is_drawn_once_when_written(tmp_path, monkeypatch):
 
 def test_a_figure_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
     """A write that fails half-way leaves the previous file (or none), and no temporary file."""
-    from pathlib import Path
+    import io
 
     rows = demo_rows(0, 2) + [row(0, "i", e, 1.0 + e) for e in range(2)]
     res = folder(tmp_path, rows)
     target = tmp_path / "a.png"
 
-    def half(path, data):
-        with open(path, "wb") as f:
-            f.write(data[:10])
-        raise OSError(28, "No space left on device")
+    import os
 
-    monkeypatch.setattr(Path, "write_bytes", half)
+    class Full(io.FileIO):  # the disk fills after 10 bytes
+        def write(self, data):
+            super().write(bytes(data[:10]))
+            raise OSError(28, "No space left on device")
+
+    real_fdopen = os.fdopen
+    monkeypatch.setattr(os, "fdopen", lambda fd, mode: Full(fd, "w"))
     with pytest.raises(OSError):
         plots._save(plots.learning_curves(res), target)
     assert list(tmp_path.glob("*a.png*")) == []
-    with open(target, "wb") as f:  # not Path.write_bytes: the one that fails here
-        f.write(b"before")
+    monkeypatch.setattr(os, "fdopen", real_fdopen)
+    target.write_bytes(b"before")
+    monkeypatch.setattr(os, "fdopen", lambda fd, mode: Full(fd, "w"))
     with pytest.raises(OSError):
         plots._save(plots.learning_curves(res), target)
     assert target.read_bytes() == b"before" and list(tmp_path.glob(".*")) == []

@@ -8,11 +8,13 @@ from :mod:`culture_sim.analysis.summary` and stay inside each measure's bounds.
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 
+from ..batch.safe_io import subfolder, write_atomic
 from .summary import MAX_SHOWN, Folder, _measure
 
 __all__ = ["write_report"]
@@ -334,15 +336,15 @@ def write_report(folder: Folder, design, measures, summary, comps, sens) -> dict
 
     matplotlib.use("Agg", force=False)
     out = folder.path
-    figdir = out / "figures"
     figures: list[tuple[str, Path]] = []
 
     def save(fig, name: str) -> None:
         if fig is None:
             return
-        figdir.mkdir(exist_ok=True)
-        path = figdir / f"{name}.png"
-        fig.savefig(path, dpi=110)
+        path = subfolder(out, "figures") / f"{name}.png"  # a real folder, never a link
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        write_atomic(path, buf.getvalue(), sync=False)
         figures.append((name, path))
 
     save(_sensitivity_figure(sens, measures), "analysis_sensitivity")
@@ -373,9 +375,7 @@ def write_report(folder: Folder, design, measures, summary, comps, sens) -> dict
         for name, path in figures:
             lines += [f"![{name}]({path.relative_to(out).as_posix()})", ""]
     report = out / "report.md"
-    tmp = out / ".report.md.tmp"
-    tmp.write_text("\n".join(lines).rstrip() + "\n")
-    tmp.replace(report)
+    write_atomic(report, "\n".join(lines).rstrip() + "\n", sync=False)
     files = {"report": report}
     files.update({name: path for name, path in figures})
     return files

@@ -38,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .batch.safe_io import write_atomic
+
 __all__ = [
     "Measure",
     "MEASURES",
@@ -709,15 +711,12 @@ def _write_csv(frame, path: Path) -> Path:
 
     from ..batch.records import cell
 
-    tmp = path.with_name(f".{path.name}.tmp")
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(list(frame.columns))
     for row in frame.itertuples(index=False, name=None):
         w.writerow([cell(None if _missing(v) else v) for v in row])
-    tmp.write_text(buf.getvalue())
-    tmp.replace(path)
-    return path
+    return write_atomic(path, buf.getvalue(), sync=False)
 
 
 def _missing(v) -> bool:

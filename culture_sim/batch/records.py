@@ -53,6 +53,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..scenario.build import RUN_FIELDS
+from .safe_io import open_existing, write_atomic
 
 __all__ = [
     "BatchError",
@@ -540,7 +541,7 @@ class FolderLock:
         self.created = not self.path.exists()
         self.path.mkdir(parents=True, exist_ok=True)
         self.file = self.path / LOCK_NAME
-        self._fh = open(self.file, "a+")  # noqa: SIM115 - held until release()
+        self._fh = open_existing(self.file, "r+")  # held until release(); never a link
         try:
             import fcntl
         except ImportError:  # not POSIX: no lock
@@ -617,9 +618,9 @@ class ResultsFolder:
         for table in self.layout.tables():
             f = self.file(table)
             if not f.exists() or f.stat().st_size == 0:
-                f.write_bytes(self.layout.header(table).encode())
-            self._files[table] = open(f, "ab")  # noqa: SIM115 - closed in close()
-        self._files["journal"] = open(self.path / JOURNAL_NAME, "ab")  # noqa: SIM115
+                write_atomic(f, self.layout.header(table).encode(), sync=False)
+            self._files[table] = open_existing(f, "ab")  # closed in close()
+        self._files["journal"] = open_existing(self.path / JOURNAL_NAME, "ab")
         return dict.fromkeys(sorted(done), True)
 
     def _check_header(self, table: str, first: bytes) -> None:
@@ -754,13 +755,7 @@ class ResultsFolder:
         self._atomic_write_path(self.file(table), chunks)
 
     def _atomic_write_path(self, target: Path, chunks: Iterable[bytes]) -> None:
-        tmp = self.path / f".{target.name}{_TMP_SUFFIX}"
-        with open(tmp, "wb") as out:
-            for c in chunks:
-                out.write(c)
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(tmp, target)
+        write_atomic(target, chunks)
 
     # -- writing ----------------------------------------------------------------------------
     def write(self, out: RunOutput) -> None:
@@ -939,11 +934,8 @@ def write_manifest(
     if reason is not None:
         manifest["reason"] = reason
     folder = Path(path)
-    tmp = folder / f".manifest.json{_TMP_SUFFIX}"
     text = json.dumps(manifest, indent=2, sort_keys=False, default=_json_default) + "\n"
-    tmp.write_text(text)
-    os.replace(tmp, folder / "manifest.json")
-    return folder / "manifest.json"
+    return write_atomic(folder / "manifest.json", text, sync=False)
 
 
 def _model_engine(content) -> dict | None:
@@ -1001,10 +993,7 @@ def write_points(path: str | os.PathLike, paths: Sequence[str], points: Iterable
     for point_id, label, values in points:
         w.writerow([point_id, cell(label), *(_json_cell(values.get(p)) for p in paths)])
     folder = Path(path)
-    tmp = folder / f".points.csv{_TMP_SUFFIX}"
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, folder / "points.csv")
-    return folder / "points.csv"
+    return write_atomic(folder / "points.csv", buf.getvalue(), sync=False)
 
 
 #: Columns read as text whatever they hold (ids, vectors written as ``20|20|20``).
@@ -1104,9 +1093,9 @@ def write_parquet(path: str | os.PathLike, tables: Sequence[str]) -> list[Path]:
             continue
         frame = read_table(folder, table)
         target = folder / f"{table}.parquet"
-        tmp = folder / f".{table}.parquet{_TMP_SUFFIX}"
-        frame.to_parquet(tmp, index=False)
-        os.replace(tmp, target)
+        buf = io.BytesIO()
+        frame.to_parquet(buf, index=False)
+        write_atomic(target, buf.getvalue())
         src.unlink()
         written.append(target)
     return written

@@ -37,13 +37,14 @@ from __future__ import annotations
 
 import importlib
 import json
-import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .batch.safe_io import subfolder, write_atomic
 
 __all__ = [
     "FIGURES",
@@ -751,7 +752,7 @@ def plot_results(
     written = {}
     for name in chosen:
         if drawn.get(name) is not None:
-            folder.mkdir(parents=True, exist_ok=True)
+            subfolder(folder.parent, folder.name)
             written[name] = _write_png(folder / f"{name}.png", drawn[name])
     rest = [n for n in chosen if n not in drawn]
     processes = min(processes, len(rest))
@@ -780,7 +781,7 @@ def _draw(results: Results, name: str, folder: Path) -> Path | None:
         return None
     if fig is None:
         return None
-    folder.mkdir(parents=True, exist_ok=True)
+    subfolder(folder.parent, folder.name)  # a real folder, never a planted link
     path = folder / f"{name}.png"
     _save(fig, path)
     return path
@@ -858,16 +859,10 @@ def png_bytes(fig) -> bytes:
 def _write_png(path: Path, data: bytes) -> Path:
     """Write ``data`` to a hidden file beside ``path``, then rename it to ``path``.
 
-    So that ``path`` is either the previous file or the whole new one.
+    So that ``path`` is either the previous file or the whole new one; a link planted at
+    either name is never written through (:func:`~culture_sim.batch.safe_io.write_atomic`).
     """
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(path, data, sync=False)
 
 
 # --- first-run figures drawn ahead ----------------------------------------------------------
