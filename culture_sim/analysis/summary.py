@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .batch.safe_io import write_atomic
+from ..batch.safe_io import write_atomic
 
 __all__ = [
     "Measure",

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .batch.safe_io import subfolder, write_atomic
+from ..batch.safe_io import subfolder, write_atomic
 
 __all__ = [
     "FIGURES",
