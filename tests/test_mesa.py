@@ -3,6 +3,7 @@
 Run under both Mesa lines (CI: Python 3.11 resolves Mesa 3.3, Python 3.12 Mesa 3.5).
 """
 
+import json
 import multiprocessing
 import warnings
 
@@ -10,9 +11,11 @@ import mesa
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from culture_sim import CultureModel, ScenarioModel
 from culture_sim.alice import AliceSettings
+from culture_sim.cli import main
 from culture_sim.model import AgentSpec, ArmAgent
 from culture_sim.rabit.behaviour import resolve_behaviour
 from culture_sim.scenario import ScenarioError, execute_run, expand_runs, load_scenario
@@ -92,7 +95,15 @@ def test_exposure_rows_do_not_depend_on_the_collector_or_on_stepping():
 
 # --- 2. the DataCollector ---------------------------------------------------------------------
 MODEL_COLUMNS = {"mean_error", "traditions", "consensus", "majority_share"}
-AGENT_COLUMNS = {"error", "library_keys", "distinct_actions", "model", "tradition"}
+AGENT_COLUMNS = {
+    "error",
+    "library_keys",
+    "distinct_actions",
+    "model",
+    "tradition",
+    "acquired",
+    "distance",
+}
 
 
 @pytest.fixture(scope="module")
@@ -132,6 +143,8 @@ def test_agent_frame_is_indexed_by_step_and_agent_and_matches_the_rows(stepped):
             None if pd.isna(row["model"]) else row["model"]
         )
         assert r["tradition"] == row["tradition"]  # the exposures table's label
+        assert r["distance"] == row["distance"]
+        assert r["acquired"] is row["acquired"]  # True / False, None for a demonstrator
         if row["role"] == "imitator":
             assert r["error"] == pytest.approx(row["error"], rel=1e-12)
             assert r["library_keys"] == row["library_keys"]
@@ -248,7 +261,8 @@ def test_scenario_model_refuses_a_scenario_that_is_neither_a_path_nor_a_mapping(
         assert "ViewModel" in str(e.value)
 
 
-def _batch(**kwargs):
+def _batch(parameters=None, **kwargs):
+    parameters = parameters or {"scenario": "scenarios/chain.yaml", "looseness": [0.0, 0.5]}
     method = multiprocessing.get_start_method(allow_none=True)
     try:
         with warnings.catch_warnings():
@@ -256,7 +270,8 @@ def _batch(**kwargs):
             return pd.DataFrame(
                 mesa.batch_run(
                     ScenarioModel,
-                    parameters={"scenario": "scenarios/chain.yaml", "looseness": [0.0, 0.5]},
+                    parameters=parameters,
+                    number_processes=1,
                     display_progress=False,
                     **kwargs,
                 )
@@ -285,11 +300,202 @@ def test_batch_run_returns_outcomes_and_stops_at_each_models_end(how):
     assert sorted(one["agent"]) == ["imitator0", "imitator1", "model0"]
 
 
-def test_a_parameter_replaces_the_scenarios_own_sweep_of_that_path():
-    m = ScenarioModel("scenarios/sweep.yaml", looseness=0.3, exposures=1)
-    assert m.point == {} and {s.alice.looseness for s in m.specs[1:]} == {0.3}
-    swept = ScenarioModel("scenarios/sweep.yaml", point=1, exposures=1)
-    assert swept.point == {"alice.looseness": 0.1}
-    assert {s.alice.looseness for s in swept.specs[1:]} == {0.1}
+
+
+# --- 5. ScenarioModel runs the command line's runs ------------------------------------------------
+def test_a_sweep_point_given_as_keywords_gets_the_command_lines_seed():
+    # sweep.yaml: alice.looseness [0.0, 0.1] x 10 replicates; exposures is not swept, so
+    # exposures=1 is a setting (as --set exposures=1) and leaves every seed as it is
+    runs = expand_runs(load_scenario("scenarios/sweep.yaml"))
+    for spec in runs[::3]:
+        m = ScenarioModel("scenarios/sweep.yaml", spec.replicate, exposures=1, **spec.point)
+        assert m.run_seed == spec.seed
+        assert m.point == spec.point and m.point_id == spec.point_id
+        short = ScenarioModel(
+            "scenarios/sweep.yaml", spec.replicate, looseness=spec.point["alice.looseness"]
+        )
+        assert short.run_seed == spec.seed and short.point_id == spec.point_id
+
+
+def test_a_value_off_the_grid_gets_the_seed_it_would_have_on_it():
+    # the seed of a point depends only on its values: the run a value off the grid makes is
+    # the run the command line makes once that value is added to the sweep
+    wider = load_scenario("scenarios/sweep.yaml", ["sweep.alice.looseness=[0.0, 0.05, 0.1]"])
+    want = {(s.point["alice.looseness"], s.replicate): s.seed for s in expand_runs(wider)}
+    m = ScenarioModel("scenarios/sweep.yaml", 3, looseness=0.05, exposures=1)
+    assert m.run_seed == want[(0.05, 3)]
+    assert m.point == {"alice.looseness": 0.05} and m.point_id is None
+    assert {s.alice.looseness for s in m.specs[1:]} == {0.05}
+    on_grid = {s.seed for s in expand_runs(load_scenario("scenarios/sweep.yaml"))}
+    assert m.run_seed not in on_grid
     with pytest.raises(ScenarioError, match="point"):
         ScenarioModel("scenarios/sweep.yaml", point=2)
+
+
+def _write(tmp_path, data, name="s.yaml"):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_a_design_point_given_as_keywords_gets_its_seed_and_index(tmp_path):
+    path = _write(
+        tmp_path,
+        {
+            "name": "designed",
+            "seed": 9,
+            "replicates": 2,
+            "exposures": 1,
+            "agents": [
+                {"id": "m", "lengths": [20, 20, 20], "behaviour": "paper.c"},
+                {"id": "i", "lengths": [20, 20, 20]},
+            ],
+            "sweep": {"alice.synchronize": [True, False]},
+            "design": {
+                "kind": "lhs",
+                "samples": 3,
+                "parameters": {
+                    "alice.looseness": {"low": 0.0, "high": 0.3},
+                    "alice.proposals": {"low": 1, "high": 3},
+                },
+            },
+        },
+    )
+    runs = expand_runs(load_scenario(path))
+    assert len(runs) == 2 * 3 * 2
+    for spec in runs:
+        short = {k.split(".")[-1]: v for k, v in spec.point.items()}
+        m = ScenarioModel(path, spec.replicate, **short)
+        assert m.run_seed == spec.seed and m.point_id == spec.point_id
+        assert m.point == spec.point
+        assert m.specs[1].alice.proposals == spec.point["alice.proposals"]
+
+
+TURNOVER = {"every": 2, "count": 1}
+SMALL = {
+    "name": "mesa-small",
+    "seed": 5,
+    "replicates": 2,
+    "exposures": 4,
+    "ticks_per_exposure": 24,
+    "max_period": 12,
+    "population": {
+        "size": 8,
+        "embodiments": [{"lengths": [20, 20, 20], "share": 1}],
+        "demonstrators": [{"node": 0, "behaviour": "paper.c"}],
+    },
+    "graph": {"kind": "generator", "name": "watts_strogatz_graph", "params": {"k": 4, "p": 0.1}},
+    "alice": {"metric": {"action": 1}, "looseness": 0.1, "synchronize": False},
+    "transmission": {"choice": "conformist", "conformity": 1.0},
+    "sweep": {"transmission.conformity": [1.0, 3.0], "turnover": [None, TURNOVER]},
+    "output": {"ticks": False, "figures": False},
+}
+
+
+def test_batch_run_with_short_keywords_and_a_mapping_gives_the_command_lines_rows(tmp_path):
+    path = _write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    text = {"agent": str, "model": str, "tradition": str, "acquired": str}
+    exposures = pd.read_csv(out / "exposures.csv", dtype=text)
+    runs = pd.read_csv(out / "runs.csv").set_index("run_id")
+    run_of = {
+        (s.point["transmission.conformity"], json.dumps(s.point["turnover"]), s.replicate): s
+        for s in expand_runs(load_scenario(path))
+    }
+    batch = _batch(
+        {
+            "scenario": str(path),
+            "conformity": [1.0, 3.0],
+            "turnover": [None, TURNOVER],  # a mapping: a list of one (or more) mappings
+            "replicate": range(2),
+        },
+        data_collection_period=1,
+    )
+    assert batch["RunId"].nunique() == len(run_of) == 8
+    for _, got in batch.groupby("RunId"):
+        first = got.iloc[0]
+        spec = run_of[(first["conformity"], json.dumps(first["turnover"]), first["replicate"])]
+        want = exposures[exposures["run_id"] == spec.run_id].set_index(["agent", "exposure"])
+        got = got.set_index(["agent", "exposure"])
+        assert sorted(got.index) == sorted(want.index)  # one row per agent and exposure
+        want = want.loc[got.index]
+        np.testing.assert_array_equal(got["error"].astype(float), want["error"])
+        for column in ("model", "tradition"):
+            assert got[column].fillna("").tolist() == want[column].fillna("").tolist()
+        assert got["acquired"].map(lambda a: "" if a is None else str(a)).tolist() == want[
+            "acquired"
+        ].fillna("").tolist()
+        assert got["distance"].tolist() == want["distance"].tolist()
+        assert got["library_keys"].fillna(-1).tolist() == want["library_keys"].fillna(-1).tolist()
+        last = got[got["Step"] == got["Step"].max()].iloc[0]  # the model reporters' last row
+        assert last["traditions"] == runs.loc[spec.run_id, "traditions"]
+        assert last["consensus"] == pytest.approx(runs.loc[spec.run_id, "consensus"], rel=1e-12)
+
+
+def test_a_mapping_given_directly_to_batch_run_says_how_to_pass_it(tmp_path):
+    # batch_run iterates a mapping over its keys: the model is given turnover="every"
+    path = _write(tmp_path, {k: v for k, v in SMALL.items() if k != "sweep"})
+    with pytest.raises(ScenarioError, match="list of one mapping") as e:
+        _batch({"scenario": str(path), "turnover": TURNOVER})
+    assert "turnover" in str(e.value) and "every" in str(e.value)
+    one = _batch({"scenario": str(path), "turnover": [TURNOVER]})  # as documented
+    assert one["turnover"].tolist()[0] == TURNOVER
+
+
+def test_short_keywords_of_every_block_set_their_paths():
+    data = {k: v for k, v in SMALL.items() if k != "sweep"}
+    m = ScenarioModel(
+        data,
+        conformity=3.0,
+        noise=0.01,
+        choice="uniform",
+        looseness=0.2,
+        proposals=2,
+        turnover=TURNOVER,
+        size=6,
+        stable_for=3,
+        **{"graph.params.p": 0.2},
+    )
+    sc = m.resolved_scenario
+    assert (sc.transmission.conformity, sc.transmission.noise) == (3.0, 0.01)
+    assert sc.transmission.choice == "uniform"
+    assert (sc.alice.looseness, sc.alice.proposals) == (0.2, 2)
+    assert sc.turnover.every == 2 and sc.population.size == m.n_agents == 6
+    assert sc.measures.stable_for == 3 and sc.graph.params["p"] == 0.2
+    assert m.point == {}  # nothing swept: the scenario's one point
+    every = ScenarioModel(data, every=1).resolved_scenario.turnover
+    assert (every.every, every.count) == (1, 1)  # a key of a block the scenario has
+
+
+def test_an_ambiguous_or_unknown_short_keyword_says_which_keys_are_accepted():
+    data = {k: v for k, v in SMALL.items() if k != "sweep"}
+    with pytest.raises(ScenarioError) as e:
+        ScenarioModel(data, format="csv")  # graph.format (a GraphML file's) or output.format
+    text = str(e.value)
+    assert "ScenarioModel(format=...)" in text and "graph.format" in text
+    assert "output.format" in text
+    with pytest.raises(ScenarioError) as e:
+        ScenarioModel(data, conformty=3.0)
+    text = str(e.value)
+    assert "ScenarioModel(conformty=...)" in text
+    for accepted in ("conformity", "noise", "choice", "looseness", "every", "exposures"):
+        assert accepted in text
+    with pytest.raises(ScenarioError, match="alice.looseness"):
+        ScenarioModel(data, looseness=3)  # checked as if written in the file
+
+
+def test_a_setting_inside_a_swept_mapping_is_refused(tmp_path):
+    with pytest.raises(ScenarioError, match="turnover") as e:
+        ScenarioModel(_write(tmp_path, SMALL), every=1)
+    assert "swept" in str(e.value)
+
+
+def test_the_choices_say_that_success_is_the_smallest_imitation_error():
+    data = {k: v for k, v in SMALL.items() if k != "sweep"}
+    with pytest.raises(ScenarioError, match="transmission.choice") as e:
+        ScenarioModel(data, choice="payof")
+    text = str(e.value)
+    assert "smallest imitation error" in text and "payoff" in text
+    for choice in ("weight", "uniform", "conformist", "prestige", "success"):
+        assert choice in text
