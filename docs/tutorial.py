@@ -23,6 +23,7 @@
 # %%
 import inspect
 import os
+import tempfile
 import warnings
 from pathlib import Path
 
@@ -34,7 +35,7 @@ import mesa
 import pandas as pd
 import seaborn as sns
 
-from culture_sim import CultureModel, ScenarioModel
+from culture_sim import CultureModel, ScenarioModel, load_scenario, run_scenario
 from culture_sim.alice import AliceSettings
 from culture_sim.model import AgentSpec
 from culture_sim.rabit.behaviour import resolve_behaviour
@@ -125,11 +126,17 @@ print(rows[["agent", "exposure", "error", "distinct_actions", "shape_disparity_t
 # ## 4. A small batch with `mesa.batch_run`
 #
 # `ScenarioModel(scenario=..., replicate=0, **params)` builds the model of a scenario file
-# (or mapping); any top-level or `alice` key of the scenario is a keyword parameter, checked
-# as if written in the file. One of its steps is one exposure, so `batch_run` stops at each
-# model's end, long before `max_steps`. `replicate` picks the seed of that replicate, the same
-# run as `culture-sim run` makes. `data_collection_period=1` returns every exposure (the
-# default, -1, only the last); there is one row per agent and exposure.
+# (or mapping). A keyword parameter is a top-level key of the scenario (`exposures`), a key of
+# one of its blocks by its short name (`looseness`, `proposals`, `conformity`, `noise`,
+# `choice`, `every`, ...) or a dotted path passed with `**{"graph.params.p": 0.2}`; each is
+# checked as if written in the file. One step is one exposure, so `batch_run` stops at each
+# model's end, long before `max_steps`. `data_collection_period=1` returns every exposure
+# (the default, -1, only the last); there is one row per agent and exposure.
+#
+# A keyword on a path the scenario sweeps (here `alice.looseness`, swept over `[0.0, 0.1]` by
+# `scenarios/sweep.yaml`) picks that point of the sweep, and `replicate` that replicate: the
+# model is the run `culture-sim run` makes for them, with its seed. Any other keyword is a
+# setting, as `--set` is (here `exposures`), and keeps the seeds.
 
 # %%
 results = mesa.batch_run(
@@ -137,7 +144,7 @@ results = mesa.batch_run(
     parameters={
         "scenario": "scenarios/sweep.yaml",  # the paper's §7.1: exact against loose matching
         "exposures": 6,
-        "looseness": [0.0, 0.1],  # replaces the file's own sweep of alice.looseness
+        "looseness": [0.0, 0.1],  # the file's own sweep of alice.looseness
         "replicate": range(4),
     },
     data_collection_period=1,
@@ -146,6 +153,58 @@ results = mesa.batch_run(
 )
 batch = pd.DataFrame(results)
 print(batch[["RunId", "looseness", "replicate", "Step", "agent", "error", "mean_error"]].tail(4))
+
+# %% [markdown]
+# The same point and replicate of `culture-sim run` (here through `culture_sim.run_scenario`,
+# with the same two settings) give the same rows:
+
+# %%
+sweep = load_scenario("scenarios/sweep.yaml", ["exposures=6", "replicates=4"])
+with tempfile.TemporaryDirectory() as folder:
+    run_scenario(sweep, Path(folder) / "sweep", workers=1, plots=False, progress=False)
+    cli = pd.read_csv(Path(folder) / "sweep" / "exposures.csv", dtype={"agent": str})
+keys = ["alice.looseness", "replicate", "agent", "exposure"]
+both = batch.rename(columns={"looseness": "alice.looseness"}).merge(
+    cli, on=keys, suffixes=("_mesa", "_cli")
+)
+same = both["error_mesa"].fillna(-1) == both["error_cli"].fillna(-1)
+print(f"{int(same.sum())} of {len(batch)} rows equal ({len(cli)} rows in exposures.csv)")
+assert same.all() and len(both) == len(batch) == len(cli)
+
+# %% [markdown]
+# A value off the sweep's grid (`looseness=0.05`) runs too: its seed is the one
+# `culture-sim run` gives it once 0.05 is added to the sweep (a run's seed depends only on the
+# swept values, `docs/scenarios.md`). `point` and `point_id` say where a model is:
+
+# %%
+off = ScenarioModel("scenarios/sweep.yaml", replicate=0, looseness=0.05)
+on = ScenarioModel("scenarios/sweep.yaml", replicate=0, looseness=0.1)
+print(off.point, off.point_id, "|", on.point, on.point_id, on.run_seed)
+
+# %% [markdown]
+# A mapping (a `turnover` block, a `graph`) is one value, but `batch_run` iterates any
+# parameter it is given, a mapping over its keys: pass it as a list of mappings, one or
+# more (`None` is "no turnover"). A mapping given directly is refused with that advice.
+
+# %%
+turnover = pd.DataFrame(
+    mesa.batch_run(
+        ScenarioModel,
+        parameters={
+            "scenario": "scenarios/small_world.yaml",  # 60 arms, one demonstrator
+            "exposures": 6,
+            "turnover": [None, {"every": 2, "count": 1}],
+            "replicate": range(2),
+        },
+        number_processes=1,
+        display_progress=False,
+    )
+)
+turnover["turnover"] = turnover["turnover"].map(lambda t: "none" if t is None else "every 2")
+runs = turnover.drop_duplicates("RunId")  # the model reporters of each run's last exposure
+print(runs.groupby("turnover")[["mean_error", "traditions", "majority_share"]].mean())
+# the agent reporters include acquired (a demonstrator's tradition performed) and distance
+print(turnover[["agent", "error", "tradition", "acquired", "distance"]].head(3))
 
 # %% [markdown]
 # Mesa 3.5 deprecates `batch_run`'s `iterations=` in favour of `rng=`, a list of seeds (one

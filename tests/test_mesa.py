@@ -300,8 +300,6 @@ def test_batch_run_returns_outcomes_and_stops_at_each_models_end(how):
     assert sorted(one["agent"]) == ["imitator0", "imitator1", "model0"]
 
 
-
-
 # --- 5. ScenarioModel runs the command line's runs ------------------------------------------------
 def test_a_sweep_point_given_as_keywords_gets_the_command_lines_seed():
     # sweep.yaml: alice.looseness [0.0, 0.1] x 10 replicates; exposures is not swept, so
@@ -423,9 +421,10 @@ def test_batch_run_with_short_keywords_and_a_mapping_gives_the_command_lines_row
         np.testing.assert_array_equal(got["error"].astype(float), want["error"])
         for column in ("model", "tradition"):
             assert got[column].fillna("").tolist() == want[column].fillna("").tolist()
-        assert got["acquired"].map(lambda a: "" if a is None else str(a)).tolist() == want[
-            "acquired"
-        ].fillna("").tolist()
+        assert (
+            got["acquired"].map(lambda a: "" if a is None else str(a)).tolist()
+            == want["acquired"].fillna("").tolist()
+        )
         assert got["distance"].tolist() == want["distance"].tolist()
         assert got["library_keys"].fillna(-1).tolist() == want["library_keys"].fillna(-1).tolist()
         last = got[got["Step"] == got["Step"].max()].iloc[0]  # the model reporters' last row
@@ -464,7 +463,7 @@ def test_short_keywords_of_every_block_set_their_paths():
     assert sc.turnover.every == 2 and sc.population.size == m.n_agents == 6
     assert sc.measures.stable_for == 3 and sc.graph.params["p"] == 0.2
     assert m.point == {}  # nothing swept: the scenario's one point
-    every = ScenarioModel(data, every=1).resolved_scenario.turnover
+    every = ScenarioModel({**data, "turnover": TURNOVER}, every=1).resolved_scenario.turnover
     assert (every.every, every.count) == (1, 1)  # a key of a block the scenario has
 
 

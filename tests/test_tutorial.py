@@ -20,6 +20,8 @@ def test_tutorial_runs(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "ended at tick 578 after 578 steps" in proc.stdout  # 2 + 8 x 72 ticks
+    # batch_run and culture-sim run: 2 points x 4 replicates x 6 exposures x 2 arms
+    assert "96 of 96 rows equal (96 rows in exposures.csv)" in proc.stdout
     for name in ("learning.png", "batch.png"):
         assert (tmp_path / name).stat().st_size > 10_000
 

@@ -4,8 +4,9 @@ An :class:`AgentSpec` is plain data describing one arm (what a scenario file lis
 turns each into an :class:`ArmAgent`, the Mesa agent users inspect. The agents' numbers (pose,
 library sizes) live in the model's engine, so that thousands of them step as arrays; the agent
 is a view onto its row. What an agent did in its last finished exposure (``exposure``,
-``error``, ``library_keys``, ``distinct_actions``, ``attended``, ``tradition``) is what its
-row of the exposures table says, and what the DataCollector's agent reporters read.
+``error``, ``library_keys``, ``distinct_actions``, ``attended``, ``tradition``,
+``acquired``) is what its row of the exposures table says, and what the DataCollector's
+agent reporters read.
 
 Mesa's ``AgentSet`` selects among them, e.g.
 ``model.agents.select(lambda a: a.role == "imitator").agg("error", max)``.
@@ -137,6 +138,18 @@ class ArmAgent(mesa.Agent):
         e = int(self.model._last_exposure[self.index])
         code = int(self.model._tradition[self.index, e]) if e >= 0 else -1
         return None if code < 0 else self.model.labeller.names[code]
+
+    @property
+    def acquired(self) -> bool | None:
+        """Whether the last finished exposure performed a demonstrator's tradition.
+
+        The exposures row's ``acquired`` (:mod:`culture_sim.traditions`); ``None`` for a
+        demonstrator and before the first exposure.
+        """
+        e = int(self.model._last_exposure[self.index])
+        if e < 0 or self.spec.is_demonstrator:
+            return None
+        return bool(self.model._acquired[self.index, e])
 
     def __repr__(self) -> str:
         return f"ArmAgent({self.name!r}, {self.role}, lengths={self.lengths.tolist()})"

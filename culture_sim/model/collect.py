@@ -13,10 +13,10 @@ tick of the round (when the model steps tick by tick) or the round number (when 
 exposure by exposure, see :class:`~culture_sim.model.model.CultureModel`'s ``step_by``).
 
 ``tradition`` is the exposures table's label (:mod:`~culture_sim.measures.traditions`: a
-demonstrator's id, or an emergent class ``e1``, ``e2``, ...); ``majority_share`` is the share of the
-imitators
-performing the most common one. ``traditions`` and ``consensus`` are computed as in ``runs.csv``,
-over the behaviour classes of the imitators' last exposures.
+demonstrator's id, or an emergent class ``e1``, ``e2``, ...); ``majority_share`` is the share of
+the imitators performing the most common one. ``acquired`` and ``distance`` are the exposures
+table's (``None`` for a demonstrator's ``acquired``). ``traditions`` and ``consensus`` are
+computed as in ``runs.csv``, over the behaviour classes of the imitators' last exposures.
 """
 
 from __future__ import annotations
@@ -43,6 +43,8 @@ AGENT_REPORTERS = {
     "distinct_actions": "distinct_actions",
     "model": "attended",
     "tradition": "tradition",
+    "acquired": "acquired",
+    "distance": "generation",
 }
 
 

@@ -52,6 +52,9 @@ __all__ = [
     "run_records",
     "check_scenario",
     "derive_seed",
+    "run_seed",
+    "find_point",
+    "scenario_points",
     "resolve_point",
     "build_parts",
     "parts_of_run",
@@ -142,8 +145,11 @@ def derive_seed(master: int, point: dict, replicate: int) -> int:
     return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
-def _points(scenario: Scenario) -> list[dict]:
-    """Every point: the sweep's full grid, each crossed with the design's points."""
+def scenario_points(scenario: Scenario) -> list[dict]:
+    """Every point (``path -> value``): the sweep's full grid, each crossed with the design's.
+
+    In the order of ``points.csv`` (the index is the ``point_id``).
+    """
     paths = list(scenario.sweep)
     grid = [
         dict(zip(paths, values, strict=True))
@@ -155,6 +161,55 @@ def _points(scenario: Scenario) -> list[dict]:
 
     drawn = design_of(scenario).points
     return [{**g, **d} for g in grid for d in drawn]
+
+
+def run_seed(scenario: Scenario, point: dict, replicate: int) -> int:
+    """The seed of replicate ``replicate`` at ``point`` (``path -> value``) of ``scenario``.
+
+    Only the values of swept paths count (a design's drawn values do not, see the module's
+    doc), so a value that is not on the sweep's grid gets the seed the command line gives it
+    once the value is added to the sweep.
+    """
+    swept = {k: v for k, v in point.items() if k in scenario.sweep}
+    return derive_seed(scenario.seed, swept, replicate)
+
+
+def find_point(scenario: Scenario, values: dict, index: int = 0) -> tuple[dict, int | None]:
+    """The point of ``scenario`` that has ``values`` (``path -> value``), and its point id.
+
+    The candidates are the scenario's points (:func:`scenario_points`) whose values equal
+    ``values``; when none does (a value off the sweep's grid or the design), they are the
+    scenario's points with ``values`` put in place of their own (repeats left out), and have
+    no point id. ``index`` picks one of the candidates, in order.
+
+    Raises:
+        ScenarioError: ``index`` is not the index of a candidate.
+
+    Examples:
+        >>> from culture_sim.scenario import load_scenario
+        >>> sweep = load_scenario("scenarios/sweep.yaml")
+        >>> find_point(sweep, {"alice.looseness": 0.1}), find_point(sweep, {}, 1)
+        (({'alice.looseness': 0.1}, 1), ({'alice.looseness': 0.1}, 1))
+        >>> find_point(sweep, {"alice.looseness": 0.05})
+        ({'alice.looseness': 0.05}, None)
+    """
+    points = scenario_points(scenario)
+    ids = [k for k, p in enumerate(points) if all(p.get(q) == v for q, v in values.items())]
+    candidates = [(points[k], k) for k in ids]
+    if not candidates:
+        for p in points:
+            moved = {**p, **values}
+            if moved not in [c for c, _ in candidates]:
+                candidates.append((moved, None))
+    if not 0 <= int(index) < len(candidates):
+        where = "points with these values" if values else "points"
+        raise ScenarioError(
+            "point",
+            f"an integer in 0..{len(candidates) - 1} (the scenario has {len(candidates)} {where})",
+            repr(index),
+        )
+    point, point_id = candidates[int(index)]
+    return dict(point), point_id
 
 
 def resolve_point(scenario: Scenario, point: dict) -> Scenario:
@@ -172,9 +227,12 @@ def resolve_point(scenario: Scenario, point: dict) -> Scenario:
     raw.pop("sweep", None)
     raw.pop("design", None)
     for path, value in point.items():
-        if path in scenario.sweep:
+        if path in scenario.sweep and value in scenario.sweep[path]:
             field = ("sweep", path)
             where = format_path((*field, scenario.sweep[path].index(value)))
+        elif path in scenario.sweep:  # a value off the grid (ScenarioModel)
+            field = ("sweep", path)
+            where = f"{format_path(field)} (the value {value!r})"
         else:  # drawn by the design
             field = ("design", "parameters", path)
             where = f"{format_path(field)} (the value {value!r})"
@@ -220,16 +278,14 @@ def expand_runs(scenario: Scenario) -> list[RunSpec]:
     if cached is not None and cached[0] == key:  # model_copy keeps private attributes
         return list(cached[1])
     runs = []
-    swept = set(scenario.sweep)
-    for p_idx, point in enumerate(_points(scenario)):
+    for p_idx, point in enumerate(scenario_points(scenario)):
         content = resolve_point(scenario, point).model_dump(mode="json")
-        seed_point = {k: v for k, v in point.items() if k in swept}
         for r in range(scenario.replicates):
             runs.append(
                 RunSpec(
                     run_id=p_idx * scenario.replicates + r,
                     replicate=r,
-                    seed=derive_seed(scenario.seed, seed_point, r),
+                    seed=run_seed(scenario, point, r),
                     point=dict(point),
                     scenario=content,
                     point_id=p_idx,
@@ -959,7 +1015,8 @@ def build_model(spec: RunSpec, *, record_ticks: bool | None = None, collect: boo
     )
 
 
-def _plain(v):
+def plain_value(v):
+    """``v`` as a Python value if it is a numpy scalar, else ``v`` itself."""
     if isinstance(v, np.generic):
         return v.item()
     return v
@@ -975,7 +1032,7 @@ def _plain_rows(rows: list[dict], columns=None) -> list[dict]:
     if columns is None:
         columns = tuple(rows[0])
         if any(tuple(r) != columns for r in rows):  # rows of different keys: one by one
-            return [{k: _plain(v) for k, v in r.items()} for r in rows]
+            return [{k: plain_value(v) for k, v in r.items()} for r in rows]
     values = [_plain_column([r.get(c) for r in rows]) for c in columns]
     return [dict(zip(columns, vals, strict=True)) for vals in zip(*values, strict=True)]
 
@@ -987,7 +1044,7 @@ def _plain_column(values: list) -> list:
     if isinstance(values, FloatColumn):  # Python floats and None by construction: not read
         return values
     if any(issubclass(t, np.generic) for t in set(map(type, values))):
-        return [_plain(v) for v in values]
+        return [plain_value(v) for v in values]
     return values
 
 
@@ -1019,7 +1076,7 @@ def run_records(result) -> RunRecords:
 
     table = result.exposures.columns  # column by column, no dict per row
     exposures = ColumnRows({c: _plain_column(table[c]) for c in EXPOSURE_COLUMNS})
-    run = {k: _plain(result.summary.get(k)) for k in RUN_FIELDS}
+    run = {k: plain_value(result.summary.get(k)) for k in RUN_FIELDS}
     ticks = None
     if result.ticks is not None:  # column by column too
         ticks = ColumnRows({c: _plain_column(v) for c, v in result.ticks.items()})

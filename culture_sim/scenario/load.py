@@ -17,6 +17,7 @@ Examples:
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import re
 import types
@@ -43,6 +44,10 @@ __all__ = [
     "EMBEDDED_DEFAULT",
     "parse_override",
     "check_path",
+    "keys_at",
+    "expects_mapping",
+    "short_names",
+    "LAYOUT_KEYS",
 ]
 
 #: The scenario `culture-sim run` runs when given no file.
@@ -261,8 +266,13 @@ def _step(tp_list: list, part) -> list:
     return out
 
 
-def _keys_at(loc) -> list[str]:
-    """The keys the schema allows in the mapping at ``loc`` (for 'unknown key' messages)."""
+def keys_at(loc) -> list[str]:
+    """The keys the schema allows in the mapping at ``loc`` (for 'unknown key' messages).
+
+    Examples:
+        >>> keys_at(["turnover"])
+        ['every', 'fraction', 'count', 'who', 'embodiment']
+    """
     tps: list = [Scenario]
     for part in loc:
         tps = _step(tps, part)
@@ -272,6 +282,50 @@ def _keys_at(loc) -> list[str]:
             if isinstance(t, type) and issubclass(t, BaseModel):
                 keys += [k for k in t.model_fields if k not in keys]
     return keys
+
+
+def expects_mapping(parts: list) -> bool:
+    """Whether the schema wants a mapping at ``parts`` and no string can stand for it there.
+
+    Examples:
+        >>> expects_mapping(["turnover"]), expects_mapping(["alice", "correspondence"])
+        (True, False)
+    """
+    tps: list = [Scenario]
+    for part in parts:
+        tps = _step(tps, part)
+    kinds = [t for tp in tps for t, _ in _alternatives(tp)]
+    mapping = [t for t in kinds if isinstance(t, type) and issubclass(t, BaseModel)]
+    mapping += [t for t in kinds if typing.get_origin(t) is dict]
+    return bool(mapping) and len(mapping) == len(kinds)
+
+
+#: Top-level mappings that lay out the runs rather than set one run (no short names).
+LAYOUT_KEYS = frozenset({"sweep", "design"})
+
+
+@functools.cache
+def short_names() -> dict[str, tuple[str, ...]]:
+    """Each key of a top-level block of settings -> the paths it is short for.
+
+    The blocks are the top-level keys that hold a mapping of settings (``alice``,
+    ``transmission``, ``turnover``, ``population``, ``graph``, ``measures``, ``output``, ...;
+    not the :data:`LAYOUT_KEYS`). A key that is also a top-level key is left out (it names the
+    top-level key); a key of several blocks stands for several paths (it is ambiguous).
+
+    Examples:
+        >>> names = short_names()
+        >>> names["conformity"], names["every"], names["format"]
+        (('transmission.conformity',), ('turnover.every',), ('graph.format', 'output.format'))
+    """
+    out: dict[str, tuple[str, ...]] = {}
+    for block in Scenario.model_fields:
+        if block in LAYOUT_KEYS:
+            continue
+        for key in keys_at([block]):
+            if key not in Scenario.model_fields:
+                out[key] = (*out.get(key, ()), f"{block}.{key}")
+    return dict(sorted(out.items()))
 
 
 def check_path(parts: list, frozen=frozenset()) -> str | None:
@@ -284,7 +338,7 @@ def check_path(parts: list, frozen=frozenset()) -> str | None:
     for k, part in enumerate(parts):
         nxt = _step(tps, part)
         if not nxt:
-            keys = _keys_at(parts[:k])
+            keys = keys_at(parts[:k])
             where = format_path(parts[:k]) or "the scenario"
             if keys:
                 return f"an existing scenario path ({where} has: {', '.join(keys)})"
@@ -348,7 +402,7 @@ def parse_override(text: str) -> tuple[list, Any]:
 def _expected(err: dict) -> tuple[str, str | None]:
     kind, msg = err["type"], err["msg"]
     if kind == "extra_forbidden":
-        keys = _keys_at(err["loc"][:-1])
+        keys = keys_at(err["loc"][:-1])
         return (
             f"unknown key {err['loc'][-1]!r}; expected one of: {', '.join(keys)}"
             if keys

@@ -188,14 +188,31 @@ Naive = Literal["count", "ignore"]
 Payoff = Annotated[float, Field(gt=0, le=MAX_MAGNITUDE, allow_inf_nan=False)]
 Learner = Literal["alice", "ideal"]
 
+#: What each model choice rule does (``transmission.choice``; the schema and its errors say it).
+CHOICES = {
+    "weight": "by edge weight, the default",
+    "uniform": "every in-neighbour alike",
+    "conformist": "a class of the in-neighbours' behaviours by count^conformity",
+    "prestige": "by prestige^prestige_exponent",
+    "success": "by exp(-selectivity * error): the model with the smallest imitation error in "
+    "its last exposure, not the one with the highest payoff (that is payoff)",
+    "payoff": "by the payoff of the model's tradition (payoffs, default_payoff)",
+}
+
+
+def _check_choice(value):
+    """``value`` if it names a choice rule, else what the rules are."""
+    if value is None or (isinstance(value, str) and value in CHOICES):
+        return value
+    raise ValueError("one of " + "; ".join(f"{k} ({text})" for k, text in CHOICES.items()))
+
 
 class TransmissionBlock(_Strict):
     """Whom every imitator attends to, and how faithfully it copies (``transmission:``)."""
 
     choice: Choice = Field(
         "weight",
-        description="model choice: weight (edge weight, the default) | uniform | conformist "
-        "| prestige | success | payoff",
+        description="model choice: " + " | ".join(f"{k} ({text})" for k, text in CHOICES.items()),
     )
     conformity: float = Field(
         1.0,
@@ -232,6 +249,8 @@ class TransmissionBlock(_Strict):
         "(count) or none (ignore)",
     )
 
+    _choice = field_validator("choice", mode="before")(_check_choice)
+
 
 class TransmissionOverride(_Strict):
     """Per-population or per-agent transmission settings over the scenario's.
@@ -248,6 +267,8 @@ class TransmissionOverride(_Strict):
     payoffs: dict[str, Payoff] | None = None
     default_payoff: Payoff | None = None
     naive: Naive | None = None
+
+    _choice = field_validator("choice", mode="before")(_check_choice)
 
 
 class TurnoverBlock(_Strict):
