@@ -81,14 +81,13 @@ def parameter_path(name: str) -> str:
         spelled = " or ".join(f"**{{{p!r}: ...}}" for p in paths)
         raise ScenarioError(where, f"a full path ({name} is a key of {blocks}): {spelled}")
     close = difflib.get_close_matches(name, [*Scenario.model_fields, *names], n=1)
-    hint = f"did you mean {close[0]}? " if close else ""
     tops = ", ".join(k for k in Scenario.model_fields if k not in LAYOUT_KEYS)
     shorts = ", ".join(k for k, p in names.items() if len(p) == 1)
     raise ScenarioError(
         where,
-        f"{hint}a top-level key ({tops}), a key of one block ({shorts}), or a dotted path "
-        "passed with **{...}",
-        name,
+        f"a top-level key ({tops}), a key of one block ({shorts}), or a dotted path passed "
+        "with **{...}",
+        f"{name!r} (did you mean {close[0]}?)" if close else repr(name),
     )
 
 
