@@ -9,6 +9,8 @@
     culture-sim schema
     culture-sim plot DIR
     culture-sim analyse DIR [--measure M ...]
+    culture-sim infer SCENARIO.yaml [--out DIR] [--workers N] [--scheduler ADDRESS]
+                      [--resume] [--set PATH=VALUE ...] [--quiet] [--no-plots]
     culture-sim view SCENARIO.yaml [--port PORT]
     culture-sim reproduce [--out DIR] [--quick] [--docs DIR] [--workers N] [--engine E]
                           [--only KEY ...] [--analyse-only] [--scenarios DIR]
@@ -153,6 +155,28 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="M",
         help="a measure to analyse (repeatable; default: every measure of the folder)",
     )
+
+    p = sub.add_parser(
+        "infer",
+        help="fit a scenario's inference: parameters to observed data (ABC-SMC)",
+        description="Write posterior.csv, abc.db, manifest.json, report.md and figures/ into "
+        "the results folder (default reports/<scenario name>-infer/).",
+    )
+    p.add_argument("scenario", help="scenario file with an inference: block")
+    p.add_argument("--out", default=None, metavar="DIR", help="results folder")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: every core; 1 runs in this process)",
+    )
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask cluster")
+    p.add_argument("--scheduler-file", default=None, metavar="FILE", help="a Dask scheduler file")
+    p.add_argument("--resume", action="store_true", help="continue a stopped inference")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--no-plots", action="store_true", help="do not draw figures/")
+    _add_set(p)
 
     p = sub.add_parser("view", help="watch a scenario's model learn in the browser")
     p.add_argument("scenario", help="scenario file")
@@ -353,6 +377,8 @@ def describe(scenario) -> str:
 
 def _cmd_validate(args) -> int:
     scenario = _load(args.scenario, args.overrides)
+    if scenario.inference is not None:
+        _lazy("culture_sim.inference.abc", "inference").plan_inference(scenario)
     print(describe(scenario))
     return EXIT_OK
 
@@ -394,6 +420,38 @@ def _cmd_analyse(args) -> int:
         raise CommandError(str(e)) from None
     for path in files.values():
         print(path)
+    return EXIT_OK
+
+
+def _cmd_infer(args) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise CommandError("--workers: expected an integer >= 1")
+    if args.scheduler and args.scheduler_file:
+        raise CommandError("give --scheduler or --scheduler-file, not both")
+    from .batch.records import BatchError
+    from .inference.abc import infer
+
+    try:
+        result = infer(
+            _load(args.scenario, args.overrides),
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            scheduler_file=args.scheduler_file,
+            resume=args.resume,
+            progress=not args.quiet,
+            plots=not args.no_plots,
+        )
+    except BatchError as e:
+        raise CommandError(str(e)) from None
+    if not args.quiet:
+        print(f"{result.generations} generation(s), {result.runs} runs, {result.wall_s:.1f} s")
+        for r in result.summary:
+            print(
+                f"  {r['parameter']}: median {r['median']:.4g}, 95 % interval "
+                f"[{r['low']:.4g}, {r['high']:.4g}]"
+            )
+        print(f"results {result.out}")
     return EXIT_OK
 
 
@@ -491,6 +549,7 @@ _COMMANDS = {
     "schema": _cmd_schema,
     "plot": _cmd_plot,
     "analyse": _cmd_analyse,
+    "infer": _cmd_infer,
     "view": _cmd_view,
     "reproduce": _cmd_reproduce,
     "nbda": _cmd_nbda,

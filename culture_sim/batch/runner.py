@@ -92,6 +92,9 @@ __all__ = [
     "SchedulerLost",
     "SerialExecutor",
     "Sweep",
+    "connect_dask",
+    "cores",
+    "process_pool",
     "run_scenario",
     "sweep_of",
 ]
@@ -468,6 +471,11 @@ def _cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+def cores() -> int:
+    """The cores this process may run on: the default number of local workers."""
+    return _cores()
 
 
 #: Outcomes of a run that did not report back (see :meth:`_Engine.outcome`).
@@ -1081,6 +1089,16 @@ def _dask(scheduler: str | None, scheduler_file: str | None):
         client.close()
         raise
     return client, _DaskExecutor(client.get_executor(pure=False))
+
+
+def connect_dask(scheduler: str | None = None, scheduler_file: str | None = None):
+    """A ``distributed.Client`` of the cluster sweeps run on, its workers' version checked.
+
+    Raises:
+        BatchError: No ``distributed``, an unreachable scheduler, or workers of another
+            culture-sim version.
+    """
+    return _dask(scheduler, scheduler_file)[0]
 
 
 def _check_versions(client) -> None:

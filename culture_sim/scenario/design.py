@@ -43,6 +43,7 @@ __all__ = [
     "Design",
     "sample_design",
     "design_of",
+    "checked_parameter",
     "design_size",
     "design_seed",
     "point_label",
@@ -235,19 +236,36 @@ def _leaf_types(parts: list) -> set:
     return {t for tp in tps for t, _ in _alternatives(tp)}
 
 
-def _parameter(scenario, path: str, block) -> Parameter:
+def checked_parameter(
+    scenario, path: str, block, where: tuple = ("design", "parameters")
+) -> Parameter:
+    """The :class:`Parameter` of ``block`` at the dotted ``path``, checked against the schema.
+
+    Args:
+        scenario: The scenario the parameter changes.
+        path: The dotted path (``alice.looseness``).
+        block: A range (``low``, ``high``) or ``values``.
+        where: The field holding the parameters, for errors (``design.parameters``).
+
+    Raises:
+        ScenarioError: A path that does not exist, is swept or designed too, or is fixed per
+            run; a value (or an end of the range) the field refuses; a range on a field that
+            is not a number; a fractional end of an integer range.
+    """
     from .load import FROZEN_PATHS, check_path, parse_path, set_path, validate_data
 
-    where = format_path(("design", "parameters", path))
+    at_field = format_path((*where, path))
     try:
         parts = parse_path(path)
     except ValueError as e:
-        raise ScenarioError(where, str(e)) from None
-    problem = check_path(parts, FROZEN_PATHS | {"design"})
+        raise ScenarioError(at_field, str(e)) from None
+    problem = check_path(parts, FROZEN_PATHS | {"design", where[0]})
     if problem:
-        raise ScenarioError(where, problem)
+        raise ScenarioError(at_field, problem)
     if path in scenario.sweep:
-        raise ScenarioError(where, "a path not also in sweep (it is swept there)", repr(path))
+        raise ScenarioError(at_field, "a path not also in sweep (it is swept there)", repr(path))
+    if where[0] != "design" and scenario.design is not None and path in scenario.design.parameters:
+        raise ScenarioError(at_field, "a path not also in design (it is drawn there)", repr(path))
     raw = scenario.model_dump(mode="json")
     raw.pop("sweep", None)
     raw.pop("design", None)
@@ -264,13 +282,13 @@ def _parameter(scenario, path: str, block) -> Parameter:
 
     if hasattr(block, "values"):
         for k, v in enumerate(block.values):
-            check(v, f"{where}.values[{k}]")
+            check(v, f"{at_field}.values[{k}]")
         return Parameter(path, values=tuple(block.values))
     types = _leaf_types(parts)
     numeric = types & {int, float}
     if bool in types or not numeric:
         raise ScenarioError(
-            where,
+            at_field,
             "{values: [...]} for a field that is not a number (ranges {low, high} are for numbers)",
         )
     integer = float not in types
@@ -279,18 +297,18 @@ def _parameter(scenario, path: str, block) -> Parameter:
             v = getattr(block, end)
             if not float(v).is_integer():
                 raise ScenarioError(
-                    f"{where}.{end}", f"an integer ({path} is an integer field)", repr(v)
+                    f"{at_field}.{end}", f"an integer ({path} is an integer field)", repr(v)
                 )
     low, high = block.low, block.high
     low, high = (int(low), int(high)) if integer else (float(low), float(high))
-    check(low, f"{where}.low")
-    check(high, f"{where}.high")
+    check(low, f"{at_field}.low")
+    check(high, f"{at_field}.high")
     return Parameter(path, low=low, high=high, integer=integer)
 
 
 def _parameters(scenario) -> list[Parameter]:
     """The checked parameters of a scenario's ``design:`` block."""
-    return [_parameter(scenario, path, b) for path, b in scenario.design.parameters.items()]
+    return [checked_parameter(scenario, path, b) for path, b in scenario.design.parameters.items()]
 
 
 def design_points(scenario) -> int:

@@ -50,6 +50,9 @@ __all__ = [
     "RangeParameter",
     "ValuesParameter",
     "MeasuresBlock",
+    "InferenceBlock",
+    "Prior",
+    "CurveStatistic",
     "ChainGraph",
     "RingGraph",
     "StarGraph",
@@ -537,6 +540,80 @@ class MeasuresBlock(_Strict):
     )
 
 
+# --- inference --------------------------------------------------------------------------------
+PRIOR_KINDS = ("uniform", "loguniform", "normal")
+
+
+class Prior(_Strict):
+    """The prior of one inferred parameter, on ``[low, high]``.
+
+    ``uniform`` and ``loguniform`` (uniform in ``log``; ``low > 0``) over the range;
+    ``normal`` with ``mean`` and ``sd``, truncated to the range.
+    """
+
+    prior: Literal["uniform", "loguniform", "normal"] = Field(
+        "uniform", description="uniform | loguniform | normal (truncated to [low, high])"
+    )
+    low: int | float = Field(..., allow_inf_nan=False)
+    high: int | float = Field(..., allow_inf_nan=False)
+    mean: float | None = Field(None, allow_inf_nan=False, description="normal: its mean")
+    sd: float | None = Field(None, gt=0, allow_inf_nan=False, description="normal: its sd")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if not self.low < self.high:
+            raise ValueError(f"low < high (got low {self.low}, high {self.high})")
+        if self.prior == "loguniform" and self.low <= 0:
+            raise ValueError(f"low > 0 for a loguniform prior (got low {self.low})")
+        if (self.prior == "normal") != (self.mean is not None and self.sd is not None):
+            raise ValueError("mean and sd for a normal prior (and only for it)")
+        return self
+
+
+class CurveStatistic(_Strict):
+    """A per-exposure statistic: a tradition's ``share`` of ``diffusion.csv`` at each exposure."""
+
+    curve: Literal["diffusion.share", "diffusion.adopters"] = Field(
+        ..., description="diffusion.share | diffusion.adopters (per exposure)"
+    )
+    tradition: str | int = Field(..., description="the tradition label (a demonstrator's id)")
+
+
+class InferenceBlock(_Strict):
+    """Fit parameters to observed data by ABC-SMC (``culture-sim infer``).
+
+    The observed statistics are the means over the observed folder's runs (or the rows of a
+    CSV); a particle's are the means over its ``replicates`` runs.
+    """
+
+    observed: str = Field(
+        ...,
+        min_length=1,
+        description="a results folder (relative to the scenario file), or a CSV with the "
+        "statistics' columns",
+    )
+    parameters: Annotated[dict[str, Prior], Field(min_length=1)] = Field(
+        ..., description="dotted path -> prior"
+    )
+    statistics: Annotated[list[str | CurveStatistic], Field(min_length=1)] = Field(
+        ..., description="runs.csv measures, or {curve: diffusion.share, tradition: label}"
+    )
+    distance: Literal["standardised", "adaptive", "euclidean"] = Field(
+        "standardised",
+        description="standardised: euclidean on statistics scaled by their sd over a prior "
+        "sample; adaptive: rescaled at each generation; euclidean: unscaled",
+    )
+    populations: int = Field(8, ge=1, le=1000, description="ABC-SMC generations (at most)")
+    particles: int = Field(200, ge=2, le=1_000_000, description="accepted particles per generation")
+    replicates: int = Field(1, ge=1, le=10_000, description="runs per particle, averaged")
+    final_epsilon: float | None = Field(
+        None, gt=0, allow_inf_nan=False, description="stop once epsilon is this small"
+    )
+    max_runs: int | None = Field(
+        None, ge=1, description="stop once this many runs are used (a budget)"
+    )
+
+
 class OutputBlock(_Strict):
     """What the run writes besides exposures.csv and runs.csv."""
 
@@ -648,6 +725,9 @@ class Scenario(_Strict):
     )
     output: OutputBlock = Field(OutputBlock())
     measures: MeasuresBlock = Field(MeasuresBlock())
+    inference: InferenceBlock | None = Field(
+        None, description="parameters to fit to observed data (culture-sim infer)"
+    )
     isolated_imitators: Literal["refuse", "drop"] = Field(
         "refuse",
         description="imitators that observe nobody: refuse the scenario, or drop them "
