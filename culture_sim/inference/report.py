@@ -2,8 +2,9 @@
 
 Posterior summaries are those of the last generation's weighted particles: the weighted mean,
 the weighted median and the equal-tailed 95 % credible interval (the weighted 2.5 % and
-97.5 % quantiles, pyabc's :func:`~pyabc.weighted_statistics.weighted_quantile`), and the
-effective sample size ``(sum w)^2 / sum w^2``.
+97.5 % quantiles, pyabc's :func:`~pyabc.weighted_statistics.weighted_quantile`: the sorted
+particles placed at their cumulative weight less half their own, linear in between, clamped
+outside), and the effective sample size ``(sum w)^2 / sum w^2``.
 """
 
 from __future__ import annotations
