@@ -14,16 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..figures.core import new_figure, png_bytes
+
 __all__ = ["draw_figures"]
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _log(prior) -> bool:
@@ -73,7 +66,6 @@ def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
     """Draw the three figures into ``folder``; return ``{name: path}``."""
     from .report import generations_frame, posterior_summary
 
-    plt = _pyplot()
     folder.mkdir(parents=True, exist_ok=True)
     frame, w = history.get_distribution(m=0, t=history.max_t)
     w = np.asarray(w, dtype=float)
@@ -81,19 +73,16 @@ def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
     paths = list(plan.priors)
     files = {}
 
-    fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 3.4), squeeze=False)
+    fig, axes = new_figure(1, len(paths), width=4.2 * len(paths), height=3.4, squeeze=False)
     for ax, path in zip(axes[0], paths, strict=True):
         prior = plan.priors[path]
         _marginal(ax, path, prior, frame[path].to_numpy(float), w, summaries[path])
     axes[0][0].legend(fontsize=8)
     fig.suptitle(f"{plan.scenario.name}: posterior (generation {history.max_t}) and prior")
-    fig.tight_layout()
-    files["marginals"] = folder / "posterior_marginals.png"
-    fig.savefig(files["marginals"], dpi=110)
-    plt.close(fig)
+    files["marginals"] = _save(fig, folder / "posterior_marginals.png")
 
     n = len(paths)
-    fig, axes = plt.subplots(n, n, figsize=(3.2 * n, 3.2 * n), squeeze=False)
+    fig, axes = new_figure(n, n, width=3.2 * n, height=3.2 * n, squeeze=False)
     sizes = 4 + 60 * w / w.max()
     for i, pi in enumerate(paths):
         for j, pj in enumerate(paths):
@@ -112,13 +101,10 @@ def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
             ax.set_xlabel(pj)
             ax.set_ylabel(pi)
     fig.suptitle("posterior pairs (point size: weight)")
-    fig.tight_layout()
-    files["pairs"] = folder / "posterior_pairs.png"
-    fig.savefig(files["pairs"], dpi=110)
-    plt.close(fig)
+    files["pairs"] = _save(fig, folder / "posterior_pairs.png")
 
     gens = generations_frame(history, plan.block.replicates)
-    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    fig, ax = new_figure(width=5.5, height=3.4)
     ax.plot(gens["generation"], gens["epsilon"], "o-", color="C0")
     ax.set_ylim(0, None)
     ax.set_xlabel("generation")
@@ -129,8 +115,12 @@ def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
     twin.set_ylabel("acceptance rate", color="C1")
     twin.set_ylim(0, 1.05)
     ax.set_title("epsilon and acceptance by generation")
-    fig.tight_layout()
-    files["epsilon"] = folder / "epsilon.png"
-    fig.savefig(files["epsilon"], dpi=110)
-    plt.close(fig)
+    files["epsilon"] = _save(fig, folder / "epsilon.png")
     return files
+
+
+def _save(fig, path: Path) -> Path:
+    from .report import write_atomic
+
+    write_atomic(path, png_bytes(fig))
+    return path

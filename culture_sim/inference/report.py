@@ -105,19 +105,24 @@ def _prior_text(prior) -> str:
     return f"{prior.prior} on [{prior.low:g}, {prior.high:g}]"
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def write_atomic(path: Path, data: str | bytes) -> None:
+    """Write ``data`` beside ``path``, then rename it there (the old file or the whole new one)."""
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(data if isinstance(data, bytes) else data.encode())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_outputs(out: Path, plan, history, info: dict, *, plots: bool = True) -> dict:
     """Write ``posterior.csv``, ``report.md`` and (``plots``) the figures; return their paths."""
     paths = list(plan.priors)
     files = {"posterior": out / "posterior.csv", "database": out / "abc.db"}
-    _write_atomic(files["posterior"], posterior_frame(history, paths).to_csv(index=False))
+    write_atomic(files["posterior"], posterior_frame(history, paths).to_csv(index=False))
     files["report"] = out / "report.md"
-    _write_atomic(files["report"], report_text(plan, history, info))
+    write_atomic(files["report"], report_text(plan, history, info))
     if plots and history.max_t >= 0:
         from .figures import draw_figures
 
