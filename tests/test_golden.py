@@ -44,6 +44,8 @@ SLOW_REFERENCE = {"small_world"}
 NEW_SINCE_FIXTURES = {"fig10_correspondence", "granularity", "history"}
 #: The transmission studies too (transmission:, turnover: did not exist either).
 NEW_SINCE_FIXTURES |= {"conformity", "noise_chain", "turnover", "prestige"}
+#: The inference study too (the inference: block did not exist).
+NEW_SINCE_FIXTURES |= {"inference_conformity"}
 #: Columns whose meaning changed on purpose since the fixtures were made (column -> why).
 CHANGED: dict[str, str] = {
     # issue 16: swept values that are mappings or lists are no longer repeated on every row
