@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..batch.safe_io import write_atomic
 from ..figures.core import new_figure, png_bytes
 
 __all__ = ["draw_figures"]
@@ -63,10 +64,9 @@ def _marginal(ax, path, prior, x, w, summary) -> None:
 
 
 def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
-    """Draw the three figures into ``folder``; return ``{name: path}``."""
+    """Draw the three figures into ``folder`` (made already); return ``{name: path}``."""
     from .report import generations_frame, posterior_summary
 
-    folder.mkdir(parents=True, exist_ok=True)
     frame, w = history.get_distribution(m=0, t=history.max_t)
     w = np.asarray(w, dtype=float)
     summaries = {r["parameter"]: r for r in posterior_summary(history, plan.priors)}
@@ -120,7 +120,4 @@ def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
 
 
 def _save(fig, path: Path) -> Path:
-    from .report import write_atomic
-
-    write_atomic(path, png_bytes(fig))
-    return path
+    return write_atomic(path, png_bytes(fig))

@@ -9,10 +9,11 @@ outside), and the effective sample size ``(sum w)^2 / sum w^2``.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+
+from ..batch.safe_io import subfolder, write_atomic
 
 __all__ = ["posterior_frame", "posterior_summary", "generations_frame", "write_outputs"]
 
@@ -105,17 +106,6 @@ def _prior_text(prior) -> str:
     return f"{prior.prior} on [{prior.low:g}, {prior.high:g}]"
 
 
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write ``data`` beside ``path``, then rename it there (the old file or the whole new one)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_bytes(data if isinstance(data, bytes) else data.encode())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def write_outputs(out: Path, plan, history, info: dict, *, plots: bool = True) -> dict:
     """Write ``posterior.csv``, ``report.md`` and (``plots``) the figures; return their paths."""
     paths = list(plan.priors)
@@ -126,7 +116,7 @@ def write_outputs(out: Path, plan, history, info: dict, *, plots: bool = True) -
     if plots and history.max_t >= 0:
         from .figures import draw_figures
 
-        files.update(draw_figures(out / "figures", plan, history))
+        files.update(draw_figures(subfolder(out, "figures"), plan, history))
     return files
 
 
