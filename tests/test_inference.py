@@ -322,6 +322,41 @@ def test_resume_continues_a_stopped_inference(tiny, tmp_path, capsys):
     assert "another scenario" in capsys.readouterr().err
 
 
+def test_an_interrupted_inference_keeps_its_generations_and_resumes(tiny, tmp_path, monkeypatch):
+    scenario, out, _, _ = tiny
+    from culture_sim.inference.abc import ParticleModel
+
+    # the first run (same seed, one process) evaluated this many particles up to generation 0
+    history = pyabc.History(f"sqlite:///{out / 'abc.db'}")
+    pops = history.get_all_populations()
+    stop_at = int(pops.loc[pops["t"] <= 0, "samples"].sum())
+    calls = []
+    runs = ParticleModel.runs
+
+    def interrupted(self, parameters, seed):
+        calls.append(1)
+        if len(calls) > stop_at:  # the first particle of generation 1: a Ctrl+C
+            raise KeyboardInterrupt
+        return runs(self, parameters, seed)
+
+    monkeypatch.setattr(ParticleModel, "runs", interrupted)
+    part = tmp_path / "part"
+    argv = ["infer", str(scenario), "--out", str(part), "--workers", "1", "--quiet"]
+    assert main(argv) == 130
+    manifest = json.loads((part / "manifest.json").read_text())
+    assert manifest["status"] == "interrupted" and manifest["runs"]["generations"] == 1
+    kept = pd.read_csv(part / "posterior.csv")
+    assert list(kept["generation"].unique()) == [0]
+    monkeypatch.setattr(ParticleModel, "runs", runs)
+    assert main([*argv, "--resume"]) == 0
+    post = pd.read_csv(part / "posterior.csv")
+    assert sorted(post["generation"].unique()) == [0, 1]
+    pd.testing.assert_frame_equal(post[post["generation"] == 0], kept)
+    full = pd.read_csv(out / "posterior.csv")
+    pd.testing.assert_frame_equal(kept, full[full["generation"] == 0])
+    assert json.loads((part / "manifest.json").read_text())["status"] == "complete"
+
+
 def test_the_default_pool_runs_the_particles(tiny, tmp_path):
     scenario, _, _, _ = tiny
     out = tmp_path / "pool"

@@ -13,7 +13,7 @@ process pool (every core by default, one process with ``workers=1``) or a Dask c
 
 Typical use::
 
-    from culture_sim.inference import infer
+    from culture_sim.inference.abc import infer
     result = infer("scenarios/studies/inference_conformity.yaml", "reports/fit")
     print(result.summary)        # posterior mean, median, 95 % interval per parameter
 """
@@ -42,10 +42,12 @@ from ..batch.records import (
     resolve_results_folder,
     write_manifest,
 )
+from ..batch.runner import connect_dask, cores, process_pool, stop_on_signals
 from ..scenario.build import RunSpec, derive_seed, execute_run, resolve_point
 from ..scenario.design import checked_parameter
 from ..scenario.errors import ScenarioError
 from ..scenario.load import load_scenario, parse_path, set_path
+from .report import posterior_summary, write_outputs
 from .statistics import Statistics, check_statistics, read_observed
 
 __all__ = [
@@ -240,7 +242,6 @@ def sampler_of(workers: int | None, scheduler: str | None, scheduler_file: str |
     core), made as sweeps make theirs.
     """
     pyabc = _pyabc()
-    from ..batch.runner import connect_dask, cores, process_pool
 
     if scheduler or scheduler_file:
         client = connect_dask(scheduler, scheduler_file)
@@ -436,8 +437,6 @@ def infer(
         ScenarioError: An invalid scenario or inference block (nothing written).
         ResultsFolderError: A folder not empty without ``resume``, or not an inference's.
     """
-    from .report import write_outputs
-
     t0 = time.monotonic()
     if isinstance(scenario, (str, Path)):
         scenario = load_scenario(str(scenario), list(overrides or []))
@@ -449,8 +448,12 @@ def infer(
     lock = FolderLock(out)
     try:
         np.random.seed(scenario.seed % 2**32)  # pyabc's draws in this process
-        with sampler_of(workers, scheduler, scheduler_file) as (sampler, info):
+        with (
+            stop_on_signals(),
+            sampler_of(workers, scheduler, scheduler_file) as (sampler, info),
+        ):
             abc = _abc(plan, out, sampler, resume)
+            _manifest(out, plan, info, abc.history, manifest, started, "running")
             say = _Progress(progress, plan.block.replicates)
             say.say(
                 f"inference {scenario.name}: {len(plan.priors)} parameter(s), "
@@ -469,8 +472,6 @@ def infer(
     finally:
         lock.release()
     history = abc.history
-    from .report import posterior_summary
-
     return InferenceResult(
         out=out,
         files=files,

@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from ..batch.safe_io import write_atomic
 from ..figures.core import new_figure, png_bytes
@@ -26,8 +27,6 @@ def _log(prior) -> bool:
 
 def _prior_pdf(prior, u: np.ndarray) -> np.ndarray:
     """The prior's density at ``u`` (``log10`` of the value for a loguniform prior)."""
-    from scipy import stats
-
     if prior.prior == "loguniform":
         return np.full_like(u, 1 / (np.log10(prior.high) - np.log10(prior.low)))
     if prior.prior == "uniform":
@@ -41,8 +40,6 @@ def _marginal(ax, path, prior, x, w, summary) -> None:
 
     On a ``log10`` axis for a loguniform prior (both are then densities of ``log10`` value).
     """
-    from scipy import stats
-
     log = _log(prior)
     lo, hi = (np.log10(prior.low), np.log10(prior.high)) if log else (prior.low, prior.high)
     u = np.log10(x) if log else x
@@ -63,13 +60,11 @@ def _marginal(ax, path, prior, x, w, summary) -> None:
     ax.set_ylabel("density")
 
 
-def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
+def draw_figures(folder: Path, plan, history, summaries: list[dict], gens) -> dict[str, Path]:
     """Draw the three figures into ``folder`` (made already); return ``{name: path}``."""
-    from .report import generations_frame, posterior_summary
-
     frame, w = history.get_distribution(m=0, t=history.max_t)
     w = np.asarray(w, dtype=float)
-    summaries = {r["parameter"]: r for r in posterior_summary(history, plan.priors)}
+    summaries = {r["parameter"]: r for r in summaries}
     paths = list(plan.priors)
     files = {}
 
@@ -103,7 +98,6 @@ def draw_figures(folder: Path, plan, history) -> dict[str, Path]:
     fig.suptitle("posterior pairs (point size: weight)")
     files["pairs"] = _save(fig, folder / "posterior_pairs.png")
 
-    gens = generations_frame(history, plan.block.replicates)
     fig, ax = new_figure(width=5.5, height=3.4)
     ax.plot(gens["generation"], gens["epsilon"], "o-", color="C0")
     ax.set_ylim(0, None)

@@ -12,8 +12,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from ..batch.safe_io import subfolder, write_atomic
+from .figures import draw_figures
 
 __all__ = ["posterior_frame", "posterior_summary", "generations_frame", "write_outputs"]
 
@@ -26,8 +28,6 @@ def posterior_frame(history, paths):
 
     Weights sum to 1 in each generation; ``particle`` counts from 0 in each.
     """
-    import pandas as pd
-
     rows = []
     for t in range(history.max_t + 1):
         population = history.get_population(t=t)
@@ -47,7 +47,6 @@ def posterior_frame(history, paths):
 
 def generations_frame(history, replicates: int):
     """One row per generation: epsilon, particles, evaluations, runs, acceptance rate, ESS."""
-    import pandas as pd
     from pyabc.weighted_statistics import effective_sample_size
 
     pops = history.get_all_populations()
@@ -114,9 +113,10 @@ def write_outputs(out: Path, plan, history, info: dict, *, plots: bool = True) -
     files["report"] = out / "report.md"
     write_atomic(files["report"], report_text(plan, history, info))
     if plots and history.max_t >= 0:
-        from .figures import draw_figures
-
-        files.update(draw_figures(subfolder(out, "figures"), plan, history))
+        folder = subfolder(out, "figures")
+        summary = posterior_summary(history, plan.priors)
+        gens = generations_frame(history, plan.block.replicates)
+        files.update(draw_figures(folder, plan, history, summary, gens))
     return files
 
 

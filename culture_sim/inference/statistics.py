@@ -23,7 +23,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
+from ..batch.records import read_table
 from ..scenario.build import RUN_FIELDS
 from ..scenario.errors import ScenarioError, format_path
 
@@ -138,10 +140,6 @@ def read_observed(block, exposures: int, base: Path | None = None) -> tuple[dict
         ScenarioError: A missing folder or file, a statistic that is not a column of the
             observed data, a tradition or exposure it lacks, an empty (NaN) value.
     """
-    import pandas as pd
-
-    from ..batch.records import read_table
-
     path = _observed_path(block.observed, base)
     stats = Statistics(block.statistics, exposures)
     where = "inference.observed"
@@ -182,8 +180,6 @@ def read_observed(block, exposures: int, base: Path | None = None) -> tuple[dict
 
 def _check_column(runs, s: str, k: int, source: str) -> None:
     """``s`` is a column of numbers of the observed ``runs``."""
-    import pandas as pd
-
     if s not in runs.columns:
         raise ScenarioError(_field(k), f"a column of the observed data {source}", repr(s))
     values = pd.to_numeric(runs[s], errors="coerce")
@@ -200,10 +196,6 @@ def _check_column(runs, s: str, k: int, source: str) -> None:
 
 def _observed_curves(path: Path, runs, statistics, exposures: int) -> dict:
     """``{run_id: diffusion rows}`` of the observed runs, each curve statistic checked."""
-    import pandas as pd
-
-    from ..batch.records import read_table
-
     k, s = next((k, s) for k, s in enumerate(statistics) if not isinstance(s, str))
     if not path.is_dir():
         raise ScenarioError(

@@ -301,7 +301,7 @@ def expects_mapping(parts: list) -> bool:
 
 
 #: Top-level mappings that lay out the runs rather than set one run (no short names).
-LAYOUT_KEYS = frozenset({"sweep", "design"})
+LAYOUT_KEYS = frozenset({"sweep", "design", "inference"})
 
 
 @functools.cache
