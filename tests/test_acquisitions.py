@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 
 from culture_sim import CultureModel
-from culture_sim import acquisitions as acq
 from culture_sim.alice import AliceSettings
+from culture_sim.measures import acquisitions as acq
 from culture_sim.model import AgentSpec
 from culture_sim.rabit.behaviour import resolve_behaviour
 
@@ -110,7 +110,7 @@ def test_t50_acquired_counts_acquisitions_cumulatively():
     a = np.array([[0, 1, 0, 0, 1], [0, 0, 1, 0, 1], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0]], dtype=bool)
     reachable = np.ones(4, dtype=bool)
     assert acq.t50_acquired(a, reachable) == 2
-    from culture_sim.diffusion import spread
+    from culture_sim.measures.diffusion import spread
 
     assert spread(a, reachable, np.ones(4))["t50"] == 4
     # only reachable imitators count, and a share that never reaches one half gives None

@@ -50,8 +50,11 @@ def test_a_path_of_six_acquires_outward(seed):
     assert [c["share"] for c in curve][-1] == 1.0 and {c["tradition"] for c in curve} == {"demo"}
     assert all(0.0 <= c["share"] <= 1.0 for c in curve)
     by_distance = result.tables["fidelity_by_distance"]
-    assert [r["distance"] for r in by_distance] == list(range(1, 7))
+    assert [(r["group"], r["distance"]) for r in by_distance] == [
+        (g, d) for g in ("all", "acquired") for d in range(1, 7)
+    ]
     assert all(r["count"] == 1 and r["action_identity_to_origin"] == 1.0 for r in by_distance)
+    assert all(r["acquired_share"] == 1.0 for r in by_distance)  # all six perform it at the end
     trans = result.tables["transmission"]
     assert len(trans) == 60 and all(
         t["model"] == f"i{int(t['agent'][1:]) - 1}" or t["model"] == "demo" for t in trans

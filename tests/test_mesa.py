@@ -103,6 +103,7 @@ AGENT_COLUMNS = {
     "tradition",
     "acquired",
     "distance",
+    "phase_identity_to_origin",
 }
 
 
@@ -145,6 +146,8 @@ def test_agent_frame_is_indexed_by_step_and_agent_and_matches_the_rows(stepped):
         assert r["tradition"] == row["tradition"]  # the exposures table's label
         assert r["distance"] == row["distance"]
         assert r["acquired"] is row["acquired"]  # True / False, None for a demonstrator
+        got, want = r["phase_identity_to_origin"], row["phase_identity_to_origin"]
+        assert (pd.isna(got) and pd.isna(want)) or got == want
         if row["role"] == "imitator":
             assert r["error"] == pytest.approx(row["error"], rel=1e-12)
             assert r["library_keys"] == row["library_keys"]

@@ -110,7 +110,16 @@ MEASURES: dict[str, Measure] = {
         Measure("acquisition_distance_rho", (-1, 1), "rank correlation of distance and time"),
         Measure("stable_tick", (0, INF), "first tick from which every imitator stays periodic"),
         Measure("consensus_tick", (0, INF), "first tick from which the agents agree"),
-        Measure("t50", (0, INF), "first exposure at which half the imitators acquired a tradition"),
+        Measure(
+            "t50",
+            (0, INF),
+            "first exposure at which half the reachable imitators perform a seeded tradition",
+        ),
+        Measure(
+            "t50_acquired",
+            (0, INF),
+            "first exposure by which half the reachable imitators have ever acquired one",
+        ),
         Measure(
             "spread_radius", (0, INF), "largest distance of an imitator that acquired a tradition"
         ),

@@ -95,12 +95,25 @@ DIFFUSION_TABLES = {
     "diffusion": ("exposure", "tradition", "adopters", "reachable", "share"),
     "fidelity_by_distance": (
         "distance",
+        "group",
         "count",
         "action_identity_to_origin",
         "shape_disparity_to_origin",
         "action_edit_distance_to_origin",
+        "phase_identity_to_origin",
+        "acquired_share",
     ),
     "transmission": ("agent", "exposure", "model", "tradition", "model_tradition", "same_class"),
+    "acquisitions": (
+        "agent",
+        "first_exposure",
+        "source",
+        "source_distance",
+        "path_length",
+        "distance",
+        "tradition",
+    ),
+    "traditions": ("tradition", "seeded", "first_exposure", "peak_share", "final_share"),
 }
 TABLES = ("exposures", "runs", "ticks", *DIFFUSION_TABLES)
 _TMP_SUFFIX = ".tmp"
@@ -343,6 +356,8 @@ class RunOutput:
         diffusion: Lines of ``diffusion.csv``.
         fidelity_by_distance: Lines of ``fidelity_by_distance.csv``.
         transmission: Lines of ``transmission.csv``.
+        acquisitions: Lines of ``acquisitions.csv``.
+        traditions: Lines of ``traditions.csv``.
     """
 
     run_id: int
@@ -354,6 +369,8 @@ class RunOutput:
     diffusion: str = ""
     fidelity_by_distance: str = ""
     transmission: str = ""
+    acquisitions: str = ""
+    traditions: str = ""
 
 
 def _prefix(spec, layout: TableLayout) -> list:
@@ -1000,6 +1017,9 @@ def write_points(path: str | os.PathLike, paths: Sequence[str], points: Iterable
 TEXT_COLUMNS = {
     "agent": str,
     "model": str,
+    "source": str,
+    "tradition": str,
+    "model_tradition": str,
     "lengths": str,
     "label": str,
     "message": str,

@@ -79,14 +79,17 @@ def diffusion_curves(res: Results):
 def fidelity_distance(res: Results):
     """Fidelity to the origin at the final exposure against distance from the demonstrator."""
     df = _table(res, "fidelity_by_distance")
+    if df is not None and "group" in df.columns:
+        df = df[df["group"] == "all"]  # every imitator (the acquirers' rows are a subset)
     if df is None or df["distance"].nunique() < 2:
         return None  # against distance: nothing to draw with one distance (e.g. one edge)
     measures = [
         ("action_identity_to_origin", "action identity"),
+        ("phase_identity_to_origin", "identity at the best shift"),
         ("shape_disparity_to_origin", "shape disparity"),
         ("action_edit_distance_to_origin", "edit distance"),
     ]
-    measures = [(c, n) for c, n in measures if df[c].notna().any()]
+    measures = [(c, n) for c, n in measures if c in df.columns and df[c].notna().any()]
     if not measures:
         return None
     groups = _groups(res, df)

@@ -4,7 +4,10 @@
   classes, periods and the emergence indices (``docs/measures.md``);
 - :mod:`~culture_sim.measures.traditions`: tradition labels of behaviours, as a run goes;
 - :mod:`~culture_sim.measures.diffusion`: diffusion curves and spread over the graph
-  (``docs/diffusion.md``).
+  (``docs/diffusion.md``);
+- :mod:`~culture_sim.measures.acquisitions`: who acquired when and from whom, the path a
+  behaviour travelled, ``t50_acquired``, the traditions table and the identity to the origin
+  at the best cyclic shift.
 
 The names of :mod:`~culture_sim.measures.fidelity` are exported here, but for its function
 :func:`~culture_sim.measures.fidelity.fidelity` (the module keeps that name).

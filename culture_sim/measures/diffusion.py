@@ -27,6 +27,7 @@ __all__ = [
     "DIFFUSION_SUMMARY",
     "DIFFUSION_COLUMNS",
     "FIDELITY_BY_DISTANCE_COLUMNS",
+    "FIDELITY_MEANS",
     "TRANSMISSION_COLUMNS",
     "acquisition_exposure",
     "diffusion_curves",
@@ -40,14 +41,15 @@ __all__ = [
 DIFFUSION_SUMMARY = ("spread_share", "t50", "spread_radius", "acquisition_distance_rho")
 #: ``diffusion.csv`` columns after the run columns.
 DIFFUSION_COLUMNS = ("exposure", "tradition", "adopters", "reachable", "share")
-#: ``fidelity_by_distance.csv`` columns after the run columns.
-FIDELITY_BY_DISTANCE_COLUMNS = (
-    "distance",
-    "count",
+#: The exposures columns averaged per distance in ``fidelity_by_distance.csv``.
+FIDELITY_MEANS = (
     "action_identity_to_origin",
     "shape_disparity_to_origin",
     "action_edit_distance_to_origin",
+    "phase_identity_to_origin",
 )
+#: ``fidelity_by_distance.csv`` columns after the run columns.
+FIDELITY_BY_DISTANCE_COLUMNS = ("distance", "group", "count", *FIDELITY_MEANS, "acquired_share")
 #: ``transmission.csv`` columns after the run columns.
 TRANSMISSION_COLUMNS = ("agent", "exposure", "model", "tradition", "model_tradition", "same_class")
 
@@ -194,13 +196,20 @@ def consensus_exposure(codes: np.ndarray, component: np.ndarray, stable_for: int
     return None
 
 
-def fidelity_by_distance(distance: np.ndarray, values: dict[str, np.ndarray]) -> list[dict]:
+def fidelity_by_distance(
+    distance: np.ndarray, values: dict[str, np.ndarray], acquired: np.ndarray | None = None
+) -> list[dict]:
     """Rows of ``fidelity_by_distance.csv``: per distance, count and mean of each measure.
 
     Args:
         distance: ``(m,)`` distances of the final-exposure rows (``nan``: unreached, left out).
         values: ``{column: (m,)}`` the fidelity columns (``nan``: does not apply, left out of
             that mean).
+        acquired: ``(m,)`` whether each row acquired; given, the rows of every distance
+            (``group`` ``all``) are followed by the same measures over the acquirers alone
+            (``group`` ``acquired``: count 0 and no means at a distance where none did),
+            and both rows of a distance say which share of its rows acquired
+            (``acquired_share``).
 
     Examples:
         >>> fidelity_by_distance(np.array([1.0, 1.0, 2.0]),
@@ -209,18 +218,36 @@ def fidelity_by_distance(distance: np.ndarray, values: dict[str, np.ndarray]) ->
     """  # noqa: E501
     d = np.asarray(distance, dtype=float)
     ok = ~np.isnan(d)
-    rows = []
     if not ok.any():
-        return rows
+        return []
     levels, inv = np.unique(d[ok], return_inverse=True)
+    if acquired is None:
+        return _distance_means(levels, inv, {c: np.asarray(v)[ok] for c, v in values.items()})
+    got = np.asarray(acquired, dtype=bool)[ok]
+    share = np.bincount(inv[got], minlength=len(levels)) / np.bincount(inv, minlength=len(levels))
+    rows = []
+    for group, keep in (("all", np.ones(len(inv), dtype=bool)), ("acquired", got)):
+        means = _distance_means(
+            levels, inv[keep], {c: np.asarray(v)[ok][keep] for c, v in values.items()}
+        )
+        for k, row in enumerate(means):
+            row = {"distance": row.pop("distance"), "group": group, **row}
+            row["acquired_share"] = float(share[k])
+            rows.append(row)
+    return rows
+
+
+def _distance_means(levels: np.ndarray, inv: np.ndarray, values: dict) -> list[dict]:
+    """Per level, the rows' count and each column's mean over its values (nan: left out)."""
     counts = np.bincount(inv, minlength=len(levels))
     means = {}
     for col, v in values.items():
-        v = np.asarray(v, dtype=float)[ok]
+        v = np.asarray(v, dtype=float)
         has = ~np.isnan(v)
         num = np.bincount(inv[has], weights=v[has], minlength=len(levels))
         den = np.bincount(inv[has], minlength=len(levels))
         means[col] = np.where(den > 0, num / np.maximum(den, 1), np.nan)
+    rows = []
     for k, level in enumerate(levels.tolist()):
         row = {"distance": int(level), "count": int(counts[k])}
         for col in values:

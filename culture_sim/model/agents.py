@@ -151,5 +151,15 @@ class ArmAgent(mesa.Agent):
             return None
         return bool(self.model._acquired[self.index, e])
 
+    @property
+    def phase_identity_to_origin(self) -> float | None:
+        """The last finished exposure's identity to the origin at the best cyclic shift.
+
+        The exposures row's ``phase_identity_to_origin`` (``None``: no origin of this arm's
+        joint count, a demonstrator, or before the first exposure).
+        """
+        x = float(self.model.last_phase_identity[self.index])
+        return None if np.isnan(x) else x
+
     def __repr__(self) -> str:
         return f"ArmAgent({self.name!r}, {self.role}, lengths={self.lengths.tolist()})"

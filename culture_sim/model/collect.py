@@ -45,6 +45,7 @@ AGENT_REPORTERS = {
     "tradition": "tradition",
     "acquired": "acquired",
     "distance": "generation",
+    "phase_identity_to_origin": "phase_identity_to_origin",
 }
 
 

@@ -37,7 +37,7 @@ import networkx as nx
 import numpy as np
 
 from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, Block, Bounds, EngineArrays, make_engine
-from ..measures import diffusion
+from ..measures import acquisitions, diffusion
 from ..measures import fidelity as measures
 from ..measures.traditions import (
     ACQUIRED_DISPARITY,
@@ -82,6 +82,7 @@ EXPOSURE_COLUMNS = [
     "shape_disparity_to_origin",
     "action_identity_to_origin",
     "action_edit_distance_to_origin",
+    "phase_identity_to_origin",
     "distance",
     "tradition",
     "acquired",
@@ -98,6 +99,7 @@ FLOAT_COLUMNS = (
     "error_state",
     "error_effect",
     *measures.FIDELITY_COLUMNS,
+    "phase_identity_to_origin",
 )
 
 
@@ -502,6 +504,9 @@ class CultureModel(mesa.Model):
         self._last_keys = np.full(n, -1, dtype=np.int64)
         self._last_distinct = np.full(n, -1, dtype=np.int64)
         self._last_model = np.full(n, -1, dtype=np.int64)
+        #: each agent's ``phase_identity_to_origin`` in its last finished exposure (nan:
+        #: does not apply), read by :attr:`ArmAgent.phase_identity_to_origin`
+        self.last_phase_identity = np.full(n, np.nan)
         self.tick = 0
         #: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure.
         self.last_behaviours = LastBehaviours(self._ids, self.index)
@@ -1655,8 +1660,13 @@ class CultureModel(mesa.Model):
                 )
                 for col in fidelity_columns:
                     table[col].extend(cols[col])
+            phase = self._phase_identities(origin, nj, tick_codes)
+            self.last_phase_identity[li] = phase[last]
+            table["phase_identity_to_origin"].extend(
+                [None if v != v else v for v in phase.tolist()]
+            )
         else:
-            for col in fidelity_columns:
+            for col in [*fidelity_columns, "phase_identity_to_origin"]:
                 table[col].extend([None] * n)
         sizes = [len(ch["idx"]) for ch in chunks]
         labels, acquired = self._labels_of(idx, beh, nj, c["lengths"], tick_codes, sizes)
@@ -1669,6 +1679,22 @@ class CultureModel(mesa.Model):
         table["tradition"].extend(names[code] for code in labels.tolist())
         table["acquired"].extend(acquired)
         self.last_behaviours.record(idx, beh, lengths, last)
+
+    def _phase_identities(self, origin, nj, tick_codes) -> np.ndarray:
+        """``phase_identity_to_origin`` of written windows (nan: no origin of their joints).
+
+        ``origin``: each window's origin demonstrator (-1: none); ``tick_codes``: the
+        windows' action codes over their own joints (:func:`window_codes`).
+        """
+        demos, at = np.unique(origin[origin >= 0], return_inverse=True)
+        scripts = [np.asarray(self.specs[j].behaviour, dtype=np.int64) for j in demos.tolist()]
+        refs = [window_codes(a[None], [a.shape[1]], self.step_deg)[0][0] for a in scripts]
+        ref_joints = np.array([a.shape[1] for a in scripts], dtype=np.int64)
+        which = np.full(len(origin), -1, dtype=np.int64)
+        which[origin >= 0] = at
+        if len(scripts):  # another joint count: does not apply
+            which[(which >= 0) & (ref_joints[np.maximum(which, 0)] != nj)] = -1
+        return acquisitions.phase_identity(tick_codes, refs, which)
 
     #: Window cells (rows x ticks x joints) whose measures are computed at once when many
     #: windows are written (bounds the temporaries of a large population's batch).
@@ -1806,7 +1832,9 @@ class CultureModel(mesa.Model):
             summary["consensus_tick"] = None
         else:
             summary["consensus_tick"] = int(self._window_start[imit, e].max())
-        summary.update(diffusion.spread(acquired, ~np.isnan(dist[imit]), dist[imit], X - 1))
+        reached = ~np.isnan(dist[imit])
+        summary.update(diffusion.spread(acquired, reached, dist[imit], X - 1))
+        summary["t50_acquired"] = acquisitions.t50_acquired(acquired, reached, X - 1)
         names = self.labeller.names
         seeded = list(range(len(self.labeller.traditions)))  # their codes
         reach = self._reach()[:, imit]
@@ -1828,9 +1856,10 @@ class CultureModel(mesa.Model):
         agent_rows = np.array([self.index[table["agent"][r]] for r in rows_final], dtype=np.int64)
         values = {
             c: np.array([table[c][r] for r in rows_final], dtype=float)  # None -> nan
-            for c in diffusion.FIDELITY_BY_DISTANCE_COLUMNS[2:]
+            for c in diffusion.FIDELITY_MEANS
         }
-        by_distance = diffusion.fidelity_by_distance(dist[agent_rows], values)
+        got = np.array([bool(table["acquired"][r]) for r in rows_final], dtype=bool)
+        by_distance = diffusion.fidelity_by_distance(dist[agent_rows], values, got)
         # who learned from whom: the model's label in the same exposure (generational: the
         # demonstration it watched); a demonstrator's is its tradition
         att = self._attended[imit, :X]
@@ -1841,9 +1870,7 @@ class CultureModel(mesa.Model):
             np.full_like(a_e, self._final_exposure()) if self.protocol == "generational" else a_e
         )
         model_code = self._tradition[model, model_e]
-        seed_code = np.full(self.n_agents, -1, dtype=np.int64)
-        for j, c in self._seed_code.items():
-            seed_code[j] = c
+        seed_code = self._seed_codes()
         model_code = np.where(seed_code[model] >= 0, seed_code[model], model_code)
         own = codes[a_i, a_e]
         ids = self._ids
@@ -1863,7 +1890,63 @@ class CultureModel(mesa.Model):
             "diffusion": curve,
             "fidelity_by_distance": by_distance,
             "transmission": transmission,
+            "acquisitions": self._acquisitions(dist),
+            "traditions": acquisitions.tradition_rows(codes, names, len(seeded)),
         }
+
+    def _seed_codes(self) -> np.ndarray:
+        """``(n,)``: the tradition code each demonstrator performs (-1: an imitator)."""
+        seed_code = np.full(self.n_agents, -1, dtype=np.int64)
+        for j, c in self._seed_code.items():
+            seed_code[j] = c
+        return seed_code
+
+    def _acquisitions(self, dist: np.ndarray) -> ColumnRows:
+        """``acquisitions.csv``'s rows: per imitator, when it first acquired, from whom.
+
+        ``dist``: every agent's distance from the nearest demonstrator (nan: none). The
+        exposure an imitator watched its source in is its own (generational: the source's
+        demonstration).
+        """
+        imit, n = self._imitator_idx, self.n_agents
+        X = self._final_exposure() + 1
+        first_i, source_i = acquisitions.first_sources(
+            self._acquired[imit, :X], self._attended[imit, :X]
+        )
+        got = ~np.isnan(first_i)
+        first = np.full(n, np.nan)
+        first[imit] = first_i
+        source = np.full(n, -1, dtype=np.int64)
+        source[imit] = source_i
+        tradition = np.full(n, -1, dtype=np.int64)
+        tradition[imit[got]] = self._tradition[imit[got], first_i[got].astype(np.int64)]
+        if self.protocol == "generational":
+            watched = np.full(n, X - 1, dtype=np.int64)
+        else:
+            watched = np.where(np.isnan(first), 0, first).astype(np.int64)
+        seed_code = self._seed_codes()
+        valid = acquisitions.valid_links(
+            source, watched, tradition, self._tradition[:, :X], self._acquired[:, :X], seed_code
+        )
+        lengths = acquisitions.path_lengths(source, valid, seed_code >= 0)[imit]
+        ids, names = self._ids, self.labeller.names
+
+        def ints(x):
+            return [None if v != v else int(v) for v in x.tolist()]
+
+        has = source_i >= 0
+        src_dist = np.where(has, dist[np.maximum(source_i, 0)], np.nan)
+        return ColumnRows(
+            {
+                "agent": [ids[i] for i in imit.tolist()],
+                "first_exposure": ints(first_i),
+                "source": [ids[j] if j >= 0 else None for j in source_i.tolist()],
+                "source_distance": ints(src_dist),
+                "path_length": ints(lengths),
+                "distance": ints(dist[imit]),
+                "tradition": [names[c] if c >= 0 else None for c in tradition[imit].tolist()],
+            }
+        )
 
     @property
     def _component(self) -> np.ndarray:

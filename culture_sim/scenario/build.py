@@ -78,6 +78,7 @@ RUN_FIELDS = [
     "consensus_tick",
     "spread_share",
     "t50",
+    "t50_acquired",
     "spread_radius",
     "acquisition_distance_rho",
 ]

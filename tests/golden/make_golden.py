@@ -5,6 +5,11 @@ results; ``tests/test_golden.py`` then compares every later version against thes
 
     python tests/golden/make_golden.py
 
+Tables added later are recorded beside the existing fixtures, which stay as they are, by naming
+them (and, optionally, the scenarios by file stem)::
+
+    python tests/golden/make_golden.py --tables acquisitions.csv traditions.csv -- chain ring
+
 Each scenario is run on the compiled engine with one worker and no figures; its tables
 (``runs.csv`` without ``wall_s``, ``exposures.csv`` and, where written, ``ticks.csv``) are stored
 gzipped under ``tests/golden/<scenario file stem>/``. Later versions may add columns: the test
@@ -13,6 +18,7 @@ compares the columns recorded here, value by value as text.
 
 from __future__ import annotations
 
+import argparse
 import gzip
 import shutil
 import subprocess
@@ -50,22 +56,39 @@ def run(scenario: Path, out: Path, *extra: str) -> None:
     subprocess.run(cmd, check=True, cwd=ROOT)
 
 
-def main() -> None:
-    for scenario in scenario_files():
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Record the golden fixtures.")
+    parser.add_argument(
+        "--tables",
+        nargs="+",
+        help="record only these tables (e.g. acquisitions.csv), keeping the other fixtures",
+    )
+    parser.add_argument("scenarios", nargs="*", help="scenario file stems (default: all)")
+    args = parser.parse_args(argv)
+    chosen = scenario_files()
+    if args.scenarios:
+        stems = {p.stem: p for p in chosen}
+        unknown = sorted(set(args.scenarios) - set(stems))
+        if unknown:
+            parser.error(f"no scenario named {', '.join(unknown)}")
+        chosen = [stems[s] for s in args.scenarios]
+    tables = tuple(args.tables) if args.tables else TABLES
+    for scenario in chosen:
         dest = HERE / scenario.stem
-        shutil.rmtree(dest, ignore_errors=True)
-        dest.mkdir(parents=True)
+        if not args.tables:  # a full recording replaces the scenario's fixtures
+            shutil.rmtree(dest, ignore_errors=True)
+        dest.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "out"
             run(scenario, out, "--set", "engine=fast")
-            for table in TABLES:
+            for table in tables:
                 if (out / table).exists():
                     with (
                         open(out / table, "rb") as src,
-                        gzip.open(dest / f"{table}.gz", "wb") as dst,
+                        gzip.open(dest / f"{table}.gz", "wb", mtime=0) as dst,
                     ):
                         shutil.copyfileobj(src, dst)
-        print(f"{scenario}: recorded")
+        print(f"{scenario}: recorded {', '.join(tables)}")
 
 
 if __name__ == "__main__":
