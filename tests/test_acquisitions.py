@@ -125,20 +125,20 @@ def test_t50_acquired_is_never_after_t50(chain):
 def test_tradition_shares_by_hand():
     # codes of 3 imitators over 3 exposures; 0 and 1 are seeded, 2 is emergent, 3 unheld
     codes = np.array([[2, 0, 0], [2, 2, 0], [-1, 2, 2]])
-    rows = acq.tradition_rows(codes, ["a", "b", "e1", "e2"], n_seeded=2)
-    assert rows == [
-        {"tradition": "a", "seeded": True, "first_exposure": 1, "peak_share": 2 / 3,
-         "final_share": 2 / 3},
-        {"tradition": "b", "seeded": True, "first_exposure": None, "peak_share": 0.0,
-         "final_share": 0.0},
-        {"tradition": "e1", "seeded": False, "first_exposure": 0, "peak_share": 2 / 3,
-         "final_share": 1 / 3},
-    ]  # fmt: skip
+    got = acq.tradition_rows(codes, ["a", "b", "e1", "e2"], n_seeded=2)
+    assert got == {
+        "tradition": ["a", "b", "e1"],
+        "seeded": [True, True, False],
+        "first_exposure": [1, None, 0],
+        "peak_share": [2 / 3, 0.0, 2 / 3],
+        "final_share": [2 / 3, 0.0, 1 / 3],
+    }
 
 
-def _run(out: Path, scenario: Path, *sets: str) -> None:
+def _run(out: Path, scenario: Path, *sets: str, workers: int = 1, resume=False) -> None:
     cmd = [sys.executable, "-m", "culture_sim", "run", str(scenario), "--out", str(out)]
-    cmd += ["--quiet", "--set", "output.figures=false"]
+    cmd += ["--quiet", "--workers", str(workers), "--set", "output.figures=false"]
+    cmd += ["--resume"] if resume else []
     for s in sets:
         cmd += ["--set", s]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
@@ -177,3 +177,48 @@ def test_each_agent_reads_its_last_phase_identity():
         last[r["agent"]] = r["phase_identity_to_origin"]
     got = {a.name: a.phase_identity_to_origin for a in model.agents}
     assert got == last and got["demo"] is None and got["i1"] is not None
+
+
+SMALL = """\
+name: acquisitions-small
+seed: 5
+replicates: 4
+exposures: 4
+agents:
+  - {id: demo, lengths: [20, 20, 20], behaviour: paper.c}
+  - {id: i1, lengths: [20, 20, 20]}
+  - {id: i2, lengths: [20, 20, 20]}
+  - {id: i3, lengths: [20, 20, 20]}
+graph: {kind: chain}
+alice: {metric: {action: 1}, looseness: 0.1}
+"""
+NEW_TABLES = ("acquisitions", "traditions", "fidelity_by_distance")
+
+
+def test_new_tables_survive_workers_resume_and_parquet(tmp_path):
+    import shutil
+
+    from culture_sim.batch.records import read_table
+
+    p = tmp_path / "small.yaml"
+    p.write_text(SMALL)
+    one, two = tmp_path / "one", tmp_path / "two"
+    _run(one, p)
+    _run(two, p, workers=2)
+    for t in NEW_TABLES:
+        assert (one / f"{t}.csv").read_bytes() == (two / f"{t}.csv").read_bytes(), t
+    # a table cut in the middle of a run's rows: --resume runs that run again
+    cut = tmp_path / "cut"
+    shutil.copytree(one, cut)
+    text = (cut / "acquisitions.csv").read_bytes()
+    (cut / "acquisitions.csv").write_bytes(text[: len(text) - 30])
+    _run(cut, p, resume=True)
+    for t in NEW_TABLES:
+        assert (cut / f"{t}.csv").read_bytes() == (one / f"{t}.csv").read_bytes(), t
+    pytest.importorskip("pyarrow")
+    pq = tmp_path / "pq"
+    _run(pq, p, "output.format=parquet")
+    for t in NEW_TABLES:
+        assert not (pq / f"{t}.csv").exists()
+        pd.testing.assert_frame_equal(read_table(pq, t), read_table(one, t))
+    assert pd.api.types.is_string_dtype(read_table(pq, "acquisitions")["source"])

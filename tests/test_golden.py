@@ -3,7 +3,9 @@
 ``tests/golden/`` holds the tables of every scenario in ``scenarios/`` as recorded by
 ``tests/golden/make_golden.py`` at commit 6bb387e (version 0.1, before the second round of work);
 the diffusion studies added since (``karate_*``, ``two_communities``) were recorded when they
-were added.
+were added. ``acquisitions.csv`` and ``traditions.csv`` were recorded beside the existing
+fixtures when those tables were added (``make_golden.py --tables``), which left the others
+as they were.
 New versions may add columns and files; the recorded columns must hold the same text, row by
 row, on both engines. The reference engine is checked on the first replicate of each point
 (replicate seeds do not depend on how many replicates run), the compiled one on every run.

@@ -11,6 +11,10 @@ A results folder holds (docs/results.md):
 ``points.csv``
     one row per sweep or design point: ``point_id, label`` and every swept path, lists and
     mappings as JSON (:func:`write_points`); the tables above refer to it by ``point_id``;
+the diffusion tables
+    ``diffusion.csv``, ``fidelity_by_distance.csv``, ``transmission.csv``,
+    ``acquisitions.csv`` and ``traditions.csv`` (:data:`DIFFUSION_TABLES`: the run columns,
+    then the measures' columns; ``docs/measures.md``);
 ``ticks.csv``
     (with ``output.ticks``) ``run_id`` and :data:`TICK_COLUMNS`;
 ``manifest.json``

@@ -176,8 +176,8 @@ def t50_acquired(acquired: np.ndarray, reachable: np.ndarray, last: int | None =
     return int(half[0]) if half.size else None
 
 
-def tradition_rows(codes: np.ndarray, names: Sequence[str], n_seeded: int) -> list[dict]:
-    """Rows of ``traditions.csv``: every seeded label, and every other label imitators held.
+def tradition_rows(codes: np.ndarray, names: Sequence[str], n_seeded: int) -> dict[str, list]:
+    """``traditions.csv``'s columns: every seeded label, and every other label imitators held.
 
     Args:
         codes: ``(m, X)`` the imitators' tradition codes per exposure (-1: no window).
@@ -185,33 +185,42 @@ def tradition_rows(codes: np.ndarray, names: Sequence[str], n_seeded: int) -> li
         n_seeded: How many codes are seeded traditions.
 
     Returns:
-        One dict per label (in code order): ``tradition, seeded, first_exposure`` (the first
-        exposure an imitator performed it; ``None``: never), ``peak_share`` and
-        ``final_share`` (of the ``m`` imitators; the final exposure is the last of
-        ``codes``).
+        :data:`TRADITION_COLUMNS`, one entry per label in code order: ``tradition, seeded,
+        first_exposure`` (the first exposure an imitator performed it; ``None``: never),
+        ``peak_share`` and ``final_share`` (of the ``m`` imitators; the final exposure is
+        the last of ``codes``). Counted over the labels held, not over every label.
+
+    Examples:
+        >>> tradition_rows(np.array([[1, 0], [1, 1]]), ["a", "e1"], 1)["final_share"]
+        [0.5, 0.5]
     """
     codes = np.asarray(codes, dtype=np.int64)
     m, X = codes.shape
-    K = max(len(names), n_seeded)
-    if X == 0:
-        counts = np.zeros((K, 1), dtype=np.int64)
-    else:
-        e, c = np.broadcast_to(np.arange(X), codes.shape)[codes >= 0], codes[codes >= 0]
-        counts = np.bincount(c * X + e, minlength=K * X).reshape(K, X)
-    held = counts > 0
-    keep = np.flatnonzero(held.any(axis=1) | (np.arange(K) < n_seeded))
-    first = np.argmax(held, axis=1)
-    share = counts / max(m, 1)
-    return [
-        {
-            "tradition": names[k],
-            "seeded": k < n_seeded,
-            "first_exposure": int(first[k]) if held[k].any() else None,
-            "peak_share": float(share[k].max()),
-            "final_share": float(share[k, -1]),
-        }
-        for k in keep.tolist()
-    ]
+    held = codes >= 0
+    exposure = np.broadcast_to(np.arange(X, dtype=np.int64), codes.shape)[held]
+    key, count = np.unique(codes[held] * max(X, 1) + exposure, return_counts=True)
+    code, e = key // max(X, 1), key % max(X, 1)
+    labels, start = np.unique(code, return_index=True)  # keys sorted: first e per code first
+    rows = np.union1d(labels, np.arange(n_seeded)).astype(np.int64)
+    at = np.searchsorted(labels, rows)
+    found = at < len(labels)
+    found[found] = labels[at[found]] == rows[found]
+    first = np.full(len(rows), -1, dtype=np.int64)
+    peak = np.zeros(len(rows), dtype=np.int64)
+    final = np.zeros(len(rows), dtype=np.int64)
+    if len(labels):
+        first[found] = e[start][at[found]]
+        peak[found] = np.maximum.reduceat(count, start)[at[found]]
+        last = e == X - 1
+        final[np.searchsorted(rows, code[last])] = count[last]
+    n = max(m, 1)
+    return {
+        "tradition": [names[k] for k in rows.tolist()],
+        "seeded": (rows < n_seeded).tolist(),
+        "first_exposure": [None if f < 0 else f for f in first.tolist()],
+        "peak_share": (peak / n).tolist(),
+        "final_share": (final / n).tolist(),
+    }
 
 
 @numba.njit(cache=True)

@@ -137,8 +137,9 @@ class RunResult:
         behaviours: ``{agent id: (lengths, actions)}`` of each agent's last recorded exposure
             (actions in degrees, ``(ticks, joints)`` int16), a read-only mapping
             (:class:`LastBehaviours`).
-        tables: The run's ``diffusion``, ``fidelity_by_distance`` and ``transmission`` rows
-            (:mod:`culture_sim.measures.diffusion`).
+        tables: The run's ``diffusion``, ``fidelity_by_distance``, ``transmission``,
+            ``acquisitions`` and ``traditions`` rows (:mod:`culture_sim.measures.diffusion`,
+            :mod:`culture_sim.measures.acquisitions`).
     """
 
     exposures: ColumnRows
@@ -1891,7 +1892,7 @@ class CultureModel(mesa.Model):
             "fidelity_by_distance": by_distance,
             "transmission": transmission,
             "acquisitions": self._acquisitions(dist),
-            "traditions": acquisitions.tradition_rows(codes, names, len(seeded)),
+            "traditions": ColumnRows(acquisitions.tradition_rows(codes, names, len(seeded))),
         }
 
     def _seed_codes(self) -> np.ndarray:

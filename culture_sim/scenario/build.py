@@ -119,7 +119,8 @@ class RunRecords:
         ticks: One row per agent x tick (``agent, exposure, tick, action, state, tip_x,
             tip_y, error``; a :class:`~culture_sim.model.rows.ColumnRows`) when the scenario
             asks for ``output.ticks``, else ``None``.
-        tables: The ``diffusion``, ``fidelity_by_distance`` and ``transmission`` rows.
+        tables: The ``diffusion``, ``fidelity_by_distance``, ``transmission``,
+            ``acquisitions`` and ``traditions`` rows.
     """
 
     exposures: Sequence[dict]

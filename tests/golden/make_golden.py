@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> None:
                 if (out / table).exists():
                     with (
                         open(out / table, "rb") as src,
-                        gzip.open(dest / f"{table}.gz", "wb", mtime=0) as dst,
+                        gzip.GzipFile(dest / f"{table}.gz", "wb", mtime=0) as dst,
                     ):
                         shutil.copyfileobj(src, dst)
         print(f"{scenario}: recorded {', '.join(tables)}")
