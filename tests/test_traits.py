@@ -421,3 +421,15 @@ def test_learner_is_sweepable_beside_alice(tmp_path):
     ideal_rows = [r for r in rows if r["learner"] == "ideal"]
     assert all(r["error"] != "" for r in alice) and all(r["error"] == "" for r in ideal_rows)
     assert all(float(r["action_identity_to_origin"]) == 1.0 for r in ideal_rows)
+
+
+def test_the_worked_study_runs_reduced(tmp_path):
+    from pathlib import Path
+
+    f = Path(__file__).resolve().parents[1] / "scenarios" / "studies" / "traits_conformity.yaml"
+    out = tmp_path / "out"
+    args = ["--set", "replicates=2", "--set", "exposures=1", "--quiet"]
+    assert main(["run", str(f), "--out", str(out), *args]) == 0
+    rows = read(out / "exposures.csv")
+    assert len(rows) == 3 * 2 * 50
+    assert {r["tradition"] for r in rows} == {"paper.a", "paper.c"}
