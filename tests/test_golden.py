@@ -48,6 +48,8 @@ NEW_SINCE_FIXTURES = {"fig10_correspondence", "granularity", "history"}
 NEW_SINCE_FIXTURES |= {"conformity", "noise_chain", "turnover", "prestige"}
 #: The inference study too (the inference: block did not exist).
 NEW_SINCE_FIXTURES |= {"inference_conformity"}
+#: And the study of ideal learners (learner:, population.initial: did not exist).
+NEW_SINCE_FIXTURES |= {"traits_conformity", "traits_side_by_side"}
 #: Columns whose meaning changed on purpose since the fixtures were made (column -> why).
 CHANGED: dict[str, str] = {
     # issue 16: swept values that are mappings or lists are no longer repeated on every row
