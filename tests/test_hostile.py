@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import networkx as nx
+import numpy as np
 import pytest
 from batch_fake import small_scenario
 
@@ -216,6 +217,15 @@ def _ran(tmp_path, figures: bool = False) -> tuple[Path, Path]:
     return scen, out
 
 
+def _files(out: Path) -> dict[str, bytes]:
+    """The folder's files and their bytes (but the lock file, which names its last holder)."""
+    return {
+        p.name: p.read_bytes()
+        for p in out.iterdir()
+        if p.is_file() and p.name != ".culture-sim.lock"
+    }
+
+
 def _outside(tmp_path) -> Path:
     victim = tmp_path / "victim.txt"
     victim.write_text("precious\n")
@@ -273,3 +283,58 @@ def test_resume_does_not_write_through_a_planted_table_link(tmp_path, capsys, na
     cli(["run", str(scen), "--out", str(out), "--quiet", "--resume"])
     assert victim.read_text() == "precious\n"
     assert "Traceback" not in capsys.readouterr().err
+
+
+# --- a resume continues only this tool's folder ----------------------------------------------
+def test_resume_refuses_a_folder_this_tool_did_not_write(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    out = tmp_path / "mine"
+    (out / "figures").mkdir(parents=True)
+    own = {
+        "points.csv": "a,b\n1,2\n",
+        "manifest.json": json.dumps({"my": "notes"}),
+        "figures/network.png": "not a png",
+    }
+    for name, text in own.items():
+        (out / name).write_text(text)
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "manifest.json" in err and "culture-sim" in err
+    assert {n: (out / n).read_text() for n in own} == own
+    assert sorted(p.name for p in out.iterdir()) == ["figures", "manifest.json", "points.csv"]
+
+
+def test_resume_of_a_complete_parquet_folder_runs_nothing(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("pyarrow")
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    scen.write_text(scen.read_text().replace("figures: false", "figures: false, format: parquet"))
+    out = tmp_path / "out"
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--workers", "1"]) == 0
+    before = _files(out)
+    assert "runs.parquet" in before and "runs.csv" not in before
+    import culture_sim.batch.runner as runner
+
+    monkeypatch.setattr(runner, "_drive", _refuse)  # running anything fails the test
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--resume"]) == 0
+    assert _files(out) == before
+
+
+def test_a_resume_keeps_the_versions_of_each_part_and_says_when_they_differ(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=2, ticks=False)
+    out = tmp_path / "out"
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--workers", "1"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["dependencies"]["numpy"] = "0.0.1"  # the first part ran on another numpy
+    for part in manifest.get("parts", []):
+        part["dependencies"]["numpy"] = "0.0.1"
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    lines = (out / "runs.csv").read_text().splitlines(keepends=True)
+    (out / "runs.csv").write_text("".join(lines[:-1]))  # the last run is lost
+    capsys.readouterr()
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert "numpy 0.0.1 -> " in err
+    parts = json.loads((out / "manifest.json").read_text())["parts"]
+    assert [p["dependencies"]["numpy"] for p in parts][0] == "0.0.1"
+    assert parts[-1]["dependencies"]["numpy"] == np.__version__
+    assert len(parts) == 2

@@ -80,6 +80,9 @@ __all__ = [
     "content_sha256",
     "write_manifest",
     "read_manifest",
+    "manifest_parts",
+    "version_changes",
+    "versions",
     "write_points",
     "read_table",
     "write_parquet",
@@ -902,6 +905,50 @@ def now() -> str:
     return _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat()
 
 
+def versions() -> dict:
+    """The versions this process runs: the package, Python and the dependencies."""
+    import culture_sim
+
+    return {
+        "package": {"name": "culture-sim", "version": culture_sim.__version__},
+        "python": sys.version.split()[0],
+        "dependencies": {d: _version(d) for d in _DEPENDENCIES if _version(d)},
+    }
+
+
+def manifest_parts(old: Mapping | None) -> list[dict]:
+    """The versions of each part of the sweep that ``old`` (a manifest) records.
+
+    A manifest without ``parts`` counts as one part, with its top-level versions.
+    """
+    if not isinstance(old, Mapping):
+        return []
+    parts = old.get("parts")
+    if isinstance(parts, list) and all(isinstance(p, dict) for p in parts):
+        return list(parts)
+    keys = ("package", "python", "dependencies")
+    return [{"started": old.get("started"), **{k: old.get(k) for k in keys}}]
+
+
+def version_changes(parts: Sequence[Mapping]) -> list[str]:
+    """``name old -> new`` for each version that differs between the last part and now."""
+    if not parts:
+        return []
+    last, mine = parts[-1], versions()
+
+    def flat(v: Mapping) -> dict:
+        package = v.get("package") if isinstance(v.get("package"), dict) else {}
+        deps = v.get("dependencies") if isinstance(v.get("dependencies"), dict) else {}
+        return {"culture-sim": package.get("version"), "python": v.get("python"), **deps}
+
+    before, now_ = flat(last), flat(mine)
+    return [
+        f"{k} {before.get(k)} -> {now_.get(k)}"
+        for k in sorted(set(before) | set(now_))
+        if before.get(k) != now_.get(k)
+    ]
+
+
 def read_manifest(path: str | os.PathLike) -> dict | None:
     """The manifest of a results folder, or ``None`` if it has none (or an unreadable one)."""
     f = Path(path) / "manifest.json"
@@ -922,6 +969,7 @@ def write_manifest(
     resumed: Sequence[str] = (),
     status: str = "running",
     reason: str | None = None,
+    earlier_parts: Sequence[Mapping] = (),
 ) -> Path:
     """Write ``manifest.json`` atomically and return its path.
 
@@ -936,14 +984,13 @@ def write_manifest(
         resumed: When it was resumed.
         status: ``running``, ``complete``, ``failed-runs`` or ``interrupted``.
         reason: Why an interrupted sweep stopped (recorded only when given).
+        earlier_parts: The versions of the earlier parts of a resumed sweep
+            (:func:`manifest_parts`); this part's are added after them under ``parts``.
     """
-    import culture_sim
-
+    mine = versions()
     manifest = {
-        "package": {"name": "culture-sim", "version": culture_sim.__version__},
-        "python": sys.version.split()[0],
+        **mine,
         "platform": platform.platform(),
-        "dependencies": {d: _version(d) for d in _DEPENDENCIES if _version(d)},
         "scenario": dict(scenario),
         "engine": {**dict(executor), "model": _model_engine(scenario.get("content"))},
         "runs": dict(runs),
@@ -951,6 +998,7 @@ def write_manifest(
         "started": started,
         "resumed": list(resumed),
         "finished": finished,
+        "parts": [*earlier_parts, {"started": resumed[-1] if resumed else started, **mine}],
     }
     if reason is not None:
         manifest["reason"] = reason

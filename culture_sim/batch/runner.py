@@ -64,6 +64,7 @@ from .._forkserver import start as start_fork_server
 from .._mesa import import_mesa
 from .records import (
     JOURNAL_NAME,
+    LOCK_NAME,
     BatchError,
     FolderLock,
     ResultsFolder,
@@ -76,8 +77,10 @@ from .records import (
     content_sha256,
     failed_run,
     format_run,
+    manifest_parts,
     now,
     resolve_results_folder,
+    version_changes,
     write_manifest,
     write_parquet,
     write_points,
@@ -1270,33 +1273,53 @@ def _holds_results(out: Path) -> bool:
     return False
 
 
-def _resumable(out: Path, digest: str, files: dict[str, str]) -> dict | None:
+def _own_entries(out: Path) -> list[str]:
+    """The names in ``out`` that count as content: not the lock, not a stale temporary."""
+    if not out.is_dir():
+        return []
+    return sorted(
+        p.name
+        for p in out.iterdir()
+        if p.name != LOCK_NAME and not (p.name.startswith(".") and p.name.endswith(".tmp"))
+    )
+
+
+def _resumable(out: Path, digest: str, files: dict[str, str], tables=()) -> dict | None:
     """The manifest of a folder to resume, after checking it is this sweep's.
 
-    ``None`` when the folder holds no results yet (a resume then starts afresh).
+    ``None`` when the folder holds nothing yet (a resume then starts afresh). A folder that
+    holds anything else must have a manifest written by this tool for this scenario: only
+    the tables' headers of a sweep killed before its manifest was written may lack one.
 
     Raises:
-        ResultsFolderError: Results without a readable manifest, of another scenario, or
-            read from a file (graph file) that has changed since.
+        ResultsFolderError: Files without a readable manifest of this tool, of another
+            scenario, or read from a file (graph file) that has changed since.
     """
-    if not _holds_results(out):
+    entries = _own_entries(out)
+    if not entries:
         return None
     f = out / "manifest.json"
+    headers_only = {f"{t}.csv" for t in tables} | {JOURNAL_NAME}
+    if not f.exists() and set(entries) <= headers_only and not _holds_results(out):
+        return None
     try:
-        old = json.loads(f.read_text())
+        old = json.loads(f.read_text(encoding="utf-8"))
     except FileNotFoundError:
         old = None
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:
         raise ResultsFolderError(
             f"{f} is unreadable ({type(exc).__name__}), so nothing tells which scenario "
             f"the results in {out} are from: it cannot be resumed; choose another --out folder"
         ) from None
+    package = old.get("package") if isinstance(old, dict) else None
     scen = old.get("scenario") if isinstance(old, dict) else None
-    if not isinstance(scen, dict) or not isinstance(scen.get("content_sha256"), str):
+    ours = isinstance(package, dict) and package.get("name") == "culture-sim"
+    if not ours or not isinstance(scen, dict) or not isinstance(scen.get("content_sha256"), str):
         raise ResultsFolderError(
-            f"{f} is missing or does not record the scenario's content_sha256, so nothing "
-            f"tells which scenario the results in {out} are from: it cannot be resumed; "
-            "choose another --out folder"
+            f"{out} holds files ({', '.join(entries[:4])}{', ...' if len(entries) > 4 else ''}) "
+            "without a manifest.json written by culture-sim that records the scenario's "
+            "content_sha256, so nothing tells which scenario they are from: it cannot be "
+            "resumed; choose another --out folder"
         )
     if scen["content_sha256"] != digest:
         raise ResultsFolderError(
@@ -1304,7 +1327,7 @@ def _resumable(out: Path, digest: str, files: dict[str, str]) -> dict | None:
             "from this one's); resume it with the same scenario and --set values, or choose "
             "another --out folder"
         )
-    recorded = scen.get("files") or {}
+    recorded = scen.get("files") if isinstance(scen.get("files"), dict) else {}
     for path, sha in files.items():
         if recorded.get(path) != sha:
             raise ResultsFolderError(
@@ -1313,6 +1336,25 @@ def _resumable(out: Path, digest: str, files: dict[str, str]) -> dict | None:
                 "scenarios; restore the file or choose another --out folder"
             )
     return old
+
+
+def _finished_parquet(out: Path, old: dict, tables) -> dict[str, Path] | None:
+    """The tables of a finished sweep converted to Parquet, or ``None`` (not such a folder).
+
+    Raises:
+        ResultsFolderError: The Parquet sweep had failed runs: they cannot run again in place
+            (the CSV tables they would be appended to are gone).
+    """
+    parquet = {t: out / f"{t}.parquet" for t in tables}
+    if not parquet["runs"].is_file() or (out / "runs.csv").exists():
+        return None
+    if old.get("status") != "complete":
+        raise ResultsFolderError(
+            f"{out} holds a sweep whose tables were converted to Parquet with status "
+            f"{old.get('status')!r}: its runs cannot be completed in place; run the scenario "
+            "again in another --out folder"
+        )
+    return {t: f for t, f in parquet.items() if f.is_file()}
 
 
 def _writing(out: Path):
@@ -1417,7 +1459,7 @@ def run_scenario(
         layout = sweep.layout()
         digest = content_sha256(sweep.content)
         if resume:
-            _resumable(out, digest, sweep.files)
+            _resumable(out, digest, sweep.files, layout.tables())
         runs = sweep.runs
         n_runs = (
             sweep.n_runs
@@ -1535,11 +1577,19 @@ def _run_engine(
     try:
         # checked again now that no other process can write the folder
         check_empty(out, resume)
-        old = _resumable(out, digest, sweep.files) if resume else None
+        old = _resumable(out, digest, sweep.files, layout.tables()) if resume else None
+        finished = _finished_parquet(out, old, layout.tables()) if old else None
     except BaseException:
         engine.close()
         lock.release(remove_folder=True)
         raise
+    if finished is not None:  # nothing to run: the folder is complete
+        engine.close()
+        lock.release()
+        runs_of = old.get("runs") if isinstance(old.get("runs"), dict) else {}
+        total = int(runs_of.get("total") or 0)
+        files = {**finished, "manifest": out / "manifest.json"}
+        return BatchSummary(out, total, total, 0, total, time.monotonic() - t0, engine.info, files)
     with contextlib.ExitStack() as stack:
         stack.callback(lock.release)
         stack.enter_context(stop_on_signals())
@@ -1577,6 +1627,14 @@ def _run_locked(
     resumed = list(old.get("resumed", [])) if old else []
     if resume and (out / "runs.csv").exists():
         resumed.append(now())
+    parts = manifest_parts(old)
+    changed = version_changes(parts)
+    if changed:
+        print(
+            f"culture-sim: note: {out} was written with other versions ({', '.join(changed)}); "
+            "manifest.json keeps the versions of each part of the sweep",
+            file=sys.stderr,
+        )
     interrupted, opened = True, False
     n_failed = 0
     skipped = 0
@@ -1598,6 +1656,7 @@ def _run_locked(
                 executor=engine.info,
                 started=started,
                 resumed=resumed,
+                earlier_parts=parts,
                 runs={"total": n_runs},
             )
         failures: list[tuple[int, str]] = []
@@ -1641,6 +1700,7 @@ def _run_locked(
                     executor=engine.info,
                     started=started,
                     resumed=resumed,
+                    earlier_parts=parts,
                     runs={"total": n_runs, "done": skipped + (bar.done if bar else 0)},
                     status="interrupted",
                     reason=reason,
@@ -1655,6 +1715,7 @@ def _run_locked(
             executor=engine.info,
             started=started,
             resumed=resumed,
+            earlier_parts=parts,
             finished=now(),
             runs={"total": total, "ok": ok, "failed": n_failed},
             status="failed-runs" if n_failed else "complete",
