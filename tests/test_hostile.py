@@ -338,3 +338,54 @@ def test_a_resume_keeps_the_versions_of_each_part_and_says_when_they_differ(tmp_
     assert [p["dependencies"]["numpy"] for p in parts][0] == "0.0.1"
     assert parts[-1]["dependencies"]["numpy"] == np.__version__
     assert len(parts) == 2
+
+
+# --- aliased paths ---------------------------------------------------------------------------
+ALIAS_SCENARIO = """\
+name: alias
+seed: 3
+exposures: 2
+agents:
+  - {id: m, lengths: [20, 20, 20], behaviour: "([10,10,0]^3 [0,10,0]^3)^2"}
+  - {id: a, lengths: [20, 20, 20]}
+graph: {kind: chain}
+output: {figures: false}
+"""
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        {"sweep": {"agents[1].lengths[0]": [10, 20], "agents.1.lengths.0": [30, 40]}},
+        {"sweep": {"alice": [{"looseness": 0.1}], "alice.looseness": [0.2, 0.3]}},
+        {"sweep": {"agents.1.lengths": [[10, 10, 10]], "agents[1].lengths[2]": [5, 6]}},
+        {
+            "sweep": {"alice.looseness": [0.1, 0.2]},
+            "design": {
+                "kind": "lhs",
+                "samples": 2,
+                "parameters": {" alice.looseness": {"low": 0, "high": 0.3}},
+            },
+        },
+        {
+            "sweep": {"agents[1].lengths[0]": [10, 20]},
+            "design": {
+                "kind": "lhs",
+                "samples": 2,
+                "parameters": {"agents.1.lengths.0": {"low": 5, "high": 30}},
+            },
+        },
+    ],
+)
+def test_two_spellings_of_one_path_are_refused(tmp_path, capsys, extra):
+    import yaml
+
+    data = yaml.safe_load(ALIAS_SCENARIO) | extra
+    scen = tmp_path / "s.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    assert cli(["run", str(scen), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "sweep" in err or "design" in err
+    assert "same value" in err and "Traceback" not in err
+    assert not out.exists()

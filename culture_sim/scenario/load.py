@@ -48,6 +48,7 @@ __all__ = [
     "expects_mapping",
     "short_names",
     "LAYOUT_KEYS",
+    "check_swept_paths",
 ]
 
 #: The scenario `culture-sim run` runs when given no file.
@@ -457,12 +458,46 @@ def validate_data(data: Any, file: str | None = None) -> Scenario:
         raise ScenarioError(p0[0], p0[1], p0[2], file=file, problems=problems) from None
 
 
+def check_swept_paths(scenario: Scenario) -> None:
+    """Each path of ``sweep`` and ``design.parameters`` sets its own value, once.
+
+    Paths are compared once parsed (``agents[1].lengths[0]`` is ``agents.1.lengths.0``): two
+    spellings of one key, or a path and a path inside it (``alice`` and
+    ``alice.looseness``), would set one value twice and label the runs with the value that
+    was overwritten.
+
+    Raises:
+        ScenarioError: Naming the second path and the first.
+    """
+    named = [("sweep", p) for p in scenario.sweep]
+    if scenario.design is not None:
+        named += [("design.parameters", p) for p in scenario.design.parameters]
+    seen: list[tuple[tuple, str, str]] = []
+    for block, path in named:
+        try:
+            parts = tuple(parse_path(path))
+        except ValueError:
+            continue  # reported where the path is set
+        for other, oblock, opath in seen:
+            n = min(len(parts), len(other))
+            if parts[:n] == other[:n]:
+                how = "another spelling of" if len(parts) == len(other) else "inside or around"
+                raise ScenarioError(
+                    format_path((*block.split("."), path)),
+                    f"a path that is not {how} {oblock} {opath!r} (both would set the same "
+                    "value, and the runs would be labelled with the one overwritten)",
+                    repr(path),
+                )
+        seen.append((parts, block, path))
+
+
 def check_limits(scenario: Scenario) -> None:
     """The limits that need no run built: number of runs; memory when no demonstrator.
 
     (With demonstrators, the exposure's length is their behaviour's, checked when the runs'
-    agents are built.)
+    agents are built.) The swept paths are checked first (:func:`check_swept_paths`).
     """
+    check_swept_paths(scenario)
     check_run_count(scenario)
     if scenario.agents is not None:
         if any(a.behaviour is not None for a in scenario.agents):
