@@ -389,3 +389,24 @@ def test_two_spellings_of_one_path_are_refused(tmp_path, capsys, extra):
     assert "sweep" in err or "design" in err
     assert "same value" in err and "Traceback" not in err
     assert not out.exists()
+
+
+# --- values that are not data ----------------------------------------------------------------
+@pytest.mark.parametrize("name", ['=HYPERLINK("http://x")', "@SUM(1+1)", "+1", "-cmd", "a\x00b"])
+def test_agent_ids_a_spreadsheet_would_run_are_refused(tmp_path, capsys, name):
+    scen = tmp_path / "s.yaml"
+    scen.write_text(ALIAS_SCENARIO.replace("id: a,", f"id: {json.dumps(name)},"))
+    assert cli(["run", str(scen), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "agents[1].id" in err and "agent id" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("name", ["=1+1", "@x", "a\x00b"])
+def test_graph_file_node_names_a_spreadsheet_would_run_are_refused(tmp_path, capsys, name):
+    (tmp_path / "g.txt").write_text(f"0 1\n1 {name}\n")
+    scen = tmp_path / "s.yaml"
+    scen.write_text(FILE_SCENARIO)
+    assert cli(["validate", str(scen)]) == 2
+    err = capsys.readouterr().err
+    assert "graph.path (line 2)" in err and name not in err and "Traceback" not in err

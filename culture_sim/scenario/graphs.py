@@ -24,6 +24,7 @@ import networkx as nx
 
 from .errors import ScenarioError
 from .limits import MAX_MAGNITUDE, check_graph_file, check_graph_memory
+from .schema import agent_id_problem
 
 __all__ = [
     "build_graph",
@@ -386,7 +387,14 @@ def file_agent_ids(path: str, fmt: str = "auto") -> list[str]:
             seen.setdefault(parts[1])
         names = list(seen)
     numbered = [str(k) for k in range(len(names))]
-    return numbered if sorted(names) == sorted(numbered) else names
+    if sorted(names) == sorted(numbered):
+        return numbered
+    for name in names:
+        problem = agent_id_problem(name)
+        if problem:  # located, never quoted: the file's content is not shown
+            where = place_in_file(path, fmt, name)
+            raise ScenarioError(f"graph.path ({where})", f"node names that are {problem[3:]}")
+    return names
 
 
 def place_in_file(path: str, fmt: str, name: str) -> str:
