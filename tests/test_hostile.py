@@ -410,3 +410,77 @@ def test_graph_file_node_names_a_spreadsheet_would_run_are_refused(tmp_path, cap
     assert cli(["validate", str(scen)]) == 2
     err = capsys.readouterr().err
     assert "graph.path (line 2)" in err and name not in err and "Traceback" not in err
+
+
+# --- the view server answers its own address only --------------------------------------------
+def _ask(kind: str, headers: dict) -> list:
+    """What :class:`OwnAddressOnly` on 127.0.0.1:8765 sends back for one request."""
+    import asyncio
+
+    from culture_sim.viz.guard import OwnAddressOnly
+
+    sent: list = []
+
+    async def app(scope, receive, send):
+        sent.append("served")
+
+    async def receive():
+        return {"type": "websocket.connect"}
+
+    async def send(message):
+        sent.append(message)
+
+    scope = {
+        "type": kind,
+        "headers": [(k.encode(), v.encode()) for k, v in headers.items()],
+    }
+    asyncio.run(OwnAddressOnly(app, "127.0.0.1", 8765)(scope, receive, send))
+    return sent
+
+
+@pytest.mark.parametrize(
+    "headers",
+    [
+        {"host": "evil.example:8765"},  # DNS rebinding: another name, resolved to 127.0.0.1
+        {"host": "127.0.0.1:9999"},
+        {},
+        {"host": "127.0.0.1:8765", "origin": "http://evil.example"},  # cross-site
+        {"host": "127.0.0.1:8765", "origin": "null"},
+    ],
+)
+@pytest.mark.parametrize("kind", ["http", "websocket"])
+def test_the_view_server_refuses_other_hosts_and_origins(kind, headers):
+    sent = _ask(kind, headers)
+    assert "served" not in sent
+    if kind == "websocket":
+        assert sent == [{"type": "websocket.close", "code": 1008}]
+    else:
+        assert sent[0]["status"] == 403
+
+
+@pytest.mark.parametrize(
+    "headers",
+    [
+        {"host": "127.0.0.1:8765"},
+        {"host": "localhost:8765", "origin": "http://localhost:8765"},
+        {"host": "127.0.0.1:8765", "origin": "http://127.0.0.1:8765"},
+    ],
+)
+@pytest.mark.parametrize("kind", ["http", "websocket"])
+def test_the_view_server_serves_its_own_address(kind, headers):
+    assert _ask(kind, headers) == ["served"]
+
+
+def test_the_view_server_is_started_behind_the_guard(tmp_path, monkeypatch):
+    pytest.importorskip("solara")
+    import uvicorn
+
+    from culture_sim.viz import app as viz_app
+    from culture_sim.viz.guard import OwnAddressOnly
+
+    started = {}
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: started.update(app=app, **kw))
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    viz_app.serve(scen, port=8799)
+    assert isinstance(started["app"], OwnAddressOnly)
+    assert started["app"].hosts >= {"127.0.0.1:8799"} and started["port"] == 8799
