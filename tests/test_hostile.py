@@ -484,3 +484,40 @@ def test_the_view_server_is_started_behind_the_guard(tmp_path, monkeypatch):
     viz_app.serve(scen, port=8799)
     assert isinstance(started["app"], OwnAddressOnly)
     assert started["app"].hosts >= {"127.0.0.1:8799"} and started["port"] == 8799
+
+
+# --- a replayed manifest is checked ----------------------------------------------------------
+def _edit_manifest(out: Path, change, rehash: bool = True) -> None:
+    from culture_sim.batch.records import content_sha256
+
+    manifest = json.loads((out / "manifest.json").read_text())
+    change(manifest["scenario"]["content"])
+    if rehash:
+        manifest["scenario"]["content_sha256"] = content_sha256(manifest["scenario"]["content"])
+    (out / "manifest.json").write_text(json.dumps(manifest))
+
+
+def test_plot_rechecks_the_limits_of_an_edited_manifest(tmp_path):
+    _, out = _ran(tmp_path)
+
+    def huge(content):
+        content["replicates"] = 100_000  # 10^8 runs: deriving them would need terabytes
+        content["sweep"] = {"alice.looseness": [k / 1000 for k in range(1000)]}
+
+    _edit_manifest(out, huge)
+    r = _limited(["plot", out], gb=3)
+    assert "MemoryError" not in r.stderr and "Traceback" not in r.stderr, r.stderr[-3000:]
+    assert "CULTURE_SIM_MAX_RUNS" in r.stderr
+
+
+@pytest.mark.parametrize("rehash", [True, False])
+def test_plot_does_not_draw_another_scenario_than_the_tables_hold(tmp_path, capsys, rehash):
+    _, out = _ran(tmp_path)
+    from culture_sim.figures.core import plot_results
+
+    _edit_manifest(out, lambda c: c.update(seed=c["seed"] + 1), rehash=rehash)
+    capsys.readouterr()
+    plot_results(out, processes=1)  # in this process: its messages are captured
+    err = capsys.readouterr().err
+    assert "manifest.json" in err and ("seed" in err or "content_sha256" in err)
+    assert not (out / "figures" / "traces.png").exists()

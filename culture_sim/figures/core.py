@@ -1122,20 +1122,57 @@ def _title(res: Results, what: str, *, sampled: bool = True) -> str:
     return f"{title}\n[{res.sample_note}]" if res.sample and sampled else title
 
 
+class ManifestMismatch(ValueError):
+    """The manifest's scenario is not the one the tables were written from (edited)."""
+
+
 def _first_run_spec(res: Results):
+    """The first run of the folder's scenario, re-derived from its manifest and checked.
+
+    The manifest may have been edited: its scenario must still have the recorded
+    ``content_sha256``, pass the limits (:func:`~culture_sim.scenario.load.check_limits`),
+    and give the first run the seed the tables hold (a replay must also give their agents:
+    :func:`last_exposure_traces`).
+
+    Raises:
+        ManifestMismatch: The manifest's scenario is not the tables' one.
+        ScenarioError: It is invalid or beyond the limits.
+    """
+    from ..batch.records import content_sha256
+
     c = res.content
     if not c:
         return None
-    src = (res.manifest.get("scenario") or {}).get("path")
-    return _run_spec(c, src, int(res.exposures["run_id"].min()))
+    scen = res.manifest.get("scenario") or {}
+    if scen.get("content_sha256") not in (None, content_sha256(c)):
+        raise ManifestMismatch(
+            "the scenario in manifest.json does not have the content_sha256 it records "
+            "(the manifest was edited): the runs are not re-derived from it"
+        )
+    run_id = int(res.exposures["run_id"].min())
+    spec = _run_spec(c, scen.get("path"), run_id)
+    if spec is None:
+        return None
+    rows = res.exposures[res.exposures["run_id"] == run_id]
+    seeds = {int(x) for x in rows["seed"].dropna()} if "seed" in rows else set()
+    if seeds and seeds != {int(spec.seed)}:
+        raise ManifestMismatch(
+            f"the scenario in manifest.json gives run {run_id} the seed {spec.seed}, the "
+            f"tables hold seed {sorted(seeds)[0]}: they were not written from it"
+        )
+    return spec
 
 
 def _run_spec(content: dict, source: str | None, run_id: int | None):
-    """The run ``run_id`` of the resolved scenario ``content`` (``None``: its lowest id)."""
-    from ..scenario.build import expand_runs
-    from ..scenario.schema import Scenario
+    """The run ``run_id`` of the resolved scenario ``content`` (``None``: its lowest id).
 
-    sc = Scenario.model_validate(content)
+    The content is validated and its limits checked before any run is derived.
+    """
+    from ..scenario.build import expand_runs
+    from ..scenario.load import check_limits, validate_data
+
+    sc = validate_data(content, file="manifest.json")
+    check_limits(sc)
     if source:
         sc._source = str(Path(source).resolve())
     if run_id is None:
@@ -1180,6 +1217,11 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
         run_id, _, ticks = replayed
     ticks = ticks[ticks["run_id"] == run_id]
     meta = res.exposures[res.exposures["run_id"] == run_id].drop_duplicates("agent")
+    if set(ticks["agent"]) != set(meta["agent"]):
+        raise ManifestMismatch(
+            f"run {run_id} replayed from manifest.json has other agents than the tables "
+            "hold: the manifest's scenario is not the one they were written from"
+        )
     lengths = {
         a: [float(x) for x in str(ln).split("|")]
         for a, ln in zip(meta["agent"], meta["lengths"], strict=True)
