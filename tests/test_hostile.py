@@ -521,3 +521,28 @@ def test_plot_does_not_draw_another_scenario_than_the_tables_hold(tmp_path, caps
     err = capsys.readouterr().err
     assert "manifest.json" in err and ("seed" in err or "content_sha256" in err)
     assert not (out / "figures" / "traces.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("block", "field"),
+    [
+        ({"kind": "complete"}, "graph.kind"),
+        ({"kind": "generator", "name": "complete_graph"}, "graph.params"),
+        ({"kind": "generator", "name": "erdos_renyi_graph", "params": {"p": 0.9}}, "graph.params"),
+        (
+            {"kind": "generator", "name": "random_geometric_graph", "params": {"radius": 2}},
+            "graph.params",
+        ),
+    ],
+)
+def test_a_graph_too_big_for_the_memory_limit_is_refused_before_it_is_built(
+    monkeypatch, block, field
+):
+    from culture_sim.scenario import ScenarioError, build_graph
+
+    monkeypatch.setenv("CULTURE_SIM_MAX_RUN_BYTES", "1e6")
+    monkeypatch.setattr(nx.DiGraph, "add_edges_from", _refuse)
+    monkeypatch.setattr(nx.Graph, "add_edges_from", _refuse)
+    with pytest.raises(ScenarioError, match="CULTURE_SIM_MAX_RUN_BYTES") as err:
+        build_graph(block, [str(k) for k in range(3000)])
+    assert err.value.path == field

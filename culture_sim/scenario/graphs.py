@@ -17,13 +17,14 @@ Examples:
 from __future__ import annotations
 
 import inspect
+import math
 from collections.abc import Iterator
 from pathlib import Path
 
 import networkx as nx
 
 from .errors import ScenarioError
-from .limits import MAX_MAGNITUDE, check_graph_file, check_graph_memory
+from .limits import MAX_MAGNITUDE, check_graph_edges, check_graph_file, check_graph_memory
 from .schema import agent_id_problem
 
 __all__ = [
@@ -224,6 +225,49 @@ _BOUNDS = {
 }
 
 
+def _ball(radius: float, dim: int) -> float:
+    """Share of the unit cube within ``radius`` of a point (at most 1)."""
+    try:
+        volume = math.pi ** (dim / 2) / math.gamma(dim / 2 + 1) * radius**dim
+    except OverflowError:
+        return 1.0
+    return min(1.0, volume)
+
+
+def _edge_estimate(name: str, params: dict, n: int) -> float:
+    """Observation edges (directed, both ways for undirected) a generator makes, about."""
+    all_pairs = n * (n - 1)
+    k = params.get("k", 0)
+    m = max(params.get("m", 0), params.get("m1", 0), params.get("m2", 0))
+    rules = {
+        "watts_strogatz_graph": n * k,
+        "newman_watts_strogatz_graph": 2 * n * k,
+        "connected_watts_strogatz_graph": n * k,
+        "barabasi_albert_graph": 2 * m * n,
+        "dual_barabasi_albert_graph": 2 * m * n,
+        "extended_barabasi_albert_graph": 4 * m * n,
+        "powerlaw_cluster_graph": 2 * m * n,
+        "gnm_random_graph": 2 * m,
+        "dense_gnm_random_graph": 2 * m,
+        "random_regular_graph": params.get("d", 0) * n,
+        "random_labeled_tree": 2 * n,
+        "random_powerlaw_tree": 2 * n,
+        "cycle_graph": 2 * n,
+        "path_graph": 2 * n,
+        "wheel_graph": 4 * n,
+        "circulant_graph": 2 * n * len(params.get("offsets", [])),
+        "gn_graph": 2 * n,
+        "gnr_graph": 2 * n,
+        "scale_free_graph": 4 * n,
+        "random_k_out_graph": 2 * k * n,
+    }
+    if name in ("erdos_renyi_graph", "gnp_random_graph", "fast_gnp_random_graph"):
+        return params.get("p", 1.0) * all_pairs
+    if name == "random_geometric_graph":
+        return _ball(params.get("radius", 1.0), params.get("dim", 2)) * all_pairs
+    return rules.get(name, all_pairs)  # complete_graph, gnc_graph: up to every pair
+
+
 def _short(value, limit: int = 60) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -302,6 +346,7 @@ def _generator(block: dict, ids: list[str], seed: int | None) -> nx.DiGraph:
     n = len(ids)
     for key, value in params.items():
         params[key] = _bounded(name, key, value, n)
+    check_graph_edges(_edge_estimate(name, params, n), "graph.params", f"{name} on {n:,} agents")
     sig = inspect.signature(getattr(nx, name)).parameters
     kwargs = dict(params)
     kwargs["n"] = len(ids)
@@ -486,6 +531,9 @@ def build_graph(block: dict, ids: list[str], seed: int | None = None) -> nx.DiGr
                 if block.get("mutual"):
                     g.add_edge(a, center)
     elif kind == "complete":
+        check_graph_edges(
+            len(ids) * (len(ids) - 1), "graph.kind", f"complete on {len(ids):,} agents"
+        )
         g.add_edges_from((u, v) for u in ids for v in ids if u != v)
     elif kind == "edges":
         for k, edge in enumerate(block["edges"]):

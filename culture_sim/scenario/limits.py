@@ -38,6 +38,7 @@ __all__ = [
     "check_run_memory",
     "check_graph_file",
     "check_graph_memory",
+    "check_graph_edges",
     "GRAPH_LINE_BYTES",
 ]
 
@@ -97,6 +98,22 @@ def check_graph_file(path) -> None:
             f"a graph file of at most {limit:,} bytes (set CULTURE_SIM_MAX_GRAPH_BYTES to "
             "change the limit)",
             f"{str(path)!r} of {size:,} bytes",
+        )
+
+
+def check_graph_edges(edges: float, field: str, what: str) -> None:
+    """Refuse a graph of ``edges`` observation edges that would not fit in memory.
+
+    Each directed edge is counted at half :data:`GRAPH_LINE_BYTES` (an edge list's line
+    holds two), against :func:`max_run_bytes`, before the graph is built.
+    """
+    need, limit = edges * GRAPH_LINE_BYTES / 2, max_run_bytes()
+    if need > limit:
+        raise ScenarioError(
+            field,
+            f"a graph that fits in memory: {what} has about {edges:,.0f} observation edges, "
+            f"which need about {_gb(need)}, more than the limit of {_gb(limit)} (set "
+            "CULTURE_SIM_MAX_RUN_BYTES to change it)",
         )
 
 
