@@ -27,6 +27,7 @@ from mesa.visualization import SolaraViz
 
 from ..alice.settings import AliceSettings
 from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
+from .guard import OwnAddressOnly
 from .view import ENV_SCENARIO, ViewModel, alice_defaults
 
 __all__ = ["serve", "model_params", "ENV_SCENARIO", "Page", "CulturePage", "ViewLayout"]
@@ -161,4 +162,7 @@ def serve(path, host: str = "127.0.0.1", port: int = 8765, *, log_level: str = "
 
     settings.telemetry.mixpanel_enable = False  # no calls home from a closed network
     print(f"culture-sim view: http://{host}:{port}  ({path.name}; Ctrl+C stops)", flush=True)
-    uvicorn.run("solara.server.starlette:app", host=host, port=int(port), log_level=log_level)
+    from solara.server.starlette import app as solara_app
+
+    app = OwnAddressOnly(solara_app, host, int(port))  # no DNS rebinding, no cross-site socket
+    uvicorn.run(app, host=host, port=int(port), log_level=log_level)
