@@ -1129,10 +1129,10 @@ class ManifestMismatch(ValueError):
 def _first_run_spec(res: Results):
     """The first run of the folder's scenario, re-derived from its manifest and checked.
 
-    The manifest may have been edited: its scenario must still have the recorded
-    ``content_sha256``, pass the limits (:func:`~culture_sim.scenario.load.check_limits`),
-    and give the first run the seed the tables hold (a replay must also give their agents:
-    :func:`last_exposure_traces`).
+    The manifest may have been edited: its scenario must pass the limits
+    (:func:`~culture_sim.scenario.load.check_limits`). In a manifest a run wrote (one that
+    records ``content_sha256``) it must also have that hash and give the first run the seed
+    the tables hold; a replay must give their agents (:func:`last_exposure_traces`).
 
     Raises:
         ManifestMismatch: The manifest's scenario is not the tables' one.
@@ -1144,7 +1144,8 @@ def _first_run_spec(res: Results):
     if not c:
         return None
     scen = res.manifest.get("scenario") or {}
-    if scen.get("content_sha256") not in (None, content_sha256(c)):
+    written = scen.get("content_sha256") is not None  # by a run (not a folder made by hand)
+    if written and scen["content_sha256"] != content_sha256(c):
         raise ManifestMismatch(
             "the scenario in manifest.json does not have the content_sha256 it records "
             "(the manifest was edited): the runs are not re-derived from it"
@@ -1155,7 +1156,7 @@ def _first_run_spec(res: Results):
         return None
     rows = res.exposures[res.exposures["run_id"] == run_id]
     seeds = {int(x) for x in rows["seed"].dropna()} if "seed" in rows else set()
-    if seeds and seeds != {int(spec.seed)}:
+    if written and seeds and seeds != {int(spec.seed)}:
         raise ManifestMismatch(
             f"the scenario in manifest.json gives run {run_id} the seed {spec.seed}, the "
             f"tables hold seed {sorted(seeds)[0]}: they were not written from it"
