@@ -231,7 +231,7 @@ def _add_nbda(sub) -> None:
         "nbda",
         help="network-based diffusion analysis (OADA, TADA) of a results folder or your data",
         description="Fit the social transmission rate s (OADA and TADA, with its profile-"
-        "likelihood 95%% interval and AICc against the asocial model) and write nbda.csv and "
+        "likelihood 95 percent interval and AICc against the asocial model) and write nbda.csv and "
         "nbda.md (docs/nbda.md).",
     )
     p.add_argument("folder", nargs="?", default=None, help="a results folder of culture-sim run")

@@ -216,6 +216,33 @@ def test_command_on_an_order_fits_oada_alone(tmp_path):
     assert "not in the CSV: never acquired" in (out / "nbda.md").read_text()
 
 
+def test_undirected_edge_list_is_both_directions(tmp_path):
+    data, edges = _user_data(tmp_path)
+    both = _write(tmp_path / "both.txt", "a b\nb a\nb c\nc b\na e 2\ne a 2\nc d\nd c\ng f\nf g\n")
+    for name, argv in (("one", [str(edges), "--undirected"]), ("two", [str(both)])):
+        out = tmp_path / name
+        assert (
+            main(["nbda", "--acquisitions", str(data), "--network", *argv, "--out", str(out)]) == 0
+        )
+    assert (tmp_path / "one" / "nbda.csv").read_text() == (
+        tmp_path / "two" / "nbda.csv"
+    ).read_text()
+
+
+def test_ties_together_counts_the_tied_as_knowledgeable(tmp_path):
+    # c and e both at time 2; with ties together, d (observing c) has a connection during
+    # (1, 2] but still did not acquire: the likelihood differs from ties apart
+    data, edges = _user_data(tmp_path)
+    got = {}
+    for ties in ("apart", "together"):
+        out = tmp_path / ties
+        argv = ["--acquisitions", str(data), "--network", str(edges), "--out", str(out)]
+        assert main(["nbda", *argv, "--ties", ties]) == 0
+        got[ties] = _table(out / "nbda.csv")[0]["log_likelihood"]
+        assert f"ties {ties}" in (out / "nbda.md").read_text()
+    assert got["apart"] != got["together"]
+
+
 BAD_USER = [
     ("unknown individual", "individual,time\na,0\nzz,1\n", "line 3, individual"),
     ("malformed line", "individual,time\na,0\nb,1,3\n", "line 3"),
