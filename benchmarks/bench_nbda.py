@@ -12,7 +12,8 @@ list of both directions), observed until time 60. Two data sets:
 Each is fitted ``repeats`` times with ``python -m culture_sim nbda --acquisitions CSV
 --network EDGES`` in a child process (the wall time of the whole command: start-up, reading,
 both fits with their profile intervals, writing), beside ``python -m culture_sim --version``
-(start-up alone). Medians with the min-max spread. Results go to
+(start-up alone). Medians of the wall time with the min-max spread, and the median CPU time
+(user + system) of the command, which a busy machine disturbs less. Results go to
 ``benchmarks/nbda_results.json``. Run with ``python -m benchmarks.bench_nbda [repeats]``.
 """
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -57,16 +59,26 @@ def _data(folder: Path, continuous: bool) -> tuple[Path, Path, int]:
     return acq, edges, int(np.sum(np.isfinite(d.times) & (d.times > 0)))
 
 
-def _wall(argv: list[str]) -> float:
+def _timed(argv: list[str]) -> tuple[float, float]:
+    """``(wall, CPU)`` seconds of one command (CPU: user + system of the child)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "culture_sim", *argv], check=True, stdout=subprocess.DEVNULL
     )
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def _summary(values: list[float]) -> dict:
-    return {"median_s": statistics.median(values), "min_s": min(values), "max_s": max(values)}
+def _summary(runs: list[tuple[float, float]]) -> dict:
+    walls, cpus = [w for w, _ in runs], [c for _, c in runs]
+    return {
+        "median_s": statistics.median(walls),
+        "min_s": min(walls),
+        "max_s": max(walls),
+        "median_cpu_s": statistics.median(cpus),
+    }
 
 
 def run(repeats: int = 5) -> dict:
@@ -78,17 +90,17 @@ def run(repeats: int = 5) -> dict:
         "lambda0_true": LAMBDA0_TRUE,
         "end": END,
     }
-    out["startup"] = _summary([_wall(["--version"]) for _ in range(repeats)])
+    out["startup"] = _summary([_timed(["--version"]) for _ in range(repeats)])
     with tempfile.TemporaryDirectory() as tmp:
         for kind in ("discrete", "continuous"):
             folder = Path(tmp) / kind
             folder.mkdir()
             acq, edges, acquired = _data(folder, kind == "continuous")
             argv = ["nbda", "--acquisitions", str(acq), "--network", str(edges)]
-            walls = [_wall(argv) for _ in range(repeats)]
+            runs = [_timed(argv) for _ in range(repeats)]
             with open(folder / "nbda.csv") as fh:
                 fitted = fh.read()
-            out[kind] = {"acquired": acquired, **_summary(walls), "nbda_csv": fitted}
+            out[kind] = {"acquired": acquired, **_summary(runs), "nbda_csv": fitted}
     out["load_average"] = os.getloadavg()
     return out
 

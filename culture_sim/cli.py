@@ -15,7 +15,7 @@
     culture-sim reproduce [--out DIR] [--quick] [--docs DIR] [--workers N] [--engine E]
                           [--only KEY ...] [--analyse-only] [--scenarios DIR]
     culture-sim nbda [FOLDER] [--acquisitions CSV --network EDGES] [--out DIR] [--end T]
-                     [--undirected] [--ties apart|together]
+                     [--undirected] [--ties apart|together] [--no-plots]
 
 :func:`build_parser` is the one argument parser of the package: every subcommand and every
 option is parsed here, and the layers below take plain arguments (``python -m
@@ -255,6 +255,7 @@ def _add_nbda(sub) -> None:
         help="individuals recorded at the same time did not learn from each other (apart; "
         "default for your data) or did (together; default for a results folder)",
     )
+    p.add_argument("--no-plots", action="store_true", help="do not draw nbda_profile.png")
 
 
 # --- commands -------------------------------------------------------------------------------
@@ -532,6 +533,7 @@ def _cmd_nbda(args) -> int:
             end=args.end,
             undirected=args.undirected,
             ties=args.ties,
+            plots=not args.no_plots,
         )
     except ScenarioError as e:
         raise CommandError(str(e)) from None

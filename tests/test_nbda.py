@@ -203,6 +203,13 @@ def test_command_on_user_data_writes_both_models(tmp_path, capsys):
     assert all(r["n"] == "4" for r in rows)  # b, c, e and f acquired after the start
     assert rows[0]["lambda0"] == "" and float(rows[1]["lambda0"]) > 0
     assert "What `s` means" in (tmp_path / "nbda.md").read_text()
+    assert (tmp_path / "nbda_profile.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_no_plots_draws_no_figure(tmp_path):
+    data, edges = _user_data(tmp_path)
+    assert main(["nbda", "--acquisitions", str(data), "--network", str(edges), "--no-plots"]) == 0
+    assert (tmp_path / "nbda.csv").exists() and not (tmp_path / "nbda_profile.png").exists()
 
 
 def test_command_on_an_order_fits_oada_alone(tmp_path):
@@ -264,7 +271,8 @@ def test_bad_user_data_exits_2_naming_file_and_field(tmp_path, capsys, label, ro
     err = capsys.readouterr().err
     assert f"{data}: {field}: expected" in err and "Traceback" not in err
     assert (tmp_path / "nbda.csv").read_text() == "kept\n"  # nothing written
-    assert not (tmp_path / "nbda.md").exists()
+    assert not (tmp_path / "nbda.md").exists() and not (tmp_path / "nbda_profile.png").exists()
+    assert not list(tmp_path.glob(".*.tmp"))
 
 
 def test_bad_network_line_exits_2_naming_the_line(tmp_path, capsys):

@@ -72,6 +72,10 @@ __all__ = [
     "folder_diffusions",
     "write_results",
     "run_nbda",
+    "simulate",
+    "profile_figure",
+    "Dataset",
+    "FIGURE",
 ]
 
 #: The columns of ``nbda.csv``, one row per model.
@@ -86,6 +90,8 @@ COLUMNS = (
     "aicc_asocial",
     "n",
 )
+#: The figure of the profile likelihoods.
+FIGURE = "nbda_profile.png"
 #: Half the 95 % quantile of chi-squared with one degree of freedom: the profile drop.
 DROP_95 = float(stats.chi2.ppf(0.95, 1)) / 2
 #: The grid of ``s`` (times the mean connection of those at risk) the profile is scanned on;
@@ -175,6 +181,7 @@ class Fit:
         n: Acquisition events.
         log_likelihood_asocial: At the asocial maximum.
         social_rate: ``lambda0 * s``, the rate added per unit of connection (TADA).
+        profile: ``(s values, profile log-likelihoods)`` around the estimate, for the figure.
     """
 
     model: str
@@ -188,6 +195,7 @@ class Fit:
     n: int
     log_likelihood_asocial: float
     social_rate: float | None = None
+    profile: tuple[np.ndarray, np.ndarray] | None = None
 
     def row(self) -> dict:
         """The ``nbda.csv`` fields."""
@@ -365,12 +373,16 @@ def _fit_one(ev: Events, model: str) -> Fit:
     k = 1 if model == "oada" else 2
     asocial = _profile(ev, model, 0.0)
     scale = ev.c_scale
+    curve = None
     if scale <= 0:  # nobody was ever connected to a knowledgeable individual
         s, best, (low, high) = math.nan, asocial, (0.0, math.inf)
     else:
         grid = _S_GRID / scale
         s, best, i = _maximise(lambda v: _profile(ev, model, v), grid)
         low, high = _interval(lambda v: _profile(ev, model, v), grid, s, best, i)
+        top = 2 * high if math.isfinite(high) else grid[-1]
+        points = np.unique(np.concatenate([grid[grid <= top], np.linspace(0, top, 60)]))
+        curve = (points, np.array([_profile(ev, model, v) for v in points]))
     lam = social = None
     if model == "tada":
         if math.isinf(s):
@@ -392,6 +404,7 @@ def _fit_one(ev: Events, model: str) -> Fit:
         n=ev.n,
         log_likelihood_asocial=asocial,
         social_rate=social,
+        profile=curve,
     )
 
 
@@ -822,7 +835,7 @@ approximation of their mean, exact when the tied have the same rate).
 """
 
 
-def _markdown(data: Dataset, fits: dict[str, list[Fit]]) -> str:
+def _markdown(data: Dataset, fits: dict[str, list[Fit]], figure: bool) -> str:
     lines = ["# Network-based diffusion analysis", "", f"Data: {data.source}.", ""]
     lines += [f"- {n}" for n in data.notes] + [""]
     for group, rows in fits.items():
@@ -847,12 +860,18 @@ def _markdown(data: Dataset, fits: dict[str, list[Fit]]) -> str:
             )
             lines.append(f"- {f.model.upper()}: {_verdict(f)}{extra}.")
         lines.append("")
+    if figure:
+        lines += [f"![The profile log-likelihood of s, its 95 % interval]({FIGURE})", ""]
     lines += [_MEANING, _METHOD.format(drop=DROP_95)]
     return "\n".join(lines)
 
 
-def write_results(out, data: Dataset, fits: dict[str, list[Fit]]) -> list[Path]:
-    """Write ``nbda.csv`` and ``nbda.md`` into ``out`` (each whole, or not at all)."""
+def write_results(out, data: Dataset, fits: dict[str, list[Fit]], plots: bool = True) -> list[Path]:
+    """Write ``nbda.csv``, ``nbda.md`` and (``plots``) ``nbda_profile.png`` into ``out``.
+
+    Everything is made first, then each file written whole under a temporary name and
+    renamed: a failure leaves no file half-written.
+    """
 
     def cell(value) -> str:  # as the results tables write numbers: repr, empty for None
         return (
@@ -867,11 +886,17 @@ def write_results(out, data: Dataset, fits: dict[str, list[Fit]]) -> list[Path]:
         for f in rows:
             values = ([group] if len(fits) > 1 else []) + [f.row()[c] for c in COLUMNS]
             lines.append(",".join(cell(v) for v in values))
-    texts = {"nbda.csv": "\n".join(lines) + "\n", "nbda.md": _markdown(data, fits)}
+    figure = profile_figure(fits) if plots else None
+    files = {
+        "nbda.csv": ("\n".join(lines) + "\n").encode(),
+        "nbda.md": _markdown(data, fits, figure is not None).encode(),
+    }
+    if figure is not None:
+        files[FIGURE] = figure
     written = []
-    for name, text in texts.items():  # every file to a temporary name first
+    for name, content in files.items():  # every file to a temporary name first
         tmp = out / f".{name}.tmp"
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_bytes(content)
         written.append((tmp, out / name))
     for tmp, target in written:
         os.replace(tmp, target)
@@ -887,8 +912,11 @@ def run_nbda(
     end: float | None = None,
     undirected: bool = False,
     ties: str | None = None,
+    plots: bool = True,
 ) -> list[Path]:
-    """``culture-sim nbda``: read the data, fit OADA and TADA, write nbda.csv and nbda.md.
+    """``culture-sim nbda``: read the data, fit OADA and TADA, write the results.
+
+    The results are nbda.csv, nbda.md and (``plots``) the figure of the profile likelihoods.
 
     ``ties`` (``apart`` or ``together``, see :class:`Diffusion`) defaults to ``together`` for
     a results folder and ``apart`` (the standard model) for other data.
@@ -903,4 +931,35 @@ def run_nbda(
             acquisitions, network, end=end, undirected=undirected, ties=ties or "apart"
         )
     fits = {group: fit(diffusions) for group, diffusions in data.groups.items()}
-    return write_results(out if out is not None else data.out, data, fits)
+    return write_results(out if out is not None else data.out, data, fits, plots)
+
+
+def profile_figure(fits: dict[str, list[Fit]]) -> bytes | None:
+    """``nbda_profile.png``: each model's profile log-likelihood of ``s``, its 95 % interval."""
+    from matplotlib.figure import Figure
+
+    from ..figures.core import png_bytes
+
+    panels = [(g, f) for g, rows in fits.items() for f in rows if f.profile is not None]
+    if not panels:
+        return None
+    fig = Figure(figsize=(4.2 * min(len(panels), 4), 3.2 * math.ceil(len(panels) / 4)))
+    for k, (group, f) in enumerate(panels):
+        ax = fig.add_subplot(math.ceil(len(panels) / 4), min(len(panels), 4), k + 1)
+        x, y = f.profile
+        ax.plot(1 + x, y - f.log_likelihood, color="C0")  # 1 + s: s = 0 on a log axis
+        ax.axhline(-DROP_95, color="0.5", lw=0.8, ls="--")
+        for end in (f.s_low, f.s_high):
+            if math.isfinite(end):
+                ax.axvline(1 + end, color="C1", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_xlim(1, 1 + x[-1])
+        ax.set_ylim(max(float(np.min(y - f.log_likelihood)), -6 * DROP_95), 0.5)
+        label = f"{f.model.upper()}" + (f", point {group}" if group else "")
+        ax.set_title(
+            f"{label}: s = {_text(f.s, 3)} [{_text(f.s_low, 3)}, {_text(f.s_high, 3)}]", fontsize=8
+        )
+        ax.set_xlabel("1 + s (interval: orange; 95 % drop: dashed)")
+        ax.set_ylabel("profile log-likelihood - maximum")
+    fig.tight_layout()
+    return png_bytes(fig)
