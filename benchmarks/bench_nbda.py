@@ -12,9 +12,11 @@ list of both directions), observed until time 60. Two data sets:
 Each is fitted ``repeats`` times with ``python -m culture_sim nbda --acquisitions CSV
 --network EDGES`` in a child process (the wall time of the whole command: start-up, reading,
 both fits with their profile intervals, writing), beside ``python -m culture_sim --version``
-(start-up alone). Medians of the wall time with the min-max spread, and the median CPU time
-(user + system) of the command, which a busy machine disturbs less. Results go to
-``benchmarks/nbda_results.json``. Run with ``python -m benchmarks.bench_nbda [repeats]``.
+(start-up alone), and alternated with the same command with ``--no-plots`` (no
+``nbda_profile.png``: the fit alone). Medians of the wall time with the min-max spread, and
+the median CPU time (user + system) of the command, which a busy machine disturbs less.
+Results go to ``benchmarks/nbda_results.json``. Run with
+``python -m benchmarks.bench_nbda [repeats]``.
 """
 
 from __future__ import annotations
@@ -97,10 +99,18 @@ def run(repeats: int = 5) -> dict:
             folder.mkdir()
             acq, edges, acquired = _data(folder, kind == "continuous")
             argv = ["nbda", "--acquisitions", str(acq), "--network", str(edges)]
-            runs = [_timed(argv) for _ in range(repeats)]
+            runs, bare = [], []
+            for _ in range(repeats):  # alternated: with the figure (the default), without
+                runs.append(_timed(argv))
+                bare.append(_timed([*argv, "--no-plots"]))
             with open(folder / "nbda.csv") as fh:
                 fitted = fh.read()
-            out[kind] = {"acquired": acquired, **_summary(runs), "nbda_csv": fitted}
+            out[kind] = {
+                "acquired": acquired,
+                **_summary(runs),
+                "no_plots": _summary(bare),
+                "nbda_csv": fitted,
+            }
     out["load_average"] = os.getloadavg()
     return out
 
