@@ -275,6 +275,17 @@ def test_bad_user_data_exits_2_naming_file_and_field(tmp_path, capsys, label, ro
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+def test_a_link_planted_in_the_output_is_replaced_not_followed(tmp_path):
+    data, edges = _user_data(tmp_path)
+    outside = _write(tmp_path / "outside.txt", "keep\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "nbda.csv").symlink_to(outside)
+    argv = ["--acquisitions", str(data), "--network", str(edges), "--out", str(out)]
+    assert main(["nbda", *argv]) == 0
+    assert outside.read_text() == "keep\n" and not (out / "nbda.csv").is_symlink()
+
+
 def test_bad_network_line_exits_2_naming_the_line(tmp_path, capsys):
     data, edges = _user_data(tmp_path)
     _write(edges, "a b\nb c d e\n")

@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -869,9 +868,10 @@ def _markdown(data: Dataset, fits: dict[str, list[Fit]], figure: bool) -> str:
 def write_results(out, data: Dataset, fits: dict[str, list[Fit]], plots: bool = True) -> list[Path]:
     """Write ``nbda.csv``, ``nbda.md`` and (``plots``) ``nbda_profile.png`` into ``out``.
 
-    Everything is made first, then each file written whole under a temporary name and
-    renamed: a failure leaves no file half-written.
+    Everything is made first, then each file written whole (a temporary renamed over it,
+    never through a link planted in the folder): a failure leaves no file half-written.
     """
+    from ..batch.safe_io import write_atomic
 
     def cell(value) -> str:  # as the results tables write numbers: repr, empty for None
         return (
@@ -893,14 +893,7 @@ def write_results(out, data: Dataset, fits: dict[str, list[Fit]], plots: bool = 
     }
     if figure is not None:
         files[FIGURE] = figure
-    written = []
-    for name, content in files.items():  # every file to a temporary name first
-        tmp = out / f".{name}.tmp"
-        tmp.write_bytes(content)
-        written.append((tmp, out / name))
-    for tmp, target in written:
-        os.replace(tmp, target)
-    return [target for _, target in written]
+    return [write_atomic(out / name, content) for name, content in files.items()]
 
 
 def run_nbda(
