@@ -38,10 +38,11 @@ log-likelihoods summed.
 
 Typical use::
 
-    from culture_sim.inference.nbda import read_user_data, fit
-    diffusion = read_user_data("acquisitions.csv", "edges.txt")
-    for f in fit([diffusion]):
-        print(f.model, f.s, f.s_low, f.s_high)
+    from culture_sim.inference.nbda import fit, folder_diffusions, read_user_data
+    data = read_user_data("acquisitions.csv", "edges.txt")   # or folder_diffusions("reports/x")
+    for group, diffusions in data.groups.items():
+        for f in fit(diffusions):
+            print(group, f.model, f.s, f.s_low, f.s_high)
 """
 
 from __future__ import annotations
