@@ -26,7 +26,7 @@ model by AICc:
   individual recorded at ``t_k`` acquired in that interval with probability
   ``1 - exp(-rate * (t_k - t_{k-1}))``, and one still naive survived it with
   ``exp(-rate * (t_k - t_{k-1}))``. This is the exact likelihood of data recorded at discrete
-  times (observation sessions; the exposures of a culture_sim run) and handles ties the same
+  times (daily observations; the exposures of a culture_sim run) and handles ties the same
   way; individuals never seen to acquire are censored at the end of the observation.
 
 The 95 % interval of ``s`` is the profile-likelihood one: every ``s >= 0`` whose profile
