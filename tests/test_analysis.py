@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import copy
 import csv
+import json
 import math
+import os
 import warnings
 from pathlib import Path
 
@@ -15,6 +17,8 @@ import yaml
 from culture_sim.analysis import summary as analysis
 from culture_sim.cli import main
 from culture_sim.scenario.design import Parameter, sample_design
+
+INF = math.inf
 
 BASE = {
     "name": "a",
@@ -272,3 +276,288 @@ def test_per_point_study_figures_leave_many_points_to_analyse(tmp_path, n_points
     res = Results(tmp_path, pd.DataFrame(ex), pd.DataFrame(runs))
     fig = study_convergence(res)
     assert (fig is not None) == drawn
+
+
+# --- honest statistics ------------------------------------------------------------------------
+SOBOL = {
+    "kind": "sobol",
+    "parameters": {
+        "alice.looseness": {"low": 0.0, "high": 0.5},
+        "ticks_per_exposure": {"low": 10, "high": 100},
+    },
+}
+
+
+def fake_folder(tmp_path: Path, design: dict | None, columns, replicates: int = 1, **manifest):
+    """A results folder written by hand (no model run): ``columns(point, replicate) -> dict``.
+
+    The scenario is ``BASE`` with ``design``; every run of replicate ``r`` has seed ``100 + r``
+    (common random numbers across points, as a design's runs have).
+    """
+    from culture_sim.scenario.design import design_of, point_label
+    from culture_sim.scenario.schema import Scenario
+
+    content = copy.deepcopy(BASE) | {"replicates": replicates}
+    if design is not None:
+        content["design"] = design
+    points = design_of(Scenario.model_validate(content)).points if design else [{}]
+    out = tmp_path / "fake"
+    out.mkdir()
+    names = list(points[0])
+    with open(out / "points.csv", "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["point_id", "label", *names])
+        for k, p in enumerate(points):
+            w.writerow([k, point_label(p), *p.values()])
+    rows = []
+    for k, p in enumerate(points):
+        for r in range(replicates):
+            head = {"run_id": len(rows), "replicate": r, "seed": 100 + r, "point_id": k}
+            rows.append(head | p | {"status": "ok", "message": "", "wall_s": 0.1} | columns(p, r))
+    with open(out / "runs.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    meta = {"status": "complete", "runs": {"total": len(rows), "ok": len(rows), "failed": 0}}
+    meta |= manifest
+    meta["scenario"] = {"name": "a", "content": content}
+    (out / "manifest.json").write_text(json.dumps(meta))
+    return out
+
+
+def outputs(folder: Path) -> dict[str, bytes]:
+    return {f.name: f.read_bytes() for f in sorted(folder.iterdir()) if f.suffix in (".csv", ".md")}
+
+
+def test_analyse_twice_on_the_same_folder_gives_the_same_bytes(tmp_path):
+    pytest.importorskip("SALib")
+    p = write(tmp_path, design=SOBOL | {"samples": 4}, replicates=2, alice={"proprioception": True})
+    out = run_and_analyse(tmp_path, p)
+    first = outputs(out)
+    assert "sensitivity.csv" in first and "summary.csv" in first
+    assert main(["analyse", str(out)]) == 0
+    assert outputs(out) == first
+    assert main(["analyse", str(out), "--seed", "7"]) == 0
+    other = outputs(out)
+    assert other["summary.csv"] == first["summary.csv"]  # t intervals: no resampling
+    assert other["sensitivity.csv"] != first["sensitivity.csv"]  # SALib's bootstrap moved
+    assert main(["analyse", str(out), "--seed", "7"]) == 0
+    assert outputs(out) == other
+
+
+def test_t_interval_of_two_runs_against_a_hand_computation():
+    # mean 23.5, sd 5 / sqrt(2), t(0.975, 1 df) = tan(0.475 pi) (the Cauchy quantile)
+    half = math.tan(0.475 * math.pi) * (5 / math.sqrt(2)) / math.sqrt(2)
+    est = analysis.mean_interval([21.0, 26.0])
+    assert est.method == "t"
+    assert est.low == pytest.approx(23.5 - half, rel=1e-12)
+    assert est.low == pytest.approx(-8.27, abs=0.01)  # the issue's [-8.3, 55.3]
+    assert est.high == pytest.approx(23.5 + half, rel=1e-12)
+    bounded = analysis.mean_interval([21.0, 26.0], bounds=(0.0, INF))
+    assert (bounded.low, bounded.high) == (0.0, pytest.approx(23.5 + half, rel=1e-12))
+    assert analysis.mean_interval([3.0]).method == "none"
+
+
+def test_bca_interval_from_the_trustworthy_run_count_on():
+    from scipy import stats
+
+    n = analysis.MIN_BOOTSTRAP_RUNS
+    assert n >= 10
+    x = np.random.default_rng(5).exponential(1.0, n)
+    assert analysis.mean_interval(x[:-1]).method == "t"
+    est = analysis.mean_interval(x, seed=11)
+    ref = stats.bootstrap(
+        (x,), np.mean, n_resamples=analysis.N_RESAMPLES, method="BCa", rng=np.random.default_rng(11)
+    )
+    assert est.method == "bca"
+    assert est.low == pytest.approx(ref.confidence_interval.low, rel=1e-9)
+    assert est.high == pytest.approx(ref.confidence_interval.high, rel=1e-9)
+
+
+def test_summary_says_which_interval(tmp_path):
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": 0.5 + 0.1 * r, "traditions": 1 + r}
+
+    out = fake_folder(tmp_path, None, columns, replicates=3)
+    assert main(["analyse", str(out)]) == 0
+    rows = {r["measure"]: r for r in read(out / "summary.csv")}
+    assert rows["consensus"]["ci_method"] == "t"
+    p = 0.975  # Student's t with 2 df: t_p = (2p - 1) sqrt(2 / (4 p (1 - p))) in closed form
+    half = (2 * p - 1) * math.sqrt(2 / (4 * p * (1 - p))) * 0.1 / math.sqrt(3)
+    assert float(rows["consensus"]["ci_low"]) == pytest.approx(0.6 - half, rel=1e-9)
+    assert float(rows["consensus"]["ci_high"]) == pytest.approx(min(0.6 + half, 1.0), rel=1e-9)
+    (tmp_path / "one").mkdir()
+    one = fake_folder(tmp_path / "one", None, columns, replicates=1)
+    assert main(["analyse", str(one)]) == 0
+    assert {r["ci_method"] for r in read(one / "summary.csv")} == {"none"}
+
+
+def test_sobol_estimates_that_cannot_be_right_are_flagged_and_left_raw():
+    pytest.importorskip("SALib")
+    space = [Parameter(f"x{k}", low=0.0, high=1.0) for k in (1, 2)]
+    design = sample_design("sobol", space, 256, seed=0)
+    # rows come as (A, AB_1, AB_2, B) per sample: A = AB_2 = 0, AB_1 = B = b with mean 0.
+    # Saltelli's S1 and Jansen's ST of x1 are then 2 and 1 (the output's variance is half of
+    # E[b^2]): an S1 above 1, and above ST, far beyond their intervals.
+    b = np.random.default_rng(3).normal(0.0, 1.0, 256)
+    b -= b.mean()
+    y = np.zeros((256, 4))
+    y[:, 1] = y[:, 3] = b
+    table = analysis.sensitivity(design, {"y": y.ravel()}).set_index("parameter")
+    x1 = table.loc["x1"]
+    assert x1["S1"] == pytest.approx(2.0, abs=0.05) and x1["ST"] == pytest.approx(1.0, abs=0.05)
+    assert x1["S1_low"] > 1.0  # raw: not clipped
+    assert "S1 outside [0, 1]" in x1["warning"] and "S1 > ST" in x1["warning"]
+    few = sample_design("sobol", space, 8, seed=0)
+    y = np.random.default_rng(4).normal(size=len(few.points))
+    rows = analysis.sensitivity(few, {"y": y})
+    assert all("too few samples" in w for w in rows["warning"])
+
+
+def test_ishigami_indices_carry_no_warning():
+    pytest.importorskip("SALib")
+    space = [Parameter(f"x{k}", low=-math.pi, high=math.pi) for k in (1, 2, 3)]
+    design = sample_design("sobol", space, 1024, seed=0)
+    x = np.array([[p[f"x{k}"] for k in (1, 2, 3)] for p in design.points])
+    table = analysis.sensitivity(design, {"y": ishigami(x)})
+    assert list(table["warning"].fillna("")) == ["", "", ""]
+    for r in table.itertuples():  # raw intervals: SALib's estimate +- its half-width
+        assert r.ST_high - r.ST == pytest.approx(r.ST - r.ST_low, rel=1e-9)
+        assert r.S1_high - r.S1 == pytest.approx(r.S1 - r.S1_low, rel=1e-9)
+
+
+def test_a_measure_with_missing_values_is_censored_or_explained(tmp_path):
+    pytest.importorskip("SALib")
+
+    def columns(p, r):
+        loose = p["alice.looseness"]
+        t50 = "" if loose > 0.3 else int(1 + 4 * loose)  # never half: empty
+        rho = "" if loose > 0.4 else loose - 0.2
+        return {"n_agents": 2, "t50": t50, "acquisition_distance_rho": rho, "consensus": loose}
+
+    out = fake_folder(tmp_path, SOBOL | {"samples": 8}, columns)
+    assert main(["analyse", str(out)]) == 0
+    rows = [r for r in read(out / "sensitivity.csv") if r["measure"] == "t50"]
+    assert len(rows) == 2
+    assert all("censored" in r["warning"] for r in rows)
+    report = (out / "report.md").read_text()
+    assert "`t50`" in report and "censored at the run length" in report
+    assert "`acquisition_distance_rho`" in report and "no indices" in report.lower()
+    assert not [
+        r for r in read(out / "sensitivity.csv") if r["measure"] == "acquisition_distance_rho"
+    ]
+
+
+def test_report_describes_t50_as_performing_and_t50_acquired_as_cumulative(tmp_path):
+    def columns(p, r):
+        return {"n_agents": 2, "t50": 7 + r, "t50_acquired": 3 + r}
+
+    out = fake_folder(tmp_path, None, columns, replicates=2)
+    assert main(["analyse", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "first exposure at which at least half of the imitators perform" in report
+    assert "half the imitators acquired" not in report
+    line = next(x for x in report.splitlines() if x.startswith("| `t50_acquired`"))
+    assert "at least once" in line and "cumulative" in line
+
+
+def test_p_values_say_when_replicates_share_seeds(tmp_path):
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": p["alice.looseness"] + 0.01 * r}
+
+    design = {"kind": "lhs", "samples": 6, "parameters": SOBOL["parameters"]}
+    out = fake_folder(tmp_path, design, columns, replicates=2)
+    assert main(["analyse", str(out)]) == 0
+    assert "share seeds" in (out / "report.md").read_text()
+
+
+def test_report_says_when_a_measure_sits_at_its_bound(tmp_path):
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": 1.0 if r < 4 else 0.5, "traditions": 1 + r}
+
+    out = fake_folder(tmp_path, None, columns, replicates=5)
+    assert main(["analyse", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    line = next(x for x in report.splitlines() if "`consensus`" in x and "bound" in x)
+    assert "80 %" in line and "1" in line
+    assert not [x for x in report.splitlines() if "`traditions`" in x and "at its" in x]
+
+
+# --- the folder's state -------------------------------------------------------------------------
+def test_analyse_and_plot_respect_the_folders_lock(tmp_path, capsys):
+    from culture_sim.batch.records import FolderLock
+
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": 0.5 + 0.1 * r}
+
+    out = fake_folder(tmp_path, None, columns, replicates=3)
+    before = sorted(x.name for x in out.iterdir())
+    lock = FolderLock(out)
+    try:
+        assert main(["analyse", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "being written" in err and str(os.getpid()) in err and "--wait" in err
+        assert main(["plot", str(out)]) == 2
+        assert "being written" in capsys.readouterr().err
+        assert sorted(x.name for x in out.iterdir() if x.name != ".culture-sim.lock") == [
+            x for x in before if x != ".culture-sim.lock"
+        ]
+        waited = []
+
+        def waiting(holder: str) -> None:  # the writer ends while analyse waits
+            waited.append(holder)
+            lock.release()
+
+        analysis.analyse(out, wait=True, waiting=waiting)
+    finally:
+        lock.release()
+    assert waited and str(os.getpid()) in waited[0]
+    assert (out / "summary.csv").is_file()
+
+
+def test_analyse_says_when_a_folder_is_incomplete(tmp_path, capsys):
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": 0.5 + 0.1 * r}
+
+    out = fake_folder(
+        tmp_path, None, columns, replicates=3, status="interrupted", runs={"total": 8}
+    )
+    assert main(["analyse", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "incomplete" in err and "3 of 8" in err
+    report = (out / "report.md").read_text()
+    assert "incomplete" in report and "3 of 8" in report and "--resume" in report
+
+
+def test_analyse_refuses_duplicated_run_ids(tmp_path, capsys):
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": 0.5 + 0.1 * r}
+
+    out = fake_folder(tmp_path, None, columns, replicates=3)
+    lines = (out / "runs.csv").read_text().splitlines(keepends=True)
+    (out / "runs.csv").write_text("".join(lines + lines[1:3]))
+    assert main(["analyse", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "runs.csv" in err and "run_id 0" in err and "Traceback" not in err
+    assert not (out / "summary.csv").exists() and not (out / "report.md").exists()
+
+
+@pytest.mark.parametrize("bad", ["inf", "-inf"])
+def test_analyse_refuses_infinite_values_before_writing(tmp_path, capsys, bad):
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": 0.5 + 0.1 * r, "traditions": bad if r == 1 else 2}
+
+    out = fake_folder(tmp_path, None, columns, replicates=3)
+    assert main(["analyse", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "runs.csv" in err and "traditions" in err and "run_id 1" in err
+    assert not (out / "summary.csv").exists() and not (out / "report.md").exists()
+
+
+def test_analyse_seed_must_be_a_whole_number(tmp_path, capsys):
+    def columns(p, r):
+        return {"n_agents": 2, "consensus": 0.5}
+
+    out = fake_folder(tmp_path, None, columns, replicates=2)
+    assert main(["analyse", str(out), "--seed", "-1"]) == 2
+    assert "--seed" in capsys.readouterr().err
