@@ -140,6 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plot", help="(re)draw the figures of a results folder")
     p.add_argument("dir", help="a results folder written by culture-sim run")
+    _add_wait(p)
 
     p = sub.add_parser(
         "analyse",
@@ -155,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="M",
         help="a measure to analyse (repeatable; default: every measure of the folder)",
     )
+    p.add_argument(
+        "--seed",
+        default=None,
+        metavar="N",
+        help="seed of every bootstrap (default 2004): the same folder and seed give the same bytes",
+    )
+    _add_wait(p)
 
     p = sub.add_parser(
         "infer",
@@ -393,16 +401,57 @@ def _cmd_schema(args) -> int:
     return EXIT_OK
 
 
+def _add_wait(p) -> None:
+    p.add_argument(
+        "--wait",
+        action="store_true",
+        help="if a run is still writing the folder, wait for it to end (default: refuse)",
+    )
+
+
+def _note(text: str) -> None:
+    print(f"culture-sim: {text}", file=sys.stderr, flush=True)
+
+
 def _cmd_plot(args) -> int:
     from pathlib import Path
+
+    from .batch.records import FolderLock, ResultsFolderError
 
     out = Path(args.dir)
     if not any((out / f"exposures.{ext}").is_file() for ext in ("csv", "parquet")):
         raise CommandError(
             f"{out}: expected a results folder with exposures.csv (written by culture-sim run)"
         )
+    try:
+        lock = FolderLock(
+            out,
+            wait=args.wait,
+            waiting=lambda holder: _note(f"waiting for {holder} to finish writing {out}"),
+            then="and plot again, or give --wait to wait for it",
+        )
+    except ResultsFolderError as e:
+        raise CommandError(str(e)) from None
+    except OSError as e:
+        raise CommandError(f"{out}: cannot lock the folder to draw into it ({e})") from None
+    try:
+        return _plot_locked(out)
+    finally:
+        lock.release()
+
+
+def _plot_locked(out) -> int:
+    """``culture-sim plot`` once the folder is locked: say if it is incomplete, draw."""
+    from .batch.records import incomplete, read_manifest, read_table
     from .figures.core import plot_results
 
+    try:
+        recorded = len(read_table(out, "runs", columns=["run_id"]))
+    except (FileNotFoundError, ValueError, KeyError):
+        recorded = 0
+    state = incomplete(read_manifest(out), recorded)
+    if state:
+        _note(f"{out}: {state}; the figures show the runs recorded")
     written = plot_results(out)
     for path in written:
         print(path)
@@ -413,10 +462,11 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_analyse(args) -> int:
-    from .analysis.summary import AnalysisError, analyse
+    from .analysis.summary import SEED, AnalysisError, analyse
 
+    seed = SEED if args.seed is None else _whole(args.seed, "--seed")
     try:
-        files = analyse(args.dir, args.measure or None)
+        files = analyse(args.dir, args.measure or None, seed=seed, wait=args.wait, note=_note)
     except AnalysisError as e:
         raise CommandError(str(e)) from None
     for path in files.values():
@@ -454,6 +504,17 @@ def _cmd_infer(args) -> int:
             )
         print(f"results {result.out}")
     return EXIT_OK
+
+
+def _whole(text: str, option: str) -> int:
+    """A whole number >= 0 given on the command line."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise CommandError(f"{option}: expected a whole number >= 0, got {text!r}")
+    return value
 
 
 def _lazy(module: str, what: str):

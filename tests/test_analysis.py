@@ -54,7 +54,7 @@ def run_and_analyse(tmp_path: Path, p: Path, *measures: str) -> Path:
 
 
 # --- intervals --------------------------------------------------------------------------------
-def test_bootstrap_interval_of_a_bounded_measure_stays_inside_its_bounds():
+def test_interval_of_a_bounded_measure_stays_inside_its_bounds():
     x = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.2]  # a share near its upper bound
     m = np.mean(x)
     half = 2.447 * np.std(x, ddof=1) / math.sqrt(len(x))  # Student t, 6 df
@@ -491,6 +491,7 @@ def test_analyse_and_plot_respect_the_folders_lock(tmp_path, capsys):
         return {"n_agents": 2, "consensus": 0.5 + 0.1 * r}
 
     out = fake_folder(tmp_path, None, columns, replicates=3)
+    (out / "exposures.csv").write_text("run_id,replicate,seed,agent,role,exposure\n")
     before = sorted(x.name for x in out.iterdir())
     lock = FolderLock(out)
     try:
@@ -508,25 +509,29 @@ def test_analyse_and_plot_respect_the_folders_lock(tmp_path, capsys):
             waited.append(holder)
             lock.release()
 
-        analysis.analyse(out, wait=True, waiting=waiting)
+        analysis.analyse(out, wait=True, note=waiting)
     finally:
         lock.release()
     assert waited and str(os.getpid()) in waited[0]
     assert (out / "summary.csv").is_file()
 
 
-def test_analyse_says_when_a_folder_is_incomplete(tmp_path, capsys):
-    def columns(p, r):
-        return {"n_agents": 2, "consensus": 0.5 + 0.1 * r}
-
-    out = fake_folder(
-        tmp_path, None, columns, replicates=3, status="interrupted", runs={"total": 8}
-    )
+def test_analyse_and_plot_say_when_a_folder_is_incomplete(tmp_path, capsys):
+    out = tmp_path / "out"
+    p = write(tmp_path, replicates=3)
+    assert main(["run", str(p), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest |= {"status": "interrupted", "runs": {"total": 8, "done": 3}}  # killed at 3 of 8
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    capsys.readouterr()
     assert main(["analyse", str(out)]) == 0
     err = capsys.readouterr().err
     assert "incomplete" in err and "3 of 8" in err
     report = (out / "report.md").read_text()
     assert "incomplete" in report and "3 of 8" in report and "--resume" in report
+    assert main(["plot", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "incomplete" in err and "3 of 8" in err
 
 
 def test_analyse_refuses_duplicated_run_ids(tmp_path, capsys):

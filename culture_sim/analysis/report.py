@@ -15,7 +15,17 @@ from pathlib import Path
 import numpy as np
 
 from ..batch.safe_io import subfolder, write_atomic
-from .summary import MAX_SHOWN, Folder, _measure
+from .summary import (
+    CENSORED_AT_RUN_LENGTH,
+    MAX_SHOWN,
+    MIN_BOOTSTRAP_RUNS,
+    N_RESAMPLES,
+    WHY_MISSING,
+    Folder,
+    _measure,
+    at_bounds,
+    missing_values,
+)
 
 __all__ = ["write_report"]
 
@@ -72,11 +82,15 @@ def _design_lines(folder: Folder, design) -> list[str]:
     return lines + [""]
 
 
-def _summary_lines(summary, measures) -> list[str]:
+def _summary_lines(summary, measures, seed: int) -> list[str]:
     lines = ["## Summary", ""]
+    methods = ", ".join(sorted(set(summary["ci_method"]))) if len(summary) else "none"
     lines.append(
-        "Mean over the runs of each point, with its bootstrap 95 % interval (BCa, inside the "
-        "measure's bounds); every column in `summary.csv`."
+        "Mean over the runs of each point with its 95 % interval, inside the measure's bounds: "
+        f"Student's t below {MIN_BOOTSTRAP_RUNS} runs (a bootstrap of fewer runs is too "
+        f"narrow), a BCa bootstrap ({N_RESAMPLES:,} resamples, seed {seed}) from "
+        f"{MIN_BOOTSTRAP_RUNS} runs on, none for one run; `ci_method` in `summary.csv` says "
+        f"which (here: {methods}). Every column in `summary.csv`."
     )
     lines.append("")
     wide = {m: summary[summary["measure"] == m].set_index("point_id") for m in measures}
@@ -110,6 +124,18 @@ def _summary_lines(summary, measures) -> list[str]:
     return lines + [""]
 
 
+def _seeds_line(folder: Folder) -> str:
+    """What the p-values assume about the runs' seeds."""
+    if folder.shared_seeds:
+        return (
+            "Replicates share seeds across points (common random numbers: replicate r of "
+            "every design point runs with the same seed), so the runs of different points are "
+            "paired, not independent; these p-values treat them as independent and are only "
+            "indicative."
+        )
+    return "Every point's runs have their own seeds: the samples are independent."
+
+
 def _rank_effects(folder: Folder, design, measures) -> list[str]:
     """Spearman correlations of each numeric designed parameter with each measure."""
     from scipy import stats
@@ -137,7 +163,7 @@ def _rank_effects(folder: Folder, design, measures) -> list[str]:
         "|---|---|---|---|",
     ]
     lines += [f"| `{m}` | `{p}` | {_fmt(r)} | {_fmt(pv, 2)} |" for _, m, p, r, pv in rows[:12]]
-    return lines + [""]
+    return lines + ["", _seeds_line(folder), ""]
 
 
 def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
@@ -147,15 +173,21 @@ def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
             lines.append(
                 "Sobol indices (Saltelli's scheme, SALib): `S1` the share of the variance of "
                 "the measure due to the parameter alone, `ST` including its interactions; "
-                "95 % bootstrap intervals. Every row in `sensitivity.csv`."
+                "95 % bootstrap intervals, as estimated (an index is in [0, 1] and S1 <= ST: "
+                "`warning` says where an estimate is implausible beyond its interval). Every "
+                "row in `sensitivity.csv`."
             )
-            lines += ["", "| measure | parameter | S1 | ST |", "|---|---|---|---|"]
+            lines += [
+                "",
+                "| measure | parameter | S1 | ST | warning |",
+                "|---|---|---|---|---|",
+            ]
             for m in measures:
                 sub = sens[sens["measure"] == m].sort_values("ST", ascending=False)
                 for r in sub.itertuples():
                     lines.append(
                         f"| `{m}` | `{r.parameter}` | {_interval(r.S1, r.S1_low, r.S1_high)} "
-                        f"| {_interval(r.ST, r.ST_low, r.ST_high)} |"
+                        f"| {_interval(r.ST, r.ST_low, r.ST_high)} | {r.warning or ''} |"
                     )
         else:
             lines.append(
@@ -163,14 +195,18 @@ def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
                 "measure when the parameter moves across its range, `sigma` their spread "
                 "(non-linearity and interactions); 95 % intervals."
             )
-            lines += ["", "| measure | parameter | mu_star | sigma |", "|---|---|---|---|"]
+            lines += [
+                "",
+                "| measure | parameter | mu_star | sigma | warning |",
+                "|---|---|---|---|---|",
+            ]
             for m in measures:
                 sub = sens[sens["measure"] == m].sort_values("mu_star", ascending=False)
                 for r in sub.itertuples():
                     lines.append(
                         f"| `{m}` | `{r.parameter}` "
                         f"| {_interval(r.mu_star, r.mu_star_low, r.mu_star_high)} "
-                        f"| {_fmt(r.sigma)} |"
+                        f"| {_fmt(r.sigma)} | {r.warning or ''} |"
                     )
         missing = [m for m in measures if m not in set(sens["measure"])]
         if missing:
@@ -178,7 +214,7 @@ def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
                 "",
                 "No indices for " + ", ".join(f"`{m}`" for m in missing) + ": the measure is "
                 "the same at every point, or some point has no value (a failed run, or a "
-                "measure that is empty in some runs).",
+                "measure that is empty in some runs: see Missing values).",
             ]
         lines.append("")
     elif design is not None and design.kind != "grid":
@@ -191,7 +227,7 @@ def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
         lines += [
             "Pairs of points, largest effect first (Cliff's delta = P(a > b) - P(a < b); "
             "Mann-Whitney p-values with Holm's correction over each measure's pairs; every "
-            "pair in `comparisons.csv`):",
+            "pair in `comparisons.csv`). " + _seeds_line(folder),
             "",
             "| measure | a | b | mean a - b [95 %] | delta | p (Holm) |",
             "|---|---|---|---|---|---|",
@@ -206,6 +242,52 @@ def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
     if len(lines) == 2:
         lines += ["No effects to show (a single point, or a single run per point).", ""]
     return lines
+
+
+def _missing_lines(folder: Folder, design, measures) -> list[str]:
+    """Measures empty in some runs: how many, why, and how each table treats them."""
+    found = missing_values(folder, measures)
+    if not found:
+        return []
+    indices = design is not None and design.kind in ("sobol", "morris")
+    lines = ["## Missing values", ""]
+    for m, k, n in found:
+        why = WHY_MISSING.get(m, "the measure does not apply to these runs, or was not recorded")
+        text = (
+            f"- `{m}`: empty in {k} of {n} runs ({why}). `summary.csv` averages the runs "
+            "that have a value (its `n`)"
+        )
+        if indices and m in CENSORED_AT_RUN_LENGTH:
+            text += (
+                "; `sensitivity.csv` counts an empty one as the run's length in exposures "
+                "(censored at the run length: the indices describe the time capped there)"
+            )
+        elif indices:
+            text += (
+                "; `sensitivity.csv` averages each point's runs that have a value, and a point "
+                "without any leaves the measure with no indices"
+            )
+        lines.append(text + ".")
+    return lines + [""]
+
+
+def _bound_lines(folder: Folder, measures) -> list[str]:
+    """Measures at one of their bounds in most runs: the ranges saturate them."""
+    found = at_bounds(folder, measures)
+    if not found:
+        return []
+    lines = ["## Measures at a bound", ""]
+    for m, bound, k, n in found:
+        lines.append(
+            f"- `{m}` sits at its bound {bound} in {100 * k / n:.0f} % of the runs ({k} of {n})."
+        )
+    lines += [
+        "",
+        "A measure at a bound in most runs is saturated by the settings: its differences, "
+        "intervals and indices say little about the parameters. In a sweep or design, narrow "
+        "the range that drives it there (docs/designs.md, ranges that saturate a measure).",
+    ]
+    return lines + [""]
 
 
 # --- figures --------------------------------------------------------------------------------
@@ -330,7 +412,9 @@ def _sensitivity_figure(sens, measures):
     return fig
 
 
-def write_report(folder: Folder, design, measures, summary, comps, sens) -> dict[str, Path]:
+def write_report(
+    folder: Folder, design, measures, summary, comps, sens, seed: int
+) -> dict[str, Path]:
     """Draw the figures and write ``report.md``; return the files."""
     import matplotlib
 
@@ -361,14 +445,27 @@ def write_report(folder: Folder, design, measures, summary, comps, sens) -> dict
         f"Results folder `{out}`: {n_ok} completed run(s)"
         + (f", {folder.failed} failed (left out)" if folder.failed else "")
         + f", {len(folder.points)} point(s). Written by `culture-sim analyse` from the folder "
-        "alone; the tables beside this file hold every number.",
+        f"alone (seed {seed}); the tables beside this file hold every number.",
         "",
     ]
+    if folder.state:
+        resume = (
+            f" Complete it with `culture-sim run SCENARIO --out {out} --resume`, then analyse "
+            "it again."
+            if folder.state.startswith("incomplete")
+            else ""
+        )
+        lines += [
+            f"**Note:** {folder.state}; the numbers below cover the runs recorded.{resume}",
+            "",
+        ]
     lines += _design_lines(folder, design)
     lines += ["## Measures", "", "| measure | bounds | meaning |", "|---|---|---|"]
     lines += [f"| `{m}` | {_bounds(m)} | {_measure(m).meaning} |" for m in measures]
     lines.append("")
-    lines += _summary_lines(summary, measures)
+    lines += _summary_lines(summary, measures, seed)
+    lines += _missing_lines(folder, design, measures)
+    lines += _bound_lines(folder, measures)
     lines += _effect_lines(folder, design, measures, comps, sens)
     if figures:
         lines += ["## Figures", ""]

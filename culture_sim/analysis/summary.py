@@ -3,8 +3,10 @@
 From the folder alone (its tables and ``manifest.json``) :func:`analyse` writes:
 
 ``summary.csv``
-    point x measure: ``n, mean, sd, median, ci_low, ci_high``; the interval is a bootstrap 95 %
-    interval of the mean (:func:`scipy.stats.bootstrap`, BCa), inside the measure's bounds.
+    point x measure: ``n, mean, sd, median, ci_low, ci_high, ci_method``; the 95 % interval of
+    the mean is Student's t (``ci_method`` ``t``) below :data:`MIN_BOOTSTRAP_RUNS` runs, a BCa
+    bootstrap (``bca``, :func:`scipy.stats.bootstrap`) from there on, none for one run
+    (``none``), always inside the measure's bounds.
 ``comparisons.csv``
     pairs of points on each measure: the difference of the means with its bootstrap interval,
     the Mann-Whitney U test (two-sided) with Holm's correction over the measure's pairs, and
@@ -14,12 +16,15 @@ From the folder alone (its tables and ``manifest.json``) :func:`analyse` writes:
 ``sensitivity.csv``
     Sobol designs: first-order and total indices ``S1, ST`` with their 95 % intervals; Morris
     designs: ``mu_star`` (with its interval), ``mu`` and ``sigma`` of the elementary effects,
-    per parameter and measure (SALib). Run results are averaged over replicates per point.
+    per parameter and measure (SALib), as estimated (nothing clipped), with a ``warning`` naming
+    what cannot be right. Run results are averaged over replicates per point.
 ``report.md`` and ``figures/analysis_*.png``
     the design, the summary table, the largest effects and their figures.
 
 Measures are per run (:data:`MEASURES`): the run-level columns of ``runs.csv`` and, from
 ``exposures.csv``, the imitators' error and library size in their last learning exposure.
+
+Every resampling is seeded (:data:`SEED`, or ``--seed``): the same folder gives the same bytes.
 
 Examples:
     >>> est = mean_interval([0.9, 1.0, 1.0, 1.0], bounds=(0.0, 1.0))
@@ -29,7 +34,6 @@ Examples:
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from collections.abc import Sequence
@@ -39,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from ..batch.safe_io import write_atomic
+from ..figures.study import mean_ci
 
 __all__ = [
     "Measure",
@@ -54,6 +59,10 @@ __all__ = [
     "sensitivity",
     "analyse",
     "MAX_ALL_PAIRS",
+    "MIN_BOOTSTRAP_RUNS",
+    "MIN_SOBOL_SAMPLES",
+    "MIN_MORRIS_TRAJECTORIES",
+    "SEED",
 ]
 
 INF = math.inf
@@ -61,6 +70,20 @@ INF = math.inf
 MAX_ALL_PAIRS = 12
 #: Bootstrap resamples of each interval.
 N_RESAMPLES = 2000
+#: The seed of every bootstrap (intervals, comparisons, SALib's intervals) unless ``--seed``.
+SEED = 2004
+#: From this many runs a point's interval is a BCa bootstrap, below it Student's t: in
+#: simulations (normal, skewed and bounded measures) BCa covers less than t below 20 runs (by
+#: 5-13 points at 5 runs), and about as much from 20 on (docs/designs.md).
+MIN_BOOTSTRAP_RUNS = 20
+#: Base samples below which a Sobol design's indices are flagged: SALib's 95 % intervals of
+#: the Ishigami function's S1 cover 87-89 % below 64 samples, 95 % or more from 64 on
+#: (docs/designs.md).
+MIN_SOBOL_SAMPLES = 64
+#: Trajectories below which a Morris design's effects are flagged.
+MIN_MORRIS_TRAJECTORIES = 10
+#: A measure at one of its bounds in more than this share of the runs is named in the report.
+SATURATED_SHARE = 0.5
 #: Points shown in the report's tables and the interval figures (the rest: summary.csv).
 MAX_SHOWN = 30
 
@@ -113,18 +136,34 @@ MEASURES: dict[str, Measure] = {
         Measure(
             "t50",
             (0, INF),
-            "first exposure at which half the reachable imitators perform a seeded tradition",
+            "first exposure at which at least half of the imitators perform the behaviour "
+            "(of those a demonstrator reaches; the share now, not cumulative)",
         ),
         Measure(
             "t50_acquired",
             (0, INF),
-            "first exposure by which half the reachable imitators have ever acquired one",
+            "first exposure by which at least half of the reachable imitators have acquired "
+            "the behaviour at least once (cumulative)",
         ),
         Measure(
             "spread_radius", (0, INF), "largest distance of an imitator that acquired a tradition"
         ),
     )
 }
+#: Why a measure is empty in a run (the report says it when some runs have no value).
+WHY_MISSING = {
+    "t50": "the share of imitators performing a seeded behaviour never reached one half",
+    "t50_acquired": "fewer than half of the reachable imitators ever acquired it",
+    "converged_tick": "not every imitator became periodic within the run",
+    "stable_tick": "not every imitator stayed periodic within the run",
+    "consensus_tick": "the imitators did not come to agree within the run",
+    "spread_radius": "no imitator acquired a seeded behaviour",
+    "acquisition_distance_rho": "too few acquisitions, or all at one distance or time",
+    "spread_share": "no imitator is reached by a demonstrator",
+}
+#: Times in exposures that are empty when the event never happened: for sensitivity indices
+#: (a value at every point) an empty one counts as the run's length in exposures (censored).
+CENSORED_AT_RUN_LENGTH = ("t50", "t50_acquired")
 #: runs.csv columns that are not measures.
 _NOT_MEASURES = {"run_id", "replicate", "seed", "point_id", "wall_s", "n_agents", "n_edges"}
 #: exposures.csv columns behind the derived measures.
@@ -139,7 +178,10 @@ _FROM_EXPOSURES = {
 # --- intervals and tests --------------------------------------------------------------------
 @dataclass(frozen=True)
 class Estimate:
-    """The mean of a sample with its bootstrap interval (``low, high``: NaN for one value)."""
+    """The mean of a sample with its interval (``low, high``: NaN for one value).
+
+    ``method``: ``t`` (Student), ``bca`` (bootstrap) or ``none``.
+    """
 
     n: int
     mean: float
@@ -147,6 +189,7 @@ class Estimate:
     median: float
     low: float
     high: float
+    method: str = "none"
 
 
 def _clip(v: float, bounds) -> float:
@@ -154,19 +197,30 @@ def _clip(v: float, bounds) -> float:
 
 
 def mean_interval(
-    values, bounds=(-INF, INF), level: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = 0
+    values,
+    bounds=(-INF, INF),
+    level: float = 0.95,
+    n_resamples: int = N_RESAMPLES,
+    seed: int = SEED,
 ) -> Estimate:
-    """The mean of ``values`` (NaNs left out) and its bootstrap BCa interval inside ``bounds``.
+    """The mean of ``values`` (NaNs left out) and its interval inside ``bounds``.
 
-    A bootstrap interval is made of means of resamples, so it lies between the smallest and
-    largest value, inside any bounds the values respect (a symmetric ``mean +- t sd/sqrt(n)``
-    does not). It is clipped to ``bounds`` all the same, for values recorded just outside.
+    Below :data:`MIN_BOOTSTRAP_RUNS` values, Student's t: ``mean +- t sd / sqrt(n)`` with
+    :func:`scipy.stats.t.ppf`, clipped to ``bounds``; a bootstrap of so few values is too
+    narrow (with two values its interval is their range). From there on, a BCa bootstrap
+    (:func:`scipy.stats.bootstrap`, ``n_resamples``, seeded by ``seed``): made of means of
+    resamples, it stays between the smallest and largest value and follows a skewed
+    measure; clipped to ``bounds`` all the same. Where BCa is undefined, Student's t.
     """
     return mean_intervals([values], bounds, level, n_resamples, seed)[0]
 
 
 def mean_intervals(
-    samples, bounds=(-INF, INF), level: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = 0
+    samples,
+    bounds=(-INF, INF),
+    level: float = 0.95,
+    n_resamples: int = N_RESAMPLES,
+    seed: int = SEED,
 ) -> list[Estimate]:
     """:func:`mean_interval` of each sample, samples of equal size bootstrapped in one call.
 
@@ -184,18 +238,21 @@ def mean_intervals(
     for k, x in enumerate(clean):
         n = int(x.size)
         if n == 0:
-            out[k] = Estimate(0, nan, nan, nan, nan, nan)
+            out[k] = Estimate(0, nan, nan, nan, nan, nan, "none")
         elif n == 1:
-            out[k] = Estimate(1, float(x[0]), nan, float(x[0]), nan, nan)
-        elif np.ptp(x) == 0:
-            out[k] = Estimate(n, float(x[0]), 0.0, float(x[0]), float(x[0]), float(x[0]))
+            out[k] = Estimate(1, float(x[0]), nan, float(x[0]), nan, nan, "none")
+        elif n < MIN_BOOTSTRAP_RUNS or np.ptp(x) == 0:
+            out[k] = _t_estimate(x, bounds, level)
         else:
             by_size.setdefault(n, []).append(k)
     for rows in by_size.values():
         data = np.vstack([clean[k] for k in rows])
-        low, high = _bootstrap((data,), _mean_stat, level, n_resamples, seed)
+        low, high = _bootstrap((data,), _mean_stat, level, n_resamples, seed, fallback=False)
         for k, lo, hi in zip(rows, low, high, strict=True):
             x = clean[k]
+            if math.isnan(lo) or math.isnan(hi):  # BCa undefined (e.g. one value differs)
+                out[k] = _t_estimate(x, bounds, level)
+                continue
             out[k] = Estimate(
                 int(x.size),
                 float(x.mean()),
@@ -203,8 +260,17 @@ def mean_intervals(
                 float(np.median(x)),
                 _clip(float(lo), bounds),
                 _clip(float(hi), bounds),
+                "bca",
             )
     return out
+
+
+def _t_estimate(x: np.ndarray, bounds, level: float) -> Estimate:
+    """Student's t interval of ``x`` (two values or more), clipped to ``bounds``."""
+    from scipy import stats
+
+    mean, low, high = mean_ci(x, level, bounds, quantile=stats.t.ppf)
+    return Estimate(int(x.size), mean, float(x.std(ddof=1)), float(np.median(x)), low, high, "t")
 
 
 def _mean_stat(x, axis=-1):
@@ -215,8 +281,11 @@ def _difference_stat(x, y, axis=-1):
     return np.mean(x, axis=axis) - np.mean(y, axis=axis)
 
 
-def _bootstrap(data, statistic, level, n_resamples, seed) -> tuple:
-    """Bootstrap interval(s) along the last axis: BCa, percentiles where BCa is undefined."""
+def _bootstrap(data, statistic, level, n_resamples, seed, fallback: bool = True) -> tuple:
+    """Bootstrap interval(s) along the last axis: BCa, else percentiles (or NaN).
+
+    Where BCa is undefined, percentile intervals with ``fallback``, NaN without.
+    """
     from scipy import stats
 
     def run(method):
@@ -236,7 +305,7 @@ def _bootstrap(data, statistic, level, n_resamples, seed) -> tuple:
 
     low, high = run("BCa")
     bad = np.isnan(low) | np.isnan(high)
-    if bad.any():
+    if bad.any() and fallback:
         plow, phigh = run("percentile")
         low, high = np.where(bad, plow, low), np.where(bad, phigh, high)
     if low.ndim == 0:
@@ -260,7 +329,9 @@ class Comparison:
     cliffs_delta: float
 
 
-def compare(a, b, level: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = 0) -> Comparison:
+def compare(
+    a, b, level: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = SEED
+) -> Comparison:
     """Difference of means with its bootstrap interval, Mann-Whitney U and Cliff's delta.
 
     ``cliffs_delta = 2 U / (n_a n_b) - 1 = P(a > b) - P(a < b)`` (ties count half), in
@@ -314,6 +385,9 @@ class Folder:
         parameters: The swept and designed paths.
         content: The resolved scenario from the manifest (``None`` if missing).
         failed: Runs that failed (left out).
+        state: Why the folder is not a finished sweep (``None`` if it is).
+        shared_seeds: Whether runs of different points share seeds (common random numbers).
+        agents: Each run's ``n_agents`` (``None`` if ``runs.csv`` has no such column).
     """
 
     path: Path
@@ -322,6 +396,9 @@ class Folder:
     parameters: list[str]
     content: dict | None
     failed: int
+    state: str | None = None
+    shared_seeds: bool = False
+    agents: object = None
 
 
 def _learning_exposures(content: dict | None) -> int | None:
@@ -336,7 +413,7 @@ def run_measures(path: str | Path) -> Folder:
     """
     import pandas as pd
 
-    from ..batch.records import read_table
+    from ..batch.records import incomplete, read_manifest, read_table
 
     folder = Path(path)
     try:
@@ -345,13 +422,10 @@ def run_measures(path: str | Path) -> Folder:
         raise AnalysisError(
             f"{folder}: expected a results folder with runs.csv (written by culture-sim run)"
         ) from None
-    manifest = {}
-    if (folder / "manifest.json").is_file():
-        try:
-            manifest = json.loads((folder / "manifest.json").read_text())
-        except (OSError, ValueError):
-            manifest = {}
-    content = (manifest.get("scenario") or {}).get("content")
+    _check_run_ids(folder, runs)
+    manifest = read_manifest(folder)
+    content = ((manifest or {}).get("scenario") or {}).get("content")
+    state = incomplete(manifest, len(runs))
     failed = int((runs["status"] != "ok").sum()) if "status" in runs else 0
     if "status" in runs:
         runs = runs[runs["status"] == "ok"]
@@ -389,10 +463,45 @@ def run_measures(path: str | Path) -> Folder:
         and pd.api.types.is_numeric_dtype(runs[c])
     ]
     table = runs[keep + numeric].copy()
+    _check_finite(folder, "runs", table, numeric)
     derived = _exposure_measures(folder, content)
     if derived is not None:
         table = table.merge(derived, on="run_id", how="left")
-    return Folder(folder, table.reset_index(drop=True), points, parameters, content, failed)
+    shared = "seed" in runs and bool((runs.groupby("seed")["point_id"].nunique() > 1).any())
+    agents = runs["n_agents"].to_numpy(float) if "n_agents" in runs else None
+    table = table.reset_index(drop=True)
+    return Folder(folder, table, points, parameters, content, failed, state, shared, agents)
+
+
+def _check_run_ids(folder: Path, runs) -> None:
+    """Refuse a runs table whose ``run_id`` is missing or repeated (rows copied by hand)."""
+    if "run_id" not in runs:
+        raise AnalysisError(f"{folder / 'runs.csv'}: expected a run_id column")
+    counts = runs["run_id"].value_counts(sort=False)
+    twice = counts[counts > 1]
+    if len(twice):
+        rid, k = twice.index[0], int(twice.iloc[0])
+        raise AnalysisError(
+            f"{folder / 'runs.csv'}: run_id {rid} appears {k} times ({len(twice)} run id(s) "
+            "repeated); expected one row per run (culture-sim run --resume repairs the tables)"
+        )
+
+
+def _check_finite(folder: Path, table: str, frame, columns) -> None:
+    """Refuse infinite values in ``columns`` (an empty cell is a missing value, not these)."""
+    import pandas as pd
+
+    for c in columns:
+        if not pd.api.types.is_numeric_dtype(frame[c]):
+            continue
+        values = frame[c].to_numpy(float)
+        bad = np.isinf(values)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise AnalysisError(
+                f"{folder / (table + '.csv')}: column {c}, run_id {frame['run_id'].iloc[k]}: "
+                f"expected a finite number or an empty cell, got {values[k]}"
+            )
 
 
 def _swept_columns(runs) -> list[str]:
@@ -423,6 +532,7 @@ def _exposure_measures(folder: Path, content):
     last = ex.groupby(["run_id", "agent"])["exposure"].transform("max")
     ex = ex[ex["exposure"] == last]
     cols = {m: c for m, c in _FROM_EXPOSURES.items() if c in ex and ex[c].notna().any()}
+    _check_finite(folder, "exposures", ex, list(cols.values()))
     out = ex.groupby("run_id")[list(cols.values())].mean()
     out.columns = list(cols)
     return out.reset_index() if not out.empty else pd.DataFrame({"run_id": []})
@@ -439,7 +549,7 @@ def _available(folder: Folder) -> list[str]:
 
 
 # --- the tables -----------------------------------------------------------------------------
-def summary_table(folder: Folder, measures: Sequence[str]):
+def summary_table(folder: Folder, measures: Sequence[str], seed: int = SEED):
     """``summary.csv``: one row per point x measure."""
     import pandas as pd
 
@@ -452,7 +562,7 @@ def summary_table(folder: Folder, measures: Sequence[str]):
     for m in measures:
         col = folder.runs[m].to_numpy(float)
         samples = [col[index.get(pid, empty)] for pid in pids]
-        per_measure[m] = mean_intervals(samples, _measure(m).bounds)
+        per_measure[m] = mean_intervals(samples, _measure(m).bounds, seed=seed)
     rows = []
     for k, pid in enumerate(pids):
         for m in measures:
@@ -468,12 +578,15 @@ def summary_table(folder: Folder, measures: Sequence[str]):
                     "median": est.median,
                     "ci_low": est.low,
                     "ci_high": est.high,
+                    "ci_method": est.method,
                 }
             )
     return pd.DataFrame(rows)
 
 
-def comparisons_table(folder: Folder, measures: Sequence[str], drawn: bool = False):
+def comparisons_table(
+    folder: Folder, measures: Sequence[str], drawn: bool = False, seed: int = SEED
+):
     """``comparisons.csv``: pairs of points with two runs or more, per measure.
 
     ``drawn``: the points were drawn by a design (not a grid); pairs of drawn points are not
@@ -512,7 +625,7 @@ def comparisons_table(folder: Folder, measures: Sequence[str], drawn: bool = Fal
     for m in measures:
         block = []
         for a, b in pairs:
-            c = compare(groups[a][m].to_numpy(float), groups[b][m].to_numpy(float))
+            c = compare(groups[a][m].to_numpy(float), groups[b][m].to_numpy(float), seed=seed)
             block.append(
                 {
                     "measure": m,
@@ -554,86 +667,140 @@ _SENSITIVITY_COLUMNS = [
     "mu_star_high",
     "mu",
     "sigma",
+    "warning",
 ]
 
 
-def sensitivity(design, outputs: dict, level: float = 0.95, seed: int = 0):
-    """Sensitivity indices of a Sobol or Morris design.
+def sensitivity(design, outputs: dict, level: float = 0.95, seed: int = SEED, notes=None):
+    """Sensitivity indices of a Sobol or Morris design, as SALib estimates them.
+
+    Estimates and intervals (``estimate -+ half-width``) are SALib's, nothing clipped; the
+    ``warning`` column names what cannot be right (:func:`sobol_warnings`) and a design of
+    fewer than :data:`MIN_SOBOL_SAMPLES` base samples (:data:`MIN_MORRIS_TRAJECTORIES`
+    trajectories).
 
     Args:
         design: The :class:`~culture_sim.scenario.design.Design` (its points in order).
         outputs: measure -> one value per design point, in design order.
         level: Confidence level of the intervals.
         seed: Seed of SALib's bootstrap.
+        notes: measure -> a warning for each of its rows (e.g. censored values).
 
     Returns:
         A DataFrame with the columns of ``sensitivity.csv`` (one row per measure x parameter);
-        a measure with a missing value gets no rows.
+        a measure with a missing value, or the same value everywhere, gets no rows.
     """
     import pandas as pd
 
-    from ..scenario.design import _salib
-
     rows = []
     problem = design.problem()
+    few = _too_few(design)
     for m, y in outputs.items():
         y = np.asarray(y, dtype=float)
         if y.size != len(design.points) or np.isnan(y).any() or np.ptp(y) == 0:
             continue  # a missing value, or a constant measure (no variance to share out)
+        extra = [w for w in (few, (notes or {}).get(m)) if w]
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")  # zero variance: the indices are NaN
+            rng = np.random.default_rng(seed)  # SALib seeds only a true seed: 0 is unseeded
             if design.kind == "sobol":
-                sobol = _salib("SALib.analyze.sobol", "sobol")
-                res = sobol.analyze(
-                    problem,
-                    y,
-                    calc_second_order=False,
-                    num_resamples=1000,
-                    conf_level=level,
-                    seed=seed,
-                )
-                for k, name in enumerate(problem["names"]):
-                    s1, s1c = float(res["S1"][k]), float(res["S1_conf"][k])
-                    st, stc = float(res["ST"][k]), float(res["ST_conf"][k])
-                    rows.append(
-                        {
-                            "measure": m,
-                            "parameter": name,
-                            "method": "sobol",
-                            "S1": s1,
-                            "S1_low": s1 - s1c,
-                            "S1_high": s1 + s1c,
-                            "ST": st,
-                            "ST_low": max(st - stc, 0.0),
-                            "ST_high": st + stc,
-                        }
-                    )
+                rows += _sobol_rows(problem, m, y, level, rng, extra)
             elif design.kind == "morris":
-                morris = _salib("SALib.analyze.morris", "morris")
-                res = morris.analyze(
-                    problem,
-                    design.unit,
-                    y,
-                    num_resamples=1000,
-                    conf_level=level,
-                    num_levels=design.levels,
-                    seed=seed,
-                )
-                for k, name in enumerate(problem["names"]):
-                    ms, msc = float(res["mu_star"][k]), float(res["mu_star_conf"][k])
-                    rows.append(
-                        {
-                            "measure": m,
-                            "parameter": name,
-                            "method": "morris",
-                            "mu_star": ms,
-                            "mu_star_low": max(ms - msc, 0.0),
-                            "mu_star_high": ms + msc,
-                            "mu": float(res["mu"][k]),
-                            "sigma": float(res["sigma"][k]),
-                        }
-                    )
+                rows += _morris_rows(design, problem, m, y, level, rng, extra)
     return pd.DataFrame(rows, columns=_SENSITIVITY_COLUMNS)
+
+
+def _too_few(design) -> str | None:
+    least = MIN_SOBOL_SAMPLES if design.kind == "sobol" else MIN_MORRIS_TRAJECTORIES
+    if design.samples < least:
+        return f"too few samples ({design.samples} < {least})"
+    return None
+
+
+def _sobol_rows(problem, m, y, level, rng, extra) -> list[dict]:
+    from ..scenario.design import _salib
+
+    sobol = _salib("SALib.analyze.sobol", "sobol")
+    res = sobol.analyze(
+        problem, y, calc_second_order=False, num_resamples=1000, conf_level=level, seed=rng
+    )
+    rows = []
+    for k, name in enumerate(problem["names"]):
+        s1, s1c = float(res["S1"][k]), float(res["S1_conf"][k])
+        st, stc = float(res["ST"][k]), float(res["ST_conf"][k])
+        found = sobol_warnings(s1, s1 - s1c, s1 + s1c, st, st - stc, st + stc)
+        rows.append(
+            {
+                "measure": m,
+                "parameter": name,
+                "method": "sobol",
+                "S1": s1,
+                "S1_low": s1 - s1c,
+                "S1_high": s1 + s1c,
+                "ST": st,
+                "ST_low": st - stc,
+                "ST_high": st + stc,
+                "warning": "; ".join(found + extra),
+            }
+        )
+    return rows
+
+
+def sobol_warnings(s1, s1_low, s1_high, st, st_low, st_high) -> list[str]:
+    """What cannot be right in a parameter's Sobol estimates (empty: nothing).
+
+    An index outside ``[0, 1]`` beyond its interval (the whole interval outside), ``S1 > ST``
+    beyond their intervals (``S1_low > ST_high``: the first-order share exceeds the total),
+    an interval wider than 1 (it says nothing about an index in ``[0, 1]``).
+
+    Examples:
+        >>> sobol_warnings(1.17, -0.13, 2.47, 0.5, 0.4, 0.6)
+        ['S1 interval wider than 1']
+        >>> sobol_warnings(0.3, 0.25, 0.35, 0.2, 0.15, 0.22)
+        ['S1 > ST beyond their intervals']
+    """
+    found = []
+    for name, low, high in (("S1", s1_low, s1_high), ("ST", st_low, st_high)):
+        if high < 0 or low > 1:
+            found.append(f"{name} outside [0, 1] beyond its interval")
+    if s1_low > st_high:
+        found.append("S1 > ST beyond their intervals")
+    for name, low, high in (("S1", s1_low, s1_high), ("ST", st_low, st_high)):
+        if high - low > 1:
+            found.append(f"{name} interval wider than 1")
+    return found
+
+
+def _morris_rows(design, problem, m, y, level, rng, extra) -> list[dict]:
+    from ..scenario.design import _salib
+
+    morris = _salib("SALib.analyze.morris", "morris")
+    res = morris.analyze(
+        problem,
+        design.unit,
+        y,
+        num_resamples=1000,
+        conf_level=level,
+        num_levels=design.levels,
+        seed=rng,
+    )
+    rows = []
+    for k, name in enumerate(problem["names"]):
+        ms, msc = float(res["mu_star"][k]), float(res["mu_star_conf"][k])
+        rows.append(
+            {
+                "measure": m,
+                "parameter": name,
+                "method": "morris",
+                "mu_star": ms,
+                "mu_star_low": ms - msc,
+                "mu_star_high": ms + msc,
+                "mu": float(res["mu"][k]),
+                "sigma": float(res["sigma"][k]),
+                "warning": "; ".join(extra),
+            }
+        )
+    return rows
 
 
 def _design(folder: Folder):
@@ -647,18 +814,53 @@ def _design(folder: Folder):
     return design_of(Scenario.model_validate(c))
 
 
-def sensitivity_table(folder: Folder, design, measures: Sequence[str]):
+def run_length(folder: Folder):
+    """Each run's number of learning exposures (``None`` where the folder does not say)."""
+    if "exposures" in folder.points:
+        by_point = dict(zip(folder.points["point_id"], folder.points["exposures"], strict=True))
+        return folder.runs["point_id"].map(by_point).to_numpy(float)
+    e = _learning_exposures(folder.content)
+    return None if e is None else np.full(len(folder.runs), float(e))
+
+
+def missing_values(folder: Folder, measures: Sequence[str]) -> list[tuple[str, int, int]]:
+    """``(measure, runs without a value, runs)`` of each measure empty in some runs."""
+    out = []
+    for m in measures:
+        k = int(folder.runs[m].isna().sum())
+        if 0 < k:
+            out.append((m, k, len(folder.runs)))
+    return out
+
+
+def _censored(folder: Folder, measures: Sequence[str]):
+    """The runs' values with :data:`CENSORED_AT_RUN_LENGTH` times filled, and the notes."""
+    values = folder.runs[list(measures)].copy()
+    length = run_length(folder)
+    notes = {}
+    for m, k, n in missing_values(folder, measures):
+        if m in CENSORED_AT_RUN_LENGTH and length is not None:
+            empty = values[m].isna().to_numpy()
+            values.loc[empty, m] = length[empty]
+            notes[m] = f"censored: {k} of {n} runs without a value counted at the run length"
+        else:
+            notes[m] = f"{k} of {n} runs without a value left out of their point's mean"
+    return values, notes
+
+
+def sensitivity_table(folder: Folder, design, measures: Sequence[str], seed: int = SEED):
     """``sensitivity.csv`` of a Sobol or Morris folder, per grid point of a crossed sweep."""
     import pandas as pd
 
-    per_point = folder.runs.groupby("point_id")[list(measures)].mean()
+    values, notes = _censored(folder, measures)
+    per_point = values.groupby(folder.runs["point_id"]).mean()
     n = len(design.points)
     n_grid = max(1, len(folder.points) // n)
     tables = []
     for g in range(n_grid):
         ids = np.arange(g * n, (g + 1) * n)
         y = per_point.reindex(ids)
-        table = sensitivity(design, {m: y[m].to_numpy() for m in measures})
+        table = sensitivity(design, {m: y[m].to_numpy() for m in measures}, seed=seed, notes=notes)
         if n_grid > 1:
             grid = folder.points[folder.points["point_id"] == g * n]
             fixed = [c for c in folder.parameters if c not in {p.name for p in design.parameters}]
@@ -668,18 +870,93 @@ def sensitivity_table(folder: Folder, design, measures: Sequence[str]):
     return pd.concat(tables, ignore_index=True)
 
 
+def at_bounds(folder: Folder, measures: Sequence[str]) -> list[tuple[str, str, int, int]]:
+    """Measures at one of their bounds in most runs: ``(measure, bound, runs at it, runs)``.
+
+    Bounds are the measure's (:data:`MEASURES`) and, with ``n_agents`` in ``runs.csv``, those
+    of a population of that size: ``consensus`` at least ``1 / n_agents``,
+    ``diversity_simpson`` at most ``1 - 1 / n_agents``, ``diversity_shannon`` at most
+    ``log n_agents`` (every agent in a class of its own).
+    """
+    agents = folder.agents
+    per_run = {
+        "consensus": ("1 / n_agents", lambda n: 1.0 / n),
+        "diversity_simpson": ("1 - 1 / n_agents", lambda n: 1.0 - 1.0 / n),
+        "diversity_shannon": ("log n_agents", np.log),
+    }
+    out = []
+    for m in measures:
+        x = folder.runs[m].to_numpy(float)
+        ok = ~np.isnan(x)
+        if ok.sum() < 2:
+            continue
+        lo, hi = _measure(m).bounds
+        sides = [(f"{lo:g}", np.full(x.shape, lo)), (f"{hi:g}", np.full(x.shape, hi))]
+        if m in per_run and agents is not None:
+            text, bound = per_run[m]
+            sides.append((text, bound(np.maximum(agents, 1.0))))
+        for text, b in sides:
+            at = ok & np.isfinite(b) & (np.abs(x - b) <= 1e-9 * np.maximum(1.0, np.abs(b)))
+            if at.sum() > SATURATED_SHARE * ok.sum():
+                out.append((m, text, int(at.sum()), int(ok.sum())))
+                break
+    return out
+
+
 # --- the command ----------------------------------------------------------------------------
-def analyse(path: str | Path, measures: Sequence[str] | None = None) -> dict[str, Path]:
+def analyse(
+    path: str | Path,
+    measures: Sequence[str] | None = None,
+    seed: int = SEED,
+    wait: bool = False,
+    note=None,
+) -> dict[str, Path]:
     """Write the statistics of a results folder into it; return the files written.
+
+    The folder is locked while it is read and written (as a run locks it): a folder that a
+    run is still writing is refused, or waited for with ``wait``.
 
     Args:
         path: The results folder.
         measures: Measures to analyse (default: every one the folder has).
+        seed: Seed of every bootstrap (:data:`SEED`).
+        wait: Wait for the process writing the folder to end instead of refusing.
+        note: Called with what the user should know (waiting, an incomplete folder).
 
     Raises:
-        AnalysisError: Not a results folder, or an unknown measure (nothing is written).
+        AnalysisError: Not a results folder, a folder being written, repeated run ids,
+            infinite values, or an unknown measure (nothing is written).
     """
+    from ..batch.records import FolderLock, ResultsFolderError
+
+    folder = Path(path)
+    if not any((folder / f"runs.{ext}").is_file() for ext in ("csv", "parquet")):
+        raise AnalysisError(
+            f"{folder}: expected a results folder with runs.csv (written by culture-sim run)"
+        )
+    say = note or (lambda text: None)
+    try:
+        lock = FolderLock(
+            folder,
+            wait=wait,
+            waiting=lambda holder: say(f"waiting for {holder} to finish writing {folder}"),
+            then="and analyse again, or give --wait to wait for it",
+        )
+    except ResultsFolderError as e:
+        raise AnalysisError(str(e)) from None
+    except OSError as e:
+        raise AnalysisError(f"{folder}: cannot lock the folder to write into it ({e})") from None
+    try:
+        return _analyse(folder, measures, seed, say)
+    finally:
+        lock.release()
+
+
+def _analyse(path: Path, measures, seed: int, say) -> dict[str, Path]:
+    """:func:`analyse` once the folder is locked: every table computed, then written."""
     folder = run_measures(path)
+    if folder.state:
+        say(f"{path}: {folder.state}; the statistics cover the runs recorded")
     available = _available(folder)
     if measures:
         unknown = [m for m in measures if m not in available]
@@ -689,27 +966,25 @@ def analyse(path: str | Path, measures: Sequence[str] | None = None) -> dict[str
     else:
         chosen = [m for m in available if folder.runs[m].notna().any()]
     design = _design(folder)
-    if design is not None and design.kind in ("sobol", "morris"):
+    sobol_or_morris = design is not None and design.kind in ("sobol", "morris")
+    if sobol_or_morris:
         from ..scenario.design import _salib
 
         try:
             _salib("SALib", design.kind)
         except ValueError as e:  # ScenarioError: the extra is missing
             raise AnalysisError(f"{folder.path}: {e}") from None
+    summary = summary_table(folder, chosen, seed)
+    comps = comparisons_table(folder, chosen, design is not None and design.kind != "grid", seed)
+    sens = sensitivity_table(folder, design, chosen, seed) if sobol_or_morris else None
     out = folder.path
-    files: dict[str, Path] = {}
-    summary = summary_table(folder, chosen)
-    files["summary"] = _write_csv(summary, out / "summary.csv")
-    drawn = design is not None and design.kind != "grid"
-    comps = comparisons_table(folder, chosen, drawn)
+    files: dict[str, Path] = {"summary": _write_csv(summary, out / "summary.csv")}
     files["comparisons"] = _write_csv(comps, out / "comparisons.csv")
-    sens = None
-    if design is not None and design.kind in ("sobol", "morris"):
-        sens = sensitivity_table(folder, design, chosen)
+    if sens is not None:
         files["sensitivity"] = _write_csv(sens, out / "sensitivity.csv")
     from .report import write_report
 
-    files.update(write_report(folder, design, chosen, summary, comps, sens))
+    files.update(write_report(folder, design, chosen, summary, comps, sens, seed))
     return files
 
 

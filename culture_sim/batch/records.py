@@ -83,6 +83,7 @@ __all__ = [
     "manifest_parts",
     "version_changes",
     "versions",
+    "incomplete",
     "write_points",
     "read_table",
     "write_parquet",
@@ -555,12 +556,21 @@ class FolderLock:
 
     Args:
         path: The results folder (created, with its parents, if missing).
+        wait: Wait for the holder to end instead of raising.
+        waiting: Called with the holder's description before waiting.
+        then: The end of the message when another process holds the lock.
 
     Raises:
-        ResultsFolderError: Another process holds the lock.
+        ResultsFolderError: Another process holds the lock (and not ``wait``).
     """
 
-    def __init__(self, path: str | os.PathLike):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        wait: bool = False,
+        waiting: Callable[[str], None] | None = None,
+        then: str = "before resuming, or choose another --out folder",
+    ):
         self.path = Path(path)
         self.created = not self.path.exists()
         self.path.mkdir(parents=True, exist_ok=True)
@@ -575,11 +585,15 @@ class FolderLock:
         except OSError:
             self._fh.seek(0)
             holder = self._fh.read().strip() or "another process"
-            self._fh.close()
-            raise ResultsFolderError(
-                f"results folder {self.path} is being written by {holder}; wait for it "
-                "to end (or stop it) before resuming, or choose another --out folder"
-            ) from None
+            if not wait:
+                self._fh.close()
+                raise ResultsFolderError(
+                    f"results folder {self.path} is being written by {holder}; wait for it "
+                    f"to end (or stop it) {then}"
+                ) from None
+            if waiting is not None:
+                waiting(holder)
+            fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX)
         self._fh.seek(0)
         self._fh.truncate()
         self._fh.write(f"culture-sim process {os.getpid()} on {platform.node()} since {now()}\n")
@@ -956,6 +970,27 @@ def read_manifest(path: str | os.PathLike) -> dict | None:
         return json.loads(f.read_text())
     except (OSError, ValueError):
         return None
+
+
+def incomplete(manifest: Mapping | None, recorded: int) -> str | None:
+    """Why a folder holding ``recorded`` runs is not a finished sweep, or ``None`` if it is.
+
+    Examples:
+        >>> incomplete({"status": "interrupted", "runs": {"total": 8}}, 3)
+        "incomplete: 3 of 8 runs recorded (manifest status 'interrupted')"
+        >>> incomplete({"status": "complete", "runs": {"total": 3}}, 3) is None
+        True
+    """
+    if not isinstance(manifest, Mapping):
+        return "no readable manifest.json: whether every run is here cannot be told"
+    status = manifest.get("status")
+    runs = manifest.get("runs") if isinstance(manifest.get("runs"), Mapping) else {}
+    total = runs.get("total")
+    short = isinstance(total, int) and recorded < total
+    if status in ("complete", "failed-runs") and not short:
+        return None
+    of = f"{recorded} of {total}" if isinstance(total, int) else f"{recorded}"
+    return f"incomplete: {of} runs recorded (manifest status {status!r})"
 
 
 def write_manifest(

@@ -103,15 +103,17 @@ def point_labels(res: Results) -> dict[tuple, str]:
     }
 
 
-def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, float]:
+def mean_ci(values, level: float = 0.95, bounds=None, quantile=None) -> tuple[float, float, float]:
     """Mean and its Student-t confidence interval; NaNs ignored.
 
     With ``bounds`` (the values the measure can take), the interval is clipped to them (a
-    symmetric interval of a share near 1 goes above 1). The figures' bands are computed this
-    way rather than bootstrapped (:func:`culture_sim.analysis.summary.mean_interval`, which
-    ``culture-sim analyse`` reports): importing ``scipy.stats`` and resampling the thousands
-    of arms of a population's generation cost more than the rest of its figure, and with
-    many values the two intervals agree.
+    symmetric interval of a share near 1 goes above 1). ``quantile(p, df)`` gives Student's
+    t quantiles: :func:`t_quantile` by default, for the figures' bands, which import no
+    scipy; ``culture-sim analyse`` passes :func:`scipy.stats.t.ppf` for its intervals below
+    the run count where it bootstraps (:func:`culture_sim.analysis.summary.mean_interval`).
+    Bands are not bootstrapped: importing ``scipy.stats`` and resampling the thousands of
+    arms of a population's generation cost more than the rest of its figure, and with many
+    values the two intervals agree.
 
     Examples:
         >>> m, lo, hi = mean_ci([1.0, 2.0, 3.0])
@@ -127,7 +129,8 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
     m = float(x.mean())
     if x.size == 1:
         return (m, m, m)
-    half = t_quantile(0.5 + level / 2, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
+    t = float((quantile or t_quantile)(0.5 + level / 2, x.size - 1))
+    half = t * float(x.std(ddof=1)) / math.sqrt(x.size)
     if bounds is None:
         return (m, m - half, m + half)
     return (m, max(m - half, bounds[0]), min(m + half, bounds[1]))
