@@ -433,3 +433,16 @@ def test_the_worked_study_runs_reduced(tmp_path):
     rows = read(out / "exposures.csv")
     assert len(rows) == 3 * 2 * 50
     assert {r["tradition"] for r in rows} == {"paper.a", "paper.c"}
+
+
+def test_naive_ignore_also_leaves_out_arms_that_never_moved():
+    # n0..n4 copy one another and stand outstretched exposure after exposure: not performing
+    picks = []
+    for seed in range(20):
+        specs = [ideal("x", choice="conformist", conformity=3.0, naive="ignore")]
+        specs += [AgentSpec("d", L3, behaviour=A)] + [ideal(f"n{k}") for k in range(5)]
+        edges = [(s.id, "x") for s in specs[1:]]
+        edges += [(f"n{k}", f"n{(k + 1) % 5}") for k in range(5)]
+        r = CultureModel(specs, nx.DiGraph(edges), exposures=4, rng=seed).run()
+        picks += [x["model"] == "d" for x in r.exposures if x["agent"] == "x"]
+    assert len(picks) == 80 and all(picks)

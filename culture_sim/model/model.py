@@ -551,6 +551,8 @@ class CultureModel(mesa.Model):
         self.birth = np.zeros(n, dtype=np.int64)
         #: tradition code (``labeller.names``) of each agent's last recorded exposure (-1: none)
         self._last_code = np.full(n, -1, dtype=np.int64)
+        #: imitators whose last recorded exposure had no movement at all (``naive: ignore``)
+        self._last_still = np.zeros(n, dtype=bool)
         for i, s in enumerate(self.specs):  # an initial behaviour: what it performed before
             if s.initial is not None:
                 self._last_code[i] = self.labeller.traditions.index(self._initial_label[i])
@@ -1069,6 +1071,9 @@ class CultureModel(mesa.Model):
             js = sorted({j for i in classed for j in self._models[i].tolist()})
             labels = np.full(self.n_agents, -1, dtype=np.int64)
             labels[js] = self._classes_of(js)
+        if any(self.specs[i].transmission.naive == "ignore" for i in classed):
+            moved = labels.copy()  # an arm that never moved has not performed either
+            moved[self._last_still] = -1
         out = np.full(len(idx), -1, dtype=np.int64)
         multi, probs = [], []
         for k, i in enumerate(idx.tolist()):
@@ -1082,7 +1087,9 @@ class CultureModel(mesa.Model):
                 choice_weights(
                     t,
                     self._weights[i],
-                    labels=None if labels is None else labels[m],
+                    labels=None
+                    if labels is None
+                    else (moved if t.naive == "ignore" else labels)[m],
                     prestige=self._prestige_of(t.prestige)[m] if t.choice == "prestige" else None,
                     errors=self._model_error[m],
                     payoffs=self._payoffs_of(t, labels[m]) if t.choice == "payoff" else None,
@@ -1674,6 +1681,7 @@ class CultureModel(mesa.Model):
         self._tradition[idx, es] = labels
         self._acquired[idx, es] = [bool(a) for a in acquired]
         self._last_code[li] = labels[last]
+        self._last_still[li] = ~self._is_demo[li] & ~beh[last].any(axis=(1, 2))
         self._last_distinct[li] = distinct[last]
         names = self.labeller.names
         table["distance"].extend(self.generation[i] for i in idx_l)
