@@ -33,6 +33,7 @@ SLOW = {
     "karate_one_tradition",
     "karate_two_traditions",
     "two_communities",
+    "traits_side_by_side",
 }
 # sobol_s7 (12,288 runs, added with issue 16) is recorded by its runs.csv only: its
 # exposures.csv would be 7 MB gzipped; runs.csv pins every run's point and seed.

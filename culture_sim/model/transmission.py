@@ -30,7 +30,8 @@ with errors of 15-25) gives the extreme choice rather than a meaningless one.
 ``naive`` says what the rules that read behaviour classes (``conformist`` and ``payoff``) do
 with arms that have not performed yet (no exposure behind them, no initial behaviour):
 ``count`` (the default) lets them form one class of their own, ``ignore`` leaves them out
-while some other model has performed.
+while some other model has performed (the model also leaves out, there, the imitators whose
+last exposure had no movement at all).
 
 The two-stage conformist draw is one draw from the product distribution
 ``P(class) * weight / weight of the class``, so every rule costs one uniform of the run's
