@@ -74,7 +74,7 @@ def make_folder(out: Path, kind: str) -> None:
     from culture_sim.batch.records import RUN_COLUMNS, write_manifest, write_points
     from culture_sim.model.model import EXPOSURE_COLUMNS
     from culture_sim.scenario.build import _points
-    from culture_sim.scenario.design import point_label
+    from culture_sim.scenario.design import point_labels
     from culture_sim.scenario.load import validate_data
 
     sc = validate_data(_scenario(kind))
@@ -82,7 +82,8 @@ def make_folder(out: Path, kind: str) -> None:
     reps = sc.replicates
     paths = list(points[0])
     out.mkdir(parents=True)
-    write_points(out, paths, [(k, point_label(p), p) for k, p in enumerate(points)])
+    labels = point_labels(points)
+    write_points(out, paths, [(k, labels[k], p) for k, p in enumerate(points)])
     rng = np.random.default_rng(0)
     n = len(points) * reps
     pid = np.repeat(np.arange(len(points)), reps)

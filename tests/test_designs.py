@@ -248,7 +248,7 @@ def run(p: Path, out: Path, *extra: str) -> None:
     assert code == 0
 
 
-def test_points_csv_and_point_id_and_no_repeated_blob(tmp_path):
+def test_points_csv_and_point_id_and_a_short_text_for_a_blob(tmp_path):
     metrics = [{"action": 1, "state": 0, "effect": 0}, {"action": 1, "state": 1, "effect": 0}]
     p = scenario(
         tmp_path,
@@ -265,7 +265,8 @@ def test_points_csv_and_point_id_and_no_repeated_blob(tmp_path):
     assert len({r["label"] for r in points}) == 4 and all(len(r["label"]) < 60 for r in points)
     for table in ("exposures.csv", "runs.csv"):
         rows = read(out / table)
-        assert "alice.metric" not in rows[0]  # the blob stays in points.csv
+        # the blob stays in points.csv; the tables carry its short text
+        assert {r["alice.metric"] for r in rows} == {"action metric", "action+state metric"}
         assert "alice.looseness" in rows[0]
         assert {int(r["run_id"]) // 2 for r in rows} == {int(r["point_id"]) for r in rows}
         for r in rows:

@@ -183,8 +183,8 @@ def test_learning_curves_per_sweep_point_with_ratio_panel(tmp_path):
     assert res.swept == ["alice.looseness"]
     fig = plots.learning_curves(res)
     main, ratio = fig.axes[0], fig.axes[1]
-    np.testing.assert_allclose(mean_line(main, "alice.looseness=0.0").get_ydata(), [4, 2])
-    np.testing.assert_allclose(mean_line(main, "alice.looseness=0.1").get_ydata(), [2, 0.5])
+    np.testing.assert_allclose(mean_line(main, "looseness=0 (").get_ydata(), [4, 2])
+    np.testing.assert_allclose(mean_line(main, "looseness=0.1 (").get_ydata(), [2, 0.5])
     ratios = [
         ln for ln in ratio.get_lines() if len(ln.get_xdata()) == 2 and ln.get_linestyle() == "-"
     ]

@@ -89,7 +89,7 @@ def test_topology_reduced(tmp_path):
     labels = study_plots.point_labels(res)
     assert list(labels.values()) == ["ring", "small-world", "scale-free", "complete"]
     runs = res.runs.copy()
-    runs["topology"] = [labels[(g,)] for g in runs["graph"]]
+    runs["topology"] = runs["graph"]  # the swept graph's column: its short text
     edges = runs.groupby("topology")["n_edges"].unique()
     # directed observation edges: ring n, Watts-Strogatz k=4 undirected n*k/2 both ways,
     # Barabasi-Albert m=2: (n - m) * m undirected both ways, complete n (n - 1)
@@ -205,7 +205,11 @@ def test_fig10_correspondence_reduced(tmp_path):
     out = tmp_path / "out"
     run(path, out)
     table = study_plots.imitation_summary(load_results(out))
-    assert set(table.index.get_level_values("point")) == {"clamp", "one_to_one", "many_to_one"}
+    assert set(table.index.get_level_values("point")) == {
+        "correspondence=clamp",
+        "correspondence=one_to_one",
+        "correspondence=many_to_one",
+    }
     assert set(table.index.get_level_values("agent")) == {"imitator0", "imitator1"}
     assert (table["runs"] == 1).all() and table["shape_to_origin"].between(0, 1).all()
     # the mappings are not all the same run: the [30,30] arm's error differs between them

@@ -439,16 +439,18 @@ def run_measures(path: str | Path) -> Folder:
         codes = pd.factorize(keys)[0] if keys is not None else np.zeros(len(runs), int)
         runs = runs.assign(point_id=codes)
     if points is None:
-        from ..scenario.design import point_label
+        from ..scenario.design import point_labels
 
         first = runs.drop_duplicates("point_id").sort_values("point_id")
         points = pd.DataFrame(
             {
                 "point_id": first["point_id"].to_numpy(),
-                "label": [
-                    point_label(dict(zip(swept_cols, vals, strict=True)))
-                    for vals in first[swept_cols].itertuples(index=False, name=None)
-                ],
+                "label": point_labels(
+                    [
+                        dict(zip(swept_cols, vals, strict=True))
+                        for vals in first[swept_cols].itertuples(index=False, name=None)
+                    ]
+                ),
                 **{c: first[c].to_numpy() for c in swept_cols},
             }
         )

@@ -52,7 +52,7 @@ import platform
 import re
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
@@ -278,15 +278,27 @@ class TableLayout:
     """The columns of the three tables of one sweep (small: sent along with every run).
 
     Attributes:
-        swept: The swept dotted paths written in the tables (those with scalar values), in
+        swept: The swept (and designed) dotted paths, one column each in every table, in
             sweep order.
         exposure_columns: The model's per agent x exposure columns.
         ticks: Whether the per-tick table is written.
+        texts: For the paths whose values are mappings or lists: the short text written for
+            each value, keyed by its canonical JSON
+            (:attr:`culture_sim.scenario.design.PointTexts.values`); scalar values are
+            written as they are.
     """
 
     swept: tuple[str, ...]
     exposure_columns: tuple[str, ...]
     ticks: bool = False
+    texts: Mapping[str, Mapping[str, str]] = field(default_factory=dict)
+
+    def values(self, point: Mapping) -> list:
+        """The cells of the swept columns for a run at ``point``."""
+        return [
+            _point_text(self.texts[p], point.get(p)) if p in self.texts else point.get(p)
+            for p in self.swept
+        ]
 
     def header(self, table: str) -> str:
         """The header line of ``table`` (``exposures``, ``runs`` or ``ticks``)."""
@@ -295,7 +307,7 @@ class TableLayout:
         if table == "runs":
             return _line([*ID_COLUMNS, *self.swept, *RUN_COLUMNS])
         if table == "ticks":
-            return _line(["run_id", *TICK_COLUMNS])
+            return _line([*ID_COLUMNS, *self.swept, *TICK_COLUMNS])
         if table in DIFFUSION_TABLES:
             return _line([*ID_COLUMNS, *self.swept, *DIFFUSION_TABLES[table]])
         raise ValueError(f"unknown table {table!r}")
@@ -381,16 +393,15 @@ class RunOutput:
     traditions: str = ""
 
 
+def _point_text(texts: Mapping[str, str], value) -> str:
+    """The short text of a swept mapping or list (its JSON if the sweep did not list it)."""
+    key = json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
+    return texts.get(key, key)
+
+
 def _prefix(spec, layout: TableLayout) -> list:
-    point = spec.point or {}
     point_id = getattr(spec, "point_id", None)
-    return [
-        spec.run_id,
-        spec.replicate,
-        spec.seed,
-        point_id,
-        *(point.get(p) for p in layout.swept),
-    ]
+    return [spec.run_id, spec.replicate, spec.seed, point_id, *layout.values(spec.point or {})]
 
 
 #: Rows formatted at once by :func:`_sorted_lines` (bounds the memory of their fields).
@@ -474,7 +485,7 @@ def format_run(spec, records, layout: TableLayout, wall_s: float) -> RunOutput:
     ticks = ""
     if layout.ticks and records.ticks is not None:
         by = ("exposure", "tick")
-        ticks = _sorted_lines([spec.run_id], records.ticks, TICK_COLUMNS, by)
+        ticks = _sorted_lines(prefix, records.ticks, TICK_COLUMNS, by)
     summary = records.run or {}
     runs = _line([*prefix, "ok", "", f"{wall_s:.3f}", *(summary.get(c) for c in SUMMARY_COLUMNS)])
     extra = getattr(records, "tables", None) or {}

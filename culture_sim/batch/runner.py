@@ -115,7 +115,7 @@ class Sweep:
         runs: Run specifications (``run_id``, ``replicate``, ``seed``, ``point``), any
             iterable; consumed lazily.
         run_fn: ``run_fn(spec) -> RunRecords``, a picklable top-level function.
-        swept: The swept dotted paths (columns after ``seed``), in sweep order.
+        swept: The swept dotted paths (columns after ``point_id``), in sweep order.
         ticks: Whether ``ticks.csv`` is written.
         content: The resolved scenario (recorded in the manifest; its hash guards resume).
         source: The scenario file, if any.
@@ -128,6 +128,8 @@ class Sweep:
             (``None``: no points.csv).
         paths: Every swept or designed path (the columns of ``points.csv``).
         format: ``csv`` or ``parquet`` (the tables are converted at the end).
+        texts: The short texts of the swept values that are mappings or lists
+            (:attr:`TableLayout.texts`), written in their columns instead of the values.
     """
 
     name: str
@@ -144,13 +146,14 @@ class Sweep:
     points: Sequence | None = None
     paths: Sequence[str] = ()
     format: str = "csv"
+    texts: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def layout(self) -> TableLayout:
         """The columns of this sweep's tables."""
         cols = self.exposure_columns
         if cols is None:
             from ..model.model import EXPOSURE_COLUMNS as cols
-        return TableLayout(tuple(self.swept), tuple(cols), bool(self.ticks))
+        return TableLayout(tuple(self.swept), tuple(cols), bool(self.ticks), dict(self.texts))
 
 
 def _dump(scenario) -> dict:
@@ -175,13 +178,14 @@ def sweep_of(scenario, run_fn: Callable | None = None, overrides=None) -> Sweep:
         scenario = load_scenario(str(scenario), list(overrides or []))
     runs = expand_runs(scenario)
     paths = list(runs[0].point) if runs else list(getattr(scenario, "sweep", None) or {})
-    points = _points_of(runs)
+    points, texts = _points_of(runs)
     output = getattr(scenario, "output", None)
     return Sweep(
         name=scenario.name,
         runs=runs,
         run_fn=run_fn or execute_run,
-        swept=[p for p in paths if all(_scalar(v.get(p)) for _, _, v in points)],
+        swept=paths,
+        texts={p: t for p, t in texts.items() if not all(_scalar(v.get(p)) for _, _, v in points)},
         ticks=bool(getattr(output, "ticks", False)),
         content=_dump(scenario),
         source=getattr(scenario, "source", None),
@@ -198,21 +202,20 @@ def _scalar(value) -> bool:
     return value is None or isinstance(value, (bool, int, float, str))
 
 
-def _points_of(runs) -> list[tuple[int, str, dict]]:
-    """``(point_id, label, point)`` of every point of the runs, labels made unique."""
-    from ..scenario.design import point_label
+def _points_of(runs) -> tuple[list[tuple[int, str, dict]], dict[str, dict[str, str]]]:
+    """``(point_id, label, point)`` of every point of the runs, and the values' short texts.
+
+    The labels and texts are :func:`culture_sim.scenario.design.point_texts`'s.
+    """
+    from ..scenario.design import point_texts
 
     seen: dict[int, dict] = {}
     for spec in runs:
         seen.setdefault(spec.point_id, spec.point)
-    labels = {k: point_label(v) for k, v in seen.items()}
-    counts: dict[str, int] = {}
-    for text in labels.values():
-        counts[text] = counts.get(text, 0) + 1
-    return [
-        (k, labels[k] if counts[labels[k]] == 1 else f"{labels[k]} #{k}", v)
-        for k, v in sorted(seen.items())
-    ]
+    ids = sorted(seen)
+    texts = point_texts([seen[k] for k in ids], ids)
+    points = [(k, label, seen[k]) for k, label in zip(ids, texts.labels, strict=True)]
+    return points, texts.values
 
 
 def _referenced_files(runs) -> dict[str, str]:

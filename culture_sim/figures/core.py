@@ -531,25 +531,40 @@ class Results:
         return seen
 
     def point_label(self, key: tuple) -> str:
-        """The point's label from points.csv, else ``alice.looseness=0.1`` (or ``all runs``)."""
-        if self.points_table is not None and "point_id" in self.exposures:
-            if "labels" not in self._cache:
-                first = self.exposures.drop_duplicates("point_id")
-                by_id = dict(
-                    zip(self.points_table["point_id"], self.points_table["label"], strict=True)
-                )
-                self._cache["labels"] = {
-                    k: by_id.get(pid)
-                    for k, pid in zip(
-                        first[self.swept].itertuples(index=False, name=None),
-                        first["point_id"],
-                        strict=True,
-                    )
-                }
-            label = self._cache["labels"].get(tuple(key))
-            if label is not None:
-                return str(label)
-        return ", ".join(f"{p}={v}" for p, v in zip(self.swept, key, strict=True)) or "all runs"
+        """The point's label: points.csv's, else :func:`~culture_sim.scenario.design.point_labels`.
+
+        Args:
+            key: The point's swept values, as :meth:`points` gives them.
+        """
+        if "labels" not in self._cache:
+            self._cache["labels"] = self._labels()
+        return self._cache["labels"].get(_key(key), "all runs")
+
+    def labels_of(self, df) -> list[str]:
+        """The point label of each row of ``df`` (a table of this folder)."""
+        if not self.swept:
+            return [self.point_label(())] * len(df)
+        keys = df[self.swept].itertuples(index=False, name=None)
+        return [self.point_label(k) for k in keys]
+
+    def _labels(self) -> dict[tuple, str]:
+        """Point (its swept values, NaN as None) -> label."""
+        from .scenario.design import point_labels
+
+        points = self.points()
+        table = self.points_table
+        if table is not None and "point_id" in self.exposures and "label" in table:
+            first = self.exposures.drop_duplicates("point_id")
+            by_id = dict(zip(table["point_id"].astype(str), table["label"], strict=True))
+            keys = first[self.swept].itertuples(index=False, name=None) if self.swept else [()]
+            got = {
+                _key(k): by_id.get(str(pid))
+                for k, pid in zip(keys, first["point_id"], strict=False)
+            }
+            if all(got.get(_key(k)) is not None for k in points):
+                return got
+        labels = point_labels([dict(zip(self.swept, _key(k), strict=True)) for k in points])
+        return dict(zip(map(_key, points), labels, strict=True))
 
     def spring_positions(self, graph, seed: int = 0) -> dict:
         """The seeded spring layout of ``graph`` (networkx's), kept for the next figure of it.
@@ -572,6 +587,11 @@ class Results:
         for p, v in zip(self.swept, key, strict=True):
             df = df[df[p] == v] if not _isnan(v) else df[df[p].isna()]
         return df
+
+
+def _key(values) -> tuple:
+    """Swept values as a dictionary key: NaN (a missing value read from a table) as None."""
+    return tuple(None if _isnan(v) else v for v in values)
 
 
 def _isnan(v) -> bool:

@@ -35,14 +35,10 @@ def _table(res: Results, name: str):
 
 def _groups(res: Results, df):
     """``[(label, rows)]`` per sweep point (one group without a sweep)."""
-    swept = [c for c in res.swept if c in df.columns]
-    if not swept:
+    if not res.swept or not set(res.swept) <= set(df.columns):
         return [("", df)]
-    out = []
-    for key, rows in df.groupby(swept, sort=False, dropna=False):
-        key = key if isinstance(key, tuple) else (key,)
-        out.append((", ".join(f"{p}={v}" for p, v in zip(swept, key, strict=True)), rows))
-    return out
+    labels = res.labels_of(df)
+    return list(df.assign(_point=labels).groupby("_point", sort=False))
 
 
 def _band(ax, x, values, color, label):

@@ -28,13 +28,11 @@ Registered with :func:`~culture_sim.figures.core.figure`, drawn by
 from __future__ import annotations
 
 import functools
-import json
 import math
 
 import numpy as np
 
 from ..measures import fidelity as measures
-from ..scenario.design import short_value
 from .core import Results, _title, figure, new_figure
 
 __all__ = [
@@ -74,33 +72,9 @@ MAX_POINTS = 30
 MAX_REPLAYED_RUNS = 400
 
 
-def _value_label(path: str, value) -> str:
-    """A short label for one swept value (graphs by topology, metrics by their aspects)."""
-    v = value
-    if isinstance(v, str):
-        try:
-            v = json.loads(v)
-        except ValueError:
-            return v
-    if isinstance(v, dict):  # graphs by topology, metrics by their aspects
-        if set(v) and set(v) <= {"model", "imitator", "match"}:  # alice.granularity
-            k = v.get("model", 1)
-            k2 = v.get("imitator", k)
-            return f"granularity={k}" + (f"/{k2}" if k2 != k else "") + f" {v.get('match', 'path')}"
-        text = short_value(v)
-        return text + " metric" if {"action", "state", "effect"} >= set(v) and v else text
-    if isinstance(v, float) and v.is_integer():
-        v = int(v)
-    leaf = path.rsplit(".", 1)[-1]
-    return f"{leaf}={v}"
-
-
 def point_labels(res: Results) -> dict[tuple, str]:
-    """Sweep point (tuple of swept values) -> short label, in run order."""
-    return {
-        key: " ".join(_value_label(p, v) for p, v in zip(res.swept, key, strict=True)) or "all runs"
-        for key in res.points()
-    }
+    """Sweep point (tuple of swept values) -> its label (points.csv's), in run order."""
+    return {key: res.point_label(key) for key in res.points()}
 
 
 def mean_ci(values, level: float = 0.95, bounds=None, quantile=None) -> tuple[float, float, float]:
@@ -176,13 +150,6 @@ def t_quantile(p: float, df: int) -> float:
     return math.sqrt(df) * math.tan((lo + hi) / 2)
 
 
-def _point_of(df, swept: list[str]):
-    """Column of sweep-point tuples for the rows of ``df``."""
-    if not swept:
-        return [()] * len(df)
-    return list(df[swept].itertuples(index=False, name=None))
-
-
 def _last_exposures(df):
     """The rows of each agent's last recorded exposure in each run."""
     last = df.groupby(["run_id", "agent"])["exposure"].transform("max")
@@ -196,8 +163,7 @@ def imitator_exposures(res: Results, last: bool = False):
     protocol, its demonstration exposure).
     """
     df = res.exposures[res.exposures["role"] == "imitator"]
-    labels = point_labels(res)
-    df = df.assign(point=[labels.get(k, str(k)) for k in _point_of(df, res.swept)])
+    df = df.assign(point=res.labels_of(df))
     return _last_exposures(df) if last else df
 
 
@@ -257,8 +223,7 @@ def fidelity_by_generation(res: Results):
     if df.empty:
         return pd.DataFrame(columns=["point", "generation", "measure", "mean", "lo", "hi", "n"])
     df = _last_exposures(df).copy()
-    labels = point_labels(res)
-    df["point"] = [labels.get(k, str(k)) for k in _point_of(df, res.swept)]
+    df["point"] = res.labels_of(df)
     groups = list(df.groupby(["point", "generation"], sort=False))
     cells = [(point, gen, g, col) for (point, gen), g in groups for col, _ in FIDELITY_PANELS]
     found = {k: mean_ci(g[col], bounds=BOUNDS[col]) for k, (_, _, g, col) in enumerate(cells)}
@@ -326,7 +291,7 @@ def _emergence_runs(res: Results):
     runs = runs[runs["status"] == "ok"].copy()
     if runs.empty:
         return None
-    runs["point"] = _point_of(runs, res.swept)
+    runs["point"] = res.labels_of(runs)
     return runs
 
 
@@ -354,7 +319,7 @@ def study_convergence(res: Results):
     top = np.nanmax(conv.to_numpy()) if conv.notna().any() else 1.0
     ceiling = (res.learning_exposures or top) * 1.05
     shares = []
-    for k, key in enumerate(labels):
+    for k, key in enumerate(labels.values()):
         sel = (runs["point"] == key).to_numpy()
         c = conv[sel].to_numpy()
         ok = ~np.isnan(c)
@@ -462,7 +427,7 @@ def study_diversity(res: Results):
     ncols = 3 if emergent is not None else 2
     fig, axes = new_figure(1, ncols, width=4.2 * ncols, height=3.8)
     ax, axc = axes[0], axes[1]
-    for k, key in enumerate(labels):
+    for k, key in enumerate(labels.values()):
         sel = runs["point"] == key
         for a, col in ((ax, "traditions"), (axc, "consensus")):
             v = runs.loc[sel, col].astype(float).to_numpy()
@@ -489,7 +454,7 @@ def study_diversity(res: Results):
     if emergent is not None:
         axr = axes[2]
         behaviours, simpson = [], []
-        for key in labels:
+        for key in labels.values():
             ids = runs.loc[runs["point"] == key, "run_id"].astype(int)
             d = measures.diversity_over_runs([emergent.get(int(i), []) for i in ids])
             behaviours.append(d["behaviours"] or 0)
@@ -525,8 +490,7 @@ def _bands_by_exposure(per_run, res: Results, column: str):
     """
     import pandas as pd
 
-    labels = point_labels(res)
-    per_run["point"] = [labels.get(k, str(k)) for k in _point_of(per_run, res.swept)]
+    per_run["point"] = res.labels_of(per_run)
     rows = []
     for (point, e), g in per_run.groupby(["point", "exposure"], sort=False):
         m, lo, hi = mean_ci(g[column])
