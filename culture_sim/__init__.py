@@ -21,6 +21,7 @@ __all__ = [
     "forward_kinematics",
     "load_scenario",
     "parse_behaviour",
+    "read_results",
     "run_scenario",
     "state_metric",
 ]
@@ -59,4 +60,8 @@ def __getattr__(name):
         from .batch.runner import run_scenario
 
         return run_scenario
+    if name == "read_results":
+        from .batch.read import read_results
+
+        return read_results
     raise AttributeError(f"module 'culture_sim' has no attribute {name!r}")

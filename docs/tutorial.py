@@ -35,7 +35,7 @@ import mesa
 import pandas as pd
 import seaborn as sns
 
-from culture_sim import CultureModel, ScenarioModel, load_scenario, run_scenario
+from culture_sim import CultureModel, ScenarioModel, load_scenario, read_results, run_scenario
 from culture_sim.alice import AliceSettings
 from culture_sim.model import AgentSpec
 from culture_sim.rabit.behaviour import resolve_behaviour
@@ -232,3 +232,29 @@ sns.lineplot(data=curves, x="Step", y="mean_error", hue="looseness", marker="o",
 ax.set(title="exact (0) against loose (0.1) matching, 4 replicates", xlabel="exposure")
 fig.savefig(OUT / "batch.png", dpi=150)
 print("figures in", OUT)
+
+# %% [markdown]
+# ## 5. A results folder, read with one type per column
+#
+# `culture-sim run` (or `run_scenario` from Python) writes a results folder: the tables of
+# `docs/tables.md`. `read_results` reads every one of them, CSV or Parquet, with one type
+# per column: agent ids stay text, `acquired` is a nullable boolean (empty for
+# demonstrators), counts are nullable integers. Every table carries `point_id` and a column
+# per swept path; `points.csv` gives each point a readable `label`.
+
+# %%
+folder = OUT / "sweep"
+run_scenario(
+    "scenarios/sweep.yaml",
+    folder,
+    workers=1,
+    progress=False,
+    plots=False,
+    overrides=["replicates=2", "exposures=4"],
+    resume=folder.exists(),  # run again, the tutorial completes (and keeps) the folder
+)
+tables = read_results(folder)
+print(sorted(tables), tables.paths["runs"].name)
+print(tables.exposures[["agent", "model", "exposure", "error", "acquired"]].dtypes)
+labelled = tables.exposures.merge(tables.points[["point_id", "label"]], on="point_id")
+print(labelled.groupby(["label", "exposure"])["error"].mean().unstack("label").round(3))

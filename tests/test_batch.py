@@ -85,6 +85,10 @@ def test_tables_hold_the_model_records_exactly(tmp_path):
     ticks = read_rows(tmp_path / "out" / "ticks.csv")
     assert ticks[0] == [
         "run_id",
+        "replicate",
+        "seed",
+        "point_id",
+        "alice.looseness",
         "agent",
         "exposure",
         "tick",
@@ -94,7 +98,7 @@ def test_tables_hold_the_model_records_exactly(tmp_path):
         "tip_y",
         "error",
     ]
-    tkeys = [(int(r[0]), r[1], int(r[2]), int(r[3])) for r in ticks[1:]]
+    tkeys = [(int(r[0]), r[5], int(r[6]), int(r[7])) for r in ticks[1:]]
     assert tkeys == sorted(tkeys) and len(set(tkeys)) == len(tkeys)
 
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())

@@ -65,7 +65,7 @@ RUN_COLS = [
     "spread_radius",
     "acquisition_distance_rho",
 ]
-TICK_COLS = ["run_id", "agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error"]
+TICK_COLS = ["agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error"]
 
 
 def cli(*args, cwd=None, timeout=300):
@@ -110,7 +110,8 @@ def check_folder(out: Path, swept: list[str], n_runs: int, ticks: bool) -> tuple
     )
     assert (out / "ticks.csv").is_file() == ticks
     if ticks:
-        assert read(out / "ticks.csv")[0] == TICK_COLS
+        head = ["run_id", "replicate", "seed", "point_id", *swept, *TICK_COLS]
+        assert read(out / "ticks.csv")[0] == head
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["scenario"]["content"]["name"]
     assert {p.name for p in (out / "figures").glob("*.png")} >= {

@@ -108,7 +108,7 @@ def test_tick_lines_from_columns_are_the_old_sorted_lines(monkeypatch, chunk):
         dicts = [dict(zip(cols, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
         key = lambda r: (records.natural_key(r["agent"]), r["exposure"], r["tick"])  # noqa: E731
         want = "".join(
-            records._line([3, *(r[c] for c in records.TICK_COLUMNS)])
+            records._line([3, 0, 1, None, *(r[c] for c in records.TICK_COLUMNS)])
             for r in sorted(dicts, key=key)
         )
         for ticks in (ColumnRows(cols), cols, dicts):

@@ -57,6 +57,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..scenario.build import RUN_FIELDS
+from .read import points_cells, read_typed, swept_types
 from .safe_io import open_existing, write_atomic
 
 __all__ = [
@@ -1151,7 +1152,7 @@ def read_table(path: str | os.PathLike, table: str, columns=None, rows=None):
         frame = pd.read_parquet(pq, columns=columns)
         if rows is not None:
             frame = frame[np.asarray(rows, dtype=bool)].reset_index(drop=True)
-        return _booleans(frame)
+        return _booleans(_as_read_from_csv(frame, table))
     f = folder / f"{table}.csv"
     if not f.is_file():
         raise FileNotFoundError(f"{folder} has no {table}.csv or {table}.parquet")
@@ -1172,6 +1173,35 @@ def read_table(path: str | os.PathLike, table: str, columns=None, rows=None):
     )
 
 
+def _as_read_from_csv(frame, table: str):
+    """A typed frame (as :func:`write_parquet` writes it) as :func:`read_table` reads the CSV.
+
+    Nullable integers become ``int64`` (``float64`` with missing values), texts outside
+    :data:`TEXT_COLUMNS` numbers where they all are (pandas' inference of a CSV column), and
+    the parameters of ``points`` their text.
+    """
+    import pandas as pd
+
+    for col in frame.columns:
+        s = frame[col]
+        if table == "points" and col != "point_id":
+            values = s.astype(object).where(s.notna(), None)
+            frame[col] = pd.Series([None if v is None else cell(v) for v in values], dtype="str")
+        elif isinstance(s.dtype, pd.Int64Dtype):
+            frame[col] = s.astype("int64") if not s.isna().any() else s.astype("float64")
+        elif isinstance(s.dtype, pd.BooleanDtype) and not s.isna().any():
+            frame[col] = s.astype(bool)
+        elif isinstance(s.dtype, pd.StringDtype):
+            plain = s.astype("str")
+            if col not in TEXT_COLUMNS:
+                try:
+                    plain = pd.to_numeric(s.astype(object).where(s.notna(), None))
+                except (ValueError, TypeError):
+                    pass
+            frame[col] = plain
+    return frame
+
+
 def _booleans(frame):
     """Columns of booleans with empty cells as pandas' nullable booleans (in both formats).
 
@@ -1190,8 +1220,9 @@ def _booleans(frame):
 def write_parquet(path: str | os.PathLike, tables: Sequence[str]) -> list[Path]:
     """Replace ``table.csv`` by ``table.parquet`` for each of ``tables`` (needs pyarrow).
 
-    Each Parquet file holds exactly the frame :func:`read_table` reads from the CSV file; the
-    CSV file is removed once the Parquet file is in place.
+    Each Parquet file holds the table with the documented type of each column
+    (:func:`culture_sim.batch.read.read_typed`, docs/results.md); the CSV file is removed once
+    the Parquet file is in place.
 
     Raises:
         BatchError: pyarrow is not installed (``pip install 'culture-sim[parquet]'``).
@@ -1204,12 +1235,13 @@ def write_parquet(path: str | os.PathLike, tables: Sequence[str]) -> list[Path]:
             "pip install 'culture-sim[parquet]'"
         ) from None
     folder = Path(path)
+    swept = swept_types(points_cells(folder))
     written = []
     for table in tables:
         src = folder / f"{table}.csv"
         if not src.is_file():
             continue
-        frame = read_table(folder, table)
+        frame = read_typed(src, swept)
         target = folder / f"{table}.parquet"
         buf = io.BytesIO()
         frame.to_parquet(buf, index=False)
