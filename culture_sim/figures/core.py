@@ -38,6 +38,7 @@ from __future__ import annotations
 import importlib
 import json
 import sys
+import textwrap
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -101,8 +102,11 @@ MAX_REPLAY_AGENT_TICKS = 500_000
 #: Points drawn in colour, with a legend entry, at most (the others thin and grey); with more
 #: points the lowest and highest final errors are the ones in colour.
 MAX_LEGEND_POINTS = 6
-#: Longest legend label (longer ones are cut), so that a legend never squeezes its axes.
+#: Longest line of a legend label (longer labels are wrapped, never cut), so that a legend
+#: never squeezes its axes.
 MAX_LABEL_CHARS = 48
+#: Graphs of at most this many nodes are drawn with the nodes' names.
+MAX_NAMED_NODES = 100
 PALETTE = [
     "#1f77b4",
     "#ff7f0e",
@@ -140,6 +144,21 @@ def figure(name: str, *, first_run: bool = False):
         return fn
 
     return register
+
+
+def wrapped(text: str, width: float, fontsize: float) -> str:
+    """``text`` wrapped into lines that fit ``width`` inches at ``fontsize`` points.
+
+    A character of the default sans-serif font is taken as 0.6 em wide (a little more than
+    its average), so that the lines fit.
+    """
+    chars = max(16, int(width * 72 / (0.6 * fontsize)))
+    return "\n".join(textwrap.fill(line, chars) for line in text.split("\n"))
+
+
+def suptitle(fig, text: str, fontsize: float = 10):
+    """The figure's title, wrapped to the figure's width (a long title is never cut)."""
+    return fig.suptitle(wrapped(text, fig.get_figwidth(), fontsize), fontsize=fontsize)
 
 
 def new_figure(
@@ -368,7 +387,7 @@ def draw_graph(
         node_colors: ``{node: colour}`` (default grey).
         edge_colors: ``{(u, v): colour}`` (default the colour of ``u``, the source).
         edge_widths: ``{(u, v): relative width}`` (e.g. how often v attended to u).
-        labels: Write node names (default: up to 30 nodes).
+        labels: Write node names (default: up to :data:`MAX_NAMED_NODES` nodes).
         highlight: Nodes ringed in black.
     """
     from matplotlib.colors import to_rgba
@@ -441,16 +460,17 @@ def draw_graph(
             zorder=3,
         )
     if labels is None:
-        labels = len(nodes) <= 30
+        labels = len(nodes) <= MAX_NAMED_NODES
     if labels:
+        small = len(nodes) > 30
         for v, (x, y) in zip(nodes, xy, strict=True):
             ax.annotate(
                 str(v),
                 (x, y),
-                xytext=(0, 7),
+                xytext=(0, 5 if small else 7),
                 textcoords="offset points",
                 ha="center",
-                fontsize=7,
+                fontsize=5 if small else 7,
                 zorder=4,
             )
     pad = 0.12 * span
@@ -1065,9 +1085,7 @@ def learning_curves(res: Results):
             if len(points) == 1:
                 for col in table.columns:
                     ax.plot(table.index, table[col], color=color, alpha=0.15, lw=0.7)
-            label = f"{res.point_label(key)} (n={table.shape[1]})"
-            if len(label) > MAX_LABEL_CHARS:
-                label = label[: MAX_LABEL_CHARS - 3] + "..."
+            label = textwrap.fill(f"{res.point_label(key)} (n={table.shape[1]})", MAX_LABEL_CHARS)
             ax.plot(mean.index, mean.values, color=color, lw=1.8, label=label, zorder=3)
             # the band stays inside the error's bounds: an error is never below 0
             low = np.maximum((mean - std).values, 0.0)
@@ -1104,7 +1122,7 @@ def learning_curves(res: Results):
             ax_ratio.grid(alpha=0.3)
         else:
             ax.set_xlabel("exposure")
-    fig.suptitle(_title(res, "learning curves (mean ± std over replicates)"), fontsize=10)
+    suptitle(fig, _title(res, "learning curves (mean ± std over replicates)"), fontsize=10)
     return fig
 
 
@@ -1375,7 +1393,7 @@ def traces(res: Results):
         draw_arm(ax, ln, state, alpha=0.6)
         m = meta[meta["agent"] == agent].iloc[0]
         ax.set_title(f"{agent} ({m['role']}, {m['lengths']})", fontsize=8)
-    fig.suptitle(_title(res, f"traces of the last exposure, run {run_id}"), fontsize=10)
+    suptitle(fig, _title(res, f"traces of the last exposure, run {run_id}"), fontsize=10)
     return fig
 
 
@@ -1419,7 +1437,9 @@ def network(res: Results):
     xy = np.array(list(pos.values()), dtype=float).reshape(-1, 2)
     extent = np.ptp(xy, axis=0) if len(xy) else np.ones(2)
     flat = extent[1] < 0.25 * max(extent[0], 1e-9)  # a chain laid out in a row
-    fig, ax = new_figure(width=7.0 if flat else 6.0, height=2.6 if flat else 5.0)
+    named = MAX_NETWORK_NODES >= graph.number_of_nodes() > 30  # names: a larger drawing
+    width, height = (7.0, 2.6) if flat else (9.0, 7.5) if named else (6.0, 5.0)
+    fig, ax = new_figure(width=width, height=height)
     draw_graph(ax, graph, pos, node_colors=colors, edge_widths=widths, highlight=demos)
     from matplotlib.lines import Line2D
 

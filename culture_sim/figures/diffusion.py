@@ -15,7 +15,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .core import Results, _title, agent_color, draw_graph, figure, graph_records, new_figure
+from .core import (
+    MAX_NAMED_NODES,
+    Results,
+    _title,
+    agent_color,
+    draw_graph,
+    figure,
+    graph_records,
+    new_figure,
+    suptitle,
+)
 
 __all__ = ["MAX_NODES", "diffusion_graph", "diffusion_curves", "fidelity_distance"]
 
@@ -67,7 +77,7 @@ def diffusion_curves(res: Results):
         ax.set_ylim(-0.02, 1.02)
         ax.legend(title="tradition", fontsize=7, title_fontsize=7, frameon=False)
     axes[0][0].set_ylabel("share of reachable imitators")
-    fig.suptitle(_title(res, "diffusion: mean share, band +-1 sd within [0, 1]"), fontsize=9)
+    suptitle(fig, _title(res, "diffusion: mean share, band +-1 sd within [0, 1]"), fontsize=9)
     return fig
 
 
@@ -99,8 +109,8 @@ def fidelity_distance(res: Results):
         ax.set_ylim(-0.02, 1.02)
     if len(groups) > 1:
         axes[0][-1].legend(fontsize=7, frameon=False)
-    fig.suptitle(
-        _title(res, "fidelity to the origin by distance (final exposure; band +-1 sd)"), fontsize=9
+    suptitle(
+        fig, _title(res, "fidelity to the origin by distance (final exposure; band +-1 sd)"), 9
     )
     return fig
 
@@ -148,9 +158,10 @@ def diffusion_graph(res: Results):
     }
     tcol = {t: agent_color(k) for k, t in enumerate(seeded)}
     what = {v: tcol.get(final.get(v), "0.85") for v in graph.nodes}
-    fig, axes = new_figure(1, 2, width=10.0, height=4.8)
-    draw_graph(axes[0], graph, pos, node_colors=when, highlight=demos, labels=False)
-    draw_graph(axes[1], graph, pos, node_colors=what, highlight=demos, labels=False)
+    named = MAX_NAMED_NODES >= graph.number_of_nodes() > 30  # names: a larger drawing
+    fig, axes = new_figure(1, 2, width=15.0 if named else 10.0, height=7.0 if named else 4.8)
+    draw_graph(axes[0], graph, pos, node_colors=when, highlight=demos)
+    draw_graph(axes[1], graph, pos, node_colors=what, highlight=demos)
     from matplotlib.cm import ScalarMappable
 
     fig.colorbar(
@@ -171,7 +182,5 @@ def diffusion_graph(res: Results):
     note = f" (a random sample of {graph.number_of_nodes()} of {n} nodes)" if sampled else ""
     if res.sample is not None:
         note = f" (the {graph.number_of_nodes()} arms nearest the demonstrators, of {n:,})"
-    fig.suptitle(
-        _title(res, f"diffusion over the graph, run {run_id}{note}", sampled=False), fontsize=10
-    )
+    suptitle(fig, _title(res, f"diffusion over the graph, run {run_id}{note}", sampled=False))
     return fig

@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from ..measures import fidelity as measures
-from .core import Results, _title, figure, new_figure
+from .core import Results, _title, figure, new_figure, suptitle
 
 __all__ = [
     "point_labels",
@@ -271,12 +271,14 @@ def study_fidelity(res: Results):
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     n_rep = int(table["n"].min()) if len(table) else 0
-    fig.suptitle(
+    suptitle(
+        fig,
         _title(
             res,
             "fidelity by generation (last exposure of each generation; "
             f"mean and 95% CI over >= {n_rep} replicates)",
-        )
+        ),
+        12,
     )
     return fig
 
@@ -348,8 +350,10 @@ def study_convergence(res: Results):
     ax2.set_xticks(range(len(labels)), list(labels.values()), rotation=30, fontsize=8)
     ax2.set_ylim(0, 1.05)
     ax2.set_ylabel("share of runs converged")
-    fig.suptitle(
-        _title(res, f"convergence (max_period {(res.content or {}).get('max_period', 1)})")
+    suptitle(
+        fig,
+        _title(res, f"convergence (max_period {(res.content or {}).get('max_period', 1)})"),
+        12,
     )
     return fig
 
@@ -479,7 +483,7 @@ def study_diversity(res: Results):
             ncol=2,
             frameon=False,
         )
-    fig.suptitle(_title(res, "traditions and diversity"))
+    suptitle(fig, _title(res, "traditions and diversity"), 12)
     return fig
 
 
@@ -533,7 +537,8 @@ def study_majority(res: Results):
     ax.set_ylim(0, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.suptitle(_title(res, f"majority share (mean and 95% CI over {int(table['n'].min())} runs)"))
+    n = int(table["n"].min())
+    suptitle(fig, _title(res, f"majority share (mean and 95% CI over {n} runs)"), 12)
     return fig
 
 
@@ -578,5 +583,5 @@ def study_spread(res: Results):
     ax.set_ylim(0, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.suptitle(_title(res, f"spread (mean and 95% CI over {int(table['n'].min())} runs)"))
+    suptitle(fig, _title(res, f"spread (mean and 95% CI over {int(table['n'].min())} runs)"), 12)
     return fig
