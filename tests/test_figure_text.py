@@ -14,7 +14,8 @@ import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.text import Annotation, Text
 
-from culture_sim import plots, run_scenario
+from culture_sim import run_scenario
+from culture_sim.figures import core as plots
 
 ROOT = Path(__file__).resolve().parents[1]
 

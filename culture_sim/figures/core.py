@@ -569,7 +569,7 @@ class Results:
 
     def _labels(self) -> dict[tuple, str]:
         """Point (its swept values, NaN as None) -> label."""
-        from .scenario.design import point_labels
+        from ..scenario.design import point_labels
 
         points = self.points()
         table = self.points_table
