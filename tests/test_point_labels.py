@@ -120,7 +120,16 @@ def tiny_folder(tmp_path_factory):
     return out
 
 
-TABLES = ("exposures", "runs", "ticks", "diffusion", "fidelity_by_distance", "transmission")
+TABLES = (
+    "exposures",
+    "runs",
+    "ticks",
+    "diffusion",
+    "fidelity_by_distance",
+    "transmission",
+    "acquisitions",
+    "traditions",
+)
 
 
 @pytest.mark.parametrize("table", TABLES)

@@ -37,6 +37,8 @@ SCENARIO = {
     "output": {"ticks": True, "figures": False},
 }
 TABLES = {
+    "acquisitions",
+    "traditions",
     "exposures",
     "runs",
     "ticks",

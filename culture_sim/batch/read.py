@@ -63,6 +63,7 @@ _EXPOSURES = {
     "birth": "Int64",
     "age": "Int64",
     "majority_share": "float64",
+    "phase_identity_to_origin": "float64",
 }
 _RUNS = {
     "status": "string",
@@ -80,6 +81,7 @@ _RUNS = {
     "consensus_tick": "Int64",
     "spread_share": "float64",
     "t50": "Int64",
+    "t50_acquired": "Int64",
     "spread_radius": "Int64",
     "acquisition_distance_rho": "float64",
 }
@@ -94,9 +96,18 @@ _DIFFUSION = {
     "adopters": "Int64",
     "reachable": "Int64",
     "share": "float64",
+    "group": "string",
     "count": "Int64",
+    "acquired_share": "float64",
     "model_tradition": "string",
     "same_class": "boolean",
+    "first_exposure": "Int64",
+    "source": "string",
+    "source_distance": "Int64",
+    "path_length": "Int64",
+    "seeded": "boolean",
+    "peak_share": "float64",
+    "final_share": "float64",
 }
 _POINTS = {"label": "string"}
 #: The pandas type of every column the results tables write, by column name (a name means
