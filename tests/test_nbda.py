@@ -385,12 +385,33 @@ def test_a_results_folder_rebuilds_each_runs_graph_and_attention(tmp_path, ties)
         assert oada_loglik(ev, s) == pytest.approx(FOLDER_BY_HAND[ties](s), rel=1e-12)
 
 
+def test_command_on_a_folder_culture_sim_run_wrote(tmp_path):
+    scen = _write(tmp_path / "fixture.yaml", SCENARIO)
+    folder = tmp_path / "ran"
+    assert (
+        main(["run", str(scen), "--out", str(folder), "--workers", "1", "--quiet", "--no-plots"])
+        == 0
+    )
+    assert main(["nbda", str(folder)]) == 0
+    acquired = [r for r in _table(folder / "acquisitions.csv") if r["first_exposure"] != ""]
+    rows = _table(folder / "nbda.csv")
+    assert [r["model"] for r in rows] == ["oada", "tada"]
+    assert all(int(r["n"]) == len(acquired) for r in rows)
+
+
 @pytest.mark.parametrize(
     ("change", "field"),
     [
         (lambda t: t.replace("0,y,1,", "0,nobody,1,"), "acquisitions.csv: agent"),
         (lambda t: t.replace("first_exposure", "first"), "acquisitions.csv: first_exposure"),
         (lambda t: t.replace("0,y,1,", "0,y,9,"), "acquisitions.csv: first_exposure"),
+        (
+            lambda t: "\n".join(
+                ",".join(c if k != 2 or n == 0 else "" for k, c in enumerate(line.split(",")))
+                for n, line in enumerate(t.splitlines())
+            ),
+            "acquisitions.csv: first_exposure: expected at least one",
+        ),
     ],
 )
 def test_bad_results_folder_exits_2(tmp_path, capsys, change, field):

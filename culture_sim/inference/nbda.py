@@ -749,6 +749,8 @@ def folder_diffusions(folder, ties: str = "together") -> Dataset:
     first = pd.to_numeric(frame["first_exposure"], errors="coerce")
     if (first.isna() & frame["first_exposure"].notna()).any():
         raise _bad(file, "first_exposure", "an exposure number (or empty)", "text")
+    if not first.notna().any():
+        raise _bad(file, "first_exposure", "at least one imitator that acquired")
     frame = frame.assign(first_exposure=first)
     scenario = _folder_scenario(folder)
     specs = {s.run_id: s for s in expand_runs(scenario)}
