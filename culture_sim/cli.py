@@ -621,9 +621,6 @@ _COMMANDS = {
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit code."""
-    from ._gc import skip_exit_collection
-
-    skip_exit_collection()  # the process ends soon after a command: nothing to collect
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -612,60 +612,6 @@ def test_full_key_pools_are_packed_before_they_grow():
     assert ki3.shape[0] >= top[0] + 8 and np.array_equal(kbase, kbase2)
 
 
-def test_only_culture_sim_s_own_kernels_load_lightly():
-    """The light cache loader is set on culture_sim's dispatchers, not on numba.
-
-    Importing culture_sim must leave numba's cache class as numba has it, so that another
-    package's cached kernels in the same process load the way numba loads them.
-    """
-    from numba.core.caching import Cache
-
-    from culture_sim import _jit
-    from culture_sim.engine import compiled
-    from culture_sim.measures import fidelity as measures
-    from culture_sim.measures import traditions
-
-    assert Cache.load_overload.__module__ == "numba.core.caching"
-    for kernel in (compiled._run_block, measures._period_linear, traditions._class_keys_nb):
-        assert kernel._cache.load_overload.__func__ is _jit._load_overload
-
-
-def test_cached_kernels_load_without_numba_s_compiler():
-    """A command whose kernels are cached does not initialise numba's compiler.
-
-    numba 'refreshes' its target before loading a cached kernel: it imports and registers
-    every typing and lowering implementation it has, which only a compilation needs (about
-    0.2 s of every ``culture-sim run``). The second process finds the kernels cached (the
-    first one compiled them if needed) and must run without importing those modules, with
-    the same numbers.
-    """
-    import subprocess
-    import sys
-
-    code = (
-        "import sys\n"
-        "from culture_sim import CultureModel\n"
-        "from culture_sim.alice import AliceSettings\n"
-        "from culture_sim.model import AgentSpec\n"
-        "from culture_sim.rabit.behaviour import resolve_behaviour\n"
-        "alice = AliceSettings.of({'metric': {'action': 1, 'state': 1}, 'looseness': 0.1})\n"
-        "arms = [AgentSpec('m', (20, 20, 20), resolve_behaviour('paper.c')),\n"
-        "        AgentSpec('i', (20, 20, 20), alice=alice)]\n"
-        "rows = CultureModel(arms, exposures=3, rng=1, engine='fast').run().exposures\n"
-        "print([r['error'] for r in rows])\n"
-        "compiler = ('numba.typed.dictimpl', 'numba.np.polynomial.polynomial_core',\n"
-        "            'numba.experimental.jitclass.base', 'numba.cpython.setobj')\n"
-        "print([m for m in compiler if m in sys.modules])\n"
-    )
-    runs = [
-        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-        for _ in range(2)
-    ]
-    errors, compiler = runs[1].stdout.splitlines()
-    assert errors == runs[0].stdout.splitlines()[0] and "None" in errors
-    assert compiler == "[]"
-
-
 def _population_run(tmp_path, monkeypatch, n=400, ticks=12, spy_fold=None):
     """The benchmarks' Watts-Strogatz population (two embodiments) at ``n`` arms, as
     ``culture-sim run`` builds it, run in blocks of ``ticks``; each kernel call's pools noted.

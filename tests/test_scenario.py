@@ -797,7 +797,7 @@ def test_overlapping_pauses_restore_the_collector_when_the_last_ends():
     the first to end must not turn the collector back on under the other."""
     import gc
 
-    from culture_sim._gc import paused_collection
+    from culture_sim.scenario.collector import paused_collection
 
     assert gc.isenabled()
     first, second = paused_collection(), paused_collection()
@@ -873,12 +873,12 @@ def test_a_single_run_is_not_built_again_after_its_check(tmp_path, monkeypatch):
 
 
 def test_a_generators_graph_is_freed_without_the_cyclic_collector():
-    """A run pauses the cyclic collector (culture_sim._gc), so a graph left in a reference
+    """A run pauses the cyclic collector (scenario.collector), so a graph left in a reference
     cycle (networkx's cached views refer back to their graph) would hold its nodes and edges
     until the run ends: the generator's own graph, once relabelled, must not be such garbage."""
     import gc
 
-    from culture_sim._gc import paused_collection
+    from culture_sim.scenario.collector import paused_collection
 
     ids = [str(k) for k in range(2000)]
     block = {"kind": "generator", "name": "watts_strogatz_graph", "params": {"k": 4, "p": 0.1}}

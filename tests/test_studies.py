@@ -263,30 +263,3 @@ def test_bounded_bands_are_the_student_t_interval_clipped_to_the_bounds():
     assert study_plots.mean_ci([0.5], bounds=(0, 1)) == (0.5, 0.5, 0.5)
 
 
-def test_drawing_study_fidelity_imports_no_scipy_stats_or_special():
-    code = (
-        "import sys\n"
-        "import numpy as np, pandas as pd\n"
-        "from culture_sim.figures import study as study_plots\n"
-        "from culture_sim.figures.core import Results\n"
-        "rng = np.random.default_rng(0)\n"
-        "rows = [dict(run_id=r, replicate=r, seed=r, agent=f'a{g}', role='imitator',\n"
-        "             generation=g, exposure=0,\n"
-        "             **{c: rng.uniform(0, 1) for c, _ in study_plots.FIDELITY_PANELS})\n"
-        "        for r in range(5) for g in (1, 2, 3)]\n"
-        "res = Results(__import__('pathlib').Path('.'), pd.DataFrame(rows), pd.DataFrame())\n"
-        "assert study_plots.study_fidelity(res) is not None\n"
-        "print(sorted(m for m in sys.modules if m.startswith(('scipy.stats', 'scipy.special'))))\n"
-    )
-    r = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
-    )
-    assert r.stdout.strip() == "[]", r.stdout + r.stderr
-
-
-@pytest.mark.parametrize("df", [1, 2, 3, 4, 5, 8, 19, 20, 99, 1000, 5921])
-def test_t_quantile_is_scipys(df):
-    from scipy import stats
-
-    for p in (0.975, 0.995, 0.6, 0.025):
-        assert study_plots.t_quantile(p, df) == pytest.approx(stats.t.ppf(p, df), rel=1e-10)

@@ -267,9 +267,7 @@ def mean_intervals(
 
 def _t_estimate(x: np.ndarray, bounds, level: float) -> Estimate:
     """Student's t interval of ``x`` (two values or more), clipped to ``bounds``."""
-    from scipy import stats
-
-    mean, low, high = mean_ci(x, level, bounds, quantile=stats.t.ppf)
+    mean, low, high = mean_ci(x, level, bounds)
     return Estimate(int(x.size), mean, float(x.std(ddof=1)), float(np.median(x)), low, high, "t")
 
 

@@ -61,7 +61,6 @@ from pathlib import Path
 
 from .._forkserver import mp_context
 from .._forkserver import start as start_fork_server
-from .._mesa import import_mesa
 from .records import (
     JOURNAL_NAME,
     LOCK_NAME,
@@ -1440,7 +1439,6 @@ def run_scenario(
     t0 = time.monotonic()
     if run_timeout is not None and not run_timeout > 0:
         raise BatchError(f"--run-timeout: expected a number of seconds > 0, got {run_timeout}")
-    import_mesa()  # before the model imports it: without pandas, which the runs never use
     if isinstance(scenario, (str, os.PathLike)):
         from ..scenario.load import load_scenario
 

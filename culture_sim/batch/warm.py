@@ -13,9 +13,6 @@ import os
 try:
     import numpy as np
 
-    from .._mesa import import_mesa
-
-    import_mesa()  # without pandas (the workers' runs never use it)
     from ..model.model import CultureModel
     from ..model.specs import AgentSpec
     from ..scenario import build  # noqa: F401 - the run function's module

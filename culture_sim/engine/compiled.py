@@ -41,7 +41,6 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from .._jit import load_lightly
 from ..alice.library import EFFECT_TOLERANCE, pose, posed_distance
 from ..rabit.arm import angle_table
 from ..rabit.correspondence import correspondence_matrix, corresponding_joints
@@ -1631,15 +1630,7 @@ def _run_block(
     for i in range(n_agents):
         if (mode[i] == LEARN or mode[i] == EXPLOIT) and attend[i] >= 0:
             watched[attend[i]] = True
-    # not np.flatnonzero: its machine code refers to numba.np.arraymath, whose import when the
-    # kernel is loaded from the cache imports scipy.linalg (0.16 s)
-    observed = np.empty(n_agents, np.int64)
-    n_observed = 0
-    for i in range(n_agents):
-        if watched[i]:
-            observed[n_observed] = i
-            n_observed += 1
-    observed = observed[:n_observed]
+    observed = np.flatnonzero(watched)
     c_tick, c_agent, c_reset = cx.tick, cx.agent, cx.reset
     n_cross = c_tick.shape[0]
     m = 0
@@ -2515,5 +2506,3 @@ def _mappings(a: EngineArrays):
             cnrows[slot, n_m] = max(1, len(rows))
     return cslot, creflect, cw, crow, cnrows
 
-
-load_lightly(globals())

@@ -27,10 +27,10 @@ Registered with :func:`~culture_sim.figures.core.figure`, drawn by
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
+from scipy import stats
 
 from ..measures import fidelity as measures
 from .core import Results, _title, figure, new_figure, suptitle
@@ -38,7 +38,6 @@ from .core import Results, _title, figure, new_figure, suptitle
 __all__ = [
     "point_labels",
     "mean_ci",
-    "t_quantile",
     "emergent_behaviours",
     "fidelity_by_generation",
     "majority_by_exposure",
@@ -77,17 +76,14 @@ def point_labels(res: Results) -> dict[tuple, str]:
     return {key: res.point_label(key) for key in res.points()}
 
 
-def mean_ci(values, level: float = 0.95, bounds=None, quantile=None) -> tuple[float, float, float]:
+def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, float]:
     """Mean and its Student-t confidence interval; NaNs ignored.
 
     With ``bounds`` (the values the measure can take), the interval is clipped to them (a
-    symmetric interval of a share near 1 goes above 1). ``quantile(p, df)`` gives Student's
-    t quantiles: :func:`t_quantile` by default, for the figures' bands, which import no
-    scipy; ``culture-sim analyse`` passes :func:`scipy.stats.t.ppf` for its intervals below
-    the run count where it bootstraps (:func:`culture_sim.analysis.summary.mean_interval`).
-    Bands are not bootstrapped: importing ``scipy.stats`` and resampling the thousands of
-    arms of a population's generation cost more than the rest of its figure, and with many
-    values the two intervals agree.
+    symmetric interval of a share near 1 goes above 1). ``culture-sim analyse`` uses it
+    below the run count where it bootstraps (:func:`culture_sim.analysis.summary.mean_interval`).
+    Bands are not bootstrapped: resampling the thousands of arms of a population's generation
+    costs more than the rest of its figure, and with many values the two intervals agree.
 
     Examples:
         >>> m, lo, hi = mean_ci([1.0, 2.0, 3.0])
@@ -103,51 +99,18 @@ def mean_ci(values, level: float = 0.95, bounds=None, quantile=None) -> tuple[fl
     m = float(x.mean())
     if x.size == 1:
         return (m, m, m)
-    t = float((quantile or t_quantile)(0.5 + level / 2, x.size - 1))
+    t = float(stats.t.ppf(0.5 + level / 2, x.size - 1))
     half = t * float(x.std(ddof=1)) / math.sqrt(x.size)
     if bounds is None:
         return (m, m - half, m + half)
     return (m, max(m - half, bounds[0]), min(m + half, bounds[1]))
 
 
-@functools.cache
-def t_quantile(p: float, df: int) -> float:
-    """The ``p`` quantile of Student's t with ``df`` (a whole number) degrees of freedom.
-
-    Computed here rather than with scipy, whose import (``scipy.stats`` or ``scipy.special``,
-    0.2-0.6 s) would cost more than the figure: for a whole ``df``,
-    ``P(|T| < t) = A(theta)`` with ``theta = atan(t / sqrt(df))`` is a finite series
-    (Abramowitz and Stegun 26.7.3-4), increasing in ``theta``, solved by bisection to the
-    last bits.
-
-    Examples:
-        >>> round(t_quantile(0.975, 1), 4), round(t_quantile(0.975, 10), 4)
-        (12.7062, 2.2281)
-    """
-    if not 0.0 < p < 1.0 or df < 1:
-        raise ValueError(f"t_quantile needs 0 < p < 1 and df >= 1, got p={p}, df={df}")
-    if p < 0.5:
-        return -t_quantile(1.0 - p, df)
-    if df == 1:  # the Cauchy distribution
-        return math.tan(math.pi * (p - 0.5))
-    target = 2.0 * p - 1.0
-    k = np.arange(1, (df - 1) // 2 + (df % 2 == 0))
-    if df % 2:  # odd: 1, 2/3, (2 4)/(3 5), ... of cos^2k
-        coef = np.concatenate([[1.0], np.cumprod(2 * k / (2 * k + 1.0))])
-    else:  # even: 1, 1/2, (1 3)/(2 4), ...
-        coef = np.concatenate([[1.0], np.cumprod((2 * k - 1) / (2.0 * k))])
-    powers = np.arange(coef.size)
-
-    def share(theta: float) -> float:
-        c, s = math.cos(theta), math.sin(theta)
-        series = float(coef @ (c * c) ** powers)
-        return (2 / math.pi) * (theta + s * c * series) if df % 2 else s * series
-
-    lo, hi = 0.0, math.pi / 2
-    for _ in range(64):
-        mid = (lo + hi) / 2
-        lo, hi = (mid, hi) if share(mid) < target else (lo, mid)
-    return math.sqrt(df) * math.tan((lo + hi) / 2)
+def _point_of(df, swept: list[str]):
+    """Column of sweep-point tuples for the rows of ``df``."""
+    if not swept:
+        return [()] * len(df)
+    return list(df[swept].itertuples(index=False, name=None))
 
 
 def _last_exposures(df):

@@ -37,7 +37,6 @@ from functools import lru_cache
 import numba
 import numpy as np
 
-from .._jit import load_lightly
 from ..rabit.correspondence import corresponding_joints
 
 __all__ = [
@@ -519,18 +518,7 @@ def _lev_nb(a, b):  # pragma: no cover - compiled
     peq = np.zeros((k + 1, words), dtype=np.uint64)
     for i in range(m):
         peq[sym[i], i // 64] |= one << np.uint64(i % 64)
-    # where each element of b stands among them, by bisection: not np.searchsorted, whose
-    # cached code imports numba.np.arraymath (and with it scipy.linalg, 0.16 s) when loaded
-    at = np.empty(n, dtype=np.int64)
-    for j in range(n):
-        lo, hi = 0, k + 1
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if distinct[mid] < b[j]:
-                lo = mid + 1
-            else:
-                hi = mid
-        at[j] = lo
+    at = np.searchsorted(distinct, b)  # where each element of b stands among them
     pv = np.full(words, ~zero, dtype=np.uint64)
     mv = np.zeros(words, dtype=np.uint64)
     top = one << np.uint64((m - 1) % 64)
@@ -1704,5 +1692,3 @@ def tradition_survival(
             mark = exposure
     return count
 
-
-load_lightly(globals())

@@ -37,7 +37,6 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from .._jit import load_lightly
 from .fidelity import (
     TRADITION_THRESHOLD,
     _cos_sin_by_degree,
@@ -650,5 +649,3 @@ def window_codes(beh: np.ndarray, nj: np.ndarray, step: int) -> tuple[np.ndarray
     nj = np.ascontiguousarray(nj, dtype=np.int64)
     return _window_codes_nb(_as_is(beh), nj, int(step))
 
-
-load_lightly(globals())

@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._gc import paused_collection
 from ..engine.contract import BUILTIN_GENERATORS
+from .collector import paused_collection
 from .errors import ScenarioError, format_path
 from .graphs import build_graph, file_agent_ids
 from .load import parse_path, set_path, validate_data

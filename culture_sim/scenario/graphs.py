@@ -366,7 +366,7 @@ def _generator(block: dict, ids: list[str], seed: int | None) -> nx.DiGraph:
         g = nx.DiGraph(g) if g.is_directed() else nx.Graph(g)
     out = _relabel(g, ids, "graph", f"{name}", bool(block.get("undirected")))
     # the generator's graph is in a reference cycle (its cached views refer back to it), and
-    # runs pause the cyclic collector (culture_sim._gc): empty it now, or its nodes and edges
+    # runs pause the cyclic collector (scenario.collector): empty it now, or its nodes and edges
     # stay until the run ends (about 0.6 KB per arm on a Watts-Strogatz population)
     g.clear()
     return out

@@ -10,14 +10,10 @@ ends (runs may execute in several threads of one process), whether it ends norma
 an exception. A collector that was already off stays off. The objects that exist when a
 pause begins are frozen (:func:`gc.freeze`) until it ends, so that a collection asked for
 meanwhile (a large run's, once it is done) walks only what the run made.
-
-:func:`skip_exit_collection` spares a command the interpreter's collection at exit, which
-walked every object the command made only to free what the process drops anyway.
 """
 
 from __future__ import annotations
 
-import atexit
 import gc
 import threading
 from collections.abc import Iterator
@@ -26,7 +22,6 @@ from contextlib import contextmanager
 _lock = threading.Lock()
 _paused = 0  # spans in progress
 _restore = False  # whether the first span found the collector on
-_exit_freeze = False  # whether the exit handler is registered
 
 
 @contextmanager
@@ -52,20 +47,3 @@ def paused_collection() -> Iterator[None]:
                 gc.unfreeze()
                 if _restore:
                     gc.enable()
-
-
-def skip_exit_collection() -> None:
-    """No collection at interpreter exit walks the objects that exist when exit begins.
-
-    Freezes them (:func:`gc.freeze`) from an exit handler, registered once: the collections
-    of interpreter shutdown then walk only what the exit handlers made (at 10,000 arms the
-    full walk cost 50-100 ms per command). The other exit handlers still run, and reference
-    counting still frees the objects outside cycles. What is lost is only the finalisers of
-    garbage in cycles, which nothing the commands make relies on: their files are written
-    and closed by context managers, and temporary folders are removed by exit handlers.
-    """
-    global _exit_freeze
-    with _lock:
-        if not _exit_freeze:
-            atexit.register(gc.freeze)
-            _exit_freeze = True
