@@ -1,4 +1,4 @@
-"""What ``culture-sim`` costs a user: the workloads of issue 17, through the command line.
+"""What ``culture-sim`` costs a user: the workloads, through the command line.
 
 Every figure is measured by running ``python -m culture_sim ...`` in a child process with the
 default outputs (exposures.csv, runs.csv, manifest.json, figures/), and the median start-up
@@ -10,9 +10,10 @@ resident set (``peak_rss_mb``, ``wait4``'s ``ru_maxrss``). Each figure is the me
 repeats with the min-max spread beside it.
 
 - **W1-CLI** the §7.1 setting (one demonstrator, one ``[20,20,20]`` imitator, pattern (c),
-  1/2 action + 1/2 state, synchronised): 20 runs x 100 exposures, loose (tau = 0.1) and
-  proprioceptive, ``--workers 1``; microseconds per imitator step, fast against reference
-  (the reference runs fewer replicates: its cost per step does not depend on them).
+  1/2 action + 1/2 state, synchronised), 100 exposures per run, loose (tau = 0.1) and
+  proprioceptive, ``--workers 1``: the marginal microseconds per imitator step (20 against
+  100 replicates; the reference engine 2 against 6), fast against reference, and the fixed
+  cost of a one-run command beyond ``validate``.
 - **W2-CLI** 10,000 arms (3, 4 and 5 joints, alternating) on a Watts-Strogatz graph (k=4,
   p=0.1, mutual observation), 5 demonstrators on pattern (c), action metric, tau = 0.1,
   3 exposures, measures and figures on, ``--workers 1``: agent-steps per second and peak RSS.
@@ -44,7 +45,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
-W1_RUNS, W1_EXPOSURES, W1_REFERENCE_RUNS = 20, 100, 2
+W1_EXPOSURES = 100
+#: Replicates of the two W1 commands whose difference gives the marginal cost.
+W1_MARGINAL_RUNS, W1_REFERENCE_MARGINAL_RUNS = (20, 100), (2, 6)
 W2_ARMS, W3_ARMS, HUGE_ARMS, POP_EXPOSURES = 10_000, 100_000, 1_000_000, 3
 #: The 10^6-arm run's memory target: the run is stopped beyond it.
 HUGE_MEMORY_MB = 8192
@@ -301,35 +304,53 @@ def _ticks(scenario: Path) -> tuple[int, int]:
 
 
 def bench_w1_cli(tmp: Path, repeats: int) -> dict:
-    """W1-CLI: us per imitator step all in, fast and reference, in the same run."""
+    """W1-CLI: the marginal cost per imitator step, fast against reference, and the fixed cost.
+
+    Every command is ``culture-sim run --workers 1`` with the default outputs. The marginal
+    cost is the time that more replicates add, divided by their imitator steps: 20 against 100
+    replicates on the fast engine, 2 against 6 on the reference engine (whose cost per step
+    does not depend on the count). The fixed cost is a one-run command's wall time beyond
+    ``culture-sim validate`` of the same scenario (imports, kernels, tables and figures).
+    The commands of a repeat are alternated; each figure is the median over the repeats.
+    """
     out = {}
+    counts = {"fast": W1_MARGINAL_RUNS, "reference": W1_REFERENCE_MARGINAL_RUNS}
     for setting in W1_SETTINGS:
-        fast_sc, ref_sc = tmp / f"w1-{setting}.yaml", tmp / f"w1-{setting}-ref.yaml"
-        fast_sc.write_text(w1_scenario(setting, W1_RUNS))
-        ref_sc.write_text(w1_scenario(setting, W1_REFERENCE_RUNS))
-        _, ticks = _ticks(fast_sc)
+        sc = tmp / f"w1-{setting}.yaml"
+        sc.write_text(w1_scenario(setting, 1))
+        _, ticks = _ticks(sc)
         steps = ticks - 1  # the imitator starts one tick after the demonstrator
-        per = {"fast": [], "reference": [], "startup": []}
+        wall: dict = {"validate": [], "one_run": []}
+        for engine, (lo, hi) in counts.items():
+            wall[(engine, lo)], wall[(engine, hi)] = [], []
         for _ in range(repeats):
-            per["startup"].append(_startup(fast_sc, 1)[0])
-            f = _run(fast_sc, tmp / "w1", "--workers", "1", "--set", "engine=fast")
-            per["fast"].append(f["wall_s"])
-            r = _run(ref_sc, tmp / "w1", "--workers", "1", "--set", "engine=reference")
-            per["reference"].append(r["wall_s"])
-        start = statistics.median(per["startup"])
-        fast_us = [(t - start) / (W1_RUNS * steps) * 1e6 for t in per["fast"]]
-        ref_us = [(t - start) / (W1_REFERENCE_RUNS * steps) * 1e6 for t in per["reference"]]
+            wall["validate"].append(_startup(sc, 1)[0])
+            wall["one_run"].append(_run(sc, tmp / "w1", "--workers", "1")["wall_s"])
+            for engine, pair in counts.items():
+                for n in pair:
+                    args = ["--workers", "1", "--set", f"engine={engine}"]
+                    args += ["--set", f"replicates={n}"]
+                    wall[(engine, n)].append(_run(sc, tmp / "w1", *args)["wall_s"])
+        marginal = {
+            engine: [(b - a) / ((hi - lo) * steps) * 1e6 for a, b in zip(
+                wall[(engine, lo)], wall[(engine, hi)], strict=True)]
+            for engine, (lo, hi) in counts.items()
+        }
         out[setting] = {
-            "runs": W1_RUNS,
-            "reference_runs": W1_REFERENCE_RUNS,
             "exposures": W1_EXPOSURES,
             "imitator_steps_per_run": steps,
-            "startup_s": _spread(per["startup"]),
-            "fast_run_s": _spread(per["fast"]),
-            "reference_run_s": _spread(per["reference"]),
-            "fast_us_per_step": _spread(fast_us),
-            "reference_us_per_step": _spread(ref_us),
-            "speedup": _spread([r / f for r, f in zip(ref_us, fast_us, strict=True)]),
+            "validate_s": _spread(wall["validate"]),
+            "one_run_s": _spread(wall["one_run"]),
+            "fixed_cost_s": _spread(
+                [r - v for r, v in zip(wall["one_run"], wall["validate"], strict=True)]
+            ),
+            "fast_runs": list(counts["fast"]),
+            "reference_runs": list(counts["reference"]),
+            "fast_marginal_us_per_step": _spread(marginal["fast"]),
+            "reference_marginal_us_per_step": _spread(marginal["reference"]),
+            "marginal_speedup": _spread(
+                [r / f for r, f in zip(marginal["reference"], marginal["fast"], strict=True)]
+            ),
         }
     return out
 

@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .cli import W1_RUNS, w1_scenario
+from .cli import W1_MARGINAL_RUNS, w1_scenario
 
 
 def measure(scenario: str, repeats: int) -> dict:
@@ -58,7 +58,7 @@ def main(argv=None) -> int:
         scenario = args.scenario
         if scenario is None:
             scenario = str(Path(tmp) / "w1-loose.yaml")
-            Path(scenario).write_text(w1_scenario("loose", W1_RUNS))
+            Path(scenario).write_text(w1_scenario("loose", W1_MARGINAL_RUNS[0]))
         fig = measure(scenario, args.repeats)
     cpu = fig["cpu_s"]
     per_step = [t / fig["imitator_steps"] * 1e6 for t in cpu]

@@ -10,7 +10,7 @@ Examples:
     0.0
 """
 
-__version__ = "0.1.0"
+from .version import __version__ as __version__
 
 __all__ = [
     "Arm",
@@ -57,7 +57,7 @@ def __getattr__(name):
 
         return load_scenario
     if name == "run_scenario":
-        from .batch.runner import run_scenario
+        from .run import run_scenario
 
         return run_scenario
     if name == "read_results":

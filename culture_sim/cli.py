@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
         "line, 3 results could not be written, 4 the Dask scheduler was lost mid-sweep, "
         "128+N stopped by signal N.",
     )
-    from . import __version__
+    from .version import __version__
 
     parser.add_argument("--version", action="version", version=f"culture-sim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -298,18 +298,10 @@ def _cmd_run(args) -> int:
     if args.sweep:
         scenario, overrides, plots = _load_sweep(args.sweep), args.overrides or None, True
     else:
-        # checked by the runner: after a long sweep's figure process is forked
-        scenario, overrides = _load(args.scenario, args.overrides, check=False), None
+        scenario, overrides = _load(args.scenario, args.overrides), None
         plots = scenario.output.figures
-    try:
-        from .batch.runner import run_scenario
-    except ModuleNotFoundError as e:
-        if e.name and e.name.startswith("culture_sim"):
-            raise CommandError(
-                "the batch runner (culture_sim.batch.runner) is not installed in this version"
-            ) from None
-        raise
     from .batch.records import BatchError, ResultsWriteError, SchedulerLost
+    from .run import run_scenario
 
     try:
         summary = run_scenario(
@@ -323,7 +315,6 @@ def _cmd_run(args) -> int:
             overrides=overrides,
             plots=plots and not args.no_plots,
             run_timeout=args.run_timeout,
-            checked=False,
         )
     except ResultsWriteError as e:
         print(f"culture-sim: error: {e}", file=sys.stderr)

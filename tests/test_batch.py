@@ -27,7 +27,8 @@ from batch_fake import (
     without_wall,
 )
 
-from culture_sim.batch import ResultsFolderError, run_scenario, runner
+from culture_sim import run_scenario
+from culture_sim.batch import ResultsFolderError, runner
 from culture_sim.batch.records import SUMMARY_COLUMNS
 from culture_sim.model.model import EXPOSURE_COLUMNS
 
@@ -129,75 +130,21 @@ def test_serial_and_process_pool_write_the_same_bytes(tmp_path):
     same_results(tmp_path / "serial", tmp_path / "pool", ticks=True)
 
 
-# --- the default pool's head start -------------------------------------------------------------
-def _fork_server_calls(monkeypatch) -> list:
-    calls = []
-    real = runner._start_fork_server
-
-    def spy():
-        calls.append(1)
-        return real()
-
-    monkeypatch.setattr(runner, "_start_fork_server", spy)
-    return calls
-
-
-@pytest.mark.skipif(runner._cores() < 2, reason="the default pool needs two cores")
-def test_default_short_sweep_runs_in_the_driver_without_a_pool(tmp_path, monkeypatch):
-    """A sweep that ends within the head start never starts a worker process."""
-    calls = _fork_server_calls(monkeypatch)
-    monkeypatch.setattr(runner._Engine, "HEAD_START_S", 30.0)  # far above these runs' seconds
+# --- the default pool ---------------------------------------------------------------------------
+@pytest.mark.skipif(runner.cores() < 2, reason="the default pool needs two cores")
+def test_default_pool_has_a_worker_per_core_and_gives_the_serial_bytes(tmp_path):
     default = run_scenario(make_sweep(replicates=2), tmp_path / "d", progress=False, plots=False)
-    assert default.engine == {"kind": "serial", "head_start": True, "runs_in_driver": 4}
-    assert calls == []
+    assert default.engine == {"kind": "process-pool", "workers": min(runner.cores(), 4)}
     run_scenario(make_sweep(replicates=2), tmp_path / "one", workers=1, progress=False, plots=False)
     same_results(tmp_path / "one", tmp_path / "d")
 
 
-@pytest.mark.skipif(runner._cores() < 2, reason="the default pool needs two cores")
-def test_default_long_sweep_moves_to_the_pool_once_it_is_warm(tmp_path, monkeypatch):
-    """Runs go to the driver until the fork server is warm, then to the pool; same bytes."""
-    ready = runner._start_fork_server()  # warm it first: the switch, not the warm-up, is tested
-    deadline = time.monotonic() + 120
-    while ready is not True and not ready.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    runner._forget(ready)
-    calls = _fork_server_calls(monkeypatch)
-    monkeypatch.setattr(runner._Engine, "HEAD_START_S", 0.3)
-    monkeypatch.setattr(runner._Engine, "POOL_PAYS_S", 0.5)
-    monkeypatch.setattr(runner, "_spare_cores", lambda: 1.0)  # as on a quiet machine
-    sweep = make_sweep(replicates=4, sleep=0.4)
-    default = run_scenario(sweep, tmp_path / "d", progress=False, plots=False)
-    assert calls == [1]
-    assert default.engine["kind"] == "process-pool" and default.engine["workers"] == 2
-    assert 1 <= default.engine["runs_in_driver"] < 8
-    run_scenario(make_sweep(replicates=4), tmp_path / "one", workers=1, progress=False, plots=False)
-    same_results(tmp_path / "one", tmp_path / "d")
-
-
-@pytest.mark.skipif(runner._cores() < 2, reason="the default pool needs two cores")
-def test_default_pool_does_not_start_on_a_busy_machine(tmp_path, monkeypatch):
-    """No spare core (load average >= cores): the runs stay in the driver, same bytes."""
-    calls = _fork_server_calls(monkeypatch)
-    monkeypatch.setattr(runner._Engine, "HEAD_START_S", 0.1)
-    monkeypatch.setattr(runner._Engine, "POOL_PAYS_S", 0.0)
-    monkeypatch.setattr(os, "getloadavg", lambda: (2.0 * runner._cores(), 0.0, 0.0))
-    sweep = make_sweep(replicates=2, sleep=0.2)
-    busy = run_scenario(sweep, tmp_path / "busy", progress=False, plots=False)
-    assert busy.engine == {"kind": "serial", "head_start": True, "runs_in_driver": 4}
-    assert calls == []
-    run_scenario(make_sweep(replicates=2), tmp_path / "one", workers=1, progress=False, plots=False)
-    same_results(tmp_path / "one", tmp_path / "busy")
-
-
-def test_no_head_start_with_workers_or_a_run_timeout():
-    """``workers`` or ``run_timeout`` given: every run in a worker process from the start."""
-    for kw in ({"workers": 2}, {"run_timeout": 5.0}):
-        engine = runner._Engine(n_runs=4, **kw)
-        try:
-            assert not engine.head_start and engine.info["kind"] == "process-pool"
-        finally:
-            engine.close()
+def test_a_single_run_stays_in_this_process():
+    engine = runner._Engine(n_runs=1)
+    try:
+        assert engine.info == {"kind": "serial", "workers": 1}
+    finally:
+        engine.close()
 
 
 def test_real_scenario_through_the_cli_serial_and_pool(tmp_path):

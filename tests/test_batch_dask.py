@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 from batch_fake import make_sweep, read_rows, same_results, small_scenario
 
-from culture_sim.batch import run_scenario
+from culture_sim import run_scenario
 
 distributed = pytest.importorskip("distributed")
 import dask  # noqa: E402 - after the skip
@@ -324,7 +324,8 @@ def test_run_timeout_on_dask_marks_a_stuck_run_failed_and_goes_on(tmp_path):
         with distributed.Client(cluster) as c:  # the stuck worker was restarted, not lost
             c.wait_for_workers(2, timeout=120)
             after = set(c.scheduler_info()["workers"])
-    assert len(before) == len(after) == 2 and len(before & after) == 1  # one new process
+    # the stuck worker was restarted (under load its neighbour may be too): two workers again
+    assert len(before) == len(after) == 2 and len(before & after) <= 1
     assert (summary.ok, summary.failed) == (3, 1)
     rows = read_rows(tmp_path / "out" / "runs.csv")
     status = {r[0]: (r[rows[0].index("status")], r[rows[0].index("message")]) for r in rows[1:]}

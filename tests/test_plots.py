@@ -12,7 +12,6 @@ matplotlib.use("Agg")
 import networkx as nx  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-import test_run_imports  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from culture_sim.figures import core as plots  # noqa: E402
@@ -543,119 +542,13 @@ def test_figures_drawn_over_forked_processes_are_those_drawn_in_one(tmp_path):
         np.testing.assert_array_equal(matplotlib.image.imread(p), matplotlib.image.imread(q))
 
 
-#: A demonstrator and one imitator, two short runs: every first-run figure applies to it.
-PAIR = test_run_imports.PAIR
-
-
-def _pair_sweep(tmp_path, text=PAIR):
-    """``(sweep, results folder)``: PAIR run without figures."""
-    from culture_sim.batch.runner import run_scenario, sweep_of
-    from culture_sim.scenario.load import load_scenario
-
-    path = tmp_path / "pair.yaml"
-    path.write_text(text)
-    out = tmp_path / "r"
-    run_scenario(load_scenario(path), out, workers=1, progress=False, plots=False)
-    return sweep_of(load_scenario(path)), out
-
-
-def _ahead_of(sweep):
-    points = None if sweep.points is None else (sweep.paths, sweep.points)
-    scenario = {"path": sweep.source, "content": sweep.content}
-    return plots.draw_ahead(sweep.layout(), scenario, points)
-
-
-def test_first_run_figures_drawn_ahead_are_the_bytes_drawn_from_the_folder(tmp_path):
-    """Drawn from a replay before the tables exist: the same PNG files, byte for byte."""
-    sweep, out = _pair_sweep(tmp_path)
-    ahead = _ahead_of(sweep)
-    res = plots.load_results(out)
-    drawn = ahead.figures_for(res)
-    assert set(drawn) == {"traces", "network", "diffusion_graph"} == plots.FIRST_RUN_FIGURES
-    for name, data in drawn.items():
-        assert data == plots.png_bytes(plots.FIGURES[name](plots.load_results(out))), name
-    # and plot_results writes them as they are, the others drawn from the folder
-    written = plots.plot_results(out, ahead=ahead)
-    for name, data in drawn.items():
-        assert (out / "figures" / f"{name}.png").read_bytes() == data
-    assert {p.name for p in written} >= {"learning_curves.png", "traces.png"}
-
-
-def test_first_run_figures_drawn_ahead_are_not_used_for_another_first_run(tmp_path):
-    """A first run whose rows differ from the replay's (or another scenario): drawn again."""
-    import shutil
-
-    sweep, out = _pair_sweep(tmp_path)
-    ahead = _ahead_of(sweep)
-    assert ahead.figures_for(plots.load_results(out))
-    lines = (out / "exposures.csv").read_text().splitlines(keepends=True)
-    head = lines[0].split(",")
-    error = head.index("error")
-    cells = lines[1].split(",")
-    cells[error] = "12345.5"  # the first run's first row, not as the replay made it
-    changed = tmp_path / "changed"
-    shutil.copytree(out, changed)
-    (changed / "exposures.csv").write_text("".join([lines[0], ",".join(cells), *lines[2:]]))
-    assert ahead.figures_for(plots.load_results(changed)) is None
-    # without its first run, another is the first: not the one drawn ahead
-    no_first = tmp_path / "no_first"
-    shutil.copytree(out, no_first)
-    run_id = head.index("run_id")
-    first = lines[1].split(",")[run_id]
-    kept = [ln for ln in lines[1:] if ln.split(",")[run_id] != first]
-    (no_first / "exposures.csv").write_text("".join([lines[0], *kept]))
-    assert ahead.figures_for(plots.load_results(no_first)) is None
-    # another scenario's manifest
-    other = tmp_path / "other"
-    shutil.copytree(out, other)
-    manifest = json.loads((other / "manifest.json").read_text())
-    manifest["scenario"]["content"]["name"] = "another"
-    (other / "manifest.json").write_text(json.dumps(manifest))
-    assert ahead.figures_for(plots.load_results(other)) is None
-    # in each case plot_results draws them from the folder, as without ahead
-    again = tmp_path / "again"
-    shutil.copytree(changed, again)
-    plots.plot_results(changed, ahead=ahead)
-    plots.plot_results(again)
-    for name in plots.FIRST_RUN_FIGURES:
-        a, b = changed / "figures" / f"{name}.png", again / "figures" / f"{name}.png"
-        assert a.read_bytes() == b.read_bytes(), name
-
-
-def test_first_run_figures_not_reached_ahead_are_drawn_from_the_folder_without_a_replay(
-    tmp_path, monkeypatch
-):
-    """Asked for before any was drawn: drawn after, from the replay made ahead."""
-    import shutil
-
-    sweep, out = _pair_sweep(tmp_path)
-    points = None if sweep.points is None else (sweep.paths, sweep.points)
-    scenario = {"path": sweep.source, "content": sweep.content}
-    ahead = plots.draw_ahead(sweep.layout(), scenario, points, stop=lambda: True)
-    assert ahead.pngs == {} and ahead.figures_for(plots.load_results(out)) == {}
-    again = tmp_path / "again"
-    shutil.copytree(out, again)
-    expected = plots.plot_results(again)
-
-    def no_replay(spec):
-        raise AssertionError("replayed again")
-
-    monkeypatch.setattr(plots, "_replay", no_replay)
-    got = plots.plot_results(out, ahead=ahead)
-    assert [p.name for p in got] == [p.name for p in expected]
-    assert "traces.png" in {p.name for p in got}
-    for p, q in zip(got, expected, strict=True):
-        assert p.read_bytes() == q.read_bytes(), p.name
-
-
 def test_figures_drawn_in_one_process_are_drawn_in_their_registered_order(tmp_path, monkeypatch):
-    """Their messages keep that order; only the forked drawing hands first-run ones first."""
+    """Their messages keep that order."""
     rows = demo_rows(0, 2) + [row(0, "i", e, 1.0 + e) for e in range(2)]
     folder(tmp_path, rows)
     calls = []
     figures = {n: (lambda res, n=n: calls.append(n)) for n in ("a", "b", "c")}
     monkeypatch.setattr(plots, "FIGURES", figures)
-    monkeypatch.setattr(plots, "FIRST_RUN_FIGURES", {"c"})
     monkeypatch.setattr(plots, "import_figure_modules", lambda: None)
     plots.plot_results(tmp_path)
     assert calls == ["a", "b", "c"]

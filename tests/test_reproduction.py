@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from culture_sim.batch.runner import run_scenario
+from culture_sim import run_scenario
 from culture_sim.figures import paper as pf
 from culture_sim.paper import reproduce
 
@@ -326,7 +326,6 @@ def test_a_failing_sweep_stops_the_reproduction_and_starts_no_further_sweep(tmp_
     monkeypatch.setattr(reproduce, "analyse_experiment", lambda *a: None)
     monkeypatch.setattr(reproduce, "analyse_study", lambda *a: None)
     monkeypatch.setattr(runner, "process_pool", lambda n: cf.ThreadPoolExecutor(n))
-    monkeypatch.setattr(reproduce._forkserver, "start", lambda: False)
     with pytest.raises(SystemExit, match="not a results folder"):
         reproduce.reproduce(
             out=tmp_path / "paper", docs=tmp_path / "docs", workers=2, scenarios=SCENARIOS

@@ -793,8 +793,8 @@ def test_loading_builds_the_agents_and_graph_with_the_collector_paused(tmp_path,
 
 
 def test_overlapping_pauses_restore_the_collector_when_the_last_ends():
-    """Runs of one process may overlap in threads (the driver's head start, reproduce):
-    the first to end must not turn the collector back on under the other."""
+    """Runs of one process may overlap in threads (a thread pool given as executor): the
+    first to end must not turn the collector back on under the other."""
     import gc
 
     from culture_sim.scenario.collector import paused_collection

@@ -238,6 +238,11 @@ NO_VIZ = "the [viz] extra is not installed (pip install 'culture-sim[viz]')"
 
 @pytest.fixture
 def solara():
+    if os.environ.get("CULTURE_SIM_REQUIRE_BROWSER") == "1":  # .ci/run: the extra must be there
+        import ipywidgets  # noqa: F401
+        import solara
+
+        return solara
     pytest.importorskip("ipywidgets", reason=NO_VIZ)
     return pytest.importorskip("solara", reason=NO_VIZ)
 

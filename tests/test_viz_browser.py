@@ -2,7 +2,8 @@
 
 Needs Debian's Chromium (/usr/bin/chromium), Playwright for Python (driving that binary: no
 browser download) and the [viz] extra; .ci/run installs all three. Where one is missing the
-test is skipped with the reason, never passed.
+test is skipped with the reason, never passed; with ``CULTURE_SIM_REQUIRE_BROWSER=1`` (as
+.ci/run sets) it fails instead.
 """
 
 from __future__ import annotations
@@ -72,7 +73,15 @@ def _missing() -> str | None:
     return None
 
 
-pytestmark = pytest.mark.skipif(_missing() is not None, reason=str(_missing()))
+REQUIRED = os.environ.get("CULTURE_SIM_REQUIRE_BROWSER") == "1"
+if not REQUIRED:
+    pytestmark = pytest.mark.skipif(_missing() is not None, reason=str(_missing()))
+
+
+@pytest.fixture(autouse=True)
+def _browser_present():
+    if _missing() is not None:  # only reached when REQUIRED
+        pytest.fail(f"CULTURE_SIM_REQUIRE_BROWSER=1 but {_missing()}")
 
 
 def _free_port() -> int:

@@ -57,6 +57,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..scenario.build import RUN_FIELDS
+from ..version import __version__
 from .read import points_cells, read_typed, swept_types
 from .safe_io import open_existing, write_atomic
 
@@ -933,10 +934,8 @@ def now() -> str:
 
 def versions() -> dict:
     """The versions this process runs: the package, Python and the dependencies."""
-    import culture_sim
-
     return {
-        "package": {"name": "culture-sim", "version": culture_sim.__version__},
+        "package": {"name": "culture-sim", "version": __version__},
         "python": sys.version.split()[0],
         "dependencies": {d: _version(d) for d in _DEPENDENCIES if _version(d)},
     }

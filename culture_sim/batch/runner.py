@@ -27,14 +27,9 @@ How a sweep goes (docs/results.md):
   (``KilledWorker`` after ``distributed.scheduler.allowed-failures`` deaths, which may blame
   runs that merely shared the dying workers) the run is tried once more, alone, at the end of
   the sweep, and recorded as failed only if it still kills its worker.
-- The default local pool (no ``workers``, executor, scheduler or ``run_timeout``) gets a
-  *head start*: while its worker processes start (a fork server that imports the model and
-  loads the compiled kernels, a second or two), the runs go one at a time to a thread of the
-  driver; once a worker answers, the remaining runs go to the pool. A sweep that ends before
-  the pool is up never uses it, so the default is never much slower than ``workers=1``.
-  The runs of the head start share the driver's process: one that kills its process (a
-  crash, ``os._exit``, the out-of-memory killer) ends the sweep, as with ``workers=1``;
-  ``--workers N`` or ``--run-timeout`` keep every run in a worker process.
+- The default local pool has one worker process per core (at most one per run); a sweep of
+  one run, or ``workers=1``, runs in this process. The workers fork from a server that has
+  imported the model and loaded the compiled kernels once (:mod:`.warm`).
 - ``resume=True`` completes an interrupted folder: runs with an ``ok`` line are kept, the rest
   (including failed runs) run again, and the files end as those of an uninterrupted sweep.
 """
@@ -44,14 +39,12 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import hashlib
-import importlib
-import importlib.util
 import json
 import logging
+import multiprocessing
 import os
 import signal
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -59,8 +52,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .._forkserver import mp_context
-from .._forkserver import start as start_fork_server
+from ..version import __version__
 from .records import (
     JOURNAL_NAME,
     LOCK_NAME,
@@ -229,7 +221,7 @@ def _referenced_files(runs) -> dict[str, str]:
 
 
 # --- running one run (in a worker) ----------------------------------------------------------
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
@@ -247,7 +239,7 @@ def _execute_one(run_fn: Callable, spec, layout: TableLayout) -> RunOutput:
         records = run_fn(spec)
         return format_run(spec, records, layout, time.perf_counter() - t0)
     except Exception as exc:  # the run failed: record it, the sweep goes on
-        return failed_run(spec, layout, _one_line(exc), time.perf_counter() - t0)
+        return failed_run(spec, layout, one_line(exc), time.perf_counter() - t0)
 
 
 #: Topic of the Dask events by which workers announce the runs they start (``--run-timeout``).
@@ -376,9 +368,7 @@ def stop_on_signals():
 
 
 def _package_version() -> str:
-    import culture_sim
-
-    return culture_sim.__version__
+    return __version__
 
 
 # --- executors ------------------------------------------------------------------------------
@@ -392,29 +382,6 @@ class SerialExecutor(cf.Executor):
             fut.set_result(fn(*args, **kwargs))
         except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
             fut.set_exception(exc)
-        return fut
-
-
-class _DriverThread(cf.Executor):
-    """Runs each submitted call in its own daemon thread of the driver (the head start).
-
-    A daemon thread, so that an interrupted sweep does not wait for the run in it; the
-    caller keeps one run at a time in it (:meth:`_Engine.capacity`).
-    """
-
-    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
-        """Start ``fn(*args, **kwargs)`` in a new thread; return its future."""
-        fut: cf.Future = cf.Future()
-
-        def work() -> None:
-            if not fut.set_running_or_notify_cancel():
-                return
-            try:
-                fut.set_result(fn(*args, **kwargs))
-            except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
-                fut.set_exception(exc)
-
-        threading.Thread(target=work, name="culture-sim-head-start", daemon=True).start()
         return fut
 
 
@@ -471,7 +438,7 @@ def _hand_over(dask_future, fut: cf.Future, task: list) -> None:
         task.clear()
 
 
-def _cores() -> int:
+def cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -490,7 +457,7 @@ BROKEN, KILLED, LOST = "broken-pool", "killed-worker", "connection-lost"
 def process_pool(workers: int, starts=None) -> cf.ProcessPoolExecutor:
     """A local pool of ``workers`` processes as the runner makes them.
 
-    Forked warm from the fork server (:func:`culture_sim._forkserver.mp_context`), ending
+    Forked warm from the fork server (:func:`mp_context`), ending
     with the driver, leaving Ctrl+C to it (:func:`_worker_init`). ``starts``: the queue of
     ``--run-timeout``.
     """
@@ -502,59 +469,22 @@ def process_pool(workers: int, starts=None) -> cf.ProcessPoolExecutor:
     )
 
 
-#: Environment variable naming the file the fork server writes once warm (:mod:`.warm`).
-WARM_READY = "CULTURE_SIM_WARM_READY"
+#: What the fork server imports before it forks a worker.
+WARM_MODULE = "culture_sim.batch.warm"
 
 
-def _spare_cores() -> float:
-    """Cores not busy with other processes (this one's own core counted free), roughly.
+def mp_context():
+    """A fork server's context on POSIX (preloading :data:`WARM_MODULE`), else ``spawn``.
 
-    From the 1-minute load average, which includes the driver itself; the cores' count
-    where there is no load average.
+    Not the global default: importing Mesa sets it to ``spawn`` (each worker would import
+    everything again), and ``fork`` copies whatever threads the driver has. Workers (and the
+    replacements of a broken pool) fork from the server warm.
     """
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):
-        return float(_cores())
-    return _cores() - max(load - 1.0, 0.0) - 1.0
-
-
-def _has_fork_server() -> bool:
-    return mp_context().get_start_method() == "forkserver"
-
-
-def _start_fork_server() -> Path | bool:
-    """Start the local pool's fork server without waiting for it (it warms up meanwhile).
-
-    Returns:
-        The file it writes once warm, or ``True`` if it was running already (or could not
-        be started this way: the pool then starts it itself).
-    """
-    from multiprocessing import forkserver
-
-    if forkserver._forkserver._forkserver_pid is not None:  # started by an earlier sweep
-        return True
-    ready = Path(tempfile.mkdtemp(prefix="culture-sim-warm-")) / "ready"
-    old = os.environ.get(WARM_READY)
-    os.environ[WARM_READY] = str(ready)  # the server inherits the environment
-    try:
-        if not start_fork_server():
-            _forget(ready)
-            return True
-    finally:
-        if old is None:
-            os.environ.pop(WARM_READY, None)
-        else:
-            os.environ[WARM_READY] = old
-    return ready
-
-
-def _forget(ready) -> None:
-    """Remove the warm-up file of :func:`_start_fork_server` and its folder."""
-    if isinstance(ready, Path):
-        with contextlib.suppress(OSError):
-            ready.unlink(missing_ok=True)
-            ready.parent.rmdir()
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload([WARM_MODULE])
+    return ctx
 
 
 class _Engine:
@@ -575,14 +505,6 @@ class _Engine:
         self.owned = executor is None
         self._stack = contextlib.ExitStack()  # undone by close()
         self.run_timeout = run_timeout
-        # the head start of the default pool: whether runs still go to the driver, since when,
-        # and the file its fork server writes once warm (True: the server was warm already)
-        self._head = False
-        self._head_t0: float | None = None
-        self._warming: Path | bool | None = None
-        self.in_driver = 0  # runs made in the driver during the head start
-        self._n_runs = n_runs
-        self._look = 0.0  # when the head start may next consider starting the pool
         self._starts = None
         self._max_in_flight = max_in_flight
         self._capacity_at = (0.0, 0)
@@ -609,7 +531,7 @@ class _Engine:
             self.workers = None
             self.info = {"kind": "dask", "address": self.client.scheduler.address}
         else:
-            n = _cores() if workers is None else int(workers)
+            n = cores() if workers is None else int(workers)
             if n < 1:
                 raise ValueError(f"workers must be >= 1, got {workers}")
             if n_runs is not None:
@@ -619,14 +541,8 @@ class _Engine:
             pool = n > 1 or run_timeout is not None
             if pool and run_timeout is not None:
                 self._starts = mp_context().SimpleQueue()
-            if workers is None and pool and run_timeout is None and _has_fork_server():
-                # the default pool: runs go to the driver until it is up (see the module doc)
-                self.executor = _DriverThread()
-                self._head = True
-                self.info = {"kind": "serial", "head_start": True}
-            else:
-                self.executor = self._new_pool() if pool else SerialExecutor()
-                self.info = {"kind": "process-pool" if pool else "serial"}
+            self.executor = self._new_pool() if pool else SerialExecutor()
+            self.info = {"kind": "process-pool" if pool else "serial"}
         if run_timeout is not None and self._starts is None and self.client is None:
             raise BatchError(
                 "--run-timeout needs local worker processes or a Dask cluster (not an "
@@ -634,7 +550,7 @@ class _Engine:
             )
         if run_timeout is not None and self.client is not None:
             self.client.subscribe_topic(START_TOPIC, self._started_on_dask)
-        if self.workers is not None and not self.head_start:
+        if self.workers is not None:
             self.info["workers"] = self.workers
         self.replaced = 0
         self.worker_deaths = 0
@@ -642,74 +558,8 @@ class _Engine:
         self.started: dict[int, tuple[int, float]] = {}  # run_id -> (worker pid, start)
         self.timed_out: set[int] = set()
 
-    @property
-    def head_start(self) -> bool:
-        """Whether runs still go to the driver while the default pool is not needed or warm."""
-        return self._head
-
-    #: Seconds of runs in the driver after which, if runs remain, the default pool may start
-    #: (a sweep shorter than this never starts a worker process).
-    HEAD_START_S = 1.0
-    #: Seconds of runs that must remain (as estimated from the runs so far) for the pool to
-    #: start: about twice what starting it costs (a fork server that imports the model and
-    #: loads the kernels, a second or two), so that it ends the sweep sooner.
-    POOL_PAYS_S = 4.0
-
-    def _pool_pays(self, elapsed: float) -> bool:
-        """Whether starting the pool now should end the sweep sooner than staying here.
-
-        It needs runs enough left (:data:`POOL_PAYS_S`, from the mean time of the runs so
-        far; unknown counts count as enough) and a core to spare: on a machine already busy
-        (load average at least the cores) more processes only share the same cores.
-        """
-        if self._n_runs is not None:
-            left = (self._n_runs - self.in_driver) * elapsed / max(self.in_driver, 1)
-            if left < self.POOL_PAYS_S:
-                return False
-        return _spare_cores() >= 1
-
-    def poll(self, more: bool) -> None:
-        """During the head start: start the pool when needed, use it once it is warm.
-
-        Args:
-            more: Whether runs remain to be started.
-        """
-        if not self._head:
-            return
-        if self._warming is None:
-            started = self._head_t0
-            now_ = time.monotonic()
-            if (
-                more
-                and started is not None
-                and now_ >= max(started + self.HEAD_START_S, self._look)
-            ):
-                if self._pool_pays(now_ - started):
-                    self._warming = _start_fork_server()
-                else:
-                    self._look = now_ + 0.5  # the load or the estimate may change
-            return
-        if self._warming is not True and not self._warming.exists():
-            return
-        _forget(self._warming)
-        self._head, self._warming = False, None
-        try:
-            self.executor = self._new_pool()
-        except Exception:  # noqa: BLE001 - no pool: every run stays in the driver
-            self.executor = _DriverThread()
-            self.info["pool"] = "failed to start"
-            return
-        self.info = {
-            "kind": "process-pool",
-            "workers": self.workers,
-            "head_start": True,
-            "runs_in_driver": self.in_driver,
-        }
-
     def wait_timeout(self) -> float | None:
         """How long :func:`_drive` may wait for a run before looking again."""
-        if self.head_start:
-            return 0.05  # to notice the warm fork server soon
         # overdue runs and a lost scheduler are looked for every half second
         return 0.5 if self.run_timeout is not None or self.client is not None else None
 
@@ -780,7 +630,7 @@ class _Engine:
 
     @property
     def serial(self) -> bool:
-        return isinstance(self.executor, SerialExecutor | _DriverThread)
+        return isinstance(self.executor, SerialExecutor)
 
     def capacity(self) -> int:
         """How many runs may be in flight now."""
@@ -798,14 +648,9 @@ class _Engine:
                 cap = max(4, 2 * threads)
                 self._capacity_at = (time.monotonic(), cap)
             return cap
-        return 2 * (self.workers or _cores())
+        return 2 * (self.workers or cores())
 
     def submit(self, run_fn, spec, layout) -> cf.Future:
-        if isinstance(self.executor, _DriverThread):
-            if self._head_t0 is None:
-                self._head_t0 = time.monotonic()
-            self.in_driver += 1
-            self.info["runs_in_driver"] = self.in_driver
         announced = self.client is not None and self.run_timeout is not None
         try:
             return self.executor.submit(
@@ -869,7 +714,7 @@ class _Engine:
             # the run's own errors come back as failed lines (_execute_one): these are Dask's
             if self.client is not None and isinstance(exc, (cf.CancelledError, OSError)):
                 return LOST
-            return failed_run(spec, layout, _one_line(exc), None)
+            return failed_run(spec, layout, one_line(exc), None)
 
     def replace(self) -> None:
         """Put a new process pool in place of a broken one."""
@@ -929,7 +774,6 @@ class _Engine:
 
     def abort(self) -> None:
         """Stop everything at once (an interrupted sweep): workers killed, tasks cancelled."""
-        _forget(self._warming)
         if self.owned and isinstance(self.executor, cf.ProcessPoolExecutor):
             self.abort_workers()
             with contextlib.suppress(Exception):
@@ -939,7 +783,6 @@ class _Engine:
             self.close()
 
     def close(self) -> None:
-        _forget(self._warming)
         with self._stack:
             self._close()
 
@@ -1085,7 +928,7 @@ def _dask(scheduler: str | None, scheduler_file: str | None):
         )
     if "error" in outcome:
         raise BatchError(
-            f"cannot reach the Dask scheduler at {where}: {_one_line(outcome['error'])}"
+            f"cannot reach the Dask scheduler at {where}: {one_line(outcome['error'])}"
         ) from None
     client = outcome["client"]
     try:
@@ -1113,7 +956,7 @@ def _check_versions(client) -> None:
         theirs = client.run(_package_version)
     except Exception as exc:  # noqa: BLE001 - a worker without culture_sim
         raise BatchError(
-            f"a Dask worker cannot import culture_sim ({_one_line(exc)}); install "
+            f"a Dask worker cannot import culture_sim ({one_line(exc)}); install "
             f"culture-sim {mine} on every worker"
         ) from exc
     wrong = {w: v for w, v in theirs.items() if v != mine}
@@ -1389,7 +1232,6 @@ def run_scenario(
     progress: bool | None = None,
     run_fn: Callable | None = None,
     overrides=None,
-    plots: bool = True,
     max_in_flight: int | None = None,
     run_timeout: float | None = None,
     checked: bool = True,
@@ -1401,8 +1243,8 @@ def run_scenario(
         out_dir: The results folder (default ``reports/<scenario name>``). It must be missing
             or empty, unless ``resume``, and resolve inside the folder it is named in.
         executor: Any ``concurrent.futures.Executor`` (kept open: it is the caller's).
-            Default: a process pool over all cores (with a head start in the driver while
-            it starts; see the module's doc), or in-process for ``workers=1``.
+            Default: a process pool over all cores (see the module's doc), or in-process
+            for ``workers=1`` or a single run.
         workers: Local worker processes (default: every core).
         scheduler: Address of a Dask scheduler (``tcp://host:8786``).
         scheduler_file: A Dask scheduler file, instead of ``scheduler``.
@@ -1410,18 +1252,12 @@ def run_scenario(
         progress: Draw a progress bar on stderr (default: when stderr is a terminal).
         run_fn: Replace the scenario layer's ``execute_run``.
         overrides: ``--set`` overrides (``PATH=VALUE`` strings), when ``scenario`` is a file.
-        plots: Draw the figures at the end (``culture_sim.figures.core.plot_results``): by a process
-            forked before the runs, which readies matplotlib meanwhile, where that pays
-            (:mod:`culture_sim.figures.process`), else in this one. Either way they are
-            written when this returns.
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (local workers or Dask); a run still going then
             is stopped and recorded as failed, and the sweep goes on (default: no limit).
         checked: Whether the loaded ``scenario`` was checked (``load_scenario``'s
             ``check``; a :class:`Sweep`: not read). If not, it is checked here first, as
-            ``load_scenario`` would (a scenario file is loaded so): the figure process of a
-            long sweep is then forked before the check builds the population, so that it
-            holds no copy of it.
+            ``load_scenario`` would (a scenario file is loaded so).
 
     Returns:
         The :class:`BatchSummary`; its ``exit_code`` is 1 if some runs failed.
@@ -1444,99 +1280,42 @@ def run_scenario(
 
         scenario, overrides = load_scenario(str(scenario), list(overrides or []), check=False), None
         checked = False
-    in_driver = executor is None and not (scheduler or scheduler_file) and run_timeout is None
-    runs_here = in_driver and workers in (None, 1)
-    drawer = None
-    try:
-        if not checked and not isinstance(scenario, Sweep):
-            if plots is True:  # a long sweep's, before the check builds its population
-                drawer = _figure_process(_dump(scenario), runs_here, scenario.n_runs)
-            from ..scenario.load import check_loaded
+    if not checked and not isinstance(scenario, Sweep):
+        from ..scenario.load import check_loaded
 
-            check_loaded(scenario)
-        sweep = sweep_of(scenario, run_fn, overrides)
-        out = resolve_results_folder(out_dir, sweep.name)
-        check_empty(out, resume)
-        layout = sweep.layout()
-        digest = content_sha256(sweep.content)
-        if resume:
-            _resumable(out, digest, sweep.files, layout.tables())
-        runs = sweep.runs
-        n_runs = (
-            sweep.n_runs
-            if sweep.n_runs is not None
-            else (len(runs) if hasattr(runs, "__len__") else None)
-        )
-        run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
-        if drawer is None and plots is True:
-            drawer = _figure_process(sweep.content, runs_here, n_runs, sweep, layout, resume)
-        return _run_engine(
-            sweep,
-            out,
-            layout,
-            digest,
-            resume,
-            runs,
-            n_runs,
-            run_ids,
-            progress,
-            drawer or plots,
-            t0,
-            executor=executor,
-            workers=workers,
-            scheduler=scheduler,
-            scheduler_file=scheduler_file,
-            max_in_flight=max_in_flight,
-            run_timeout=run_timeout,
-        )
-    finally:
-        if drawer is not None:
-            drawer.close()
-
-
-def _figure_process(
-    content: dict,
-    runs_here: bool,
-    n_runs: int | None,
-    sweep: Sweep | None = None,
-    layout=None,
-    resume: bool = False,
-):
-    """Fork the figure process now (:mod:`culture_sim.figures.process`); ``None``: draw here.
-
-    Before the engine and the folder's lock exist, so that the fork holds neither; when the
-    runs go to this process and the traces figure will replay one, after the model is
-    imported here (the runs need it anyway), so that the fork has it too. When the traces
-    figure replays the first run, the process draws the first-run figures from that replay
-    while the runs go (not for a resumed folder, whose first run may be older).
-
-    Without ``sweep``: before the scenario's check, only for a sweep whose figure process
-    forks before it (:func:`~culture_sim.figures.process.forks_early`), after what this
-    process imports before its runs anyway (:data:`~culture_sim.figures.process.DRIVER_MODULES`).
-    """
-    if importlib.util.find_spec("culture_sim.figures.process") is None:
-        return None
-    figures = importlib.import_module("culture_sim.figures.process")
-    early = sweep is None
-    if early and not figures.forks_early(content, n_runs):
-        return None
-    if not figures.can_start(content, n_runs):
-        return None
-    for module in figures.DRIVER_MODULES if early else ():
-        importlib.import_module(module)
-    replays = figures.replays(content)
-    if runs_here and replays:
-        importlib.import_module(figures.REPLAY_MODULE)
-    first_run = None
-    if replays and not early and not resume and sweep.format == "csv":
-        # the first-run figures drawn while the runs go, from the replay the traces figure
-        # makes anyway (a small run: the rule of replays; never forked early)
-        first_run = {
-            "layout": layout,
-            "scenario": {"path": sweep.source, "content": sweep.content},
-            "points": None if sweep.points is None else (sweep.paths, sweep.points),
-        }
-    return figures.start(content, n_runs, first_run)
+        check_loaded(scenario)
+    sweep = sweep_of(scenario, run_fn, overrides)
+    out = resolve_results_folder(out_dir, sweep.name)
+    check_empty(out, resume)
+    layout = sweep.layout()
+    digest = content_sha256(sweep.content)
+    if resume:
+        _resumable(out, digest, sweep.files, layout.tables())
+    runs = sweep.runs
+    n_runs = (
+        sweep.n_runs
+        if sweep.n_runs is not None
+        else (len(runs) if hasattr(runs, "__len__") else None)
+    )
+    run_ids = [s.run_id for s in runs] if isinstance(runs, list | tuple) else None
+    return _run_engine(
+        sweep,
+        out,
+        layout,
+        digest,
+        resume,
+        runs,
+        n_runs,
+        run_ids,
+        progress,
+        t0,
+        executor=executor,
+        workers=workers,
+        scheduler=scheduler,
+        scheduler_file=scheduler_file,
+        max_in_flight=max_in_flight,
+        run_timeout=run_timeout,
+    )
 
 
 def _run_engine(
@@ -1549,7 +1328,6 @@ def _run_engine(
     n_runs,
     run_ids,
     progress,
-    plots,
     t0,
     *,
     executor,
@@ -1606,13 +1384,12 @@ def _run_engine(
             run_ids,
             resume,
             progress,
-            plots,
             t0,
         )
 
 
 def _run_locked(
-    sweep, out, layout, digest, old, engine, runs, n_runs, run_ids, resume, progress, plots, t0
+    sweep, out, layout, digest, old, engine, runs, n_runs, run_ids, resume, progress, t0
 ) -> BatchSummary:
     """The sweep proper, once the folder is locked and checked (see :func:`run_scenario`)."""
     folder = ResultsFolder(out, layout)
@@ -1742,10 +1519,6 @@ def _run_locked(
         pool_replacements=engine.replaced,
         worker_deaths=engine.worker_deaths,
     )
-    if plots:
-        summary.plot_error = _plot(out, None if plots is True else plots)
-        if (out / "figures").is_dir():
-            summary.files["figures"] = out / "figures"
     return summary
 
 
@@ -1785,14 +1558,13 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
     """
     pending: dict[cf.Future, object] = {}
     todo = iter(todo)
-    upcoming = next(todo, None)  # looked ahead: the head start asks whether runs remain
+    upcoming = next(todo, None)
     later = []  # Dask's KilledWorker: rerun alone at the end
     try:
         in_thread = threading.current_thread() is not threading.main_thread()
         while True:
             _STOP.raise_if_set()
             engine.check_scheduler()
-            engine.poll(more=upcoming is not None)
             while upcoming is not None and len(pending) < engine.capacity():
                 pending[engine.submit(run_fn, upcoming, layout)] = upcoming
                 upcoming = next(todo, None)
@@ -1842,20 +1614,3 @@ def _drive(engine: _Engine, run_fn, layout, todo, record) -> None:
     except BaseException:
         engine.cancel(pending)
         raise
-
-
-def _plot(out: Path, drawer=None) -> str | None:
-    """Draw the figures (here, or by ``drawer``, a figure process); return the error, if any."""
-    if drawer is not None:
-        msg = drawer.draw(out)
-    elif importlib.util.find_spec("culture_sim.figures.core") is None:
-        return None
-    else:
-        try:
-            importlib.import_module("culture_sim.figures.core").plot_results(out)
-            msg = None
-        except Exception as exc:  # noqa: BLE001 - the tables stay; the failure is reported
-            msg = _one_line(exc)
-    if msg:
-        print(f"culture-sim: the figures of {out} could not be drawn: {msg}", file=sys.stderr)
-    return msg

@@ -4,30 +4,17 @@ The local process pool forks its workers from a server process (``forkserver``).
 this module in the server loads the scenario layer and the model and runs one tiny run, so
 that the compiled kernels (numba, ``cache=True``) are loaded once, there: every worker forked
 from it, including the replacements of a broken pool, starts warm instead of loading them on
-its first run. When the driver names a file in ``CULTURE_SIM_WARM_READY``, the server
-creates it once warm: the driver's head start then hands the remaining runs to the pool.
+its first run.
 """
 
-import os
+import numpy as np
 
-try:
-    import numpy as np
+from ..model.model import CultureModel
+from ..model.specs import AgentSpec
+from ..scenario import build  # noqa: F401 - the run function's module
 
-    from ..model.model import CultureModel
-    from ..model.specs import AgentSpec
-    from ..scenario import build  # noqa: F401 - the run function's module
-
-    CultureModel(
-        [AgentSpec("m", (20.0, 20.0), np.array([[10, 0], [0, 10]])), AgentSpec("i", (30.0,))],
-        exposures=1,
-        rng=0,
-    ).run()
-except Exception:  # noqa: BLE001, S110 - an optimisation only: workers then warm up themselves
-    pass
-finally:
-    if os.environ.get("CULTURE_SIM_WARM_READY"):
-        try:
-            with open(os.environ["CULTURE_SIM_WARM_READY"], "x"):
-                pass
-        except OSError:
-            pass
+CultureModel(
+    [AgentSpec("m", (20.0, 20.0), np.array([[10, 0], [0, 10]])), AgentSpec("i", (30.0,))],
+    exposures=1,
+    rng=0,
+).run()

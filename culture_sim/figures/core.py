@@ -35,11 +35,14 @@ deterministic, so the replay is that run) and only its last exposures are drawn.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import importlib
 import json
+import multiprocessing
 import sys
 import textwrap
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,17 +70,11 @@ __all__ = [
     "agent_color",
     "last_exposure_traces",
     "graph_records",
-    "Ahead",
-    "draw_ahead",
     "png_bytes",
-    "FIRST_RUN_FIGURES",
 ]
 
 #: Registered results-folder figures, name -> function(results) -> Figure | None.
 FIGURES: dict[str, Callable] = {}
-#: The registered figures drawn from the first run alone (``@figure(name, first_run=True)``):
-#: a figure process may draw them while the runs go (:func:`draw_ahead`).
-FIRST_RUN_FIGURES: set[str] = set()
 #: Modules imported by :func:`plot_results` so that their ``@figure`` functions register.
 FIGURE_MODULES: list[str] = [
     "culture_sim.figures.study",
@@ -121,26 +118,17 @@ PALETTE = [
 ]
 
 
-def figure(name: str, *, first_run: bool = False):
+def figure(name: str):
     """Register ``fn(results) -> Figure | None`` as the results figure ``figures/name.png``.
 
     Args:
         name: The file's name, without ``.png``.
-        first_run: In a folder without ``ticks.csv`` and without a sample of the arms, the
-            figure reads nothing but the manifest's scenario (:attr:`Results.content` and
-            its path) and the first run's rows of ``exposures`` (the lowest ``run_id``):
-            a figure process may then draw it from a replay of that run while the other
-            runs go (:func:`draw_ahead`).
     """
     if not name or "/" in name or name.startswith("."):
         raise ValueError(f"a figure name is a plain file name, got {name!r}")
 
     def register(fn):
         FIGURES[name] = fn
-        if first_run:
-            FIRST_RUN_FIGURES.add(name)
-        else:
-            FIRST_RUN_FIGURES.discard(name)
         return fn
 
     return register
@@ -741,28 +729,11 @@ def import_figure_modules() -> None:
         importlib.import_module(mod)
 
 
-def first_draw() -> None:
-    """Draw a small figure with text, unsaved: matplotlib's first drawing loads its fonts.
-
-    A figure process does it while it waits, so that its figures (and the processes it
-    forks to draw them) start with the fonts loaded.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    fig, ax = new_figure()
-    ax.plot([0, 1], [0, 1], label="a")
-    ax.legend()
-    ax.set_title("a")
-    fig.suptitle("a")
-    FigureCanvasAgg(fig).draw()
-
-
 def plot_results(
     out_dir: str | Path,
     names: Sequence[str] | None = None,
     *,
     processes: int = 1,
-    ahead: Ahead | None = None,
 ) -> list[Path]:
     """Draw every applicable registered figure into ``out_dir/figures/*.png``.
 
@@ -771,11 +742,7 @@ def plot_results(
         names: Only these figures (default: all registered).
         processes: Draw the figures over up to this many processes forked from this one
             once the tables are loaded (where ``fork`` exists; the same files, in less time
-            when cores are free). A figure process of ``culture-sim run`` does; by default
-            they are drawn here.
-        ahead: First-run figures drawn before the tables existed (:func:`draw_ahead`):
-            written as they are if the folder's first run is the one they were drawn from
-            (:meth:`Ahead.figures_for`), else drawn again.
+            when cores are free); by default they are drawn here.
 
     Returns:
         The files written, in the order of :data:`FIGURES`.
@@ -784,32 +751,12 @@ def plot_results(
     results = load_results(out_dir)
     folder = Path(out_dir) / "figures"
     chosen = [n for n in FIGURES if names is None or n in names]
-    drawn = ahead.figures_for(results) if ahead is not None else None
-    if drawn is None:
-        drawn = {}
-    elif ahead.replayed is not None:
-        results._cache["replayed"] = ahead.replayed  # its first run: the same replay
-    written = {}
-    for name in chosen:
-        if drawn.get(name) is not None:
-            subfolder(folder.parent, folder.name)
-            written[name] = _write_png(folder / f"{name}.png", drawn[name])
-    rest = [n for n in chosen if n not in drawn]
-    processes = min(processes, len(rest))
-    if processes > 1 and "fork" in _start_methods():
-        # the first-run figures first: the graph figures and the replayed traces are the
-        # longest (in one process the registered order stays: the messages' order)
-        rest.sort(key=lambda n: n not in FIRST_RUN_FIGURES)
-        written.update(zip(rest, _draw_forked(results, rest, folder, processes), strict=True))
+    processes = min(processes, len(chosen))
+    if processes > 1 and "fork" in multiprocessing.get_all_start_methods():
+        written = _draw_forked(results, chosen, folder, processes)
     else:
-        written.update((name, _draw(results, name, folder)) for name in rest)
-    return [written[n] for n in chosen if written.get(n) is not None]
-
-
-def _start_methods() -> list[str]:
-    import multiprocessing
-
-    return multiprocessing.get_all_start_methods()
+        written = [_draw(results, name, folder) for name in chosen]
+    return [path for path in written if path is not None]
 
 
 def _draw(results: Results, name: str, folder: Path) -> Path | None:
@@ -843,10 +790,6 @@ def _draw_forked(results: Results, names: list[str], folder: Path, processes: in
     takes the next figure when it is free. A process that dies fails its figure, reported
     like a figure that raises.
     """
-    import concurrent.futures as cf
-    import multiprocessing
-    from concurrent.futures.process import BrokenProcessPool
-
     global _FORKED
     _FORKED = (results, folder)
     try:
@@ -903,123 +846,6 @@ def _write_png(path: Path, data: bytes) -> Path:
     either name is never written through (:func:`~culture_sim.batch.safe_io.write_atomic`).
     """
     return write_atomic(path, data, sync=False)
-
-
-# --- first-run figures drawn ahead ----------------------------------------------------------
-@dataclass
-class Ahead:
-    """The first-run figures drawn before the tables existed (:func:`draw_ahead`).
-
-    Attributes:
-        rows: The first run's ``exposures`` rows they were drawn from, as a folder of that
-            run alone reads them.
-        scenario: The manifest's ``content`` and ``path`` of the scenario they were drawn
-            from, as read back.
-        pngs: ``{name: PNG bytes, or None when the figure does not apply}``; a figure that
-            failed, or was not reached, is not there.
-        replayed: The replay of the first run (``(run_id, None, ticks)``), for the traces
-            figure if it was not reached.
-    """
-
-    rows: object
-    scenario: dict
-    pngs: dict
-    replayed: tuple | None = None
-
-    def figures_for(self, res: Results) -> dict | None:
-        """:attr:`pngs` if ``res`` would give the same figures, else ``None``.
-
-        That is: the folder has no ``ticks.csv``, no sample of the arms, the same scenario
-        and, as its first run, the same rows (values, columns, types, order and index).
-        Otherwise (a failed first run, another scenario, a column typed otherwise in the
-        whole table than in one run...) they are drawn again from the folder.
-        """
-        if res.sample is not None or res.ticks is not None:
-            return None
-        if _drawn_from(res) != self.scenario:
-            return None
-        ex = res.exposures
-        first = ex[ex["run_id"] == ex["run_id"].min()] if len(ex) else ex
-        mine = self.rows
-        same = (
-            first.columns.equals(mine.columns)
-            and first.index.equals(mine.index)
-            and first.dtypes.equals(mine.dtypes)
-            and first.equals(mine)
-        )
-        return dict(self.pngs) if same else None
-
-
-def draw_ahead(
-    layout, scenario: Mapping, points=None, stop: Callable[[], bool] | None = None
-) -> Ahead | None:
-    """Draw the first-run figures (:data:`FIRST_RUN_FIGURES`) before the tables exist.
-
-    The scenario's first run is replayed with its ticks (the replay the traces figure makes
-    anyway), its records written as a results folder of that run alone, in a temporary
-    directory removed once read, and the figures drawn from it. They are kept in memory:
-    nothing is written where the results go; :func:`plot_results` writes them once the
-    tables exist, if they match (:meth:`Ahead.figures_for`).
-
-    Args:
-        layout: The sweep's :class:`~culture_sim.batch.records.TableLayout`.
-        scenario: The ``path`` and ``content`` (resolved) the manifest records.
-        points: ``(paths, points)`` of the sweep's ``points.csv``, if it has one.
-        stop: Asked before each figure; once it answers true, the figures not drawn yet
-            are left to :func:`plot_results`.
-
-    Returns:
-        The figures, or ``None`` when the scenario has no run.
-    """
-    import shutil
-    import tempfile
-
-    from ..batch.records import ResultsFolder, format_run, now, write_manifest, write_points
-    from ..scenario.build import run_records
-
-    import_figure_modules()
-    content, source = scenario.get("content"), scenario.get("path")
-    spec = _run_spec(content, source, None)
-    if spec is None:
-        return None
-    run_id, result, ticks = _replay(spec)
-    one_run = format_run(spec, run_records(result), layout, 0.0)
-    del result
-    tmp = Path(tempfile.mkdtemp(prefix="culture-sim-ahead-"))
-    try:
-        folder = ResultsFolder(tmp / "results", layout)
-        folder.open()
-        folder.write(one_run)
-        folder.finalize()
-        if points is not None:
-            write_points(tmp / "results", *points)
-        write_manifest(
-            tmp / "results",
-            scenario={"path": source, "content": content},
-            executor={},
-            runs={},
-            started=now(),
-        )
-        res = load_results(tmp / "results")
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    res._cache["replayed"] = (run_id, None, ticks)
-    pngs: dict = {}
-    for name in [n for n in FIGURES if n in FIRST_RUN_FIGURES]:
-        if stop is not None and stop():
-            break
-        try:
-            fig = FIGURES[name](res)
-        except Exception:  # noqa: BLE001, S112 - drawn again from the folder, which reports it
-            continue
-        pngs[name] = None if fig is None else png_bytes(fig)
-    return Ahead(res.exposures, _drawn_from(res), pngs, res._cache["replayed"])
-
-
-def _drawn_from(res: Results) -> dict:
-    """The manifest's scenario ``content`` and ``path`` of ``res``: what its figures show."""
-    scen = (res.manifest or {}).get("scenario") or {}
-    return {k: scen.get(k) for k in ("content", "path")}
 
 
 # --- built-in figures -------------------------------------------------------------------------
@@ -1250,10 +1076,7 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
         spec = _first_run_spec(res)
         if spec is None:
             return None
-        replayed = res._cache.get("replayed")  # by draw_ahead, which replayed it already
-        if replayed is None or replayed[0] != spec.run_id:
-            replayed = _replay(spec)
-        run_id, _, ticks = replayed
+        run_id, _, ticks = _replay(spec)
     ticks = ticks[ticks["run_id"] == run_id]
     meta = res.exposures[res.exposures["run_id"] == run_id].drop_duplicates("agent")
     if set(ticks["agent"]) != set(meta["agent"]):
@@ -1361,7 +1184,7 @@ def _resets(content: dict | None, agent: str, meta) -> bool:
     return bool(sync)
 
 
-@figure("traces", first_run=True)
+@figure("traces")
 def traces(res: Results):
     """The paint trace of each agent's last exposure in the first run (demonstrators first)."""
     got = last_exposure_traces(res)
@@ -1402,7 +1225,7 @@ def _generation(meta, agent) -> float:
     return float(g.iloc[0]) if len(g) and not _isnan(g.iloc[0]) else 1e9
 
 
-@figure("network", first_run=True)
+@figure("network")
 def network(res: Results):
     """The observation graph of the first run, arrows in the direction of transmission.
 

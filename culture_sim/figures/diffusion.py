@@ -115,7 +115,7 @@ def fidelity_distance(res: Results):
     return fig
 
 
-@figure("diffusion_graph", first_run=True)
+@figure("diffusion_graph")
 def diffusion_graph(res: Results):
     """The first run's graph coloured by acquisition exposure and by final tradition."""
     import networkx as nx

@@ -33,8 +33,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import _forkserver
-
 __all__ = [
     "EXPERIMENTS",
     "STUDIES",
@@ -634,9 +632,6 @@ def reproduce(
     with contextlib.ExitStack() as stack:
         pool = None
         if workers > 1:
-            # it imports the model and loads the kernels while this process imports the
-            # runner and loads the scenarios (about as long), instead of after them
-            _forkserver.start()
             from ..batch.runner import process_pool
 
             pool = stack.enter_context(process_pool(workers))
