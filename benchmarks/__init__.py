@@ -1,1 +1,1 @@
-"""Benchmarks of culture_sim (issue 7): run ``python -m benchmarks``."""
+"""Benchmarks of culture_sim: run ``python -m benchmarks``."""

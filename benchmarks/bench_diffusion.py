@@ -1,4 +1,4 @@
-"""What the diffusion measures (issue 12) add to a 10,000-arm run.
+"""What the diffusion measures add to a 10,000-arm run.
 
 The W2 workload (10,000 arms, Watts-Strogatz, 5 demonstrators on pattern (c), 10 exposures,
 ``measures=False`` so that the per-exposure fidelity path, timed elsewhere, does not hide the

@@ -1,4 +1,4 @@
-"""The benchmark suite of issue 7: ``python -m benchmarks`` (or ``python benchmarks/run.py``).
+"""The benchmark suite: ``python -m benchmarks`` (or ``python benchmarks/run.py``).
 
 Workloads (figures are medians over ``--repeats`` runs, at least 5 by default):
 

@@ -1,4 +1,4 @@
-"""The workloads of issue 7, built directly from AgentSpec / CultureModel (no scenario layer)."""
+"""The in-process workloads, built directly from AgentSpec / CultureModel (no scenario layer)."""
 
 from __future__ import annotations
 

@@ -96,7 +96,7 @@ def in_order(head: list[str], columns: list[str]) -> bool:
 def check_folder(out: Path, swept: list[str], n_runs: int, ticks: bool) -> tuple[list, list]:
     head, rows = read(out / "exposures.csv")
     assert in_order(head, ["run_id", "replicate", "seed", "point_id", *swept, *EXPOSURE_COLS])
-    assert {"birth", "age", "majority_share"} <= set(head)  # issue 11's additions
+    assert {"birth", "age", "majority_share"} <= set(head)  # the transmission and turnover columns
     rhead, runs = read(out / "runs.csv")
     assert in_order(rhead, ["run_id", "replicate", "seed", "point_id", *swept, *RUN_COLS])
     assert {"majority_share", "tradition_survival"} <= set(rhead)

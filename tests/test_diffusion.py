@@ -1,4 +1,4 @@
-"""Diffusion: who acquired a behaviour, when, from whom (issue 12, "What must be shown")."""
+"""Diffusion: who acquired a behaviour, when, from whom."""
 
 from __future__ import annotations
 

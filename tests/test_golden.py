@@ -35,7 +35,7 @@ SLOW = {
     "two_communities",
     "traits_side_by_side",
 }
-# sobol_s7 (12,288 runs, added with issue 16) is recorded by its runs.csv only: its
+# sobol_s7 (12,288 runs) is recorded by its runs.csv only: its
 # exposures.csv would be 7 MB gzipped; runs.csv pins every run's point and seed.
 #: Per-scenario timeouts (s) beyond the default 600: sobol_s7 is ~90 s of CPU on the compiled
 #: engine, much more on the reference one, and longer on a loaded machine.
@@ -53,11 +53,11 @@ NEW_SINCE_FIXTURES |= {"inference_conformity"}
 NEW_SINCE_FIXTURES |= {"traits_conformity", "traits_side_by_side"}
 #: Columns whose meaning changed on purpose since the fixtures were made (column -> why).
 CHANGED: dict[str, str] = {
-    # issue 16: swept values that are mappings or lists are no longer repeated on every row
+    # swept values that are mappings or lists are no longer repeated on every row
     # of exposures.csv and runs.csv; they are in points.csv (as JSON), joined by point_id
     "graph": "the swept graph mapping moved to points.csv (topology study)",
     "alice.metric": "the swept metric mapping moved to points.csv (fidelity_chain study)",
-    "converged_tick": "issue 12: now an alias of stable_tick, every imitator periodic for "
+    "converged_tick": "an alias of stable_tick, every imitator periodic for "
     "measures.stable_for exposures (default 3) instead of one window, which a random arm can "
     "satisfy by chance",
 }

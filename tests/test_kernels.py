@@ -309,7 +309,7 @@ def test_measures_off_leaves_only_the_fidelity_columns_empty():
     assert off.summary["traditions"] is None and on.summary["traditions"] is not None
 
 
-# --- transmission rules, copy noise and turnover (issue 11) ----------------------------------
+# --- transmission rules, copy noise and turnover ---------------------------------------------
 @pytest.mark.parametrize(
     "transmission,turnover",
     [

@@ -158,7 +158,7 @@ def test_labels_of_one_joint_count_do_not_depend_on_the_batches():
     assert len(set(whole[0].tolist())) >= 4  # the seed and several emergent classes
 
 
-# --- the minimal period of the class keys, linear in the exposure length (issue 13) ----------
+# --- the minimal period of the class keys, linear in the exposure length ---------------------
 def _brute_period(row) -> int:
     """The smallest ``q <= T // 2`` with ``c[t] = c[t - q]`` for every ``t >= q``, else ``T``."""
     T = len(row)

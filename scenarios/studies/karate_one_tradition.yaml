@@ -1,4 +1,4 @@
-# Study: open diffusion of one behaviour on Zachary's karate club (issue 12).
+# Study: open diffusion of one behaviour on Zachary's karate club.
 # The 34 members are 34 identical [20,20,20] arms; the club officer (node 33) performs
 # pattern (c) and everyone else learns by ALICE (action metric, loose matching 0.1). Friends
 # observe each other (undirected GraphML: mutual observation); an imitator attends to one

@@ -1,4 +1,4 @@
-# Study: two traditions on a graph of two communities, at two densities of bridges (issue 12).
+# Study: two traditions on a graph of two communities, at two densities of bridges.
 # 80 identical [20,20,20] arms in two communities of 40 (stochastic block model, edge
 # probability 0.2 within a community, graphs made by graphs/make_graphs.py). Node 0 (first
 # community) performs pattern (a), node 40 (second) pattern (c); everyone else learns (action
