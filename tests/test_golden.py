@@ -1,19 +1,18 @@
 """Every shipped scenario gives the results it gave before (golden fixtures).
 
-``tests/golden/`` holds the tables of every scenario in ``scenarios/`` as recorded by
-``tests/golden/make_golden.py`` at commit 6bb387e (version 0.1, before the second round of work);
-the diffusion studies added since (``karate_*``, ``two_communities``) were recorded when they
-were added. ``acquisitions.csv`` and ``traditions.csv`` were recorded beside the existing
-fixtures when those tables were added (``make_golden.py --tables``), which left the others
-as they were.
+``tests/golden/<scenario>/`` holds the tables of every scenario in ``scenarios/`` as recorded by
+``tests/golden/make_golden.py``, with ``provenance.json`` (the commit and versions they were
+recorded at, and the replicate count where a large study was recorded with fewer).
 New versions may add columns and files; the recorded columns must hold the same text, row by
 row, on both engines. The reference engine is checked on the first replicate of each point
-(replicate seeds do not depend on how many replicates run), the compiled one on every run.
+(replicate seeds do not depend on how many replicates run), the compiled one on every
+recorded run.
 """
 
 from __future__ import annotations
 
 import gzip
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -35,8 +34,6 @@ SLOW = {
     "two_communities",
     "traits_side_by_side",
 }
-# sobol_s7 (12,288 runs) is recorded by its runs.csv only: its
-# exposures.csv would be 7 MB gzipped; runs.csv pins every run's point and seed.
 #: Per-scenario timeouts (s) beyond the default 600: sobol_s7 is ~90 s of CPU on the compiled
 #: engine, much more on the reference one, and longer on a loaded machine.
 LONG = {"sobol_s7": 5400}
@@ -61,6 +58,12 @@ CHANGED: dict[str, str] = {
     "measures.stable_for exposures (default 3) instead of one window, which a random arm can "
     "satisfy by chance",
 }
+
+
+def _recorded_replicates(scenario: Path) -> int | None:
+    """The replicate count the fixture of ``scenario`` was recorded with, if not its own."""
+    path = GOLDEN / scenario.stem / "provenance.json"
+    return json.loads(path.read_text()).get("replicates") if path.exists() else None
 
 
 def _read(path: Path) -> pd.DataFrame:
@@ -126,8 +129,6 @@ def _run(scenario: Path, out: Path, *extra: str) -> None:
 
 def _params(engine: str):
     for path in SCENARIOS:
-        if path.stem in NEW_SINCE_FIXTURES:
-            continue
         slow = path.stem in SLOW or (engine == "reference" and path.stem in SLOW_REFERENCE)
         marks = [pytest.mark.slow] if slow else []
         if path.stem in LONG:
@@ -139,16 +140,13 @@ def _params(engine: str):
 def test_scenario_gives_the_recorded_results(scenario, engine, tmp_path):
     extra = ["--set", f"engine={engine}"]
     subset = engine == "reference"
-    if subset:
-        extra += ["--set", "replicates=1"]
+    replicates = 1 if subset else _recorded_replicates(scenario)
+    if replicates is not None:
+        extra += ["--set", f"replicates={replicates}"]
     _run(scenario, tmp_path / "out", *extra)
     _compare(GOLDEN / scenario.stem, tmp_path / "out", subset)
 
 
 def test_every_scenario_has_a_fixture():
-    missing = [
-        p.stem
-        for p in SCENARIOS
-        if not (GOLDEN / p.stem).is_dir() and p.stem not in NEW_SINCE_FIXTURES
-    ]
+    missing = [p.stem for p in SCENARIOS if not (GOLDEN / p.stem).is_dir()]
     assert not missing, f"no golden fixture for {missing}: run tests/golden/make_golden.py"

@@ -19,7 +19,7 @@ import pandas as pd
 
 from ..figures import paper as pf
 from ..measures import fidelity as measures
-from .reproduce import (
+from .verdicts import (
     FIGURE_DPI,
     MOST,
     NOT_REPRODUCED,

@@ -30,8 +30,20 @@ import platform
 import shutil
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
+
+from .claims import STUDY_SECTIONS
+from .claims import analyse as analyse_claim
+from .verdicts import (
+    EXPERIMENTS,
+    NOT_REPRODUCED,
+    PARTLY,
+    REPRODUCED,
+    STUDIES,
+    Claim,
+    Experiment,
+    share_rule,
+)
 
 __all__ = [
     "EXPERIMENTS",
@@ -47,14 +59,6 @@ __all__ = [
     "NOT_REPRODUCED",
     "share_rule",
 ]
-
-#: Resolution of the report's figures (legible on screen and in print).
-FIGURE_DPI = 150
-
-REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
-#: Share of seeds that must show a per-run outcome for "reproduced" (else "partly" when at
-#: least :data:`SOME` of them do). The paper shows one run; we ask for most of ten.
-MOST, SOME = 0.8, 0.5
 
 #: The source checkout this module lives in (an editable install); a regular install has none.
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,129 +86,6 @@ def paper_scenarios(directory: str | Path | None = None) -> Path:
         "root, or pass --scenarios DIR)",
         file=str(candidates[0]),
     )
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """One paper experiment: its scenario file and its reduced (``--quick``) version.
-
-    ``folder``: ``paper`` (``scenarios/paper/``), or a sibling folder of it such as
-    ``studies`` for the studies beyond the paper that the report carries (:data:`STUDIES`).
-    """
-
-    key: str
-    file: str
-    title: str
-    quick: tuple[str, ...] = ()
-    folder: str = "paper"
-
-
-EXPERIMENTS: list[Experiment] = [
-    Experiment("fig4", "fig4_behaviours.yaml", "§6.1 Fig. 4: the model behaviours"),
-    Experiment(
-        "s7_1",
-        "s7_1_loose_matching.yaml",
-        "§7.1 Fig. 5: loose vs exact matching",
-        ("replicates=4", "exposures=6"),
-    ),
-    Experiment(
-        "s7_2",
-        "s7_2_synchronisation.yaml",
-        "§7.2 Fig. 6: synchronisation vs none",
-        ("replicates=4", "exposures=6"),
-    ),
-    Experiment(
-        "s7_3",
-        "s7_3_proprioception.yaml",
-        "§7.3 Fig. 7: proprioception vs none",
-        ("replicates=4", "exposures=6"),
-    ),
-    Experiment("s7_4_growth", "s7_4_growth.yaml", "§7.4 Fig. 8: growth", ("replicates=3",)),
-    Experiment(
-        "s7_4_shrink",
-        "s7_4_shrink_regrow.yaml",
-        "§7.4 Fig. 9: shrink and regrow",
-        ("replicates=3",),
-    ),
-    Experiment(
-        "s8_1_fig10",
-        "s8_1_chain_fig10.yaml",
-        "§8.1 Fig. 10: 3-2-3 chain, pattern (b)",
-        ("replicates=3",),
-    ),
-    Experiment(
-        "s8_1_fig11",
-        "s8_1_chain_fig11.yaml",
-        "§8.1 Fig. 11: 3-6-3 chain, pattern (a)",
-        ("replicates=3",),
-    ),
-    Experiment(
-        "s8_1_fig12", "s8_1_chain_fig12.yaml", "§8.1 Fig. 12: 6-3-6 chain", ("replicates=3",)
-    ),
-    Experiment(
-        "s8_2_ring6",
-        "s8_2_ring6.yaml",
-        "§8.2 Fig. 13: ring of 6 [15]*4",
-        ("replicates=4", "exposures=30"),
-    ),
-    Experiment(
-        "s8_2_ring6_mixed",
-        "s8_2_ring6_mixed.yaml",
-        "§8.2 Fig. 14: ring of 6, [20]*3 / [10]*5",
-        ("replicates=4", "exposures=30"),
-    ),
-    Experiment(
-        "s8_2_ring3",
-        "s8_2_ring3.yaml",
-        "§8.2 Figs. 15-16: ring of 3 [15]*4",
-        ("replicates=4", "exposures=30"),
-    ),
-]
-
-
-#: Studies beyond the paper whose sections the report also carries (no verdict: the paper has
-#: no claim about them), each analysed by :data:`STUDY_SECTIONS`.
-STUDIES: list[Experiment] = [
-    Experiment(
-        "fig10_correspondence",
-        "fig10_correspondence.yaml",
-        "Beyond the paper: Fig. 10 (3 -> 2 -> 3) under each correspondence mapping",
-        ("replicates=2", "exposures=10"),
-        folder="studies",
-    ),
-]
-
-
-@dataclass
-class Claim:
-    """One checkable claim of docs/alice.md §9, measured.
-
-    Attributes:
-        key: Short id (``7.1``, ``8.1-fig10`` ...).
-        title: Heading.
-        paper: What the paper says.
-        rule: The verdict rule, in words (the code below applies it).
-        measured: Markdown lines with our numbers.
-        verdict: :data:`REPRODUCED`, :data:`PARTLY` or :data:`NOT_REPRODUCED`.
-        differences: Where we differ from the paper, and why.
-        figures: ``(file name, caption)`` of the figures drawn for it.
-    """
-
-    key: str
-    title: str
-    paper: str
-    rule: str
-    measured: list[str] = field(default_factory=list)
-    verdict: str = NOT_REPRODUCED
-    differences: list[str] = field(default_factory=list)
-    figures: list[tuple[str, str]] = field(default_factory=list)
-
-
-def share_rule(share: float) -> str:
-    """The verdict of a per-seed outcome seen in ``share`` of the seeds."""
-    if share >= MOST:
-        return REPRODUCED
-    return PARTLY if share >= SOME else NOT_REPRODUCED
 
 
 # --- running -----------------------------------------------------------------------------------
@@ -454,13 +335,11 @@ def _drive_sweeps(
 
 
 def analyse(key: str, tables: dict, fig_dir: Path, others: Sequence = ()) -> Claim:
-    """The claim of experiment ``key`` measured from its tables (:mod:`.paper_claims`).
+    """The claim of experiment ``key`` measured from its tables (:mod:`.claims`).
 
     ``others``: ``(master seed, tables)`` of reruns under other master seeds (§7.1-7.3).
     """
-    from . import claims as paper_claims
-
-    return paper_claims.analyse(key, tables, fig_dir, others)
+    return analyse_claim(key, tables, fig_dir, others)
 
 
 def analyse_experiment(key: str, out: Path, fig_dir: Path) -> Claim:
@@ -482,16 +361,14 @@ def analyse_experiment(key: str, out: Path, fig_dir: Path) -> Claim:
 
 
 def analyse_study(key: str, out: Path, fig_dir: Path) -> list[str]:
-    """The report section of study ``key`` (``paper_claims.STUDY_SECTIONS``) from ``out/<key>``.
+    """The report section of study ``key`` (``claims.STUDY_SECTIONS``) from ``out/<key>``.
 
     A function of paths only, like :func:`analyse_experiment`.
     """
     import matplotlib
 
     matplotlib.use("Agg")
-    from . import claims as paper_claims
-
-    return paper_claims.STUDY_SECTIONS[key](out / key, fig_dir, out)
+    return STUDY_SECTIONS[key](out / key, fig_dir, out)
 
 
 def _load_average() -> float | None:

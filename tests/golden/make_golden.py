@@ -1,25 +1,30 @@
-"""Record the results of every scenario in ``scenarios/`` as golden fixtures.
+"""Record the results of the shipped scenarios in ``scenarios/`` as golden fixtures.
 
-Run once, from the repository root, on the commit *before* a change that must not change
-results; ``tests/test_golden.py`` then compares every later version against these files::
+Run from the repository root, on the commit *before* a change that must not change results;
+``tests/test_golden.py`` then compares every later version against these files::
 
-    python tests/golden/make_golden.py
+    python tests/golden/make_golden.py                   # every scenario
+    python tests/golden/make_golden.py chain turnover    # only these (file stems)
 
-Tables added later are recorded beside the existing fixtures, which stay as they are, by naming
-them (and, optionally, the scenarios by file stem)::
+Each scenario is run on the compiled engine with one worker and no figures; every CSV table
+it writes (``runs.csv`` without ``wall_s``, ``exposures.csv``, ``ticks.csv``, ``points.csv``,
+``diffusion.csv``, ...) is stored gzipped under ``tests/golden/<scenario file stem>/``, with
+``provenance.json`` beside them: the commit, the package and library versions, and the
+replicate count used. Large studies are recorded with fewer replicates (:data:`REPLICATES`;
+replicate seeds do not depend on the count) and only their ``runs.csv`` where the other tables
+would be large (:data:`RUNS_ONLY`). Later versions may add columns and tables: the test
+compares what is recorded here, value by value as text.
+
+Tables added later can be recorded beside the existing fixtures, which stay as they are::
 
     python tests/golden/make_golden.py --tables acquisitions.csv traditions.csv -- chain ring
-
-Each scenario is run on the compiled engine with one worker and no figures; its tables
-(``runs.csv`` without ``wall_s``, ``exposures.csv`` and, where written, ``ticks.csv``) are stored
-gzipped under ``tests/golden/<scenario file stem>/``. Later versions may add columns: the test
-compares the columns recorded here, value by value as text.
 """
 
 from __future__ import annotations
 
 import argparse
 import gzip
+import json
 import shutil
 import subprocess
 import sys
@@ -28,7 +33,18 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
-TABLES = ("runs.csv", "exposures.csv", "ticks.csv")
+#: Replicates recorded for the large studies (the others: the scenario's own count).
+REPLICATES = {
+    "emergence_rings": 2,
+    "fidelity_chain": 2,
+    "topology": 2,
+    "karate_one_tradition": 2,
+    "karate_two_traditions": 2,
+    "two_communities": 2,
+}
+#: Studies recorded by their runs.csv alone (sobol_s7: 12,288 runs; its exposures.csv would be
+#: 7 MB gzipped, and runs.csv pins every run's point and seed).
+RUNS_ONLY = {"sobol_s7"}
 
 
 def scenario_files() -> list[Path]:
@@ -56,6 +72,61 @@ def run(scenario: Path, out: Path, *extra: str) -> None:
     subprocess.run(cmd, check=True, cwd=ROOT)
 
 
+def provenance(replicates: int | None) -> dict:
+    """The commit and versions the fixtures are recorded at."""
+    import importlib.metadata as md
+    import platform
+
+    def version(name: str) -> str | None:
+        try:
+            return md.version(name)
+        except md.PackageNotFoundError:
+            return None
+
+    commit = subprocess.run(
+        ["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT
+    ).stdout.strip()
+    return {
+        "commit": commit or None,
+        "python": platform.python_version(),
+        "versions": {n: version(n) for n in ("culture-sim", "numpy", "numba", "mesa", "networkx")},
+        "replicates": replicates,
+    }
+
+
+def record(scenario: Path, tables: tuple[str, ...] | None = None) -> None:
+    """Run ``scenario`` and store its tables under ``tests/golden/<stem>/``.
+
+    ``tables``: only these, beside the fixtures already there (default: every CSV table the
+    run writes, replacing the scenario's fixtures).
+    """
+    dest = HERE / scenario.stem
+    replicates = REPLICATES.get(scenario.stem)
+    if tables is not None:  # beside the recorded fixtures: with their replicate count
+        recorded = dest / "provenance.json"
+        replicates = json.loads(recorded.read_text()).get("replicates") if recorded.exists() else None
+    extra = ["--set", "engine=fast"]
+    if replicates is not None:
+        extra += ["--set", f"replicates={replicates}"]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out"
+        run(scenario, out, *extra)
+        if tables is None:
+            shutil.rmtree(dest, ignore_errors=True)
+            written = sorted(p.name for p in out.glob("*.csv"))
+            tables = ("runs.csv",) if scenario.stem in RUNS_ONLY else tuple(written)
+        dest.mkdir(parents=True, exist_ok=True)
+        for table in tables:
+            if (out / table).exists():
+                with (
+                    open(out / table, "rb") as src,
+                    gzip.GzipFile(dest / f"{table}.gz", "wb", mtime=0) as dst,
+                ):
+                    shutil.copyfileobj(src, dst)
+    (dest / "provenance.json").write_text(json.dumps(provenance(replicates), indent=2) + "\n")
+    print(f"{scenario}: recorded {', '.join(tables)}")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Record the golden fixtures.")
     parser.add_argument(
@@ -72,23 +143,8 @@ def main(argv: list[str] | None = None) -> None:
         if unknown:
             parser.error(f"no scenario named {', '.join(unknown)}")
         chosen = [stems[s] for s in args.scenarios]
-    tables = tuple(args.tables) if args.tables else TABLES
     for scenario in chosen:
-        dest = HERE / scenario.stem
-        if not args.tables:  # a full recording replaces the scenario's fixtures
-            shutil.rmtree(dest, ignore_errors=True)
-        dest.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / "out"
-            run(scenario, out, "--set", "engine=fast")
-            for table in tables:
-                if (out / table).exists():
-                    with (
-                        open(out / table, "rb") as src,
-                        gzip.GzipFile(dest / f"{table}.gz", "wb", mtime=0) as dst,
-                    ):
-                        shutil.copyfileobj(src, dst)
-        print(f"{scenario}: recorded {', '.join(tables)}")
+        record(scenario, tuple(args.tables) if args.tables else None)
 
 
 if __name__ == "__main__":
