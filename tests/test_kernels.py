@@ -553,7 +553,7 @@ def test_action_terms_without_the_table(limit, monkeypatch):
     # the kernel poses and measures an action term itself where the table has no row: a
     # model that sums several actions a tick (granularity), a table off from the start
     # (limit 0) or outgrown by an embodiment change (63 rows: the first three embodiments)
-    from culture_sim.engine.compiled import FastEngine
+    from culture_sim.engine.fast import FastEngine
 
     sizes = []
     tabulate = FastEngine._tabulate
@@ -581,7 +581,7 @@ def test_action_terms_without_the_table(limit, monkeypatch):
 def test_full_key_pools_are_packed_before_they_grow():
     # segments moved to the top (doubled) leave their old rows behind: a full pool packs the
     # held segments down over them, each agent's rows unchanged and in order
-    from culture_sim.engine.compiled import _key_room
+    from culture_sim.engine.kernels.library import key_room
 
     rng = np.random.default_rng(2)
     kcap = np.array([8, 0, 16, 8, 32], dtype=np.int64)
@@ -596,7 +596,7 @@ def test_full_key_pools_are_packed_before_they_grow():
         for a in range(5)
         if kcap[a]
     }
-    ki2, kf2 = _key_room(ki, kf, kbase, kcap, top, 16)
+    ki2, kf2 = key_room(ki, kf, kbase, kcap, top, 16)
     assert top[0] == kcap.sum() == 64 and ki2.shape[0] >= 64 + 16
     order = [a for a in np.argsort([40, 0, 8, 120, 64], kind="stable") if kcap[a]]
     assert [kbase[a] for a in order] == [0, 16, 24, 56]  # pool order kept
@@ -608,7 +608,7 @@ def test_full_key_pools_are_packed_before_they_grow():
     kbase2 = kbase.copy()
     top[0] = ki2.shape[0]
     kcap[4] = ki2.shape[0] - 32
-    ki3, _ = _key_room(ki2, kf2, kbase, kcap, top, 8)
+    ki3, _ = key_room(ki2, kf2, kbase, kcap, top, 8)
     assert ki3.shape[0] >= top[0] + 8 and np.array_equal(kbase, kbase2)
 
 
@@ -616,12 +616,12 @@ def _population_run(tmp_path, monkeypatch, n=400, ticks=12, spy_fold=None):
     """The benchmarks' Watts-Strogatz population (two embodiments) at ``n`` arms, as
     ``culture-sim run`` builds it, run in blocks of ``ticks``; each kernel call's pools noted.
     """
-    import culture_sim.engine.compiled as compiled
+    import culture_sim.engine.fast as fast
     from benchmarks.cli import population_scenario
     from culture_sim.scenario.build import build_model, expand_runs
     from culture_sim.scenario.load import load_scenario
 
-    moved, kernel = [], compiled._run_block
+    moved, kernel = [], fast.run_block
 
     def spy(*args):
         lib = args[10]
@@ -629,7 +629,7 @@ def _population_run(tmp_path, monkeypatch, n=400, ticks=12, spy_fold=None):
         moved.append((ki is not lib.ki, kf is not lib.kf, ap is not lib.ap))
         return ki, kf, ap
 
-    monkeypatch.setattr(compiled, "_run_block", spy)
+    monkeypatch.setattr(fast, "run_block", spy)
     path = tmp_path / "population.yaml"
     path.write_text(population_scenario(n, [[20, 20, 20], [12, 12, 12, 12, 12]], 3))
     monkeypatch.setattr(CultureModel, "max_block_cells", ticks * n)
@@ -664,7 +664,7 @@ def test_tabulated_keys_hold_no_action_pose(tmp_path, monkeypatch):
     # action's pose is the same for every key of that row, so it is held once per table
     # row, not in every key row (it was 10 float64 for 5-joint arms, 80 bytes a row: with
     # about 20 key rows per arm, 1.6 KB per arm of the benchmarks' 10^5-arm population)
-    from culture_sim.engine.compiled import K_AIDX, K_FIXED
+    from culture_sim.engine.kernels.layout import K_AIDX, K_FIXED
 
     model, _ = _population_run(tmp_path, monkeypatch)
     lib = model.engine.library
@@ -680,7 +680,7 @@ def test_arm_state_without_the_history_mechanism_holds_no_history():
     # per arm the engine's motion needs its state, the previous tick's action, state and
     # effect, and the history's count and embodiment (int64 / float64 each); the history's
     # remembered ticks only with alice.history (they took 112 bytes an arm of 5 joints)
-    from culture_sim.engine.compiled import FastEngine
+    from culture_sim.engine.fast import FastEngine
 
     specs = chain(L3, PAT["a"], imit((12.0,) * 5, metric=AS, looseness=0.1))
     m = CultureModel(specs, None, engine="fast", exposures=1, rng=1)

@@ -8,7 +8,7 @@ metric weight is non-zero, plus the imitator's own state when proprioceptive mat
     D(p, k) = sum_c w_c * mu_c(p_c, k_c) / span_c   and a key matches when D <= looseness.
 
 Everything here is plain Python over floats posed through one cosine/sine table: it is the
-readable reference that the compiled engine (:mod:`culture_sim.engine.compiled`) must equal bit
+readable reference that the compiled engine (:mod:`culture_sim.engine.fast`) must equal bit
 for bit.
 """
 

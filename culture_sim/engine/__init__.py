@@ -3,8 +3,9 @@
 - :mod:`.contract`: what a model and an engine agree on (modes, :class:`EngineArrays` handed
   over, :class:`Block` handed back, the built-in generating mechanisms).
 - :mod:`.reference`: :class:`ReferenceEngine`, plain Python, the definition.
-- :mod:`.compiled`: ``FastEngine``, numba, the same numbers bit for bit (imported only when a
-  fast engine is built: ``import culture_sim.engine`` does not load numba).
+- :mod:`.fast`: ``FastEngine``, numba, the same numbers bit for bit, its kernels in
+  :mod:`.kernels` (imported only when a fast engine is built: ``import culture_sim.engine``
+  does not load numba).
 """
 
 from __future__ import annotations
@@ -65,6 +66,6 @@ def make_engine(engine: str, arrays: EngineArrays) -> Engine:
     name = resolve_engine(engine, [s.generator for s in imitators])
     if name == "reference":
         return ReferenceEngine(arrays)
-    from .compiled import FastEngine
+    from .fast import FastEngine
 
     return FastEngine(arrays)

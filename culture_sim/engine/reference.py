@@ -1,7 +1,7 @@
 """The reference engine: one ALICE imitator per arm, stepped in plain Python.
 
 :class:`ReferenceEngine` is the readable one: one :class:`~culture_sim.alice.imitator.Imitator`
-per arm. The compiled engine (:mod:`culture_sim.engine.compiled`) must produce the same numbers
+per arm. The compiled engine (:mod:`culture_sim.engine.fast`) must produce the same numbers
 bit for bit; the tests compare them. What it is handed and what it returns:
 :mod:`culture_sim.engine.contract`.
 """

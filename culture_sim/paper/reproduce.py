@@ -467,7 +467,7 @@ def _engine_name(engine: str | None) -> str:
     if engine in ("fast", "reference"):
         return engine
     try:
-        from ..engine.compiled import FastEngine  # noqa: F401
+        from ..engine.fast import FastEngine  # noqa: F401
     except ImportError:
         return "reference (auto; the compiled engine is not installed)"
     return "fast (auto: the compiled engine)"

@@ -1,0 +1,626 @@
+"""The compiled engine: every arm of a model stepped by one numba kernel per block of ticks.
+
+:class:`FastEngine` has the interface of :class:`culture_sim.engine.reference.ReferenceEngine` and
+produces the same numbers bit for bit: it does the same floating-point operations in the same
+order (poses through the step's cosine/sine table, explicit ``sqrt(dx*dx + dy*dy)``, sums in
+joint order, means as ``sum / n``, strict ``<`` in every argmin). What differs is the layout:
+
+- **Struct of arrays.** Arm state, the previous tick's percept material, settings and library
+  bookkeeping are arrays indexed by agent; no Python object is touched per tick.
+- **Keys with their poses.** A key row holds the model's action pose, state pose and effect (and
+  the imitator's own pose with proprioception) as computed when the key was made, so loose
+  lookup is a scan of contiguous floats. Only the components some imitator's weights use are
+  stored (column offsets are fixed per model, but for the action pose's: see the next point).
+  A key whose model action has a row of the action distance table holds no action pose: the
+  table's poses (``Geometry.upose``) are the same numbers, held once per unit action.
+- **Per-agent growable segments.** Each agent's keys occupy a contiguous segment of one shared
+  pool, and each key's actions a segment of the action pool; a full segment moves to the end of
+  its pool with doubled capacity (the pools themselves double when needed, inside the kernel).
+- **One percept per model per tick.** The poses of what an arm did are computed once per tick,
+  however many imitators watch it.
+- **Action terms from a table.** The distance between two unit actions depends only on the
+  two embodiments and the two actions, so it is computed once per pair (:class:`Geometry`)
+  and looked up by the loose lookup and the scorer.
+- **No reference counting in the inner loops.** The lookups and scorers are compiled without
+  numba's reference counts (:data:`_uncounted`).
+- **Only the weighted terms in the argmin.** A term with weight 0 adds exactly ``+0.0`` to the
+  error, so candidates are scored on the weighted terms and all three terms are computed only
+  for the executed action.
+
+numba is imported with this module, which the model imports only when it builds a fast engine;
+``import culture_sim`` does not load it. Kernels are compiled once and cached on disk
+(``cache=True``).
+"""
+
+from __future__ import annotations
+
+import operator
+
+import numpy as np
+
+from ..alice.library import EFFECT_TOLERANCE, pose, posed_distance
+from ..rabit.arm import angle_table
+from ..rabit.correspondence import correspondence_matrix, corresponding_joints
+from .contract import (
+    BUILTIN_GENERATORS,
+    Block,
+    Bounds,
+    EngineArrays,
+)
+from .kernels.block import fold_block, run_block
+from .kernels.geometry import repose_own
+from .kernels.layout import (
+    K_FIXED,
+    POSE_IN_TABLE,
+    S_FIXED,
+    Arms,
+    Crossings,
+    Geometry,
+    Library,
+    Motion,
+    Segments,
+    Settings,
+)
+from .kernels.library import pack_keys
+from .kernels.segments import repose_segment_keys
+
+__all__ = ["FastEngine"]
+
+
+# --- the engine --------------------------------------------------------------------------
+class FastEngine:
+    """Compiled engine: the interface of ``ReferenceEngine``, the same numbers bit for bit.
+
+    Args:
+        arrays: What the model hands its engine (:class:`.contract.EngineArrays`).
+    """
+
+    name = "fast"
+    #: window boundaries that only restart arms can be performed inside a block
+    takes_bounds = True
+    #: the most unit actions of all embodiments together whose distances are tabulated
+    #: (:class:`Geometry`; the table holds their square: 1,024 rows are 8 MB); beyond, the
+    #: kernel poses and measures each action term itself
+    max_table_rows = 1024
+    #: key rows and action rows reserved per imitator in the library pools (see
+    #: :meth:`_pool_room`; the 10^5-arm Watts-Strogatz population uses about 16 and 56)
+    key_rows_reserved = 32
+    action_rows_reserved = 96
+
+    def __init__(self, arrays: EngineArrays):
+        self.arrays = a = arrays
+        n, nmax = a.n_agents, a.n_max
+        self.step = int(a.step)
+        cos, sin = angle_table(self.step)
+        self._cos_list, self._sin_list = cos, sin
+        self.geometry = Geometry(
+            np.array(cos),
+            np.array(sin),
+            self.step,
+            *_correspondences(nmax),
+            EFFECT_TOLERANCE,
+            np.zeros(0, np.int64),
+            np.zeros((0, 0)),
+            np.zeros((0, 2 * nmax)),
+        )
+        self._tabulated = 0  # embodiments in the action distance table
+        # all arm state in units of the step
+        hlen = np.array([0 if s is None else s.history for s in a.settings], np.int64)
+        hmax = int(hlen.max(initial=0))  # (no remembered ticks without the mechanism)
+        self.motion = Motion(
+            np.zeros((n, nmax), np.int64),
+            np.zeros((n, nmax), np.int64),
+            np.zeros((n, nmax), np.int64),
+            np.zeros((n, 2)),
+            np.zeros(n, np.int64),
+            np.full(n, -1, np.int64),
+            np.zeros((n, hmax, nmax), np.int64),
+            np.zeros((n, hmax, 2)),
+            np.zeros((n, hmax, nmax), np.int64),
+            np.zeros((n, hmax, 2)),
+        )
+        # settings (zeros for demonstrators)
+        wts, tau = np.zeros((n, 3)), np.zeros(n)
+        proprio, nprop, gen = np.zeros(n, np.bool_), np.zeros(n, np.int64), np.zeros(n, np.int64)
+        for i, s in enumerate(a.settings):
+            if s is None:
+                continue
+            wts[i] = (s.metric.action, s.metric.state, s.metric.effect)
+            tau[i] = s.looseness
+            proprio[i] = s.proprioception
+            nprop[i] = s.proposals
+            if s.generator not in BUILTIN_GENERATORS:
+                raise ValueError(f"the fast engine cannot run generator {s.generator!r}")
+            gen[i] = BUILTIN_GENERATORS.index(s.generator)
+        self.settings = Settings(
+            wts,
+            tau,
+            proprio,
+            nprop,
+            gen,
+            np.ones(n),
+            np.ones((n, 3)),
+            np.zeros(n, np.int64),
+            hlen,
+            *_mappings(a),
+        )
+        imi = np.array([s is not None for s in a.settings], bool)
+        exact = imi & (tau == 0)
+        # embodiment ids, and whether the action distance table will hold the first ones
+        self._emb_ids: dict[tuple[float, ...], int] = {}
+        self._own_span_cache: dict[tuple[float, ...], float] = {}
+        self._refresh_embodiment(range(n))
+        tabulated = sum(3 ** len(x) for x in self._emb_ids) <= self.max_table_rows
+        # which key components are stored (column offsets; -1 = not stored)
+        widths_i = [
+            (exact & (wts[:, 0] > 0)).any(),
+            (exact & (wts[:, 1] > 0)).any(),
+            (imi & proprio).any(),
+        ]
+        ioff = np.full(3, -1, np.int64)
+        col = K_FIXED
+        for c, used in enumerate(widths_i):
+            if used:
+                ioff[c] = col
+                col += nmax
+        n_icols = col
+        weighs_action = (wts[:, 0] > 0).any()
+        widths_f = [
+            (2, (wts[:, 2] > 0).any()),
+            (2 * nmax, weighs_action and not tabulated),
+            (2 * nmax, (wts[:, 1] > 0).any()),
+            (2 * nmax, (imi & proprio & (tau > 0)).any()),
+        ]
+        foff = np.full(4, -1, np.int64)
+        col = 0
+        for c, (w, used) in enumerate(widths_f):
+            if used:
+                foff[c] = col
+                col += w
+        n_fcols = col
+        if weighs_action and tabulated:  # the table's poses stand for the keys' (upose)
+            foff[1] = POSE_IN_TABLE
+        # the pools are reserved at once for what a population's libraries usually reach:
+        # numpy's zeros of a large array are pages the system maps when first written, so the
+        # rows never used cost no memory, and the kernel seldom has to grow a pool (a copy:
+        # the old and the new pool at once, the new one written in full)
+        n_imi = int(imi.sum())
+        self.library = Library(
+            np.zeros(n, np.int64),
+            np.zeros(n, np.int64),
+            np.zeros(n, np.int64),
+            np.zeros(n, np.int64),
+            np.zeros(2, np.int64),
+            ioff,
+            foff,
+            np.zeros((self.key_rows_reserved * n_imi, n_icols), np.int32),
+            np.zeros((self.key_rows_reserved * n_imi, n_fcols)),
+            np.zeros((self.action_rows_reserved * n_imi, nmax), np.int8),
+        )
+        self.segments = _segments(a)
+        # scripts, packed on demand
+        self._script_refs: list = [None] * n
+        self._scripts = (np.zeros(n, np.int64), np.ones(n, np.int64), np.zeros((0, nmax), np.int64))
+        none = np.zeros(0, np.int64)
+        self._no_crossings = Crossings(none, none, np.zeros(0, np.bool_), none, none)
+
+    @property
+    def state(self) -> np.ndarray:
+        """``(N, n_max)`` arm states in units of the step."""
+        return self.motion.state
+
+    # --- embodiment ------------------------------------------------------------------
+    def _refresh_embodiment(self, idx) -> None:
+        a, st = self.arrays, self.settings
+        for i in idx:
+            i = int(i)
+            lengths = tuple(a.lengths[i, : a.n_joints[i]].tolist())
+            st.emb[i] = self._emb_ids.setdefault(lengths, len(self._emb_ids))
+            st.spans[i] = a.spans_of(i)
+            span = self._own_span_cache.get(lengths)
+            if span is None:  # as Imitator.set_lengths computes it
+                straight = [0] * len(lengths)
+                turned = [180] + [0] * (len(lengths) - 1)
+                span = posed_distance(
+                    pose(lengths, straight, self._cos_list, self._sin_list, self.step),
+                    pose(lengths, turned, self._cos_list, self._sin_list, self.step),
+                )
+                self._own_span_cache[lengths] = span
+            st.own_span[i] = span
+
+    # --- control between blocks --------------------------------------------------------
+    def reset(self, idx) -> None:
+        """Put arms back in the outstretched initial state (the history restarts)."""
+        self.motion.state[np.atleast_1d(idx)] = 0
+        self.motion.hcnt[np.atleast_1d(idx)] = 0
+
+    def set_lengths(self, idx) -> None:
+        """Take the arms' current lengths from the arrays (embodiment change)."""
+        idx = np.atleast_1d(idx)
+        self._refresh_embodiment(idx)
+        self.motion.hcnt[idx] = 0  # remembered effects were made with the old lengths
+        a, geo, sg = self.arrays, self.geometry, self.segments
+        if self.library.foff[3] >= 0:
+            for i in idx:
+                if self.settings.proprio[i]:
+                    repose_own(
+                        a.lengths, int(i), int(a.n_joints[i]), self.library, geo.cos, geo.sin
+                    )
+        if sg is not None:
+            for i in idx:
+                if sg.gk[i] > 0 and self.settings.proprio[i]:
+                    repose_segment_keys(
+                        a.lengths, int(i), int(a.n_joints[i]), sg, geo.cos, geo.sin
+                    )
+
+    def replace(self, idx) -> None:
+        """Naive learners take over imitators ``idx`` (their key segments are reused).
+
+        Empty library, outstretched, with the current lengths.
+        """
+        idx = np.atleast_1d(idx)
+        self.motion.state[idx] = 0
+        self.motion.hcnt[idx] = 0  # nothing remembered
+        self.library.kcount[idx] = 0
+        self.library.nact[idx] = 0
+        sg = self.segments
+        if sg is not None:  # the old keys stay in the pools, unlinked
+            sg.khead[idx], sg.ktail[idx], sg.kcount[idx], sg.nact[idx] = -1, -1, 0, 0
+        self._refresh_embodiment(idx)
+
+    def state_of(self, i: int) -> np.ndarray:
+        """Current state of arm ``i`` (degrees)."""
+        return self.motion.state[i, : self.arrays.n_joints[i]] * self.step
+
+    def library_counts(self, idx) -> tuple[np.ndarray, np.ndarray]:
+        """``(keys, actions)`` of each arm's library (zero for demonstrators)."""
+        idx = np.atleast_1d(idx)
+        keys, acts = self.library.kcount[idx].copy(), self.library.nact[idx].copy()
+        sg = self.segments
+        if sg is not None:
+            seg = sg.gk[idx] > 0
+            keys[seg], acts[seg] = sg.kcount[idx][seg], sg.nact[idx][seg]
+        return keys, acts
+
+    # --- the hot path ---------------------------------------------------------------
+    def fold(
+        self,
+        t0: int,
+        T: int,
+        block: Block,
+        active: np.ndarray,
+        windows: np.ndarray,
+        beh: np.ndarray,
+        seen: np.ndarray,
+        err: np.ndarray,
+        last_actions: np.ndarray,
+        imitators: np.ndarray,
+        closing: int = 0,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Fold a block into the model's open windows of ``T`` ticks (``CultureModel._record``).
+
+        Args:
+            t0: The block's first tick.
+            T: Ticks per window.
+            block: What :meth:`run` returned.
+            active: The agents with a mode, in order.
+            windows: ``(N,)`` windows each agent records.
+            beh: ``(N, T, n_max)`` the open windows' actions (written).
+            seen: ``(N, T, n_max)`` what each agent saw of its model (written).
+            err: ``(N, 4)`` the open windows' error sums (added to).
+            last_actions: ``(N, n_max)`` the actions of the tick before ``t0``.
+            imitators: The agents whose action codes are returned.
+            closing: How many windows end inside the block (their boundaries were
+                :class:`.contract.Bounds` of :meth:`run`).
+
+        Returns:
+            The imitators' action codes per tick, ``(B, len(imitators))``, and the windows
+            that ended inside the block, in closing order: their actions ``(closing, T,
+            n_max)`` and what they saw (the dtypes of ``beh`` and ``seen``) and their error
+            sums ``(closing, 4)``.
+        """
+        a = self.arrays
+        codes = np.empty((block.actions.shape[0], len(imitators)), np.int64)
+        out = (
+            np.empty((closing, *beh.shape[1:]), beh.dtype),
+            np.empty((closing, *seen.shape[1:]), seen.dtype),
+            np.empty((closing, 4)),
+        )
+        done = fold_block(
+            t0,
+            T,
+            block.actions,
+            block.errors,
+            active,
+            a.start,
+            windows,
+            a.attend,
+            last_actions,
+            beh,
+            seen,
+            err,
+            imitators,
+            self.step,
+            codes,
+            *out,
+        )
+        if done != closing:
+            raise RuntimeError(f"{done} windows ended inside the block, {closing} expected")
+        return codes, out
+
+    def _pack_scripts(self) -> None:
+        a = self.arrays
+        if all(map(operator.is_, self._script_refs, a.script)):
+            return  # the scripts packed last time (a new script is a new object)
+        refs = self._script_refs
+        base_of, len_of = np.zeros(a.n_agents, np.int64), np.ones(a.n_agents, np.int64)
+        parts, base = [], 0
+        for i in range(a.n_agents):
+            s = a.script[i]
+            refs[i] = s
+            if s is None:
+                continue
+            acts = np.asarray(s, dtype=np.int64).reshape(len(s), -1) // self.step
+            parts.append(np.pad(acts, ((0, 0), (0, a.n_max - acts.shape[1]))))
+            base_of[i] = base
+            len_of[i] = len(acts)
+            base += len(acts)
+        pool = np.concatenate(parts) if parts else np.zeros((0, a.n_max), np.int64)
+        self._scripts = (base_of, len_of, pool)
+
+    def run(self, t0: int, t1: int, uniforms: np.ndarray, bounds: Bounds | None = None) -> Block:
+        """Step all agents through ticks ``t0 .. t1 - 1`` (see ``ReferenceEngine.run``).
+
+        ``bounds``: window boundaries to perform inside the block (:class:`.contract.Bounds`);
+        the Block then reports the library sizes at them.
+        """
+        a = self.arrays
+        n, nmax, b = a.n_agents, a.n_max, t1 - t0
+        self._pack_scripts()
+        if self._tabulated != len(self._emb_ids):  # a new embodiment since the last block
+            self._tabulate()
+        out = Block(
+            np.empty((b, n, nmax), np.int64),
+            np.empty((b, n, nmax), np.int64),
+            np.empty((b, n, 2)),
+            np.empty((b, n, 4)),
+        )
+        uniforms = np.ascontiguousarray(uniforms, dtype=np.float64)
+        if uniforms.ndim != 2 or uniforms.shape[0] != b:
+            uniforms = uniforms.reshape(b, -1)
+        arms = Arms(
+            np.ascontiguousarray(a.lengths),
+            a.n_joints,
+            a.mode,
+            a.attend,
+            a.start,
+            a.u_offset,
+            *self._scripts,
+            a.noise,
+            a.noise_offset,
+        )
+        if bounds is None:
+            cx = self._no_crossings
+        else:
+            m = len(bounds.agent)
+            cx = Crossings(
+                np.asarray(bounds.tick, np.int64),
+                np.asarray(bounds.agent, np.int64),
+                np.asarray(bounds.reset, np.bool_),
+                np.empty(m, np.int64),
+                np.empty(m, np.int64),
+            )
+            out.keys, out.library_actions = cx.keys, cx.acts
+        self._pool_room()
+        ki, kf, ap = run_block(
+            t0,
+            t1,
+            uniforms,
+            out.actions,
+            out.states,
+            out.tips,
+            out.errors,
+            arms,
+            self.motion,
+            self.settings,
+            self.library,
+            self.geometry,
+            self._grown_segments(b),
+            cx,
+        )
+        self.library = self.library._replace(ki=ki, kf=kf, ap=ap)
+        return out
+
+    def _pool_room(self) -> None:
+        """Keep the library pools from growing inside a block, where growing copies them.
+
+        Between blocks, the key segments are packed once the rows moved segments left are a
+        quarter of those in use (the kernel packs only a full pool), and a pool three
+        quarters full is reserved anew at twice its rows: only the rows in use are copied,
+        and the rows above them cost no memory until written.
+        """
+        lib = self.library
+        top = lib.top
+        if top[0] > 0:
+            pack_keys(lib.ki, lib.kf, lib.kbase, lib.kcap, top)
+        grown = {}
+        for name, used in (("ki", top[0]), ("kf", top[0]), ("ap", top[1])):
+            pool = getattr(lib, name)
+            rows = max(2 * len(pool), 64) if 4 * used > 3 * len(pool) else len(pool)
+            if name == "kf":  # as many rows as the key pool (fewer once pose_columns widened it)
+                rows = max(rows, len(grown.get("ki", lib.ki)))
+            if rows > len(pool):
+                new = np.zeros((rows, pool.shape[1]), pool.dtype)
+                new[:used] = pool[:used]
+                grown[name] = new
+        if grown:
+            self.library = lib._replace(**grown)
+
+    def _tabulate(self) -> None:
+        """The action distance table (:class:`Geometry`) of every embodiment met so far.
+
+        Embodiments are numbered in the order they are met, so a new one adds rows after
+        the others' and the keys' ``K_AIDX`` stay valid; a table outgrown keeps its poses
+        for the keys made before.
+        """
+        embodiments = list(self._emb_ids)  # in id order (ids are given in insertion order)
+        geo = self.geometry
+        eoff, dtab, upose = _action_distances(embodiments, geo, self.max_table_rows)
+        if not len(dtab):
+            upose = geo.upose
+        self.geometry = geo._replace(eoff=eoff, dtab=dtab, upose=upose)
+        self._tabulated = len(embodiments)
+
+    def _grown_segments(self, b: int) -> Segments | None:
+        """The granularity state with room in its pools for whatever ``b`` ticks can add.
+
+        An imitator decides at most once per segment start and once per window start, and
+        each decision adds at most one key or one sequence.
+        """
+        sg = self.segments
+        if sg is None:
+            return None
+        k = sg.gk[sg.gk > 0]
+        need = int((b // k + b // max(1, int(sg.tpe[0])) + 2).sum())
+        top = int(sg.top.max())
+        if top + need > min(len(sg.ki), len(sg.sq)):
+            rows = max(2 * (top + need), 64)
+            grow = {
+                f: np.concatenate([a, np.zeros((rows - len(a), *a.shape[1:]), a.dtype)])
+                for f, a in (("ki", sg.ki), ("kf", sg.kf), ("sq", sg.sq))
+            }
+            self.segments = sg = sg._replace(**grow)
+        return sg
+
+
+def _correspondences(nmax: int) -> tuple[np.ndarray, np.ndarray]:
+    """Joint correspondences ``corr_a[na, nb, q]``, ``corr_b[na, nb, q]`` up to ``nmax``."""
+    corr_a = np.zeros((nmax + 1, nmax + 1, nmax), np.int64)
+    corr_b = np.zeros((nmax + 1, nmax + 1, nmax), np.int64)
+    for na in range(1, nmax + 1):
+        for nbj in range(1, nmax + 1):
+            ia, ib = corresponding_joints(na, nbj)
+            corr_a[na, nbj, : len(ia)] = ia
+            corr_b[na, nbj, : len(ib)] = ib
+    return corr_a, corr_b
+
+
+def _action_distances(
+    embodiments: list[tuple[float, ...]], geo: Geometry, max_rows: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(eoff, dtab, upose)`` of :class:`Geometry` for ``embodiments`` (lengths, in id order).
+
+    The table is made with numpy's elementwise operations, which are the kernel's
+    (``pose_into`` then ``distance_between_poses``) in the same order, so each entry is the number
+    the kernel would compute. Empty (no rows) beyond ``max_rows`` rows.
+    """
+    nj = np.array([len(x) for x in embodiments], np.int64)
+    eoff = np.concatenate([[0], np.cumsum(3**nj)[:-1]]).astype(np.int64)
+    rows = int((3**nj).sum())
+    nmax = geo.corr_a.shape[2]
+    if rows > max_rows:
+        return eoff, np.zeros((0, 0)), np.zeros((0, 2 * nmax))
+    n_angles = geo.cos.shape[0]
+    upose = np.zeros((rows, 2 * nmax))
+    poses = []  # (3**n, n, 2) joint ends of every unit action of each embodiment
+    for e, lengths in enumerate(embodiments):
+        codes = np.arange(3 ** len(lengths))
+        k = np.zeros(len(codes), np.int64)
+        x, y = np.zeros(len(codes)), np.zeros(len(codes))
+        pose = np.empty((len(codes), len(lengths), 2))
+        for q, length in enumerate(lengths):
+            k = (k + (codes // 3**q) % 3 - 1) % n_angles
+            x = x + length * geo.cos[k]
+            y = y + length * geo.sin[k]
+            pose[:, q, 0], pose[:, q, 1] = x, y
+        poses.append(pose)
+        upose[eoff[e] : eoff[e] + len(codes), : 2 * len(lengths)] = pose.reshape(len(codes), -1)
+    dtab = np.empty((rows, rows))
+    for e, (pa, na) in enumerate(zip(poses, nj, strict=True)):
+        for f, (pb, nf) in enumerate(zip(poses, nj, strict=True)):
+            total = np.zeros((len(pa), len(pb)))
+            for q in range(min(na, nf)):
+                ia = q if na == nf else geo.corr_a[na, nf, q]
+                ib = q if na == nf else geo.corr_b[na, nf, q]
+                dx = pa[:, None, ia, 0] - pb[None, :, ib, 0]
+                dy = pa[:, None, ia, 1] - pb[None, :, ib, 1]
+                total = total + np.sqrt(dx * dx + dy * dy)
+            dtab[eoff[e] : eoff[e] + len(pa), eoff[f] : eoff[f] + len(pb)] = total / min(na, nf)
+    return eoff, dtab, upose
+
+
+def _segments(a: EngineArrays) -> Segments | None:
+    """The granularity state (:class:`Segments`), ``None`` when no imitator reads segments."""
+    n, nmax = a.n_agents, a.n_max
+    gran = [None if s is None or s.granularity.is_default else s.granularity for s in a.settings]
+    if all(g is None for g in gran):
+        return None
+    gk, gk2, gend = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.bool_)
+    T = int(a.ticks_per_exposure)
+    for i, g in enumerate(gran):
+        if g is None:
+            continue
+        gk[i], gk2[i], gend[i] = g.model, g.imitator, g.match == "end"
+        length = -(-min(g.model, T) * g.imitator // g.model)  # the first segment's answer
+        nj = int(a.n_joints[i])
+        if a.settings[i].generator == "exhaustive" and length > 1 and 3 ** (nj * length) > 3**12:
+            raise ValueError(
+                f"exhaustive sequences of {length} actions of {nj} joints: "
+                f"{3 ** (nj * length)} candidates per segment is too many"
+            )
+    K, R2 = int(gk.max()), int(gk2.max())
+    M = max(K, R2)
+    return Segments(
+        gk,
+        gk2,
+        gend,
+        np.array([T], np.int64),
+        np.zeros((n, K, nmax), np.int64),
+        np.zeros((n, K, nmax), np.int64),
+        np.zeros((n, K, 2)),
+        np.zeros(1, np.int64),
+        np.zeros((n, R2, nmax), np.int64),
+        np.zeros((n, 4), np.int64),
+        np.full((n, 4), np.nan),
+        np.full(n, -1, np.int64),
+        np.full(n, -1, np.int64),
+        np.zeros(n, np.int64),
+        np.zeros(n, np.int64),
+        np.zeros(2, np.int64),
+        np.zeros((0, S_FIXED + (2 * K + 1) * nmax), np.int64),
+        np.zeros((0, 2 * K + 4 * K * nmax + 2 * nmax)),
+        np.zeros((0, 1 + R2 * nmax), np.int64),
+        np.zeros((11, M, nmax), np.int64),
+        np.zeros((10, K, 2 * nmax)),
+    )
+
+
+def _mappings(a: EngineArrays):
+    """``(cslot, creflect, cw, crow, cnrows)``: the imitators' correspondences as arrays.
+
+    One slot per imitator whose ``alice.correspondence`` is not App. A's rule; for each joint
+    count of a model it might watch, the row-normalised matrix, the compared rows and their
+    count (shapes no model of the imitator has are left empty).
+    """
+    n, nmax = a.n_agents, a.n_max
+    mapped = [
+        i for i, s in enumerate(a.settings) if s is not None and not s.correspondence.is_clamp
+    ]
+    slots = max(1, len(mapped))
+    cslot, creflect = np.full(n, -1, np.int64), np.zeros(n, np.bool_)
+    cw = np.zeros((slots, nmax + 1, nmax, nmax))
+    crow = np.zeros((slots, nmax + 1, nmax), np.int64)
+    cnrows = np.ones((slots, nmax + 1), np.int64)
+    for slot, i in enumerate(mapped):
+        corr, n_i = a.settings[i].correspondence, int(a.n_joints[i])
+        cslot[i], creflect[i] = slot, corr.reflect
+        for n_m in range(1, nmax + 1):
+            try:
+                w = correspondence_matrix(corr, n_i, n_m)
+            except ValueError:
+                continue
+            rows = np.flatnonzero(w.sum(axis=1) > 0)
+            cw[slot, n_m, :n_i, :n_m] = w
+            crow[slot, n_m, : len(rows)] = rows
+            cnrows[slot, n_m] = max(1, len(rows))
+    return cslot, creflect, cw, crow, cnrows
