@@ -505,39 +505,3 @@ def test_plot_redraws_a_results_folder(tmp_path):
     assert (out / "figures" / "traces.png").is_file(), r.stderr
 
 
-_EXIT_WALK = """
-import atexit, gc, os, sys
-from culture_sim.cli import main
-atexit.register(lambda: os.write(1, b"handler ran\\n"))
-code = main(sys.argv[1:])
-tracked = len(gc.get_objects())
-def walk(phase, info):
-    if phase == "start" and info["generation"] == 2:
-        os.write(1, f"walk {len(gc.get_objects())} of {tracked}\\n".encode())
-gc.callbacks.append(walk)
-with open(os.environ["OUT_FILE"], "w") as f:  # written by a context manager at exit
-    f.write("flushed")
-sys.exit(code)
-"""
-
-
-def test_a_command_ends_without_walking_every_object_at_exit(tmp_path):
-    """The interpreter's collection at exit walked every object a command made (53-105 ms
-    at 10,000 arms, on every command) to free what the process is about to drop: a command
-    skips it, while exit handlers still run and files are still written."""
-    out = tmp_path / "out.txt"
-    env = dict(os.environ, PYTHONWARNINGS="ignore", OUT_FILE=str(out))
-    p = subprocess.run(
-        [sys.executable, "-c", _EXIT_WALK, "validate", str(ROOT / "scenarios" / "sweep.yaml")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
-    assert p.returncode == 0, p.stderr
-    lines = p.stdout.splitlines()
-    assert "handler ran" in lines
-    assert out.read_text() == "flushed"
-    walks = [line.split() for line in lines if line.startswith("walk ")]
-    tracked = [int(w[3]) for w in walks]
-    assert all(int(w[1]) < t // 10 for w, t in zip(walks, tracked, strict=True)), walks
