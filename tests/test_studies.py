@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from culture_sim.batch.runner import run_scenario
+from culture_sim import run_scenario
 from culture_sim.figures import study as study_plots
 from culture_sim.figures.core import load_results
 

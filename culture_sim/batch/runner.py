@@ -439,15 +439,11 @@ def _hand_over(dask_future, fut: cf.Future, task: list) -> None:
 
 
 def cores() -> int:
+    """The cores this process may run on: the default number of local workers."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
-
-
-def cores() -> int:
-    """The cores this process may run on: the default number of local workers."""
-    return _cores()
 
 
 #: Outcomes of a run that did not report back (see :meth:`_Engine.outcome`).

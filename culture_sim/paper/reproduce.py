@@ -194,7 +194,6 @@ def _run_sweep(
         folder,
         executor,
         workers=workers if executor is None else None,
-        plots=False,
         progress=False,
     )
 

@@ -104,7 +104,9 @@ def record(scenario: Path, tables: tuple[str, ...] | None = None) -> None:
     replicates = REPLICATES.get(scenario.stem)
     if tables is not None:  # beside the recorded fixtures: with their replicate count
         recorded = dest / "provenance.json"
-        replicates = json.loads(recorded.read_text()).get("replicates") if recorded.exists() else None
+        replicates = None
+        if recorded.exists():
+            replicates = json.loads(recorded.read_text()).get("replicates")
     extra = ["--set", "engine=fast"]
     if replicates is not None:
         extra += ["--set", f"replicates={replicates}"]
