@@ -215,7 +215,7 @@ def test_closed_form_disparity_equals_scipy(seed):
     rng = np.random.default_rng(seed)
     a, b = rng.normal(size=(2, int(rng.integers(3, 80)), 2))
     assert m.procrustes_disparity_2d(a, b) == pytest.approx(procrustes(a, b)[2], abs=1e-12)
-    assert m._disparity_many(m._standardise(a)[None], m._standardise(b)[None])[
+    assert m.disparity_many(m._standardise(a)[None], m._standardise(b)[None])[
         0, 0
     ] == pytest.approx(procrustes(a, b)[2], abs=1e-12)
 

@@ -267,9 +267,9 @@ def test_period_and_rotation_are_linear_in_the_exposure_length():
 def test_minimal_period_and_rotation_agree_with_brute_force():
     from culture_sim.measures.fidelity import (
         _min_rotation,
-        _period_linear,
         _rotation_linear,
         minimal_period,
+        period_linear,
     )
 
     rng = np.random.default_rng(0)
@@ -277,7 +277,7 @@ def test_minimal_period_and_rotation_agree_with_brute_force():
         c = rng.integers(0, 3, size=int(rng.integers(1, 12)))
         T = len(c)
         want = next(p for p in range(1, T + 1) if all(c[t] == c[t + p] for t in range(T - p)))
-        assert minimal_period(c) == _period_linear(c.astype(np.int64)) == want
+        assert minimal_period(c) == period_linear(c.astype(np.int64)) == want
         rots = [tuple(np.roll(c, -k)) for k in range(T)]
         assert tuple(_min_rotation(c)) == min(rots)
         assert tuple(np.roll(c, -_rotation_linear(c.tolist()))) == min(rots)

@@ -119,7 +119,7 @@ def _cos_sin(step: int) -> tuple[np.ndarray, np.ndarray]:
     return np.cos(k), np.sin(k)
 
 
-def _cos_sin_by_degree(step: int) -> tuple[np.ndarray, np.ndarray]:
+def cos_sin_by_degree(step: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_cos_sin`'s values read at ``angle // step`` for every angle in ``[0, 360)``.
 
     The compiled traces index these by ``angle % 360`` (a constant divisor) instead of
@@ -236,7 +236,7 @@ def procrustes_disparity_2d(ta: np.ndarray, tb: np.ndarray) -> float:
     return _clean(min(1.0, max(0.0, d)))
 
 
-def _disparity_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def disparity_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Closed-form disparities between standardised traces ``a`` (g, P, 2) and ``b`` (h, P, 2)."""
     m00, m01 = a[:, :, 0] @ b[:, :, 0].T, a[:, :, 0] @ b[:, :, 1].T  # four BLAS products
     m10, m11 = a[:, :, 1] @ b[:, :, 0].T, a[:, :, 1] @ b[:, :, 1].T
@@ -410,9 +410,9 @@ def replication_outcome(
 # Per agent and exposure: the model's entry point
 # --------------------------------------------------------------------------------------------
 @numba.njit(cache=True, inline="always")
-def _trace_into(lengths, actions, cos_d, sin_d, state, out):  # pragma: no cover - compiled
+def trace_into(lengths, actions, cos_d, sin_d, state, out):  # pragma: no cover - compiled
     # the tip positions of actions (T, n) (any integer type) over lengths (n,) into out
-    # (T + 1, 2), start included; cos_d, sin_d: by degree (_cos_sin_by_degree); state: an
+    # (T + 1, 2), start included; cos_d, sin_d: by degree (cos_sin_by_degree); state: an
     # int64 scratch row of at least n
     T, n = actions.shape
     for j in range(n):
@@ -436,7 +436,7 @@ def _trace_into(lengths, actions, cos_d, sin_d, state, out):  # pragma: no cover
 @numba.njit(cache=True)
 def _trace_nb(lengths, actions, cos_d, sin_d):  # pragma: no cover - compiled
     out = np.empty((actions.shape[0] + 1, 2))
-    _trace_into(lengths, actions, cos_d, sin_d, np.zeros(actions.shape[1], np.int64), out)
+    trace_into(lengths, actions, cos_d, sin_d, np.zeros(actions.shape[1], np.int64), out)
     return out
 
 
@@ -555,7 +555,7 @@ def _lev_nb(a, b):  # pragma: no cover - compiled
 
 
 def _fast_trace(lengths, actions, step) -> np.ndarray:
-    c, s = _cos_sin_by_degree(int(step))
+    c, s = cos_sin_by_degree(int(step))
     return _trace_nb(
         np.asarray(lengths, dtype=float), np.ascontiguousarray(actions, dtype=np.int64), c, s
     )
@@ -642,7 +642,7 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _traces_nb(lengths, beh, nj, T, cos_d, sin_d):  # pragma: no cover - compiled
+def traces_nb(lengths, beh, nj, T, cos_d, sin_d):  # pragma: no cover - compiled
     # row a's trace (_trace_nb of its first T[a] actions over its nj[a] joints) in
     # out[a, : T[a] + 1]
     out = np.zeros((beh.shape[0], beh.shape[1] + 1, 2))
@@ -650,7 +650,7 @@ def _traces_nb(lengths, beh, nj, T, cos_d, sin_d):  # pragma: no cover - compile
     for a in range(beh.shape[0]):
         n, U = nj[a], T[a]
         if n > 0:
-            _trace_into(lengths[a, :n], beh[a, :U, :n], cos_d, sin_d, state, out[a, : U + 1])
+            trace_into(lengths[a, :n], beh[a, :U, :n], cos_d, sin_d, state, out[a, : U + 1])
     return out
 
 
@@ -660,7 +660,7 @@ def _compare_nb(beh, nj, traces, ref, ref_nj, ref_traces, ref_T, which, corr, st
     # per row a with which[a] >= 0, against reference r = which[a] (fidelity's compare):
     # trace distance, shape disparity, action identity (nan across joint counts), edit
     # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints);
-    # traces, ref_traces: each row's and each reference's trace (_traces_nb), made once
+    # traces, ref_traces: each row's and each reference's trace (traces_nb), made once
     # for all the comparisons they enter
     A, T = beh.shape[0], beh.shape[1]
     out = np.full((A, 4), np.nan)
@@ -737,12 +737,12 @@ def fidelity_columns(
     A, T = beh.shape[:2]
     nj = np.asarray(n_joints, dtype=np.int64)
     L = np.ascontiguousarray(lengths, dtype=float)
-    cos_d, sin_d = _cos_sin_by_degree(int(step))
+    cos_d, sin_d = cos_sin_by_degree(int(step))
     out: dict[str, list] = {}
     # to the model: row a against models[a]
     mj = np.asarray(model_joints, dtype=np.int64)
     which = np.where(mj > 0, np.arange(A), -1)
-    traces = _traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_d, sin_d)
+    traces = traces_nb(L, beh, nj, np.full(A, T, dtype=np.int64), cos_d, sin_d)
     seen = np.ascontiguousarray(models, dtype=np.int64)
     seen_T = np.full(A, seen.shape[1], dtype=np.int64)
     ml = np.ascontiguousarray(model_lengths, dtype=float)
@@ -752,7 +752,7 @@ def fidelity_columns(
         traces,
         seen,
         mj,
-        _traces_nb(ml, seen, mj, seen_T, cos_d, sin_d),
+        traces_nb(ml, seen, mj, seen_T, cos_d, sin_d),
         seen_T,
         which,
         _correspondences(nj, mj),
@@ -777,7 +777,7 @@ def fidelity_columns(
         traces,
         ref,
         rn,
-        _traces_nb(rL, ref, rn, rT, cos_d, sin_d),
+        traces_nb(rL, ref, rn, rT, cos_d, sin_d),
         rT,
         which,
         _correspondences(nj, np.where(which >= 0, rn[which], 0) if R else np.zeros(A, int)),
@@ -992,7 +992,7 @@ def minimal_period(codes: Sequence[int]) -> int:
     if T <= 1:
         return max(T, 1)
     if T > _SQUARE_MAX:
-        return int(_period_linear(np.ascontiguousarray(c, dtype=np.int64)))
+        return int(period_linear(np.ascontiguousarray(c, dtype=np.int64)))
     idx = np.arange(T)
     rot = c[(idx[:, None] + idx[None, :]) % T]  # rot[p, t] = c[(t + p) % T]
     ok = ((rot == c[None, :]) | (idx[None, :] >= T - idx[:, None])).all(axis=1)
@@ -1001,7 +1001,7 @@ def minimal_period(codes: Sequence[int]) -> int:
 
 
 @numba.njit(cache=True)
-def _period_linear(c):  # pragma: no cover - compiled
+def period_linear(c):  # pragma: no cover - compiled
     """:func:`minimal_period` of int64 codes in O(T): ``T`` minus the longest proper border.
 
     The border comes from the KMP prefix function; :mod:`culture_sim.measures.traditions` calls this
@@ -1127,7 +1127,7 @@ def _rotation_keys_nb(codes):  # pragma: no cover - compiled
     period = np.empty(R, dtype=np.int64)
     for r in range(R):
         c = codes[r]
-        p = _period_linear(c) if T else 0
+        p = period_linear(c) if T else 0
         period[r] = p
         s = _least_rotation_nb(c, T)
         for t in range(T):
@@ -1354,12 +1354,12 @@ def _link_shapes(std, still, joints, parent, threshold: float) -> None:
     if threshold <= 0.0:
         return
     if threshold > 1.0:  # every pair of different joint counts is linked (still arms too)
-        _unite_nb(parent, np.stack([np.zeros(n, dtype=np.int64), np.arange(n)], axis=1))
+        unite_nb(parent, np.stack([np.zeros(n, dtype=np.int64), np.arange(n)], axis=1))
         return
     # of two joint counts or more, every still arm is linked to every other: one class
     stills = np.nonzero(still)[0]
     if stills.size and (joints[stills] != joints[stills[0]]).any():
-        _unite_nb(parent, np.stack([np.full(stills.size, stills[0]), stills], axis=1))
+        unite_nb(parent, np.stack([np.full(stills.size, stills[0]), stills], axis=1))
     moving = np.nonzero(~still)[0]
     counts = np.unique(joints[moving])
     if counts.size < 2:
@@ -1386,12 +1386,12 @@ def _link_shapes(std, still, joints, parent, threshold: float) -> None:
 
 
 @numba.njit(cache=True)
-def _roots_nb(parent):  # pragma: no cover - compiled
+def roots_nb(parent):  # pragma: no cover - compiled
     return np.array([_find_nb(parent, i) for i in range(parent.size)], dtype=np.int64)
 
 
 @numba.njit(cache=True)
-def _unite_nb(parent, pairs):  # pragma: no cover - compiled
+def unite_nb(parent, pairs):  # pragma: no cover - compiled
     for r in range(pairs.shape[0]):
         a, b = _find_nb(parent, pairs[r, 0]), _find_nb(parent, pairs[r, 1])
         if a != b:
@@ -1510,13 +1510,13 @@ def behaviour_classes(
                 links.append((h, g))
     group = group_of_exact[exact_of]
     parent = np.arange(len(reps), dtype=np.int64)
-    _unite_nb(parent, np.array(links, dtype=np.int64).reshape(-1, 2))
+    unite_nb(parent, np.array(links, dtype=np.int64).reshape(-1, 2))
     rep_joints = np.array([np.shape(behaviours[r][1])[1] for r in reps], dtype=np.int64)
     if len(set(rep_joints.tolist())) > 1:
         P = min(len(behaviours[r][1]) for r in reps) + 1
         std = np.zeros((len(reps), P, 2))
         still = np.zeros(len(reps), dtype=bool)
-        cos_d, sin_d = _cos_sin_by_degree(int(step))
+        cos_d, sin_d = cos_sin_by_degree(int(step))
         for nj in set(rep_joints.tolist()):
             every = np.nonzero(rep_joints == nj)[0]
             for lo in range(0, every.size, _KEY_CHUNK):  # bounded int64 copies, as above
@@ -1527,7 +1527,7 @@ def behaviour_classes(
                     acts.astype(np.int64), lengths, cos_d, sin_d
                 )
         _link_shapes(std, still, rep_joints, parent, float(threshold))
-    root = _roots_nb(parent)[group]
+    root = roots_nb(parent)[group]
     _, first = np.unique(root, return_index=True)
     order = np.empty(len(reps), dtype=np.int64)
     order[root[np.sort(first)]] = np.arange(first.size)

@@ -39,11 +39,11 @@ import numpy as np
 
 from .fidelity import (
     TRADITION_THRESHOLD,
-    _cos_sin_by_degree,
-    _disparity_many,
-    _period_linear,
-    _trace_into,
-    _traces_nb,
+    cos_sin_by_degree,
+    disparity_many,
+    period_linear,
+    trace_into,
+    traces_nb,
 )
 
 __all__ = [
@@ -156,9 +156,9 @@ def traces_many(
         ...                  trace((20, 20, 20), b[0])))
         True
     """
-    c, s = _cos_sin_by_degree(int(step))
+    c, s = cos_sin_by_degree(int(step))
     nj = np.ascontiguousarray(n_joints, dtype=np.int64)
-    return _traces_nb(
+    return traces_nb(
         np.ascontiguousarray(lengths, dtype=float),
         _as_is(beh),
         nj,
@@ -181,7 +181,7 @@ def _seed_disparity_nb(beh, lengths, n_joints, rows, cos_d, sin_d, seed_std, see
     for r in range(rows.shape[0]):
         a = rows[r]
         n = n_joints[a]
-        _trace_into(lengths[a, :n], beh[a, :, :n], cos_d, sin_d, state, tr)
+        trace_into(lengths[a, :n], beh[a, :, :n], cos_d, sin_d, state, tr)
         mx = 0.0
         my = 0.0
         scale = 1.0
@@ -228,7 +228,7 @@ def _standardise_many(tr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _disparities(sa, still_a, sb, still_b) -> np.ndarray:
     """``(g, h)`` closed-form Procrustes disparities with the still-arm conventions."""
-    d = _disparity_many(sa, sb)
+    d = disparity_many(sa, sb)
     a, b = still_a[:, None], still_b[None, :]
     return np.where(a & b, 0.0, np.where(a | b, 1.0, d))
 
@@ -241,7 +241,7 @@ def _class_keys_nb(codes, base):  # pragma: no cover - compiled
     periods = np.empty(A, dtype=np.int64)
     hashes = np.empty(A, dtype=np.uint64)
     for a in range(A):
-        p = _period_linear(codes[a])  # O(T), also for rows without a period
+        p = period_linear(codes[a])  # O(T), also for rows without a period
         if 2 * p > T:
             p = T
         periods[a] = p
@@ -460,7 +460,7 @@ class TraditionLabeller:
             P = T + 1
             sstd, sstill = self._seed_std(P)
             if sstd.shape[1] == P:
-                c, s_ = _cos_sin_by_degree(self.step)
+                c, s_ = cos_sin_by_degree(self.step)
                 d = _seed_disparity_nb(  # (len(cand), K); the batch read as it is
                     _as_is(beh),
                     np.ascontiguousarray(lengths, dtype=float),

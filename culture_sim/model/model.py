@@ -1964,8 +1964,8 @@ class CultureModel(mesa.Model):
             # union-find over the edges: a component's root is its first member, and the
             # components are numbered in that order (as networkx finds them)
             parent = np.arange(self.n_agents, dtype=np.int64)
-            measures._unite_nb(parent, np.stack([self._src, self._dst], axis=1))
-            self._components = np.unique(measures._roots_nb(parent), return_inverse=True)[1]
+            measures.unite_nb(parent, np.stack([self._src, self._dst], axis=1))
+            self._components = np.unique(measures.roots_nb(parent), return_inverse=True)[1]
         return self._components
 
     def _reach(self) -> np.ndarray:
