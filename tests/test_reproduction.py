@@ -282,8 +282,6 @@ def test_reproduce_drives_sweeps_at_once_and_analyses_each_experiment_when_its_s
             assert set(names) <= ended
         return reproduce.Claim(key, f"title {key}", "paper", "rule")
 
-    from multiprocessing import forkserver
-
     calls = []
 
     def pool(n):
@@ -293,15 +291,13 @@ def test_reproduce_drives_sweeps_at_once_and_analyses_each_experiment_when_its_s
     monkeypatch.setattr(reproduce, "_run_sweep", fake_sweep)
     monkeypatch.setattr(reproduce, "analyse_experiment", fake_analysis)
     monkeypatch.setattr(runner, "process_pool", pool)
-    # the workers' fork server is started first, to warm up while the driver gets ready
-    monkeypatch.setattr(forkserver, "ensure_running", lambda: calls.append("fork server"))
     only = ["fig4", "s7_1", "s8_2_ring3"]
     code = reproduce.reproduce(
         out=tmp_path / "paper", docs=tmp_path / "docs", workers=2, only=only, scenarios=SCENARIOS
     )
     assert code == 0
     assert started[0] == "s8_2_ring3" and started[-1] == "fig4"
-    assert calls == ["fork server", "pool"]
+    assert calls == ["pool"]
     assert sorted(k for kind, k in events if kind == "analysis") == sorted(only)
     text = (tmp_path / "docs" / "reproduction.md").read_text()
     assert text.index("title fig4") < text.index("title s7_1") < text.index("title s8_2_ring3")
