@@ -6,6 +6,7 @@ labels, node names) must lie inside the figure, at the resolution the files are 
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import networkx as nx
@@ -140,3 +141,17 @@ def test_graph_figures_name_every_node_and_keep_the_legend_clear(named_graph, na
         for ax in graph_axes:  # outside every drawing of the graph
             assert not box.overlaps(ax.get_window_extent(renderer)), name
     assert all(text for text, _ in texts)
+
+
+def test_diffusion_figures_of_a_parquet_folder(sweep, tmp_path):
+    from culture_sim.batch.records import write_parquet
+
+    folder = tmp_path / "parquet"
+    shutil.copytree(sweep.out_dir, folder)
+    write_parquet(folder, [p.stem for p in folder.glob("*.csv")])
+    assert not list(folder.glob("*.csv"))
+    res = plots.load_results(folder)
+    plots.import_figure_modules()
+    for name in ("diffusion_curves", "learning_curves"):
+        fig = plots.FIGURES[name](res)
+        assert fig is not None and not outside(fig), name

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..batch.records import read_table
 from .core import (
     MAX_NAMED_NODES,
     Results,
@@ -34,12 +35,11 @@ MAX_NODES = 1500
 
 
 def _table(res: Results, name: str):
-    import pandas as pd
-
-    path = res.out_dir / f"{name}.csv"
-    if not path.is_file():
+    """A diffusion table of the folder, CSV or Parquet (``None`` when missing or empty)."""
+    try:
+        df = read_table(res.out_dir, name)
+    except FileNotFoundError:
         return None
-    df = pd.read_csv(path, dtype={"tradition": str, "agent": str, "model": str})
     return df if len(df) else None
 
 

@@ -47,6 +47,7 @@ __all__ = [
     "checked_parameter",
     "design_size",
     "design_seed",
+    "point_label",
     "point_labels",
     "point_texts",
     "PointTexts",
@@ -592,3 +593,13 @@ def point_labels(points: Sequence[Mapping]) -> list[str]:
         ['all runs']
     """
     return point_texts(points).labels
+
+
+def point_label(point: Mapping) -> str:
+    """The label of one point on its own (:func:`point_labels` of ``[point]``: every path).
+
+    Examples:
+        >>> point_label({"alice.looseness": 0.123456, "graph": {"kind": "ring"}})
+        'looseness=0.123; ring'
+    """
+    return point_labels([point])[0]
