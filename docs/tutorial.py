@@ -203,8 +203,9 @@ turnover = pd.DataFrame(
 turnover["turnover"] = turnover["turnover"].map(lambda t: "none" if t is None else "every 2")
 runs = turnover.drop_duplicates("RunId")  # the model reporters of each run's last exposure
 print(runs.groupby("turnover")[["mean_error", "traditions", "majority_share"]].mean())
-# the agent reporters include acquired (a demonstrator's tradition performed) and distance
-print(turnover[["agent", "error", "tradition", "acquired", "distance"]].head(3))
+# the agent reporters include acquired (a demonstrator's tradition performed), distance and
+# phase_identity_to_origin (identity to the origin at the best cyclic shift, docs/measures.md)
+print(turnover[["agent", "error", "acquired", "distance", "phase_identity_to_origin"]].head(3))
 
 # %% [markdown]
 # Mesa 3.5 deprecates `batch_run`'s `iterations=` in favour of `rng=`, a list of seeds (one

@@ -429,6 +429,9 @@ def test_batch_run_with_short_keywords_and_a_mapping_gives_the_command_lines_row
             == want["acquired"].fillna("").tolist()
         )
         assert got["distance"].tolist() == want["distance"].tolist()
+        np.testing.assert_array_equal(
+            got["phase_identity_to_origin"].astype(float), want["phase_identity_to_origin"]
+        )
         assert got["library_keys"].fillna(-1).tolist() == want["library_keys"].fillna(-1).tolist()
         last = got[got["Step"] == got["Step"].max()].iloc[0]  # the model reporters' last row
         assert last["traditions"] == runs.loc[spec.run_id, "traditions"]

@@ -143,8 +143,8 @@ class ArmAgent(mesa.Agent):
     def acquired(self) -> bool | None:
         """Whether the last finished exposure performed a demonstrator's tradition.
 
-        The exposures row's ``acquired`` (:mod:`culture_sim.traditions`); ``None`` for a
-        demonstrator and before the first exposure.
+        The exposures row's ``acquired`` (:mod:`culture_sim.measures.traditions`); ``None``
+        for a demonstrator and before the first exposure.
         """
         e = int(self.model._last_exposure[self.index])
         if e < 0 or self.spec.is_demonstrator:
