@@ -622,6 +622,10 @@ def main(argv: list[str] | None = None) -> int:
     from .scenario.errors import ScenarioError
 
     try:
+        os.getcwd()
+    except FileNotFoundError:
+        return _error("the current folder no longer exists (it was deleted); cd into a folder")
+    try:
         return _COMMANDS[args.command](args)
     except ScenarioError as e:
         return _error(f"invalid scenario\n{e}")

@@ -546,3 +546,91 @@ def test_a_graph_too_big_for_the_memory_limit_is_refused_before_it_is_built(
     with pytest.raises(ScenarioError, match="CULTURE_SIM_MAX_RUN_BYTES") as err:
         build_graph(block, [str(k) for k in range(3000)])
     assert err.value.path == field
+
+
+# --- errors name the cause -------------------------------------------------------------------
+def test_a_graphml_key_named_where_is_an_ordinary_attribute(tmp_path, capsys):
+    g = nx.path_graph(4)
+    nx.set_node_attributes(g, "here", "where")
+    nx.write_graphml(g, tmp_path / "g.graphml")
+    scen = tmp_path / "s.yaml"
+    scen.write_text(FILE_SCENARIO.replace("g.txt", "g.graphml"))
+    assert cli(["validate", str(scen)]) == 0, capsys.readouterr().err
+
+
+def test_a_link_loop_as_out_is_named_as_such(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    assert cli(["run", str(scen), "--out", str(tmp_path / "loop" / "x"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "loop of symbolic links" in err and "RuntimeError" not in err
+
+
+def test_a_long_out_path_is_not_echoed_whole(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    out = tmp_path / ("x" * 300) / ("y" * 4000)
+    assert cli(["run", str(scen), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "Error:" not in err and len(err) < 1000
+
+
+def test_a_deleted_working_folder_is_named(tmp_path, monkeypatch, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    monkeypatch.chdir(gone)
+    gone.rmdir()
+    assert cli(["run", str(scen), "--out", "x", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "current folder" in err and "FileNotFoundError" not in err
+
+
+def test_a_step_that_does_not_divide_360_names_its_field(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    assert cli(["validate", str(scen), "--set", "step=7"]) == 2
+    assert "step: expected a divisor of 360" in capsys.readouterr().err
+
+
+def test_dropping_every_imitator_is_an_invalid_scenario(tmp_path, capsys):
+    scen = tmp_path / "s.yaml"
+    scen.write_text(
+        ALIAS_SCENARIO.replace("graph: {kind: chain}", "graph: {kind: edges, edges: [[a, m]]}")
+        + "isolated_imitators: drop\n"
+    )
+    assert cli(["validate", str(scen)]) == 2
+    assert "isolated_imitators" in capsys.readouterr().err
+
+
+def test_a_refused_resume_leaves_no_lock_file(tmp_path, capsys):
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine\n")
+    assert cli(["run", str(scen), "--out", str(out), "--quiet", "--resume"]) == 2
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+@pytest.mark.parametrize(
+    ("code", "words"),
+    [
+        (28, "make room"),  # ENOSPC
+        (30, "read-only"),  # EROFS
+        (13, "permission denied"),  # EACCES
+    ],
+)
+def test_a_write_error_says_its_cause_and_exits_3(tmp_path, monkeypatch, capsys, code, words):
+    import culture_sim.batch.records as records
+
+    scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
+    real = records.ResultsFolder.write
+
+    def fail(self, out):
+        real(self, out)
+        raise OSError(code, os.strerror(code), str(self.path / "runs.csv"))
+
+    monkeypatch.setattr(records.ResultsFolder, "write", fail)
+    assert cli(["run", str(scen), "--out", str(tmp_path / "o"), "--quiet", "--workers", "1"]) == 3
+    err = capsys.readouterr().err
+    assert words in err and "runs.csv" in err
+    others = [w for _, w in [(28, "make room"), (30, "read-only"), (13, "permission denied")]]
+    assert not any(w in err for w in others if w != words)

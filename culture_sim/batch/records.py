@@ -40,6 +40,7 @@ Agents are sorted by their id in *natural* order (digit runs compare as numbers,
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import datetime as _dt
 import functools
@@ -77,6 +78,7 @@ __all__ = [
     "natural_key",
     "check_empty",
     "resolve_results_folder",
+    "shorten",
     "FolderLock",
     "ResultsWriteError",
     "content_sha256",
@@ -535,6 +537,12 @@ def check_empty(path: str | os.PathLike, resume: bool = False) -> None:
         )
 
 
+def shorten(text, limit: int = 200) -> str:
+    """``text`` quoted for a message, cut to ``limit`` characters (a 4 KB path is not echoed)."""
+    text = repr(str(text))
+    return text if len(text) <= limit else text[: limit - 4] + "...'"
+
+
 def resolve_results_folder(out_dir, name: str, parent: str | os.PathLike = "reports") -> Path:
     """The results folder, resolved and confined, before anything is written.
 
@@ -547,9 +555,18 @@ def resolve_results_folder(out_dir, name: str, parent: str | os.PathLike = "repo
         ResultsFolderError: The folder resolves outside (or onto) its parent.
     """
     given = Path(parent) / name if out_dir is None else Path(out_dir)
-    what = f"the scenario name {name!r}" if out_dir is None else f"--out {out_dir}"
-    home = given.parent.resolve()
-    where = given.resolve()
+    what = f"the scenario name {shorten(name)}" if out_dir is None else f"--out {shorten(out_dir)}"
+    try:
+        home = given.parent.resolve()
+        where = given.resolve()
+        with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+            os.lstat(where)  # a name too long, a folder that cannot be searched...
+    except (RuntimeError, OSError) as exc:  # a link loop, a name too long, a deleted folder
+        cause = "a loop of symbolic links" if isinstance(exc, RuntimeError) else exc.strerror
+        raise ResultsFolderError(
+            f"{what} gives a results folder that cannot be resolved ({cause}); give a plain "
+            "folder name"
+        ) from None
     if where == home or home not in where.parents:
         raise ResultsFolderError(
             f"{what} gives the results folder {given}, which resolves to {where}, outside "
@@ -588,6 +605,7 @@ class FolderLock:
         self.created = not self.path.exists()
         self.path.mkdir(parents=True, exist_ok=True)
         self.file = self.path / LOCK_NAME
+        self.made_file = not os.path.lexists(self.file)
         self._fh = open_existing(self.file, "r+")  # held until release(); never a link
         try:
             import fcntl
@@ -597,7 +615,7 @@ class FolderLock:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             self._fh.seek(0)
-            holder = self._fh.read().strip() or "another process"
+            holder = self._fh.read(200).strip() or "another process"  # what a holder wrote
             if not wait:
                 self._fh.close()
                 raise ResultsFolderError(
@@ -613,13 +631,14 @@ class FolderLock:
         self._fh.flush()
 
     def release(self, remove_folder: bool = False) -> None:
-        """Release the lock; ``remove_folder``: also remove the folder if we created it empty."""
+        """Release the lock; ``remove_folder``: also remove what we created (lock file, folder)."""
         if self._fh is None:
             return
         self._fh.close()
         self._fh = None
-        if remove_folder and self.created:
+        if remove_folder and self.made_file:
             self.file.unlink(missing_ok=True)
+        if remove_folder and self.created:
             try:
                 self.path.rmdir()
             except OSError:

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import errno
 import hashlib
 import json
 import logging
@@ -71,6 +72,7 @@ from .records import (
     manifest_parts,
     now,
     resolve_results_folder,
+    shorten,
     version_changes,
     write_manifest,
     write_parquet,
@@ -841,7 +843,7 @@ def _connect_timeout() -> float:
     if value is None or not 0 < value < 1e6:
         raise BatchError(
             "CULTURE_SIM_CONNECT_TIMEOUT: expected a number of seconds > 0 and below 10^6, "
-            f"got {_shown(text)}"
+            f"got {shorten(text)}"
         )
     return value
 
@@ -853,19 +855,13 @@ MAX_SCHEDULER_FILE_BYTES = 64 * 1024
 _MAX_ADDRESS = 500
 
 
-def _shown(text, limit: int = 200) -> str:
-    """``text`` quoted for a message, cut to ``limit`` characters."""
-    text = repr(str(text))
-    return text if len(text) <= limit else text[: limit - 4] + "...'"
-
-
 def _scheduler_address(scheduler_file: str) -> str:
     """The address in a Dask scheduler file; a missing or garbled file is an error at once.
 
     (``distributed`` itself waits for ever for a file that does not exist.) At most
     :data:`MAX_SCHEDULER_FILE_BYTES` are read, and nothing of the file is echoed.
     """
-    name = _shown(scheduler_file)
+    name = shorten(scheduler_file)
     try:
         with open(scheduler_file, "rb") as fh:
             data = fh.read(MAX_SCHEDULER_FILE_BYTES + 1)
@@ -1198,6 +1194,27 @@ def _finished_parquet(out: Path, old: dict, tables) -> dict[str, Path] | None:
     return {t: f for t, f in parquet.items() if f.is_file()}
 
 
+#: What to do about a write error, by its cause.
+_WRITE_REMEDIES = {
+    errno.ENOSPC: "the disk is full: make room",
+    errno.EDQUOT: "the disk quota is exceeded: make room",
+    errno.EROFS: "the file system is read-only: mount it writable or choose another --out",
+    errno.EACCES: "permission denied: make the folder writable or choose another --out",
+    errno.EPERM: "not permitted: make the folder writable or choose another --out",
+}
+
+
+def _write_error_message(out: Path, exc: OSError) -> str:
+    """The message of a write error: the folder, the file, the cause and what to do."""
+    what = exc.strerror or type(exc).__name__
+    remedy = _WRITE_REMEDIES.get(exc.errno, "fix the cause")
+    path = f"{shorten(exc.filename)}: " if exc.filename else ""
+    return (
+        f"cannot write the results folder {shorten(out)} ({path}{what}); {remedy}; the runs "
+        "written so far are kept: complete it with --resume"
+    )
+
+
 def _writing(out: Path):
     """Turn an OSError while writing the results into a :class:`ResultsWriteError`."""
 
@@ -1206,12 +1223,7 @@ def _writing(out: Path):
         try:
             yield
         except OSError as exc:
-            what = exc.strerror or str(exc)
-            path = exc.filename or out
-            raise ResultsWriteError(
-                f"cannot write the results folder {out} ({path}: {what}); the runs "
-                "written so far are kept: make room, then complete it with --resume"
-            ) from exc
+            raise ResultsWriteError(_write_error_message(out, exc)) from exc
 
     return guard()
 

@@ -800,6 +800,13 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
     graph = build_graph(data["graph"], ids, int(np.random.default_rng([seed, 2]).integers(2**31)))
     if data["isolated_imitators"] == "drop":
         keep = _drop_isolated(specs, graph)
+        if not any(not specs[k].is_demonstrator for k in keep):
+            raise ScenarioError(
+                "isolated_imitators",
+                "a graph on which some imitator observes somebody (drop leaves out every "
+                "imitator that observes nobody, and here that is every one of them)",
+                "'drop'",
+            )
         specs, paths = [specs[k] for k in keep], [paths[k] for k in keep]
         tpaths = [tpaths[k] for k in keep]
         corr_paths = {j: corr_paths[k] for j, k in enumerate(keep) if k in corr_paths}

@@ -771,12 +771,17 @@ class Scenario(_Strict):
     _runs_cache: tuple | None = PrivateAttr(None)
     _design_cache: tuple | None = PrivateAttr(None)
 
+    @field_validator("step")
+    @classmethod
+    def _step_divides_360(cls, step: int) -> int:
+        if 360 % step:
+            raise ValueError("a divisor of 360 (the joint angle step, in degrees)")
+        return step
+
     @model_validator(mode="after")
     def _agents_or_population(self):
         if (self.agents is None) == (self.population is None):
             raise ValueError("either agents (a list) or population (a mapping), not both")
-        if 360 % self.step:
-            raise ValueError(f"step must divide 360, got {self.step}")
         if (
             self.population is not None
             and self.population.size is None
