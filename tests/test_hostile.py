@@ -634,3 +634,17 @@ def test_a_write_error_says_its_cause_and_exits_3(tmp_path, monkeypatch, capsys,
     assert words in err and "runs.csv" in err
     others = [w for _, w in [(28, "make room"), (30, "read-only"), (13, "permission denied")]]
     assert not any(w in err for w in others if w != words)
+
+
+@pytest.mark.parametrize("damage", ["headers only", "garbage"])
+def test_analyse_of_tables_that_are_not_results_says_so(tmp_path, capsys, damage):
+    _, out = _ran(tmp_path)
+    for table in out.glob("*.csv"):
+        text = table.read_text()
+        if damage == "headers only":
+            table.write_text(text.splitlines(keepends=True)[0])
+        else:
+            table.write_text(text + 'garbage,,,"\n')
+    assert cli(["analyse", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "runs" in err and "Error:" not in err

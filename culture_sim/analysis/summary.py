@@ -415,7 +415,7 @@ def run_measures(path: str | Path) -> Folder:
 
     folder = Path(path)
     try:
-        runs = read_table(folder, "runs")
+        runs = _read_table(folder, "runs")
     except FileNotFoundError:
         raise AnalysisError(
             f"{folder}: expected a results folder with runs.csv (written by culture-sim run)"
@@ -427,8 +427,10 @@ def run_measures(path: str | Path) -> Folder:
     failed = int((runs["status"] != "ok").sum()) if "status" in runs else 0
     if "status" in runs:
         runs = runs[runs["status"] == "ok"]
+    if runs.empty or "run_id" not in runs:
+        raise AnalysisError(f"{folder}: runs.csv holds no completed run: nothing to analyse")
     try:
-        points = read_table(folder, "points")
+        points = _read_table(folder, "points")
     except FileNotFoundError:
         points = None
     swept_cols = _swept_columns(runs)
@@ -513,14 +515,34 @@ def _swept_columns(runs) -> list[str]:
         return []
 
 
-def _exposure_measures(folder: Path, content):
-    """The imitators' measures in their last learning exposure, averaged per run."""
+def _read_table(folder: Path, table: str):
+    """:func:`~culture_sim.batch.records.read_table`, a table that is not one named as such.
+
+    Raises:
+        FileNotFoundError: The folder has no such table.
+        AnalysisError: The table cannot be read as a table of this tool (garbage, not UTF-8).
+    """
     import pandas as pd
 
     from ..batch.records import read_table
 
     try:
-        ex = read_table(folder, "exposures")
+        return read_table(folder, table)
+    except FileNotFoundError:
+        raise
+    except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OSError) as e:
+        raise AnalysisError(
+            f"{folder}: {table} is not a table written by culture-sim run ({type(e).__name__})"
+        ) from None
+
+
+def _exposure_measures(folder: Path, content):
+    """The imitators' measures in their last learning exposure, averaged per run."""
+    import pandas as pd
+
+
+    try:
+        ex = _read_table(folder, "exposures")
     except FileNotFoundError:
         return None
     ex = ex[ex["role"] == "imitator"]
