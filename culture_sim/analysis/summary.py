@@ -411,7 +411,7 @@ def run_measures(path: str | Path) -> Folder:
     """
     import pandas as pd
 
-    from ..batch.records import incomplete, read_manifest, read_table
+    from ..batch.records import incomplete, read_manifest
 
     folder = Path(path)
     try:
@@ -539,7 +539,6 @@ def _read_table(folder: Path, table: str):
 def _exposure_measures(folder: Path, content):
     """The imitators' measures in their last learning exposure, averaged per run."""
     import pandas as pd
-
 
     try:
         ex = _read_table(folder, "exposures")

@@ -993,13 +993,31 @@ def version_changes(parts: Sequence[Mapping]) -> list[str]:
     ]
 
 
+#: Largest manifest read (it holds the resolved scenario; a scenario file is at most 5 MB).
+MAX_MANIFEST_BYTES = 64 * 10**6
+
+
 def read_manifest(path: str | os.PathLike) -> dict | None:
-    """The manifest of a results folder, or ``None`` if it has none (or an unreadable one)."""
+    """The manifest of a results folder, or ``None`` if it has none (or an unreadable one).
+
+    At most :data:`MAX_MANIFEST_BYTES` are read; a manifest that is not a JSON object is
+    unreadable, and a ``scenario`` (or its ``content``) that is not an object is left out.
+    """
     f = Path(path) / "manifest.json"
     try:
-        return json.loads(f.read_text())
-    except (OSError, ValueError):
+        with open(f, "rb") as fh:
+            data = fh.read(MAX_MANIFEST_BYTES + 1)
+        manifest = json.loads(data) if len(data) <= MAX_MANIFEST_BYTES else None
+    except (OSError, ValueError, RecursionError):
         return None
+    if not isinstance(manifest, dict):
+        return None
+    scen = manifest.get("scenario")
+    if not isinstance(scen, dict):
+        manifest.pop("scenario", None)
+    elif not isinstance(scen.get("content"), dict):
+        scen.pop("content", None)
+    return manifest
 
 
 def incomplete(manifest: Mapping | None, recorded: int) -> str | None:

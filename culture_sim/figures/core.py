@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import importlib
-import json
 import multiprocessing
 import sys
 import textwrap
@@ -620,7 +619,7 @@ def load_results(out_dir: str | Path) -> Results:
     """
     import pandas as pd
 
-    from ..batch.records import read_table
+    from ..batch.records import read_manifest, read_table
 
     out = Path(out_dir)
 
@@ -630,12 +629,7 @@ def load_results(out_dir: str | Path) -> Results:
         except FileNotFoundError:
             return None
 
-    manifest = None
-    if (out / "manifest.json").is_file():
-        try:
-            manifest = json.loads((out / "manifest.json").read_text())
-        except (OSError, ValueError):
-            manifest = None
+    manifest = read_manifest(out)
     res = Results(out, None, None, None, manifest)
     narrow = table("exposures", columns=["run_id", "agent", "model", "role"])
     if narrow is None:
