@@ -37,17 +37,16 @@ SLOW = {
 #: Per-scenario timeouts (s) beyond the default 600: sobol_s7 is ~90 s of CPU on the compiled
 #: engine, much more on the reference one, and longer on a loaded machine.
 LONG = {"sobol_s7": 5400}
-#: The 60-arm small world takes ~40 s on the reference engine: also ``-m slow`` there.
-SLOW_REFERENCE = {"small_world"}
-#: Scenarios added after the fixtures were recorded (nothing from before to compare with):
-#: studies of ALICE options that did not exist then (alice.correspondence, history, granularity).
-NEW_SINCE_FIXTURES = {"fig10_correspondence", "granularity", "history"}
-#: The transmission studies too (transmission:, turnover: did not exist either).
-NEW_SINCE_FIXTURES |= {"conformity", "noise_chain", "turnover", "prestige"}
-#: The inference study too (the inference: block did not exist).
-NEW_SINCE_FIXTURES |= {"inference_conformity"}
-#: And the study of ideal learners (learner:, population.initial: did not exist).
-NEW_SINCE_FIXTURES |= {"traits_conformity", "traits_side_by_side"}
+#: Populations take tens of seconds each on the reference engine: also ``-m slow`` there.
+SLOW_REFERENCE = {
+    "small_world",
+    "conformity",
+    "prestige",
+    "turnover",
+    "inference_conformity",
+    "traits_conformity",
+    "traits_side_by_side",
+}
 #: Columns whose meaning changed on purpose since the fixtures were made (column -> why).
 CHANGED: dict[str, str] = {
     # swept values that are mappings or lists are no longer repeated on every row
@@ -90,7 +89,7 @@ def _compare(golden_dir: Path, out: Path, subset: bool) -> None:
     for fixture in sorted(golden_dir.glob("*.csv.gz")):
         table = fixture.name.removesuffix(".gz")
         want, got = _read(fixture), _read(out / table)
-        if run_ids is not None:
+        if run_ids is not None and "run_id" in want.columns:  # (points.csv has no runs)
             got = got.assign(run_id=got["run_id"].map(run_ids))
             want = want[want["run_id"].isin(set(run_ids.values()))]
         cols = [c for c in want.columns if c != "wall_s" and c not in CHANGED]
@@ -129,8 +128,6 @@ def _run(scenario: Path, out: Path, *extra: str) -> None:
 
 def _params(engine: str):
     for path in SCENARIOS:
-        if path.stem in NEW_SINCE_FIXTURES:
-            continue
         slow = path.stem in SLOW or (engine == "reference" and path.stem in SLOW_REFERENCE)
         marks = [pytest.mark.slow] if slow else []
         if path.stem in LONG:
@@ -150,9 +147,5 @@ def test_scenario_gives_the_recorded_results(scenario, engine, tmp_path):
 
 
 def test_every_scenario_has_a_fixture():
-    missing = [
-        p.stem
-        for p in SCENARIOS
-        if not (GOLDEN / p.stem).is_dir() and p.stem not in NEW_SINCE_FIXTURES
-    ]
+    missing = [p.stem for p in SCENARIOS if not (GOLDEN / p.stem).is_dir()]
     assert not missing, f"no golden fixture for {missing}: run tests/golden/make_golden.py"

@@ -41,6 +41,16 @@ REPLICATES = {
     "karate_one_tradition": 2,
     "karate_two_traditions": 2,
     "two_communities": 2,
+    "conformity": 2,
+    "fig10_correspondence": 2,
+    "granularity": 2,
+    "history": 2,
+    "inference_conformity": 2,
+    "noise_chain": 2,
+    "prestige": 2,
+    "traits_conformity": 2,
+    "traits_side_by_side": 2,
+    "turnover": 2,
 }
 #: Studies recorded by their runs.csv alone (sobol_s7: 12,288 runs; its exposures.csv would be
 #: 7 MB gzipped, and runs.csv pins every run's point and seed).
