@@ -29,6 +29,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
+from .._jit import load_lightly
 from .diffusion import acquisition_exposure
 
 __all__ = [
@@ -227,25 +228,36 @@ def tradition_rows(codes: np.ndarray, names: Sequence[str], n_seeded: int) -> di
 def _phase_nb(codes, which, sorted_codes, positions, offsets, out):  # pragma: no cover
     # row a against reference r = which[a] (offsets[r] : offsets[r + 1] in the sorted
     # arrays: the reference's tick codes in order and the tick each came from): per tick t
-    # and each reference tick u holding the same code, one more equal tick at shift u - t
+    # and each reference tick u holding the same code (found by binary search), one more
+    # equal tick at shift u - t
     A, T = codes.shape
     count = np.zeros(T, dtype=np.int64)
     for a in range(A):
         r = which[a]
         if r < 0 or T == 0:
             continue
-        lo, hi = offsets[r], offsets[r + 1]
-        if hi - lo != T:
+        lo = offsets[r]
+        if offsets[r + 1] - lo != T:
             continue
-        ref = sorted_codes[lo:hi]
-        count[:] = 0
         for t in range(T):
             c = codes[a, t]
-            k = np.searchsorted(ref, c)
-            while k < T and ref[k] == c:
+            left, right = 0, T
+            while left < right:  # the first reference tick whose code is >= c
+                mid = (left + right) // 2
+                if sorted_codes[lo + mid] < c:
+                    left = mid + 1
+                else:
+                    right = mid
+            k = left
+            while k < T and sorted_codes[lo + k] == c:
                 count[(positions[lo + k] - t) % T] += 1
                 k += 1
-        out[a] = count.max() / T
+        best = 0
+        for s in range(T):
+            if count[s] > best:
+                best = count[s]
+            count[s] = 0
+        out[a] = best / T
 
 
 def phase_identity(codes: np.ndarray, refs: Sequence[np.ndarray], which: np.ndarray) -> np.ndarray:
@@ -282,3 +294,6 @@ def phase_identity(codes: np.ndarray, refs: Sequence[np.ndarray], which: np.ndar
     offsets = np.cumsum([0, *map(len, refs)]).astype(np.int64)
     _phase_nb(codes, which, sorted_codes, positions, offsets, out)
     return out
+
+
+load_lightly(globals())
