@@ -29,7 +29,6 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from .._jit import load_lightly
 from .diffusion import acquisition_exposure
 
 __all__ = [
@@ -294,6 +293,3 @@ def phase_identity(codes: np.ndarray, refs: Sequence[np.ndarray], which: np.ndar
     offsets = np.cumsum([0, *map(len, refs)]).astype(np.int64)
     _phase_nb(codes, which, sorted_codes, positions, offsets, out)
     return out
-
-
-load_lightly(globals())
