@@ -11,7 +11,7 @@ before and after (the machine is shared: wall times on a busy machine mostly mea
 others). The result is written as JSON to ``--out`` (default
 ``benchmarks/infer_results.json``) and printed.
 
-Run: ``python -m benchmarks.bench_infer [--repeats 1] [--out FILE]``.
+Run: ``python -m benchmarks.bench_infer [--repeats 1] [--out FILE] [--keep DIR]``.
 """
 
 from __future__ import annotations
@@ -58,18 +58,30 @@ def _posterior(folder: Path) -> dict:
     return out
 
 
-def run(repeats: int) -> dict:
-    """Make the observations once, then time each setting ``repeats`` times, alternated."""
+def run(repeats: int, keep: str | None = None) -> dict:
+    """Make the observations once, then time each setting ``repeats`` times, alternated.
+
+    ``keep``: a folder to keep the observations and the fits in (default a temporary one).
+    """
     result = {"load_before": os.getloadavg(), "cores": os.cpu_count(), "settings": {}}
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = keep or scratch
         observed = Path(tmp) / "observed"
         _command(["run", str(STUDY), "--out", str(observed), "--quiet", "--no-plots", *TRUTH])
         for k in range(repeats):
             for name, extra in SETTINGS.items():
                 out = Path(tmp) / f"fit-{k}-{name.replace(' ', '-')}"
                 timing = _command(
-                    ["infer", str(STUDY), "--out", str(out), "--quiet",
-                     "--set", f"inference.observed={observed}", *extra]
+                    [
+                        "infer",
+                        str(STUDY),
+                        "--out",
+                        str(out),
+                        "--quiet",
+                        "--set",
+                        f"inference.observed={observed}",
+                        *extra,
+                    ]
                 )
                 manifest = json.loads((out / "manifest.json").read_text())
                 timing.update(
@@ -87,8 +99,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--out", default=str(HERE / "infer_results.json"))
+    parser.add_argument("--keep", default=None, help="keep the folders in this folder")
     args = parser.parse_args()
-    result = run(args.repeats)
+    result = run(args.repeats, args.keep)
     text = json.dumps(result, indent=2)
     Path(args.out).write_text(text + "\n")
     print(text)

@@ -383,6 +383,35 @@ def test_the_default_pool_runs_the_particles(tiny, tmp_path):
     assert manifest["engine"]["kind"] == "process-pool"
 
 
+def test_a_dask_cluster_runs_the_particles(tiny, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    scenario, _, _, _ = tiny
+    cluster = distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    )
+    try:
+        out = tmp_path / "dask"
+        argv = [
+            "infer",
+            str(scenario),
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-plots",
+            "--scheduler",
+            cluster.scheduler_address,
+            "--set",
+            "inference.populations=1",
+        ]
+        assert main(argv) == 0
+    finally:
+        cluster.close()
+    post = pd.read_csv(out / "posterior.csv")
+    assert len(post) == 8 and post["weight"].sum() == pytest.approx(1.0)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["engine"]["kind"] == "dask"
+
+
 # --- recovery ------------------------------------------------------------------------------------
 STUDY = ROOT / "scenarios" / "studies" / "inference_conformity.yaml"
 
