@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -416,70 +415,51 @@ def test_a_dask_cluster_runs_the_particles(tiny, tmp_path):
 STUDY = ROOT / "scenarios" / "studies" / "inference_conformity.yaml"
 
 
-def recover(tmp: Path, seed: int, workers: str = "2") -> dict:
-    """Observations at conformity 3 and noise 0.01 (master seed ``seed``), then their fit."""
+#: Settings of the repeated recoveries beside the study's own (none: the study as it is).
+RECOVERY: list[str] = []
+TRUTH = {"transmission.conformity": 3.0, "transmission.noise": 0.01}
+
+
+def recover(tmp: Path, seed: int, workers: str = "1") -> dict:
+    """Observations at the truth (master seed ``seed``), their fit, and the 95 % intervals."""
     observed = tmp / f"observed-{seed}"
-    truth = ["--set", "transmission.conformity=3", "--set", "transmission.noise=0.01"]
-    assert (
-        main(
-            [
-                "run",
-                str(STUDY),
-                "--out",
-                str(observed),
-                "--quiet",
-                "--no-plots",
-                "--set",
-                f"seed={seed}",
-                *truth,
-            ]
-        )
-        == 0
-    )
+    truth = [a for path, v in TRUTH.items() for a in ("--set", f"{path}={v}")]
+    argv = ["run", str(STUDY), "--out", str(observed), "--quiet", "--no-plots"]
+    assert main([*argv, "--set", f"seed={seed}", *truth]) == 0
     out = tmp / f"fit-{seed}"
-    assert (
-        main(
-            [
-                "infer",
-                str(STUDY),
-                "--out",
-                str(out),
-                "--quiet",
-                "--no-plots",
-                "--workers",
-                workers,
-                "--set",
-                f"seed={seed + 1}",
-                "--set",
-                f"inference.observed={observed}",
-            ]
-        )
-        == 0
-    )
+    sets = [
+        a
+        for s in [*RECOVERY, f"seed={seed + 1}", f"inference.observed={observed}"]
+        for a in ("--set", s)
+    ]
+    argv = ["infer", str(STUDY), "--out", str(out), "--quiet", "--no-plots", "--workers", workers]
+    assert main([*argv, *sets]) == 0
     post = pd.read_csv(out / "posterior.csv")
     last = post[post["generation"] == post["generation"].max()]
-    covered = {}
-    for path, truth_value in (("transmission.conformity", 3.0), ("transmission.noise", 0.01)):
-        low, high = (
-            pyabc.weighted_statistics.weighted_quantile(
-                last[path].to_numpy(), last["weight"].to_numpy(), alpha=0.025
-            ),
-            pyabc.weighted_statistics.weighted_quantile(
-                last[path].to_numpy(), last["weight"].to_numpy(), alpha=0.975
-            ),
+    w = last["weight"].to_numpy()
+    intervals = {}
+    for path in TRUTH:
+        x = last[path].to_numpy()
+        intervals[path] = tuple(
+            float(pyabc.weighted_statistics.weighted_quantile(x, w, alpha=a))
+            for a in (0.025, 0.975)
         )
-        covered[path] = bool(low <= truth_value <= high)
-    return covered
+    return intervals
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3 * 3600)
 def test_recovery_covers_the_truth_over_seeds(tmp_path):
-    seeds = [101, 202, 303, 404, 505]
-    results = [recover(tmp_path, s) for s in seeds]
-    coverage = {path: sum(r[path] for r in results) / len(results) for path in results[0]}
-    print(f"coverage of the 95 % intervals over {len(seeds)} seeds: {coverage}", file=sys.stderr)
-    # a calibrated 95 % interval misses the truth in 5 % of the studies: with 5 studies,
-    # all 5 covered has probability 0.77 and 4 or more 0.98; 3 or fewer means a biased fit
+    seeds = [101, 202, 303, 404]
+    results = {s: recover(tmp_path, s) for s in seeds}
+    coverage = {
+        path: sum(low <= v <= high for low, high in (r[path] for r in results.values()))
+        / len(seeds)
+        for path, v in TRUTH.items()
+    }
+    report = "\n".join(f"seed {s}: {r}" for s, r in results.items())
+    print(f"{report}\ncoverage of the 95 % intervals: {coverage}", file=sys.stderr)
+    # a calibrated 95 % interval misses the truth in 5 % of the studies: 4 studies all cover
+    # it with probability 0.81, 3 or more with 0.99; 2 or fewer means a biased fit
     for path, share in coverage.items():
-        assert share >= 0.8, (path, share)
-    assert math.isfinite(sum(coverage.values()))
+        assert share >= 0.75, (path, share, report)

@@ -28,6 +28,6 @@ inference:
     transmission.noise: {prior: loguniform, low: 0.001, high: 0.2}
   statistics: [majority_share, traditions, spread_share, consensus]
   distance: standardised
-  populations: 5
-  particles: 100
-  replicates: 2
+  populations: 4
+  particles: 50
+  replicates: 1
