@@ -299,8 +299,9 @@ def test_measures_off_leaves_only_the_fidelity_columns_empty():
     specs, g = _small_world()
     on = CultureModel(specs, g, exposures=2, rng=3).run()
     off = CultureModel(specs, g, exposures=2, rng=3, measures=False).run()
-    fidelity = EXPOSURE_COLUMNS[14:21]
-    assert fidelity[0] == "trace_distance_to_model"
+    from culture_sim.measures import FIDELITY_COLUMNS
+
+    fidelity = [*FIDELITY_COLUMNS, "phase_identity_to_origin"]  # the per-window measures
     assert any(r["trace_distance_to_model"] is not None for r in on.exposures)
     rest = [c for c in EXPOSURE_COLUMNS if c not in fidelity]
     for a, b in zip(on.exposures, off.exposures, strict=True):

@@ -82,13 +82,13 @@ EXPOSURE_COLUMNS = [
     "shape_disparity_to_origin",
     "action_identity_to_origin",
     "action_edit_distance_to_origin",
-    "phase_identity_to_origin",
     "distance",
     "tradition",
     "acquired",
     "birth",
     "age",
     "majority_share",
+    "phase_identity_to_origin",
 ]
 
 

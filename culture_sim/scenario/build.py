@@ -78,9 +78,9 @@ RUN_FIELDS = [
     "consensus_tick",
     "spread_share",
     "t50",
-    "t50_acquired",
     "spread_radius",
     "acquisition_distance_rho",
+    "t50_acquired",
 ]
 #: Longest behaviour (actions per exposure) a scenario may give.
 MAX_ACTIONS = 100_000
