@@ -332,8 +332,10 @@ def bench_w1_cli(tmp: Path, repeats: int) -> dict:
                     args += ["--set", f"replicates={n}"]
                     wall[(engine, n)].append(_run(sc, tmp / "w1", *args)["wall_s"])
         marginal = {
-            engine: [(b - a) / ((hi - lo) * steps) * 1e6 for a, b in zip(
-                wall[(engine, lo)], wall[(engine, hi)], strict=True)]
+            engine: [
+                (b - a) / ((hi - lo) * steps) * 1e6
+                for a, b in zip(wall[(engine, lo)], wall[(engine, hi)], strict=True)
+            ]
             for engine, (lo, hi) in counts.items()
         }
         out[setting] = {

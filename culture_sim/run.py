@@ -75,4 +75,3 @@ def draw_figures(out: Path, *, processes: int = 1) -> str | None:
         print(f"culture-sim: the figures of {out} could not be drawn: {msg}", file=sys.stderr)
         return msg
     return None
-

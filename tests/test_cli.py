@@ -503,5 +503,3 @@ def test_plot_redraws_a_results_folder(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "figures" / "learning_curves.png").is_file()
     assert (out / "figures" / "traces.png").is_file(), r.stderr
-
-

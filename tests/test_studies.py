@@ -261,5 +261,3 @@ def test_bounded_bands_are_the_student_t_interval_clipped_to_the_bounds():
     assert study_plots.mean_ci(x, bounds=(0, 1)) == pytest.approx((m, m - half, 1.0), rel=1e-9)
     assert study_plots.mean_ci([3.0, 5.0, np.nan], bounds=(0, np.inf))[1] == 0.0
     assert study_plots.mean_ci([0.5], bounds=(0, 1)) == (0.5, 0.5, 0.5)
-
-

@@ -249,9 +249,7 @@ class FastEngine:
         if sg is not None:
             for i in idx:
                 if sg.gk[i] > 0 and self.settings.proprio[i]:
-                    repose_segment_keys(
-                        a.lengths, int(i), int(a.n_joints[i]), sg, geo.cos, geo.sin
-                    )
+                    repose_segment_keys(a.lengths, int(i), int(a.n_joints[i]), sg, geo.cos, geo.sin)
 
     def replace(self, idx) -> None:
         """Naive learners take over imitators ``idx`` (their key segments are reused).

@@ -1691,4 +1691,3 @@ def tradition_survival(
             count += 1
             mark = exposure
     return count
-

@@ -648,4 +648,3 @@ def window_codes(beh: np.ndarray, nj: np.ndarray, step: int) -> tuple[np.ndarray
     """
     nj = np.ascontiguousarray(nj, dtype=np.int64)
     return _window_codes_nb(_as_is(beh), nj, int(step))
-

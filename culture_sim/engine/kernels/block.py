@@ -50,9 +50,7 @@ def pose_arms(
 
 
 @nb.njit(cache=True)
-def run_block(
-    t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo, sg, cx
-):
+def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo, sg, cx):
     """Step every agent through ticks ``t0 .. t1 - 1`` (see ``ReferenceEngine.run``).
 
     ``cx``: the window boundaries inside the block (:class:`Crossings`, possibly empty):

@@ -19,6 +19,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def two_communities(p_out: float, seed: int = 12) -> nx.Graph:
+    """Two communities of 40 nodes (inner density 0.2, between them ``p_out``), connected."""
     while True:
         g = nx.stochastic_block_model([40, 40], [[0.2, p_out], [p_out, 0.2]], seed=seed)
         if nx.is_connected(g):
