@@ -9,7 +9,7 @@ random with a dependence on the parameters), written once outside the timings:
 - ``lhs``: an LHS design of 10,000 points x 1 replicate over three parameters (10,000
   summaries of one value, no comparisons, rank correlations in the report).
 
-For each, :func:`~culture_sim.analysis.summary.analyse` (every measure, report and figures included)
+For each, :func:`~culture_sim.analysis.analyse` (every measure, report and figures included)
 is timed ``repeats`` times in this process; the figures are the median wall and CPU seconds and
 the peak RSS of the process. Against a baseline measured in the same run: reading the folder's
 two tables with pandas (``read_s``), the floor of any analysis. The load average before and
@@ -162,7 +162,7 @@ def main(repeats: int = 3) -> dict:
     """Time ``analyse`` on both folders; return the figures."""
     import pandas as pd
 
-    from culture_sim.analysis.summary import analyse
+    from culture_sim.analysis import analyse
 
     load_before = os.getloadavg()
     result: dict = {"runs": RUNS, "repeats": repeats, "load_before": load_before}

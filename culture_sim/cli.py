@@ -453,7 +453,7 @@ def _plot_locked(out) -> int:
 
 
 def _cmd_analyse(args) -> int:
-    from .analysis.summary import SEED, AnalysisError, analyse
+    from .analysis import SEED, AnalysisError, analyse
 
     seed = SEED if args.seed is None else _whole(args.seed, "--seed")
     try:

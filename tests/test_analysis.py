@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
+from culture_sim.analysis import analyse
 from culture_sim.analysis import summary as analysis
 from culture_sim.cli import main
 from culture_sim.scenario.design import Parameter, sample_design
@@ -509,7 +510,7 @@ def test_analyse_and_plot_respect_the_folders_lock(tmp_path, capsys):
             waited.append(holder)
             lock.release()
 
-        analysis.analyse(out, wait=True, note=waiting)
+        analyse(out, wait=True, note=waiting)
     finally:
         lock.release()
     assert waited and str(os.getpid()) in waited[0]

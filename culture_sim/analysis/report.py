@@ -22,8 +22,8 @@ from .summary import (
     N_RESAMPLES,
     WHY_MISSING,
     Folder,
-    _measure,
     at_bounds,
+    measure_of,
     missing_values,
 )
 
@@ -45,7 +45,7 @@ def _interval(mean, low, high) -> str:
 
 
 def _bounds(m: str) -> str:
-    lo, hi = _measure(m).bounds
+    lo, hi = measure_of(m).bounds
     return f"[{_fmt(lo)}, {'inf' if math.isinf(hi) else _fmt(hi)}]".replace("-inf", "-inf")
 
 
@@ -310,7 +310,7 @@ def _interval_figure(summary, m: str):
     high = np.where(sub["ci_high"].isna(), mean, sub["ci_high"].to_numpy(float))
     ax.errorbar(mean, y, xerr=[mean - low, high - mean], fmt="o", ms=4, capsize=2, lw=1)
     ax.set_yticks(y, [str(t) for t in sub["label"]], fontsize=7)
-    lo, hi = _measure(m).bounds
+    lo, hi = measure_of(m).bounds
     left, right = ax.get_xlim()
     ax.set_xlim(max(left, lo), min(right, hi))
     ax.set_xlabel(m)
@@ -334,7 +334,7 @@ def _design_figure(folder: Folder, design, m: str):
     )
     for ax in axes.ravel()[len(params) :]:
         ax.set_visible(False)
-    lo, hi = _measure(m).bounds
+    lo, hi = measure_of(m).bounds
     for k, p in enumerate(params):
         ax = axes.ravel()[k]
         if p.values is not None:
@@ -461,7 +461,7 @@ def write_report(
         ]
     lines += _design_lines(folder, design)
     lines += ["## Measures", "", "| measure | bounds | meaning |", "|---|---|---|"]
-    lines += [f"| `{m}` | {_bounds(m)} | {_measure(m).meaning} |" for m in measures]
+    lines += [f"| `{m}` | {_bounds(m)} | {measure_of(m).meaning} |" for m in measures]
     lines.append("")
     lines += _summary_lines(summary, measures, seed)
     lines += _missing_lines(folder, design, measures)

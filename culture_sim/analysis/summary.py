@@ -42,7 +42,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..batch.safe_io import write_atomic
 from ..figures.study import mean_ci
 
 __all__ = [
@@ -57,7 +56,6 @@ __all__ = [
     "holm",
     "run_measures",
     "sensitivity",
-    "analyse",
     "MAX_ALL_PAIRS",
     "MIN_BOOTSTRAP_RUNS",
     "MIN_SOBOL_SAMPLES",
@@ -559,11 +557,11 @@ def _exposure_measures(folder: Path, content):
     return out.reset_index() if not out.empty else pd.DataFrame({"run_id": []})
 
 
-def _measure(name: str) -> Measure:
+def measure_of(name: str) -> Measure:
     return MEASURES.get(name) or Measure(name, (-INF, INF), "a runs.csv column")
 
 
-def _available(folder: Folder) -> list[str]:
+def available_measures(folder: Folder) -> list[str]:
     cols = [c for c in folder.runs.columns if c not in ("run_id", "point_id", "replicate")]
     known = [m for m in MEASURES if m in cols]
     return known + [c for c in cols if c not in MEASURES]
@@ -583,7 +581,7 @@ def summary_table(folder: Folder, measures: Sequence[str], seed: int = SEED):
     for m in measures:
         col = folder.runs[m].to_numpy(float)
         samples = [col[index.get(pid, empty)] for pid in pids]
-        per_measure[m] = mean_intervals(samples, _measure(m).bounds, seed=seed)
+        per_measure[m] = mean_intervals(samples, measure_of(m).bounds, seed=seed)
     rows = []
     for k, pid in enumerate(pids):
         for m in measures:
@@ -739,9 +737,9 @@ def _too_few(design) -> str | None:
 
 
 def _sobol_rows(problem, m, y, level, rng, extra) -> list[dict]:
-    from ..scenario.design import _salib
+    from ..scenario.design import salib
 
-    sobol = _salib("SALib.analyze.sobol", "sobol")
+    sobol = salib("SALib.analyze.sobol", "sobol")
     res = sobol.analyze(
         problem, y, calc_second_order=False, num_resamples=1000, conf_level=level, seed=rng
     )
@@ -793,9 +791,9 @@ def sobol_warnings(s1, s1_low, s1_high, st, st_low, st_high) -> list[str]:
 
 
 def _morris_rows(design, problem, m, y, level, rng, extra) -> list[dict]:
-    from ..scenario.design import _salib
+    from ..scenario.design import salib
 
-    morris = _salib("SALib.analyze.morris", "morris")
+    morris = salib("SALib.analyze.morris", "morris")
     res = morris.analyze(
         problem,
         design.unit,
@@ -824,7 +822,7 @@ def _morris_rows(design, problem, m, y, level, rng, extra) -> list[dict]:
     return rows
 
 
-def _design(folder: Folder):
+def design_of_folder(folder: Folder):
     """The folder's design, redrawn from the manifest's scenario (``None`` without one)."""
     c = folder.content
     if not c or not c.get("design"):
@@ -911,7 +909,7 @@ def at_bounds(folder: Folder, measures: Sequence[str]) -> list[tuple[str, str, i
         ok = ~np.isnan(x)
         if ok.sum() < 2:
             continue
-        lo, hi = _measure(m).bounds
+        lo, hi = measure_of(m).bounds
         sides = [(f"{lo:g}", np.full(x.shape, lo)), (f"{hi:g}", np.full(x.shape, hi))]
         if m in per_run and agents is not None:
             text, bound = per_run[m]
@@ -925,104 +923,3 @@ def at_bounds(folder: Folder, measures: Sequence[str]) -> list[tuple[str, str, i
 
 
 # --- the command ----------------------------------------------------------------------------
-def analyse(
-    path: str | Path,
-    measures: Sequence[str] | None = None,
-    seed: int = SEED,
-    wait: bool = False,
-    note=None,
-) -> dict[str, Path]:
-    """Write the statistics of a results folder into it; return the files written.
-
-    The folder is locked while it is read and written (as a run locks it): a folder that a
-    run is still writing is refused, or waited for with ``wait``.
-
-    Args:
-        path: The results folder.
-        measures: Measures to analyse (default: every one the folder has).
-        seed: Seed of every bootstrap (:data:`SEED`).
-        wait: Wait for the process writing the folder to end instead of refusing.
-        note: Called with what the user should know (waiting, an incomplete folder).
-
-    Raises:
-        AnalysisError: Not a results folder, a folder being written, repeated run ids,
-            infinite values, or an unknown measure (nothing is written).
-    """
-    from ..batch.records import FolderLock, ResultsFolderError
-
-    folder = Path(path)
-    if not any((folder / f"runs.{ext}").is_file() for ext in ("csv", "parquet")):
-        raise AnalysisError(
-            f"{folder}: expected a results folder with runs.csv (written by culture-sim run)"
-        )
-    say = note or (lambda text: None)
-    try:
-        lock = FolderLock(
-            folder,
-            wait=wait,
-            waiting=lambda holder: say(f"waiting for {holder} to finish writing {folder}"),
-            then="and analyse again, or give --wait to wait for it",
-        )
-    except ResultsFolderError as e:
-        raise AnalysisError(str(e)) from None
-    except OSError as e:
-        raise AnalysisError(f"{folder}: cannot lock the folder to write into it ({e})") from None
-    try:
-        return _analyse(folder, measures, seed, say)
-    finally:
-        lock.release()
-
-
-def _analyse(path: Path, measures, seed: int, say) -> dict[str, Path]:
-    """:func:`analyse` once the folder is locked: every table computed, then written."""
-    folder = run_measures(path)
-    if folder.state:
-        say(f"{path}: {folder.state}; the statistics cover the runs recorded")
-    available = _available(folder)
-    if measures:
-        unknown = [m for m in measures if m not in available]
-        if unknown:
-            raise AnalysisError(f"--measure {unknown[0]}: expected one of {', '.join(available)}")
-        chosen = list(dict.fromkeys(measures))
-    else:
-        chosen = [m for m in available if folder.runs[m].notna().any()]
-    design = _design(folder)
-    sobol_or_morris = design is not None and design.kind in ("sobol", "morris")
-    if sobol_or_morris:
-        from ..scenario.design import _salib
-
-        try:
-            _salib("SALib", design.kind)
-        except ValueError as e:  # ScenarioError: the extra is missing
-            raise AnalysisError(f"{folder.path}: {e}") from None
-    summary = summary_table(folder, chosen, seed)
-    comps = comparisons_table(folder, chosen, design is not None and design.kind != "grid", seed)
-    sens = sensitivity_table(folder, design, chosen, seed) if sobol_or_morris else None
-    out = folder.path
-    files: dict[str, Path] = {"summary": _write_csv(summary, out / "summary.csv")}
-    files["comparisons"] = _write_csv(comps, out / "comparisons.csv")
-    if sens is not None:
-        files["sensitivity"] = _write_csv(sens, out / "sensitivity.csv")
-    from .report import write_report
-
-    files.update(write_report(folder, design, chosen, summary, comps, sens, seed))
-    return files
-
-
-def _write_csv(frame, path: Path) -> Path:
-    """Write a table atomically, cells as in the results tables (empty for NaN)."""
-    import csv
-    import io
-
-    from ..batch.records import cell
-
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(list(frame.columns))
-    for row in frame.itertuples(index=False, name=None):
-        w.writerow([cell(None if _missing(v) else v) for v in row])
-    return write_atomic(path, buf.getvalue(), sync=False)
-
-
-def _missing(v) -> bool:
-    return isinstance(v, float) and math.isnan(v)

@@ -136,7 +136,7 @@ class Design:
         return {"num_vars": len(names), "names": names, "bounds": [[0.0, 1.0]] * len(names)}
 
 
-def _salib(module: str, kind: str):
+def salib(module: str, kind: str):
     try:
         return importlib.import_module(module)
     except ImportError:
@@ -163,10 +163,10 @@ def _unit_sample(kind: str, d: int, samples: int, seed: int, levels: int) -> np.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # SALib's notes on sample sizes, checked here instead
         if kind == "sobol":
-            sobol = _salib("SALib.sample.sobol", kind)
+            sobol = salib("SALib.sample.sobol", kind)
             return sobol.sample(problem, samples, calc_second_order=False, seed=seed)
         if kind == "morris":
-            morris = _salib("SALib.sample.morris", kind)
+            morris = salib("SALib.sample.morris", kind)
             return morris.sample(problem, samples, num_levels=levels, seed=seed)
     raise ValueError(f"unknown design kind {kind!r}")
 
