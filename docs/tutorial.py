@@ -238,7 +238,7 @@ print("figures in", OUT)
 # ## 5. A results folder, read with one type per column
 #
 # `culture-sim run` (or `run_scenario` from Python) writes a results folder: the tables of
-# `docs/tables.md`. `read_results` reads every one of them, CSV or Parquet, with one type
+# `docs/results.md`. `read_results` reads every one of them, CSV or Parquet, with one type
 # per column: agent ids stay text, `acquired` is a nullable boolean (empty for
 # demonstrators), counts are nullable integers. Every table carries `point_id` and a column
 # per swept path; `points.csv` gives each point a readable `label`.

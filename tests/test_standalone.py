@@ -131,9 +131,9 @@ def _png_dpi(path: Path) -> tuple[float, int]:
 
 
 def test_reproduction_figures_are_legible():
-    from culture_sim.paper import reproduce
+    from culture_sim.paper import verdicts
 
-    assert reproduce.FIGURE_DPI >= 150
+    assert verdicts.FIGURE_DPI >= 150
     figures = sorted((ROOT / "docs" / "reproduction").glob("*.png"))
     assert figures
     for path in figures:
