@@ -787,6 +787,10 @@ def analyse_fig10_correspondence(folder: Path, fig_dir: Path, results: Path) -> 
 
     last = imitator_exposures(load_results(folder), last=True)
     points = list(dict.fromkeys(last["point"]))
+
+    def mapping(point: str) -> str:  # the label names the swept key: "correspondence=clamp"
+        return point.split("=", 1)[-1]
+
     table = [
         "| mapping | imitator0 shape disparity | imitator0 error | imitator1 shape disparity, "
         "mean (min) | imitator1 trace distance | imitator1 action identity | imitator1 distinct "
@@ -806,7 +810,8 @@ def analyse_fig10_correspondence(folder: Path, fig_dir: Path, results: Path) -> 
         variations += variation
         score[p] = (float(np.mean(disp)), -close, float(np.std(disp)))
         table.append(
-            f"| `{p}` | {i0['shape_disparity_to_origin'].mean():.3f} | {i0['error'].mean():.2f} "
+            f"| `{mapping(p)}` | {i0['shape_disparity_to_origin'].mean():.3f} "
+            f"| {i0['error'].mean():.2f} "
             f"| {np.mean(disp):.3f} ({np.min(disp):.3f}) "
             f"| {i1['trace_distance_to_origin'].mean():.1f} | {np.mean(ident):.2f} "
             f"| {np.mean(dist):.1f} | {close}/{len(i1)} | {variation}/{len(i1)} |"
@@ -851,9 +856,11 @@ def analyse_fig10_correspondence(folder: Path, fig_dir: Path, results: Path) -> 
         "",
         f'**Closest to "qualitatively very similar"** (rule: the lowest mean shape '
         f"disparity of imitator1 to model0, ties broken by more seeds below {CLOSE_SHAPE}): "
-        f"`{closest}` ({score[closest][0]:.3f}, {-score[closest][1]}/{runs // len(points)} "
+        f"`{mapping(closest)}` ({score[closest][0]:.3f}, "
+        f"{-score[closest][1]}/{runs // len(points)} "
         f"seeds below {CLOSE_SHAPE}). The most consistent over seeds (least standard "
-        f"deviation of that disparity): `{steadiest}` ({score[steadiest][2]:.3f}). Seeds "
+        f"deviation of that disparity): `{mapping(steadiest)}` "
+        f"({score[steadiest][2]:.3f}). Seeds "
         f"showing the paper's variation (a similar figure drawn with different actions): "
         f"{variations} of {runs}"
         + (" - no mapping gives the paper's combination." if variations == 0 else "."),
