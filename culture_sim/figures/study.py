@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
+from scipy.special import stdtrit
 
 from ..measures import fidelity as measures
 from .core import Results, _title, figure, new_figure, suptitle
@@ -99,7 +99,7 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
     m = float(x.mean())
     if x.size == 1:
         return (m, m, m)
-    t = float(stats.t.ppf(0.5 + level / 2, x.size - 1))
+    t = float(stdtrit(x.size - 1, 0.5 + level / 2))  # the t quantile, as scipy.stats.t.ppf
     half = t * float(x.std(ddof=1)) / math.sqrt(x.size)
     if bounds is None:
         return (m, m - half, m + half)
