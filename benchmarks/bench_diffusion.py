@@ -30,7 +30,7 @@ def _once(stub: bool, seed: int) -> dict:
     specs, g = w2_specs(N_AGENTS, 5, seed)
     m = CultureModel(specs, g, exposures=EXPOSURES, rng=seed, measures=False)
     spent = [0.0]
-    label, diffusion = m.labeller.label_codes, m._diffusion
+    label, diffusion = m.labeller.label_codes, m.results.diffusion
 
     def timed(fn):
         def inner(*a, **k):
@@ -49,9 +49,9 @@ def _once(stub: bool, seed: int) -> dict:
             np.zeros(len(beh), np.int64),
             np.zeros(len(beh), bool),
         )
-        m._diffusion = lambda summary: {}
+        m.results.diffusion = lambda summary: {}
     else:
-        m.labeller.label_codes, m._diffusion = timed(label), timed(diffusion)
+        m.labeller.label_codes, m.results.diffusion = timed(label), timed(diffusion)
     t = time.perf_counter()
     m.run()
     return {"wall": time.perf_counter() - t, "measures": spent[0]}

@@ -33,7 +33,7 @@ def measure(scenario: str, repeats: int) -> dict:
     steps = 0
     for spec in sweep.runs:
         model = build_model(spec, collect=False)
-        steps += len(model._imitator_idx) * model.total_ticks
+        steps += len(model.pop.imitators) * model.total_ticks
     execute_run(sweep.runs[0])  # imports and kernel loading
     times, digest = [], None
     for _ in range(repeats):

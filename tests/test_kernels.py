@@ -16,6 +16,7 @@ from culture_sim.alice import AliceSettings
 from culture_sim.alice.imitator import Imitator, make_percept
 from culture_sim.model.agents import AgentSpec, EmbodimentSchedule
 from culture_sim.model.model import CultureModel
+from culture_sim.model.recorder import Recorder
 from culture_sim.rabit.arm import Arm, angle_table
 from culture_sim.rabit.behaviour import resolve_behaviour
 from culture_sim.rabit.metrics import metric_spans
@@ -696,14 +697,14 @@ def test_closed_windows_keep_the_buffers_dtype(tmp_path, monkeypatch):
     # written in the window buffers' narrow dtype (int8 for a 10-degree step), not widened
     # to int64 (eight times the memory of a batch)
     got = []
-    queue = CultureModel._queue_closed
+    queue = Recorder._queue
 
     def spy(self, batches):
         batches = list(batches)
-        got.extend((self._beh.dtype, b["beh"].dtype, len(b["beh"])) for b in batches)
+        got.extend((self.windows.beh.dtype, b["beh"].dtype, len(b["beh"])) for b in batches)
         return queue(self, batches)
 
-    monkeypatch.setattr(CultureModel, "_queue_closed", spy)
+    monkeypatch.setattr(Recorder, "_queue", spy)
     _population_run(tmp_path, monkeypatch, n=100, ticks=30)
     assert sum(k for _, _, k in got) >= 3 * 95  # every imitator's 3 windows
     assert all(out == buf == np.int8 for buf, out, _ in got)

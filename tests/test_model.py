@@ -8,6 +8,7 @@ from held import freed_by_dropping
 from culture_sim import CultureModel
 from culture_sim.alice import AliceSettings
 from culture_sim.model import AgentSpec, ArmAgent
+from culture_sim.model.results import Results
 from culture_sim.rabit.behaviour import resolve_behaviour
 
 PAPER_METRIC = {"action": 1, "state": 1}  # §7: 1/2 action + 1/2 state
@@ -369,7 +370,7 @@ def test_the_emergence_measures_read_the_last_behaviours_as_they_are_held(monkey
     from culture_sim.measures import fidelity as measures
 
     marks = {}
-    diffusion, emergence = CultureModel._diffusion, measures.emergence
+    diffusion, emergence = Results.diffusion, measures.emergence
 
     def after_diffusion(self, summary):
         out = diffusion(self, summary)
@@ -381,7 +382,7 @@ def test_the_emergence_measures_read_the_last_behaviours_as_they_are_held(monkey
         marks["measured"] = len(behaviours)
         return emergence(behaviours, *args, **kwargs)
 
-    monkeypatch.setattr(CultureModel, "_diffusion", after_diffusion)
+    monkeypatch.setattr(Results, "diffusion", after_diffusion)
     monkeypatch.setattr(measures, "emergence", at_emergence)
     alice = AliceSettings.of({"metric": PAPER_METRIC, "looseness": 0.1})
     n = 400

@@ -103,7 +103,7 @@ def test_what_the_model_reads_from_the_graph_equals_networkx(seed, narrow, monke
     weakly connected components and the edge count, on random directed graphs with
     unreachable arms and several demonstrators; the graph search's levels all taken in numpy
     or all in Python (``NARROW_LEVEL``)."""
-    monkeypatch.setattr("culture_sim.model.model.NARROW_LEVEL", narrow)
+    monkeypatch.setattr("culture_sim.model.graph.NARROW_LEVEL", narrow)
     rng = np.random.default_rng(seed)
     n = int(rng.integers(20, 60))
     demos = set(rng.choice(n, int(rng.integers(1, 5)), replace=False).tolist())
@@ -122,8 +122,9 @@ def test_what_the_model_reads_from_the_graph_equals_networkx(seed, narrow, monke
     index = {a: k for k, a in enumerate(ids)}
     for k, a in enumerate(ids):
         preds = sorted(index[u] for u in g.predecessors(a))
-        assert model._models[k].tolist() == preds
-        assert model._weights[k].tolist() == [g.edges[ids[j], a].get("weight", 1.0) for j in preds]
+        weights = [g.edges[ids[j], a].get("weight", 1.0) for j in preds]
+        assert model.network.models[k].tolist() == preds
+        assert model.network.weights[k].tolist() == weights
     dist = nx.multi_source_dijkstra_path_length(g, [ids[j] for j in sorted(demos)], weight=None)
     assert model.generation == [dist.get(a) for a in ids]
     assert all(type(x) is int for x in model.generation if x is not None)
@@ -133,9 +134,9 @@ def test_what_the_model_reads_from_the_graph_equals_networkx(seed, narrow, monke
             if origins[index[a]] < 0 and d == dist.get(a):
                 origins[index[a]] = j
     origins[sorted(demos)] = -1
-    assert model._origin.tolist() == origins.tolist()
+    assert model.pop.origin.tolist() == origins.tolist()
     comps = {frozenset(index[a] for a in c) for c in nx.weakly_connected_components(g)}
-    comp = model._component
+    comp = model.network.component
     assert {frozenset(np.flatnonzero(comp == c).tolist()) for c in set(comp.tolist())} == comps
     assert model.result().summary["n_edges"] == g.number_of_edges()
 
@@ -155,16 +156,17 @@ def test_weighted_model_choices_are_each_agents_cumulative_weights():
         for j in rng.choice(np.arange(len(degrees), n), d, replace=False):
             g.add_edge(ids[j], ids[k], weight=float(rng.uniform(0.1, 3.0)))
     model = CultureModel(specs, g, exposures=1, rng=0)
-    model._choose_models(np.arange(len(degrees)))  # makes the cumulative weights
+    attention, network = model.attention, model.network
+    attention.choose_models(np.arange(len(degrees)))  # makes the cumulative weights
     for k in range(len(degrees)):
-        w = np.asarray(model._weights[k])
-        cw = model._csr_cw[model._pred_off[k] : model._pred_off[k + 1]]
+        w = np.asarray(network.weights[k])
+        cw = attention.cumulative[network.pred_off[k] : network.pred_off[k + 1]]
         assert cw.tobytes() == (np.cumsum(w) / w.sum()).tobytes()
     state = model.rng.bit_generator.state
-    each = [model._choose_model(k) for k in range(len(degrees)) for _ in range(5)]
+    each = [attention.choose_model(k) for k in range(len(degrees)) for _ in range(5)]
     model.rng.bit_generator.state = state
     idx = np.repeat(np.arange(len(degrees)), 5)
-    assert model._choose_models(idx).tolist() == each
+    assert attention.choose_models(idx).tolist() == each
 
 
 def test_the_arms_models_are_read_from_the_edge_arrays():
@@ -177,7 +179,8 @@ def test_the_arms_models_are_read_from_the_edge_arrays():
     g = nx.relabel_nodes(nx.watts_strogatz_graph(n, 4, 0.1, seed=1), {k: f"a{k}" for k in range(n)})
     tracemalloc.start()
     model = CultureModel(specs, g.to_directed(), exposures=1, rng=0)
-    assert freed_by_dropping(model, "_models") / n <= 8  # bytes per arm: at most an offset each
+    freed = freed_by_dropping(model.network, "models")
+    assert freed / n <= 8  # bytes per arm: at most an offset each
 
 
 def test_the_edge_weights_are_held_once():
@@ -188,10 +191,12 @@ def test_the_edge_weights_are_held_once():
     g = nx.relabel_nodes(nx.watts_strogatz_graph(n, 4, 0.1, seed=2), {k: f"a{k}" for k in range(n)})
     model = CultureModel(specs, g.to_directed(), exposures=1, rng=0)
     model.run()
-    m = len(model._src)
+    m = model.network.n_edges
+    parts = {"model": model, **{k: v for k, v in vars(model).items() if hasattr(v, "__dict__")}}
     floats = [
-        k
-        for k, v in vars(model).items()
+        f"{name}.{k}"
+        for name, part in parts.items()
+        for k, v in vars(part).items()
         if isinstance(v, np.ndarray) and v.dtype.kind == "f" and v.shape == (m,)
     ]
-    assert sorted(floats) == ["_csr_cw", "_pred_w"]
+    assert sorted(floats) == ["attention.cumulative", "network.pred_w"]

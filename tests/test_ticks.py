@@ -17,7 +17,7 @@ def _tick_table_row_by_row(model) -> dict:
     """The per-tick table as the model used to build it: one row at a time (the reference)."""
     names = ("agent", "exposure", "tick", "action", "state", "tip_x", "tip_y", "error")
     cols = {k: [] for k in names}
-    for t0, active, live, block, starts in model._ticks_chunks:
+    for t0, active, live, block, starts in model.windows.ticks_chunks:
         for k in range(block.actions.shape[0]):
             for a_pos, i in enumerate(active):
                 if not live[k, a_pos]:
@@ -66,14 +66,14 @@ def _plain(v):
 
 @pytest.mark.parametrize("scale", [200, 2**40])  # rows as one integer; too wide for that
 def test_vector_texts_join_each_rows_first_joints(scale):
-    from culture_sim.model.model import CultureModel
+    from culture_sim.model.ticks import vector_texts
 
     rng = np.random.default_rng(3)
     values = rng.integers(-scale, scale, size=(500, 6))
     values[::7] = values[3]  # repeated rows, as in a run
     nj = rng.choice([2, 3, 6], size=500)
     want = ["|".join(str(x) for x in row[:n]) for row, n in zip(values, nj, strict=True)]
-    assert CultureModel._vector_texts(values, nj) == want
+    assert vector_texts(values, nj) == want
 
 
 @pytest.mark.parametrize("chunk", [5, 65536])

@@ -135,7 +135,7 @@ def test_cyclic_identity_pruning_does_not_change_passing_rows():
 
 def test_labels_of_one_joint_count_do_not_depend_on_the_batches():
     # the model labels the windows of many exposures in one call when every imitator has
-    # one joint count (CultureModel._labels_of): the codes must be those of one call per batch
+    # one joint count (Recorder._labels_of): the codes must be those of one call per batch
     rng = np.random.default_rng(11)
     seed = _random_behaviour(rng)
     pool = [_random_behaviour(rng) for _ in range(4)]

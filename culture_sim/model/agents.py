@@ -101,31 +101,31 @@ class ArmAgent(mesa.Agent):
     @property
     def exposure(self) -> int | None:
         """Number of the last finished exposure (``None`` before the first)."""
-        e = int(self.model._last_exposure[self.index])
+        e = int(self.model.recorder.latest.exposure[self.index])
         return None if e < 0 else e
 
     @property
     def error(self) -> float | None:
         """Mean imitation error of the last finished exposure (``None``: demonstrator)."""
-        e = float(self.model._last_error[self.index])
+        e = float(self.model.recorder.latest.error[self.index])
         return None if np.isnan(e) else e
 
     @property
     def library_keys(self) -> int | None:
         """Library entries at the end of the last finished exposure (``None``: demonstrator)."""
-        k = int(self.model._last_keys[self.index])
+        k = int(self.model.recorder.latest.keys[self.index])
         return None if k < 0 else k
 
     @property
     def distinct_actions(self) -> int | None:
         """Distinct actions performed in the last finished exposure."""
-        k = int(self.model._last_distinct[self.index])
+        k = int(self.model.recorder.latest.distinct[self.index])
         return None if k < 0 else k
 
     @property
     def attended(self) -> str | None:
         """The id of the model attended to in the last finished exposure."""
-        j = int(self.model._last_model[self.index])
+        j = int(self.model.recorder.latest.model[self.index])
         return None if j < 0 else self.model.specs[j].id
 
     @property
@@ -135,8 +135,8 @@ class ArmAgent(mesa.Agent):
         A demonstrator's id for a seeded tradition, else an emergent class ``e1``, ``e2``, ...
         (:mod:`culture_sim.measures.traditions`); ``None`` before the first exposure.
         """
-        e = int(self.model._last_exposure[self.index])
-        code = int(self.model._tradition[self.index, e]) if e >= 0 else -1
+        e = int(self.model.recorder.latest.exposure[self.index])
+        code = int(self.model.recorder.history.tradition[self.index, e]) if e >= 0 else -1
         return None if code < 0 else self.model.labeller.names[code]
 
     @property
@@ -146,10 +146,10 @@ class ArmAgent(mesa.Agent):
         The exposures row's ``acquired`` (:mod:`culture_sim.measures.traditions`); ``None``
         for a demonstrator and before the first exposure.
         """
-        e = int(self.model._last_exposure[self.index])
+        e = int(self.model.recorder.latest.exposure[self.index])
         if e < 0 or self.spec.is_demonstrator:
             return None
-        return bool(self.model._acquired[self.index, e])
+        return bool(self.model.recorder.history.acquired[self.index, e])
 
     @property
     def phase_identity_to_origin(self) -> float | None:

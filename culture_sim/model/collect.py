@@ -21,7 +21,13 @@ computed as in ``runs.csv``, over the behaviour classes of the imitators' last e
 
 from __future__ import annotations
 
-__all__ = ["MODEL_REPORTERS", "AGENT_REPORTERS", "round_ticks"]
+from typing import NamedTuple
+
+import numpy as np
+
+from ..measures import fidelity as measures
+
+__all__ = ["MODEL_REPORTERS", "AGENT_REPORTERS", "RoundValues", "round_ticks", "round_values"]
 
 #: Model reporter -> the model attribute it reads (set before every collection).
 MODEL_REPORTERS = {
@@ -66,3 +72,37 @@ def round_ticks(stages: list[tuple[int, int, dict]], T: int) -> list[tuple[int, 
             tick = max(start + (e + 1) * T for _, start, w in plan.values() if w > e)
             out.append((tick, k, e))
     return out
+
+
+class RoundValues(NamedTuple):
+    """The model reporters' values computed at the end of a round."""
+
+    mean_error: float | None
+    majority_share: float | None
+    traditions: int | None
+    consensus: float | None
+
+
+def round_values(errors, imitators, latest, history, last_behaviours, ids, step, with_measures):
+    """The model reporters of a round from what the imitators' rows say so far.
+
+    ``errors``: ``(sum, count)`` of the imitators' window errors in the round's exposure;
+    ``latest``, ``history``: the recorder's (:mod:`culture_sim.model.recorder`).
+    ``majority_share`` is the share of the imitators that have finished an exposure
+    performing the most common tradition; ``traditions`` and ``consensus`` are computed as
+    in ``runs.csv``, over the behaviour classes of their last exposures (with measures).
+    """
+    total, count = errors
+    mean_error = float(total / count) if count else None
+    done = imitators[latest.exposure[imitators] >= 0]
+    majority_share = None
+    if done.size:
+        codes = history.tradition[done, latest.exposure[done]]
+        majority_share = float(np.bincount(codes[codes >= 0]).max(initial=0) / done.size)
+    last = [last_behaviours[ids[i]] for i in done.tolist()]
+    if with_measures and last:
+        labels = measures.behaviour_classes(last, step=step)
+        return RoundValues(
+            mean_error, majority_share, int(labels.max()) + 1, measures.consensus(labels)
+        )
+    return RoundValues(mean_error, majority_share, None, None)
