@@ -73,12 +73,12 @@ def make_folder(out: Path, kind: str) -> None:
 
     from culture_sim.batch.records import RUN_COLUMNS, write_manifest, write_points
     from culture_sim.model.model import EXPOSURE_COLUMNS
-    from culture_sim.scenario.build import _points
+    from culture_sim.scenario.build import scenario_points
     from culture_sim.scenario.design import point_labels
-    from culture_sim.scenario.load import validate_data
+    from culture_sim.scenario.validate import validate_data
 
     sc = validate_data(_scenario(kind))
-    points = _points(sc)
+    points = scenario_points(sc)
     reps = sc.replicates
     paths = list(points[0])
     out.mkdir(parents=True)

@@ -333,7 +333,7 @@ def describe(scenario) -> str:
     """What a scenario would run, followed by its content with every default filled in."""
     import yaml
 
-    from .scenario.build import expand_runs, parts_of_run
+    from .scenario.build import count_points, expand_runs, parts_of_run
     from .scenario.schema import Scenario
 
     runs = expand_runs(scenario)
@@ -341,7 +341,7 @@ def describe(scenario) -> str:
     n_demo = sum(s.is_demonstrator for s in first.specs)
     lines = [
         f"scenario {scenario.name}: valid" + (f" ({scenario.source})" if scenario.source else ""),
-        f"  runs: {len(runs)} = {scenario.n_points} sweep point(s) x {scenario.replicates} "
+        f"  runs: {len(runs)} = {count_points(scenario)} sweep point(s) x {scenario.replicates} "
         "replicate(s)",
         f"  agents: {len(first.specs)} ({n_demo} demonstrator(s)), observation edges: "
         f"{first.graph.number_of_edges()} ({scenario.graph.kind})",

@@ -226,7 +226,8 @@ def test_design_size_is_checked_before_any_point_is_drawn(
 
 @pytest.mark.parametrize("kind", ["lhs", "random", "halton", "sobol", "morris", "grid"])
 def test_design_size_is_the_number_of_points_drawn(tmp_path, kind):
-    from culture_sim.scenario import load_scenario
+    from culture_sim.scenario import expand_runs, load_scenario
+    from culture_sim.scenario.build import count_points
     from culture_sim.scenario.design import design_of
 
     scen = tmp_path / "s.yaml"
@@ -234,7 +235,8 @@ def test_design_size_is_the_number_of_points_drawn(tmp_path, kind):
     text = scen.read_text().replace("high: 1000", "high: 3")
     scen.write_text(text)
     s = load_scenario(str(scen))
-    assert s.n_points == len(design_of(s).points) and s.n_runs == 3 * s.n_points
+    assert count_points(s) == len(design_of(s).points)
+    assert len(expand_runs(s)) == 3 * count_points(s)
 
 
 def test_default_run_limit_is_a_million():

@@ -24,7 +24,8 @@ from culture_sim.scenario.build import (
 )
 from culture_sim.scenario.errors import ScenarioError
 from culture_sim.scenario.graphs import build_graph
-from culture_sim.scenario.load import load_scenario, parse_path
+from culture_sim.scenario.load import load_scenario
+from culture_sim.scenario.paths import parse_path
 from culture_sim.scenario.schema import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,7 +88,7 @@ def test_json_schema_accepts_the_examples_and_forbids_unknown_keys():
 
 def test_every_example_scenario_loads_and_the_embedded_default_is_the_chain():
     for f in sorted((ROOT / "scenarios").glob("*.yaml")):
-        assert load_scenario(f).n_runs >= 1
+        assert len(expand_runs(load_scenario(f))) >= 1
     embedded = load_scenario("embedded:quickstart")
     chain = load_scenario(ROOT / "scenarios" / "chain.yaml")
     assert embedded.resolved() == chain.resolved()

@@ -46,7 +46,8 @@ from ..batch.runner import connect_dask, cores, process_pool, stop_on_signals
 from ..scenario.build import RunSpec, derive_seed, execute_run, resolve_point
 from ..scenario.design import checked_parameter
 from ..scenario.errors import ScenarioError
-from ..scenario.load import load_scenario, parse_path, set_path
+from ..scenario.load import load_scenario
+from ..scenario.paths import parse_path, set_path
 from .report import posterior_summary, write_outputs
 from .statistics import Statistics, check_statistics, read_observed
 

@@ -38,10 +38,13 @@ import numpy as np
 
 from ..engine.contract import BUILTIN_GENERATORS
 from .collector import paused_collection
+from .design import design_of, design_points
 from .errors import ScenarioError, format_path
 from .graphs import build_graph, file_agent_ids
-from .load import parse_path, set_path, validate_data
+from .limits import check_run_count, check_run_memory
+from .paths import FROZEN_PATHS, check_path, parse_path, set_path
 from .schema import Scenario
+from .validate import validate_data
 
 __all__ = [
     "RunSpec",
@@ -55,6 +58,7 @@ __all__ = [
     "run_seed",
     "find_point",
     "scenario_points",
+    "count_points",
     "resolve_point",
     "build_parts",
     "parts_of_run",
@@ -159,10 +163,27 @@ def scenario_points(scenario: Scenario) -> list[dict]:
     ]
     if scenario.design is None:
         return grid
-    from .design import design_of
-
     drawn = design_of(scenario).points
     return [{**g, **d} for g in grid for d in drawn]
+
+
+def count_points(scenario: Scenario) -> int:
+    """How many points :func:`scenario_points` gives: grid points x design points.
+
+    A design's points are counted from its parameters, not drawn
+    (:func:`~culture_sim.scenario.design.design_points`), so that the run-count limit
+    refuses a design of 10^9 points before they would fill the memory.
+
+    Raises:
+        ScenarioError: A design parameter that does not exist, is swept too, is fixed per
+            run, or has a range the field refuses.
+    """
+    n = 1
+    for values in scenario.sweep.values():
+        n *= len(values)
+    if scenario.design is not None:
+        n *= design_points(scenario)
+    return n
 
 
 def run_seed(scenario: Scenario, point: dict, replicate: int) -> int:
@@ -221,8 +242,6 @@ def resolve_point(scenario: Scenario, point: dict) -> Scenario:
         ScenarioError: A sweep path that does not exist or a value the schema refuses, named
             ``sweep["path"][k]``.
     """
-    from .load import FROZEN_PATHS, check_path
-
     # the validated content (not the file's raw mapping), so that a model_copy(update=...)
     # of a loaded scenario is honoured
     raw = scenario.model_dump(mode="json")
@@ -272,9 +291,7 @@ def expand_runs(scenario: Scenario) -> list[RunSpec]:
 
     ``run_id = point_index * replicates + replicate``.
     """
-    from .limits import check_run_count
-
-    check_run_count(scenario)  # before building a list of every run
+    check_run_count(scenario, count_points(scenario))  # before building a list of every run
     key = json.dumps(scenario.model_dump(mode="json"), sort_keys=True)
     cached = scenario._runs_cache
     if cached is not None and cached[0] == key:  # model_copy keeps private attributes
@@ -774,8 +791,6 @@ def build_parts(sc: Scenario, seed: int) -> _Parts:
             )
         paths.append(p)
     _set_initials(specs, initials, first_len[0] if first_len else sc.ticks_per_exposure, step)
-
-    from .limits import check_run_memory
 
     check_run_memory(
         sc,

@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ScenarioError, format_path
+from .paths import FROZEN_PATHS, check_path, leaf_types, parse_path, set_path
+from .validate import validate_data
 
 __all__ = [
     "Parameter",
@@ -229,17 +231,6 @@ def design_seed(master: int) -> int:
 
 
 # --- from a scenario ------------------------------------------------------------------------
-def _leaf_types(parts: list) -> set:
-    """The Python types the schema allows at ``parts`` (``int``, ``float``, ``bool``, ...)."""
-    from .load import _alternatives, _step
-    from .schema import Scenario
-
-    tps: list = [Scenario]
-    for part in parts:
-        tps = _step(tps, part)
-    return {t for tp in tps for t, _ in _alternatives(tp)}
-
-
 def checked_parameter(
     scenario, path: str, block, where: tuple = ("design", "parameters")
 ) -> Parameter:
@@ -256,8 +247,6 @@ def checked_parameter(
             run; a value (or an end of the range) the field refuses; a range on a field that
             is not a number; a fractional end of an integer range.
     """
-    from .load import FROZEN_PATHS, check_path, parse_path, set_path, validate_data
-
     at_field = format_path((*where, path))
     try:
         parts = parse_path(path)
@@ -288,7 +277,7 @@ def checked_parameter(
         for k, v in enumerate(block.values):
             check(v, f"{at_field}.values[{k}]")
         return Parameter(path, values=tuple(block.values))
-    types = _leaf_types(parts)
+    types = leaf_types(parts)
     numeric = types & {int, float}
     if bool in types or not numeric:
         raise ScenarioError(

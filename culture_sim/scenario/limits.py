@@ -148,10 +148,15 @@ def _gb(n: float) -> str:
     return f"{n:,.0f} bytes"
 
 
-def check_run_count(scenario) -> None:
-    """Refuse a scenario with more runs than :func:`max_runs` (before any is built)."""
+def check_run_count(scenario, points: int) -> None:
+    """Refuse a scenario with more runs than :func:`max_runs` (before any is built).
+
+    Args:
+        scenario: The scenario (replicates, sweep, design: named in the message).
+        points: Its number of points, a design's counted, not drawn
+            (:func:`~culture_sim.scenario.build.count_points`).
+    """
     limit = max_runs()
-    points = scenario.n_points  # a design's points are counted, not drawn
     n = points * scenario.replicates
     if n > limit:
         design = getattr(scenario, "design", None)

@@ -17,38 +17,29 @@ Examples:
 from __future__ import annotations
 
 import copy
-import functools
 import hashlib
 import re
-import types
-import typing
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Union
+from typing import Any
 
 import yaml
-from pydantic import BaseModel, ValidationError
 
+from .build import check_scenario, count_points
 from .errors import ScenarioError, format_path
 from .limits import check_run_count, check_run_memory
-from .schema import UNION_TAGS, Scenario
+from .paths import check_path, parse_path, set_path
+from .schema import Scenario
+from .validate import validate_data
 
 __all__ = [
     "load_scenario",
     "check_loaded",
     "load_yaml",
-    "parse_path",
-    "set_path",
-    "validate_data",
-    "ScenarioError",
     "EMBEDDED_DEFAULT",
     "parse_override",
-    "check_path",
-    "keys_at",
-    "expects_mapping",
-    "short_names",
-    "LAYOUT_KEYS",
     "check_swept_paths",
+    "check_limits",
 ]
 
 #: The scenario `culture-sim run` runs when given no file.
@@ -57,8 +48,6 @@ EMBEDDED_DEFAULT = "embedded:quickstart"
 MAX_FILE_BYTES = 5_000_000
 #: Largest number of YAML nodes once every alias is expanded (an alias bomb exceeds it).
 MAX_EXPANDED_NODES = 1_000_000
-#: Paths a sweep or ``--set`` may not change.
-FROZEN_PATHS = {"name", "sweep", "design", "replicates", "seed", "output"}
 
 
 # --- YAML -------------------------------------------------------------------------------------
@@ -199,187 +188,7 @@ def _read_text(path: str) -> tuple[str, bytes, str]:
 
 
 # --- paths and overrides ----------------------------------------------------------------------
-_PART = re.compile(r"([^.\[\]]+)|\[(-?\d+)\]")
-
-
-def parse_path(path: str) -> list[str | int]:
-    """``agents[2].alice.proposals`` or ``agents.2.alice.proposals`` -> parts.
-
-    Examples:
-        >>> parse_path("agents[2].lengths.1")
-        ['agents', 2, 'lengths', 1]
-        >>> parse_path("sweep.alice.looseness")
-        ['sweep', 'alice.looseness']
-    """
-    if not isinstance(path, str) or not path.strip():
-        raise ValueError("a non-empty dotted path such as alice.looseness")
-    path = path.strip()
-    if path.startswith("sweep."):
-        return ["sweep", path[len("sweep.") :]]
-    parts: list[str | int] = []
-    pos = 0
-    while pos < len(path):
-        if path[pos] == "." and parts:
-            pos += 1
-        m = _PART.match(path, pos)
-        if not m:
-            raise ValueError(f"a dotted path like alice.looseness (problem at character {pos})")
-        if m.group(1) is not None:
-            tok = m.group(1)
-            parts.append(int(tok) if tok.isdigit() else tok)
-        else:
-            parts.append(int(m.group(2)))
-        pos = m.end()
-    return parts
-
-
-def _alternatives(tp) -> list[tuple[Any, tuple]]:
-    """The concrete types a (possibly Annotated / Optional / union) type stands for."""
-    origin = typing.get_origin(tp)
-    if origin is Annotated:
-        inner, *meta = typing.get_args(tp)
-        tags = tuple(getattr(m, "tag", None) for m in meta if hasattr(m, "tag"))
-        return [(t, tags + tg) for t, tg in _alternatives(inner)]
-    if origin in (Union, types.UnionType):
-        return [x for a in typing.get_args(tp) for x in _alternatives(a)]
-    if tp is type(None):
-        return []
-    return [(tp, ())]
-
-
-def _step(tp_list: list, part) -> list:
-    out = []
-    for tp in tp_list:
-        for t, tags in _alternatives(tp):
-            if isinstance(part, str) and part in UNION_TAGS:
-                if part in tags:
-                    out.append(t)
-                continue
-            if t is Any:
-                out.append(Any)
-            elif isinstance(t, type) and issubclass(t, BaseModel):
-                if isinstance(part, str) and part in t.model_fields:
-                    out.append(t.model_fields[part].annotation)
-            elif typing.get_origin(t) is list and isinstance(part, int):
-                out.append(typing.get_args(t)[0])
-            elif typing.get_origin(t) is dict and isinstance(part, str):
-                out.append(typing.get_args(t)[1])
-    return out
-
-
-def keys_at(loc) -> list[str]:
-    """The keys the schema allows in the mapping at ``loc`` (for 'unknown key' messages).
-
-    Examples:
-        >>> keys_at(["turnover"])
-        ['every', 'fraction', 'count', 'who', 'embodiment']
-    """
-    tps: list = [Scenario]
-    for part in loc:
-        tps = _step(tps, part)
-    keys: list[str] = []
-    for tp in tps:
-        for t, _ in _alternatives(tp):
-            if isinstance(t, type) and issubclass(t, BaseModel):
-                keys += [k for k in t.model_fields if k not in keys]
-    return keys
-
-
-def expects_mapping(parts: list) -> bool:
-    """Whether the schema wants a mapping at ``parts`` and no string can stand for it there.
-
-    Examples:
-        >>> expects_mapping(["turnover"]), expects_mapping(["alice", "correspondence"])
-        (True, False)
-    """
-    tps: list = [Scenario]
-    for part in parts:
-        tps = _step(tps, part)
-    kinds = [t for tp in tps for t, _ in _alternatives(tp)]
-    mapping = [t for t in kinds if isinstance(t, type) and issubclass(t, BaseModel)]
-    mapping += [t for t in kinds if typing.get_origin(t) is dict]
-    return bool(mapping) and len(mapping) == len(kinds)
-
-
-#: Top-level mappings that lay out the runs rather than set one run (no short names).
-LAYOUT_KEYS = frozenset({"sweep", "design", "inference"})
-
-
-@functools.cache
-def short_names() -> dict[str, tuple[str, ...]]:
-    """Each key of a top-level block of settings -> the paths it is short for.
-
-    The blocks are the top-level keys that hold a mapping of settings (``alice``,
-    ``transmission``, ``turnover``, ``population``, ``graph``, ``measures``, ``output``, ...;
-    not the :data:`LAYOUT_KEYS`). A key that is also a top-level key is left out (it names the
-    top-level key); a key of several blocks stands for several paths (it is ambiguous).
-
-    Examples:
-        >>> names = short_names()
-        >>> names["conformity"], names["every"], names["format"]
-        (('transmission.conformity',), ('turnover.every',), ('graph.format', 'output.format'))
-    """
-    out: dict[str, tuple[str, ...]] = {}
-    for block in Scenario.model_fields:
-        if block in LAYOUT_KEYS:
-            continue
-        for key in keys_at([block]):
-            if key not in Scenario.model_fields:
-                out[key] = (*out.get(key, ()), f"{block}.{key}")
-    return dict(sorted(out.items()))
-
-
-def check_path(parts: list, frozen=frozenset()) -> str | None:
-    """``None`` if the schema has the path ``parts`` (not under ``frozen``); else what is wrong."""
-    if not parts:
-        return "a non-empty path"
-    if parts[0] in frozen:
-        return f"a path other than {', '.join(sorted(FROZEN_PATHS))} (those are fixed per run)"
-    tps: list = [Scenario]
-    for k, part in enumerate(parts):
-        nxt = _step(tps, part)
-        if not nxt:
-            keys = keys_at(parts[:k])
-            where = format_path(parts[:k]) or "the scenario"
-            if keys:
-                return f"an existing scenario path ({where} has: {', '.join(keys)})"
-            return f"an existing scenario path ({where} has no key {part!r})"
-        tps = nxt
-    return None
-
-
-def set_path(data: dict, parts: list, value) -> None:
-    """Set ``value`` at ``parts`` in plain data, creating mappings on the way."""
-    cur = data
-    for k, part in enumerate(parts):
-        last = k == len(parts) - 1
-        if isinstance(part, int):
-            if not isinstance(cur, list):
-                raise ScenarioError(
-                    format_path(parts[:k]) or "(top)", "a list to index", type(cur).__name__
-                )
-            if not -len(cur) <= part < len(cur):
-                raise ScenarioError(
-                    format_path(parts[: k + 1]),
-                    f"an index below {len(cur)} (the list has {len(cur)} items)",
-                )
-            if last:
-                cur[part] = value
-            else:
-                cur = cur[part]
-        else:
-            if not isinstance(cur, dict):
-                raise ScenarioError(
-                    format_path(parts[:k]) or "(top)", "a mapping", type(cur).__name__
-                )
-            if last:
-                cur[part] = value
-            else:
-                if not isinstance(cur.get(part), dict | list):
-                    cur[part] = {}
-                cur = cur[part]
-
-
+# --- overrides ------------------------------------------------------------------------------
 def parse_override(text: str) -> tuple[list, Any]:
     """``"alice.looseness=0.2"`` -> (parts, 0.2); the value is read as YAML."""
     if "=" not in text:
@@ -397,65 +206,6 @@ def parse_override(text: str) -> tuple[list, Any]:
     except ScenarioError as e:
         raise ScenarioError(f"--set {path}", f"a YAML value ({e.expected})") from None
     return parts, value
-
-
-# --- validation -------------------------------------------------------------------------------
-def _expected(err: dict) -> tuple[str, str | None]:
-    kind, msg = err["type"], err["msg"]
-    if kind == "extra_forbidden":
-        keys = keys_at(err["loc"][:-1])
-        return (
-            f"unknown key {err['loc'][-1]!r}; expected one of: {', '.join(keys)}"
-            if keys
-            else f"unknown key {err['loc'][-1]!r}"
-        ), None
-    if kind == "missing":
-        return "this key (it is required)", None
-    text = msg
-    for prefix in ("Input should be ", "Value error, ", "Assertion failed, "):
-        if text.startswith(prefix):
-            text = text[len(prefix) :]
-    if msg.startswith("Input should have"):
-        text = "a value that has" + msg[len("Input should have") :]
-    elif msg.startswith("String should"):
-        text = "a string that should" + msg[len("String should") :]
-    elif msg.startswith("List should"):
-        text = "a list that should" + msg[len("List should") :]
-    elif msg.startswith("Value should"):
-        text = "a value that should" + msg[len("Value should") :]
-    text = text.replace(" after validation", "").replace("should have", "has")
-    text = text.replace("should match", "matches").replace("should be", "is")
-    got = err.get("input")
-    got_text = None
-    if not isinstance(got, dict | list) or kind.endswith("_type"):
-        got_text = repr(got) if len(repr(got)) <= 80 else repr(got)[:77] + "..."
-        if isinstance(got, dict):
-            got_text = "a mapping"
-        elif isinstance(got, list):
-            got_text = "a list"
-    return text, got_text
-
-
-def validate_data(data: Any, file: str | None = None) -> Scenario:
-    """Validate plain data against the schema; raise :class:`ScenarioError` on problems."""
-    if not isinstance(data, dict):
-        what = "an empty file" if data is None else f"a {type(data).__name__}"
-        raise ScenarioError(
-            "", "a YAML mapping of scenario keys (name, agents, graph, ...)", what, file=file
-        )
-    bad = [k for k in data if not isinstance(k, str)]
-    if bad:
-        raise ScenarioError("", "string keys", repr(bad[0]), file=file)
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as e:
-        problems = []
-        for err in e.errors()[:8]:
-            loc = tuple(p for p in err["loc"] if p not in UNION_TAGS)
-            expected, got = _expected(err)
-            problems.append((format_path(loc), expected, got))
-        p0 = problems[0]
-        raise ScenarioError(p0[0], p0[1], p0[2], file=file, problems=problems) from None
 
 
 def check_swept_paths(scenario: Scenario) -> None:
@@ -498,7 +248,7 @@ def check_limits(scenario: Scenario) -> None:
     agents are built.) The swept paths are checked first (:func:`check_swept_paths`).
     """
     check_swept_paths(scenario)
-    check_run_count(scenario)
+    check_run_count(scenario, count_points(scenario))
     if scenario.agents is not None:
         if any(a.behaviour is not None for a in scenario.agents):
             return
@@ -581,8 +331,6 @@ def check_loaded(scenario: Scenario) -> None:
     Raises:
         ScenarioError: Naming the scenario's file, as :func:`load_scenario` does.
     """
-    from .build import check_scenario
-
     try:
         check_scenario(scenario)
     except ScenarioError as e:

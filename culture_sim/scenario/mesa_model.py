@@ -38,18 +38,10 @@ import numpy as np
 from ..model.model import CultureModel
 from .build import find_point, model_arguments, plain_value, resolve_point, run_seed
 from .errors import ScenarioError
-from .load import (
-    EMBEDDED_DEFAULT,
-    LAYOUT_KEYS,
-    check_path,
-    expects_mapping,
-    load_scenario,
-    parse_path,
-    set_path,
-    short_names,
-    validate_data,
-)
+from .load import EMBEDDED_DEFAULT, load_scenario
+from .paths import LAYOUT_KEYS, check_path, expects_mapping, parse_path, set_path, short_names
 from .schema import Scenario
+from .validate import validate_data
 
 __all__ = ["ScenarioModel", "parameter_path"]
 
@@ -57,7 +49,7 @@ __all__ = ["ScenarioModel", "parameter_path"]
 def parameter_path(name: str) -> str:
     """The scenario path a keyword parameter sets.
 
-    A top-level key names itself, a key of one block of settings (:func:`.load.short_names`)
+    A top-level key names itself, a key of one block of settings (:func:`.paths.short_names`)
     is short for its path there, and a dotted path (``"graph.params.p"``, passed with
     ``**{...}``) is taken as it is.
 

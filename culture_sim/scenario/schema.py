@@ -809,23 +809,6 @@ class Scenario(_Strict):
         """The content with every default filled in, as plain data."""
         return self.model_dump(mode="json")
 
-    @property
-    def n_points(self) -> int:
-        """Number of sweep points: grid points x design points (1 without either)."""
-        n = 1
-        for values in self.sweep.values():
-            n *= len(values)
-        if self.design is not None:
-            from .design import design_points  # counted, not drawn: see limits.check_run_count
-
-            n *= design_points(self)
-        return n
-
-    @property
-    def n_runs(self) -> int:
-        """Sweep points x replicates."""
-        return self.n_points * self.replicates
-
 
 def json_schema() -> dict:
     """The JSON Schema of scenario files."""

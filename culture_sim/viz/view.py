@@ -131,7 +131,8 @@ def every_imitator(specs: list, **values) -> list:
 def scenario_runs(source) -> tuple[str, list]:
     """``(name, runs)`` of a scenario file or mapping: its runs as ``culture-sim run`` has them."""
     from ..scenario.build import expand_runs
-    from ..scenario.load import load_scenario, validate_data
+    from ..scenario.load import load_scenario
+    from ..scenario.validate import validate_data
 
     if isinstance(source, dict):
         sc = validate_data(copy.deepcopy(source))
