@@ -226,8 +226,7 @@ def test_design_size_is_checked_before_any_point_is_drawn(
 
 @pytest.mark.parametrize("kind", ["lhs", "random", "halton", "sobol", "morris", "grid"])
 def test_design_size_is_the_number_of_points_drawn(tmp_path, kind):
-    from culture_sim.scenario import expand_runs, load_scenario
-    from culture_sim.scenario.build import count_points
+    from culture_sim.scenario import count_points, expand_runs, load_scenario
     from culture_sim.scenario.design import design_of
 
     scen = tmp_path / "s.yaml"
