@@ -95,6 +95,112 @@ def test_comparison_of_separated_groups():
     assert c.p_value == pytest.approx(2 / 70)  # exact two-sided: 2 of C(8, 4) orderings
 
 
+def test_difference_of_few_runs_has_welchs_interval_as_scipy():
+    from scipy import stats
+
+    a, b = [4.0, 5.0, 6.0, 7.5], [1.0, 2.0, 3.0, 3.5, 9.0]
+    c = analysis.compare(a, b)
+    ref = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    assert c.method == "welch" and not c.paired and c.test == "mann-whitney"
+    assert (c.low, c.high) == (pytest.approx(ref.low, rel=1e-12), pytest.approx(ref.high))
+    # two runs each: not the range of the resampled differences (a bootstrap's [1, 3] here)
+    two = analysis.compare([3.0, 4.0], [1.0, 2.0])
+    ref = stats.ttest_ind([3.0, 4.0], [1.0, 2.0], equal_var=False).confidence_interval()
+    assert two.method == "welch" and two.low == pytest.approx(ref.low) and two.low < -1.0
+    assert two.high == pytest.approx(ref.high) and two.high > 5.0
+
+
+def test_difference_from_the_trustworthy_run_count_on_is_bca_as_scipy():
+    from scipy import stats
+
+    rng = np.random.default_rng(3)
+    n = analysis.MIN_BOOTSTRAP_RUNS
+    x, y = rng.exponential(2.0, n), rng.exponential(1.0, n + 3)
+    c = analysis.compare(x, y, seed=11)
+    ref = stats.bootstrap(
+        (x, y),
+        lambda u, v, axis=-1: np.mean(u, axis=axis) - np.mean(v, axis=axis),
+        n_resamples=analysis.N_RESAMPLES,
+        method="BCa",
+        rng=np.random.default_rng(11),
+    )
+    assert c.method == "bca"
+    assert c.low == pytest.approx(ref.confidence_interval.low, rel=1e-9)
+    assert c.high == pytest.approx(ref.confidence_interval.high, rel=1e-9)
+    assert analysis.compare(x[:-1], y).method == "welch"  # one run short in the smaller
+
+
+def test_paired_difference_is_the_paired_t_interval_and_wilcoxon_test_as_scipy():
+    from scipy import stats
+
+    # a common seed moves both points alike: the differences are nearly constant
+    base = np.array([1.0, 5.0, 2.0, 8.0, 3.0, 6.0])
+    a, b = base + np.array([1.1, 0.9, 1.0, 1.2, 0.8, 1.05]), base
+    c = analysis.compare(a, b, paired=True)
+    ref = stats.ttest_rel(a, b).confidence_interval(0.95)
+    assert c.paired and c.method == "paired_t" and c.test == "wilcoxon"
+    assert c.low == pytest.approx(ref.low, rel=1e-12) and c.high == pytest.approx(ref.high)
+    assert 0.75 < c.low < c.high < 1.25  # the unpaired interval holds 0: the seeds' spread
+    unpaired = analysis.compare(a, b)
+    assert unpaired.low < 0 < unpaired.high
+    assert c.p_value == pytest.approx(stats.wilcoxon(a - b).pvalue)  # 2 / 2^6
+    assert c.p_value == pytest.approx(2 / 64)
+    # from the trustworthy count on: BCa of the mean difference (pairs resampled)
+    rng = np.random.default_rng(8)
+    n = analysis.MIN_BOOTSTRAP_RUNS
+    y = rng.normal(0, 3, n)
+    x = y + rng.exponential(1.0, n)
+    c = analysis.compare(x, y, paired=True, seed=5)
+    ref = stats.bootstrap(
+        (x - y,), np.mean, n_resamples=analysis.N_RESAMPLES, method="BCa",
+        rng=np.random.default_rng(5),
+    )  # fmt: skip
+    assert c.method == "bca" and c.low == pytest.approx(ref.confidence_interval.low, rel=1e-9)
+    assert c.high == pytest.approx(ref.confidence_interval.high, rel=1e-9)
+
+
+def test_comparisons_pair_the_points_whose_runs_share_seeds(tmp_path):
+    from scipy import stats
+
+    def columns(p, r):  # the replicate's seed moves every point alike
+        return {"n_agents": 2, "traditions": 10.0 * r}
+
+    # one point of 3 runs; then a second point sharing its seeds and a third with its own
+    out = fake_folder(tmp_path, None, columns, replicates=3)
+    runs = read(out / "runs.csv")
+    rows = []
+    for k, (shift, seed0) in enumerate([(0.0, 100), (1.0, 100), (2.0, 500)]):
+        for r in range(3):
+            row = dict(runs[r], run_id=len(rows), point_id=k, seed=seed0 + r)
+            row["traditions"] = 10.0 * r + 3.0 * shift + 0.1 * r * r * (k + 1)
+            rows.append(row)
+    with open(out / "runs.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    (out / "points.csv").write_text("point_id,label\n0,p0\n1,p1\n2,p2\n")
+    meta = json.loads((out / "manifest.json").read_text())
+    meta["runs"] = {"total": 9, "ok": 9, "failed": 0}
+    (out / "manifest.json").write_text(json.dumps(meta))
+    assert main(["analyse", str(out), "--measure", "traditions"]) == 0
+    comps = {(c["point_a"], c["point_b"]): c for c in read(out / "comparisons.csv")}
+    assert list(read(out / "comparisons.csv")[0])[-3:] == ["ci_method", "paired", "test"]
+    same = comps["0", "1"]
+    assert same["paired"] == "True" and same["ci_method"] == "paired_t"
+    assert same["test"] == "wilcoxon"
+    v = {k: [float(x["traditions"]) for x in rows if x["point_id"] == k] for k in range(3)}
+    ref = stats.ttest_rel(v[0], v[1]).confidence_interval()
+    assert float(same["ci_low"]) == pytest.approx(ref.low)
+    assert float(same["ci_high"]) == pytest.approx(ref.high)
+    other = comps["0", "2"]
+    assert other["paired"] == "False" and other["ci_method"] == "welch"
+    assert other["test"] == "mann-whitney"
+    ref = stats.ttest_ind(v[0], v[2], equal_var=False).confidence_interval()
+    assert float(other["ci_low"]) == pytest.approx(ref.low)
+    report = (out / "report.md").read_text()
+    assert "share seeds" in report and "per-replicate differences" in report
+
+
 # --- sensitivity ------------------------------------------------------------------------------
 def ishigami(x: np.ndarray, a: float = 7.0, b: float = 0.1) -> np.ndarray:
     return np.sin(x[:, 0]) + a * np.sin(x[:, 1]) ** 2 + b * x[:, 2] ** 4 * np.sin(x[:, 0])

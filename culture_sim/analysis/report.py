@@ -130,10 +130,17 @@ def _seeds_line(folder: Folder) -> str:
         return (
             "Replicates share seeds across points (common random numbers: replicate r of "
             "every design point runs with the same seed), so the runs of different points are "
-            "paired, not independent; these p-values treat them as independent and are only "
-            "indicative."
+            "paired, not independent: two points whose runs share seeds replicate by "
+            "replicate are compared on the per-replicate differences (`paired` true in "
+            "`comparisons.csv`: Student's t interval of their mean below "
+            f"{MIN_BOOTSTRAP_RUNS} pairs, BCa from there on, and Wilcoxon's signed-rank test; "
+            "the other pairs, if any, as independent samples)."
         )
-    return "Every point's runs have their own seeds: the samples are independent."
+    return (
+        "Every point's runs have their own seeds: the samples are independent (Welch's t "
+        f"interval of the difference below {MIN_BOOTSTRAP_RUNS} runs, BCa from there on, and "
+        "the Mann-Whitney test)."
+    )
 
 
 def _rank_effects(folder: Folder, design, measures) -> list[str]:
@@ -226,8 +233,9 @@ def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
         top = top.sort_values(["size", "p_holm"], ascending=[False, True]).head(12)
         lines += [
             "Pairs of points, largest effect first (Cliff's delta = P(a > b) - P(a < b); "
-            "Mann-Whitney p-values with Holm's correction over each measure's pairs; every "
-            "pair in `comparisons.csv`). " + _seeds_line(folder),
+            "p-values of the test in `comparisons.csv`'s `test` column with Holm's correction "
+            "over each measure's pairs; every pair in `comparisons.csv`, its interval's "
+            "method in `ci_method`). " + _seeds_line(folder),
             "",
             "| measure | a | b | mean a - b [95 %] | delta | p (Holm) |",
             "|---|---|---|---|---|---|",

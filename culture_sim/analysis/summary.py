@@ -8,9 +8,14 @@ From the folder alone (its tables and ``manifest.json``) :func:`analyse` writes:
     bootstrap (``bca``, :func:`scipy.stats.bootstrap`) from there on, none for one run
     (``none``), always inside the measure's bounds.
 ``comparisons.csv``
-    pairs of points on each measure: the difference of the means with its bootstrap interval,
-    the Mann-Whitney U test (two-sided) with Holm's correction over the measure's pairs, and
-    Cliff's delta (``P(a > b) - P(a < b)``) as the effect size. Every pair when at most
+    pairs of points on each measure: the difference of the means with its 95 % interval by
+    the rule of ``summary.csv`` (``ci_method``: Welch's t below :data:`MIN_BOOTSTRAP_RUNS`
+    runs, a BCa bootstrap from there on), the Mann-Whitney U test (two-sided) with Holm's
+    correction over the measure's pairs, and Cliff's delta (``P(a > b) - P(a < b)``) as the
+    effect size. Two points whose runs share seeds replicate by replicate (common random
+    numbers: the points of a design) are compared paired (``paired``, :func:`seed_pairs`):
+    Student's t interval (``paired_t``) or BCa of the mean per-replicate difference, and
+    Wilcoxon's signed-rank test of those differences (``test``). Every pair when at most
     :data:`MAX_ALL_PAIRS` points have two runs or more, else each point against the first;
     points drawn by a design (not a grid) are not compared pairwise (header only).
 ``sensitivity.csv``
@@ -53,6 +58,8 @@ __all__ = [
     "mean_interval",
     "mean_intervals",
     "compare",
+    "seed_pairs",
+    "welch_interval",
     "holm",
     "run_measures",
     "sensitivity",
@@ -311,7 +318,15 @@ def _bootstrap(data, statistic, level, n_resamples, seed, fallback: bool = True)
 
 @dataclass(frozen=True)
 class Comparison:
-    """Point a against point b on one measure (``difference = mean(a) - mean(b)``)."""
+    """Point a against point b on one measure (``difference = mean(a) - mean(b)``).
+
+    ``method``: how ``low, high`` was made: ``welch`` (Welch's t), ``paired_t`` (Student's t
+    of the per-replicate differences), ``bca`` (a BCa bootstrap) or ``none``. ``paired``: the
+    runs were paired by seed; ``test``: ``mann-whitney`` (independent samples) or
+    ``wilcoxon`` (signed-rank test of the per-replicate differences), whose p-value is
+    ``p_value``. ``u`` and ``cliffs_delta`` always compare the two samples as sets (Mann-Whitney
+    U and its effect size).
+    """
 
     n_a: int
     n_b: int
@@ -323,12 +338,31 @@ class Comparison:
     u: float
     p_value: float
     cliffs_delta: float
+    method: str = "none"
+    paired: bool = False
+    test: str = "mann-whitney"
 
 
 def compare(
-    a, b, level: float = 0.95, n_resamples: int = N_RESAMPLES, seed: int = SEED
+    a,
+    b,
+    level: float = 0.95,
+    n_resamples: int = N_RESAMPLES,
+    seed: int = SEED,
+    paired: bool = False,
 ) -> Comparison:
-    """Difference of means with its bootstrap interval, Mann-Whitney U and Cliff's delta.
+    """Difference of means with its interval, a two-sided test and Cliff's delta.
+
+    Independent samples (``paired=False``): below :data:`MIN_BOOTSTRAP_RUNS` runs in the
+    smaller sample, Welch's t interval (unequal variances, Welch-Satterthwaite degrees of
+    freedom), from there on a BCa bootstrap of the difference of means (each sample resampled
+    on its own); the Mann-Whitney U test. Paired samples (``paired=True``: ``a[k]`` and
+    ``b[k]`` ran with the same seed; pairs with a NaN left out): the differences
+    ``d = a - b``, with Student's t interval of their mean below :data:`MIN_BOOTSTRAP_RUNS`
+    pairs, a BCa bootstrap of it (pairs resampled) from there on, and Wilcoxon's signed-rank
+    test of ``d``. This is the rule of :func:`mean_interval`: a bootstrap of fewer runs is too
+    narrow (with two runs its interval is the range of the resampled means), and where BCa is
+    undefined the t interval stands in.
 
     ``cliffs_delta = 2 U / (n_a n_b) - 1 = P(a > b) - P(a < b)`` (ties count half), in
     ``[-1, 1]``. Samples of fewer than two values give NaN intervals and tests.
@@ -337,22 +371,76 @@ def compare(
 
     x = np.asarray(a, dtype=float)
     y = np.asarray(b, dtype=float)
-    x, y = x[~np.isnan(x)], y[~np.isnan(y)]
+    if paired:
+        keep = ~(np.isnan(x) | np.isnan(y))
+        x, y = x[keep], y[keep]
+    else:
+        x, y = x[~np.isnan(x)], y[~np.isnan(y)]
     nan = float("nan")
+    test = "wilcoxon" if paired else "mann-whitney"
     ma = float(x.mean()) if x.size else nan
     mb = float(y.mean()) if y.size else nan
     if x.size < 2 or y.size < 2:
-        return Comparison(int(x.size), int(y.size), ma, mb, ma - mb, nan, nan, nan, nan, nan)
+        return Comparison(
+            int(x.size), int(y.size), ma, mb, ma - mb, nan, nan, nan, nan, nan, "none", paired, test
+        )
+    few = min(x.size, y.size) < MIN_BOOTSTRAP_RUNS
+    if paired:
+        d = x - y
+        difference = float(d.mean())
+        low, high, method = _paired_interval(d, few, level, n_resamples, seed)
+    else:
+        difference = ma - mb
+        low, high, method = _difference_interval(x, y, few, level, n_resamples, seed)
     if np.ptp(np.concatenate([x, y])) == 0:  # every value equal: no difference at all
-        u = x.size * y.size / 2
-        return Comparison(x.size, y.size, ma, mb, 0.0, 0.0, 0.0, u, 1.0, 0.0)
-    low, high = _bootstrap((x, y), _difference_stat, level, n_resamples, seed)
-    test = stats.mannwhitneyu(x, y, alternative="two-sided")
-    u = float(test.statistic)
+        u, p = x.size * y.size / 2, 1.0
+    else:
+        mw = stats.mannwhitneyu(x, y, alternative="two-sided")
+        u, p = float(mw.statistic), float(mw.pvalue)
+    if paired:  # every pair equal: no difference at all
+        p = float(stats.wilcoxon(d, alternative="two-sided").pvalue) if d.any() else 1.0
     delta = 2 * u / (x.size * y.size) - 1
     return Comparison(
-        int(x.size), int(y.size), ma, mb, ma - mb, low, high, u, float(test.pvalue), delta
+        int(x.size), int(y.size), ma, mb, difference, low, high, u, p, delta, method, paired, test
     )
+
+
+def _difference_interval(x, y, few: bool, level, n_resamples, seed) -> tuple:
+    """``(low, high, method)`` of ``mean(x) - mean(y)``, independent samples."""
+    if not few:
+        low, high = _bootstrap((x, y), _difference_stat, level, n_resamples, seed, fallback=False)
+        if not (math.isnan(low) or math.isnan(high)):
+            return float(low), float(high), "bca"
+    return (*welch_interval(x, y, level), "welch")
+
+
+def _paired_interval(d, few: bool, level, n_resamples, seed) -> tuple:
+    """``(low, high, method)`` of the mean of the per-replicate differences ``d``."""
+    if not few and np.ptp(d) > 0:
+        low, high = _bootstrap((d,), _mean_stat, level, n_resamples, seed, fallback=False)
+        if not (math.isnan(low) or math.isnan(high)):
+            return float(low), float(high), "bca"
+    _, low, high = mean_ci(d, level)
+    return float(low), float(high), "paired_t"
+
+
+def welch_interval(x, y, level: float = 0.95) -> tuple[float, float]:
+    """Welch's t interval of ``mean(x) - mean(y)`` (two values or more in each).
+
+    ``se = sqrt(s_x^2 / n_x + s_y^2 / n_y)`` with Welch-Satterthwaite's degrees of freedom
+    ``se^4 / ((s_x^2/n_x)^2 / (n_x - 1) + (s_y^2/n_y)^2 / (n_y - 1))``; both samples constant:
+    the point itself.
+    """
+    from scipy import stats
+
+    vx, vy = float(np.var(x, ddof=1)) / len(x), float(np.var(y, ddof=1)) / len(y)
+    diff = float(np.mean(x) - np.mean(y))
+    se2 = vx + vy
+    if se2 == 0:
+        return diff, diff
+    df = se2 * se2 / (vx * vx / (len(x) - 1) + vy * vy / (len(y) - 1))
+    half = float(stats.t.ppf(0.5 + level / 2, df)) * math.sqrt(se2)
+    return diff - half, diff + half
 
 
 def holm(p_values) -> np.ndarray:
@@ -376,7 +464,8 @@ class Folder:
 
     Attributes:
         path: The folder.
-        runs: One row per completed run: ``run_id, point_id, replicate`` and every measure.
+        runs: One row per completed run: ``run_id, point_id, replicate``, ``seed`` (where
+            ``runs.csv`` has it) and every measure.
         points: ``points.csv`` (``point_id, label`` and the parameters).
         parameters: The swept and designed paths.
         content: The resolved scenario from the manifest (``None`` if missing).
@@ -453,7 +542,7 @@ def run_measures(path: str | Path) -> Folder:
             }
         )
     parameters = [c for c in points.columns if c not in ("point_id", "label")]
-    keep = ["run_id", "point_id", "replicate"]
+    keep = ["run_id", "point_id", "replicate"] + (["seed"] if "seed" in runs else [])
     numeric = [
         c
         for c in runs.columns
@@ -557,12 +646,16 @@ def _exposure_measures(folder: Path, content):
     return out.reset_index() if not out.empty else pd.DataFrame({"run_id": []})
 
 
+#: The columns of :attr:`Folder.runs` that say which run a row is (the rest are measures).
+_RUN_KEYS = ("run_id", "point_id", "replicate", "seed")
+
+
 def measure_of(name: str) -> Measure:
     return MEASURES.get(name) or Measure(name, (-INF, INF), "a runs.csv column")
 
 
 def available_measures(folder: Folder) -> list[str]:
-    cols = [c for c in folder.runs.columns if c not in ("run_id", "point_id", "replicate")]
+    cols = [c for c in folder.runs.columns if c not in _RUN_KEYS]
     known = [m for m in MEASURES if m in cols]
     return known + [c for c in cols if c not in MEASURES]
 
@@ -639,12 +732,20 @@ def comparisons_table(
         "p_value",
         "p_holm",
         "cliffs_delta",
+        "ci_method",
+        "paired",
+        "test",
     ]
     rows = []
+    aligned = {(a, b): seed_pairs(groups[a], groups[b]) for a, b in pairs}
     for m in measures:
         block = []
         for a, b in pairs:
-            c = compare(groups[a][m].to_numpy(float), groups[b][m].to_numpy(float), seed=seed)
+            if aligned[a, b] is not None:
+                ra, rb = aligned[a, b]
+                c = compare(ra[m].to_numpy(float), rb[m].to_numpy(float), seed=seed, paired=True)
+            else:
+                c = compare(groups[a][m].to_numpy(float), groups[b][m].to_numpy(float), seed=seed)
             block.append(
                 {
                     "measure": m,
@@ -662,6 +763,9 @@ def comparisons_table(
                     "u": c.u,
                     "p_value": c.p_value,
                     "cliffs_delta": c.cliffs_delta,
+                    "ci_method": c.method,
+                    "paired": c.paired,
+                    "test": c.test,
                 }
             )
         adjusted = holm([r["p_value"] for r in block])
@@ -669,6 +773,27 @@ def comparisons_table(
             r["p_holm"] = p
         rows += block
     return pd.DataFrame(rows, columns=cols)
+
+
+def seed_pairs(a, b):
+    """The runs of two points paired by seed, ``(runs of a, runs of b)`` row by row, or ``None``.
+
+    Paired when each point's runs have distinct seeds and the seeds of one point's runs are
+    all among the other's, at least two (common random numbers: replicate ``r`` of every
+    point ran with the same seed; a point that lost runs keeps the pairs it has). Otherwise
+    the runs are independent samples.
+    """
+    if "seed" not in a or "seed" not in b:
+        return None
+    sa, sb = a["seed"], b["seed"]
+    if sa.duplicated().any() or sb.duplicated().any():
+        return None
+    common = sa[sa.isin(set(sb))]
+    if len(common) < 2 or len(common) != min(len(sa), len(sb)):
+        return None
+    ra = a.set_index("seed").loc[common.to_numpy()]
+    rb = b.set_index("seed").loc[common.to_numpy()]
+    return ra, rb
 
 
 _SENSITIVITY_COLUMNS = [
