@@ -6,8 +6,8 @@ the bootstrap (BCa, else percentiles, as the table's intervals were made for eve
 against Welch's t; for two points with common random numbers (a seed effect of sd 3 shared by
 both, noise sd 0.5), the coverage and mean width of the paired t interval against Welch's.
 Below 20 runs ``culture_sim.analysis.summary.compare`` gives these t intervals, which are
-scipy's (``ttest_ind(equal_var=False)``, ``ttest_rel``; ``tests/test_analysis.py``). 400 samples each (a share's
-standard error is about 1.1 points at 95 %). Under a minute of CPU.
+scipy's (``ttest_ind(equal_var=False)``, ``ttest_rel``; ``tests/test_analysis.py``). 400
+samples each (a share's standard error is about 1.1 points at 95 %). Under a minute of CPU.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ def _bootstrap(x, y, rng):
 
 
 def main() -> None:
+    """Print the coverage of each interval by run count."""
     warnings.simplefilter("ignore")
     rng = np.random.default_rng(1)
     for n in (2, 5, 10):
