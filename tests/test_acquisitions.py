@@ -28,6 +28,7 @@ def chain():
     return CultureModel(arms, exposures=10, rng=1).run()
 
 
+@pytest.mark.xdist_group("acquisitions")
 def test_on_a_chain_the_path_length_is_the_distance(chain):
     rows = {r["agent"]: r for r in chain.tables["acquisitions"]}
     assert sorted(rows) == [f"i{k}" for k in range(1, 7)]  # one row per imitator
@@ -41,6 +42,7 @@ def test_on_a_chain_the_path_length_is_the_distance(chain):
         assert r["tradition"] == "demo"
 
 
+@pytest.mark.xdist_group("acquisitions")
 def test_first_exposure_is_the_first_acquired_exposure_of_the_exposures_table(chain):
     first = {}
     for r in chain.exposures:
@@ -117,6 +119,7 @@ def test_t50_acquired_counts_acquisitions_cumulatively():
     assert acq.t50_acquired(a, np.array([True, False, True, True])) is None
 
 
+@pytest.mark.xdist_group("acquisitions")
 def test_t50_acquired_is_never_after_t50(chain):
     s = chain.summary
     assert s["t50_acquired"] is not None and s["t50_acquired"] <= s["t50"]

@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 from test_golden import GOLDEN, ROOT, _compare, _run
 
+from culture_sim import CultureModel
 from culture_sim.alice import AliceSettings
 from culture_sim.alice.imitator import Imitator, make_percept
 from culture_sim.alice.settings import Granularity
-from culture_sim.model.agents import AgentSpec
-from culture_sim.model.model import CultureModel
+from culture_sim.cli import main
+from culture_sim.model import AgentSpec
 from culture_sim.rabit.arm import Arm, angle_table
 from culture_sim.rabit.behaviour import resolve_behaviour
 from culture_sim.rabit.correspondence import Correspondence, correspondence_matrix
@@ -289,10 +290,8 @@ def test_auto_engine_runs_granularity_on_the_compiled_engine(tmp_path):
         ["alice.granularity=2", "alice.history=2", "sweep.alice.granularity=[1, 2]"]
     ):
         out = tmp_path / f"o{k}"
-        cmd = [sys.executable, "-m", "culture_sim", "run", str(f), "--out", str(out)]
-        cmd += ["--quiet", "--set", "output.figures=false", "--set", setting]
-        r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-        assert r.returncode == 0, r.stderr
+        args = ["run", str(f), "--out", str(out), "--quiet", "--no-plots", "--set", setting]
+        assert main(args) == 0
         manifest = json.loads((out / "manifest.json").read_text())
         assert manifest["engine"]["model"] == {"requested": "auto", "used": "fast"}, setting
     specs = [
@@ -301,11 +300,8 @@ def test_auto_engine_runs_granularity_on_the_compiled_engine(tmp_path):
     ]
     assert CultureModel(specs, exposures=1).engine.name == "fast"
     assert CultureModel(specs, exposures=1, engine="fast").engine.name == "fast"
-    cmd = [sys.executable, "-m", "culture_sim", "run", str(f), "--out", str(tmp_path / "x")]
-    cmd += ["--quiet", "--set", "output.figures=false"]
-    cmd += ["--set", "engine=fast", "--set", "alice.granularity=2"]
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stderr
+    cmd = ["run", str(f), "--out", str(tmp_path / "x"), "--quiet", "--no-plots"]
+    assert main([*cmd, "--set", "engine=fast", "--set", "alice.granularity=2"]) == 0
 
 
 def test_granularity_in_a_generational_chain_with_more_imitator_actions():

@@ -252,7 +252,8 @@ def test_embedded_default_runs_without_an_argument(tmp_path):
 
 
 def test_same_seed_same_bytes(tmp_path):
-    args = ["--workers", 1, "--quiet", "--set", "replicates=2", "--set", "exposures=2"]
+    args = ["--workers", 1, "--quiet", "--no-plots", "--set", "replicates=2"]
+    args += ["--set", "exposures=2"]
     for name in ("a", "b"):
         assert cli("run", SCENARIOS / "chain.yaml", "--out", tmp_path / name, *args).returncode == 0
     for table in ("exposures.csv", "ticks.csv"):
@@ -482,23 +483,10 @@ def test_one_parser_owns_every_subcommand_and_its_options(capsys):
 
 def test_plot_redraws_a_results_folder(tmp_path):
     out = tmp_path / "r"
-    assert (
-        cli(
-            "run",
-            SCENARIOS / "ring.yaml",
-            "--out",
-            out,
-            "--workers",
-            1,
-            "--quiet",
-            "--set",
-            "replicates=1",
-            "--set",
-            "exposures=1",
-        ).returncode
-        == 0
-    )
-    shutil.rmtree(out / "figures")
+    args = ["--workers", "1", "--quiet", "--no-plots", "--set", "replicates=1"]
+    args += ["--set", "exposures=1"]
+    assert main(["run", str(SCENARIOS / "ring.yaml"), "--out", str(out), *args]) == 0
+    assert not list(out.glob("figures/*.png"))
     r = cli("plot", out)
     assert r.returncode == 0, r.stderr
     assert (out / "figures" / "learning_curves.png").is_file()

@@ -106,6 +106,7 @@ def figures_of(res: plots.Results):
 
 
 @pytest.mark.parametrize("folder", ["sweep", "named_graph"])
+@pytest.mark.xdist_group("figure_text")
 def test_no_text_leaves_the_canvas(folder, request):
     res = request.getfixturevalue(folder)
     drawn = 0
@@ -115,6 +116,7 @@ def test_no_text_leaves_the_canvas(folder, request):
     assert drawn >= 4
 
 
+@pytest.mark.xdist_group("figure_text")
 def test_learning_curves_title_is_whole(sweep):
     fig = plots.learning_curves(sweep)
     title = fig.get_suptitle()
@@ -124,6 +126,7 @@ def test_learning_curves_title_is_whole(sweep):
 
 
 @pytest.mark.parametrize(("name", "drawings"), [("network", 1), ("diffusion_graph", 2)])
+@pytest.mark.xdist_group("figure_text")
 def test_graph_figures_name_every_node_and_keep_the_legend_clear(named_graph, name, drawings):
     fig = plots.FIGURES[name](named_graph)
     nodes = set(nx.les_miserables_graph())
@@ -143,6 +146,7 @@ def test_graph_figures_name_every_node_and_keep_the_legend_clear(named_graph, na
     assert all(text for text, _ in texts)
 
 
+@pytest.mark.xdist_group("figure_text")
 def test_diffusion_figures_of_a_parquet_folder(sweep, tmp_path):
     from culture_sim.batch.records import write_parquet
 

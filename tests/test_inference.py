@@ -241,6 +241,7 @@ def tiny(tmp_path_factory):
     return scenario, out, code, err.getvalue()
 
 
+@pytest.mark.xdist_group("inference")
 def test_a_tiny_inference_writes_the_posterior(tiny):
     _, out, code, err = tiny
     assert code == 0
@@ -261,6 +262,7 @@ def test_a_tiny_inference_writes_the_posterior(tiny):
     assert "generation 1/2" in err and "generation 2/2" in err
 
 
+@pytest.mark.xdist_group("inference")
 def test_the_report_says_what_was_averaged(tiny):
     _, out, _, _ = tiny
     report = (out / "report.md").read_text()
@@ -274,6 +276,7 @@ def test_the_report_says_what_was_averaged(tiny):
     assert manifest["scenario"]["content"]["inference"]["particles"] == 8
 
 
+@pytest.mark.xdist_group("inference")
 def test_the_runs_used_add_up(tiny):
     _, out, _, _ = tiny
     history = pyabc.History(f"sqlite:///{out / 'abc.db'}")
@@ -284,6 +287,7 @@ def test_the_runs_used_add_up(tiny):
     assert (pops.loc[pops["t"] >= 0, "particles"] == 8).all()
 
 
+@pytest.mark.xdist_group("inference")
 def test_quiet_prints_nothing_and_serial_runs_repeat(tiny, tmp_path, capsys):
     scenario, out, _, _ = tiny
     again = tmp_path / "again"
@@ -299,6 +303,7 @@ def test_quiet_prints_nothing_and_serial_runs_repeat(tiny, tmp_path, capsys):
     assert (again / "posterior.csv").read_bytes() == (out / "posterior.csv").read_bytes()
 
 
+@pytest.mark.xdist_group("inference")
 def test_resume_continues_a_stopped_inference(tiny, tmp_path, capsys):
     scenario, out, _, _ = tiny
     part = tmp_path / "part"
@@ -321,6 +326,7 @@ def test_resume_continues_a_stopped_inference(tiny, tmp_path, capsys):
     assert "another scenario" in capsys.readouterr().err
 
 
+@pytest.mark.xdist_group("inference")
 def test_an_interrupted_inference_keeps_its_generations_and_resumes(tiny, tmp_path, monkeypatch):
     scenario, out, _, _ = tiny
     from culture_sim.inference.abc import ParticleModel
@@ -356,6 +362,7 @@ def test_an_interrupted_inference_keeps_its_generations_and_resumes(tiny, tmp_pa
     assert json.loads((part / "manifest.json").read_text())["status"] == "complete"
 
 
+@pytest.mark.xdist_group("inference")
 def test_the_default_pool_runs_the_particles(tiny, tmp_path):
     scenario, _, _, _ = tiny
     out = tmp_path / "pool"
@@ -382,6 +389,7 @@ def test_the_default_pool_runs_the_particles(tiny, tmp_path):
     assert manifest["engine"]["kind"] == "process-pool"
 
 
+@pytest.mark.xdist_group("inference")
 def test_a_dask_cluster_runs_the_particles(tiny, tmp_path):
     distributed = pytest.importorskip("distributed")
     scenario, _, _, _ = tiny

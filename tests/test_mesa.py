@@ -115,6 +115,7 @@ def stepped():
     return model
 
 
+@pytest.mark.xdist_group("mesa")
 def test_model_frame_has_one_row_per_exposure(stepped):
     df = stepped.datacollector.get_model_vars_dataframe()
     assert MODEL_COLUMNS <= set(df.columns)
@@ -130,6 +131,7 @@ def test_model_frame_has_one_row_per_exposure(stepped):
     assert (df["traditions"] >= 1).all()
 
 
+@pytest.mark.xdist_group("mesa")
 def test_agent_frame_is_indexed_by_step_and_agent_and_matches_the_rows(stepped):
     df = stepped.datacollector.get_agent_vars_dataframe()
     assert list(df.index.names) == ["Step", "AgentID"]
@@ -155,6 +157,7 @@ def test_agent_frame_is_indexed_by_step_and_agent_and_matches_the_rows(stepped):
             assert pd.isna(r["error"]) and r["tradition"] == "model0"
 
 
+@pytest.mark.xdist_group("mesa")
 def test_majority_share_is_the_share_of_the_most_common_tradition(stepped):
     agents = stepped.datacollector.get_agent_vars_dataframe()
     models = stepped.datacollector.get_model_vars_dataframe()

@@ -33,12 +33,14 @@ def loose_sync():
     return section7_curve()
 
 
+@pytest.mark.xdist_group("model")
 def test_loose_matching_beats_exact(loose_sync):  # §7.1
     ratio = loose_sync / section7_curve(looseness=0.0)
     assert np.all(ratio < 1)
     assert ratio[-3:].mean() < ratio[:3].mean()  # the ratio trends down
 
 
+@pytest.mark.xdist_group("model")
 def test_synchronisation_beats_none(loose_sync):  # §7.2
     ratio = loose_sync / section7_curve(synchronize=False)
     assert ratio[0] == pytest.approx(1.0)  # same seed, no reset yet
@@ -46,6 +48,7 @@ def test_synchronisation_beats_none(loose_sync):  # §7.2
     assert ratio[-3:].mean() < ratio[1:4].mean()
 
 
+@pytest.mark.xdist_group("model")
 def test_proprioceptive_keys_are_slower_early(loose_sync):  # §7.3
     ratio = section7_curve(proprioception=True) / loose_sync
     assert np.all(ratio[:3] > 1)

@@ -133,6 +133,7 @@ TABLES = (
 
 
 @pytest.mark.parametrize("table", TABLES)
+@pytest.mark.xdist_group("point_labels")
 def test_every_table_carries_the_point_and_a_column_per_swept_path(tiny_folder, table):
     rows = read(tiny_folder / f"{table}.csv")
     assert rows, f"{table}.csv is empty"
@@ -155,6 +156,7 @@ def test_every_table_carries_the_point_and_a_column_per_swept_path(tiny_folder, 
     assert {r["point_id"] for r in rows} == set(points)
 
 
+@pytest.mark.xdist_group("point_labels")
 def test_points_csv_labels_and_values(tiny_folder):
     points = read(tiny_folder / "points.csv")
     assert [r["label"] for r in points] == [

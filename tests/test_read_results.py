@@ -88,6 +88,7 @@ def test_the_documented_types_are_the_code_s():
     assert documented == {c: t for c, t in COLUMN_TYPES.items()}
 
 
+@pytest.mark.xdist_group("read_results")
 def test_every_table_of_both_formats_reads_with_the_documented_types(folders):
     csv_folder, parquet_folder = folders
     documented = documented_types()
@@ -106,6 +107,7 @@ def test_every_table_of_both_formats_reads_with_the_documented_types(folders):
             assert str(left[column].dtype) == want, (name, column, left[column].dtype)
 
 
+@pytest.mark.xdist_group("read_results")
 def test_acquired_is_boolean_with_na_for_demonstrators(folders):
     ex = culture_sim.read_results(folders[0]).exposures
     assert str(ex["acquired"].dtype) == "boolean"
@@ -116,6 +118,7 @@ def test_acquired_is_boolean_with_na_for_demonstrators(folders):
     assert pd.read_csv(folders[0] / "exposures.csv")["acquired"].dtype == object
 
 
+@pytest.mark.xdist_group("read_results")
 def test_ids_stay_text_when_they_are_numbers(folders):
     results = culture_sim.read_results(folders[0])
     ex = results.exposures
@@ -127,6 +130,7 @@ def test_ids_stay_text_when_they_are_numbers(folders):
     assert ex["generation"].isna().sum() == 0 and str(ex["generation"].dtype) == "Int64"
 
 
+@pytest.mark.xdist_group("read_results")
 def test_points_parquet_stores_each_parameter_with_its_type(folders):
     schema = pq.read_schema(folders[1] / "points.parquet")
     assert str(schema.field("transmission.conformity").type) == "double"
@@ -136,6 +140,7 @@ def test_points_parquet_stores_each_parameter_with_its_type(folders):
     assert points["turnover"].isna().sum() == 4  # null in points: missing, not "None"
 
 
+@pytest.mark.xdist_group("read_results")
 def test_tables_are_read_when_asked_for_and_named_with_their_paths(folders, tmp_path):
     folder = tmp_path / "copy"
     shutil.copytree(folders[0], folder)

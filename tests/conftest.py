@@ -1,0 +1,25 @@
+"""The suite runs on every core by default (pytest-xdist, in the ``[test]`` extra).
+
+Plain ``pytest`` starts one worker per logical CPU (``PYTEST_XDIST_AUTO_NUM_WORKERS`` sets
+another count); ``pytest -n 0`` or ``pytest -p no:xdist`` runs in one process, and without
+pytest-xdist installed the suite runs in one process as before. This is a hook rather than
+``-n`` in ``addopts`` so that those last two still work (``-n`` is an option of the plugin).
+Tests that share an expensive module fixture carry ``pytest.mark.xdist_group`` with their
+module's name, so that ``--dist loadgroup`` builds it on one worker only.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_cmdline_main(config):
+    """Default ``-n logical --dist loadgroup`` where pytest-xdist is loaded and ``-n`` unset."""
+    on_worker = hasattr(config, "workerinput")
+    if config.pluginmanager.hasplugin("xdist") and not on_worker:
+        if config.option.numprocesses is None and not config.option.collectonly:
+            config.option.numprocesses = "logical"
+            if config.option.dist == "no":
+                config.option.dist = "loadgroup"
+    return (yield)
