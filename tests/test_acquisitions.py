@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +10,7 @@ import pytest
 
 from culture_sim import CultureModel
 from culture_sim.alice import AliceSettings
+from culture_sim.cli import main
 from culture_sim.measures import acquisitions as acq
 from culture_sim.model import AgentSpec
 from culture_sim.rabit.behaviour import resolve_behaviour
@@ -139,13 +138,9 @@ def test_tradition_shares_by_hand():
 
 
 def _run(out: Path, scenario: Path, *sets: str, workers: int = 1, resume=False) -> None:
-    cmd = [sys.executable, "-m", "culture_sim", "run", str(scenario), "--out", str(out)]
-    cmd += ["--quiet", "--workers", str(workers), "--set", "output.figures=false"]
-    cmd += ["--resume"] if resume else []
-    for s in sets:
-        cmd += ["--set", s]
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stderr[-2000:]
+    args = ["run", str(scenario), "--out", str(out), "--quiet", "--workers", str(workers)]
+    args += ["--no-plots", *(["--resume"] if resume else [])]
+    assert main([*args, *(a for s in sets for a in ("--set", s))]) == 0
 
 
 def test_traditions_csv_flags_the_two_seeded_traditions(tmp_path):

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import gzip
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
+
+from culture_sim.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden"
@@ -107,23 +107,10 @@ def _compare(golden_dir: Path, out: Path, subset: bool) -> None:
 
 
 def _run(scenario: Path, out: Path, *extra: str) -> None:
-    cmd = [
-        sys.executable,
-        "-m",
-        "culture_sim",
-        "run",
-        str(scenario),
-        "--out",
-        str(out),
-        "--workers",
-        "1",
-        "--quiet",
-        "--set",
-        "output.figures=false",
-        *extra,
-    ]
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stderr[-2000:]
+    # in this process: the results are the subject here, not the process (tests/test_cli.py
+    # runs the command), and one process loads the compiled kernels once for all scenarios
+    args = ["run", str(scenario), "--out", str(out), "--workers", "1", "--quiet", "--no-plots"]
+    assert main([*args, *extra]) == 0
 
 
 def _params(engine: str):
