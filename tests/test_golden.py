@@ -37,7 +37,10 @@ SLOW = {
 #: Per-scenario timeouts (s) beyond the default 600: sobol_s7 is ~90 s of CPU on the compiled
 #: engine, much more on the reference one, and longer on a loaded machine.
 LONG = {"sobol_s7": 5400}
-#: Populations take tens of seconds each on the reference engine: also ``-m slow`` there.
+#: Populations and the longest paper scenarios take tens of seconds each on the reference
+#: engine: also ``-m slow`` there. By default their fixtures are checked on the compiled engine,
+#: and tests/test_kernels.py checks that both engines agree bit for bit on the same features
+#: (rings, mixed joint counts, correspondences, copy noise, granularity).
 SLOW_REFERENCE = {
     "small_world",
     "conformity",
@@ -46,6 +49,11 @@ SLOW_REFERENCE = {
     "inference_conformity",
     "traits_conformity",
     "traits_side_by_side",
+    "noise_chain",
+    "fig10_correspondence",
+    "s8_2_ring6",
+    "s8_2_ring6_mixed",
+    "granularity",
 }
 #: Columns whose meaning changed on purpose since the fixtures were made (column -> why).
 CHANGED: dict[str, str] = {
