@@ -71,7 +71,9 @@ def make_folder(out: Path, kind: str) -> None:
     """Write a synthetic results folder of :data:`RUNS` completed runs."""
     import pandas as pd
 
-    from culture_sim.batch.records import RUN_COLUMNS, write_manifest, write_points
+    from culture_sim.batch.folder import write_points
+    from culture_sim.batch.layout import RUN_COLUMNS
+    from culture_sim.batch.manifest import write_manifest
     from culture_sim.model.model import EXPOSURE_COLUMNS
     from culture_sim.scenario.build import scenario_points
     from culture_sim.scenario.design import point_labels

@@ -300,7 +300,7 @@ def _cmd_run(args) -> int:
     else:
         scenario, overrides = _load(args.scenario, args.overrides), None
         plots = scenario.output.figures
-    from .batch.records import BatchError, ResultsWriteError, SchedulerLost
+    from .batch.errors import BatchError, ResultsWriteError, SchedulerLost
     from .run import run_scenario
 
     try:
@@ -407,7 +407,8 @@ def _note(text: str) -> None:
 def _cmd_plot(args) -> int:
     from pathlib import Path
 
-    from .batch.records import FolderLock, ResultsFolderError
+    from .batch.errors import ResultsFolderError
+    from .batch.lock import FolderLock
 
     out = Path(args.dir)
     if not any((out / f"exposures.{ext}").is_file() for ext in ("csv", "parquet")):
@@ -433,7 +434,8 @@ def _cmd_plot(args) -> int:
 
 def _plot_locked(out) -> int:
     """``culture-sim plot`` once the folder is locked: say if it is incomplete, draw."""
-    from .batch.records import incomplete, read_manifest, read_table
+    from .batch.frames import read_table
+    from .batch.manifest import incomplete, read_manifest
     from .figures.core import plot_results
 
     try:
@@ -470,7 +472,7 @@ def _cmd_infer(args) -> int:
         raise CommandError("--workers: expected an integer >= 1")
     if args.scheduler and args.scheduler_file:
         raise CommandError("give --scheduler or --scheduler-file, not both")
-    from .batch.records import BatchError
+    from .batch.errors import BatchError
     from .inference.abc import infer
 
     try:

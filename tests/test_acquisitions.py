@@ -196,7 +196,7 @@ NEW_TABLES = ("acquisitions", "traditions", "fidelity_by_distance")
 def test_new_tables_survive_workers_resume_and_parquet(tmp_path):
     import shutil
 
-    from culture_sim.batch.records import read_table
+    from culture_sim.batch.frames import read_table
 
     p = tmp_path / "small.yaml"
     p.write_text(SMALL)

@@ -592,7 +592,7 @@ def test_report_says_when_a_measure_sits_at_its_bound(tmp_path):
 
 # --- the folder's state -------------------------------------------------------------------------
 def test_analyse_and_plot_respect_the_folders_lock(tmp_path, capsys):
-    from culture_sim.batch.records import FolderLock
+    from culture_sim.batch.lock import FolderLock
 
     def columns(p, r):
         return {"n_agents": 2, "consensus": 0.5 + 0.1 * r}

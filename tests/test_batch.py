@@ -29,7 +29,7 @@ from batch_fake import (
 
 from culture_sim import run_scenario
 from culture_sim.batch import ResultsFolderError, runner
-from culture_sim.batch.records import SUMMARY_COLUMNS
+from culture_sim.batch.layout import SUMMARY_COLUMNS
 from culture_sim.model.model import EXPOSURE_COLUMNS
 
 TESTS = Path(__file__).parent
@@ -385,13 +385,13 @@ def test_rows_written_a_column_at_a_time_read_back_as_their_cells():
 
     import numpy as np
 
-    from culture_sim.batch.records import _lines, cell
+    from culture_sim.batch.cells import cell, csv_lines
 
     values = [None, 0, -3, 1.5, float("nan"), True, np.float64(0.1), np.int64(7), "a,b"]
     values += ['say "hi"', "two\nlines", " x ", "", (20, 20.5), {"b": 1, "a": [1, 2]}]
     columns = [values, values[::-1], [1.5] * len(values), [None] * len(values)]
     prefix = [3, "", "p,q"]
-    text = _lines(prefix, columns)
+    text = csv_lines(prefix, columns)
     rows = list(csv.reader(io.StringIO(text)))
     assert len(rows) == len(values) and text.count("\n") == len(values)
     for k, row in enumerate(rows):
@@ -407,21 +407,25 @@ def test_a_runs_lines_are_written_chunk_by_chunk_never_as_one_text(monkeypatch, 
     import pickle
     from types import SimpleNamespace
 
-    from culture_sim.batch import records
+    from culture_sim.batch import formatting
+    from culture_sim.batch.cells import csv_line
+    from culture_sim.batch.folder import ResultsFolder
+    from culture_sim.batch.layout import TableLayout
+    from culture_sim.batch.repair import JOURNAL_NAME
     from culture_sim.model.rows import ColumnRows
     from culture_sim.scenario.build import RunRecords
 
-    monkeypatch.setattr(records, "LINES_CHUNK", 3)
+    monkeypatch.setattr(formatting, "LINES_CHUNK", 3)
     n = 10
     cols = {"agent": [f"a{k % 4}" for k in range(n)], "exposure": list(range(n))}
-    layout = records.TableLayout(swept=(), exposure_columns=("agent", "exposure"))
+    layout = TableLayout(swept=(), exposure_columns=("agent", "exposure"))
     spec = SimpleNamespace(run_id=2, replicate=0, seed=1, point={})
-    out = records.format_run(spec, RunRecords(ColumnRows(cols), {}, None), layout, 0.0)
+    out = formatting.format_run(spec, RunRecords(ColumnRows(cols), {}, None), layout, 0.0)
     ordered = sorted(zip(cols["agent"], cols["exposure"], strict=True))
-    want = "".join(records._line([2, 0, 1, None, a, e]) for a, e in ordered)
+    want = "".join(csv_line([2, 0, 1, None, a, e]) for a, e in ordered)
     assert not isinstance(out.exposures, str)  # not one text
     writes: list[bytes] = []
-    folder = records.ResultsFolder(tmp_path / "out", layout)
+    folder = ResultsFolder(tmp_path / "out", layout)
     folder.open()
     real = folder._files["exposures"].write
     monkeypatch.setattr(
@@ -432,7 +436,7 @@ def test_a_runs_lines_are_written_chunk_by_chunk_never_as_one_text(monkeypatch, 
     assert [w.count(b"\n") for w in writes] == [3, 3, 3, 1]
     body = (tmp_path / "out" / "exposures.csv").read_text().split("\n", 1)[1]
     assert body == want
-    entry = json.loads((tmp_path / "out" / records.JOURNAL_NAME).read_text())
+    entry = json.loads((tmp_path / "out" / JOURNAL_NAME).read_text())
     assert entry["exposures"] == [n, hashlib.sha256(want.encode()).hexdigest()]
     sent = pickle.loads(pickle.dumps(out))
     assert sent.exposures == want and str(sent.exposures) == want
@@ -445,15 +449,17 @@ def test_exposure_lines_from_columns_are_the_sorted_rows_lines(monkeypatch, chun
     import random
     from types import SimpleNamespace
 
-    from culture_sim.batch import records
+    from culture_sim.batch import formatting
+    from culture_sim.batch.cells import csv_line, natural_key
+    from culture_sim.batch.layout import TableLayout
     from culture_sim.model.rows import ColumnRows
     from culture_sim.scenario.build import RunRecords
 
-    monkeypatch.setattr(records, "LINES_CHUNK", chunk)
+    monkeypatch.setattr(formatting, "LINES_CHUNK", chunk)
     rnd = random.Random(5)
     cells = [None, 0, -3, 1.5, float("nan"), 0.1 + 0.2, 1e-7, True, "a,b", 'q"', "20|20", 7]
     columns = ("agent", "exposure", "x", "y", "z")
-    layout = records.TableLayout(swept=("alice.looseness",), exposure_columns=columns)
+    layout = TableLayout(swept=("alice.looseness",), exposure_columns=columns)
     spec = SimpleNamespace(run_id=4, replicate=0, seed=9, point={"alice.looseness": 0.1})
     for n in (0, 1, 7, 40):
         agents = [rnd.choice(["a2", "a10", "b", "a1", "m0", "m10"]) for _ in range(n)]
@@ -462,8 +468,8 @@ def test_exposure_lines_from_columns_are_the_sorted_rows_lines(monkeypatch, chun
             cols[c] = [rnd.choice(cells) for _ in range(n)]
         dicts = [dict(zip(cols, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
         prefix = [4, 0, 9, None, 0.1]
-        ordered = sorted(dicts, key=lambda r: (records.natural_key(r["agent"]), r["exposure"]))
-        want = "".join(records._line([*prefix, *(r.get(c) for c in columns)]) for r in ordered)
+        ordered = sorted(dicts, key=lambda r: (natural_key(r["agent"]), r["exposure"]))
+        want = "".join(csv_line([*prefix, *(r.get(c) for c in columns)]) for r in ordered)
         for rows in (ColumnRows(cols), dicts):
-            out = records.format_run(spec, RunRecords(rows, {}, None), layout, 0.0)
+            out = formatting.format_run(spec, RunRecords(rows, {}, None), layout, 0.0)
             assert out.exposures == want

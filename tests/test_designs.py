@@ -296,7 +296,7 @@ def test_parquet_tables_equal_the_csv_tables(tmp_path):
     pytest.importorskip("pyarrow")
     import pandas as pd
 
-    from culture_sim.batch.records import read_table
+    from culture_sim.batch.frames import read_table
 
     p = scenario(tmp_path, {**copy.deepcopy(LHS), "samples": 4}, replicates=2)
     csv_out, pq_out = tmp_path / "csv", tmp_path / "pq"

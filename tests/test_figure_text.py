@@ -148,7 +148,7 @@ def test_graph_figures_name_every_node_and_keep_the_legend_clear(named_graph, na
 
 @pytest.mark.xdist_group("figure_text")
 def test_diffusion_figures_of_a_parquet_folder(sweep, tmp_path):
-    from culture_sim.batch.records import write_parquet
+    from culture_sim.batch.frames import write_parquet
 
     folder = tmp_path / "parquet"
     shutil.copytree(sweep.out_dir, folder)

@@ -488,7 +488,7 @@ def test_the_view_server_is_started_behind_the_guard(tmp_path, monkeypatch):
 
 # --- a replayed manifest is checked ----------------------------------------------------------
 def _edit_manifest(out: Path, change, rehash: bool = True) -> None:
-    from culture_sim.batch.records import content_sha256
+    from culture_sim.batch.manifest import content_sha256
 
     manifest = json.loads((out / "manifest.json").read_text())
     change(manifest["scenario"]["content"])
@@ -619,16 +619,16 @@ def test_a_refused_resume_leaves_no_lock_file(tmp_path, capsys):
     ],
 )
 def test_a_write_error_says_its_cause_and_exits_3(tmp_path, monkeypatch, capsys, code, words):
-    import culture_sim.batch.records as records
+    from culture_sim.batch.folder import ResultsFolder
 
     scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
-    real = records.ResultsFolder.write
+    real = ResultsFolder.write
 
     def fail(self, out):
         real(self, out)
         raise OSError(code, os.strerror(code), str(self.path / "runs.csv"))
 
-    monkeypatch.setattr(records.ResultsFolder, "write", fail)
+    monkeypatch.setattr(ResultsFolder, "write", fail)
     assert cli(["run", str(scen), "--out", str(tmp_path / "o"), "--quiet", "--workers", "1"]) == 3
     err = capsys.readouterr().err
     assert words in err and "runs.csv" in err

@@ -570,7 +570,7 @@ def test_view_on_a_busy_port_exits_2(tmp_path, capsys):
 def test_full_disk_names_the_path_and_has_its_own_exit_code(tmp_path, monkeypatch, capsys):
     import errno
 
-    from culture_sim.batch import records
+    from culture_sim.batch.folder import ResultsFolder
 
     scen = small_scenario(tmp_path / "s.yaml", replicates=1, ticks=False)
     out = tmp_path / "out"
@@ -578,7 +578,7 @@ def test_full_disk_names_the_path_and_has_its_own_exit_code(tmp_path, monkeypatc
     def full(self, result):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(records.ResultsFolder, "write", full)
+    monkeypatch.setattr(ResultsFolder, "write", full)
     code = cli(["run", str(scen), "--out", str(out), "--quiet", "--workers", "1"])
     err = capsys.readouterr().err
     assert code == 3

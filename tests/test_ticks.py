@@ -84,13 +84,15 @@ def test_tick_lines_from_columns_are_the_old_sorted_lines(monkeypatch, chunk):
     import random
     from types import SimpleNamespace
 
-    from culture_sim.batch import records
+    from culture_sim.batch import formatting
+    from culture_sim.batch.cells import csv_line, natural_key
+    from culture_sim.batch.layout import TICK_COLUMNS, TableLayout
     from culture_sim.model.rows import ColumnRows
     from culture_sim.scenario.build import RunRecords
 
-    monkeypatch.setattr(records, "LINES_CHUNK", chunk)
+    monkeypatch.setattr(formatting, "LINES_CHUNK", chunk)
     rnd = random.Random(11)
-    layout = records.TableLayout(swept=(), exposure_columns=("agent", "exposure"), ticks=True)
+    layout = TableLayout(swept=(), exposure_columns=("agent", "exposure"), ticks=True)
     spec = SimpleNamespace(run_id=3, replicate=0, seed=1, point=None)
     floats = [0.0, -0.0, 0.1 + 0.2, 1e-300, -2.5, float("nan"), 60.0]
     for n in (0, 1, 9, 60):
@@ -106,13 +108,12 @@ def test_tick_lines_from_columns_are_the_old_sorted_lines(monkeypatch, chunk):
             "error": [rnd.choice([None, *floats]) for _ in range(n)],
         }
         dicts = [dict(zip(cols, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
-        key = lambda r: (records.natural_key(r["agent"]), r["exposure"], r["tick"])  # noqa: E731
+        key = lambda r: (natural_key(r["agent"]), r["exposure"], r["tick"])  # noqa: E731
         want = "".join(
-            records._line([3, 0, 1, None, *(r[c] for c in records.TICK_COLUMNS)])
-            for r in sorted(dicts, key=key)
+            csv_line([3, 0, 1, None, *(r[c] for c in TICK_COLUMNS)]) for r in sorted(dicts, key=key)
         )
         for ticks in (ColumnRows(cols), cols, dicts):
-            out = records.format_run(spec, RunRecords([], {}, ticks), layout, 0.0)
+            out = formatting.format_run(spec, RunRecords([], {}, ticks), layout, 0.0)
             assert out.ticks == want
 
 
@@ -121,15 +122,19 @@ def test_float_columns_are_the_cells_of_their_values():
     # and None must still come out as cell() writes them one by one
     import random
 
-    from culture_sim.batch import records
+    from culture_sim.batch.cells import csv_line, csv_lines
+
+    def fields(values):  # the cells of one column of csv_lines, as it builds them
+        return [line[2:] for line in csv_lines([0], [values]).splitlines()]
 
     rnd = random.Random(2)
     pool = [0.0, -0.0, float("nan"), float("inf"), -float("inf"), 0.1 + 0.2, 1e-300, 5.0, None]
     for n in (1, 2, 50, 500):
         values = [rnd.choice(pool) if rnd.random() < 0.7 else rnd.uniform(-9, 9) for _ in range(n)]
-        assert records._column(values) == [records.cell(v) for v in values]
-    assert records._column([-0.0, 0.0, -0.0]) == ["-0.0", "0.0", "-0.0"]
-    assert records._column([1.0, None]) == ["1.0", ""]
+        want = "".join(csv_line([0, v]) for v in values)
+        assert csv_lines([0], [values]) == want
+    assert fields([-0.0, 0.0, -0.0]) == ["-0.0", "0.0", "-0.0"]
+    assert fields([1.0, None]) == ["1.0", ""]
 
 
 def test_parse_vectors_is_parse_vector_of_each_text():
@@ -181,7 +186,7 @@ def test_manifests_look_each_dependency_version_up_once(tmp_path, monkeypatch):
     # metadata twice (about 20 ms a manifest, in the driver)
     from importlib import metadata
 
-    from culture_sim.batch import records
+    from culture_sim.batch import manifest
 
     calls = []
 
@@ -189,13 +194,13 @@ def test_manifests_look_each_dependency_version_up_once(tmp_path, monkeypatch):
         calls.append(name)
         return "1.0"
 
-    records._version.cache_clear()
+    manifest._version.cache_clear()
     monkeypatch.setattr(metadata, "version", version)
     try:
         for k in range(3):
             folder = tmp_path / str(k)
             folder.mkdir()
-            records.write_manifest(folder, scenario={}, executor={}, runs={}, started="now")
+            manifest.write_manifest(folder, scenario={}, executor={}, runs={}, started="now")
     finally:
-        records._version.cache_clear()  # the real versions again for the other tests
-    assert sorted(calls) == sorted(set(calls)) and len(calls) == len(records._DEPENDENCIES)
+        manifest._version.cache_clear()  # the real versions again for the other tests
+    assert sorted(calls) == sorted(set(calls)) and len(calls) == len(manifest._DEPENDENCIES)

@@ -12,7 +12,9 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..batch.records import FolderLock, ResultsFolderError, cell
+from ..batch.cells import cell
+from ..batch.errors import ResultsFolderError
+from ..batch.lock import FolderLock
 from ..batch.safe_io import write_atomic
 from ..scenario.design import salib
 from .report import write_report

@@ -498,7 +498,7 @@ def run_measures(path: str | Path) -> Folder:
     """
     import pandas as pd
 
-    from ..batch.records import incomplete, read_manifest
+    from ..batch.manifest import incomplete, read_manifest
 
     folder = Path(path)
     try:
@@ -603,7 +603,7 @@ def _swept_columns(runs) -> list[str]:
 
 
 def _read_table(folder: Path, table: str):
-    """:func:`~culture_sim.batch.records.read_table`, a table that is not one named as such.
+    """:func:`~culture_sim.batch.frames.read_table`, a table that is not one named as such.
 
     Raises:
         FileNotFoundError: The folder has no such table.
@@ -611,7 +611,7 @@ def _read_table(folder: Path, table: str):
     """
     import pandas as pd
 
-    from ..batch.records import read_table
+    from ..batch.frames import read_table
 
     try:
         return read_table(folder, table)

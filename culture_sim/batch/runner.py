@@ -16,7 +16,7 @@ How a sweep goes (docs/results.md):
   the driver only appends text.
 - At most :attr:`_Engine.capacity` runs are in flight (twice the workers): the specifications
   are fed lazily, so the memory of the driver does not grow with the number of runs.
-- Each finished run is appended and flushed at once (:class:`~.records.ResultsFolder`); at the
+- Each finished run is appended and flushed at once (:class:`~.folder.ResultsFolder`); at the
   end the tables are put in ``run_id`` order and renamed into place. Any executor gives the
   same bytes (``wall_s`` aside): seeds belong to runs, and cells are formatted by value.
 - A run that raises becomes a ``status=failed`` line of ``runs.csv``; the sweep goes on and
@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import errno
 import hashlib
 import json
 import logging
@@ -54,30 +53,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..version import __version__
-from .records import (
-    JOURNAL_NAME,
-    LOCK_NAME,
+from .errors import (
     BatchError,
-    FolderLock,
-    ResultsFolder,
     ResultsFolderError,
     ResultsWriteError,
-    RunOutput,
     SchedulerLost,
-    TableLayout,
-    check_empty,
-    content_sha256,
-    failed_run,
-    format_run,
-    manifest_parts,
-    now,
-    resolve_results_folder,
+    one_line,
     shorten,
-    version_changes,
-    write_manifest,
-    write_parquet,
-    write_points,
 )
+from .folder import ResultsFolder, check_empty, resolve_results_folder, write_points, writing
+from .formatting import RunOutput, failed_run, format_run
+from .frames import write_parquet
+from .layout import TableLayout
+from .lock import LOCK_NAME, FolderLock
+from .manifest import content_sha256, manifest_parts, now, version_changes, write_manifest
+from .repair import JOURNAL_NAME
 
 __all__ = [
     "BatchError",
@@ -223,11 +213,6 @@ def _referenced_files(runs) -> dict[str, str]:
 
 
 # --- running one run (in a worker) ----------------------------------------------------------
-def one_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
 #: In a local worker started with a run time limit: where it announces each run it starts.
 _STARTS = None
 
@@ -1194,40 +1179,6 @@ def _finished_parquet(out: Path, old: dict, tables) -> dict[str, Path] | None:
     return {t: f for t, f in parquet.items() if f.is_file()}
 
 
-#: What to do about a write error, by its cause.
-_WRITE_REMEDIES = {
-    errno.ENOSPC: "the disk is full: make room",
-    errno.EDQUOT: "the disk quota is exceeded: make room",
-    errno.EROFS: "the file system is read-only: mount it writable or choose another --out",
-    errno.EACCES: "permission denied: make the folder writable or choose another --out",
-    errno.EPERM: "not permitted: make the folder writable or choose another --out",
-}
-
-
-def _write_error_message(out: Path, exc: OSError) -> str:
-    """The message of a write error: the folder, the file, the cause and what to do."""
-    what = exc.strerror or type(exc).__name__
-    remedy = _WRITE_REMEDIES.get(exc.errno, "fix the cause")
-    path = f"{shorten(exc.filename)}: " if exc.filename else ""
-    return (
-        f"cannot write the results folder {shorten(out)} ({path}{what}); {remedy}; the runs "
-        "written so far are kept: complete it with --resume"
-    )
-
-
-def _writing(out: Path):
-    """Turn an OSError while writing the results into a :class:`ResultsWriteError`."""
-
-    @contextlib.contextmanager
-    def guard():
-        try:
-            yield
-        except OSError as exc:
-            raise ResultsWriteError(_write_error_message(out, exc)) from exc
-
-    return guard()
-
-
 def run_scenario(
     scenario,
     out_dir=None,
@@ -1356,7 +1307,7 @@ def _run_engine(
         run_timeout=run_timeout,
     )
     try:
-        with _writing(out):
+        with writing(out):
             lock = FolderLock(out)
     except BaseException:
         engine.close()
@@ -1428,7 +1379,7 @@ def _run_locked(
     reason = None  # why an interrupted sweep stopped, when it was not a signal
     written: list[int] = []  # run ids recorded by this call
     try:
-        with _writing(out):
+        with writing(out):
             done = folder.open(resume, run_ids)
             opened = True
             if sweep.points is not None:
@@ -1449,7 +1400,7 @@ def _run_locked(
 
         def record(result: RunOutput) -> None:
             nonlocal n_failed
-            with _writing(out):
+            with writing(out):
                 folder.write(result)
             written.append(result.run_id)
             bar.update(result.ok)
@@ -1468,7 +1419,7 @@ def _run_locked(
                 _lost_message(reason, out, n_runs, sorted([*done, *written]), n_failed)
             ) from None
         bar.close()
-        with _writing(out):
+        with writing(out):
             folder.finalize()
         interrupted = False
     finally:
@@ -1494,7 +1445,7 @@ def _run_locked(
 
     total = n_runs if n_runs is not None else skipped + bar.done
     ok = skipped + bar.done - n_failed
-    with _writing(out):
+    with writing(out):
         write_manifest(
             out,
             scenario=scen_info,
@@ -1511,7 +1462,7 @@ def _run_locked(
         files["points"] = out / "points.csv"
     if sweep.format == "parquet":
         files = {t: out / f"{t}.parquet" for t in files}
-        with _writing(out):
+        with writing(out):
             write_parquet(out, list(files))
     files["manifest"] = out / "manifest.json"
     summary = BatchSummary(

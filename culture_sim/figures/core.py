@@ -619,7 +619,8 @@ def load_results(out_dir: str | Path) -> Results:
     """
     import pandas as pd
 
-    from ..batch.records import read_manifest, read_table
+    from ..batch.frames import read_table
+    from ..batch.manifest import read_manifest
 
     out = Path(out_dir)
 
@@ -996,7 +997,7 @@ def _first_run_spec(res: Results):
         ManifestMismatch: The manifest's scenario is not the tables' one.
         ScenarioError: It is invalid or beyond the limits.
     """
-    from ..batch.records import content_sha256
+    from ..batch.manifest import content_sha256
 
     c = res.content
     if not c:

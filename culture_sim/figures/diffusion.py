@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..batch.records import read_table
+from ..batch.frames import read_table
 from .core import (
     MAX_NAMED_NODES,
     Results,

@@ -32,16 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..batch.records import (
-    FolderLock,
-    ResultsFolderError,
-    check_empty,
-    content_sha256,
-    now,
-    read_manifest,
-    resolve_results_folder,
-    write_manifest,
-)
+from ..batch.errors import ResultsFolderError
+from ..batch.folder import check_empty, resolve_results_folder
+from ..batch.lock import FolderLock
+from ..batch.manifest import content_sha256, now, read_manifest, write_manifest
 from ..batch.runner import connect_dask, cores, process_pool, stop_on_signals
 from ..scenario.build import RunSpec, derive_seed, execute_run, resolve_point
 from ..scenario.design import checked_parameter

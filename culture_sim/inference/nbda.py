@@ -659,7 +659,7 @@ def _folder_scenario(folder: Path):
     """The folder's scenario (from its manifest), its graph file path made absolute."""
     from pydantic import ValidationError
 
-    from ..batch.records import read_manifest
+    from ..batch.manifest import read_manifest
     from ..scenario.schema import Scenario
 
     manifest = read_manifest(folder) or {}

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..batch.records import read_table
+from ..batch.frames import read_table
 from ..scenario.build import RUN_FIELDS
 from ..scenario.errors import ScenarioError, format_path
 
