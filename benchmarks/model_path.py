@@ -23,9 +23,9 @@ from .cli import W1_MARGINAL_RUNS, w1_scenario
 
 def measure(scenario: str, repeats: int) -> dict:
     """CPU seconds of all runs of ``scenario`` per repeat, steps, and the output digest."""
+    from culture_sim.batch import sweep_of
     from culture_sim.batch.formatting import format_run
     from culture_sim.batch.layout import TableLayout
-    from culture_sim.batch.runner import sweep_of
     from culture_sim.model.model import EXPOSURE_COLUMNS
     from culture_sim.scenario.build import build_model, execute_run
 

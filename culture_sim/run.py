@@ -6,7 +6,7 @@ Typical use::
     summary = run_scenario("scenarios/chain.yaml", "reports/chain")
     print(summary.table()); raise SystemExit(summary.exit_code)
 
-The runs and the tables are the batch layer's (:func:`culture_sim.batch.runner.run_scenario`,
+The runs and the tables are the batch layer's (:func:`culture_sim.batch.run_scenario`,
 whose keyword arguments this takes too); the figures are drawn here, in this process, once
 the tables are written (:func:`culture_sim.figures.core.plot_results`).
 """
@@ -18,7 +18,9 @@ import sys
 from pathlib import Path
 
 from .batch import runner
-from .batch.runner import BatchSummary
+from .batch.errors import one_line
+from .batch.executors import cores
+from .batch.progress import BatchSummary
 from .figures.core import plot_results
 
 __all__ = ["run_scenario", "draw_figures"]
@@ -39,22 +41,22 @@ def run_scenario(
 
     Args:
         scenario: A scenario file, a loaded scenario (``load_scenario``) or a
-            :class:`~culture_sim.batch.runner.Sweep`.
+            :class:`~culture_sim.batch.Sweep`.
         out_dir: The results folder (default ``reports/<scenario name>``).
         executor: Any ``concurrent.futures.Executor`` (default: a process pool over all
             cores, or this process for one run or ``workers=1``).
         plots: Draw the figures (``figures/*.png``) once the tables are written.
         **options: The batch runner's options (``workers``, ``scheduler``, ``resume``,
             ``progress``, ``overrides``, ...: see
-            :func:`culture_sim.batch.runner.run_scenario`).
+            :func:`culture_sim.batch.run_scenario`).
 
     Returns:
-        The sweep's :class:`~culture_sim.batch.runner.BatchSummary`; ``plot_error`` says why
+        The sweep's :class:`~culture_sim.batch.BatchSummary`; ``plot_error`` says why
         the figures could not be drawn, if they could not (the tables are kept).
     """
     summary = runner.run_scenario(scenario, out_dir, executor, **options)
     if plots:
-        processes = runner.cores() if (summary.total or 0) >= PARALLEL_FIGURES_RUNS else 1
+        processes = cores() if (summary.total or 0) >= PARALLEL_FIGURES_RUNS else 1
         summary.plot_error = draw_figures(summary.out_dir, processes=processes)
         if (summary.out_dir / "figures").is_dir():
             summary.files["figures"] = summary.out_dir / "figures"
@@ -71,7 +73,7 @@ def draw_figures(out: Path, *, processes: int = 1) -> str | None:
     try:
         plot_results(out, processes=processes)
     except Exception as exc:  # noqa: BLE001 - the tables stay; the failure is reported
-        msg = runner.one_line(exc)
+        msg = one_line(exc)
         print(f"culture-sim: the figures of {out} could not be drawn: {msg}", file=sys.stderr)
         return msg
     return None

@@ -28,7 +28,7 @@ from batch_fake import (
 )
 
 from culture_sim import run_scenario
-from culture_sim.batch import ResultsFolderError, runner
+from culture_sim.batch import ResultsFolderError, cores
 from culture_sim.batch.layout import SUMMARY_COLUMNS
 from culture_sim.model.model import EXPOSURE_COLUMNS
 
@@ -131,20 +131,19 @@ def test_serial_and_process_pool_write_the_same_bytes(tmp_path):
 
 
 # --- the default pool ---------------------------------------------------------------------------
-@pytest.mark.skipif(runner.cores() < 2, reason="the default pool needs two cores")
+@pytest.mark.skipif(cores() < 2, reason="the default pool needs two cores")
 def test_default_pool_has_a_worker_per_core_and_gives_the_serial_bytes(tmp_path):
     default = run_scenario(make_sweep(replicates=2), tmp_path / "d", progress=False, plots=False)
-    assert default.engine == {"kind": "process-pool", "workers": min(runner.cores(), 4)}
+    assert default.engine == {"kind": "process-pool", "workers": min(cores(), 4)}
     run_scenario(make_sweep(replicates=2), tmp_path / "one", workers=1, progress=False, plots=False)
     same_results(tmp_path / "one", tmp_path / "d")
 
 
-def test_a_single_run_stays_in_this_process():
-    engine = runner._Engine(n_runs=1)
-    try:
-        assert engine.info == {"kind": "serial", "workers": 1}
-    finally:
-        engine.close()
+def test_a_single_run_stays_in_this_process(tmp_path):
+    one = make_sweep(points=(0.0,), replicates=1)
+    summary = run_scenario(one, tmp_path / "one", progress=False, plots=False)
+    assert summary.engine == {"kind": "serial", "workers": 1}
+    assert summary.ok == summary.total == 1
 
 
 def test_real_scenario_through_the_cli_serial_and_pool(tmp_path):

@@ -312,9 +312,9 @@ def test_resume_of_a_complete_parquet_folder_runs_nothing(tmp_path, capsys, monk
     assert cli(["run", str(scen), "--out", str(out), "--quiet", "--workers", "1"]) == 0
     before = _files(out)
     assert "runs.parquet" in before and "runs.csv" not in before
-    import culture_sim.batch.runner as runner
+    from culture_sim.batch.workers import Workers
 
-    monkeypatch.setattr(runner, "_drive", _refuse)  # running anything fails the test
+    monkeypatch.setattr(Workers, "submit", _refuse)  # running anything fails the test
     assert cli(["run", str(scen), "--out", str(out), "--quiet", "--resume"]) == 0
     assert _files(out) == before
 

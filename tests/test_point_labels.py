@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from culture_sim import run_scenario
-from culture_sim.batch.runner import sweep_of
+from culture_sim.batch import sweep_of
 from culture_sim.scenario import load_scenario
 from culture_sim.scenario.design import point_labels, point_texts
 

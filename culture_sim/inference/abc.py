@@ -32,11 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..batch.cluster import connect_dask
 from ..batch.errors import ResultsFolderError
+from ..batch.executors import cores, process_pool
 from ..batch.folder import check_empty, resolve_results_folder
 from ..batch.lock import FolderLock
 from ..batch.manifest import content_sha256, now, read_manifest, write_manifest
-from ..batch.runner import connect_dask, cores, process_pool, stop_on_signals
+from ..batch.signals import stop_on_signals
 from ..scenario.build import RunSpec, derive_seed, execute_run, resolve_point
 from ..scenario.design import checked_parameter
 from ..scenario.errors import ScenarioError

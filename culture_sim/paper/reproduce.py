@@ -1,7 +1,7 @@
 """Reproduce the paper: run every experiment of §6-§8 and write the report side by side.
 
 ``culture-sim reproduce [--out DIR] [--quick] ...`` calls :func:`reproduce`. It runs each
-scenario of ``scenarios/paper/`` through :func:`culture_sim.batch.runner.run_scenario` into
+scenario of ``scenarios/paper/`` through :func:`culture_sim.batch.run_scenario` into
 ``DIR/<experiment>/`` (default ``reports/paper``), measures every claim of docs/alice.md §9 from
 the CSV tables, decides a verdict by explicit rules (each ``analyse_*`` function of
 :mod:`culture_sim.paper.claims`), redraws the paper's figures
@@ -143,7 +143,7 @@ def sweep_cost(exp: Experiment, *, quick: bool = False, directory: str | Path | 
     per-tick table is written (formatting a tick's row costs about what simulating it does,
     and the experiment's analysis reads the rows back and draws from them).
     """
-    from ..batch.runner import sweep_of
+    from ..batch.plan import sweep_of
 
     sc = load_paper_scenario(exp, quick, directory=directory)
     n_runs = sweep_of(sc).n_runs or sc.replicates
@@ -314,7 +314,7 @@ def _drive_sweeps(
         threading.Thread(target=drive, name=f"culture-sim-reproduce-{k}", daemon=True)
         for k in range(max(1, drivers))
     ]
-    from ..batch.runner import stop_on_signals
+    from ..batch.signals import stop_on_signals
 
     for t in threads:
         t.start()
@@ -508,7 +508,7 @@ def reproduce(
     with contextlib.ExitStack() as stack:
         pool = None
         if workers > 1:
-            from ..batch.runner import process_pool
+            from ..batch.executors import process_pool
 
             pool = stack.enter_context(process_pool(workers))
         # Each experiment's analysis goes to the pool as soon as its runs are done, so that
