@@ -420,54 +420,46 @@ def test_a_dask_cluster_runs_the_particles(tiny, tmp_path):
 
 
 # --- recovery ------------------------------------------------------------------------------------
-STUDY = ROOT / "scenarios" / "studies" / "inference_conformity.yaml"
+#: Repeated recoveries of the worked study (the seeds of ``python -m benchmarks.bench_infer
+#: --coverage 10``: one worker, so the same intervals as that study's).
+RECOVERIES = 10
+#: The chance of a false alarm the coverage check allows when the intervals are calibrated.
+ALARM = 0.01
 
 
-#: Settings of the repeated recoveries beside the study's own (none: the study as it is).
-RECOVERY: list[str] = []
-TRUTH = {"transmission.conformity": 3.0, "transmission.noise": 0.01}
+def fewest_covering(n: int, level: float, alarm: float = ALARM) -> int:
+    """The largest ``k`` with ``P(X < k) <= alarm`` for ``X ~ Binomial(n, level)``: so many of
+    ``n`` calibrated ``level`` intervals cover the truth but with probability ``alarm``."""
+    from scipy.stats import binom
 
-
-def recover(tmp: Path, seed: int, workers: str = "1") -> dict:
-    """Observations at the truth (master seed ``seed``), their fit, and the 95 % intervals."""
-    observed = tmp / f"observed-{seed}"
-    truth = [a for path, v in TRUTH.items() for a in ("--set", f"{path}={v}")]
-    argv = ["run", str(STUDY), "--out", str(observed), "--quiet", "--no-plots"]
-    assert main([*argv, "--set", f"seed={seed}", *truth]) == 0
-    out = tmp / f"fit-{seed}"
-    sets = [
-        a
-        for s in [*RECOVERY, f"seed={seed + 1}", f"inference.observed={observed}"]
-        for a in ("--set", s)
-    ]
-    argv = ["infer", str(STUDY), "--out", str(out), "--quiet", "--no-plots", "--workers", workers]
-    assert main([*argv, *sets]) == 0
-    post = pd.read_csv(out / "posterior.csv")
-    last = post[post["generation"] == post["generation"].max()]
-    w = last["weight"].to_numpy()
-    intervals = {}
-    for path in TRUTH:
-        x = last[path].to_numpy()
-        intervals[path] = tuple(
-            float(pyabc.weighted_statistics.weighted_quantile(x, w, alpha=a))
-            for a in (0.025, 0.975)
-        )
-    return intervals
+    return max(k for k in range(n + 1) if binom.cdf(k - 1, n, level) <= alarm)
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(3 * 3600)
+@pytest.mark.timeout(6 * 3600)
 def test_recovery_covers_the_truth_over_seeds(tmp_path):
-    seeds = [101, 202, 303, 404]
-    results = {s: recover(tmp_path, s) for s in seeds}
-    coverage = {
-        path: sum(low <= v <= high for low, high in (r[path] for r in results.values()))
-        / len(seeds)
-        for path, v in TRUTH.items()
-    }
-    report = "\n".join(f"seed {s}: {r}" for s, r in results.items())
-    print(f"{report}\ncoverage of the 95 % intervals: {coverage}", file=sys.stderr)
-    # a calibrated 95 % interval misses the truth in 5 % of the studies: 4 studies all cover
-    # it with probability 0.81, 3 or more with 0.99; 2 or fewer means a biased fit
-    for path, share in coverage.items():
-        assert share >= 0.75, (path, share, report)
+    from benchmarks.bench_infer import TRUTH, coverage, coverage_table
+
+    result = coverage(RECOVERIES, tmp_path)
+    table = coverage_table(result)
+    print(table, file=sys.stderr)
+
+    def covered(path):
+        truth = TRUTH[path]
+        return sum(
+            f["parameters"][path]["low"] <= truth <= f["parameters"][path]["high"]
+            for f in result["fits"]
+        )
+
+    # 10 calibrated 95 % intervals: P(6 or fewer cover) = 0.0010, P(7 or fewer) = 0.0115, so
+    # fewer than 7 is a biased or overconfident fit (bound: 7)
+    k = fewest_covering(RECOVERIES, 0.95)
+    assert covered("transmission.noise") >= k, (k, table)
+    # the conformity is not identified by final-exposure statistics (docs/inference.md): its
+    # posterior stays close to its prior (a 95 % interval of the prior itself spans 0.95 of
+    # it); an interval of less than half the prior in most fits would mean that it is
+    # identified, and its coverage is then to be checked like the noise's
+    shares = sorted(
+        f["parameters"]["transmission.conformity"]["prior_share"] for f in result["fits"]
+    )
+    assert shares[len(shares) // 2] >= 0.5, table
