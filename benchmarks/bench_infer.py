@@ -23,7 +23,9 @@ are calibrated (a binomial at 0.95). Written as JSON to ``--out`` (default
 reproducible: the same seeds give the same intervals.
 
 Run: ``python -m benchmarks.bench_infer [--repeats 1] [--out FILE] [--keep DIR]`` or
-``python -m benchmarks.bench_infer --coverage 10 [--particles P] [--out FILE] [--keep DIR]``.
+``python -m benchmarks.bench_infer --coverage 10 [--particles P] [--out FILE] [--keep DIR]``;
+``--coverage 5 --start 5`` makes recoveries 6 to 10 only (a study shared between processes)
+and ``--merge A.json B.json`` joins such parts into one study.
 """
 
 from __future__ import annotations
@@ -167,9 +169,10 @@ def recover(tmp: Path, seed: int, extra: list[str] | None = None) -> dict:
     }
 
 
-def seeds(n: int) -> list[int]:
-    """The master seeds of ``n`` recoveries: 101, 202, ... (the fits use ``s + 1``)."""
-    return [101 * (k + 1) for k in range(n)]
+def seeds(n: int, start: int = 0) -> list[int]:
+    """The master seeds of recoveries ``start + 1`` to ``start + n``: 101, 202, ... (the fits
+    use ``s + 1``)."""
+    return [101 * (k + 1) for k in range(start, start + n)]
 
 
 def binomial_summary(covered: int, n: int) -> dict:
@@ -188,20 +191,34 @@ def binomial_summary(covered: int, n: int) -> dict:
     }
 
 
-def coverage(n: int, tmp: Path, extra: list[str] | None = None, out: Path | None = None) -> dict:
+def coverage(
+    n: int, tmp: Path, extra: list[str] | None = None, out: Path | None = None, start: int = 0
+) -> dict:
     """``n`` recoveries (:func:`recover`) and the coverage of each parameter's intervals.
 
-    ``out``: a JSON file rewritten after each recovery (so a stopped study keeps its fits).
+    ``out``: a JSON file rewritten after each recovery (so a stopped study keeps its fits);
+    ``start``: the recoveries to skip (their seeds), to share a study between processes.
     """
     result = {"load_before": os.getloadavg(), "cores": os.cpu_count(), "truth": TRUTH}
     result["settings"] = {"study": str(STUDY.relative_to(ROOT)), "fit_sets": extra or []}
     fits = []
-    for seed in seeds(n):
+    for seed in seeds(n, start):
         fits.append(recover(tmp, seed, extra))
         result.update(_coverage_of(fits), fits=fits, load_after=os.getloadavg())
         if out is not None:
             out.write_text(json.dumps(result, indent=2) + "\n")
     return result
+
+
+def merge(files: list[Path]) -> dict:
+    """One study of the recoveries in ``files`` (outputs of :func:`coverage`), by seed."""
+    parts = [json.loads(Path(f).read_text()) for f in files]
+    if len({json.dumps(p["settings"]) for p in parts}) > 1:
+        raise SystemExit("the files are studies of other settings")
+    fits = sorted((f for p in parts for f in p["fits"]), key=lambda f: f["seed"])
+    loads = {"load_before": parts[0]["load_before"], "load_after": parts[-1]["load_after"]}
+    head = {k: parts[0][k] for k in ("cores", "truth", "settings")}
+    return {**head, **loads, **_coverage_of(fits), "fits": fits, "merged": [str(f) for f in files]}
 
 
 def _coverage_of(fits: list[dict]) -> dict:
@@ -254,23 +271,28 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--coverage", type=int, default=0, metavar="N", help="N recoveries")
     parser.add_argument("--particles", type=int, default=None, help="coverage: per generation")
+    parser.add_argument("--start", type=int, default=0, help="coverage: recoveries to skip")
+    parser.add_argument("--merge", nargs="+", default=None, help="coverage: JSON files to join")
     parser.add_argument("--out", default=None, help="the JSON file (default in benchmarks/)")
     parser.add_argument("--keep", default=None, help="keep the folders in this folder")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as scratch:
         tmp = Path(args.keep or scratch)
-        if args.coverage:
+        if args.merge:
+            result = merge(args.merge)
+            out = Path(args.out or HERE / "infer_coverage.json")
+        elif args.coverage:
             extra = (
                 [] if args.particles is None else ["--set", f"inference.particles={args.particles}"]
             )
             out = Path(args.out or HERE / "infer_coverage.json")
-            result = coverage(args.coverage, tmp, extra, out)
+            result = coverage(args.coverage, tmp, extra, out, args.start)
         else:
             result = timings(args.repeats, tmp)
             out = Path(args.out or HERE / "infer_results.json")
     text = json.dumps(result, indent=2)
     out.write_text(text + "\n")
-    print(coverage_table(result) if args.coverage else text)
+    print(coverage_table(result) if args.coverage or args.merge else text)
 
 
 if __name__ == "__main__":
