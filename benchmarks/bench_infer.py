@@ -35,6 +35,7 @@ import json
 import math
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -224,9 +225,9 @@ def merge(files: list[Path]) -> dict:
 def _coverage_of(fits: list[dict]) -> dict:
     summaries = {}
     for path in TRUTH:
-        shares = sorted(f["parameters"][path]["prior_share"] for f in fits)
+        shares = [f["parameters"][path]["prior_share"] for f in fits]
         summary = binomial_summary(sum(f["parameters"][path]["covers"] for f in fits), len(fits))
-        summary["median_prior_share"] = shares[len(shares) // 2]
+        summary["median_prior_share"] = round(statistics.median(shares), 3)
         summaries[path] = summary
     return {
         "coverage": summaries,
@@ -260,7 +261,7 @@ def coverage_table(result: dict) -> str:
         lines.append(
             f"- `{path}`: {c['covered']} of {c['studies']} intervals cover {result['truth'][path]}"
             f" (coverage {c['share']:.0%}, 95 % interval {low:.0%}-{high:.0%}; "
-            f"P(this few | calibrated) = {c['p_this_few_if_calibrated']:.3f}); "
+            f"P(this few or fewer | calibrated) = {c['p_this_few_if_calibrated']:.3f}); "
             f"median width {c['median_prior_share']:.2f} of the prior's"
         )
     return "\n".join(lines)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import statistics
 import sys
 from pathlib import Path
 
@@ -459,7 +460,5 @@ def test_recovery_covers_the_truth_over_seeds(tmp_path):
     # posterior stays close to its prior (a 95 % interval of the prior itself spans 0.95 of
     # it); an interval of less than half the prior in most fits would mean that it is
     # identified, and its coverage is then to be checked like the noise's
-    shares = sorted(
-        f["parameters"]["transmission.conformity"]["prior_share"] for f in result["fits"]
-    )
-    assert shares[len(shares) // 2] >= 0.5, table
+    shares = [f["parameters"]["transmission.conformity"]["prior_share"] for f in result["fits"]]
+    assert statistics.median(shares) >= 0.5, table
