@@ -56,9 +56,9 @@ class Attention:
         network: The observation graph's arrays.
         graph: The observation graph (read here once, for prestige attributes).
         traditions: The seeded traditions (classes of models that have not performed).
-        latest: What each agent did in its last exposure, as the rules read it.
-        recorder: Written (:meth:`~culture_sim.model.recorder.Recorder.write_closed`)
-            before a rule or a copy reads ``latest``.
+        recorder: What each agent did in its last exposure (``latest``, as the rules read
+            it, and the last behaviours), written
+            (:meth:`~culture_sim.model.recorder.Recorder.write_closed`) before it is read.
         ctl: The arrays the engine reads (ideal learners' scripts and modes are set here).
         rng: The run's random stream.
     """
@@ -69,13 +69,12 @@ class Attention:
         network: ObservationGraph,
         graph,
         traditions: Traditions,
-        latest,
         recorder,
         ctl: Controls,
         rng,
     ):
         self.pop, self.network, self.traditions = pop, network, traditions
-        self.latest, self.recorder, self.ctl, self.rng = latest, recorder, ctl, rng
+        self.latest, self.recorder, self.ctl, self.rng = recorder.latest, recorder, ctl, rng
         #: agents choosing by a rule other than edge weight
         self.biased = np.array(
             [not s.is_demonstrator and s.transmission.choice != "weight" for s in pop.specs],

@@ -34,12 +34,12 @@ from collections.abc import Sequence
 
 import mesa
 import networkx as nx
-import numpy as np
 
-from ..engine import EXPLOIT, IDLE, LEARN, SCRIPTED, EngineArrays, make_engine
+from ..engine import IDLE, SCRIPTED, EngineArrays, make_engine
 from ..measures.traditions import ACQUIRED_DISPARITY, ACQUIRED_IDENTITY, STABLE_FOR
 from .agents import AgentSpec, ArmAgent
 from .attention import Attention, Turnover
+from .boundaries import Boundaries
 from .collect import AGENT_REPORTERS, MODEL_REPORTERS, round_values
 from .graph import ObservationGraph, generations, observation_graph
 from .population import (
@@ -53,7 +53,7 @@ from .population import (
 from .recorder import Recorder
 from .results import EXPOSURE_COLUMNS, FLOAT_COLUMNS, Results, RunResult
 from .rows import FloatColumn
-from .schedule import Due, Schedule, Stage
+from .schedule import Schedule, Stage
 from .ticks import tick_table
 from .transmission import TurnoverSettings
 from .windows import OpenWindows
@@ -137,39 +137,23 @@ class CultureModel(mesa.Model):
         self.max_period, self.turnover, self.collect = int(max_period), turnover, bool(collect)
         self._check_settings(acquired_identity, acquired_disparity, stable_for)
         self.stable_for = int(stable_for)
-        # the arms on their graph
-        self.specs = list(agents)
-        ids = check_ids(self.specs)
-        self.graph = observation_graph(graph, ids)
-        self.network = ObservationGraph(self.graph, {a: i for i, a in enumerate(ids)})
-        check_specs(self.specs, self.network.in_degree(), self.step_deg, self.exposures)
-        demos = [i for i, s in enumerate(self.specs) if s.is_demonstrator]
-        self.T = exposure_ticks(self.specs, demos, ticks_per_exposure)
-        gens = generations(self.network, self.graph, ids, demos, protocol)
-        self.pop = population(
-            self.specs, ids, protocol, self.T, self.step_deg, self.exposures, turnover, gens
-        )
+        # the arms on their graph, and the traditions their behaviours seed
+        self._place_arms(list(agents), graph, ticks_per_exposure)
         self.seeded = traditions(self.pop, acquired_identity, acquired_disparity)
-        self.ctl = controls(self.pop, turnover)
-        self._name_arrays()
-        # what records the run, and who chooses whom to watch
+        self.labeller = self.seeded.labeller
+        # what records the run, and who chooses whom to watch when windows turn
         self.windows = OpenWindows(self.pop, self.max_period, self.stable_for, record_ticks)
         self.datacollector = self._data_collector()
         self.recorder = self._recorder()
         self.last_behaviours = self.recorder.last_behaviours
         self.last_phase_identity = self.recorder.latest.phase_identity
-        latest = self.recorder.latest
         self.attention = Attention(
-            self.pop,
-            self.network,
-            self.graph,
-            self.seeded,
-            latest,
-            self.recorder,
-            self.ctl,
-            self.rng,
+            self.pop, self.network, self.graph, self.seeded, self.recorder, self.ctl, self.rng
         )
-        self.renewal = None if turnover is None else Turnover(turnover, self.pop, self.rng)
+        renewal = None if turnover is None else Turnover(turnover, self.pop, self.rng)
+        self.boundaries = Boundaries(
+            self.pop, self.ctl, self.attention, self.recorder, self.windows, renewal
+        )
         # the arms as Mesa agents, stepped by the engine
         self._agent_seed = int(self.rng.integers(2**63))
         self.arms = [ArmAgent(self, s, i) for i, s in enumerate(self.specs)]
@@ -179,13 +163,17 @@ class CultureModel(mesa.Model):
         self.reported_exposure: int | None = None  # the model reporters (before any round)
         self.reported_generation: int | None = None
         self.mean_error = self.traditions = self.consensus = self.majority_share = None
-        # the schedule of the run
+        # the schedule of the run, and what it leaves
         self.schedule = Schedule(self.pop, self.graph)
         self.stages, self.total_ticks = self.schedule.stages, self.schedule.total_ticks
         self.rounds = self.schedule.rounds
-        convergence = self.windows.convergence
         self.results = Results(
-            self.pop, self.network, self.seeded, self.recorder, convergence, self.stable_for
+            self.pop,
+            self.network,
+            self.seeded,
+            self.recorder,
+            self.windows.convergence,
+            self.stable_for,
         )
         self.tick, self.stage = 0, None
         self._n_rounds_done, self._handled = 0, None
@@ -214,20 +202,28 @@ class CultureModel(mesa.Model):
         if int(stable_for) < 1:
             raise ValueError(f"stable_for must be >= 1, got {stable_for}")
 
-    def _name_arrays(self) -> None:
-        """The collaborators' arrays under the model's public names (the same objects)."""
-        pop, ctl = self.pop, self.ctl
+    def _place_arms(self, specs: list[AgentSpec], graph, ticks_per_exposure: int) -> None:
+        """The arms checked on their observation graph, their arrays and the engine's."""
+        self.specs = specs
+        ids = check_ids(specs)
+        self.graph = observation_graph(graph, ids)
+        self.network = ObservationGraph(self.graph, {a: i for i, a in enumerate(ids)})
+        check_specs(specs, self.network.in_degree(), self.step_deg, self.exposures)
+        demos = [i for i, s in enumerate(specs) if s.is_demonstrator]
+        self.T = exposure_ticks(specs, demos, ticks_per_exposure)
+        gens = generations(self.network, self.graph, ids, demos, self.protocol)
+        pop = population(
+            specs, ids, self.protocol, self.T, self.step_deg, self.exposures, self.turnover, gens
+        )
+        self.pop, self.ctl = pop, controls(pop, self.turnover)
+        # the same arrays under the model's public names
         self.index, self.n_agents, self.generation = pop.index, pop.n_agents, pop.generation
         self.n_joints, self.n_max, self.lengths = pop.n_joints, pop.n_max, pop.lengths
         self.demonstrators, self.birth = pop.demonstrators, pop.birth
-        self.labeller = self.seeded.labeller
-        self.mode, self.attend, self.start, self.script = (
-            ctl.mode,
-            ctl.attend,
-            ctl.start,
-            ctl.script,
-        )
-        self.u_offset, self.noise, self.noise_offset = ctl.u_offset, ctl.noise, ctl.noise_offset
+        ctl = self.ctl
+        self.mode, self.attend, self.start = ctl.mode, ctl.attend, ctl.start
+        self.script, self.u_offset, self.noise = ctl.script, ctl.u_offset, ctl.noise
+        self.noise_offset = ctl.noise_offset
         self.n_uniforms = ctl.n_uniforms
 
     def _data_collector(self) -> mesa.DataCollector:
@@ -412,120 +408,11 @@ class CultureModel(mesa.Model):
 
     def _handle_at(self, t: int) -> None:
         """The window boundaries at tick ``t`` of this stage, then the collection due at ``t``."""
-        self._turn_windows(t)
+        self.boundaries.turn(t, self.stage, self.engine)
         self._handled = (self.stage.k, t)
         r = self.schedule.round_at.get(t)
         if r is not None and r == self._n_rounds_done:
             self._collect_round(r)
-
-    # --- window boundaries --------------------------------------------------------------
-    def _turn_windows(self, t: int) -> None:
-        """Window boundaries at tick ``t``: close the old window, open the next one."""
-        groups = self.stage.due_at(t, self.T)
-        if len(groups) == 1 and not groups[0].in_order:
-            return self._turn_group(t, groups[0])
-        if not groups:
-            return
-        parts = [g.idx for g in groups]
-        due = np.sort(np.concatenate(parts)) if len(parts) > 1 else parts[0]
-        if any(g.in_order for g in groups):
-            # an embodiment change may be read by a later agent's window: keep the order
-            return self._turn_in_order(t)
-        # Nothing a window opening changes is read by another agent's window closing: close
-        # them all (in agent order), then open them all, with the same draws in the same order.
-        stage = self.stage
-        e = (t - self.start[due]) // self.T
-        closing = (e > 0) & (e <= stage.windows[due])
-        if closing.any():
-            self._close(due[closing], e[closing] - 1, stage.mode[due[closing]])
-        if t >= stage.end:
-            return
-        scripted = stage.mode[due] == SCRIPTED
-        if scripted.any():
-            self.mode[due[scripted]] = SCRIPTED
-            self.engine.reset(due[scripted])
-        if scripted.all():
-            return
-        idx, e = due[~scripted], e[~scripted]
-        if self.renewal is not None:
-            self.renewal.replace_due(idx, e, self.engine)
-        exploit = (
-            (e == self.exposures) if self.protocol == "generational" else np.zeros(len(idx), bool)
-        )
-        reset = self.pop.sync[idx] | (e == 0) | exploit
-        if reset.any():
-            self.engine.reset(idx[reset])
-        self.mode[idx] = np.where(exploit, EXPLOIT, LEARN)
-        self._open(idx, self.attention.choose_models(idx))
-
-    def _turn_group(self, t: int, g: Due) -> None:
-        """:meth:`_turn_windows` when one group of agents is due (they share the exposure)."""
-        e = (t - g.start) // self.T
-        if e > 0:
-            closing = g.windows >= e
-            if closing.all():
-                self._close(g.idx, np.full(len(g.idx), e - 1), g.mode)
-            elif closing.any():
-                idx = g.idx[closing]
-                self._close(idx, np.full(len(idx), e - 1), g.mode[closing])
-        if t >= self.stage.end:
-            return
-        if g.scripted.size:
-            self.mode[g.scripted] = SCRIPTED
-            self.engine.reset(g.scripted)
-        idx = g.learn
-        if not idx.size:
-            return
-        if self.renewal is not None:
-            self.renewal.replace_due(idx, np.full(len(idx), e), self.engine)
-        exploit = self.protocol == "generational" and e == self.exposures
-        if e == 0 or exploit:
-            self.engine.reset(idx)
-        elif g.sync.size:
-            self.engine.reset(g.sync)
-        self.mode[idx] = EXPLOIT if exploit else LEARN
-        self._open(idx, self.attention.choose_models(idx) if g.attend is None else g.attend)
-
-    def _turn_in_order(self, t: int) -> None:
-        """:meth:`_turn_windows`, one agent after the other (embodiment changes)."""
-        T, E = self.T, self.exposures
-        for i, (mode, start, windows) in self.stage.plan.items():
-            if t < start or (t - start) % T:
-                continue
-            e = (t - start) // T
-            one = np.array([i], dtype=np.int64)
-            if 0 < e <= windows:
-                self._close(one, np.array([e - 1]), np.array([mode]))
-            if t >= self.stage.end:
-                continue
-            if mode == SCRIPTED:
-                self.mode[i] = SCRIPTED
-                self.engine.reset([i])
-                continue
-            if self.renewal is not None:
-                self.renewal.replace_due(one, np.array([e]), self.engine)
-            exploit = self.protocol == "generational" and e == E
-            s = self.specs[i]
-            if s.schedule is not None:
-                new = s.schedule.lengths_at(min(e, E - 1), s.lengths)
-                if tuple(self.lengths[i, : len(new)]) != tuple(new):
-                    self.lengths[i, : len(new)] = new
-                    self.engine.set_lengths([i])
-            if s.alice.synchronize or e == 0 or exploit:
-                self.engine.reset([i])
-            self.mode[i] = EXPLOIT if exploit else LEARN
-            self._open(one, np.array([self.attention.choose_model(i)]))
-
-    def _close(self, idx: np.ndarray, es: np.ndarray, modes: np.ndarray) -> None:
-        """Close the windows of ``idx`` that ended with exposures ``es`` (the recorder)."""
-        library = self.engine.library_counts(idx)
-        self.recorder.close_windows(idx, es, modes, library, self.tick)
-
-    def _open(self, idx: np.ndarray, models: np.ndarray) -> None:
-        """Open the learners' windows: the models they watch, no error yet, ideal copies."""
-        self.attend[idx] = models
-        self.windows.err[idx] = 0.0
-        self.attention.copy_attended(idx, self.stage.plan)
 
     # --- the DataCollector --------------------------------------------------------------
     def _collect_round(self, r: int) -> None:
