@@ -295,7 +295,7 @@ class FastEngine:
         imitators: np.ndarray,
         closing: int = 0,
     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Fold a block into the model's open windows of ``T`` ticks (``CultureModel._record``).
+        """Fold a block into the model's open windows of ``T`` ticks (``OpenWindows.fold``).
 
         Args:
             t0: The block's first tick.
