@@ -252,8 +252,6 @@ def test_reproduce_drives_sweeps_at_once_and_analyses_each_experiment_when_its_s
     import concurrent.futures as cf
     import threading
 
-    from culture_sim.batch import executors
-
     started, ended, events = [], set(), []
     second = threading.Event()
     lock = threading.Lock()
@@ -290,7 +288,7 @@ def test_reproduce_drives_sweeps_at_once_and_analyses_each_experiment_when_its_s
 
     monkeypatch.setattr(reproduce, "_run_sweep", fake_sweep)
     monkeypatch.setattr(reproduce, "analyse_experiment", fake_analysis)
-    monkeypatch.setattr(executors, "process_pool", pool)
+    monkeypatch.setattr(reproduce, "process_pool", pool)
     only = ["fig4", "s7_1", "s8_2_ring3"]
     code = reproduce.reproduce(
         out=tmp_path / "paper", docs=tmp_path / "docs", workers=2, only=only, scenarios=SCENARIOS
@@ -308,8 +306,6 @@ def test_a_failing_sweep_stops_the_reproduction_and_starts_no_further_sweep(tmp_
     # reproduce with that error, not after every other sweep has run
     import concurrent.futures as cf
 
-    from culture_sim.batch import executors
-
     started = []
 
     def fake_sweep(exp, name, seed, out, **kw):
@@ -321,7 +317,7 @@ def test_a_failing_sweep_stops_the_reproduction_and_starts_no_further_sweep(tmp_
     monkeypatch.setattr(reproduce, "_run_sweep", fake_sweep)
     monkeypatch.setattr(reproduce, "analyse_experiment", lambda *a: None)
     monkeypatch.setattr(reproduce, "analyse_study", lambda *a: None)
-    monkeypatch.setattr(executors, "process_pool", lambda n: cf.ThreadPoolExecutor(n))
+    monkeypatch.setattr(reproduce, "process_pool", lambda n: cf.ThreadPoolExecutor(n))
     with pytest.raises(SystemExit, match="not a results folder"):
         reproduce.reproduce(
             out=tmp_path / "paper", docs=tmp_path / "docs", workers=2, scenarios=SCENARIOS

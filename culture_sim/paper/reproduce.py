@@ -28,10 +28,18 @@ import csv
 import os
 import platform
 import shutil
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from ..batch.executors import process_pool
+from ..batch.plan import sweep_of
+from ..batch.runner import run_scenario
+from ..batch.signals import stop_on_signals
+from ..figures import paper as pf
+from ..scenario.errors import ScenarioError
+from ..scenario.load import load_scenario
 from .claims import STUDY_SECTIONS
 from .claims import analyse as analyse_claim
 from .verdicts import (
@@ -70,8 +78,6 @@ def paper_scenarios(directory: str | Path | None = None) -> Path:
     ``directory`` when given, else ``scenarios/paper`` under the current directory (the
     repository's root, where the README's commands run), else the source checkout's.
     """
-    from ..scenario.errors import ScenarioError
-
     candidates = (
         [Path(directory)]
         if directory is not None
@@ -103,8 +109,6 @@ def load_paper_scenario(
     by validating it afresh (``--set`` refuses ``replicates`` and ``seed``: they are fixed per
     run); the other overrides go through ``load_scenario`` like ``--set``.
     """
-    from ..scenario.load import load_scenario
-
     sets = [o for o in exp.quick if not o.startswith("replicates=")] if quick else []
     folder = paper_scenarios(directory)
     if exp.folder != "paper":  # a study: the sibling folder (scenarios/studies)
@@ -143,8 +147,6 @@ def sweep_cost(exp: Experiment, *, quick: bool = False, directory: str | Path | 
     per-tick table is written (formatting a tick's row costs about what simulating it does,
     and the experiment's analysis reads the rows back and draws from them).
     """
-    from ..batch.plan import sweep_of
-
     sc = load_paper_scenario(exp, quick, directory=directory)
     n_runs = sweep_of(sc).n_runs or sc.replicates
     ticks = n_runs * max(len(sc.agents), 1) * sc.exposures * sc.ticks_per_exposure
@@ -180,8 +182,6 @@ def _run_sweep(
     workers: int | None,
 ):
     """Run one of the experiment's sweeps into ``out/<name>``; return its summary."""
-    from ..batch.runner import run_scenario
-
     folder = out / name
     if folder.exists():
         if seed is None and not (folder / "manifest.json").exists() and any(folder.iterdir()):
@@ -264,8 +264,6 @@ def _drive_sweeps(
     A stop signal (SIGINT, SIGTERM, SIGHUP) stops every sweep in flight: the threads end their
     sweeps as interrupted (resumable) before it is raised here.
     """
-    import threading
-
     seeds = {(e.key, name): seed for e, _ in order for name, seed in _sweeps(e)}
     left = {e.key: len(_sweeps(e)) for e, _ in order}
     started: dict[str, float] = {}
@@ -314,7 +312,6 @@ def _drive_sweeps(
         threading.Thread(target=drive, name=f"culture-sim-reproduce-{k}", daemon=True)
         for k in range(max(1, drivers))
     ]
-    from ..batch.signals import stop_on_signals
 
     for t in threads:
         t.start()
@@ -346,11 +343,6 @@ def analyse_experiment(key: str, out: Path, fig_dir: Path) -> Claim:
 
     A function of paths only, so that it can run in a worker process beside the runs.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from ..figures import paper as pf
-
     others = [
         (seed, pf.read_tables(out / f"{key}-seed{seed}"))
         for seed in CHECK_SEEDS
@@ -364,9 +356,6 @@ def analyse_study(key: str, out: Path, fig_dir: Path) -> list[str]:
 
     A function of paths only, like :func:`analyse_experiment`.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     return STUDY_SECTIONS[key](out / key, fig_dir, out)
 
 
@@ -508,8 +497,6 @@ def reproduce(
     with contextlib.ExitStack() as stack:
         pool = None
         if workers > 1:
-            from ..batch.executors import process_pool
-
             pool = stack.enter_context(process_pool(workers))
         # Each experiment's analysis goes to the pool as soon as its runs are done, so that
         # it is drawn while the next experiments run (the analyses are independent).
