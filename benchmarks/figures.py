@@ -23,7 +23,7 @@ def _writer():
     """How the checkout writes a figure (older checkouts: ``savefig`` at 120 dpi)."""
     from culture_sim.figures import core as plots
 
-    save = getattr(plots, "_save", None)
+    save = getattr(plots, "save_figure", None) or getattr(plots, "_save", None)
     return save or (lambda fig, path: fig.savefig(path, dpi=120))
 
 

@@ -310,7 +310,7 @@ def test_learning_curves_keep_their_axes_and_bands_at_many_points(tmp_path):
     p = write(tmp_path, design=design)
     out = tmp_path / "out"
     assert main(["run", str(p), "--out", str(out), "--workers", "1", "--quiet"]) == 0
-    from culture_sim.figures.core import learning_curves, load_results
+    from culture_sim.figures import learning_curves, load_results
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # constrained_layout collapsing the axes warns
@@ -331,7 +331,7 @@ def test_learning_curves_keep_their_axes_and_bands_at_many_points(tmp_path):
 def test_fidelity_bands_stay_inside_the_measures_bounds(tmp_path):
     import pandas as pd
 
-    from culture_sim.figures.core import Results
+    from culture_sim.figures import Results
     from culture_sim.figures.study import fidelity_by_generation
 
     rng = np.random.default_rng(0)
@@ -366,7 +366,7 @@ def test_fidelity_bands_stay_inside_the_measures_bounds(tmp_path):
 def test_per_point_study_figures_leave_many_points_to_analyse(tmp_path, n_points, drawn):
     import pandas as pd
 
-    from culture_sim.figures.core import Results
+    from culture_sim.figures import Results
     from culture_sim.figures.study import study_convergence
 
     ex, runs = [], []

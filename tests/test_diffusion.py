@@ -92,7 +92,7 @@ def test_stable_with_several_classes_is_no_consensus():
 
 
 def test_stable_tick_needs_stable_for_exposures():
-    from culture_sim.measures.fidelity import ConvergenceDetector
+    from culture_sim.measures import ConvergenceDetector
 
     # one agent repeats an action for one window of 4 ticks, then changes: stable for one
     # window, not for two

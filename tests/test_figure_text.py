@@ -15,8 +15,8 @@ import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.text import Annotation, Text
 
+from culture_sim import figures as plots
 from culture_sim import run_scenario
-from culture_sim.figures import core as plots
 
 ROOT = Path(__file__).resolve().parents[1]
 

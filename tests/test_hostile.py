@@ -513,7 +513,7 @@ def test_plot_rechecks_the_limits_of_an_edited_manifest(tmp_path):
 @pytest.mark.parametrize("rehash", [True, False])
 def test_plot_does_not_draw_another_scenario_than_the_tables_hold(tmp_path, capsys, rehash):
     _, out = _ran(tmp_path)
-    from culture_sim.figures.core import plot_results
+    from culture_sim.figures import plot_results
 
     _edit_manifest(out, lambda c: c.update(seed=c["seed"] + 1), rehash=rehash)
     capsys.readouterr()

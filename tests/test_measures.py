@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import procrustes
 
+from culture_sim import measures as m
 from culture_sim.alice.settings import AliceSettings
-from culture_sim.measures import fidelity as m
+from culture_sim.measures import classes, convergence, diversity, fidelity, metrics, periods
 from culture_sim.model import AgentSpec, CultureModel
 from culture_sim.rabit.arm import Arm
 from culture_sim.rabit.behaviour import parse_behaviour, resolve_behaviour
@@ -25,14 +26,18 @@ def is_positive_zero(x):
 
 
 def test_doctests():
-    result = doctest.testmod(m)
-    assert result.attempted > 30 and result.failed == 0
+    results = [
+        doctest.testmod(module)
+        for module in (metrics, fidelity, convergence, periods, classes, diversity)
+    ]
+    assert sum(r.attempted for r in results) > 30
+    assert all(r.failed == 0 for r in results)
 
 
 # --- identical behaviours -------------------------------------------------------------------
 def test_identical_behaviours_are_a_perfect_replication():
     a = resolve_behaviour("paper.c")
-    row = m.fidelity(a, L3, a, L3, a, L3)
+    row = fidelity.fidelity(a, L3, a, L3, a, L3)
     assert row == {
         "trace_distance_to_model": 0.0,
         "shape_disparity_to_model": 0.0,
@@ -47,7 +52,7 @@ def test_identical_behaviours_are_a_perfect_replication():
 
 def test_no_reference_leaves_the_columns_empty():
     a = resolve_behaviour("paper.a")
-    row = m.fidelity(a, L3, None, None, None, None)
+    row = fidelity.fidelity(a, L3, None, None, None, None)
     assert set(row) == set(m.FIDELITY_COLUMNS) and all(v is None for v in row.values())
 
 
@@ -92,7 +97,7 @@ def test_a_line_against_a_square():
 def test_different_joint_counts_same_drawing():
     three = parse_behaviour("([10,0,0] [0,10,0])^36")
     six = parse_behaviour("([10,0,0,0,0,0] [0,0,10,0,0,0])^36")  # freezes alternate joints
-    row = m.fidelity(six, (10,) * 6, three, L3, three, L3)
+    row = fidelity.fidelity(six, (10,) * 6, three, L3, three, L3)
     assert row["action_identity_to_model"] is None and row["action_identity_to_origin"] is None
     assert row["trace_distance_to_origin"] == pytest.approx(0.0, abs=1e-9)
     assert row["shape_disparity_to_origin"] == pytest.approx(0.0, abs=1e-12)
@@ -126,7 +131,7 @@ def test_fidelity_columns_of_a_batch_are_the_rows_fidelity():
     cols = m.fidelity_columns(beh, nj, lengths, seen, mj, mlen, origin_of, origins)
     for a in range(A):
         n, k, o = nj[a], mj[a], origin_of[a]
-        row = m.fidelity(
+        row = fidelity.fidelity(
             beh[a, :, :n],
             lengths[a, :n],
             seen[a, :, :k] if k else None,
@@ -145,7 +150,7 @@ def test_still_arms():
     assert m.shape_disparity(ts, ts) == 0.0 and m.procrustes_disparity_2d(ts, ts) == 0.0
     assert m.shape_disparity(ts, tm) == 1.0 and m.procrustes_disparity_2d(tm, ts) == 1.0
     assert m.trace_distance(ts, m.trace((10,) * 6, np.zeros((72, 6), dtype=int))) == 0.0
-    row = m.fidelity(still, L3, still, L3, moving, L3)
+    row = fidelity.fidelity(still, L3, still, L3, moving, L3)
     assert row["shape_disparity_to_model"] == 0.0 and row["shape_disparity_to_origin"] == 1.0
     assert m.distinct_actions(still) == 1 and m.dof_in_use(still) == 0
     assert m.dof_in_use(moving) == 2 and m.distinct_actions(moving) == 2
@@ -165,7 +170,7 @@ def plain_levenshtein(a, b):
 @given(st.lists(st.integers(0, 3), max_size=90), st.lists(st.integers(0, 3), max_size=90))
 @settings(max_examples=300, deadline=None)
 def test_bit_parallel_levenshtein_equals_the_textbook_one(a, b):
-    compiled = m._lev_nb(np.array(a, dtype=np.int64), np.array(b, dtype=np.int64))
+    compiled = fidelity.levenshtein_nb(np.array(a, dtype=np.int64), np.array(b, dtype=np.int64))
     assert m.levenshtein(a, b) == plain_levenshtein(a, b) == compiled
 
 
@@ -178,7 +183,7 @@ def test_compiled_levenshtein_across_word_boundaries(m_len):
         for alphabet in (2, 9):
             a = rng.integers(-alphabet, alphabet, m_len) * 1_000_003
             b = rng.integers(-alphabet, alphabet + 2, max(n_len, 0)) * 1_000_003
-            assert m._lev_nb(a, b) == plain_levenshtein(a.tolist(), b.tolist())
+            assert fidelity.levenshtein_nb(a, b) == plain_levenshtein(a.tolist(), b.tolist())
 
 
 @given(st.integers(0, 2**31))
@@ -192,7 +197,7 @@ def test_fidelity_fast_path_equals_the_definitions(seed):
     if rng.random() < 0.2:
         b[:] = 0
     La, Ls, Lo = (tuple(rng.uniform(5, 30, j)) for j in (n, k, o))
-    row = m.fidelity(b, La, s, Ls, g, Lo)
+    row = fidelity.fidelity(b, La, s, Ls, g, Lo)
     ta, ts, to = (Arm(L).trace(x) for L, x in ((La, b), (Ls, s), (Lo, g)))
     ref = {
         "trace_distance_to_model": m.trace_distance(ta, ts),
@@ -215,7 +220,7 @@ def test_closed_form_disparity_equals_scipy(seed):
     rng = np.random.default_rng(seed)
     a, b = rng.normal(size=(2, int(rng.integers(3, 80)), 2))
     assert m.procrustes_disparity_2d(a, b) == pytest.approx(procrustes(a, b)[2], abs=1e-12)
-    assert m.disparity_many(m._standardise(a)[None], m._standardise(b)[None])[
+    assert metrics.disparity_many(metrics.standardise(a)[None], metrics.standardise(b)[None])[
         0, 0
     ] == pytest.approx(procrustes(a, b)[2], abs=1e-12)
 
@@ -390,8 +395,8 @@ def test_behaviour_classes_of_many_similar_shapes_match_all_pairs(seed, monkeypa
     expected = _brute_classes(beh, threshold)
     assert 1 < len(set(expected)) < 150  # traditions form, yet not everything is alike
     assert m.behaviour_classes(beh, threshold).tolist() == expected
-    monkeypatch.setattr(m, "_PIVOTS", 3)
-    monkeypatch.setattr(m, "_DIMS", 1)
+    monkeypatch.setattr(classes, "PIVOTS", 3)
+    monkeypatch.setattr(classes, "DIMS", 1)
     assert m.behaviour_classes(beh, threshold).tolist() == expected
 
 
@@ -399,9 +404,9 @@ def test_exact_keys_of_int16_actions_are_those_of_the_same_values_in_int64():
     """The model keeps behaviours in int16; their keys are the generic ones (not copies)."""
     a = np.array([[10, 0, -10], [0, 0, 10]], dtype=np.int16)
     for other in (a.astype(np.int64), a.tolist(), np.asfortranarray(a)):
-        assert m._exact_key(a) == m._exact_key(other)
-    assert m._exact_key(a) != m._exact_key(a.T) != m._exact_key(a[:1])
-    assert m._exact_key(a[:0]) == m._exact_key(np.zeros((0, 3), dtype=np.int64))
+        assert classes.exact_key(a) == classes.exact_key(other)
+    assert classes.exact_key(a) != classes.exact_key(a.T) != classes.exact_key(a[:1])
+    assert classes.exact_key(a[:0]) == classes.exact_key(np.zeros((0, 3), dtype=np.int64))
 
 
 def test_diversity_over_runs():
@@ -506,8 +511,6 @@ def test_mixed_ring_forms_one_tradition_across_joint_counts():  # Fig. 14
 def test_behaviour_classes_in_key_chunks_and_compact_exact_keys_change_no_label(monkeypatch):
     # the cyclic keys of one shape are computed a chunk at a time and identical behaviours
     # are keyed by int16 bytes where their values fit: the same classes as all at once
-    from culture_sim.measures import fidelity as m
-
     rng = np.random.default_rng(11)
     base = [rng.choice([-10, 0, 10], size=(12, n)) for n in (3, 3, 5)]
     behaviours = []
@@ -519,7 +522,7 @@ def test_behaviour_classes_in_key_chunks_and_compact_exact_keys_change_no_label(
         lengths = (20.0,) * b.shape[1]
         behaviours.append((lengths, shifted.astype(np.int16 if k % 2 else np.int64)))
     whole = m.behaviour_classes(behaviours)
-    monkeypatch.setattr(m, "_KEY_CHUNK", 4)
+    monkeypatch.setattr(classes, "KEY_CHUNK", 4)
     assert m.behaviour_classes(behaviours).tolist() == whole.tolist()
     assert len(set(whole.tolist())) > 1
     # exact keys: equal iff equal as integers, whether or not the values fit 16 bits
@@ -533,7 +536,7 @@ def test_behaviour_classes_in_key_chunks_and_compact_exact_keys_change_no_label(
         (np.zeros((0, 3), int), np.zeros((0, 3), np.int16), True),
         (np.array([[2**15]]), np.array([[2**15 - 2**16]]), False),
     ]:
-        assert (m._exact_key(x) == m._exact_key(y)) is same, (x, y)
+        assert (classes.exact_key(x) == classes.exact_key(y)) is same, (x, y)
 
 
 def test_behaviour_classes_widen_and_key_their_rows_a_chunk_at_a_time(monkeypatch):
@@ -542,9 +545,7 @@ def test_behaviour_classes_widen_and_key_their_rows_a_chunk_at_a_time(monkeypatc
     # and its cyclic keys hold a byte per code where the codes fit one (an eighth of int64)
     import tracemalloc
 
-    from culture_sim.measures import fidelity as m
-
-    monkeypatch.setattr(m, "_KEY_CHUNK", 512)
+    monkeypatch.setattr(classes, "KEY_CHUNK", 512)
     rng = np.random.default_rng(3)
     T, n = 72, 4000
     unit = np.array([-10, 0, 10], np.int16)
@@ -568,14 +569,12 @@ def test_behaviour_classes_widen_and_key_their_rows_a_chunk_at_a_time(monkeypatc
 
 
 def test_code_bytes_are_equal_iff_the_codes_are():
-    from culture_sim.measures.fidelity import _code_bytes
-
     codes = np.array([[1, 2, 3, 9], [1, 2, 3, 7], [1, 2, 300, 0], [1, 2, 300, 5], [-1, 0, 0, 0]])
-    got = _code_bytes(codes, np.array([3, 3, 3, 3, 1]))
+    got = classes.code_bytes(codes, np.array([3, 3, 3, 3, 1]))
     assert got[0] == got[1]  # the first three codes
     assert got[2] == got[3] != got[0]  # int64 (300 does not fit a byte)
     assert got[4] not in got[:4]
     # a narrow row never equals a wide row of the same bytes (257 as int64: 1, 1, 0, ...)
-    wide = _code_bytes(np.array([[256 + 1]]), np.array([1]))[0]
-    narrow = _code_bytes(np.array([[1, 1, 0, 0, 0, 0, 0, 0]]), np.array([8]))[0]
+    wide = classes.code_bytes(np.array([[256 + 1]]), np.array([1]))[0]
+    narrow = classes.code_bytes(np.array([[1, 1, 0, 0, 0, 0, 0, 0]]), np.array([8]))[0]
     assert wide[1:] == narrow[1:] and wide != narrow

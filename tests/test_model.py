@@ -370,7 +370,7 @@ def test_the_emergence_measures_read_the_last_behaviours_as_they_are_held(monkey
     # once the run is over it no longer copies them for the RunResult (nothing changes them)
     import tracemalloc
 
-    from culture_sim.measures import fidelity as measures
+    from culture_sim import measures
 
     marks = {}
     diffusion, emergence = Results.diffusion, measures.emergence

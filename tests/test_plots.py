@@ -14,7 +14,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from culture_sim.figures import core as plots  # noqa: E402
+from culture_sim import figures as plots  # noqa: E402
+from culture_sim.figures import core  # noqa: E402
 from culture_sim.model.model import EXPOSURE_COLUMNS  # noqa: E402
 
 HEAD = ["run_id", "replicate", "seed"]
@@ -418,8 +419,8 @@ def test_fidelity_bands_are_those_of_each_generation_alone(tmp_path):
     """The bands of all generations are bootstrapped together: the same as one at a time."""
     import pandas as pd
 
+    from culture_sim.figures import Results
     from culture_sim.figures import study as study_plots
-    from culture_sim.figures.core import Results
 
     rng = np.random.default_rng(3)
     rows = []
@@ -455,17 +456,17 @@ def test_figures_are_written_with_their_titles(tmp_path):
     rows += [row(r, "i", e, 1.0 + e + r) for r in (0, 1) for e in range(2)]
     folder(tmp_path, rows, manifest={"scenario": {"content": {"name": "titled", "exposures": 2}}})
     drawn = {}
-    real = plots._save
+    real = core.save_figure
 
     def spy(fig, path):
         drawn[path.name] = fig._suptitle.get_text() if fig._suptitle else ""
         real(fig, path)
 
-    plots._save = spy
+    core.save_figure = spy
     try:
         written = plots.plot_results(tmp_path)
     finally:
-        plots._save = real
+        core.save_figure = real
     assert {p.name for p in written} == set(drawn) and "learning_curves.png" in drawn
     assert drawn["learning_curves.png"].startswith("titled: learning curves")
     for path in written:
@@ -486,7 +487,7 @@ def test_a_figure_is_drawn_once_when_written(tmp_path, monkeypatch):
     draws = []
     real = Figure.draw
     monkeypatch.setattr(Figure, "draw", lambda self, r: draws.append(1) or real(self, r))
-    plots._save(plots.learning_curves(res), tmp_path / "a.png")
+    plots.save_figure(plots.learning_curves(res), tmp_path / "a.png")
     assert len(draws) == 1
     ref = io.BytesIO()
     plots.learning_curves(res).savefig(ref, dpi=plots.FIGURE_DPI)
@@ -512,13 +513,13 @@ def test_a_figure_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
     real_fdopen = os.fdopen
     monkeypatch.setattr(os, "fdopen", lambda fd, mode: Full(fd, "w"))
     with pytest.raises(OSError):
-        plots._save(plots.learning_curves(res), target)
+        plots.save_figure(plots.learning_curves(res), target)
     assert list(tmp_path.glob("*a.png*")) == []
     monkeypatch.setattr(os, "fdopen", real_fdopen)
     target.write_bytes(b"before")
     monkeypatch.setattr(os, "fdopen", lambda fd, mode: Full(fd, "w"))
     with pytest.raises(OSError):
-        plots._save(plots.learning_curves(res), target)
+        plots.save_figure(plots.learning_curves(res), target)
     assert target.read_bytes() == b"before" and list(tmp_path.glob(".*")) == []
 
 

@@ -247,7 +247,7 @@ def test_default_run_limit_is_a_million():
 def test_period_and_rotation_are_linear_in_the_exposure_length():
     import tracemalloc
 
-    from culture_sim.measures.fidelity import cyclic_key, minimal_period
+    from culture_sim.measures import cyclic_key, minimal_period
 
     T = 100_000
     codes = np.tile(np.array([4, 1, 7, 1], dtype=np.int64), T // 4)
@@ -266,11 +266,11 @@ def test_period_and_rotation_are_linear_in_the_exposure_length():
 
 
 def test_minimal_period_and_rotation_agree_with_brute_force():
-    from culture_sim.measures.fidelity import (
-        _min_rotation,
-        _rotation_linear,
+    from culture_sim.measures.periods import (
+        min_rotation,
         minimal_period,
         period_linear,
+        rotation_linear,
     )
 
     rng = np.random.default_rng(0)
@@ -280,8 +280,8 @@ def test_minimal_period_and_rotation_agree_with_brute_force():
         want = next(p for p in range(1, T + 1) if all(c[t] == c[t + p] for t in range(T - p)))
         assert minimal_period(c) == period_linear(c.astype(np.int64)) == want
         rots = [tuple(np.roll(c, -k)) for k in range(T)]
-        assert tuple(_min_rotation(c)) == min(rots)
-        assert tuple(np.roll(c, -_rotation_linear(c.tolist()))) == min(rots)
+        assert tuple(min_rotation(c)) == min(rots)
+        assert tuple(np.roll(c, -rotation_linear(c.tolist()))) == min(rots)
 
 
 def test_run_memory_limit_at_validation(tmp_path, capsys):

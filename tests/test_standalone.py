@@ -100,7 +100,7 @@ def test_every_module_with_examples_has_its_doctests_run():
 
 
 def test_figure_modules_exist():
-    from culture_sim.figures import core as plots
+    from culture_sim import figures as plots
 
     for name in plots.FIGURE_MODULES:
         importlib.import_module(name)

@@ -10,8 +10,8 @@ import pytest
 import yaml
 
 from culture_sim import run_scenario
+from culture_sim.figures import load_results
 from culture_sim.figures import study as study_plots
-from culture_sim.figures.core import load_results
 
 STUDIES = Path(__file__).resolve().parents[1] / "scenarios" / "studies"
 

@@ -156,9 +156,8 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
     # filtering and parsing the whole table per run and agent: the same codes, in tick order
     import pandas as pd
 
-    from culture_sim import run_scenario
+    from culture_sim import measures, run_scenario
     from culture_sim.figures import paper as pf
-    from culture_sim.measures import fidelity as measures
     from culture_sim.paper import claims as paper_claims
 
     exp = next(e for e in reproduce.EXPERIMENTS if e.key == "s8_2_ring6_mixed")

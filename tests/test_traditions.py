@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from culture_sim.measures.fidelity import behaviour_classes, shape_disparity, trace
+from culture_sim.measures import behaviour_classes, shape_disparity, trace
 from culture_sim.measures.traditions import TraditionLabeller, cyclic_identity, tradition_labels
 
 ARM3 = (20.0, 20.0, 20.0)
@@ -241,7 +241,7 @@ def test_traces_of_many_rows_are_measures_traces_read_without_a_wide_copy():
     # compiled trace of its own joints (negative actions, angles past 360, a still arm), the
     # same floats, and measures.trace's values; an int8 batch is read as it is, not through
     # an int64 copy (11.5 MB here, the batch 1.4 MB)
-    from culture_sim.measures.fidelity import _fast_trace, trace
+    from culture_sim.measures.metrics import cos_sin_by_degree, trace, trace_nb
     from culture_sim.measures.traditions import traces_many
 
     rng = np.random.default_rng(3)
@@ -251,7 +251,13 @@ def test_traces_of_many_rows_are_measures_traces_read_without_a_wide_copy():
     beh[1, :, 0] = step  # round and round
     nj = rng.integers(1, 6, A)
     lengths = rng.uniform(5, 25, (A, 5))
-    want = np.array([_fast_trace(lengths[a, : nj[a]], beh[a, :, : nj[a]], step) for a in range(A)])
+    cos_sin = cos_sin_by_degree(step)
+    want = np.array(
+        [
+            trace_nb(lengths[a, : nj[a]], beh[a, :, : nj[a]].astype(np.int64), *cos_sin)
+            for a in range(A)
+        ]
+    )
     assert np.allclose(
         want[:50], [trace(lengths[a, : nj[a]], beh[a, :, : nj[a]], step) for a in range(50)]
     )

@@ -217,7 +217,7 @@ def test_layout_is_computed_once_per_graph():
 def test_draw_graph_one_arrow_per_edge():
     from matplotlib.figure import Figure
 
-    from culture_sim.figures.core import draw_graph, graph_layout
+    from culture_sim.figures import draw_graph, graph_layout
 
     vm = ViewModel(ring(5))
     ax = Figure().subplots()

@@ -16,17 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..batch.frames import read_table
-from .core import (
-    MAX_NAMED_NODES,
-    Results,
-    _title,
-    agent_color,
-    draw_graph,
-    figure,
-    graph_records,
-    new_figure,
-    suptitle,
-)
+from .core import figure, figure_title, new_figure, suptitle
+from .draw import MAX_NAMED_NODES, agent_color, draw_graph
+from .replay import graph_records
+from .results import Results
 
 __all__ = ["MAX_NODES", "diffusion_graph", "diffusion_curves", "fidelity_distance"]
 
@@ -72,12 +65,12 @@ def diffusion_curves(res: Results):
             wide = t_rows.pivot_table(index="run_id", columns="exposure", values="share")
             _band(ax, wide.columns.to_numpy(), wide.to_numpy(float), agent_color(k), f"{trad}")
         n = rows["run_id"].nunique()
-        ax.set_title(f"{label} ({n} runs)" if label else f"{n} runs", fontsize=8)
+        ax.setfigure_title(f"{label} ({n} runs)" if label else f"{n} runs", fontsize=8)
         ax.set_xlabel("exposure")
         ax.set_ylim(-0.02, 1.02)
         ax.legend(title="tradition", fontsize=7, title_fontsize=7, frameon=False)
     axes[0][0].set_ylabel("share of reachable imitators")
-    suptitle(fig, _title(res, "diffusion: mean share, band +-1 sd within [0, 1]"), fontsize=9)
+    suptitle(fig, figure_title(res, "diffusion: mean share, band +-1 sd within [0, 1]"), fontsize=9)
     return fig
 
 
@@ -105,12 +98,14 @@ def fidelity_distance(res: Results):
             wide = rows.pivot_table(index="run_id", columns="distance", values=col)
             _band(ax, wide.columns.to_numpy(), wide.to_numpy(float), agent_color(k), label or None)
         ax.set_xlabel("distance from the nearest demonstrator")
-        ax.set_title(name, fontsize=9)
+        ax.setfigure_title(name, fontsize=9)
         ax.set_ylim(-0.02, 1.02)
     if len(groups) > 1:
         axes[0][-1].legend(fontsize=7, frameon=False)
     suptitle(
-        fig, _title(res, "fidelity to the origin by distance (final exposure; band +-1 sd)"), 9
+        fig,
+        figure_title(res, "fidelity to the origin by distance (final exposure; band +-1 sd)"),
+        9,
     )
     return fig
 
@@ -167,7 +162,7 @@ def diffusion_graph(res: Results):
     fig.colorbar(
         ScalarMappable(norm=norm, cmap=cmap), ax=axes[0], shrink=0.7, label="acquisition exposure"
     )
-    axes[0].set_title("acquisition exposure (grey: never; ringed: demonstrators)", fontsize=8)
+    axes[0].setfigure_title("acquisition exposure (grey: never; ringed: demonstrators)", fontsize=8)
     handles = [Line2D([], [], ls="", marker="o", color=c, label=t) for t, c in tcol.items()]
     handles.append(Line2D([], [], ls="", marker="o", color="0.85", label="none (emergent)"))
     axes[1].legend(
@@ -178,9 +173,9 @@ def diffusion_graph(res: Results):
         loc="upper left",
         bbox_to_anchor=(1.0, 1.0),
     )
-    axes[1].set_title("final tradition", fontsize=8)
+    axes[1].setfigure_title("final tradition", fontsize=8)
     note = f" (a random sample of {graph.number_of_nodes()} of {n} nodes)" if sampled else ""
     if res.sample is not None:
         note = f" (the {graph.number_of_nodes()} arms nearest the demonstrators, of {n:,})"
-    suptitle(fig, _title(res, f"diffusion over the graph, run {run_id}{note}", sampled=False))
+    suptitle(fig, figure_title(res, f"diffusion over the graph, run {run_id}{note}", sampled=False))
     return fig

@@ -11,7 +11,7 @@ pandas DataFrames and returns a ``matplotlib.figure.Figure`` laid out as in the 
 - :func:`population_figure`: Figs. 10-16, the trace of every arm of a chain or a ring, with
   the arrows of transmission (model -> imitator).
 
-The arm and trace drawings are the shared primitives of :mod:`culture_sim.figures.core` (the same
+The arm and trace drawings are the shared primitives of :mod:`culture_sim.figures.draw` (the same
 pictures as ``culture-sim plot``).
 
 Typical use::
@@ -34,7 +34,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import FancyArrowPatch
 
 from ..rabit.arm import forward_kinematics
-from .core import draw_arm, draw_traces, draw_workspace, figure
+from .core import figure
+from .draw import draw_arm, draw_traces, draw_workspace
 
 __all__ = [
     "read_tables",

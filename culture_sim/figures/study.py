@@ -32,8 +32,9 @@ import math
 import numpy as np
 from scipy.special import stdtrit
 
-from ..measures import fidelity as measures
-from .core import Results, _title, figure, new_figure, suptitle
+from .. import measures
+from .core import figure, figure_title, new_figure, suptitle
+from .results import Results
 
 __all__ = [
     "point_labels",
@@ -236,7 +237,7 @@ def study_fidelity(res: Results):
     n_rep = int(table["n"].min()) if len(table) else 0
     suptitle(
         fig,
-        _title(
+        figure_title(
             res,
             "fidelity by generation (last exposure of each generation; "
             f"mean and 95% CI over >= {n_rep} replicates)",
@@ -315,7 +316,7 @@ def study_convergence(res: Results):
     ax2.set_ylabel("share of runs converged")
     suptitle(
         fig,
-        _title(res, f"convergence (max_period {(res.content or {}).get('max_period', 1)})"),
+        figure_title(res, f"convergence (max_period {(res.content or {}).get('max_period', 1)})"),
         12,
     )
     return fig
@@ -446,7 +447,7 @@ def study_diversity(res: Results):
             ncol=2,
             frameon=False,
         )
-    suptitle(fig, _title(res, "traditions and diversity"), 12)
+    suptitle(fig, figure_title(res, "traditions and diversity"), 12)
     return fig
 
 
@@ -501,7 +502,7 @@ def study_majority(res: Results):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     n = int(table["n"].min())
-    suptitle(fig, _title(res, f"majority share (mean and 95% CI over {n} runs)"), 12)
+    suptitle(fig, figure_title(res, f"majority share (mean and 95% CI over {n} runs)"), 12)
     return fig
 
 
@@ -546,5 +547,7 @@ def study_spread(res: Results):
     ax.set_ylim(0, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    suptitle(fig, _title(res, f"spread (mean and 95% CI over {int(table['n'].min())} runs)"), 12)
+    suptitle(
+        fig, figure_title(res, f"spread (mean and 95% CI over {int(table['n'].min())} runs)"), 12
+    )
     return fig

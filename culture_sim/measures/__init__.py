@@ -1,7 +1,15 @@
 """Measures of replication, variation, emergence and diffusion: pure functions over behaviours.
 
-- :mod:`~culture_sim.measures.fidelity`: fidelity to the model and to the origin, behaviour
-  classes, periods and the emergence indices (``docs/measures.md``);
+- :mod:`~culture_sim.measures.metrics`: measures of two behaviours (traces, trace distance,
+  shape disparity, action identity and edit distance, ...) and the compiled traces;
+- :mod:`~culture_sim.measures.fidelity`: the fidelity columns to the model and to the origin
+  (``docs/measures.md``), compiled;
+- :mod:`~culture_sim.measures.convergence`: when a run has converged (``converged_tick``);
+- :mod:`~culture_sim.measures.periods`: minimal periods and the cyclic keys of behaviours;
+- :mod:`~culture_sim.measures.classes`: behaviour classes (the traditions a set of
+  behaviours forms);
+- :mod:`~culture_sim.measures.diversity`: emergence and diversity of a run, across runs,
+  and the survival of a tradition;
 - :mod:`~culture_sim.measures.traditions`: tradition labels of behaviours, as a run goes;
 - :mod:`~culture_sim.measures.diffusion`: diffusion curves and spread over the graph
   (``docs/diffusion.md``);
@@ -9,38 +17,38 @@
   behaviour travelled, ``t50_acquired``, the traditions table and the identity to the origin
   at the best cyclic shift.
 
-The names of :mod:`~culture_sim.measures.fidelity` are exported here, but for its function
-:func:`~culture_sim.measures.fidelity.fidelity` (the module keeps that name).
+The measures of the first six modules are exported here, but for the function
+:func:`~culture_sim.measures.fidelity.fidelity` (``culture_sim.measures.fidelity`` is its
+module).
 """
 
-from .fidelity import (
+from .classes import behaviour_classes
+from .convergence import ConvergenceDetector, converged_tick
+from .diversity import (
     EMERGENCE_COLUMNS,
-    FIDELITY_COLUMNS,
-    TRADITION_THRESHOLD,
-    ConvergenceDetector,
-    action_codes,
-    action_edit_distance,
-    action_identity,
-    behaviour_classes,
     consensus,
-    converged_tick,
-    cycle_key,
-    cyclic_key,
-    distinct_actions,
     diversity_over_runs,
     diversity_shannon,
     diversity_simpson,
-    dof_in_use,
     emergence,
+    tradition_survival,
+)
+from .fidelity import FIDELITY_COLUMNS, fidelity_columns
+from .metrics import (
+    TRADITION_THRESHOLD,
+    action_codes,
+    action_edit_distance,
+    action_identity,
+    distinct_actions,
+    dof_in_use,
     levenshtein,
-    minimal_period,
     procrustes_disparity_2d,
     replication_outcome,
     shape_disparity,
     trace,
     trace_distance,
-    tradition_survival,
 )
+from .periods import cycle_key, cyclic_key, minimal_period
 
 __all__ = [
     "ConvergenceDetector",
@@ -61,6 +69,7 @@ __all__ = [
     "diversity_simpson",
     "dof_in_use",
     "emergence",
+    "fidelity_columns",
     "levenshtein",
     "minimal_period",
     "procrustes_disparity_2d",

@@ -15,7 +15,7 @@ disparity, then the first demonstrator). An imitator that acquired none gets an 
 class label ``e1``, ``e2``, ...: behaviours agreeing up to a cyclic shift, or repeating the
 same cycle seen at another phase, share a label; across joint counts a new class held by two
 or more agents of the batch joins an existing one (among the most held) whose traces are
-within :data:`~culture_sim.measures.fidelity.TRADITION_THRESHOLD`. Labels
+within :data:`~culture_sim.measures.metrics.TRADITION_THRESHOLD`. Labels
 are handed out by one :class:`TraditionLabeller` per run, so a class keeps its label through
 the run.
 
@@ -37,14 +37,8 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from .fidelity import (
-    TRADITION_THRESHOLD,
-    cos_sin_by_degree,
-    disparity_many,
-    period_linear,
-    trace_into,
-    traces_nb,
-)
+from .metrics import TRADITION_THRESHOLD, cos_sin_by_degree, disparity_many, trace_into, traces_nb
+from .periods import period_linear
 
 __all__ = [
     "ACQUIRED_IDENTITY",
@@ -138,7 +132,7 @@ def _as_is(beh: np.ndarray) -> np.ndarray:
 def traces_many(
     beh: np.ndarray, lengths: np.ndarray, n_joints: np.ndarray, step: int = 10
 ) -> np.ndarray:
-    """Tip traces of many behaviours at once: :func:`culture_sim.measures.fidelity.trace` per row.
+    """Tip traces of many behaviours at once: :func:`culture_sim.measures.metrics.trace` per row.
 
     Args:
         beh: ``(A, T, nmax)`` actions (columns beyond an arm's joints are ignored).
@@ -150,7 +144,7 @@ def traces_many(
         ``(A, T + 1, 2)`` tip positions, start point included.
 
     Examples:
-        >>> from culture_sim.measures.fidelity import trace
+        >>> from culture_sim.measures import trace
         >>> b = np.array([[[10, 0, 0], [0, 10, 0]]])
         >>> bool(np.allclose(traces_many(b, np.array([[20., 20, 20]]), np.array([3]))[0],
         ...                  trace((20, 20, 20), b[0])))
@@ -426,7 +420,7 @@ class TraditionLabeller:
         """:meth:`label` as integer codes into :attr:`names` (seeded traditions first).
 
         ``tick_codes`` ``(A, T)``: the base-3 action codes of the behaviours over each arm's
-        own joints (:func:`culture_sim.measures.fidelity.action_codes`), when the caller has them.
+        own joints (:func:`culture_sim.measures.metrics.action_codes`), when the caller has them.
         """
         # in their own dtype (a model's closed windows are int8): widened a chunk at a time
         beh = np.asarray(behaviours)

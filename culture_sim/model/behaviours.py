@@ -95,7 +95,7 @@ class LastBehaviours(Mapping):
 class Behaviours(Sequence):
     """The ``(lengths, actions)`` of agents ``ids`` in a :class:`LastBehaviours`, made when read.
 
-    What :func:`culture_sim.measures.fidelity.emergence` reads: a list would hold an int16 copy of
+    What :func:`culture_sim.measures.diversity.emergence` reads: a list would hold an int16 copy of
     every agent's behaviour at once, beside the store.
     """
 

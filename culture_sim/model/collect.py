@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..measures import fidelity as measures
+from .. import measures
 
 __all__ = ["MODEL_REPORTERS", "AGENT_REPORTERS", "RoundValues", "round_ticks", "round_values"]
 

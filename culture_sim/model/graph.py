@@ -17,7 +17,7 @@ from functools import cached_property
 import networkx as nx
 import numpy as np
 
-from ..measures import fidelity as measures
+from ..measures.classes import roots_nb, unite_nb
 
 __all__ = [
     "NARROW_LEVEL",
@@ -197,8 +197,8 @@ class ObservationGraph:
         components are numbered in that order (as networkx finds them).
         """
         parent = np.arange(self.n_agents, dtype=np.int64)
-        measures.unite_nb(parent, np.stack([self.src, self.dst], axis=1))
-        return np.unique(measures.roots_nb(parent), return_inverse=True)[1]
+        unite_nb(parent, np.stack([self.src, self.dst], axis=1))
+        return np.unique(roots_nb(parent), return_inverse=True)[1]
 
     def reach(self, seeds: dict[int, int], n_traditions: int, generation: list) -> np.ndarray:
         """``(K, n)``: whether seeded tradition ``k`` can reach each agent along the graph.

@@ -16,9 +16,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from .. import measures
 from ..engine import SCRIPTED, Block
 from ..measures import acquisitions
-from ..measures import fidelity as measures
 from ..measures.traditions import window_codes
 from .behaviours import LastBehaviours
 from .population import Population, Traditions

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import measures
 from ..measures import acquisitions, diffusion
-from ..measures import fidelity as measures
 from .behaviours import Behaviours
 from .graph import ObservationGraph
 from .population import Population, Traditions

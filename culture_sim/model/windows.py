@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import measures
 from ..engine import IDLE, Block
-from ..measures import fidelity as measures
 from .population import Population
 
 __all__ = ["OpenWindows"]
@@ -26,7 +26,7 @@ class OpenWindows:
         err: ``(n, 4)`` the window's error sums (total, action, state, effect).
         round_err: ``(rounds, 2)`` the imitators' error sums and counts per exposure of the
             stage (``mean_error``).
-        convergence: The run's :class:`~culture_sim.measures.fidelity.ConvergenceDetector`.
+        convergence: The run's :class:`~culture_sim.measures.convergence.ConvergenceDetector`.
         ticks_chunks: ``(t0, active, live, block, starts)`` of each block, with
             ``record_ticks``.
     """

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .. import measures
 from ..figures import paper as pf
-from ..measures import fidelity as measures
 from .verdicts import (
     FIGURE_DPI,
     MOST,
@@ -782,7 +782,7 @@ def analyse_fig10_correspondence(folder: Path, fig_dir: Path, results: Path) -> 
     Each arm's demonstration exposure (its learned behaviour) against the original model0,
     per mapping: the table, the closest mapping by an explicit rule, and a figure.
     """
-    from ..figures.core import load_results
+    from ..figures.results import load_results
     from ..figures.study import imitator_exposures
 
     last = imitator_exposures(load_results(folder), last=True)

@@ -2,7 +2,7 @@
 
 ``culture-sim view SCENARIO.yaml`` calls :func:`culture_sim.viz.app.serve`. The page needs the
 ``[viz]`` extra (``pip install 'culture-sim[viz]'``); nothing in the core imports this package.
-Pictures are drawn with the primitives of :mod:`culture_sim.figures.core` (one way to draw an arm, a
+Pictures are drawn with the primitives of :mod:`culture_sim.figures.draw` (one way to draw an arm, a
 trace, a graph), shared with the results folders' figures.
 
 Modules:

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from mesa.visualization.utils import update_counter
 
-from ..figures.core import class_color, draw_arm, draw_graph, draw_traces, draw_workspace
+from ..figures.draw import class_color, draw_arm, draw_graph, draw_traces, draw_workspace
 from .view import alice_defaults
 
 __all__ = [

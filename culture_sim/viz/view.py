@@ -9,8 +9,8 @@ model's own DataCollector. After every tick the model also records what only the
 - the tip traces of the last ``keep`` exposures of a *sample* of arms (read from the engine's
   states, posed with :class:`~culture_sim.rabit.arm.Arm`); the whole population is never
   copied per tick, so thousands of arms cost the page only their sample;
-- the emergence measures (:func:`culture_sim.measures.fidelity.emergence`) and a behaviour class for
-  every agent, recomputed as exposures close (at most every ``T // 8`` ticks).
+- the emergence measures (:func:`culture_sim.measures.diversity.emergence`) and a behaviour
+  class for every agent, recomputed as exposures close (at most every ``T // 8`` ticks).
 
 Typical use::
 
@@ -30,9 +30,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from .. import measures
 from ..alice.settings import AliceSettings
-from ..figures.core import graph_layout
-from ..measures import fidelity as measures
+from ..figures.draw import graph_layout
 from ..rabit.arm import Arm
 from ..scenario.mesa_model import ScenarioModel
 
@@ -56,9 +56,9 @@ EMERGENCE_SAMPLE = 400
 def ranked_classes(behaviours, step: int = 10, *, merge_top: int = 60) -> np.ndarray:
     """Behaviour class of each ``(lengths, actions)``, relabelled 0 = the largest class.
 
-    Behaviours are grouped by :func:`culture_sim.measures.fidelity.cyclic_key` (equal up to a cyclic
+    Behaviours are grouped by :func:`culture_sim.measures.periods.cyclic_key` (equal up to a cyclic
     shift), then the ``merge_top`` largest groups are joined across joint counts by
-    :func:`culture_sim.measures.fidelity.behaviour_classes` (the ``traditions`` relation). Smaller
+    :func:`culture_sim.measures.classes.behaviour_classes` (the ``traditions`` relation). Smaller
     groups stay on their own: they are drawn grey anyway, and merging every group of a large,
     still-learning population would cost seconds per exposure. With at most ``merge_top``
     groups this is exactly ``behaviour_classes`` up to the order of the labels.
