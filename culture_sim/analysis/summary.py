@@ -498,24 +498,8 @@ def run_measures(path: str | Path) -> Folder:
     """
     import pandas as pd
 
-    from ..batch.manifest import incomplete, read_manifest
-
     folder = Path(path)
-    try:
-        runs = _read_table(folder, "runs")
-    except FileNotFoundError:
-        raise AnalysisError(
-            f"{folder}: expected a results folder with runs.csv (written by culture-sim run)"
-        ) from None
-    _check_run_ids(folder, runs)
-    manifest = read_manifest(folder)
-    content = ((manifest or {}).get("scenario") or {}).get("content")
-    state = incomplete(manifest, len(runs))
-    failed = int((runs["status"] != "ok").sum()) if "status" in runs else 0
-    if "status" in runs:
-        runs = runs[runs["status"] == "ok"]
-    if runs.empty or "run_id" not in runs:
-        raise AnalysisError(f"{folder}: runs.csv holds no completed run: nothing to analyse")
+    runs, content, failed, state = _completed_runs(folder)
     try:
         points = _read_table(folder, "points")
     except FileNotFoundError:
@@ -560,6 +544,35 @@ def run_measures(path: str | Path) -> Folder:
     agents = runs["n_agents"].to_numpy(float) if "n_agents" in runs else None
     table = table.reset_index(drop=True)
     return Folder(folder, table, points, parameters, content, failed, state, shared, agents)
+
+
+def _completed_runs(folder: Path) -> tuple:
+    """``(runs, content, failed, state)``: the completed runs of ``runs.csv``, checked.
+
+    ``content``: the manifest's resolved scenario; ``failed``: how many runs did not
+    complete; ``state``: why the folder is not a finished sweep (``None`` if it is).
+
+    Raises:
+        AnalysisError: No runs table, or no completed run in it.
+    """
+    from ..batch.manifest import incomplete, read_manifest
+
+    try:
+        runs = _read_table(folder, "runs")
+    except FileNotFoundError:
+        raise AnalysisError(
+            f"{folder}: expected a results folder with runs.csv (written by culture-sim run)"
+        ) from None
+    _check_run_ids(folder, runs)
+    manifest = read_manifest(folder)
+    content = ((manifest or {}).get("scenario") or {}).get("content")
+    state = incomplete(manifest, len(runs))
+    failed = int((runs["status"] != "ok").sum()) if "status" in runs else 0
+    if "status" in runs:
+        runs = runs[runs["status"] == "ok"]
+    if runs.empty or "run_id" not in runs:
+        raise AnalysisError(f"{folder}: runs.csv holds no completed run: nothing to analyse")
+    return runs, content, failed, state
 
 
 def _check_run_ids(folder: Path, runs) -> None:

@@ -586,34 +586,7 @@ def read_user_data(
     if column is None:
         raise _bad(path, "time", "a column named time (or order)")
     nodes = list(graph.nodes)
-    known, times = set(nodes), {}
-    what = f"a {column} >= 0 (0: knowledgeable from the start; empty: never acquired)"
-    for line, row in rows:
-        cells = dict(zip(header, (c.strip() for c in row), strict=True))
-        name = cells["individual"]
-        if not name:
-            raise _bad(path, f"line {line}, individual", "a name")
-        if name not in known:
-            raise _bad(
-                path,
-                f"line {line}, individual",
-                f"an individual of the network {network}",
-                "a name that is not in it",
-            )
-        if name in times:
-            raise _bad(
-                path, f"line {line}, individual", "each individual once", "a name listed before"
-            )
-        text = cells[column]
-        value = math.inf if not text else _number(text, path, f"line {line}, {column}", what)
-        flag = cells.get("demonstrator", "").lower()
-        if flag not in _TRUE | _FALSE:
-            raise _bad(path, f"line {line}, demonstrator", "true or false (or empty)")
-        if flag in _TRUE:
-            if text and value != 0:
-                raise _bad(path, f"line {line}, {column}", "0 or empty for a demonstrator")
-            value = 0.0
-        times[name] = value
+    times = _acquisition_times(path, header, rows, column, set(nodes), network)
     t = np.array([times.get(v, math.inf) for v in nodes])
     acquired = t[np.isfinite(t) & (t > 0)]
     if not len(acquired):
@@ -642,6 +615,44 @@ def read_user_data(
     notes.append(_TIES[ties])
     source = f"acquisitions {path}, network {network}" + (" (undirected)" if undirected else "")
     return Dataset({"": [d]}, source, notes, path.parent)
+
+
+def _acquisition_times(path: Path, header, rows, column: str, known: set, network) -> dict:
+    """``{individual: time}`` of the CSV's lines (``inf``: never acquired; 0: from the start).
+
+    Raises:
+        ScenarioError: A line without a name, with a name not in the network or listed
+            before, a malformed time or demonstrator flag.
+    """
+    times: dict = {}
+    what = f"a {column} >= 0 (0: knowledgeable from the start; empty: never acquired)"
+    for line, row in rows:
+        cells = dict(zip(header, (c.strip() for c in row), strict=True))
+        name = cells["individual"]
+        if not name:
+            raise _bad(path, f"line {line}, individual", "a name")
+        if name not in known:
+            raise _bad(
+                path,
+                f"line {line}, individual",
+                f"an individual of the network {network}",
+                "a name that is not in it",
+            )
+        if name in times:
+            raise _bad(
+                path, f"line {line}, individual", "each individual once", "a name listed before"
+            )
+        text = cells[column]
+        value = math.inf if not text else _number(text, path, f"line {line}, {column}", what)
+        flag = cells.get("demonstrator", "").lower()
+        if flag not in _TRUE | _FALSE:
+            raise _bad(path, f"line {line}, demonstrator", "true or false (or empty)")
+        if flag in _TRUE:
+            if text and value != 0:
+                raise _bad(path, f"line {line}, {column}", "0 or empty for a demonstrator")
+            value = 0.0
+        times[name] = value
+    return times
 
 
 #: What each treatment of ties means, for ``nbda.md``.
@@ -729,11 +740,31 @@ def folder_diffusions(folder, ties: str = "together") -> Dataset:
     Raises:
         ScenarioError: No acquisitions.csv or manifest, missing columns, unknown agents.
     """
-    import pandas as pd
-
     from ..scenario.build import expand_runs
 
     folder = Path(folder)
+    file, frame = _read_acquisitions(folder)
+    scenario = _folder_scenario(folder)
+    specs = {s.run_id: s for s in expand_runs(scenario)}
+    groups: dict[int, list[Diffusion]] = {}
+    for run_id, rows in frame.groupby("run_id", sort=True):
+        spec = specs.get(int(run_id))
+        if spec is None:
+            raise _bad(file, "run_id", "a run of the folder's scenario", f"{run_id}")
+        groups.setdefault(spec.point_id, []).append(_run_diffusion(spec, rows, file, ties))
+    if not groups:
+        raise _bad(file, "", "at least one run's acquisitions")
+    notes = _folder_notes(frame, scenario, groups, ties)
+    label = {k: ("" if len(groups) == 1 else str(k)) for k in groups}
+    return Dataset(
+        {label[k]: v for k, v in sorted(groups.items())}, f"results folder {folder}", notes, folder
+    )
+
+
+def _read_acquisitions(folder: Path) -> tuple:
+    """``(file, frame)``: the folder's acquisitions.csv, its ``first_exposure`` as numbers."""
+    import pandas as pd
+
     file = folder / "acquisitions.csv"
     if not file.is_file():
         raise _bad(
@@ -751,17 +782,11 @@ def folder_diffusions(folder, ties: str = "together") -> Dataset:
         raise _bad(file, "first_exposure", "an exposure number (or empty)", "text")
     if not first.notna().any():
         raise _bad(file, "first_exposure", "at least one imitator that acquired")
-    frame = frame.assign(first_exposure=first)
-    scenario = _folder_scenario(folder)
-    specs = {s.run_id: s for s in expand_runs(scenario)}
-    groups: dict[int, list[Diffusion]] = {}
-    for run_id, rows in frame.groupby("run_id", sort=True):
-        spec = specs.get(int(run_id))
-        if spec is None:
-            raise _bad(file, "run_id", "a run of the folder's scenario", f"{run_id}")
-        groups.setdefault(spec.point_id, []).append(_run_diffusion(spec, rows, file, ties))
-    if not groups:
-        raise _bad(file, "", "at least one run's acquisitions")
+    return file, frame.assign(first_exposure=first)
+
+
+def _folder_notes(frame, scenario, groups: dict, ties: str) -> list[str]:
+    """What the report says of a folder's diffusions: runs, points, ties, traditions, choice."""
     n_runs = sum(len(v) for v in groups.values())
     notes = [
         f"runs: {n_runs}, pooled per sweep point ({len(groups)} point(s)); one exposure = one "
@@ -779,10 +804,7 @@ def folder_diffusions(folder, ties: str = "together") -> Dataset:
             f"transmission.choice is {choice}: attention is not in proportion to "
             "the weights the fit assumes"
         )
-    label = {k: ("" if len(groups) == 1 else str(k)) for k in groups}
-    return Dataset(
-        {label[k]: v for k, v in sorted(groups.items())}, f"results folder {folder}", notes, folder
-    )
+    return notes
 
 
 # --- writing results --------------------------------------------------------------------------
