@@ -128,8 +128,8 @@ def test_graph_layout_by_generation():
 def test_registry_draws_applicable_figures_and_survives_a_broken_one(tmp_path, monkeypatch, capsys):
     folder(tmp_path, demo_rows(0, 2) + [row(0, "i", 0, 1.0), row(0, "i", 1, 0.5)])
     plots.plot_results(tmp_path, names=[])  # import the registered modules first
-    monkeypatch.setattr(plots, "FIGURES", {})
-    monkeypatch.setattr(plots, "FIGURE_MODULES", [])
+    monkeypatch.setattr(core, "FIGURES", {})
+    monkeypatch.setattr(core, "FIGURE_MODULES", [])
     seen = {}
 
     @plots.figure("mine")
@@ -549,7 +549,7 @@ def test_figures_drawn_in_one_process_are_drawn_in_their_registered_order(tmp_pa
     folder(tmp_path, rows)
     calls = []
     figures = {n: (lambda res, n=n: calls.append(n)) for n in ("a", "b", "c")}
-    monkeypatch.setattr(plots, "FIGURES", figures)
-    monkeypatch.setattr(plots, "import_figure_modules", lambda: None)
+    monkeypatch.setattr(core, "FIGURES", figures)
+    monkeypatch.setattr(core, "import_figure_modules", lambda: None)
     plots.plot_results(tmp_path)
     assert calls == ["a", "b", "c"]

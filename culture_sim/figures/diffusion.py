@@ -65,7 +65,7 @@ def diffusion_curves(res: Results):
             wide = t_rows.pivot_table(index="run_id", columns="exposure", values="share")
             _band(ax, wide.columns.to_numpy(), wide.to_numpy(float), agent_color(k), f"{trad}")
         n = rows["run_id"].nunique()
-        ax.setfigure_title(f"{label} ({n} runs)" if label else f"{n} runs", fontsize=8)
+        ax.set_title(f"{label} ({n} runs)" if label else f"{n} runs", fontsize=8)
         ax.set_xlabel("exposure")
         ax.set_ylim(-0.02, 1.02)
         ax.legend(title="tradition", fontsize=7, title_fontsize=7, frameon=False)
@@ -98,7 +98,7 @@ def fidelity_distance(res: Results):
             wide = rows.pivot_table(index="run_id", columns="distance", values=col)
             _band(ax, wide.columns.to_numpy(), wide.to_numpy(float), agent_color(k), label or None)
         ax.set_xlabel("distance from the nearest demonstrator")
-        ax.setfigure_title(name, fontsize=9)
+        ax.set_title(name, fontsize=9)
         ax.set_ylim(-0.02, 1.02)
     if len(groups) > 1:
         axes[0][-1].legend(fontsize=7, frameon=False)
@@ -162,7 +162,7 @@ def diffusion_graph(res: Results):
     fig.colorbar(
         ScalarMappable(norm=norm, cmap=cmap), ax=axes[0], shrink=0.7, label="acquisition exposure"
     )
-    axes[0].setfigure_title("acquisition exposure (grey: never; ringed: demonstrators)", fontsize=8)
+    axes[0].set_title("acquisition exposure (grey: never; ringed: demonstrators)", fontsize=8)
     handles = [Line2D([], [], ls="", marker="o", color=c, label=t) for t, c in tcol.items()]
     handles.append(Line2D([], [], ls="", marker="o", color="0.85", label="none (emergent)"))
     axes[1].legend(
@@ -173,7 +173,7 @@ def diffusion_graph(res: Results):
         loc="upper left",
         bbox_to_anchor=(1.0, 1.0),
     )
-    axes[1].setfigure_title("final tradition", fontsize=8)
+    axes[1].set_title("final tradition", fontsize=8)
     note = f" (a random sample of {graph.number_of_nodes()} of {n} nodes)" if sampled else ""
     if res.sample is not None:
         note = f" (the {graph.number_of_nodes()} arms nearest the demonstrators, of {n:,})"
