@@ -75,8 +75,8 @@ def make_folder(out: Path, kind: str) -> None:
     from culture_sim.batch.layout import RUN_COLUMNS
     from culture_sim.batch.manifest import write_manifest
     from culture_sim.model.model import EXPOSURE_COLUMNS
-    from culture_sim.scenario.build import scenario_points
     from culture_sim.scenario.design import point_labels
+    from culture_sim.scenario.runs import scenario_points
     from culture_sim.scenario.validate import validate_data
 
     sc = validate_data(_scenario(kind))

@@ -296,7 +296,8 @@ def _run(
 def _ticks(scenario: Path) -> tuple[int, int]:
     """``(agents, ticks)`` of the scenario's first run (its model built, not run)."""
     from culture_sim.scenario import load_scenario
-    from culture_sim.scenario.build import build_model, expand_runs
+    from culture_sim.scenario.build import build_model
+    from culture_sim.scenario.runs import expand_runs
 
     spec = expand_runs(load_scenario(str(scenario)))[0]
     model = build_model(spec)

@@ -25,15 +25,26 @@ drew no figure; 2 the scenario or the command line is invalid (nothing written, 
 traceback); 3 the results could not be written (disk full, permissions: the message names
 the path; what was written stays resumable); 4 the Dask scheduler went away mid-sweep (the
 finished runs are kept, ``--resume`` completes them); 128 + N stopped by signal N (SIGINT 130,
-SIGTERM 143, SIGHUP 129; the folder is resumable). Heavy libraries are imported inside the
-command that needs them, so ``culture-sim --help`` is quick.
+SIGTERM 143, SIGHUP 129; the folder is resumable).
+
+Each command imports the layers it uses (and YAML) when it runs, not this module: so
+``culture-sim --help`` loads none of them, and ``culture-sim validate`` neither the batch
+layer, pandas nor the figures (``culture_sim.batch`` loads its runner on import, which is why
+even :class:`~culture_sim.batch.safe_io.PlantedLinkError` is imported in :func:`main`).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import json
 import os
+import socket
 import sys
+from pathlib import Path
+
+from .scenario.errors import ScenarioError
+from .version import __version__
 
 __all__ = ["main", "build_parser"]
 
@@ -61,6 +72,14 @@ def _add_set(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_wait(p) -> None:
+    p.add_argument(
+        "--wait",
+        action="store_true",
+        help="if a run is still writing the folder, wait for it to end (default: refuse)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``culture-sim``."""
     parser = argparse.ArgumentParser(
@@ -70,11 +89,24 @@ def build_parser() -> argparse.ArgumentParser:
         "line, 3 results could not be written, 4 the Dask scheduler was lost mid-sweep, "
         "128+N stopped by signal N.",
     )
-    from .version import __version__
-
     parser.add_argument("--version", action="version", version=f"culture-sim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for add in (
+        _add_run,
+        _add_validate,
+        _add_schema,
+        _add_plot,
+        _add_analyse,
+        _add_infer,
+        _add_view,
+        _add_reproduce,
+        _add_nbda,
+    ):
+        add(sub)
+    return parser
 
+
+def _add_run(sub) -> None:
     p = sub.add_parser(
         "run",
         help="run every replicate of every sweep point",
@@ -132,16 +164,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_set(p)
 
+
+def _add_validate(sub) -> None:
     p = sub.add_parser("validate", help="check a scenario and print what it would run")
     p.add_argument("scenario", help="scenario file")
     _add_set(p)
 
+
+def _add_schema(sub) -> None:
     sub.add_parser("schema", help="print the JSON Schema of scenario files")
 
+
+def _add_plot(sub) -> None:
     p = sub.add_parser("plot", help="(re)draw the figures of a results folder")
     p.add_argument("dir", help="a results folder written by culture-sim run")
     _add_wait(p)
 
+
+def _add_analyse(sub) -> None:
     p = sub.add_parser(
         "analyse",
         help="statistics of a results folder: summary, comparisons, sensitivity, report",
@@ -164,6 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_wait(p)
 
+
+def _add_infer(sub) -> None:
     p = sub.add_parser(
         "infer",
         help="fit a scenario's inference: parameters to observed data (ABC-SMC)",
@@ -186,10 +228,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="do not draw figures/")
     _add_set(p)
 
+
+def _add_view(sub) -> None:
     p = sub.add_parser("view", help="watch a scenario's model learn in the browser")
     p.add_argument("scenario", help="scenario file")
     p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (default 8765)")
 
+
+def _add_reproduce(sub) -> None:
     p = sub.add_parser(
         "reproduce",
         help="rerun the paper's experiments",
@@ -230,8 +276,6 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder of the paper's scenarios (default scenarios/paper in the current directory)",
     )
-    _add_nbda(sub)
-    return parser
 
 
 def _add_nbda(sub) -> None:
@@ -275,8 +319,6 @@ def _load(path: str | None, overrides: list[str], check: bool = True):
 
 def _load_sweep(spec: str):
     """``MODULE:FUNCTION`` -> the :class:`~culture_sim.batch.Sweep` the function returns."""
-    import importlib
-
     mod, _, fn = spec.partition(":")
     if not mod or not fn:
         raise CommandError(f"--sweep: expected MODULE:FUNCTION, got {spec!r}")
@@ -333,7 +375,8 @@ def describe(scenario) -> str:
     """What a scenario would run, followed by its content with every default filled in."""
     import yaml
 
-    from .scenario.build import count_points, expand_runs, parts_of_run
+    from .scenario.parts import parts_of_run
+    from .scenario.runs import count_points, expand_runs
     from .scenario.schema import Scenario
 
     runs = expand_runs(scenario)
@@ -384,20 +427,10 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_schema(args) -> int:
-    import json
-
     from .scenario.schema import json_schema
 
     print(json.dumps(json_schema(), indent=2))
     return EXIT_OK
-
-
-def _add_wait(p) -> None:
-    p.add_argument(
-        "--wait",
-        action="store_true",
-        help="if a run is still writing the folder, wait for it to end (default: refuse)",
-    )
 
 
 def _note(text: str) -> None:
@@ -405,8 +438,6 @@ def _note(text: str) -> None:
 
 
 def _cmd_plot(args) -> int:
-    from pathlib import Path
-
     from .batch.errors import ResultsFolderError
     from .batch.lock import FolderLock
 
@@ -511,8 +542,6 @@ def _whole(text: str, option: str) -> int:
 
 
 def _lazy(module: str, what: str):
-    import importlib
-
     try:
         return importlib.import_module(module)
     except ModuleNotFoundError as e:
@@ -536,8 +565,6 @@ def _cmd_view(args) -> int:
 
 def _check_port_free(host: str, port: int) -> None:
     """Exit 2 (an invalid command line) at once if ``host:port`` is taken."""
-    import socket
-
     with socket.socket() as probe:
         try:
             probe.bind((host, port))
@@ -576,7 +603,6 @@ def _cmd_nbda(args) -> int:
     if args.folder is not None and (args.network or args.end is not None or args.undirected):
         raise CommandError("--network, --end and --undirected go with --acquisitions")
     from .inference.nbda import run_nbda
-    from .scenario.errors import ScenarioError
 
     try:
         written = run_nbda(
@@ -621,7 +647,6 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_INVALID
     from .batch.safe_io import PlantedLinkError
-    from .scenario.errors import ScenarioError
 
     try:
         os.getcwd()

@@ -373,7 +373,7 @@ def test_validate_prints_runs_and_every_default(capsys):
 def test_a_scenario_of_one_run_is_built_once_by_its_check_and_its_command(
     command, tmp_path, monkeypatch, capsys
 ):
-    from culture_sim.scenario import build
+    from culture_sim.scenario import parts
 
     made = []
 
@@ -381,8 +381,8 @@ def test_a_scenario_of_one_run_is_built_once_by_its_check_and_its_command(
         made.append(seed)
         return build_parts(sc, seed)
 
-    build_parts = build.build_parts
-    monkeypatch.setattr(build, "build_parts", counted)
+    build_parts = parts.build_parts
+    monkeypatch.setattr(parts, "build_parts", counted)
     args = [command, str(SCENARIOS / "small_world.yaml"), "--set", "replicates=1"]
     if command == "run":
         args += ["--set", "exposures=1", "--out", str(tmp_path / "r"), "--no-plots"]

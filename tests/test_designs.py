@@ -16,7 +16,7 @@ import yaml
 
 from culture_sim.cli import main
 from culture_sim.scenario import load_scenario
-from culture_sim.scenario.build import expand_runs
+from culture_sim.scenario.runs import expand_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 

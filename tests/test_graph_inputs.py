@@ -6,7 +6,8 @@ import networkx as nx
 import pytest
 
 from culture_sim.scenario import ScenarioError, load_scenario
-from culture_sim.scenario.build import build_parts, expand_runs
+from culture_sim.scenario.parts import build_parts
+from culture_sim.scenario.runs import expand_runs
 from culture_sim.scenario.schema import Scenario
 
 

@@ -620,8 +620,9 @@ def _population_run(tmp_path, monkeypatch, n=400, ticks=12, spy_fold=None):
     """
     import culture_sim.engine.fast as fast
     from benchmarks.cli import population_scenario
-    from culture_sim.scenario.build import build_model, expand_runs
+    from culture_sim.scenario.build import build_model
     from culture_sim.scenario.load import load_scenario
+    from culture_sim.scenario.runs import expand_runs
 
     moved, kernel = [], fast.run_block
 

@@ -247,7 +247,8 @@ def test_traces_from_ticks(tmp_path):
 
 
 def test_traces_replay_the_first_run_when_ticks_were_not_written(tmp_path):
-    from culture_sim.scenario.build import execute_run, expand_runs
+    from culture_sim.scenario.build import execute_run
+    from culture_sim.scenario.runs import expand_runs
     from culture_sim.scenario.schema import Scenario
 
     content = {
@@ -290,7 +291,8 @@ def test_network_from_the_scenario_and_from_the_records(tmp_path):
 
 
 def test_plot_results_on_a_real_run(tmp_path):
-    from culture_sim.scenario.build import execute_run, expand_runs
+    from culture_sim.scenario.build import execute_run
+    from culture_sim.scenario.runs import expand_runs
     from culture_sim.scenario.schema import Scenario
 
     sc = Scenario.model_validate(
@@ -375,7 +377,7 @@ def test_sample_seed_and_default_size(tmp_path):
 def test_graph_figures_share_the_graph_and_its_layout(tmp_path, monkeypatch):
     """network and diffusion_graph draw the same graph: it is built and laid out once."""
     from culture_sim.figures import diffusion as diffusion_plots
-    from culture_sim.scenario import build
+    from culture_sim.scenario import parts
 
     rows = [
         row(0, "m", e, "", generation=0, model="", role="demonstrator", tradition="t0")
@@ -398,9 +400,9 @@ def test_graph_figures_share_the_graph_and_its_layout(tmp_path, monkeypatch):
     }
     res = folder(tmp_path, rows, manifest={"scenario": {"content": content}})
     builds, layouts = [], []
-    real_build, real_spring = build.build_parts, nx.spring_layout
+    real_build, real_spring = parts.build_parts, nx.spring_layout
     monkeypatch.setattr(
-        build, "build_parts", lambda *a, **k: builds.append(1) or real_build(*a, **k)
+        parts, "build_parts", lambda *a, **k: builds.append(1) or real_build(*a, **k)
     )
     monkeypatch.setattr(
         nx, "spring_layout", lambda *a, **k: layouts.append(1) or real_spring(*a, **k)

@@ -60,7 +60,7 @@ def test_a_float_column_is_plain_without_reading_its_values():
     import numpy as np
 
     from culture_sim.model.rows import FloatColumn
-    from culture_sim.scenario.build import _plain_column
+    from culture_sim.scenario.build import plain_column
 
     class Unread(FloatColumn):
         __slots__ = ()
@@ -69,5 +69,5 @@ def test_a_float_column_is_plain_without_reading_its_values():
             raise AssertionError("read value by value")
 
     col = Unread([0.5, None])
-    assert _plain_column(col) is col
-    assert _plain_column([np.float64(0.5), None]) == [0.5, None]
+    assert plain_column(col) is col
+    assert plain_column([np.float64(0.5), None]) == [0.5, None]

@@ -13,19 +13,13 @@ import pytest
 import yaml
 
 from culture_sim.model.model import EXPOSURE_COLUMNS
-from culture_sim.scenario.build import (
-    RUN_FIELDS,
-    RunSpec,
-    build_model,
-    build_parts,
-    derive_seed,
-    execute_run,
-    expand_runs,
-)
+from culture_sim.scenario.build import RUN_FIELDS, build_model, execute_run
 from culture_sim.scenario.errors import ScenarioError
 from culture_sim.scenario.graphs import build_graph
 from culture_sim.scenario.load import load_scenario
+from culture_sim.scenario.parts import build_parts
 from culture_sim.scenario.paths import parse_path
+from culture_sim.scenario.runs import RunSpec, derive_seed, expand_runs
 from culture_sim.scenario.schema import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -517,11 +511,11 @@ def test_population_shares_and_layouts():
 
 
 def test_largest_remainder_counts():
-    from culture_sim.scenario.build import _shares
+    from culture_sim.scenario.population import largest_remainder
 
-    assert _shares(10, [1, 1, 1]) == [4, 3, 3]
-    assert _shares(7, [0.5, 0.5]) == [4, 3]
-    assert _shares(1000, [0.5, 0.5]) == [500, 500]
+    assert largest_remainder(10, [1, 1, 1]) == [4, 3, 3]
+    assert largest_remainder(7, [0.5, 0.5]) == [4, 3]
+    assert largest_remainder(1000, [0.5, 0.5]) == [500, 500]
 
 
 def test_population_demonstrator_keeps_its_node_embodiment_without_lengths():
@@ -658,9 +652,9 @@ def test_seeds_stable_when_adding_replicates_or_sweep_values(tmp_path):
 
 
 def test_seed_is_the_seedsequence_derivation():
-    from culture_sim.scenario.build import _point_key
+    from culture_sim.scenario.runs import point_key
 
-    ss = np.random.SeedSequence(7, spawn_key=(*_point_key({}), 3))
+    ss = np.random.SeedSequence(7, spawn_key=(*point_key({}), 3))
     assert derive_seed(7, {}, 3) == int(ss.generate_state(1, np.uint64)[0]) >> 1
     assert derive_seed(7, {}, 3) != derive_seed(8, {}, 3)
     assert 0 <= derive_seed(7, {"a": 1}, 0) < 2**63
@@ -774,15 +768,15 @@ def test_loading_builds_the_agents_and_graph_with_the_collector_paused(tmp_path,
     while they are built, and back on after, also when the scenario is invalid."""
     import gc
 
-    from culture_sim.scenario import build
+    from culture_sim.scenario import parts
 
-    real, seen = build.build_parts, []
+    real, seen = parts.build_parts, []
 
     def spy(*args, **kwargs):
         seen.append(gc.isenabled())
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(build, "build_parts", spy)
+    monkeypatch.setattr(parts, "build_parts", spy)
     assert gc.isenabled()
     load_scenario(write(tmp_path, with_()))
     assert seen == [False] and gc.isenabled()
@@ -858,13 +852,13 @@ def test_exponent_without_a_dot_is_a_number(tmp_path):
 def test_a_single_run_is_not_built_again_after_its_check(tmp_path, monkeypatch):
     # load_scenario checks a scenario by building its agents and graph; its one run takes
     # those parts instead of building them again (a second of 10,000 arms), and only once
-    from culture_sim.scenario import build
+    from culture_sim.scenario import build, parts
 
     p = tmp_path / "pop.yaml"
     p.write_text(yaml.safe_dump(population(assign="alternate")))
     calls = []
-    real = build.build_parts
-    monkeypatch.setattr(build, "build_parts", lambda sc, seed: calls.append(seed) or real(sc, seed))
+    real = parts.build_parts
+    monkeypatch.setattr(parts, "build_parts", lambda sc, seed: calls.append(seed) or real(sc, seed))
     (spec,) = expand_runs(load_scenario(str(p)))
     assert len(calls) == 1
     first = build.execute_run(spec)

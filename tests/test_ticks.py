@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from culture_sim.paper import reproduce
-from culture_sim.scenario.build import build_model, expand_runs
+from culture_sim.scenario.build import build_model
+from culture_sim.scenario.runs import expand_runs
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "paper"
 

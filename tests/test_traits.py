@@ -322,7 +322,7 @@ def test_population_initial_shares_and_payoff_run_from_the_command_line(tmp_path
 def test_initial_counts_are_the_shares_of_the_learners(tmp_path):
     # uniform copying for one exposure of 0 rounds is not possible: count the initial layout
     from culture_sim.scenario import load_scenario
-    from culture_sim.scenario.build import build_parts
+    from culture_sim.scenario.parts import build_parts
 
     d = copy.deepcopy(SCENARIO)
     d["population"]["size"] = 9

@@ -389,8 +389,9 @@ graph: {kind: chain}
 
 
 def test_page_of_a_scenario_runs_the_scenarios_run(tmp_path):
-    from culture_sim.scenario.build import execute_run, expand_runs
+    from culture_sim.scenario.build import execute_run
     from culture_sim.scenario.load import load_scenario
+    from culture_sim.scenario.runs import expand_runs
 
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO)
@@ -428,8 +429,8 @@ def test_the_view_model_is_a_scenario_model_not_a_wrapper(tmp_path):
     import mesa
 
     from culture_sim import ScenarioModel
-    from culture_sim.scenario.build import expand_runs
     from culture_sim.scenario.load import load_scenario
+    from culture_sim.scenario.runs import expand_runs
 
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO)

@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..model.model import EXPOSURE_COLUMNS
-from ..scenario.build import execute_run, expand_runs
+from ..scenario.build import execute_run
 from ..scenario.design import point_texts
 from ..scenario.load import load_scenario
+from ..scenario.runs import expand_runs
 from .layout import TableLayout
 
 __all__ = ["Sweep", "file_sha256", "sweep_of"]

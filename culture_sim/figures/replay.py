@@ -68,8 +68,9 @@ def _run_spec(content: dict, source: str | None, run_id: int | None):
 
     The content is validated and its limits checked before any run is derived.
     """
-    from ..scenario.build import expand_runs
-    from ..scenario.load import check_limits, validate_data
+    from ..scenario.load import check_limits
+    from ..scenario.runs import expand_runs
+    from ..scenario.validate import validate_data
 
     sc = validate_data(content, file="manifest.json")
     check_limits(sc)
@@ -185,7 +186,7 @@ def _graph_records(res: Results):
     except Exception:  # noqa: BLE001 - fall back on the attention records
         spec = None
     if spec is not None:
-        from ..scenario.build import build_parts
+        from ..scenario.parts import build_parts
         from ..scenario.schema import Scenario
 
         graph = build_parts(Scenario.model_validate(spec.scenario), spec.seed).graph

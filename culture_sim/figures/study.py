@@ -358,7 +358,8 @@ def emergent_behaviours(res: Results, max_replayed: int = MAX_REPLAYED_RUNS) -> 
         if not c or len(wanted) > max_replayed:
             out = None
         else:
-            from ..scenario.build import build_model, expand_runs
+            from ..scenario.build import build_model
+            from ..scenario.runs import expand_runs
             from ..scenario.schema import Scenario
 
             sc = Scenario.model_validate(c)

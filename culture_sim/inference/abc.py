@@ -39,11 +39,12 @@ from ..batch.folder import check_empty, resolve_results_folder
 from ..batch.lock import FolderLock
 from ..batch.manifest import content_sha256, now, read_manifest, write_manifest
 from ..batch.signals import stop_on_signals
-from ..scenario.build import RunSpec, derive_seed, execute_run, resolve_point
+from ..scenario.build import execute_run
 from ..scenario.design import checked_parameter
 from ..scenario.errors import ScenarioError
 from ..scenario.load import load_scenario
 from ..scenario.paths import parse_path, set_path
+from ..scenario.runs import RunSpec, derive_seed, resolve_point
 from .report import posterior_summary, write_outputs
 from .statistics import Statistics, check_statistics, read_observed
 

@@ -696,7 +696,7 @@ def _folder_scenario(folder: Path):
 
 def _run_diffusion(spec, rows, file: Path, ties: str) -> Diffusion:
     """The diffusion of one run: its graph rebuilt, its acquisitions from ``rows``."""
-    from ..scenario.build import build_parts
+    from ..scenario.parts import build_parts
     from ..scenario.schema import Scenario
 
     parts = build_parts(Scenario.model_validate(spec.scenario), spec.seed)
@@ -740,7 +740,7 @@ def folder_diffusions(folder, ties: str = "together") -> Dataset:
     Raises:
         ScenarioError: No acquisitions.csv or manifest, missing columns, unknown agents.
     """
-    from ..scenario.build import expand_runs
+    from ..scenario.runs import expand_runs
 
     folder = Path(folder)
     file, frame = _read_acquisitions(folder)

@@ -7,10 +7,13 @@ Typical use::
     for spec in expand_runs(scenario):
         records = execute_run(spec)     # RunRecords(exposures, run, ticks)
 
-Imports are lazy so that ``culture-sim --help`` stays fast.
+The names are loaded on first use, so that importing one module of the layer (the command
+line imports :mod:`.errors` for every command) does not load pydantic, numpy and the model.
 """
 
 from __future__ import annotations
+
+import importlib
 
 __all__ = [
     "load_scenario",
@@ -32,10 +35,10 @@ _WHERE = {
     "ScenarioError": "errors",
     "Scenario": "schema",
     "json_schema": "schema",
-    "RunSpec": "build",
+    "RunSpec": "runs",
     "RunRecords": "build",
-    "expand_runs": "build",
-    "count_points": "build",
+    "expand_runs": "runs",
+    "count_points": "runs",
     "build_model": "build",
     "execute_run": "build",
     "build_graph": "graphs",
@@ -45,7 +48,5 @@ _WHERE = {
 
 def __getattr__(name):
     if name in _WHERE:
-        import importlib
-
         return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
     raise AttributeError(f"module 'culture_sim.scenario' has no attribute {name!r}")

@@ -13,7 +13,7 @@ scheme through SALib, ``N (D + 2)`` points, for first-order and total Sobol indi
 combination: the values, every integer of a range, ``samples`` evenly spaced floats).
 
 The unit sample is seeded by the scenario's master seed (:func:`design_seed`), so the same
-scenario always gives the same points. Run seeds (see :mod:`culture_sim.scenario.build`) do not
+scenario always gives the same points. Run seeds (see :mod:`culture_sim.scenario.runs`) do not
 depend on the drawn values: every point of a design sees the same random numbers in replicate
 ``r`` (common random numbers), so differences between points come from the parameters, not
 from the draw, and a parameter the model ignores gets no sensitivity from noise.
@@ -151,6 +151,8 @@ def salib(module: str, kind: str):
 
 def _unit_sample(kind: str, d: int, samples: int, seed: int, levels: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
+    # scipy.stats is imported here, not at the top: it takes longer to import than
+    # `culture-sim validate` takes to check a scenario without a design
     if kind == "lhs":
         from scipy.stats import qmc
 

@@ -154,7 +154,7 @@ def check_run_count(scenario, points: int) -> None:
     Args:
         scenario: The scenario (replicates, sweep, design: named in the message).
         points: Its number of points, a design's counted, not drawn
-            (:func:`~culture_sim.scenario.build.count_points`).
+            (:func:`~culture_sim.scenario.runs.count_points`).
     """
     limit = max_runs()
     n = points * scenario.replicates

@@ -25,10 +25,11 @@ from typing import Any
 
 import yaml
 
-from .build import check_scenario, count_points
 from .errors import ScenarioError, format_path
 from .limits import check_run_count, check_run_memory
+from .parts import check_scenario
 from .paths import check_path, parse_path, set_path
+from .runs import count_points
 from .schema import Scenario
 from .validate import validate_data
 
@@ -326,7 +327,7 @@ def check_loaded(scenario: Scenario) -> None:
     """The check of :func:`load_scenario` (``check=True``), for a scenario loaded without it.
 
     Every run's agents and graph are built once
-    (:func:`~culture_sim.scenario.build.check_scenario`).
+    (:func:`~culture_sim.scenario.parts.check_scenario`).
 
     Raises:
         ScenarioError: Naming the scenario's file, as :func:`load_scenario` does.

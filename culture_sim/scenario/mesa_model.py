@@ -36,10 +36,11 @@ from typing import Any
 import numpy as np
 
 from ..model.model import CultureModel
-from .build import find_point, model_arguments, plain_value, resolve_point, run_seed
+from .build import model_arguments, plain_value
 from .errors import ScenarioError
 from .load import EMBEDDED_DEFAULT, load_scenario
 from .paths import LAYOUT_KEYS, check_path, expects_mapping, parse_path, set_path, short_names
+from .runs import find_point, resolve_point, run_seed
 from .schema import Scenario
 from .validate import validate_data
 
@@ -90,7 +91,7 @@ class ScenarioModel(CultureModel):
     of the scenario this is: the model is the run of ``culture-sim run`` for that point and
     replicate, with its seed. A value off the sweep's grid makes a point of its own, whose
     seed is the one ``culture-sim run`` gives it once the value is added to the sweep (seeds
-    depend on the swept values only: :mod:`culture_sim.scenario.build`). Other keywords are
+    depend on the swept values only: :mod:`culture_sim.scenario.runs`). Other keywords are
     settings, as ``culture-sim run --set PATH=VALUE`` is: they keep the seed.
 
     Args:

@@ -3,7 +3,7 @@
 Every model forbids unknown keys. ``culture-sim schema`` prints :func:`json_schema`, the JSON
 Schema generated from these models, for editors. Structural checks that need more than one
 field (behaviours against their arm, edges against the agent ids, the protocol against the
-graph) are in :mod:`culture_sim.scenario.build`, run by :func:`~culture_sim.scenario.load_scenario`
+graph) are in :mod:`culture_sim.scenario.parts`, run by :func:`~culture_sim.scenario.load_scenario`
 before anything runs.
 
 Examples:
@@ -30,6 +30,8 @@ from pydantic import (
     model_validator,
 )
 
+from ..alice.settings import Granularity
+from ..rabit.correspondence import Correspondence
 from .limits import MAX_MAGNITUDE
 
 __all__ = [
@@ -129,9 +131,6 @@ def _check_beyond(name: str, value):
     """Validate ``correspondence`` / ``granularity`` / ``history`` with the ALICE parsers."""
     if value is None:
         return value
-    from ..alice.settings import Granularity
-    from ..rabit.correspondence import Correspondence
-
     if name == "history":
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise ValueError("an integer >= 0 (0 = no history mechanism)")

@@ -130,8 +130,8 @@ def every_imitator(specs: list, **values) -> list:
 
 def scenario_runs(source) -> tuple[str, list]:
     """``(name, runs)`` of a scenario file or mapping: its runs as ``culture-sim run`` has them."""
-    from ..scenario.build import expand_runs
     from ..scenario.load import load_scenario
+    from ..scenario.runs import expand_runs
     from ..scenario.validate import validate_data
 
     if isinstance(source, dict):
