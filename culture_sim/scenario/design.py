@@ -250,17 +250,7 @@ def checked_parameter(
             is not a number; a fractional end of an integer range.
     """
     at_field = format_path((*where, path))
-    try:
-        parts = parse_path(path)
-    except ValueError as e:
-        raise ScenarioError(at_field, str(e)) from None
-    problem = check_path(parts, FROZEN_PATHS | {"design", where[0]})
-    if problem:
-        raise ScenarioError(at_field, problem)
-    if path in scenario.sweep:
-        raise ScenarioError(at_field, "a path not also in sweep (it is swept there)", repr(path))
-    if where[0] != "design" and scenario.design is not None and path in scenario.design.parameters:
-        raise ScenarioError(at_field, "a path not also in design (it is drawn there)", repr(path))
+    parts = _parameter_parts(scenario, path, at_field, where[0])
     raw = scenario.model_dump(mode="json")
     raw.pop("sweep", None)
     raw.pop("design", None)
@@ -279,6 +269,30 @@ def checked_parameter(
         for k, v in enumerate(block.values):
             check(v, f"{at_field}.values[{k}]")
         return Parameter(path, values=tuple(block.values))
+    low, high, integer = _range_ends(block, parts, path, at_field)
+    check(low, f"{at_field}.low")
+    check(high, f"{at_field}.high")
+    return Parameter(path, low=low, high=high, integer=integer)
+
+
+def _parameter_parts(scenario, path: str, at_field: str, block: str) -> list:
+    """The parts of a parameter's ``path``: one the schema has, not fixed, swept or drawn."""
+    try:
+        parts = parse_path(path)
+    except ValueError as e:
+        raise ScenarioError(at_field, str(e)) from None
+    problem = check_path(parts, FROZEN_PATHS | {"design", block})
+    if problem:
+        raise ScenarioError(at_field, problem)
+    if path in scenario.sweep:
+        raise ScenarioError(at_field, "a path not also in sweep (it is swept there)", repr(path))
+    if block != "design" and scenario.design is not None and path in scenario.design.parameters:
+        raise ScenarioError(at_field, "a path not also in design (it is drawn there)", repr(path))
+    return parts
+
+
+def _range_ends(block, parts: list, path: str, at_field: str) -> tuple:
+    """``(low, high, integer)`` of a range on the numeric field at ``parts``."""
     types = leaf_types(parts)
     numeric = types & {int, float}
     if bool in types or not numeric:
@@ -294,11 +308,9 @@ def checked_parameter(
                 raise ScenarioError(
                     f"{at_field}.{end}", f"an integer ({path} is an integer field)", repr(v)
                 )
-    low, high = block.low, block.high
-    low, high = (int(low), int(high)) if integer else (float(low), float(high))
-    check(low, f"{at_field}.low")
-    check(high, f"{at_field}.high")
-    return Parameter(path, low=low, high=high, integer=integer)
+    if integer:
+        return int(block.low), int(block.high), True
+    return float(block.low), float(block.high), False
 
 
 def _parameters(scenario) -> list[Parameter]:

@@ -536,40 +536,50 @@ def build_graph(block: dict, ids: list[str], seed: int | None = None) -> nx.DiGr
         )
         g.add_edges_from((u, v) for u in ids for v in ids if u != v)
     elif kind == "edges":
-        for k, edge in enumerate(block["edges"]):
-            u = _agent_ref(edge[0], idset, f"graph.edges[{k}][0]", ids)
-            v = _agent_ref(edge[1], idset, f"graph.edges[{k}][1]", ids)
-            if u == v:
-                raise ScenarioError(
-                    f"graph.edges[{k}]", "an edge between two different agents", repr(edge)
-                )
-            d = {}
-            if len(edge) == 3:
-                if not isinstance(edge[2], int | float):
-                    raise ScenarioError(f"graph.edges[{k}][2]", _WEIGHT, repr(edge[2]))
-                d["weight"] = _weight(edge[2], f"graph.edges[{k}][2]")
-            if block.get("undirected"):
-                _add_undirected(g, u, v, d)
-            else:
-                g.add_edge(u, v, **d)
+        _add_listed_edges(g, block, idset, ids)
     elif kind == "generator":
         g = _generator(block, ids, seed)
     elif kind == "file":
-        read = read_graph_file(
-            block["path"], block.get("format", "auto"), bool(block.get("undirected"))
-        )
-        unknown = [n for n in read.nodes if n not in idset]
-        if unknown:
-            shown = ", ".join(ids[:8]) + (", ..." if len(ids) > 8 else "")
-            where = place_in_file(block["path"], block.get("format", "auto"), unknown[0])
-            raise ScenarioError(
-                "graph.path",
-                f"node names that are agent ids ({shown})",
-                f"{len(unknown)} other node name(s), the first at {where}",
-            )
-        for n, d in read.nodes(data=True):
-            g.nodes[n].update(d)
-        g.add_edges_from((u, v, d) for u, v, d in read.edges(data=True) if u != v)
+        _add_file_graph(g, block, idset, ids)
     else:  # the schema refuses other kinds
         raise ScenarioError("graph.kind", "a known graph kind", repr(kind))
     return g
+
+
+def _add_listed_edges(g: nx.DiGraph, block: dict, idset: set, ids: list[str]) -> None:
+    """Add the edges of an ``edges`` block (``[u, v]`` or ``[u, v, weight]``) to ``g``."""
+    for k, edge in enumerate(block["edges"]):
+        u = _agent_ref(edge[0], idset, f"graph.edges[{k}][0]", ids)
+        v = _agent_ref(edge[1], idset, f"graph.edges[{k}][1]", ids)
+        if u == v:
+            raise ScenarioError(
+                f"graph.edges[{k}]", "an edge between two different agents", repr(edge)
+            )
+        d = {}
+        if len(edge) == 3:
+            if not isinstance(edge[2], int | float):
+                raise ScenarioError(f"graph.edges[{k}][2]", _WEIGHT, repr(edge[2]))
+            d["weight"] = _weight(edge[2], f"graph.edges[{k}][2]")
+        if block.get("undirected"):
+            _add_undirected(g, u, v, d)
+        else:
+            g.add_edge(u, v, **d)
+
+
+def _add_file_graph(g: nx.DiGraph, block: dict, idset: set, ids: list[str]) -> None:
+    """Add the nodes' attributes and the edges of a ``file`` block's graph to ``g``."""
+    read = read_graph_file(
+        block["path"], block.get("format", "auto"), bool(block.get("undirected"))
+    )
+    unknown = [n for n in read.nodes if n not in idset]
+    if unknown:
+        shown = ", ".join(ids[:8]) + (", ..." if len(ids) > 8 else "")
+        where = place_in_file(block["path"], block.get("format", "auto"), unknown[0])
+        raise ScenarioError(
+            "graph.path",
+            f"node names that are agent ids ({shown})",
+            f"{len(unknown)} other node name(s), the first at {where}",
+        )
+    for n, d in read.nodes(data=True):
+        g.nodes[n].update(d)
+    g.add_edges_from((u, v, d) for u, v, d in read.edges(data=True) if u != v)
