@@ -719,3 +719,45 @@ def test_rows_and_last_behaviours_share_each_embodiments_lengths(tmp_path, monke
     assert len({id(lengths) for lengths, _ in last}) == len({lengths for lengths, _ in last}) == 2
     texts = model.datacollector.tables["exposures"]["lengths"]
     assert len(texts) > 200 and len({id(t) for t in texts}) == len(set(texts)) == 2
+
+
+# --- learners that start knowing a behaviour (AgentSpec.initial of an ALICE learner) --------
+KNOWN = [
+    dict(metric=AS, looseness=0.0),
+    dict(metric=AS, looseness=0.1),
+    dict(metric=AS, looseness=0.1, proprioception=True),
+    dict(metric=AS, looseness=0.0, proprioception=True),
+    dict(metric={"state": 1, "effect": 1}, looseness=0.0),
+    dict(metric={"action": 1, "state": 1, "effect": 1}, looseness=0.2, proposals=3),
+    dict(metric=AS, looseness=0.1, history=2, correspondence="mirror"),
+    dict(metric=AS, looseness=0.1, granularity=2),
+    dict(metric=AS, looseness=0.0, granularity={"model": 4, "imitator": 4, "match": "end"}),
+    dict(metric=AS, looseness=0.1, granularity=5, proprioception=True),
+]
+
+
+def knowing(behaviour, label, lengths=L3, **alice):
+    return AgentSpec("k", **imit(lengths, **alice), initial=behaviour, initial_label=label)
+
+
+@pytest.mark.parametrize("alice", KNOWN)
+def test_learners_knowing_a_behaviour(alice):
+    # one learner knows (c) and watches a demonstrator of (b); another watches it
+    specs = chain(L3, PAT["b"], imit(**alice)) + [knowing(PAT["c"], "paper.c", **alice)]
+    g = nx.DiGraph([("d", "x0"), ("d", "k"), ("k", "x0")])
+    rr, _ = check(specs, g, exposures=3)
+    first = next(r for r in rr.exposures if r["agent"] == "k" and r["exposure"] == 0)
+    assert first["library_keys"] > 0
+
+
+def test_knowing_learners_of_several_embodiments_in_a_generational_chain():
+    a = dict(metric=AS, looseness=0.1, proposals=2)
+    four = resolve_behaviour("[10,0,0,10]^6 [0,-10,0,0]^6")
+    specs = [
+        AgentSpec("d", L3, behaviour=PAT["a"][:12]),
+        knowing(four, "four", (15.0,) * 4, **a),
+        AgentSpec("x", **imit((30.0, 30.0), **a), initial=four[:, :2], initial_label="two"),
+    ]
+    g = nx.DiGraph([("d", "k"), ("k", "x")])
+    check(specs, g, exposures=2, ticks_per_exposure=12)
+    check(specs, g, exposures=2, ticks_per_exposure=12, protocol="generational")

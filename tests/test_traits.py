@@ -364,7 +364,7 @@ def test_bad_trait_keys_exit_2_naming_the_field(tmp_path, capsys, path, value, f
     assert not out.exists()
 
 
-def test_initial_needs_an_ideal_learner_and_no_demonstrator(tmp_path, capsys):
+def test_initial_is_for_learners_of_either_kind_and_not_demonstrators(tmp_path, capsys):
     d = {
         "name": "a",
         "agents": [
@@ -374,9 +374,20 @@ def test_initial_needs_an_ideal_learner_and_no_demonstrator(tmp_path, capsys):
         "output": {"figures": False},
     }
     f = write(tmp_path, d)
-    assert main(["validate", str(f)]) == 2
-    assert "agents[1].initial" in capsys.readouterr().err
+    assert main(["validate", str(f)]) == 0  # an ALICE learner
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out), "--quiet"]) == 0
+    rows = [r for r in read(out / "exposures.csv") if r["agent"] == "i"]
+    assert rows and all(int(r["library_keys"]) > 0 for r in rows)
+    # an ALICE learner's segments are answered by their own actions: k' = k only
+    d["agents"][1]["alice"] = {"granularity": {"model": 2, "imitator": 1}}
+    assert main(["validate", str(write(tmp_path, d))]) == 2
+    err = capsys.readouterr().err
+    assert "agents[1].initial" in err and "granularity" in err
+    d["agents"][1]["alice"] = {"granularity": 2}
+    assert main(["validate", str(write(tmp_path, d))]) == 0
     d["agents"][1]["learner"] = "ideal"
+    d["agents"][1]["alice"] = {"granularity": {"model": 2, "imitator": 1}}
     assert main(["validate", str(write(tmp_path, d))]) == 0
     d["agents"][0]["initial"] = "[0,0,10]^4"
     assert main(["validate", str(write(tmp_path, d))]) == 2
@@ -446,3 +457,49 @@ def test_naive_ignore_also_leaves_out_arms_that_never_moved():
         r = CultureModel(specs, nx.DiGraph(edges), exposures=4, rng=seed).run()
         picks += [x["model"] == "d" for x in r.exposures if x["agent"] == "x"]
     assert len(picks) == 80 and all(picks)
+
+
+# --- ALICE learners that start knowing a behaviour ------------------------------------------
+def knows(name, initial, label, **alice):
+    return AgentSpec(name, L3, alice=AliceSettings.of(alice), initial=initial, initial_label=label)
+
+
+@pytest.mark.parametrize("looseness", [0.0, 0.1])
+@pytest.mark.parametrize("engine", ["reference", "fast"])
+def test_a_learner_knowing_the_behaviour_reproduces_its_demonstrator_at_once(engine, looseness):
+    # its library already holds, for every percept of the demonstration, the demonstrator's
+    # own action (error 0), and library actions are scored first: it cannot do otherwise
+    from culture_sim.rabit.behaviour import resolve_behaviour
+
+    c = resolve_behaviour("paper.c")
+    alice = dict(metric={"action": 1, "state": 1}, looseness=looseness)
+    specs = [
+        AgentSpec("d", L3, behaviour=c),
+        knows("k", c, "paper.c", **alice),
+        AgentSpec("n", L3, alice=AliceSettings.of(alice)),
+    ]
+    g = nx.DiGraph([("d", "k"), ("d", "n")])
+    r = CultureModel(specs, g, exposures=2, rng=3, engine=engine).run()
+    row = {(x["agent"], x["exposure"]): x for x in r.exposures}
+    k0 = row["k", 0]
+    assert k0["error"] == 0.0 and k0["action_identity_to_origin"] == 1.0
+    assert k0["tradition"] == "d" and k0["acquired"] is True
+    # exact keys: one per distinct (action, state after) of the behaviour, one action each
+    states = np.cumsum(c, axis=0) % 360
+    distinct = len({(tuple(a), tuple(s)) for a, s in zip(c, states, strict=True)})
+    if looseness == 0.0:
+        assert k0["library_keys"] == k0["library_actions"] == distinct
+    assert row["k", 1]["library_keys"] == k0["library_keys"]  # nothing new to learn
+    assert row["n", 0]["error"] > 0  # a naive learner has to search
+
+
+@pytest.mark.parametrize("engine", ["reference", "fast"])
+def test_a_knowing_learner_is_a_seeded_tradition_before_its_first_exposure(engine):
+    # as for ideal learners: the conformist rule reads its label before anyone performed
+    for seed in range(10):
+        specs = [ideal("x", choice="conformist", conformity=3.0, naive="ignore")]
+        specs += [knows("a", A, "A")] + [ideal(f"n{k}") for k in range(5)]
+        g = nx.DiGraph([(s.id, "x") for s in specs[1:]] + [("x", s.id) for s in specs[1:]])
+        r = CultureModel(specs, g, exposures=1, ticks_per_exposure=4, rng=seed, engine=engine)
+        row = next(x for x in r.run().exposures if x["agent"] == "x")
+        assert row["model"] == "a" and row["tradition"] == "A"

@@ -174,6 +174,69 @@ class Imitator:
         self.state = tuple([0] * len(self.lengths))
         self.past = []
 
+    def learn_known(self, actions, spans) -> None:
+        """Start the library knowing a behaviour, as if learned from an arm of this embodiment.
+
+        The arm is taken to have watched a model of its own lengths perform ``actions`` from
+        the outstretched state, following it from outstretched itself, and to have stored
+        its own action, the model's, at every step: the percept of the model's action (the
+        model's state after it, its effect; ``spans`` are this embodiment's) is looked up
+        under the arm's own matching (exact or loose, with its own state at that step when
+        proprioceptive), and the action starts a new entry when no key matches, else is
+        appended to the matched entry unless it holds it already. The watching is repeated
+        until it changes nothing (with exact matching one time; with loose matching a key
+        made later can be nearer to an earlier percept than the key that took its action),
+        so that the entry every step's percept finds holds that step's action. With a
+        granularity (``model == imitator`` only) the behaviour is cut into segments of
+        ``model`` actions from its start, each answered by its own actions. Nothing else
+        changes: the arm stays outstretched and the history memory stays empty.
+
+        Args:
+            actions: ``(T, n)`` actions in degrees of this arm's joints.
+            spans: ``(span_action, span_state, span_effect)`` of this embodiment.
+        """
+        g = self.settings.granularity
+        if g.model != g.imitator:
+            raise ValueError(
+                "a known behaviour needs granularity model == imitator "
+                f"(got {g.model} and {g.imitator})"
+            )
+        steps = list(self._watched(actions, spans))
+        decisions = []  # (key, own state, own pose, answer)
+        for s0 in range(0, len(steps), g.model):
+            part = steps[s0 : s0 + g.model]
+            p, st, _ = part[0]
+            answer = tuple(a for _, _, a in part)
+            if g.is_default:
+                answer = answer[0]
+            else:
+                p = Segment(tuple(q for q, _, _ in part))
+            own_pose = None
+            if self.settings.proprioception:
+                own_pose = pose(self.lengths, st, self.cos, self.sin, self.step_deg)
+            decisions.append((p, st, own_pose, answer))
+        lib, held = self.library, None
+        while held != (len(lib), lib.n_actions):
+            held = (len(lib), lib.n_actions)
+            for p, st, own_pose, answer in decisions:
+                entry = lib.lookup(p, st, own_pose, self.own_span)
+                _keep(lib, p, answer, st, own_pose, entry, True)
+
+    def _watched(self, actions, spans):
+        """``(percept, own state before, action)`` of each step of this arm doing ``actions``."""
+        st = tuple([0] * len(self.lengths))
+        for a in actions:
+            a = tuple(int(x) for x in a)
+            after = tuple((s + x) % 360 for s, x in zip(st, a, strict=True))
+            before = pose(self.lengths, st, self.cos, self.sin, self.step_deg)[-1]
+            tip = pose(self.lengths, after, self.cos, self.sin, self.step_deg)[-1]
+            effect = (tip[0] - before[0], tip[1] - before[1])
+            p = make_percept(
+                self.lengths, a, after, effect, spans, self.cos, self.sin, self.step_deg
+            )
+            yield p, st, a
+            st = after
+
     def tip(self) -> tuple[float, float]:
         """Current tip position."""
         return pose(self.lengths, self.state, self.cos, self.sin, self.step_deg)[-1]

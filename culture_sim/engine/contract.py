@@ -114,6 +114,9 @@ class EngineArrays:
             window into segments from its start).
         noise: ``(N,)`` copy-noise probabilities (``None``: no noise).
         noise_offset: ``(N,)`` offsets of the noise uniforms in a tick's row.
+        known: Per agent, the ``(T, n_joints)`` actions in degrees of a behaviour its library
+            starts knowing (:meth:`~culture_sim.alice.imitator.Imitator.learn_known`), or
+            ``None``; ``None`` for none at all.
     """
 
     step: int
@@ -129,6 +132,7 @@ class EngineArrays:
     ticks_per_exposure: int = 72
     noise: np.ndarray | None = None
     noise_offset: np.ndarray | None = None
+    known: list | None = None
 
     def __post_init__(self):
         if self.noise is None:

@@ -49,6 +49,7 @@ from .contract import (
 )
 from .kernels.block import fold_block, run_block
 from .kernels.geometry import repose_own
+from .kernels.known import learn_known, learn_known_segments
 from .kernels.layout import (
     K_FIXED,
     POSE_IN_TABLE,
@@ -203,6 +204,45 @@ class FastEngine:
         self._scripts = (np.zeros(n, np.int64), np.ones(n, np.int64), np.zeros((0, nmax), np.int64))
         none = np.zeros(0, np.int64)
         self._no_crossings = Crossings(none, none, np.zeros(0, np.bool_), none, none)
+        if a.known is not None and any(k is not None for k in a.known):
+            self._learn_known()
+
+    def _learn_known(self) -> None:
+        """The libraries that start knowing a behaviour (``Imitator.learn_known``)."""
+        a = self.arrays
+        which = [i for i, k in enumerate(a.known) if k is not None and a.settings[i] is not None]
+        if not which:
+            return
+        self._tabulate()  # the keys' rows of the action distance table
+        sg = self.segments
+        for segmenting in (False, True):
+            idx = [i for i in which if (sg is not None and sg.gk[i] > 0) == segmenting]
+            if not idx:
+                continue
+            for i in idx:
+                g = a.settings[i].granularity
+                if g.model != g.imitator:
+                    raise ValueError(
+                        "a known behaviour needs granularity model == imitator "
+                        f"(got {g.model} and {g.imitator})"
+                    )
+            T = max(len(a.known[i]) for i in idx)
+            acts = np.zeros((len(idx), T, a.n_max), np.int64)
+            for k, i in enumerate(idx):
+                known = np.asarray(a.known[i], np.int64) // self.step
+                acts[k, : len(known), : known.shape[1]] = known
+            idx = np.array(idx, np.int64)
+            lengths = np.ascontiguousarray(a.lengths)
+            if segmenting:
+                sg = self._grown_segments(T)
+                learn_known_segments(
+                    idx, acts, lengths, a.n_joints, self.settings, self.geometry, sg
+                )
+            else:
+                ki, kf, ap = learn_known(
+                    idx, acts, lengths, a.n_joints, self.settings, self.library, self.geometry
+                )
+                self.library = self.library._replace(ki=ki, kf=kf, ap=ap)
 
     @property
     def state(self) -> np.ndarray:

@@ -43,6 +43,8 @@ class ReferenceEngine:
             if settings is not None:
                 lengths = tuple(a.lengths[i, : a.n_joints[i]].tolist())
                 self.imitators[i] = Imitator(settings, lengths, self.step)
+                if a.known is not None and a.known[i] is not None:
+                    self.imitators[i].learn_known(a.known[i], a.spans_of(i))
         self._agent_rngs: dict[int, np.random.Generator] = {}
         # Granularity: every arm's last K (action, state after, effect), newest last, for the
         # imitators that read segments of K model actions; and their planned sequences.

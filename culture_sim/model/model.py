@@ -271,6 +271,7 @@ class CultureModel(mesa.Model):
             noise=ctl.noise,
             noise_offset=ctl.noise_offset,
             ticks_per_exposure=self.T,
+            known=[None if s.is_ideal else s.initial for s in self.specs],
         )
         return make_engine(engine, self.engine_arrays)
 

@@ -88,7 +88,9 @@ class AgentSpec:
             each exposure, exactly the behaviour its model showed in the model's last one
             (mapped through the correspondence onto another embodiment).
         initial: ``(T, n)`` actions in degrees the learner has performed before its first
-            exposure (``ideal`` learners only), or ``None`` (it starts outstretched).
+            exposure, or ``None`` (it starts outstretched, knowing nothing). An ALICE
+            learner's library starts knowing it (``Imitator.learn_known``; granularity with
+            ``model == imitator`` only).
         initial_label: The tradition label of ``initial`` (its name in the scenario).
     """
 
@@ -105,10 +107,16 @@ class AgentSpec:
     def __post_init__(self):
         if self.learner not in LEARNERS:
             raise ValueError(f"learner must be one of {', '.join(LEARNERS)}, got {self.learner!r}")
-        if self.initial is not None and (self.is_demonstrator or self.learner != "ideal"):
+        if self.initial is not None and self.is_demonstrator:
             raise ValueError(
-                f"agent {self.id}: an initial behaviour needs learner ideal (a demonstrator "
-                "performs its own; an ALICE learner learns its behaviour by watching)"
+                f"agent {self.id}: an initial behaviour is for a learner (a demonstrator "
+                "performs its own)"
+            )
+        g = self.alice.granularity
+        if self.initial is not None and self.learner == "alice" and g.model != g.imitator:
+            raise ValueError(
+                f"agent {self.id}: an initial behaviour of an ALICE learner needs granularity "
+                f"model == imitator (got {g.model} and {g.imitator})"
             )
 
     @property

@@ -221,7 +221,7 @@ def agent_specs(sc: Scenario, data: dict, entries: list[Entry]) -> Agents:
             )
             spec = _imitator_spec(entry, lengths, sc, made)
             if entry.initial.value is not None:
-                _check_initial(entry)
+                _check_initial(entry, spec)
                 initials.append((len(agents.specs), entry.initial.value, entry.initial.path))
             agents.specs.append(spec)
         agents.paths.append(entry.path)
@@ -306,13 +306,16 @@ def _imitator_spec(entry: Entry, lengths: tuple, sc: Scenario, made: _Made) -> A
     )
 
 
-def _check_initial(entry: Entry) -> None:
-    """Only an ideal learner starts with an initial behaviour."""
-    if entry.learner.value != "ideal":
+def _check_initial(entry: Entry, spec: AgentSpec) -> None:
+    """An ALICE learner knows its initial behaviour: its segments are answered by their own
+    actions, so its granularity needs ``model == imitator``."""
+    g = spec.alice.granularity
+    if entry.learner.value == "alice" and g.model != g.imitator:
         raise ScenarioError(
             entry.initial.path,
-            f"learner: ideal for an initial behaviour (set at {entry.learner.path}; an ALICE "
-            "learner acquires its behaviour by watching)",
+            "alice.granularity model == imitator for an ALICE learner's initial behaviour "
+            "(its library answers each segment with the segment's own actions; set "
+            f"{g.model} and {g.imitator} at {entry.alice.path}, learner at {entry.learner.path})",
         )
 
 
@@ -439,7 +442,7 @@ def behaviour_actions(text: str, lengths: list[float], step: int, path: str) -> 
 
 
 def _set_initials(specs: list, initials: list, ticks: int, step: int) -> None:
-    """Give the ideal learners of ``initials`` their initial behaviour (one exposure long).
+    """Give the learners of ``initials`` their initial behaviour (one exposure long).
 
     A behaviour written for another joint count is mapped onto the arm through its
     correspondence, as the arm would copy it.

@@ -384,7 +384,8 @@ class AgentEntry(_Strict):
     initial: str | None = Field(
         None,
         max_length=MAX_BEHAVIOUR_CHARS,
-        description="an ideal learner's behaviour before its first exposure",
+        description="the learner's behaviour before its first exposure (an ALICE learner "
+        "also starts knowing it)",
     )
 
 
@@ -432,7 +433,8 @@ class Population(_Strict):
     initial: dict[str, Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]] | None = Field(
         None,
         description="behaviour -> share of the learners performing it before their first "
-        "exposure (ideal learners; shares sum to at most 1, the rest start outstretched)",
+        "exposure (ALICE learners also start knowing it; shares sum to at most 1, the rest "
+        "start outstretched)",
     )
 
     @field_validator("initial")
