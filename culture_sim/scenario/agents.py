@@ -307,8 +307,10 @@ def _imitator_spec(entry: Entry, lengths: tuple, sc: Scenario, made: _Made) -> A
 
 
 def _check_initial(entry: Entry, spec: AgentSpec) -> None:
-    """An ALICE learner knows its initial behaviour: its segments are answered by their own
-    actions, so its granularity needs ``model == imitator``."""
+    """An ALICE learner's initial behaviour needs granularity ``model == imitator``.
+
+    Its library starts knowing the behaviour: each segment answered by its own actions.
+    """
     g = spec.alice.granularity
     if entry.learner.value == "alice" and g.model != g.imitator:
         raise ScenarioError(
