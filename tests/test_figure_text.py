@@ -128,6 +128,7 @@ def test_learning_curves_title_is_whole(sweep):
 @pytest.mark.parametrize(("name", "drawings"), [("network", 1), ("diffusion_graph", 2)])
 @pytest.mark.xdist_group("figure_text")
 def test_graph_figures_name_every_node_and_keep_the_legend_clear(named_graph, name, drawings):
+    plots.import_figure_modules()  # the registry holds every figure module's figures
     fig = plots.FIGURES[name](named_graph)
     nodes = set(nx.les_miserables_graph())
     texts = drawn_texts(fig)

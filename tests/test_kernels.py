@@ -7,6 +7,7 @@ states exactly (floats with ``==``, NaN equal to NaN).
 
 import math
 from collections.abc import Mapping
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -619,6 +620,8 @@ def _population_run(tmp_path, monkeypatch, n=400, ticks=12, spy_fold=None):
     ``culture-sim run`` builds it, run in blocks of ``ticks``; each kernel call's pools noted.
     """
     import culture_sim.engine.fast as fast
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1]))  # benchmarks/
     from benchmarks.cli import population_scenario
     from culture_sim.scenario.build import build_model
     from culture_sim.scenario.load import load_scenario

@@ -903,6 +903,7 @@ def test_a_batch_run_holds_no_graph_while_it_runs(monkeypatch):
     # arm), and it is freed then, without the cyclic collector (paused during a run)
     import weakref
 
+    monkeypatch.syspath_prepend(str(ROOT))  # the repository's benchmarks package
     from benchmarks.cli import population_scenario
     from culture_sim.model.model import CultureModel
 

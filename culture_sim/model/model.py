@@ -133,7 +133,7 @@ class CultureModel(mesa.Model):
     ):
         super().__init__(rng=rng)
         self.with_measures, self.step_by, self.protocol = bool(measures), step_by, protocol
-        self.exposures, self.step_deg, self.record_ticks = int(exposures), int(step), record_ticks
+        self.exposures, self.step_deg = int(exposures), int(step)
         self.max_period, self.turnover, self.collect = int(max_period), turnover, bool(collect)
         self._check_settings(acquired_identity, acquired_disparity, stable_for)
         self.stable_for = int(stable_for)
@@ -283,6 +283,15 @@ class CultureModel(mesa.Model):
     @max_closed_cells.setter
     def max_closed_cells(self, cells: int) -> None:
         self.recorder.max_closed_cells = cells
+
+    @property
+    def record_ticks(self) -> bool:
+        """Keep the per-tick table (:attr:`RunResult.ticks`); may be set before the first tick."""
+        return self.windows.record_ticks
+
+    @record_ticks.setter
+    def record_ticks(self, keep: bool) -> None:
+        self.windows.record_ticks = bool(keep)
 
     # --- stepping -----------------------------------------------------------------------
     def step(self) -> None:
