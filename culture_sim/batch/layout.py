@@ -14,6 +14,7 @@ import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ..measures.acquisitions import ACQUISITION_COLUMNS, TRADITION_COLUMNS
 from ..scenario.build import RUN_FIELDS
 from .cells import csv_line
 
@@ -50,16 +51,8 @@ DIFFUSION_TABLES = {
         "acquired_share",
     ),
     "transmission": ("agent", "exposure", "model", "tradition", "model_tradition", "same_class"),
-    "acquisitions": (
-        "agent",
-        "first_exposure",
-        "source",
-        "source_distance",
-        "path_length",
-        "distance",
-        "tradition",
-    ),
-    "traditions": ("tradition", "seeded", "first_exposure", "peak_share", "final_share"),
+    "acquisitions": ACQUISITION_COLUMNS,
+    "traditions": TRADITION_COLUMNS,
 }
 TABLES = ("exposures", "runs", "ticks", *DIFFUSION_TABLES)
 
