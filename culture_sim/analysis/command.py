@@ -1,6 +1,6 @@
 """``culture-sim analyse``: a results folder locked, its tables computed, then written.
 
-The statistics are :mod:`~culture_sim.analysis.summary`'s, the report
+The statistics are :mod:`~culture_sim.analysis.summary`'s (and its siblings'), the report
 :mod:`~culture_sim.analysis.report`'s; this module runs them in order and writes their files.
 """
 
@@ -17,17 +17,12 @@ from ..batch.errors import ResultsFolderError
 from ..batch.lock import FolderLock
 from ..batch.safe_io import write_atomic
 from ..scenario.design import salib
+from .comparisons import comparisons_table
+from .folder import AnalysisError, available_measures, run_measures
+from .intervals import SEED
 from .report import write_report
-from .summary import (
-    SEED,
-    AnalysisError,
-    available_measures,
-    comparisons_table,
-    design_of_folder,
-    run_measures,
-    sensitivity_table,
-    summary_table,
-)
+from .sensitivity import design_of_folder, sensitivity_table
+from .summary import summary_table
 
 __all__ = ["analyse"]
 

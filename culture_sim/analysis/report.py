@@ -15,17 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..batch.safe_io import subfolder, write_atomic
-from .summary import (
-    CENSORED_AT_RUN_LENGTH,
-    MAX_SHOWN,
-    MIN_BOOTSTRAP_RUNS,
-    N_RESAMPLES,
-    WHY_MISSING,
-    Folder,
-    at_bounds,
-    measure_of,
-    missing_values,
-)
+from .folder import CENSORED_AT_RUN_LENGTH, WHY_MISSING, Folder, measure_of, missing_values
+from .intervals import MIN_BOOTSTRAP_RUNS, N_RESAMPLES
+from .summary import MAX_SHOWN, at_bounds
 
 __all__ = ["write_report"]
 

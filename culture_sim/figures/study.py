@@ -82,7 +82,7 @@ def mean_ci(values, level: float = 0.95, bounds=None) -> tuple[float, float, flo
 
     With ``bounds`` (the values the measure can take), the interval is clipped to them (a
     symmetric interval of a share near 1 goes above 1). ``culture-sim analyse`` uses it
-    below the run count where it bootstraps (:func:`culture_sim.analysis.summary.mean_interval`).
+    below the run count where it bootstraps (:func:`culture_sim.analysis.intervals.mean_interval`).
     Bands are not bootstrapped: resampling the thousands of arms of a population's generation
     costs more than the rest of its figure, and with many values the two intervals agree.
 
