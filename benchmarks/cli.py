@@ -1,13 +1,14 @@
 """What ``culture-sim`` costs a user: the workloads, through the command line.
 
 Every figure is measured by running ``python -m culture_sim ...`` in a child process with the
-default outputs (exposures.csv, runs.csv, manifest.json, figures/), and the median start-up
-time of ``culture-sim validate`` on the same scenario subtracted ("all in, start-up
-excluded"). Peak memory is the whole command's: the memory its process tree holds at once
-(``tree_pss_peak_mb``: the processes' proportional set sizes summed, so that the pages a
-forked process shares with the driver count once), beside the largest single process's
-resident set (``peak_rss_mb``, ``wait4``'s ``ru_maxrss``). Each figure is the median over its
-repeats with the min-max spread beside it.
+default outputs (the results tables, manifest.json, figures/). A workload's cost per step is
+its marginal cost: the time that more replicates add, divided by the steps they add; the
+fixed cost of a command (a one-run command's wall time beyond ``culture-sim validate`` of the
+same scenario: imports, kernels, figures) is a figure of its own. Peak memory is the whole
+command's: the memory its process tree holds at once (``tree_pss_peak_mb``: the processes'
+proportional set sizes summed, so that the pages a forked process shares with the driver
+count once), beside the largest single process's resident set (``peak_rss_mb``, ``wait4``'s
+``ru_maxrss``). Each figure is the median over its repeats with the min-max spread beside it.
 
 - **W1-CLI** the §7.1 setting (one demonstrator, one ``[20,20,20]`` imitator, pattern (c),
   1/2 action + 1/2 state, synchronised), 100 exposures per run, loose (tau = 0.1) and
@@ -16,7 +17,9 @@ repeats with the min-max spread beside it.
   cost of a one-run command beyond ``validate``.
 - **W2-CLI** 10,000 arms (3, 4 and 5 joints, alternating) on a Watts-Strogatz graph (k=4,
   p=0.1, mutual observation), 5 demonstrators on pattern (c), action metric, tau = 0.1,
-  3 exposures, measures and figures on, ``--workers 1``: agent-steps per second and peak RSS.
+  3 exposures, measures and figures on, ``--workers 1``: the marginal agent-steps per second
+  (what 2 more replicates add to a one-run command, divided by the time they add), the
+  one-run command's fixed cost beyond ``validate`` and its peak memory.
 - **W3-CLI** W2 at 100,000 arms with two embodiments (3 and 5 joints); ``--huge`` adds
   1,000,000 arms (time and peak memory; stopped, and reported as failed, once the memory of
   its processes together passes 8 GB, so that it cannot push a shared machine into swap). ``--only
@@ -49,6 +52,8 @@ W1_EXPOSURES = 100
 #: Replicates of the two W1 commands whose difference gives the marginal cost.
 W1_MARGINAL_RUNS, W1_REFERENCE_MARGINAL_RUNS = (20, 100), (2, 6)
 W2_ARMS, W3_ARMS, HUGE_ARMS, POP_EXPOSURES = 10_000, 100_000, 1_000_000, 3
+#: Replicates that the population workloads' marginal rate adds to a one-run command.
+POP_MARGINAL_RUNS = 2
 #: The 10^6-arm run's memory target: the run is stopped beyond it.
 HUGE_MEMORY_MB = 8192
 POOL_RUNS = (1, 2, 4, 10, 20)
@@ -361,30 +366,36 @@ def bench_w1_cli(tmp: Path, repeats: int) -> dict:
 def _population(
     tmp: Path, name: str, size: int, embodiments, repeats: int, memory_mb: float | None = None
 ) -> dict:
-    """One population workload: ``run`` with the default outputs, and again with ``--no-plots``.
+    """One population workload through ``run`` with the default outputs.
 
-    ``figures_s`` is what drawing the figures adds to a run (the run against the same run
-    with ``--no-plots``, alternated, pair by pair); ``plot_s`` is ``culture-sim plot`` of the
-    folder on its own, start-up included. ``memory_mb``: the runs are stopped beyond it (the
-    figure then says so instead of a time).
+    The rate is the marginal one: the agent-steps that :data:`POP_MARGINAL_RUNS` more
+    replicates add, divided by the time they add (``run_s`` of the one-run command against
+    the command with more replicates, alternated, pair by pair); ``fixed_cost_s`` is the
+    one-run command beyond ``validate``. ``figures_s`` is what drawing the figures adds to a
+    one-run command (against ``--no-plots``); ``plot_s`` is ``culture-sim plot`` of the
+    folder on its own, start-up included. Peak memory is the one-run command's. With
+    ``memory_mb`` (the 10^6-arm run) one run is made, with its figures, and stopped beyond
+    that memory (the figure then says so instead of a time).
     """
     sc = tmp / f"{name}.yaml"
     sc.write_text(population_scenario(size, embodiments, POP_EXPOSURES))
-    agents, ticks = _ticks(sc) if size <= W3_ARMS else (size, None)
     start = _startup(sc, 1 if memory_mb is not None else max(2, repeats))  # (huge: minutes)
-    s0 = statistics.median(start)
     fig = {
         "arms": size,
         "exposures": POP_EXPOSURES,
         "embodiments": embodiments,
-        "ticks": ticks,
         "startup_s": _spread(start),
     }
-    runs, bare, plots = [], [], []
+    runs, more, bare, plots = [], [], [], []
     folder = tmp / name
+    extra = POP_MARGINAL_RUNS if memory_mb is None else 0
     try:
         for _ in range(repeats):
+            if extra:
+                more.append(_run(sc, folder, "--workers", "1", "--set", f"replicates={1 + extra}"))
+                more[-1]["agent_steps"] = _agent_steps_of_folder(folder, size)
             runs.append(_run(sc, folder, "--workers", "1", memory_mb=memory_mb, tree=True))
+            runs[-1]["agent_steps"] = _agent_steps_of_folder(folder, size)
             plots.append(_child(["plot", str(folder)], tree=True))
             if memory_mb is None:  # (a huge run is made once, with its figures)
                 bare.append(_run(sc, folder, "--workers", "1", "--no-plots", tree=True))
@@ -392,7 +403,9 @@ def _population(
         fig["failed"] = str(e)
         fig["memory_limit_mb"] = memory_mb
         return fig
+    fig["agent_steps_per_run"] = runs[0]["agent_steps"]
     fig["run_s"] = _spread([r["wall_s"] for r in runs])
+    fig["fixed_cost_s"] = _spread([r["wall_s"] - v for r, v in zip(runs, start, strict=False)])
     fig["peak_rss_mb"] = _spread([r["peak_rss_mb"] for r in runs])
     fig["tree_pss_peak_mb"] = _spread([r["tree_pss_peak_mb"] for r in runs])
     fig["plot_s"] = _spread([p["wall_s"] for p in plots])
@@ -405,32 +418,35 @@ def _population(
         fig["figures_s"] = _spread(
             [r["wall_s"] - b["wall_s"] for r, b in zip(runs, bare, strict=True)]
         )
-    if ticks is None:  # not built beforehand (its memory): the run's own count
-        ticks = _ticks_of_folder(folder)
-        fig["ticks"] = ticks
-    if ticks is not None:
-        steps = agents * ticks
-        fig["agent_steps"] = steps
-        fig["agent_steps_per_s"] = _spread([steps / (r["wall_s"] - s0) for r in runs])
+    if more:
+        fig["marginal_runs"] = extra
+        fig["runs_s"] = _spread([m["wall_s"] for m in more])
+        fig["agent_steps_per_s"] = _spread(
+            [
+                (m["agent_steps"] - r["agent_steps"]) / (m["wall_s"] - r["wall_s"])
+                for m, r in zip(more, runs, strict=True)
+            ]
+        )
     return fig
 
 
-def _ticks_of_folder(folder: Path) -> int | None:
-    """The ticks of a finished population run, from its ``exposures.csv`` (no model built).
+def _agent_steps_of_folder(folder: Path, arms: int) -> int:
+    """The agent-steps of a finished population folder's runs, from its ``exposures.csv``.
 
-    An imitator at distance ``d`` from the nearest demonstrator starts ``d`` ticks late (one
-    tick per level), so the run lasts the farthest distance plus its exposures' windows.
+    Every arm steps on every tick of its run. An imitator at distance ``d`` from the nearest
+    demonstrator starts ``d`` ticks late (one tick per level), so a run lasts its farthest
+    distance plus its exposures' windows.
     """
     import csv
 
     from culture_sim.rabit.behaviour import resolve_behaviour
 
-    path = folder / "exposures.csv"
-    if not path.exists():
-        return None
-    with open(path, newline="") as f:
-        far = max((int(r["distance"] or 0) for r in csv.DictReader(f)), default=0)
-    return far + POP_EXPOSURES * len(resolve_behaviour("paper.c"))
+    far: dict[str, int] = {}
+    with open(folder / "exposures.csv", newline="") as f:
+        for r in csv.DictReader(f):
+            far[r["run_id"]] = max(far.get(r["run_id"], 0), int(r["distance"] or 0))
+    window = POP_EXPOSURES * len(resolve_behaviour("paper.c"))
+    return sum(arms * (d + window) for d in far.values())
 
 
 def bench_population_cli(tmp: Path, only: set[str], repeats: int, huge: bool) -> dict:

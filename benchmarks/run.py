@@ -453,9 +453,11 @@ def table(res: dict) -> str:
             continue
         if "agent_steps_per_s" in f:
             v = f["agent_steps_per_s"]["median"]
-            row(
-                f"{name} agent-steps/s all in", v, "/s", f">= {steps_target:.0e}", v >= steps_target
-            )
+            target = f">= {steps_target:.0e}"
+            row(f"{name} marginal agent-steps/s", v, "/s", target, v >= steps_target)
+        if "fixed_cost_s" in f:
+            fixed = f["fixed_cost_s"]["median"]
+            row(f"{name} one-run command beyond validate", fixed, "s", "", None)
         v = f["tree_pss_peak_mb"]["max"]
         row(f"{name} peak memory, all processes", v, "MB", f"< {mem_target}", v < mem_target)
         row(f"{name} peak memory, largest process", f["peak_rss_mb"]["max"], "MB", "", None)
