@@ -159,7 +159,7 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
 
     from culture_sim import measures, run_scenario
     from culture_sim.figures import paper as pf
-    from culture_sim.paper import claims as paper_claims
+    from culture_sim.paper import rings
 
     exp = next(e for e in reproduce.EXPERIMENTS if e.key == "s8_2_ring6_mixed")
     sc = reproduce.load_paper_scenario(exp, directory=SCENARIOS)
@@ -168,7 +168,7 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
     ticks = pf.read_tables(tmp_path / "r")["ticks"]
     ticks = ticks.sample(frac=1.0, random_state=1)  # the analysis must not rely on the order
     agents = list(dict.fromkeys(sorted(ticks.agent)))
-    groups = paper_claims._tick_groups(ticks)
+    groups = rings.tick_groups(ticks)
     for run in sorted(ticks.run_id.unique()):
         want = []
         for a in agents:
@@ -176,7 +176,7 @@ def test_ring_codes_from_grouped_ticks_are_those_of_each_run_and_agent(tmp_path)
             acts = np.array([pf.parse_vector(x) for x in r.action]).astype(np.int64)
             want.append(measures.action_codes(acts))
         n = min(map(len, want))
-        got = paper_claims._ring_codes(groups, int(run), agents)
+        got = rings.ring_codes(groups, int(run), agents)
         assert np.array_equal(got, np.stack([c[:n] for c in want], axis=1))
         assert isinstance(groups[int(run), agents[0]], pd.DataFrame)
 

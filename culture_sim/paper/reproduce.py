@@ -40,8 +40,8 @@ from ..batch.signals import stop_on_signals
 from ..figures import paper as pf
 from ..scenario.errors import ScenarioError
 from ..scenario.load import load_scenario
-from .claims import STUDY_SECTIONS
 from .claims import analyse as analyse_claim
+from .studies import STUDY_SECTIONS
 from .verdicts import (
     EXPERIMENTS,
     NOT_REPRODUCED,
@@ -352,7 +352,7 @@ def analyse_experiment(key: str, out: Path, fig_dir: Path) -> Claim:
 
 
 def analyse_study(key: str, out: Path, fig_dir: Path) -> list[str]:
-    """The report section of study ``key`` (``claims.STUDY_SECTIONS``) from ``out/<key>``.
+    """The report section of study ``key`` (``studies.STUDY_SECTIONS``) from ``out/<key>``.
 
     A function of paths only, like :func:`analyse_experiment`.
     """

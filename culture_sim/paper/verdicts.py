@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 __all__ = [
     "EXPERIMENTS",
     "STUDIES",
@@ -20,6 +22,7 @@ __all__ = [
     "MOST",
     "SOME",
     "share_rule",
+    "listed",
 ]
 
 #: Resolution of the report's figures (legible on screen and in print).
@@ -152,3 +155,16 @@ def share_rule(share: float) -> str:
     if share >= MOST:
         return REPRODUCED
     return PARTLY if share >= SOME else NOT_REPRODUCED
+
+
+def listed(values, digits: int = 2) -> str:
+    """Values as the report lists them: comma-separated, ``digits`` decimals, ``-`` for none.
+
+    Examples:
+        >>> listed([0.5, float("nan"), 1])
+        '0.50, -, 1.00'
+    """
+    return ", ".join(
+        "-" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.{digits}f}"
+        for v in values
+    )
