@@ -377,7 +377,7 @@ def test_sample_seed_and_default_size(tmp_path):
 def test_graph_figures_share_the_graph_and_its_layout(tmp_path, monkeypatch):
     """network and diffusion_graph draw the same graph: it is built and laid out once."""
     from culture_sim.figures import diffusion as diffusion_plots
-    from culture_sim.scenario import parts
+    from culture_sim.figures import replay
 
     rows = [
         row(0, "m", e, "", generation=0, model="", role="demonstrator", tradition="t0")
@@ -400,9 +400,9 @@ def test_graph_figures_share_the_graph_and_its_layout(tmp_path, monkeypatch):
     }
     res = folder(tmp_path, rows, manifest={"scenario": {"content": content}})
     builds, layouts = [], []
-    real_build, real_spring = parts.build_parts, nx.spring_layout
+    real_build, real_spring = replay.build_parts, nx.spring_layout
     monkeypatch.setattr(
-        parts, "build_parts", lambda *a, **k: builds.append(1) or real_build(*a, **k)
+        replay, "build_parts", lambda *a, **k: builds.append(1) or real_build(*a, **k)
     )
     monkeypatch.setattr(
         nx, "spring_layout", lambda *a, **k: layouts.append(1) or real_spring(*a, **k)

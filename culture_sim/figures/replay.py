@@ -11,8 +11,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import networkx as nx
 import numpy as np
+import pandas as pd
 
+from ..batch.manifest import content_sha256
+from ..scenario.load import check_limits
+from ..scenario.parts import build_parts
+from ..scenario.runs import expand_runs
+from ..scenario.schema import Scenario
+from ..scenario.validate import validate_data
 from .results import Results
 
 __all__ = ["MAX_REPLAY_AGENT_TICKS", "ManifestMismatch", "last_exposure_traces", "graph_records"]
@@ -37,8 +45,6 @@ def _first_run_spec(res: Results):
         ManifestMismatch: The manifest's scenario is not the tables' one.
         ScenarioError: It is invalid or beyond the limits.
     """
-    from ..batch.manifest import content_sha256
-
     c = res.content
     if not c:
         return None
@@ -68,14 +74,10 @@ def _run_spec(content: dict, source: str | None, run_id: int | None):
 
     The content is validated and its limits checked before any run is derived.
     """
-    from ..scenario.load import check_limits
-    from ..scenario.runs import expand_runs
-    from ..scenario.validate import validate_data
-
     sc = validate_data(content, file="manifest.json")
     check_limits(sc)
     if source:
-        sc._source = str(Path(source).resolve())
+        sc.set_origin(str(Path(source).resolve()))
     if run_id is None:
         return min(expand_runs(sc), key=lambda s: s.run_id, default=None)
     return next((s for s in expand_runs(sc) if s.run_id == run_id), None)
@@ -87,9 +89,7 @@ def _replay(spec):
     The ticks are the model's tick table as it is (columns), not the records' rows of plain
     values that ``execute_run`` would make of it.
     """
-    import pandas as pd
-
-    from ..scenario.build import build_model
+    from ..scenario.build import build_model  # the model and Mesa: only to replay a run
 
     result = build_model(spec, record_ticks=True, collect=False).run()
     ticks = pd.DataFrame(result.ticks)
@@ -101,10 +101,13 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
     """The first run's last recorded exposure of each agent.
 
     Returns ``(run_id, {agent: (lengths, tips (k, 2), final state)})``, from ticks.csv or by
-    replaying the run.
+    replaying the run. Made once per :class:`Results` (:meth:`Results.kept`).
     """
-    if "traces" in res._cache:
-        return res._cache["traces"]
+    return res.kept("traces", lambda: _last_exposure_traces(res))
+
+
+def _last_exposure_traces(res: Results) -> tuple[int, dict] | None:
+    """:func:`last_exposure_traces`, made."""
     ticks, run_id = res.ticks, int(res.exposures["run_id"].min())
     if ticks is None or ticks.empty:
         if not _replayable(res):
@@ -138,8 +141,7 @@ def last_exposure_traces(res: Results) -> tuple[int, dict] | None:
         pts = np.vstack([start, last[["tip_x", "tip_y"]].to_numpy(float)])
         state = [int(x) for x in str(last["state"].iloc[-1]).split("|")]
         out[agent] = (ln, pts, state)
-    res._cache["traces"] = (run_id, out)
-    return res._cache["traces"]
+    return run_id, out
 
 
 def _replayable(res: Results) -> bool:
@@ -163,14 +165,10 @@ def graph_records(res: Results):
     attended to whom among it (rebuilding a large population would cost a run's time).
     Computed once per :class:`Results` (the graph figures share it; do not modify it).
     """
-    if "graph_records" not in res._cache:
-        res._cache["graph_records"] = _graph_records(res)
-    return res._cache["graph_records"]
+    return res.kept("graph_records", lambda: _graph_records(res))
 
 
 def _graph_records(res: Results):
-    import networkx as nx
-
     df = res.exposures
     if res.sample is not None:
         rows = res.neighbourhood
@@ -186,17 +184,12 @@ def _graph_records(res: Results):
     except Exception:  # noqa: BLE001 - fall back on the attention records
         spec = None
     if spec is not None:
-        from ..scenario.parts import build_parts
-        from ..scenario.schema import Scenario
-
         graph = build_parts(Scenario.model_validate(spec.scenario), spec.seed).graph
     return rows, graph
 
 
 def _unique(values) -> list:
     """The distinct values in order of first appearance."""
-    import pandas as pd
-
     return pd.unique(values).tolist()
 
 

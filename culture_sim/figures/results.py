@@ -9,8 +9,10 @@ The figures of a large population are drawn from a seeded sample of its arms
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -111,9 +113,17 @@ class Results:
         Args:
             key: The point's swept values, as :meth:`points` gives them.
         """
-        if "labels" not in self._cache:
-            self._cache["labels"] = self._labels()
-        return self._cache["labels"].get(_key(key), "all runs")
+        return self.kept("labels", self._labels).get(_key(key), "all runs")
+
+    def kept(self, name: str, make: Callable[[], Any]) -> Any:
+        """What the figures derive from this folder, made once (``make()``) and kept.
+
+        The figures of a folder share what is costly to derive (the first run's traces, the
+        graph, the emergent behaviours): do not modify what this returns.
+        """
+        if name not in self._cache:
+            self._cache[name] = make()
+        return self._cache[name]
 
     def labels_of(self, df) -> list[str]:
         """The point label of each row of ``df`` (a table of this folder)."""

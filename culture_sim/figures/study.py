@@ -28,11 +28,15 @@ Registered with :func:`~culture_sim.figures.core.figure`, drawn by
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from scipy.special import stdtrit
 
 from .. import measures
+from ..scenario.runs import expand_runs
+from ..scenario.schema import Scenario
 from .core import figure, figure_title, new_figure, suptitle
 from .results import Results
 
@@ -145,8 +149,6 @@ def imitation_summary(res: Results, early: int = 4):
         A ``pandas.DataFrame`` indexed by ``(point, agent)`` (point labels as
         :func:`point_labels`), with ``runs`` the replicates counted.
     """
-    import pandas as pd
-
     df = imitator_exposures(res)
     last = _last_exposures(df)
     keys = ["point", "agent"]
@@ -180,8 +182,6 @@ def fidelity_by_generation(res: Results):
     ``point`` is the sweep point's label (:func:`point_labels`); each generation's rows are the
     imitators' last recorded exposure (the demonstration exposure in the generational protocol).
     """
-    import pandas as pd
-
     df = res.exposures
     df = df[(df["role"] == "imitator") & df["generation"].notna()]
     if df.empty:
@@ -331,9 +331,13 @@ def emergent_behaviours(res: Results, max_replayed: int = MAX_REPLAYED_RUNS) -> 
 
     From ``ticks.csv`` when present; otherwise the runs are replayed from the manifest's
     resolved scenario (at most ``max_replayed`` runs; ``None`` beyond, or without a manifest).
+    Made once per :class:`Results` (:meth:`Results.kept`).
     """
-    if "emergent" in res._cache:
-        return res._cache["emergent"]
+    return res.kept("emergent", lambda: _emergent_behaviours(res, max_replayed))
+
+
+def _emergent_behaviours(res: Results, max_replayed: int) -> dict | None:
+    """:func:`emergent_behaviours`, made."""
     ex = res.exposures
     imitators = ex[ex["role"] == "imitator"]
     lengths = {
@@ -342,44 +346,43 @@ def emergent_behaviours(res: Results, max_replayed: int = MAX_REPLAYED_RUNS) -> 
             ["run_id", "agent", "lengths"]
         ].itertuples(index=False, name=None)
     }
-    out: dict | None = {}
-    if res.ticks is not None and len(res.ticks):
-        t = res.ticks
-        last = t.groupby(["run_id", "agent"])["exposure"].transform("max")
-        t = t[t["exposure"] == last].sort_values(["run_id", "agent", "tick"])
-        for (run_id, agent), rows in t.groupby(["run_id", "agent"], sort=False):
-            if (run_id, agent) in lengths:
-                out.setdefault(int(run_id), []).append(
-                    (lengths[(run_id, agent)], _parse_actions(rows["action"]))
-                )
-    else:
-        c = res.content
+    if res.ticks is None or not len(res.ticks):
         wanted = sorted(set(int(r) for r in ex["run_id"]))
-        if not c or len(wanted) > max_replayed:
-            out = None
-        else:
-            from ..scenario.build import build_model
-            from ..scenario.runs import expand_runs
-            from ..scenario.schema import Scenario
+        if not res.content or len(wanted) > max_replayed:
+            return None
+        return _replayed_behaviours(res, wanted)
+    out: dict = {}
+    t = res.ticks
+    last = t.groupby(["run_id", "agent"])["exposure"].transform("max")
+    t = t[t["exposure"] == last].sort_values(["run_id", "agent", "tick"])
+    for (run_id, agent), rows in t.groupby(["run_id", "agent"], sort=False):
+        if (run_id, agent) in lengths:
+            out.setdefault(int(run_id), []).append(
+                (lengths[(run_id, agent)], _parse_actions(rows["action"]))
+            )
+    return out
 
-            sc = Scenario.model_validate(c)
-            src = ((res.manifest or {}).get("scenario") or {}).get("path")
-            if src:
-                from pathlib import Path
 
-                sc._source = str(Path(src).resolve())
-            for spec in expand_runs(sc):
-                if spec.run_id not in wanted:
-                    continue
-                model = build_model(spec, record_ticks=False)
-                result = model.run()
-                roles = {s.id: s.is_demonstrator for s in model.specs}
-                out[spec.run_id] = [
-                    (tuple(float(x) for x in L), np.asarray(a))
-                    for a_id, (L, a) in result.behaviours.items()
-                    if not roles[a_id]
-                ]
-    res._cache["emergent"] = out
+def _replayed_behaviours(res: Results, wanted: list[int]) -> dict:
+    """Each imitator's last behaviour in the runs ``wanted``, replayed from the manifest."""
+    sc = Scenario.model_validate(res.content)
+    src = ((res.manifest or {}).get("scenario") or {}).get("path")
+    if src:
+        sc.set_origin(str(Path(src).resolve()))
+    from ..scenario.build import build_model  # the model and Mesa: only to replay runs
+
+    out = {}
+    for spec in expand_runs(sc):
+        if spec.run_id not in wanted:
+            continue
+        model = build_model(spec, record_ticks=False)
+        result = model.run()
+        roles = {s.id: s.is_demonstrator for s in model.specs}
+        out[spec.run_id] = [
+            (tuple(float(x) for x in L), np.asarray(a))
+            for a_id, (L, a) in result.behaviours.items()
+            if not roles[a_id]
+        ]
     return out
 
 
@@ -457,8 +460,6 @@ def _bands_by_exposure(per_run, res: Results, column: str):
 
     ``per_run`` has one row per run and exposure (with the swept parameters' columns).
     """
-    import pandas as pd
-
     per_run["point"] = res.labels_of(per_run)
     rows = []
     for (point, e), g in per_run.groupby(["point", "exposure"], sort=False):

@@ -324,10 +324,9 @@ def design_points(scenario) -> int:
     The run-count limit is checked with it, so that a design of 10^6 samples (or a grid of
     10^9 combinations) is refused before its points would fill the memory.
     """
-    key = json.dumps([scenario.model_dump(mode="json"), scenario.seed], sort_keys=True, default=str)
-    cached = getattr(scenario, "_design_cache", None)
-    if cached is not None and cached[0] == key:
-        return len(cached[1].points)
+    cached = _kept_design(scenario)
+    if cached is not None:
+        return len(cached.points)
     block = scenario.design
     return design_size(block.kind, _parameters(scenario), block.samples)
 
@@ -340,19 +339,29 @@ def design_of(scenario) -> Design:
             a range the field refuses; a range on a field that is not a number; SALib missing.
     """
     block = scenario.design
-    key = json.dumps([scenario.model_dump(mode="json"), scenario.seed], sort_keys=True, default=str)
-    cached = getattr(scenario, "_design_cache", None)
-    if cached is not None and cached[0] == key:
-        return cached[1]
+    cached = _kept_design(scenario)
+    if cached is not None:
+        return cached
     params = _parameters(scenario)
     design = sample_design(
         block.kind, params, block.samples, design_seed(scenario.seed), block.levels
     )
-    try:
-        scenario._design_cache = (key, design)
-    except (AttributeError, ValueError):  # not a Scenario (a plain stand-in): no cache
-        pass
+    if hasattr(scenario, "keep_derived"):  # not a plain stand-in of a Scenario
+        scenario.keep_derived("design", _design_key(scenario), design)
     return design
+
+
+def _design_key(scenario) -> str:
+    """The content a scenario's design is drawn from (its content and seed)."""
+    content = [scenario.model_dump(mode="json"), scenario.seed]
+    return json.dumps(content, sort_keys=True, default=str)
+
+
+def _kept_design(scenario) -> Design | None:
+    """The design already drawn for this scenario's content, if any."""
+    if not hasattr(scenario, "derived"):  # a plain stand-in of a Scenario: nothing kept
+        return None
+    return scenario.derived("design", _design_key(scenario))
 
 
 # --- labels ---------------------------------------------------------------------------------

@@ -314,10 +314,12 @@ def load_scenario(
         check_limits(scenario)
     except ScenarioError as e:
         raise e.with_file(display) from None
-    scenario._source = None if str(path).startswith("embedded:") else str(Path(path).resolve())
-    scenario._sha256 = hashlib.sha256(data).hexdigest()
-    scenario._raw = raw
-    scenario._file = display
+    scenario.set_origin(
+        None if str(path).startswith("embedded:") else str(Path(path).resolve()),
+        hashlib.sha256(data).hexdigest(),
+        raw,
+        display,
+    )
     if check:
         check_loaded(scenario)
     return scenario
@@ -335,6 +337,6 @@ def check_loaded(scenario: Scenario) -> None:
     try:
         check_scenario(scenario)
     except ScenarioError as e:
-        if scenario._file is None:  # not loaded from a file
+        if scenario.file is None:  # not loaded from a file
             raise
-        raise e.with_file(scenario._file) from None
+        raise e.with_file(scenario.file) from None

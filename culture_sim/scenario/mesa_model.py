@@ -138,7 +138,7 @@ class ScenarioModel(CultureModel):
         for parts, value in settings.items():
             set_path(raw, list(parts), copy.deepcopy(value))
         sc = validate_data(raw, file=display)
-        sc._source = source
+        sc.set_origin(source)
         if int(replicate) < 0:
             raise ScenarioError("replicate", "an integer >= 0", repr(replicate))
         values, self.point_id = find_point(sc, given, point)
@@ -182,7 +182,7 @@ def _raw_scenario(scenario) -> tuple[dict, str | None, str | None]:
             type(scenario).__name__,
         )
     base = load_scenario(scenario, check=False)
-    return copy.deepcopy(base._raw), base._source, str(scenario)
+    return copy.deepcopy(base.raw), base.source, str(scenario)
 
 
 def _settings_and_point(raw: dict, params: dict, display) -> tuple[dict, dict]:

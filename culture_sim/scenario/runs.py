@@ -223,7 +223,7 @@ def resolve_point(scenario: Scenario, point: dict) -> Scenario:
                 "graph": sc.graph.model_copy(update={"path": str((base / sc.graph.path).resolve())})
             }
         )
-    sc._source, sc._sha256 = scenario._source, scenario._sha256
+    sc.set_origin(scenario.source, scenario.sha256)
     return sc
 
 
@@ -234,9 +234,9 @@ def expand_runs(scenario: Scenario) -> list[RunSpec]:
     """
     check_run_count(scenario, count_points(scenario))  # before building a list of every run
     key = json.dumps(scenario.model_dump(mode="json"), sort_keys=True)
-    cached = scenario._runs_cache
-    if cached is not None and cached[0] == key:  # model_copy keeps private attributes
-        return list(cached[1])
+    cached = scenario.derived("runs", key)
+    if cached is not None:
+        return list(cached)
     runs = []
     for p_idx, point in enumerate(scenario_points(scenario)):
         content = resolve_point(scenario, point).model_dump(mode="json")
@@ -251,5 +251,5 @@ def expand_runs(scenario: Scenario) -> list[RunSpec]:
                     point_id=p_idx,
                 )
             )
-    scenario._runs_cache = (key, tuple(runs))
+    scenario.keep_derived("runs", key, tuple(runs))
     return list(runs)

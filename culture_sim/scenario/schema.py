@@ -764,13 +764,12 @@ class Scenario(_Strict):
         "(and, in turn, those left observing nobody)",
     )
 
-    # Where the scenario came from (set by load_scenario).
+    # Where the scenario came from (set_origin), and what is derived from it (derived).
     _source: str | None = PrivateAttr(None)
     _sha256: str | None = PrivateAttr(None)
     _raw: dict | None = PrivateAttr(None)
     _file: str | None = PrivateAttr(None)  # as its errors name it
-    _runs_cache: tuple | None = PrivateAttr(None)
-    _design_cache: tuple | None = PrivateAttr(None)
+    _derived: dict = PrivateAttr(default_factory=dict)
 
     @field_validator("step")
     @classmethod
@@ -791,6 +790,23 @@ class Scenario(_Strict):
             raise ValueError("population.size is needed unless the graph is a file")
         return self
 
+    def set_origin(
+        self,
+        source: str | None,
+        sha256: str | None = None,
+        raw: dict | None = None,
+        file: str | None = None,
+    ) -> None:
+        """Record where the scenario came from (:func:`~culture_sim.scenario.load_scenario`).
+
+        Args:
+            source: The file's absolute path (graph files are found beside it).
+            sha256: The hash of the file's bytes.
+            raw: The file's content as read, before defaults and validation.
+            file: The file as its errors name it.
+        """
+        self._source, self._sha256, self._raw, self._file = source, sha256, raw, file
+
     @property
     def source(self) -> str | None:
         """The scenario file's path (``None`` when built from a mapping)."""
@@ -800,6 +816,29 @@ class Scenario(_Strict):
     def sha256(self) -> str | None:
         """sha256 of the scenario file's bytes."""
         return self._sha256
+
+    @property
+    def raw(self) -> dict | None:
+        """The scenario file's content as read, before defaults (``None``: not from a file)."""
+        return self._raw
+
+    @property
+    def file(self) -> str | None:
+        """The scenario file as its errors name it (``None``: not loaded from a file)."""
+        return self._file
+
+    def derived(self, name: str, key: str):
+        """What was derived from this scenario under ``name`` (its runs, its design), or ``None``.
+
+        ``key`` is the content it was derived from (``None`` also when the scenario's content
+        changed since). Copies of a scenario (``model_copy``) keep what it derived.
+        """
+        kept = self._derived.get(name)
+        return kept[1] if kept is not None and kept[0] == key else None
+
+    def keep_derived(self, name: str, key: str, value) -> None:
+        """Keep ``value``, derived from this scenario's content ``key``, for :meth:`derived`."""
+        self._derived = {**self._derived, name: (key, value)}  # copies keep their own
 
     @property
     def sweep_paths(self) -> list[str]:
