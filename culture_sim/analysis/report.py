@@ -13,8 +13,10 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from ..batch.safe_io import subfolder, write_atomic
+from ..figures.core import new_figure
 from .folder import CENSORED_AT_RUN_LENGTH, WHY_MISSING, Folder, measure_of, missing_values
 from .intervals import MIN_BOOTSTRAP_RUNS, N_RESAMPLES
 from .summary import MAX_SHOWN, at_bounds
@@ -137,8 +139,6 @@ def _seeds_line(folder: Folder) -> str:
 
 def _rank_effects(folder: Folder, design, measures) -> list[str]:
     """Spearman correlations of each numeric designed parameter with each measure."""
-    from scipy import stats
-
     numeric = [p for p in design.parameters if p.values is None] if design else []
     if not numeric:
         return []
@@ -166,82 +166,89 @@ def _rank_effects(folder: Folder, design, measures) -> list[str]:
 
 
 def _effect_lines(folder, design, measures, comps, sens) -> list[str]:
+    """The largest effects: the design's indices (or ranks), then the pairs of points."""
     lines = ["## Largest effects", ""]
     if sens is not None and len(sens):
-        if (sens["method"] == "sobol").any():
-            lines.append(
-                "Sobol indices (Saltelli's scheme, SALib): `S1` the share of the variance of "
-                "the measure due to the parameter alone, `ST` including its interactions; "
-                "95 % bootstrap intervals, as estimated (an index is in [0, 1] and S1 <= ST: "
-                "`warning` says where an estimate is implausible beyond its interval). Every "
-                "row in `sensitivity.csv`."
-            )
-            lines += [
-                "",
-                "| measure | parameter | S1 | ST | warning |",
-                "|---|---|---|---|---|",
-            ]
-            for m in measures:
-                sub = sens[sens["measure"] == m].sort_values("ST", ascending=False)
-                for r in sub.itertuples():
-                    lines.append(
-                        f"| `{m}` | `{r.parameter}` | {_interval(r.S1, r.S1_low, r.S1_high)} "
-                        f"| {_interval(r.ST, r.ST_low, r.ST_high)} | {r.warning or ''} |"
-                    )
-        else:
-            lines.append(
-                "Morris elementary effects (SALib): `mu_star` the mean absolute change of the "
-                "measure when the parameter moves across its range, `sigma` their spread "
-                "(non-linearity and interactions); 95 % intervals."
-            )
-            lines += [
-                "",
-                "| measure | parameter | mu_star | sigma | warning |",
-                "|---|---|---|---|---|",
-            ]
-            for m in measures:
-                sub = sens[sens["measure"] == m].sort_values("mu_star", ascending=False)
-                for r in sub.itertuples():
-                    lines.append(
-                        f"| `{m}` | `{r.parameter}` "
-                        f"| {_interval(r.mu_star, r.mu_star_low, r.mu_star_high)} "
-                        f"| {_fmt(r.sigma)} | {r.warning or ''} |"
-                    )
-        missing = [m for m in measures if m not in set(sens["measure"])]
-        if missing:
-            lines += [
-                "",
-                "No indices for " + ", ".join(f"`{m}`" for m in missing) + ": the measure is "
-                "the same at every point, or some point has no value (a failed run, or a "
-                "measure that is empty in some runs: see Missing values).",
-            ]
-        lines.append("")
+        lines += _sensitivity_lines(sens, measures)
     elif design is not None and design.kind != "grid":
         lines += _rank_effects(folder, design, measures)
     pairs_matter = design is None or design.kind == "grid"  # drawn points: see the above
     if pairs_matter and comps is not None and len(comps) and comps["p_value"].notna().any():
-        top = comps.dropna(subset=["cliffs_delta"]).copy()
-        top["size"] = top["cliffs_delta"].abs()
-        top = top.sort_values(["size", "p_holm"], ascending=[False, True]).head(12)
-        lines += [
-            "Pairs of points, largest effect first (Cliff's delta = P(a > b) - P(a < b); "
-            "p-values of the test in `comparisons.csv`'s `test` column with Holm's correction "
-            "over each measure's pairs; every pair in `comparisons.csv`, its interval's "
-            "method in `ci_method`). " + _seeds_line(folder),
-            "",
-            "| measure | a | b | mean a - b [95 %] | delta | p (Holm) |",
-            "|---|---|---|---|---|---|",
-        ]
-        for r in top.itertuples():
-            lines.append(
-                f"| `{r.measure}` | {r.label_a} | {r.label_b} | "
-                f"{_interval(r.difference, r.ci_low, r.ci_high)} | {_fmt(r.cliffs_delta, 2)} "
-                f"| {_fmt(r.p_holm, 2)} |"
-            )
-        lines.append("")
+        lines += _pair_lines(folder, comps)
     if len(lines) == 2:
         lines += ["No effects to show (a single point, or a single run per point).", ""]
     return lines
+
+
+def _sensitivity_lines(sens, measures) -> list[str]:
+    """The Sobol indices or Morris effects of each measure, largest first."""
+    if (sens["method"] == "sobol").any():
+        lines = [
+            "Sobol indices (Saltelli's scheme, SALib): `S1` the share of the variance of "
+            "the measure due to the parameter alone, `ST` including its interactions; "
+            "95 % bootstrap intervals, as estimated (an index is in [0, 1] and S1 <= ST: "
+            "`warning` says where an estimate is implausible beyond its interval). Every "
+            "row in `sensitivity.csv`.",
+            "",
+            "| measure | parameter | S1 | ST | warning |",
+            "|---|---|---|---|---|",
+        ]
+        for m in measures:
+            sub = sens[sens["measure"] == m].sort_values("ST", ascending=False)
+            for r in sub.itertuples():
+                lines.append(
+                    f"| `{m}` | `{r.parameter}` | {_interval(r.S1, r.S1_low, r.S1_high)} "
+                    f"| {_interval(r.ST, r.ST_low, r.ST_high)} | {r.warning or ''} |"
+                )
+    else:
+        lines = [
+            "Morris elementary effects (SALib): `mu_star` the mean absolute change of the "
+            "measure when the parameter moves across its range, `sigma` their spread "
+            "(non-linearity and interactions); 95 % intervals.",
+            "",
+            "| measure | parameter | mu_star | sigma | warning |",
+            "|---|---|---|---|---|",
+        ]
+        for m in measures:
+            sub = sens[sens["measure"] == m].sort_values("mu_star", ascending=False)
+            for r in sub.itertuples():
+                lines.append(
+                    f"| `{m}` | `{r.parameter}` "
+                    f"| {_interval(r.mu_star, r.mu_star_low, r.mu_star_high)} "
+                    f"| {_fmt(r.sigma)} | {r.warning or ''} |"
+                )
+    missing = [m for m in measures if m not in set(sens["measure"])]
+    if missing:
+        lines += [
+            "",
+            "No indices for " + ", ".join(f"`{m}`" for m in missing) + ": the measure is "
+            "the same at every point, or some point has no value (a failed run, or a "
+            "measure that is empty in some runs: see Missing values).",
+        ]
+    return lines + [""]
+
+
+def _pair_lines(folder: Folder, comps) -> list[str]:
+    """The pairs of points with the largest Cliff's delta (at most 12)."""
+    top = comps.dropna(subset=["cliffs_delta"]).copy()
+    top["size"] = top["cliffs_delta"].abs()
+    top = top.sort_values(["size", "p_holm"], ascending=[False, True]).head(12)
+    lines = [
+        "Pairs of points, largest effect first (Cliff's delta = P(a > b) - P(a < b); "
+        "p-values of the test in `comparisons.csv`'s `test` column with Holm's correction "
+        "over each measure's pairs; every pair in `comparisons.csv`, its interval's "
+        "method in `ci_method`). " + _seeds_line(folder),
+        "",
+        "| measure | a | b | mean a - b [95 %] | delta | p (Holm) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in top.itertuples():
+        lines.append(
+            f"| `{r.measure}` | {r.label_a} | {r.label_b} | "
+            f"{_interval(r.difference, r.ci_low, r.ci_high)} | {_fmt(r.cliffs_delta, 2)} "
+            f"| {_fmt(r.p_holm, 2)} |"
+        )
+    return lines + [""]
 
 
 def _missing_lines(folder: Folder, design, measures) -> list[str]:
@@ -292,8 +299,6 @@ def _bound_lines(folder: Folder, measures) -> list[str]:
 
 # --- figures --------------------------------------------------------------------------------
 def _interval_figure(summary, m: str):
-    from ..figures.core import new_figure
-
     sub = summary[summary["measure"] == m].dropna(subset=["mean"])
     if sub.empty:
         return None
@@ -320,8 +325,6 @@ def _interval_figure(summary, m: str):
 
 
 def _design_figure(folder: Folder, design, m: str):
-    from ..figures.core import new_figure
-
     params = list(design.parameters)
     runs = folder.runs.merge(folder.points, on="point_id", how="left")
     y = runs[m].to_numpy(float)
@@ -371,8 +374,6 @@ def _category(text: str, code: dict) -> float:
 
 
 def _sensitivity_figure(sens, measures):
-    from ..figures.core import new_figure
-
     if sens is None or sens.empty:
         return None
     ms = [m for m in measures if m in set(sens["measure"])]
@@ -416,49 +417,9 @@ def write_report(
     folder: Folder, design, measures, summary, comps, sens, seed: int
 ) -> dict[str, Path]:
     """Draw the figures and write ``report.md``; return the files."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     out = folder.path
-    figures: list[tuple[str, Path]] = []
-
-    def save(fig, name: str) -> None:
-        if fig is None:
-            return
-        path = subfolder(out, "figures") / f"{name}.png"  # a real folder, never a link
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
-        write_atomic(path, buf.getvalue(), sync=False)
-        figures.append((name, path))
-
-    save(_sensitivity_figure(sens, measures), "analysis_sensitivity")
-    for m in measures:
-        if design is not None and design.kind != "grid":
-            save(_design_figure(folder, design, m), f"analysis_{m}")
-        else:
-            save(_interval_figure(summary, m), f"analysis_{m}")
-    c = folder.content or {}
-    n_ok = len(folder.runs)
-    lines = [
-        f"# Analysis of {c.get('name', out.name)}",
-        "",
-        f"Results folder `{out}`: {n_ok} completed run(s)"
-        + (f", {folder.failed} failed (left out)" if folder.failed else "")
-        + f", {len(folder.points)} point(s). Written by `culture-sim analyse` from the folder "
-        f"alone (seed {seed}); the tables beside this file hold every number.",
-        "",
-    ]
-    if folder.state:
-        resume = (
-            f" Complete it with `culture-sim run SCENARIO --out {out} --resume`, then analyse "
-            "it again."
-            if folder.state.startswith("incomplete")
-            else ""
-        )
-        lines += [
-            f"**Note:** {folder.state}; the numbers below cover the runs recorded.{resume}",
-            "",
-        ]
+    figures = _save_figures(folder, design, measures, summary, sens)
+    lines = _header_lines(folder, seed)
     lines += _design_lines(folder, design)
     lines += ["## Measures", "", "| measure | bounds | meaning |", "|---|---|---|"]
     lines += [f"| `{m}` | {_bounds(m)} | {measure_of(m).meaning} |" for m in measures]
@@ -476,3 +437,54 @@ def write_report(
     files = {"report": report}
     files.update({name: path for name, path in figures})
     return files
+
+
+def _save_figures(folder: Folder, design, measures, summary, sens) -> list[tuple[str, Path]]:
+    """Draw and write the report's figures into ``figures/``: ``[(name, path)]``."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    figures: list[tuple[str, Path]] = []
+
+    def save(fig, name: str) -> None:
+        if fig is None:
+            return
+        path = subfolder(folder.path, "figures") / f"{name}.png"  # a real folder, never a link
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        write_atomic(path, buf.getvalue(), sync=False)
+        figures.append((name, path))
+
+    save(_sensitivity_figure(sens, measures), "analysis_sensitivity")
+    for m in measures:
+        if design is not None and design.kind != "grid":
+            save(_design_figure(folder, design, m), f"analysis_{m}")
+        else:
+            save(_interval_figure(summary, m), f"analysis_{m}")
+    return figures
+
+
+def _header_lines(folder: Folder, seed: int) -> list[str]:
+    """The report's title, what it covers and, for a folder not finished, a note."""
+    out, c = folder.path, folder.content or {}
+    lines = [
+        f"# Analysis of {c.get('name', out.name)}",
+        "",
+        f"Results folder `{out}`: {len(folder.runs)} completed run(s)"
+        + (f", {folder.failed} failed (left out)" if folder.failed else "")
+        + f", {len(folder.points)} point(s). Written by `culture-sim analyse` from the folder "
+        f"alone (seed {seed}); the tables beside this file hold every number.",
+        "",
+    ]
+    if folder.state:
+        resume = (
+            f" Complete it with `culture-sim run SCENARIO --out {out} --resume`, then analyse "
+            "it again."
+            if folder.state.startswith("incomplete")
+            else ""
+        )
+        lines += [
+            f"**Note:** {folder.state}; the numbers below cover the runs recorded.{resume}",
+            "",
+        ]
+    return lines

@@ -114,9 +114,6 @@ def fidelity_distance(res: Results):
 def diffusion_graph(res: Results):
     """The first run's graph coloured by acquisition exposure and by final tradition."""
     import networkx as nx
-    from matplotlib import colormaps
-    from matplotlib.colors import Normalize
-    from matplotlib.lines import Line2D
 
     ex = res.exposures
     if "acquired" not in ex.columns or "tradition" not in ex.columns:
@@ -135,37 +132,55 @@ def diffusion_graph(res: Results):
         others = [v for v in graph.nodes if v not in set(demos)]
         keep = set(demos) | set(rng.choice(others, MAX_NODES - len(demos), replace=False))
         graph = graph.subgraph(keep).copy()
-    acq = rows[(rows["role"] == "imitator") & (rows["acquired"].astype(str) == "True")]
-    first = acq.groupby("agent")["exposure"].min().to_dict()
-    last = rows[rows["exposure"] == rows.groupby("agent")["exposure"].transform("max")]
-    final = dict(zip(last["agent"], last["tradition"], strict=True))
-    seeded = list(dict.fromkeys(rows.loc[rows["role"] == "demonstrator", "tradition"]))
     pos = (
         res.spring_positions(graph)  # the network figure's, when it drew the same graph
         if graph.number_of_nodes() <= 300
         else nx.circular_layout(graph)
     )
-    top = int(rows["exposure"].max())
-    cmap, norm = colormaps["viridis"], Normalize(0, max(top, 1))
+    named = MAX_NAMED_NODES >= graph.number_of_nodes() > 30  # names: a larger drawing
+    fig, axes = new_figure(1, 2, width=15.0 if named else 10.0, height=7.0 if named else 4.8)
+    _acquisition_panel(axes[0], fig, rows, graph, pos, demos)
+    _tradition_panel(axes[1], rows, graph, pos, demos)
+    note = f" (a random sample of {graph.number_of_nodes()} of {n} nodes)" if sampled else ""
+    if res.sample is not None:
+        note = f" (the {graph.number_of_nodes()} arms nearest the demonstrators, of {n:,})"
+    suptitle(fig, figure_title(res, f"diffusion over the graph, run {run_id}{note}", sampled=False))
+    return fig
+
+
+def _acquisition_panel(ax, fig, rows, graph, pos, demos: list) -> None:
+    """The graph coloured by the exposure in which each imitator first acquired a tradition."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    acq = rows[(rows["role"] == "imitator") & (rows["acquired"].astype(str) == "True")]
+    first = acq.groupby("agent")["exposure"].min().to_dict()
+    cmap, norm = colormaps["viridis"], Normalize(0, max(int(rows["exposure"].max()), 1))
     when = {
         v: ("black" if v in demos else (cmap(norm(first[v])) if v in first else "0.85"))
         for v in graph.nodes
     }
+    draw_graph(ax, graph, pos, node_colors=when, highlight=demos)
+    fig.colorbar(
+        ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.7, label="acquisition exposure"
+    )
+    ax.set_title("acquisition exposure (grey: never; ringed: demonstrators)", fontsize=8)
+
+
+def _tradition_panel(ax, rows, graph, pos, demos: list) -> None:
+    """The graph coloured by each arm's tradition in its last exposure."""
+    from matplotlib.lines import Line2D
+
+    last = rows[rows["exposure"] == rows.groupby("agent")["exposure"].transform("max")]
+    final = dict(zip(last["agent"], last["tradition"], strict=True))
+    seeded = list(dict.fromkeys(rows.loc[rows["role"] == "demonstrator", "tradition"]))
     tcol = {t: agent_color(k) for k, t in enumerate(seeded)}
     what = {v: tcol.get(final.get(v), "0.85") for v in graph.nodes}
-    named = MAX_NAMED_NODES >= graph.number_of_nodes() > 30  # names: a larger drawing
-    fig, axes = new_figure(1, 2, width=15.0 if named else 10.0, height=7.0 if named else 4.8)
-    draw_graph(axes[0], graph, pos, node_colors=when, highlight=demos)
-    draw_graph(axes[1], graph, pos, node_colors=what, highlight=demos)
-    from matplotlib.cm import ScalarMappable
-
-    fig.colorbar(
-        ScalarMappable(norm=norm, cmap=cmap), ax=axes[0], shrink=0.7, label="acquisition exposure"
-    )
-    axes[0].set_title("acquisition exposure (grey: never; ringed: demonstrators)", fontsize=8)
+    draw_graph(ax, graph, pos, node_colors=what, highlight=demos)
     handles = [Line2D([], [], ls="", marker="o", color=c, label=t) for t, c in tcol.items()]
     handles.append(Line2D([], [], ls="", marker="o", color="0.85", label="none (emergent)"))
-    axes[1].legend(
+    ax.legend(
         handles=handles,
         fontsize=7,
         title="final tradition",
@@ -173,9 +188,4 @@ def diffusion_graph(res: Results):
         loc="upper left",
         bbox_to_anchor=(1.0, 1.0),
     )
-    axes[1].set_title("final tradition", fontsize=8)
-    note = f" (a random sample of {graph.number_of_nodes()} of {n} nodes)" if sampled else ""
-    if res.sample is not None:
-        note = f" (the {graph.number_of_nodes()} arms nearest the demonstrators, of {n:,})"
-    suptitle(fig, figure_title(res, f"diffusion over the graph, run {run_id}{note}", sampled=False))
-    return fig
+    ax.set_title("final tradition", fontsize=8)

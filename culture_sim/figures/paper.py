@@ -302,27 +302,10 @@ def population_figure(
     """
     run = int(ticks.run_id.min()) if run_id is None else run_id
     rows = exposures[exposures.run_id == run]
-    agents = list(graph.nodes)
-    n = len(agents)
-    if layout == "ring":
-        # clockwise from the top, so that each arm's model (the previous one) is the arm
-        # counter-clockwise from it, as in the paper; positions in figure fractions
-        size = 7.0 if n > 3 else 5.4
-        fig = Figure(figsize=(size, size))
-        w = h = 0.25 if n > 3 else 0.34
-        angles = np.pi / 2 - 2 * np.pi * np.arange(n) / n
-        radius = 0.5 - w / 2 - 0.06
-        centres = {
-            a: np.array([0.5 + radius * np.cos(t), 0.47 + radius * np.sin(t)])
-            for a, t in zip(agents, angles, strict=True)
-        }
-    else:
-        fig = Figure(figsize=(2.4 * n, 2.8))
-        w, h = 0.8 / n, 0.8 * 2.4 * n / 2.8 / n
-        centres = {a: np.array([(k + 0.5) / n, 0.45]) for k, a in enumerate(agents)}
+    fig, centres, (w, h) = _population_layout(list(graph.nodes), layout)
     last = rows.groupby("agent").exposure.max()
     run_ticks = ticks[ticks.run_id == run]  # filtered once, not per arm
-    for a in agents:
+    for a in graph.nodes:
         e = exposure.get(a) if isinstance(exposure, dict) else exposure
         e = int(last[a]) if e is None else int(e)
         lengths = agent_lengths(rows, run, a, e)
@@ -338,25 +321,49 @@ def population_figure(
             draw_arm(ax, lengths, state, linewidth=1.2, joint_size=5)
         ax.set_title(f"{a} [{'|'.join(f'{v:g}' for v in lengths)}]", fontsize=7, pad=2)
     for u, v in graph.edges:
-        p, q = centres[u], centres[v]
-        d = q - p
-        # leave each box along the line between the centres (boxes are w x h)
-        k = 0.5 / max(abs(d[0]) / w, abs(d[1]) / h)
-        start, stop = p + d * (k + 0.01), q - d * (k + 0.01)
-        fig.add_artist(
-            FancyArrowPatch(
-                tuple(start),
-                tuple(stop),
-                transform=fig.transFigure,
-                arrowstyle="-|>",
-                mutation_scale=14,
-                color="0.25",
-                lw=1.4,
-            )
-        )
+        _box_arrow(fig, centres[u], centres[v], w, h)
     if title:
         fig.suptitle(title, fontsize=9)
     return fig
+
+
+def _population_layout(agents: list, layout: str) -> tuple[Figure, dict, tuple[float, float]]:
+    """``(figure, {agent: box centre}, (box width, height))`` in figure fractions.
+
+    ``ring``: clockwise from the top, so that each arm's model (the previous one) is the arm
+    counter-clockwise from it, as in the paper; ``chain``: left to right.
+    """
+    n = len(agents)
+    if layout == "ring":
+        size = 7.0 if n > 3 else 5.4
+        w = h = 0.25 if n > 3 else 0.34
+        angles = np.pi / 2 - 2 * np.pi * np.arange(n) / n
+        radius = 0.5 - w / 2 - 0.06
+        centres = {
+            a: np.array([0.5 + radius * np.cos(t), 0.47 + radius * np.sin(t)])
+            for a, t in zip(agents, angles, strict=True)
+        }
+        return Figure(figsize=(size, size)), centres, (w, h)
+    centres = {a: np.array([(k + 0.5) / n, 0.45]) for k, a in enumerate(agents)}
+    return Figure(figsize=(2.4 * n, 2.8)), centres, (0.8 / n, 0.8 * 2.4 * n / 2.8 / n)
+
+
+def _box_arrow(fig: Figure, p: np.ndarray, q: np.ndarray, w: float, h: float) -> None:
+    """An arrow from the box centred at ``p`` to the one at ``q`` (boxes ``w`` x ``h``)."""
+    d = q - p
+    k = 0.5 / max(abs(d[0]) / w, abs(d[1]) / h)  # leave each box along the line between centres
+    start, stop = p + d * (k + 0.01), q - d * (k + 0.01)
+    fig.add_artist(
+        FancyArrowPatch(
+            tuple(start),
+            tuple(stop),
+            transform=fig.transFigure,
+            arrowstyle="-|>",
+            mutation_scale=14,
+            color="0.25",
+            lw=1.4,
+        )
+    )
 
 
 # --- culture-sim plot: the paper figure of a paper results folder -----------------------------

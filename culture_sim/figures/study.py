@@ -398,7 +398,15 @@ def study_diversity(res: Results):
     emergent = emergent_behaviours(res)
     ncols = 3 if emergent is not None else 2
     fig, axes = new_figure(1, ncols, width=4.2 * ncols, height=3.8)
-    ax, axc = axes[0], axes[1]
+    _within_runs_panels(axes[0], axes[1], runs, labels)
+    if emergent is not None:
+        _across_runs_panel(axes[2], runs, labels, emergent)
+    suptitle(fig, figure_title(res, "traditions and diversity"), 12)
+    return fig
+
+
+def _within_runs_panels(ax, axc, runs, labels: dict) -> None:
+    """Each run's traditions (``ax``) and consensus (``axc``) by point, with mean intervals."""
     for k, key in enumerate(labels.values()):
         sel = runs["point"] == key
         for a, col in ((ax, "traditions"), (axc, "consensus")):
@@ -423,36 +431,36 @@ def study_diversity(res: Results):
         a.set_title(what, fontsize=9)
         a.grid(axis="y", alpha=0.3)
     axc.set_ylim(0, 1.05)
-    if emergent is not None:
-        axr = axes[2]
-        behaviours, simpson = [], []
-        for key in labels.values():
-            ids = runs.loc[runs["point"] == key, "run_id"].astype(int)
-            d = measures.diversity_over_runs([emergent.get(int(i), []) for i in ids])
-            behaviours.append(d["behaviours"] or 0)
-            simpson.append(d["diversity_simpson"] if d["diversity_simpson"] is not None else np.nan)
-        x = np.arange(len(labels))
-        axr.bar(x - 0.2, behaviours, 0.4, color="C0", label="distinct emergent behaviours")
-        axr.set_ylabel("distinct emergent behaviours over runs")
-        axs = axr.twinx()
-        axs.bar(x + 0.2, simpson, 0.4, color="C1", label="Gini-Simpson over runs")
-        axs.set_ylim(0, 1.05)
-        axs.set_ylabel("Gini-Simpson diversity over runs")
-        axr.set_xticks(x, list(labels.values()), rotation=20, fontsize=8)
-        axr.set_title("across replicates (dominant behaviour of each run)", fontsize=9)
-        h1, l1 = axr.get_legend_handles_labels()
-        h2, l2 = axs.get_legend_handles_labels()
-        axr.legend(
-            h1 + h2,
-            l1 + l2,
-            fontsize=7,
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.18),
-            ncol=2,
-            frameon=False,
-        )
-    suptitle(fig, figure_title(res, "traditions and diversity"), 12)
-    return fig
+
+
+def _across_runs_panel(axr, runs, labels: dict, emergent: dict) -> None:
+    """The distinct emergent behaviours over each point's runs, and their Gini-Simpson."""
+    behaviours, simpson = [], []
+    for key in labels.values():
+        ids = runs.loc[runs["point"] == key, "run_id"].astype(int)
+        d = measures.diversity_over_runs([emergent.get(int(i), []) for i in ids])
+        behaviours.append(d["behaviours"] or 0)
+        simpson.append(d["diversity_simpson"] if d["diversity_simpson"] is not None else np.nan)
+    x = np.arange(len(labels))
+    axr.bar(x - 0.2, behaviours, 0.4, color="C0", label="distinct emergent behaviours")
+    axr.set_ylabel("distinct emergent behaviours over runs")
+    axs = axr.twinx()
+    axs.bar(x + 0.2, simpson, 0.4, color="C1", label="Gini-Simpson over runs")
+    axs.set_ylim(0, 1.05)
+    axs.set_ylabel("Gini-Simpson diversity over runs")
+    axr.set_xticks(x, list(labels.values()), rotation=20, fontsize=8)
+    axr.set_title("across replicates (dominant behaviour of each run)", fontsize=9)
+    h1, l1 = axr.get_legend_handles_labels()
+    h2, l2 = axs.get_legend_handles_labels()
+    axr.legend(
+        h1 + h2,
+        l1 + l2,
+        fontsize=7,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.18),
+        ncol=2,
+        frameon=False,
+    )
 
 
 def _bands_by_exposure(per_run, res: Results, column: str):

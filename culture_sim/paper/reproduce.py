@@ -26,7 +26,6 @@ import concurrent.futures as cf
 import contextlib
 import csv
 import os
-import platform
 import shutil
 import threading
 import time
@@ -41,12 +40,15 @@ from ..figures import paper as pf
 from ..scenario.errors import ScenarioError
 from ..scenario.load import load_scenario
 from .claims import analyse as analyse_claim
+from .report import write_report
 from .studies import STUDY_SECTIONS
 from .verdicts import (
+    CHECK_SEEDS,
     EXPERIMENTS,
     NOT_REPRODUCED,
     PARTLY,
     REPRODUCED,
+    SEED_CHECKED,
     STUDIES,
     Claim,
     Experiment,
@@ -126,12 +128,6 @@ def load_paper_scenario(
         # a fresh validation (model_copy would keep the scenario's cached run list)
         scenario = type(scenario).model_validate(dict(scenario.model_dump(mode="json"), **update))
     return scenario
-
-
-#: Experiments rerun under other master seeds, to show whether their verdict depends on it.
-SEED_CHECKED = ("s7_1", "s7_2", "s7_3")
-#: The other master seeds.
-CHECK_SEEDS = (1001, 1002, 1003)
 
 
 def _sweeps(exp: Experiment) -> list[tuple[str, int | None]]:
@@ -265,54 +261,25 @@ def _drive_sweeps(
     sweeps as interrupted (resumable) before it is raised here.
     """
     seeds = {(e.key, name): seed for e, _ in order for name, seed in _sweeps(e)}
-    left = {e.key: len(_sweeps(e)) for e, _ in order}
-    started: dict[str, float] = {}
-    times: dict[str, float] = {}
-    summaries: dict[str, object] = {}
-    todo = iter(order)
-    lock = threading.Lock()
-    errors: list[BaseException] = []
 
-    def drive() -> None:
-        while True:
-            with lock:
-                task = None if errors else next(todo, None)
-                if task is None:
-                    return
-                exp, name = task
-                started.setdefault(exp.key, time.monotonic())
-            try:
-                summary = _run_sweep(
-                    exp,
-                    name,
-                    seeds[exp.key, name],
-                    out,
-                    quick=quick,
-                    executor=pool,
-                    engine=engine,
-                    directory=directory,
-                    workers=None,
-                )
-                with lock:
-                    if name == exp.key:
-                        summaries[exp.key] = summary
-                    left[exp.key] -= 1
-                    last = left[exp.key] == 0
-                    if last:
-                        times[exp.key] = time.monotonic() - started[exp.key]
-                        _log_sweep(log, exp.key, summaries[exp.key], times[exp.key])
-                if last:
-                    then(exp)
-            except BaseException as exc:  # noqa: BLE001 - raised again in the calling thread
-                with lock:
-                    errors.append(exc)
-                return
+    def run(exp: Experiment, name: str):
+        return _run_sweep(
+            exp,
+            name,
+            seeds[exp.key, name],
+            out,
+            quick=quick,
+            executor=pool,
+            engine=engine,
+            directory=directory,
+            workers=None,
+        )
 
+    driver = _SweepDriver(order, run, then, log)
     threads = [
-        threading.Thread(target=drive, name=f"culture-sim-reproduce-{k}", daemon=True)
+        threading.Thread(target=driver.drive, name=f"culture-sim-reproduce-{k}", daemon=True)
         for k in range(max(1, drivers))
     ]
-
     for t in threads:
         t.start()
     with stop_on_signals():
@@ -325,9 +292,55 @@ def _drive_sweeps(
             for t in threads:
                 t.join()
             raise
-    if errors:
-        raise errors[0]
-    return times
+    if driver.errors:
+        raise driver.errors[0]
+    return driver.times
+
+
+class _SweepDriver:
+    """What the threads of :func:`_drive_sweeps` share: the sweeps left, times and errors.
+
+    Each thread runs :meth:`drive`; the first error stops every thread before its next sweep.
+    """
+
+    def __init__(self, order, run: Callable, then: Callable, log: Callable):
+        self.todo = iter(order)
+        self.run, self.then, self.log = run, then, log
+        self.left = {e.key: len(_sweeps(e)) for e, _ in order}
+        self.started: dict[str, float] = {}
+        self.times: dict[str, float] = {}
+        self.summaries: dict[str, object] = {}
+        self.errors: list[BaseException] = []
+        self.lock = threading.Lock()
+
+    def drive(self) -> None:
+        """Run sweeps one after the other until none is left or one failed."""
+        while True:
+            with self.lock:
+                task = None if self.errors else next(self.todo, None)
+                if task is None:
+                    return
+                exp, name = task
+                self.started.setdefault(exp.key, time.monotonic())
+            try:
+                if self.ended(exp, name, self.run(exp, name)):
+                    self.then(exp)
+            except BaseException as exc:  # noqa: BLE001 - raised again in the calling thread
+                with self.lock:
+                    self.errors.append(exc)
+                return
+
+    def ended(self, exp: Experiment, name: str, summary) -> bool:
+        """Count a sweep of ``exp`` done; whether it was the experiment's last (then logged)."""
+        with self.lock:
+            if name == exp.key:
+                self.summaries[exp.key] = summary
+            self.left[exp.key] -= 1
+            if self.left[exp.key]:
+                return False
+            self.times[exp.key] = time.monotonic() - self.started[exp.key]
+            _log_sweep(self.log, exp.key, self.summaries[exp.key], self.times[exp.key])
+            return True
 
 
 def analyse(key: str, tables: dict, fig_dir: Path, others: Sequence = ()) -> Claim:
@@ -370,84 +383,6 @@ def _done(value) -> cf.Future:
     fut: cf.Future = cf.Future()
     fut.set_result(value)
     return fut
-
-
-# --- the report ------------------------------------------------------------------------------
-def write_report(
-    claims: list[Claim],
-    path: Path,
-    fig_dir: Path,
-    *,
-    quick: bool,
-    times: dict,
-    total: float,
-    workers: int,
-    results: Path,
-    engine: str = "auto",
-    load: tuple[float, float] | None = None,
-    sections: Sequence[list[str]] = (),
-) -> None:
-    """Write the markdown report (figures are referenced relative to it).
-
-    ``load``: the 1-minute load average at the start and at the end, printed with the time
-    (a busy machine's time is not a quiet one's). ``sections``: the studies' sections
-    (:data:`STUDY_SECTIONS`), after the paper's claims.
-    """
-    rel = os.path.relpath(fig_dir, path.parent)
-    lines = [
-        "# Reproducing *Towards robot cultures?* (Alissandrakis, Nehaniv & Dautenhahn 2004)",
-        "",
-        "Generated by `culture-sim reproduce" + (" --quick" if quick else "") + "` "
-        "(`culture_sim/paper/reproduce.py`); do not edit by hand, regenerate it. The scenarios are "
-        "`scenarios/paper/*.yaml` (each commented with the section and figure it reproduces); "
-        f"the tables are in `{results}/<experiment>/`. Each verdict is computed from the "
-        "numbers by the rule printed with it.",
-        "",
-        f"**Time:** {total:.0f} s wall clock for the whole reproduction ({workers} worker "
-        f"processes, {os.cpu_count()} cores, Python {platform.python_version()}, model engine "
-        f"{engine}"
-        + (f"; load average {load[0]:.1f} at the start, {load[1]:.1f} at the end" if load else "")
-        + "): "
-        + ", ".join(f"{k} {v:.0f} s" for k, v in times.items())
-        + f" (§7.1-7.3 include "
-        f"their reruns under the master seeds {', '.join(map(str, CHECK_SEEDS))}).",
-        "",
-        "| claim | verdict |",
-        "|---|---|",
-    ]
-    lines += [f"| {c.title} | **{c.verdict}** |" for c in claims]
-    lines.append("")
-    for c in claims:
-        lines += [f"## {c.title}", "", f"**Paper.** {c.paper}", "", "**Measured.**", ""]
-        lines += c.measured
-        lines += ["", f"**Rule.** {c.rule}", "", f"**Verdict: {c.verdict}.**", ""]
-        if c.differences:
-            lines += ["**Where we differ, and why.**", ""]
-            lines += [f"- {d}" for d in c.differences]
-            lines.append("")
-        for name, caption in c.figures:
-            lines += [f"![{caption}]({rel}/{name})", "", f"*{caption}*", ""]
-    lines += [
-        "## Choices",
-        "",
-        "- §7.1-7.3: two imitators in one run watch the same model, as the paper describes "
-        '("two imitating agents trying to imitate a model agent"); they do not interact and '
-        "draw their random proposals from separate columns of the run's uniforms, so this is "
-        "equivalent to a sweep but pairs the conditions within each run.",
-        "- §8.1: generational protocol: each imitator learns from its model's finished "
-        "behaviour (a demonstration exposure, library actions only), the design of "
-        "transmission-chain studies; the figures show each arm's learned behaviour, which is "
-        "what this measures without the exploration noise of a still-learning model.",
-        "- The paper gives neither the looseness nor the synchronisation of §7.4 and §8; we "
-        "use §7's (looseness 0.1, synchronised) for §7.4 and the chains, and no "
-        "synchronisation for the rings as §8.2 says. Runs per experiment: 10 seeds where "
-        "the paper shows one run.",
-        "",
-    ]
-    for section in sections:
-        lines += section
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines))
 
 
 def _engine_name(engine: str | None) -> str:
@@ -493,58 +428,20 @@ def reproduce(
     load0 = _load_average()
     print(f"culture-sim reproduce: {len(exps)} experiments into {out}/")
     fig_dir.mkdir(parents=True, exist_ok=True)
-    times: dict = {}
-    with contextlib.ExitStack() as stack:
-        pool = None
-        if workers > 1:
-            pool = stack.enter_context(process_pool(workers))
-        # Each experiment's analysis goes to the pool as soon as its runs are done, so that
-        # it is drawn while the next experiments run (the analyses are independent).
-        analyses: dict[str, cf.Future] = {}
-
-        def analyse_later(e: Experiment) -> None:
-            step = analyse_study if e in STUDIES else analyse_experiment
-            if pool is None:
-                analyses[e.key] = _done(step(e.key, out, fig_dir))
-            else:
-                analyses[e.key] = pool.submit(step, e.key, out, fig_dir)
-
-        if analyse_only:
-            for e in exps:
-                analyse_later(e)
-        elif pool is None:
-            for e in exps:
-                times.update(
-                    run_experiments(
-                        [e], out, quick=quick, engine=engine, directory=scenarios, workers=1
-                    )
-                )
-                analyse_later(e)
-        else:
-            order = sweep_order(exps, quick=quick, directory=scenarios)
-            times.update(
-                _drive_sweeps(
-                    order,
-                    out,
-                    pool,
-                    analyse_later,
-                    quick=quick,
-                    engine=engine,
-                    directory=scenarios,
-                    drivers=workers,
-                )
-            )
-            times = {e.key: times[e.key] for e in exps}  # the report's order
+    with process_pool(workers) if workers > 1 else contextlib.nullcontext() as pool:
+        times, analyses = _run_and_analyse(
+            exps,
+            out,
+            fig_dir,
+            pool,
+            quick=quick,
+            engine=engine,
+            scenarios=scenarios,
+            analyse_only=analyse_only,
+            workers=workers,
+        )
         t_runs = time.monotonic() - t0
-        claims, sections = [], []
-        for e in exps:
-            fut = analyses[e.key]
-            if e in STUDIES:
-                sections.append(fut.result())
-                print(f"  {e.title}: section written")
-                continue
-            claims.append(fut.result())
-            print(f"  {claims[-1].title}: {claims[-1].verdict}")
+        claims, sections = _analysed(exps, analyses)
     times["analysis and figures after the last run"] = time.monotonic() - t0 - t_runs
     write_report(
         claims,
@@ -561,6 +458,76 @@ def reproduce(
     )
     print(f"culture-sim reproduce: report {report} ({time.monotonic() - t0:.0f} s)")
     return 1 if any(_has_failed_runs(out / e.key / "runs.csv") for e in exps) else 0
+
+
+def _run_and_analyse(
+    exps: Sequence[Experiment],
+    out: Path,
+    fig_dir: Path,
+    pool: cf.Executor | None,
+    *,
+    quick: bool,
+    engine: str | None,
+    scenarios: str | Path | None,
+    analyse_only: bool,
+    workers: int,
+) -> tuple[dict, dict[str, cf.Future]]:
+    """Run the experiments' sweeps; ``({key: wall seconds}, {key: its analysis})``.
+
+    Each experiment's analysis goes to the pool as soon as its runs are done, so that it is
+    drawn while the next experiments run (the analyses are independent). Without a pool,
+    one experiment after the other in this process; ``analyse_only``: no runs.
+    """
+    analyses: dict[str, cf.Future] = {}
+
+    def analyse_later(e: Experiment) -> None:
+        step = analyse_study if e in STUDIES else analyse_experiment
+        if pool is None:
+            analyses[e.key] = _done(step(e.key, out, fig_dir))
+        else:
+            analyses[e.key] = pool.submit(step, e.key, out, fig_dir)
+
+    times: dict = {}
+    if analyse_only:
+        for e in exps:
+            analyse_later(e)
+    elif pool is None:
+        for e in exps:
+            runs = run_experiments(
+                [e], out, quick=quick, engine=engine, directory=scenarios, workers=1
+            )
+            times.update(runs)
+            analyse_later(e)
+    else:
+        order = sweep_order(exps, quick=quick, directory=scenarios)
+        times.update(
+            _drive_sweeps(
+                order,
+                out,
+                pool,
+                analyse_later,
+                quick=quick,
+                engine=engine,
+                directory=scenarios,
+                drivers=workers,
+            )
+        )
+        times = {e.key: times[e.key] for e in exps}  # the report's order
+    return times, analyses
+
+
+def _analysed(exps: Sequence[Experiment], analyses: dict[str, cf.Future]) -> tuple[list, list]:
+    """``(claims, sections)``: the experiments' claims and the studies' sections, in order."""
+    claims, sections = [], []
+    for e in exps:
+        fut = analyses[e.key]
+        if e in STUDIES:
+            sections.append(fut.result())
+            print(f"  {e.title}: section written")
+            continue
+        claims.append(fut.result())
+        print(f"  {claims[-1].title}: {claims[-1].verdict}")
+    return claims, sections
 
 
 def _has_failed_runs(runs_csv: Path) -> bool:

@@ -22,6 +22,8 @@ __all__ = [
     "MOST",
     "SOME",
     "share_rule",
+    "SEED_CHECKED",
+    "CHECK_SEEDS",
     "listed",
 ]
 
@@ -123,6 +125,12 @@ STUDIES: list[Experiment] = [
         folder="studies",
     ),
 ]
+
+
+#: Experiments rerun under other master seeds, to show whether their verdict depends on it.
+SEED_CHECKED = ("s7_1", "s7_2", "s7_3")
+#: The other master seeds.
+CHECK_SEEDS = (1001, 1002, 1003)
 
 
 @dataclass
