@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import textwrap
 
+import networkx as nx
 import numpy as np
 
 from .core import figure, figure_title, new_figure, suptitle
@@ -215,8 +216,6 @@ def network(res: Results):
     An arrow ``u -> v`` means v observes u; widths show how often v attended to u, colours the
     joint count; demonstrators are ringed.
     """
-    import networkx as nx
-
     run_id = int(res.exposures["run_id"].min())
     first, graph = graph_records(res)
     if graph is None:  # who attended to whom, from the records

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import importlib
+import io
 import multiprocessing
 import sys
 import textwrap
@@ -232,8 +233,6 @@ def png_bytes(fig) -> bytes:
     draw and gives the same pixels. zlib level 1 instead of Pillow's default 6: the same
     image, written faster (a larger file).
     """
-    import io
-
     import matplotlib.image
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import networkx as nx
 import numpy as np
 
 from ..batch.frames import read_table
@@ -113,8 +114,6 @@ def fidelity_distance(res: Results):
 @figure("diffusion_graph")
 def diffusion_graph(res: Results):
     """The first run's graph coloured by acquisition exposure and by final tradition."""
-    import networkx as nx
-
     ex = res.exposures
     if "acquired" not in ex.columns or "tradition" not in ex.columns:
         return None

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 
+import networkx as nx
 import numpy as np
+
+from ..rabit.arm import forward_kinematics
 
 __all__ = [
     "MAX_NAMED_NODES",
@@ -112,8 +115,6 @@ def draw_arm(
     from matplotlib.collections import LineCollection
     from matplotlib.colors import to_rgba
 
-    from ..rabit.arm import forward_kinematics
-
     pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)]) + np.asarray(at, float)
     ax.add_collection(
         LineCollection(
@@ -202,8 +203,6 @@ def graph_layout(
     :meth:`~culture_sim.figures.results.Results.spring_positions`, which keeps it for the
     other figures of the same graph).
     """
-    import networkx as nx
-
     nodes = list(graph.nodes)
     n = len(nodes)
     if n == 0:

@@ -14,7 +14,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import networkx as nx
 import numpy as np
+import pandas as pd
+
+from ..batch.frames import read_table
+from ..batch.manifest import read_manifest
+from ..scenario.design import point_labels
 
 __all__ = [
     "FIGURE_ARMS",
@@ -134,8 +140,6 @@ class Results:
 
     def _labels(self) -> dict[tuple, str]:
         """Point (its swept values, NaN as None) -> label."""
-        from ..scenario.design import point_labels
-
         points = self.points()
         table = self.points_table
         if table is not None and "point_id" in self.exposures and "label" in table:
@@ -157,8 +161,6 @@ class Results:
         The graph figures (``network``, ``diffusion_graph``) draw the same graph
         (:func:`graph_records`); its layout is the costliest part of either.
         """
-        import networkx as nx
-
         key = ("spring", seed)
         got = self._cache.get(key)
         if got is None or got[0] is not graph:
@@ -196,11 +198,6 @@ def load_results(out_dir: str | Path) -> Results:
     (:attr:`Results.neighbourhood`): a first pass reads four columns, the second parses the
     chosen rows only.
     """
-    import pandas as pd
-
-    from ..batch.frames import read_table
-    from ..batch.manifest import read_manifest
-
     out = Path(out_dir)
 
     def table(name: str, **kw):
@@ -256,8 +253,6 @@ def _sample_arms(res: Results, narrow):
         ``None`` (every arm is drawn), or two boolean row masks over the table: the rows of
         the sampled arms, and the first run's rows of the arms nearest the demonstrators.
     """
-    import pandas as pd
-
     arms, seed = _figure_options(res)
     agents = pd.unique(narrow["agent"])
     if len(agents) <= arms:

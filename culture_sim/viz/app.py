@@ -26,6 +26,7 @@ import solara  # the [viz] extra
 from mesa.visualization import SolaraViz
 
 from ..alice.settings import AliceSettings
+from ..scenario.load import load_scenario
 from .components import ArmsView, EmergenceView, ErrorView, GraphView, StatusView
 from .guard import OwnAddressOnly
 from .view import ENV_SCENARIO, ViewModel, alice_defaults
@@ -150,8 +151,6 @@ def serve(path, host: str = "127.0.0.1", port: int = 8765, *, log_level: str = "
     with the scenario layer's message and no server.
     """
     path = Path(path).resolve()
-    from ..scenario.load import load_scenario
-
     load_scenario(path)
     os.environ[ENV_SCENARIO] = str(path)
     os.environ["SOLARA_APP"] = "culture_sim.viz.app"

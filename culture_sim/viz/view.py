@@ -34,7 +34,10 @@ from .. import measures
 from ..alice.settings import AliceSettings
 from ..figures.draw import graph_layout
 from ..rabit.arm import Arm
+from ..scenario.load import load_scenario
 from ..scenario.mesa_model import ScenarioModel
+from ..scenario.runs import expand_runs
+from ..scenario.validate import validate_data
 
 __all__ = [
     "ViewModel",
@@ -130,10 +133,6 @@ def every_imitator(specs: list, **values) -> list:
 
 def scenario_runs(source) -> tuple[str, list]:
     """``(name, runs)`` of a scenario file or mapping: its runs as ``culture-sim run`` has them."""
-    from ..scenario.load import load_scenario
-    from ..scenario.runs import expand_runs
-    from ..scenario.validate import validate_data
-
     if isinstance(source, dict):
         sc = validate_data(copy.deepcopy(source))
     else:  # the whole check builds every run: the page builds (and checks) its own

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ...batch.safe_io import write_atomic
+from ...figures.core import png_bytes
 from .data import Dataset, folder_diffusions, read_user_data
 from .model import COLUMNS, DROP_95, Fit, fit
 
@@ -167,8 +168,6 @@ def run_nbda(
 def profile_figure(fits: dict[str, list[Fit]]) -> bytes | None:
     """``nbda_profile.png``: each model's profile log-likelihood of ``s``, its 95 % interval."""
     from matplotlib.figure import Figure
-
-    from ...figures.core import png_bytes
 
     panels = [(g, f) for g, rows in fits.items() for f in rows if f.profile is not None]
     if not panels:
