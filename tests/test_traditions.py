@@ -122,15 +122,15 @@ def test_the_classes_are_those_of_behaviour_classes(seed):
     assert pairs(labels) == pairs(list(want))
 
 
-def test_cyclic_identity_pruning_does_not_change_passing_rows():
+def test_cyclic_identity_is_the_best_share_over_every_shift():
     rng = np.random.default_rng(7)
-    ref = rng.integers(0, 27, 72)
-    rows = np.array([np.roll(ref, k) for k in range(0, 72, 7)] + [rng.integers(0, 27, 72)])
-    full = cyclic_identity(rows, ref)
-    pruned = cyclic_identity(rows, ref, need=0.95)
-    ok = full >= 0.95
-    assert ok[:-1].all() and np.array_equal(pruned[ok], full[ok])
-    assert (pruned[~ok] < 0.95).all()
+    ref = rng.integers(0, 3, 72)
+    rows = np.array([np.roll(ref, k) for k in range(0, 72, 7)] + list(rng.integers(0, 3, (5, 72))))
+    rows[3, :10] = (rows[3, :10] + 1) % 3  # a shifted copy with ten ticks changed
+    want = [max((row == np.roll(ref, -s)).mean() for s in range(72)) for row in rows]
+    got = cyclic_identity(rows, ref)
+    assert got.tolist() == want
+    assert (got[:11] >= 0.85).all() and got[3] == 62 / 72
 
 
 def test_labels_of_one_joint_count_do_not_depend_on_the_batches():

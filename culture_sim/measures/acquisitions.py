@@ -224,38 +224,23 @@ def tradition_rows(codes: np.ndarray, names: Sequence[str], n_seeded: int) -> di
 
 
 @numba.njit(cache=True)
-def _phase_nb(codes, which, sorted_codes, positions, offsets, out):  # pragma: no cover
-    # row a against reference r = which[a] (offsets[r] : offsets[r + 1] in the sorted
-    # arrays: the reference's tick codes in order and the tick each came from): per tick t
-    # and each reference tick u holding the same code (found by binary search), one more
-    # equal tick at shift u - t
+def _phase_nb(codes, which, doubled, out):  # pragma: no cover - compiled
+    # row a against reference r = which[a] (doubled[r]: its T tick codes twice, so that
+    # doubled[r, t + s] is its tick (t + s) mod T): the most equal ticks over the shifts,
+    # up to a shift at which every tick is equal
     A, T = codes.shape
-    count = np.zeros(T, dtype=np.int64)
     for a in range(A):
         r = which[a]
         if r < 0 or T == 0:
             continue
-        lo = offsets[r]
-        if offsets[r + 1] - lo != T:
-            continue
-        for t in range(T):
-            c = codes[a, t]
-            left, right = 0, T
-            while left < right:  # the first reference tick whose code is >= c
-                mid = (left + right) // 2
-                if sorted_codes[lo + mid] < c:
-                    left = mid + 1
-                else:
-                    right = mid
-            k = left
-            while k < T and sorted_codes[lo + k] == c:
-                count[(positions[lo + k] - t) % T] += 1
-                k += 1
         best = 0
         for s in range(T):
-            if count[s] > best:
-                best = count[s]
-            count[s] = 0
+            same = 0
+            for t in range(T):  # no branch: the compiler compares many ticks at once
+                same += codes[a, t] == doubled[r, t + s]
+            best = max(best, same)
+            if best == T:
+                break
         out[a] = best / T
 
 
@@ -285,11 +270,12 @@ def phase_identity(codes: np.ndarray, refs: Sequence[np.ndarray], which: np.ndar
     out = np.full(len(codes), np.nan)
     if not len(refs) or not len(codes):
         return out
-    order = [np.argsort(r, kind="stable") for r in refs]
-    sorted_codes = np.concatenate(
-        [np.asarray(r, dtype=np.int64)[o] for r, o in zip(refs, order, strict=True)]
-    )
-    positions = np.concatenate(order).astype(np.int64)
-    offsets = np.cumsum([0, *map(len, refs)]).astype(np.int64)
-    _phase_nb(codes, which, sorted_codes, positions, offsets, out)
+    T = codes.shape[1]
+    own = np.array([len(r) == T for r in refs])  # another length does not apply
+    which = np.where((which >= 0) & own[np.maximum(which, 0)], which, -1)
+    doubled = np.zeros((len(refs), 2 * T), dtype=np.int64)
+    for r, ref in enumerate(refs):
+        if own[r]:
+            doubled[r] = np.concatenate([ref, ref])
+    _phase_nb(codes, which, doubled, out)
     return out

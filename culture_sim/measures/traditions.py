@@ -37,6 +37,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
+from .acquisitions import phase_identity
 from .metrics import TRADITION_THRESHOLD, cos_sin_by_degree, disparity_many, trace_into, traces_nb
 from .periods import period_linear
 
@@ -81,18 +82,16 @@ def _tick_codes(beh: np.ndarray, n_joints: int, step: int) -> np.ndarray:
     return out
 
 
-def cyclic_identity(codes: np.ndarray, ref: np.ndarray, need: float = 0.0) -> np.ndarray:
+def cyclic_identity(codes: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """Share of equal ticks between each row of ``codes`` and ``ref``, at the best cyclic shift.
 
     Args:
         codes: ``(A, T)`` tick codes.
         ref: ``(T,)`` tick codes of the reference behaviour.
-        need: Rows that cannot reach this share (their multiset of codes shares too few
-            elements with the reference's) get their unshifted share only; 0 computes every
-            shift of every row.
 
     Returns:
-        ``(A,)`` shares in ``[0, 1]``.
+        ``(A,)`` shares in ``[0, 1]`` (:func:`~culture_sim.measures.acquisitions.phase_identity`
+        against the one reference).
 
     Examples:
         >>> a = np.array([1, 2, 3, 4])
@@ -100,28 +99,9 @@ def cyclic_identity(codes: np.ndarray, ref: np.ndarray, need: float = 0.0) -> np
         [1.0, 0.5]
     """
     codes = np.asarray(codes, dtype=np.int64)
-    ref = np.asarray(ref, dtype=np.int64)
-    A, T = codes.shape
-    out = (codes == ref[None, :]).mean(axis=1) if T else np.zeros(A)
-    todo = np.nonzero(out < 1.0)[0]
-    if need > 0 and todo.size:
-        # upper bound on any shift's share: the overlap of the two multisets of codes
-        vals, inv = np.unique(np.concatenate([ref, codes[todo].ravel()]), return_inverse=True)
-        inv = inv.ravel()
-        href = np.bincount(inv[:T], minlength=len(vals))
-        rows = np.repeat(np.arange(todo.size), T)
-        h = np.zeros((todo.size, len(vals)), dtype=np.int64)
-        np.add.at(h, (rows, inv[T:]), 1)
-        bound = np.minimum(h, href[None, :]).sum(axis=1) / T
-        todo = todo[bound >= need]
-    if todo.size:
-        rot = ref[(np.arange(T)[:, None] + np.arange(T)[None, :]) % T]  # rot[s, t] = ref[t + s]
-        chunk = max(1, 2_000_000 // max(1, T * T))
-        for lo in range(0, todo.size, chunk):
-            rows = todo[lo : lo + chunk]
-            eq = codes[rows][:, None, :] == rot[None, :, :]
-            out[rows] = eq.mean(axis=2).max(axis=1)
-    return out
+    if not codes.shape[1]:
+        return np.zeros(len(codes))
+    return phase_identity(codes, [np.asarray(ref, dtype=np.int64)], np.zeros(len(codes), np.int64))
 
 
 def _as_is(beh: np.ndarray) -> np.ndarray:
@@ -442,7 +422,7 @@ class TraditionLabeller:
             sn = len(slen)
             if sn in rows_of and len(sact) == T:
                 ref = _tick_codes(sact[None], sn, self.step)[0]
-                score = cyclic_identity(codes_of[sn], ref, need=self.acquired_identity)
+                score = cyclic_identity(codes_of[sn], ref)
                 rows = rows_of[sn]
                 ok = (score >= self.acquired_identity) & (score > best_id[rows])
                 best_id[rows[ok]] = score[ok]
