@@ -53,6 +53,23 @@ def test_float_columns_read_as_the_lists_they_replace():
     pd.testing.assert_frame_equal(frame, want)
 
 
+def test_a_float_column_extended_from_arrays_holds_what_the_list_would():
+    import math
+
+    import numpy as np
+
+    from culture_sim.model.rows import FloatColumn
+
+    x = np.array([0.25, np.nan, -0.0, 7.0, 1e-300])  # 7.0 is marked None
+    none = np.array([False, False, False, True, False])
+    col = FloatColumn([1.5])
+    col.extend_array(x, none)
+    got = list(col)
+    assert got[0] == 1.5 and got[1] == 0.25 and math.isnan(got[2]) and got[4] is None
+    assert math.copysign(1, got[3]) == -1 and got[5] == 1e-300 and len(col) == 6
+    assert all(type(v) is float for k, v in enumerate(got) if k != 4)
+
+
 def test_a_float_column_is_plain_without_reading_its_values():
     """A run's float columns (11 of the exposures table, a value per row) hold Python floats
     and ``None`` by construction: making the run's records does not read them one by one

@@ -339,3 +339,16 @@ def test_the_labeller_holds_little_per_single_member_class():
     again, _ = lab.label_codes(beh[::-1], nj, lengths)
     assert [lab.names[c] for c in again[::-1].tolist()] == [lab.names[c] for c in codes.tolist()]
     assert lab.names[codes[0]] == "e1" and lab.names[-1] == f"e{len(lab.names)}"
+
+
+def test_the_labels_of_codes_are_the_names_read_one_by_one():
+    rng = np.random.default_rng(5)
+    a = np.array([[10, 0, 0], [0, 10, 0], [0, 0, 10]] * 4)
+    labeller = TraditionLabeller([("demo", ARM3, a)])
+    others = (rng.integers(-1, 2, (2, 12, 3)) * 10).astype(np.int64)
+    labeller.label(np.concatenate([others, a[None]]), np.full(3, 3), np.full((3, 3), 20.0))
+    names = labeller.names
+    codes = [2, 0, -1, 1, 2]
+    assert len(names) == 3
+    assert names.take(codes) == [names[2], "demo", None, names[1], names[2]]
+    assert names[1] != names[2] and names[2].startswith("e")

@@ -33,7 +33,7 @@ from .diversity import (
     emergence,
     tradition_survival,
 )
-from .fidelity import FIDELITY_COLUMNS, fidelity_columns
+from .fidelity import FIDELITY_COLUMNS, fidelity_arrays, fidelity_columns
 from .metrics import (
     TRADITION_THRESHOLD,
     action_codes,
@@ -69,6 +69,7 @@ __all__ = [
     "diversity_simpson",
     "dof_in_use",
     "emergence",
+    "fidelity_arrays",
     "fidelity_columns",
     "levenshtein",
     "minimal_period",

@@ -2,9 +2,10 @@
 
 Per agent and exposure, the ``*_to_model`` / ``*_to_origin`` columns: trace distance, shape
 disparity and action identity to the model and to the origin, and the action edit distance to
-the origin (:mod:`~culture_sim.measures.metrics` defines each). :func:`fidelity_columns`
+the origin (:mod:`~culture_sim.measures.metrics` defines each). :func:`fidelity_arrays`
 computes them for many agent x exposure rows at once (the model calls it once per batch of
-closed windows); :func:`fidelity` is the same for one row. The compiled comparisons follow the
+closed windows), :func:`fidelity_columns` gives them as lists of values and ``None``;
+:func:`fidelity` is the same for one row. The compiled comparisons follow the
 numpy definitions rule by rule (:func:`levenshtein_nb` is
 :func:`~culture_sim.measures.metrics.levenshtein` over 64-bit words), and the tests check
 them against those definitions.
@@ -20,7 +21,7 @@ import numpy as np
 from ..rabit.correspondence import corresponding_joints
 from .metrics import cos_sin_by_degree, traces_nb
 
-__all__ = ["FIDELITY_COLUMNS", "levenshtein_nb", "fidelity_columns", "fidelity"]
+__all__ = ["FIDELITY_COLUMNS", "levenshtein_nb", "fidelity_arrays", "fidelity_columns", "fidelity"]
 
 #: The fidelity columns of ``exposures.csv``, in contract order.
 FIDELITY_COLUMNS = (
@@ -246,13 +247,23 @@ def _correspondences(n_a: np.ndarray, n_b: np.ndarray) -> np.ndarray:
     return corr
 
 
-def _column(x: np.ndarray) -> list:
-    """Values as Python floats (:func:`clean_float`), ``None`` where nan."""
-    x = np.where(np.abs(x) < 1e-15, 0.0, x)
-    return [None if v != v else v for v in x.tolist()]
+def _clean(x: np.ndarray) -> np.ndarray:
+    """Values as :func:`clean_float` leaves them (nan stays nan)."""
+    return np.where(np.abs(x) < 1e-15, 0.0, x)
 
 
-def fidelity_columns(
+def fidelity_columns(*args, **kwargs) -> dict[str, list]:
+    """:func:`fidelity` of many agent x exposure rows at once, column by column.
+
+    The arguments of :func:`fidelity_arrays`; returns ``{column: [value per row]}`` for
+    :data:`FIDELITY_COLUMNS` as :func:`fidelity` gives them (``None`` where a measure does
+    not apply).
+    """
+    arrays = fidelity_arrays(*args, **kwargs)
+    return {c: [None if v != v else v for v in x.tolist()] for c, x in arrays.items()}
+
+
+def fidelity_arrays(
     behaviours: np.ndarray,
     n_joints: np.ndarray,
     lengths: np.ndarray,
@@ -262,8 +273,8 @@ def fidelity_columns(
     origin_of: np.ndarray,
     origins: Sequence[tuple[Sequence[float], np.ndarray]],
     step: int = 10,
-) -> dict[str, list]:
-    """:func:`fidelity` of many agent x exposure rows at once, column by column.
+) -> dict[str, np.ndarray]:
+    """:func:`fidelity` of many agent x exposure rows at once, each column a float array.
 
     Args:
         behaviours: ``(A, T, nmax)`` actions (columns beyond an arm's joints are ignored).
@@ -277,7 +288,8 @@ def fidelity_columns(
         step: Joint angle step in degrees.
 
     Returns:
-        ``{column: [value per row]}`` for :data:`FIDELITY_COLUMNS`, as :func:`fidelity` gives.
+        ``{column: (A,) floats}`` for :data:`FIDELITY_COLUMNS`, as :func:`fidelity` gives
+        them, ``nan`` where :func:`fidelity` gives ``None``.
     """
     beh = np.ascontiguousarray(behaviours, dtype=np.int64)
     A, T = beh.shape[:2]
@@ -287,7 +299,7 @@ def fidelity_columns(
         np.ascontiguousarray(lengths, dtype=float), beh, nj, np.full(A, T, np.int64), *cos_sin
     )
     mine = beh, nj, traces
-    out: dict[str, list] = {}
+    out: dict[str, np.ndarray] = {}
     # to the model: row a against models[a]
     mj = np.asarray(model_joints, dtype=np.int64)
     seen = np.ascontiguousarray(models, dtype=np.int64)
@@ -296,16 +308,16 @@ def fidelity_columns(
     which = np.where(mj > 0, np.arange(A), -1)
     got = _compare(mine, (seen, mj, ml, seen_T), which, cos_sin, int(step), False)
     for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
-        out[f"{col}_to_model"] = _column(got[:, c])
+        out[f"{col}_to_model"] = _clean(got[:, c])
     # to the origin: the origins stacked (each its own length), row a against origin_of[a]
     ref, rn, rL, rT = _stack(origins)
     which = np.asarray(origin_of, dtype=np.int64)
     got = _compare(mine, (ref, rn, rL, rT), which, cos_sin, int(step), True)
     for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
-        out[f"{col}_to_origin"] = _column(got[:, c])
+        out[f"{col}_to_origin"] = _clean(got[:, c])
     longest = np.maximum(T, rT[which]) if len(origins) else np.zeros(A)
     edit = np.where(longest > 0, got[:, 3] / np.maximum(longest, 1), 0.0)
-    out["action_edit_distance_to_origin"] = _column(np.where(which >= 0, edit, np.nan))
+    out["action_edit_distance_to_origin"] = _clean(np.where(which >= 0, edit, np.nan))
     return {c: out[c] for c in FIDELITY_COLUMNS}
 
 

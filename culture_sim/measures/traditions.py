@@ -289,6 +289,11 @@ class _Names(Sequence):
             raise IndexError(code)
         return f"e{self._numbers[code - k]}"
 
+    def take(self, codes) -> list:
+        """The labels of ``codes`` (ints), ``None`` for a negative code."""
+        seeded, k, numbers = self._seeded, len(self._seeded), self._numbers[: self._count].tolist()
+        return [None if c < 0 else seeded[c] if c < k else f"e{numbers[c - k]}" for c in codes]
+
     def __eq__(self, other):
         return list(self) == list(other) if isinstance(other, Sequence) else NotImplemented
 
@@ -388,7 +393,7 @@ class TraditionLabeller:
         """
         codes, acquired = self.label_codes(behaviours, n_joints, lengths)
         names = self.names
-        return [names[c] for c in codes.tolist()], acquired
+        return names.take(codes.tolist()), acquired
 
     def label_codes(
         self,
@@ -587,10 +592,19 @@ def tradition_labels(
 
 @numba.njit(cache=True)
 def _window_codes_nb(beh, nj, step):  # pragma: no cover - compiled
+    # each row's tick codes, and its distinct codes counted in a small hash table (open
+    # addressing, the slots a row used cleared after it; an empty row counts 1)
     A, T, nmax = beh.shape
     codes = np.empty((A, T), dtype=np.int64)
     distinct = np.empty(A, dtype=np.int64)
+    size = 1
+    while size < 2 * T:
+        size *= 2
+    keys = np.empty(size, dtype=np.int64)
+    used = np.zeros(size, dtype=np.bool_)
+    slots = np.empty(T, dtype=np.int64)
     for a in range(A):
+        k = 0
         for t in range(T):
             c = 0
             w = 1
@@ -598,11 +612,15 @@ def _window_codes_nb(beh, nj, step):  # pragma: no cover - compiled
                 c += (beh[a, t, q] // step + 1) * w
                 w *= 3
             codes[a, t] = c
-        row = np.sort(codes[a])
-        k = 1  # (as 1 + the changes in the sorted row, an empty row included)
-        for t in range(1, T):
-            k += row[t] != row[t - 1]
-        distinct[a] = k
+            i = np.int64((np.uint64(c) * _BASE) >> np.uint64(40)) & (size - 1)
+            while used[i] and keys[i] != c:
+                i = (i + 1) & (size - 1)
+            if not used[i]:
+                used[i], keys[i], slots[k] = True, c, i
+                k += 1
+        for j in range(k):
+            used[slots[j]] = False
+        distinct[a] = max(k, 1)
     return codes, distinct
 
 

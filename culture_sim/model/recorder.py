@@ -271,14 +271,14 @@ class Recorder:
         labels, acquired = self._labels_of(idx, beh, c["nj"], c["lengths"], tick_codes, sizes)
         h, latest, li = self.history, self.latest, idx[last]
         h.tradition[idx, es] = labels
-        h.acquired[idx, es] = [bool(a) for a in acquired]
+        h.acquired[idx, es] = acquired
         latest.code[li] = labels[last]
         latest.still[li] = ~self.pop.is_demo[li] & ~beh[last].any(axis=(1, 2))
         latest.distinct[li] = distinct[last]
         names = self.traditions.labeller.names
         self.table["distance"].extend(self.pop.generation[i] for i in idx.tolist())
-        self.table["tradition"].extend(names[code] for code in labels.tolist())
-        self.table["acquired"].extend(acquired)
+        self.table["tradition"].extend(names.take(labels.tolist()))
+        self.table["acquired"].extend(np.where(self.pop.is_demo[idx], None, acquired).tolist())
         self.last_behaviours.record(idx, beh, lengths, last)
 
     def _merged(self, chunks: list[dict]) -> dict:
@@ -339,9 +339,8 @@ class Recorder:
         table["n_joints"].extend(nj_l)
         table["lengths"].extend(text for _, text in lengths)
         table["exposure"].extend(es_l)
-        err = err.tolist()
         for col, name in enumerate(("error", "error_action", "error_state", "error_effect")):
-            table[name].extend(r[col] if ok else None for r, ok in zip(err, learned_l, strict=True))
+            table[name].extend_array(err[:, col], ~learned)
         for name, values in (("library_keys", c["keys"]), ("library_actions", c["acts"])):
             table[name].extend(
                 v if ok else None for v, ok in zip(values.tolist(), learned_l, strict=True)
@@ -368,7 +367,7 @@ class Recorder:
         origin_of[origin >= 0] = at
         origins = [(specs[j].lengths, specs[j].behaviour) for j in demos.tolist()]
         for rows in self._row_chunks(n):  # rows are independent: bounded temporaries
-            cols = measures.fidelity_columns(  # one compiled pass over the windows
+            cols = measures.fidelity_arrays(  # one compiled pass over the windows
                 c["beh"][rows],
                 c["nj"][rows],
                 c["lengths"][rows],
@@ -380,10 +379,10 @@ class Recorder:
                 self.pop.step,
             )
             for col in fidelity_columns:
-                table[col].extend(cols[col])
+                table[col].extend_array(cols[col], np.isnan(cols[col]))
         phase = self._phase_identities(origin, c["nj"], tick_codes)
         self.latest.phase_identity[c["idx"][last]] = phase[last]
-        table["phase_identity_to_origin"].extend([None if v != v else v for v in phase.tolist()])
+        table["phase_identity_to_origin"].extend_array(phase, np.isnan(phase))
 
     def _phase_identities(self, origin, nj, tick_codes) -> np.ndarray:
         """``phase_identity_to_origin`` of written windows (nan: no origin of their joints).
@@ -407,8 +406,8 @@ class Recorder:
         step = max(1, self.rows_chunk_cells // max(1, self.pop.T * self.pop.n_max))
         return [slice(lo, min(n, lo + step)) for lo in range(0, n, step)]
 
-    def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, list]:
-        """Tradition codes and acquisition (``None``: demonstrators) of written windows.
+    def _labels_of(self, idx, beh, nj, lengths, tick_codes, sizes) -> tuple[np.ndarray, np.ndarray]:
+        """Tradition codes and acquisition (``False`` for demonstrators) of written windows.
 
         ``sizes``: the batches the windows closed in, in order. The labeller's emergent
         classes depend on the batches only where arms of several joint counts are labelled;
@@ -418,7 +417,7 @@ class Recorder:
         n = len(idx)
         demo = self.pop.is_demo[idx]
         codes = np.full(n, -1, dtype=np.int64)
-        acquired: list = [None] * n
+        acquired = np.zeros(n, dtype=bool)
         bounds = np.cumsum([0, *sizes])
         spans = [(0, n)] if self.one_shape else list(itertools.pairwise(bounds.tolist()))
         labeller = self.traditions.labeller
@@ -427,12 +426,9 @@ class Recorder:
             if imit.size:
                 # no demonstrator among them (most batches): views, not copies of the rows
                 rows = slice(lo, hi) if imit.size == hi - lo else imit
-                got, acq = labeller.label_codes(
+                codes[rows], acquired[rows] = labeller.label_codes(
                     beh[rows], nj[rows], lengths[rows], tick_codes[rows]
                 )
-                codes[rows] = got
-                for k, a in zip(imit.tolist(), acq.tolist(), strict=True):
-                    acquired[k] = a
-        for k in np.flatnonzero(demo).tolist():
-            codes[k] = self.traditions.seed_code[int(idx[k])]
+        seed_code, demos = self.traditions.seed_code, np.flatnonzero(demo)
+        codes[demos] = [seed_code[i] for i in idx[demos].tolist()]
         return codes, acquired

@@ -270,8 +270,8 @@ class Results:
                 "agent": [ids[i] for i in imit[a_i].tolist()],
                 "exposure": a_e.tolist(),
                 "model": [ids[j] for j in model.tolist()],
-                "tradition": [names[c] for c in own.tolist()],
-                "model_tradition": [names[mc] if mc >= 0 else None for mc in model_code.tolist()],
+                "tradition": names.take(own.tolist()),
+                "model_tradition": names.take(model_code.tolist()),
                 "same_class": (own == model_code).tolist(),
             }
         )
@@ -314,6 +314,6 @@ class Results:
                 "source_distance": _ints(src_dist),
                 "path_length": _ints(lengths),
                 "distance": _ints(dist[imit]),
-                "tradition": [names[c] if c >= 0 else None for c in tradition[imit].tolist()],
+                "tradition": names.take(tradition[imit].tolist()),
             }
         )

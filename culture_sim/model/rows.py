@@ -11,6 +11,8 @@ from __future__ import annotations
 from array import array
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 
+import numpy as np
+
 __all__ = ["ColumnRows", "FloatColumn"]
 
 
@@ -45,6 +47,15 @@ class FloatColumn(Sequence):
         values = values if isinstance(values, list | tuple) else list(values)
         self._none.extend(v is None for v in values)
         self._values.extend(0.0 if v is None else v for v in values)
+
+    def extend_array(self, values, none) -> None:
+        """Add the floats of a numpy array, ``None`` where the boolean array ``none`` is set.
+
+        The same column as :meth:`extend` with the list of those values, without a Python
+        object per value.
+        """
+        self._none.extend(none.astype(np.uint8).tobytes())
+        self._values.frombytes(np.where(none, 0.0, values).astype(np.float64).tobytes())
 
     def __len__(self) -> int:
         return len(self._values)
