@@ -702,6 +702,34 @@ def test_execute_run_records(tmp_path):
     assert again.exposures == rec.exposures and again.ticks == rec.ticks
 
 
+def test_the_runs_of_a_point_give_the_records_of_models_built_for_each(tmp_path):
+    """execute_run validates a point's scenario once and builds its agents and graph once
+    when the seed does not lay them out: every run still records what a model built for it
+    alone records, also where the seed lays out the population and graph."""
+    from culture_sim.scenario.build import run_records
+
+    fixed = with_(replicates=3)
+    laid_out = with_(
+        agents=None,
+        replicates=3,
+        population={
+            "size": 6,
+            "embodiments": [{"lengths": [20, 20, 20]}, {"lengths": [20, 20]}],
+            "assign": "random",
+            "demonstrators": [{"node": 0, "behaviour": "paper.c", "lengths": [20, 20, 20]}],
+        },
+        graph={"kind": "generator", "name": "watts_strogatz_graph", "params": {"k": 2, "p": 0.5}},
+    )
+    for data in (fixed, laid_out):
+        runs = expand_runs(load_scenario(write(tmp_path, data)))
+        got = [execute_run(spec) for spec in runs]
+        want = [run_records(build_model(spec, collect=False).run()) for spec in runs]
+        assert [g.exposures for g in got] == [w.exposures for w in want]
+        assert [g.run for g in got] == [w.run for w in want]
+    lengths = [{r["agent"]: r["lengths"] for r in g.exposures} for g in got]
+    assert lengths[0] != lengths[1] or lengths[1] != lengths[2]  # laid out anew per run
+
+
 def test_execute_run_collects_garbage_only_after_a_large_population(tmp_path, monkeypatch):
     """A full collection costs tens of ms in a busy driver: a sweep of small runs (the paper's
     20 runs of one imitator) must not pay it per run; a large population frees its arrays."""
@@ -727,7 +755,7 @@ def test_execute_run_builds_and_runs_with_the_collector_paused(tmp_path, monkeyp
 
     from culture_sim.scenario import build
 
-    real, seen = build.build_model, []
+    real, seen = build.CultureModel, []
 
     def spy(*args, fail=False, **kwargs):
         seen.append(("build", gc.isenabled()))
@@ -745,11 +773,11 @@ def test_execute_run_builds_and_runs_with_the_collector_paused(tmp_path, monkeyp
 
     s = load_scenario(write(tmp_path, with_()))
     assert gc.isenabled()
-    monkeypatch.setattr(build, "build_model", spy)
+    monkeypatch.setattr(build, "CultureModel", spy)
     execute_run(expand_runs(s)[0])
     assert seen == [("build", False), ("run", False)]
     assert gc.isenabled()
-    monkeypatch.setattr(build, "build_model", lambda *a, **k: spy(*a, fail=True, **k))
+    monkeypatch.setattr(build, "CultureModel", lambda *a, **k: spy(*a, fail=True, **k))
     with pytest.raises(RuntimeError, match="the run failed"):
         execute_run(expand_runs(s)[0])
     assert gc.isenabled()
@@ -863,8 +891,11 @@ def test_a_single_run_is_not_built_again_after_its_check(tmp_path, monkeypatch):
     assert len(calls) == 1
     first = build.execute_run(spec)
     assert len(calls) == 1
-    again = build.execute_run(spec)  # nothing kept any more: built afresh, the same rows
-    assert len(calls) == 2 and again.exposures == first.exposures and again.run == first.run
+    again = build.execute_run(spec)  # the point's parts kept for its runs: the same rows
+    assert len(calls) == 1 and again.exposures == first.exposures and again.run == first.run
+    p.write_text(yaml.safe_dump(population(assign="blocks")))
+    build.execute_run(expand_runs(load_scenario(str(p)))[0])  # another point: its own parts
+    assert len(calls) == 2
 
 
 def test_a_generators_graph_is_freed_without_the_cyclic_collector():
@@ -897,11 +928,14 @@ def test_a_populations_arms_share_their_embodiments_lengths():
     assert len({id(s.lengths) for s in parts.specs}) == 2
 
 
-def test_a_batch_run_holds_no_graph_while_it_runs(monkeypatch):
+def test_a_batch_run_of_a_large_population_holds_no_graph_while_it_runs(monkeypatch):
     # the model reads its observation graph as arrays when it is built and never again: a
-    # batch run lets go of it before the first tick (networkx's dicts are about 0.75 KB an
-    # arm), and it is freed then, without the cyclic collector (paused during a run)
+    # batch run of a large population lets go of it before the first tick (networkx's dicts
+    # are about 0.75 KB an arm), and it is freed then, without the cyclic collector (paused
+    # during a run); a smaller one's parts are kept for the next run of its point
     import weakref
+
+    from culture_sim.scenario import build
 
     monkeypatch.syspath_prepend(str(ROOT))  # the repository's benchmarks package
     from benchmarks.cli import population_scenario
@@ -920,6 +954,7 @@ def test_a_batch_run_holds_no_graph_while_it_runs(monkeypatch):
 
     monkeypatch.setattr(CultureModel, "__init__", built)
     monkeypatch.setattr(CultureModel, "_advance", advanced)
+    monkeypatch.setattr(build, "KEEP_PARTS_AGENTS", 60)  # the 60 arms count as large now
     text = population_scenario(60, [[20, 20, 20], [12, 12, 12, 12, 12]], 1)
     records = execute_run(expand_runs(Scenario.model_validate(yaml.safe_load(text)))[0])
     assert len(records.exposures) > 0 and len(refs) == 1

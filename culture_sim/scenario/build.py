@@ -17,6 +17,7 @@ Examples:
 from __future__ import annotations
 
 import gc
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -25,7 +26,7 @@ import numpy as np
 from ..model.model import EXPOSURE_COLUMNS, CultureModel
 from ..model.rows import ColumnRows, FloatColumn
 from .collector import paused_collection
-from .parts import parts_of_run
+from .parts import Parts, parts_of_run, structure_depends_on_seed
 from .runs import RunSpec
 from .schema import Scenario
 
@@ -91,7 +92,11 @@ def model_arguments(sc: Scenario, seed: int, *, record_ticks: bool | None = None
         seed: The run's seed (structure and model).
         record_ticks: Override the scenario's ``output.ticks`` (e.g. to replay a run's traces).
     """
-    parts = parts_of_run(sc, seed)
+    return _arguments(sc, seed, parts_of_run(sc, seed), record_ticks)
+
+
+def _arguments(sc: Scenario, seed: int, parts: Parts, record_ticks: bool | None) -> dict:
+    """:func:`model_arguments` with the run's agents and graph given."""
     return dict(
         agents=parts.specs,
         graph=parts.graph,
@@ -122,6 +127,45 @@ def build_model(spec: RunSpec, *, record_ticks: bool | None = None, collect: boo
     return CultureModel(
         **model_arguments(sc, spec.seed, record_ticks=record_ticks), collect=collect
     )
+
+
+class _LastPoint:
+    """The scenario of the last point run in this process, validated, and its agents and graph.
+
+    The runs of a point follow each other and share its scenario, and their agents and
+    graph unless the seed lays them out (a random population, a generated graph): those are
+    then built once per point, not once per run (a batch run's model only reads them). A
+    population of :data:`KEEP_PARTS_AGENTS` arms or more is built for each run, so that its
+    graph is not held while the run goes (the model lets go of its own).
+    """
+
+    def __init__(self):
+        self.key: str | None = None
+        self.scenario: Scenario | None = None
+        self.parts: Parts | None = None
+
+    def arguments(self, spec: RunSpec, record_ticks: bool | None) -> dict:
+        """:func:`model_arguments` of run ``spec`` (and ``record_ticks``)."""
+        sc, parts = self._of(spec)
+        return _arguments(sc, spec.seed, parts, record_ticks)
+
+    def _of(self, spec: RunSpec) -> tuple[Scenario, Parts]:
+        key = json.dumps(spec.scenario, sort_keys=True)
+        if key != self.key:
+            self.key = None  # until the new scenario validates
+            self.scenario, self.parts = Scenario.model_validate(spec.scenario), None
+            self.key = key
+        if self.parts is not None:
+            return self.scenario, self.parts
+        parts = parts_of_run(self.scenario, spec.seed)
+        if not structure_depends_on_seed(self.scenario) and len(parts.specs) < KEEP_PARTS_AGENTS:
+            self.parts = parts
+        return self.scenario, parts
+
+
+#: Arms from which a point's agents and graph are built for each of its runs (see _LastPoint).
+KEEP_PARTS_AGENTS = 10_000
+_last_point = _LastPoint()
 
 
 def plain_value(v):
@@ -164,7 +208,7 @@ def execute_run(spec: RunSpec, *, record_ticks: bool | None = None) -> RunRecord
     # the exposures table is the record here: no DataCollector reporters (their cost); the
     # cyclic collector is paused meanwhile (what it would walk at each allocation burst)
     with paused_collection():
-        model = build_model(spec, record_ticks=record_ticks, collect=False)
+        model = CultureModel(**_last_point.arguments(spec, record_ticks), collect=False)
         result = model.run(keep_engine=False, keep_graph=False)
         del model
         # the model and its agents refer to each other: collect a large population now, not

@@ -29,7 +29,7 @@ from .population import population_entries
 from .runs import RunSpec, expand_runs, resolve_point
 from .schema import Scenario
 
-__all__ = ["Parts", "build_parts", "check_scenario", "parts_of_run"]
+__all__ = ["Parts", "build_parts", "check_scenario", "parts_of_run", "structure_depends_on_seed"]
 
 
 @dataclass
@@ -82,7 +82,8 @@ def build_parts(sc: Scenario, seed: int) -> Parts:
     return Parts(agents.specs, graph, agents.paths, turnover_settings(data, agents.specs, sc))
 
 
-def _structure_depends_on_seed(sc: Scenario) -> bool:
+def structure_depends_on_seed(sc: Scenario) -> bool:
+    """Whether the runs of ``sc`` may differ in their agents or graph (laid out by the seed)."""
     if sc.population is not None and sc.population.initial:
         return True
     if (
@@ -117,7 +118,7 @@ def _check_runs(scenario: Scenario, runs: list[RunSpec]) -> None:
     for spec in runs:
         sc = Scenario.model_validate(spec.scenario)
         key = json.dumps(spec.scenario, sort_keys=True)
-        if _structure_depends_on_seed(sc):
+        if structure_depends_on_seed(sc):
             key += f"#{spec.seed}"
         if key in done:
             continue
