@@ -441,6 +441,35 @@ def test_a_runs_lines_are_written_chunk_by_chunk_never_as_one_text(monkeypatch, 
     assert sent.exposures == want and str(sent.exposures) == want
 
 
+def test_finalize_puts_the_runs_in_order_and_leaves_a_table_in_order_as_it_is(tmp_path):
+    # the runs of a local sweep arrive in run_id order: its tables need no rewriting then
+    from types import SimpleNamespace
+
+    from culture_sim.batch import formatting
+    from culture_sim.batch.folder import ResultsFolder
+    from culture_sim.batch.layout import TableLayout
+    from culture_sim.model.rows import ColumnRows
+    from culture_sim.scenario.build import RunRecords
+
+    layout = TableLayout(swept=(), exposure_columns=("agent", "exposure"))
+
+    def output(run_id):
+        spec = SimpleNamespace(run_id=run_id, replicate=0, seed=1, point={})
+        rows = RunRecords(ColumnRows({"agent": ["a"], "exposure": [0]}), {}, None)
+        return formatting.format_run(spec, rows, layout, 0.0)
+
+    for order in ([0, 1, 2], [2, 0, 1]):
+        folder = ResultsFolder(tmp_path / str(order), layout)
+        folder.open()
+        for run_id in order:
+            folder.write(output(run_id))
+        table = folder.file("exposures")
+        written = table.stat().st_ino
+        folder.finalize()
+        assert [int(ln.split(",")[0]) for ln in table.read_text().splitlines()[1:]] == [0, 1, 2]
+        assert (table.stat().st_ino == written) == (order == [0, 1, 2])
+
+
 @pytest.mark.parametrize("chunk", [3, 65536])
 def test_exposure_lines_from_columns_are_the_sorted_rows_lines(monkeypatch, chunk):
     # format_run reads a ColumnRows' columns (no dict per row) and writes chunk by chunk: the

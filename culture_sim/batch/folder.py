@@ -104,6 +104,9 @@ class ResultsFolder:
         self.path = Path(path)
         self.layout = layout
         self._files: dict[str, io.BufferedWriter] = {}
+        # whether every table holds its runs' blocks in run_id order: a fresh folder whose
+        # runs are written in that order (finalize then has nothing to sort)
+        self._in_order, self._last_run_id = False, None
 
     def file(self, table: str) -> Path:
         """Path of ``table``'s CSV file."""
@@ -138,6 +141,7 @@ class ResultsFolder:
                 write_atomic(f, self.layout.header(table).encode(), sync=False)
             self._files[table] = open_existing(f, "ab")  # closed in close()
         self._files["journal"] = open_existing(self.path / JOURNAL_NAME, "ab")
+        self._in_order, self._last_run_id = not done, None
         return dict.fromkeys(sorted(done), True)
 
     # -- writing ----------------------------------------------------------------------------
@@ -148,6 +152,9 @@ class ResultsFolder:
         keeps the run only if every table still holds exactly these rows.
         """
         entry: dict = {"run_id": out.run_id, "ok": out.ok}
+        if self._last_run_id is not None and out.run_id <= self._last_run_id:
+            self._in_order = False
+        self._last_run_id = out.run_id
         for table in ("exposures", "ticks", *DIFFUSION_TABLES, "runs"):
             if table in self._files:
                 fh = self._files[table]
@@ -180,8 +187,14 @@ class ResultsFolder:
 
     # -- finishing --------------------------------------------------------------------------
     def finalize(self) -> None:
-        """Rewrite every table with its runs in ``run_id`` order, atomically."""
+        """Rewrite every table with its runs in ``run_id`` order, atomically.
+
+        A fresh folder whose runs were written in that order is left as it is.
+        """
+        in_order = self._in_order
         self.close()
+        if in_order:
+            return
         for table in self.layout.tables():
             sort_table(self.file(table))
 

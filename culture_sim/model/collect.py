@@ -67,10 +67,15 @@ def round_ticks(stages: list[tuple[int, int, dict]], T: int) -> list[tuple[int, 
     """
     out = []
     for k, (_, _, plan) in enumerate(stages):
-        n_rounds = max((w for _, _, w in plan.values()), default=0)
-        for e in range(n_rounds):
-            tick = max(start + (e + 1) * T for _, start, w in plan.values() if w > e)
-            out.append((tick, k, e))
+        n = len(plan)
+        start = np.fromiter((s for _, s, _ in plan.values()), dtype=np.int64, count=n)
+        windows = np.fromiter((w for _, _, w in plan.values()), dtype=np.int64, count=n)
+        order = np.argsort(windows, kind="stable")
+        # the latest start among the agents of as many windows as the k-th in order, or more
+        latest = np.maximum.accumulate(start[order][::-1])[::-1]
+        e = np.arange(int(windows.max(initial=0)))
+        last = latest[np.searchsorted(windows[order], e, side="right")]  # agents with w > e
+        out.extend(zip((last + (e + 1) * T).tolist(), [k] * len(e), e.tolist(), strict=True))
     return out
 
 

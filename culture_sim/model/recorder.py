@@ -33,6 +33,10 @@ def _lengths_text(lengths: tuple[float, ...]) -> str:
     return "|".join(str(int(x)) if float(x).is_integer() else repr(float(x)) for x in lengths)
 
 
+#: The ``role`` of an agent that is (not) a demonstrator.
+_ROLES = ("imitator", "demonstrator")
+
+
 @dataclass
 class Latest:
     """Per agent, its last finished exposure (what its exposures row says).
@@ -276,7 +280,6 @@ class Recorder:
         latest.still[li] = ~self.pop.is_demo[li] & ~beh[last].any(axis=(1, 2))
         latest.distinct[li] = distinct[last]
         names = self.traditions.labeller.names
-        self.table["distance"].extend(self.pop.generation[i] for i in idx.tolist())
         self.table["tradition"].extend(names.take(labels.tolist()))
         self.table["acquired"].extend(np.where(self.pop.is_demo[idx], None, acquired).tolist())
         self.last_behaviours.record(idx, beh, lengths, last)
@@ -323,32 +326,28 @@ class Recorder:
     def _write_rows(self, c: dict, learned, err, distinct) -> list[tuple]:
         """The rows' columns up to ``majority_share``; returns each window's lengths."""
         idx, es, att, nj = c["idx"], c["es"], c["att"], c["nj"]
-        specs, ids, generation = self.pop.specs, self.pop.ids, self.pop.generation
+        ids, generation = self.pop.ids, self.pop.generation
         idx_l, nj_l, es_l, att_l = idx.tolist(), nj.tolist(), es.tolist(), att.tolist()
         shared = self._lengths_shared
         lengths = [tuple(row[:k]) for row, k in zip(c["lengths"].tolist(), nj_l, strict=True)]
         lengths = [shared.get(x) or shared.setdefault(x, (x, _lengths_text(x))) for x in lengths]
-        learned_l = learned.tolist()
         table = self.table
-        table["agent"].extend(ids[i] for i in idx_l)
-        table["generation"].extend(generation[i] for i in idx_l)
+        table["agent"].extend(map(ids.__getitem__, idx_l))
+        generations = list(map(generation.__getitem__, idx_l))
+        table["generation"].extend(generations)
+        table["distance"].extend(generations)  # (from the nearest demonstrator: the same)
         table["model"].extend(None if j < 0 else ids[j] for j in att_l)
-        table["role"].extend(
-            "demonstrator" if specs[i].is_demonstrator else "imitator" for i in idx_l
-        )
+        table["role"].extend(map(_ROLES.__getitem__, self.pop.is_demo[idx].tolist()))
         table["n_joints"].extend(nj_l)
         table["lengths"].extend(text for _, text in lengths)
         table["exposure"].extend(es_l)
         for col, name in enumerate(("error", "error_action", "error_state", "error_effect")):
             table[name].extend_array(err[:, col], ~learned)
         for name, values in (("library_keys", c["keys"]), ("library_actions", c["acts"])):
-            table[name].extend(
-                v if ok else None for v, ok in zip(values.tolist(), learned_l, strict=True)
-            )
+            table[name].extend(np.where(learned, values, None).tolist())
         table["distinct_actions"].extend(distinct.tolist())
-        births = c["births"].tolist()
-        table["birth"].extend(births)
-        table["age"].extend(e - b for e, b in zip(es_l, births, strict=True))
+        table["birth"].extend(c["births"].tolist())
+        table["age"].extend((es - c["births"]).tolist())
         table["majority_share"].extend([None] * len(idx_l))  # known once every imitator has it
         return [x for x, _ in lengths]
 

@@ -210,25 +210,26 @@ class Results:
             "traditions": ColumnRows(acquisitions.tradition_rows(codes, names, n_seeded)),
         }
 
-    def _curves(self, codes, acquired, X: int) -> list[dict]:
-        """The ``diffusion`` rows: adopters of each seeded tradition per exposure."""
+    def _curves(self, codes, acquired, X: int) -> ColumnRows:
+        """The ``diffusion`` rows: adopters of each seeded tradition per exposure (columns)."""
         traditions = self.traditions
         labeller = traditions.labeller
         seeded = list(range(len(labeller.traditions)))  # their codes
         reach = self.network.reach(traditions.seed_code, len(seeded), self.pop.generation)
         reach = reach[:, self.pop.imitators]
         adopters, reachable = diffusion.diffusion_curves(codes, acquired, seeded, reach)
-        return [
+        adopters = adopters[:, :X]
+        share = (adopters / np.maximum(reachable, 1)[:, None]).ravel().tolist()
+        has = np.repeat(reachable > 0, X).tolist()
+        return ColumnRows(
             {
-                "exposure": x,
-                "tradition": t,
-                "adopters": int(adopters[k, x]),
-                "reachable": int(reachable[k]),
-                "share": float(adopters[k, x] / reachable[k]) if reachable[k] else None,
+                "exposure": list(range(X)) * len(seeded),
+                "tradition": [t for t in labeller.traditions for _ in range(X)],
+                "adopters": adopters.ravel().tolist(),
+                "reachable": np.repeat(reachable, X).tolist(),
+                "share": [x if ok else None for x, ok in zip(share, has, strict=True)],
             }
-            for k, t in enumerate(labeller.traditions)
-            for x in range(X)
-        ]
+        )
 
     def _fidelity_by_distance(self, dist: np.ndarray, X: int) -> list[dict]:
         """The imitators' final fidelity means by distance from the nearest demonstrator."""
