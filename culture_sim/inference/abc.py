@@ -451,22 +451,7 @@ def infer(
             sampler_of(workers, scheduler, scheduler_file) as (sampler, info),
         ):
             abc = _abc(plan, out, sampler, resume)
-            _manifest(out, plan, info, abc.history, manifest, started, "running")
-            say = _Progress(progress, plan.block.replicates)
-            say.say(
-                f"inference {scenario.name}: {len(plan.priors)} parameter(s), "
-                f"{len(plan.observed)} statistic(s), {plan.block.particles} particles x "
-                f"{plan.block.populations} generations, {plan.block.replicates} run(s) each"
-            )
-            status = "interrupted"
-            try:
-                _generations(abc, plan, say)
-                status = "complete"
-            finally:
-                files = write_outputs(
-                    out, plan, abc.history, info, plots=plots and status == "complete"
-                )
-                _manifest(out, plan, info, abc.history, manifest, started, status)
+            files = _sample(abc, plan, out, info, manifest, started, progress, plots)
     finally:
         lock.release()
     history = abc.history
@@ -478,6 +463,29 @@ def infer(
         summary=posterior_summary(history, plan.priors),
         wall_s=time.monotonic() - t0,
     )
+
+
+def _sample(abc, plan, out, info, earlier, started, progress: bool, plots: bool) -> dict:
+    """The generations to the stopping rule, the manifest saying how far they went; the files.
+
+    Stopped (a signal, an error), the outputs of the generations so far are written all the
+    same, without figures, and the manifest says ``interrupted``.
+    """
+    _manifest(out, plan, info, abc.history, earlier, started, "running")
+    say = _Progress(progress, plan.block.replicates)
+    say.say(
+        f"inference {plan.scenario.name}: {len(plan.priors)} parameter(s), "
+        f"{len(plan.observed)} statistic(s), {plan.block.particles} particles x "
+        f"{plan.block.populations} generations, {plan.block.replicates} run(s) each"
+    )
+    status = "interrupted"
+    try:
+        _generations(abc, plan, say)
+        status = "complete"
+    finally:
+        files = write_outputs(out, plan, abc.history, info, plots=plots and status == "complete")
+        _manifest(out, plan, info, abc.history, earlier, started, status)
+    return files
 
 
 def _manifest(out, plan, info, history, earlier, started, status) -> None:
