@@ -16,10 +16,19 @@ import pytest
 @pytest.hookimpl(wrapper=True)
 def pytest_cmdline_main(config):
     """Default ``-n logical --dist loadgroup`` where pytest-xdist is loaded and ``-n`` unset."""
-    on_worker = hasattr(config, "workerinput")
-    if config.pluginmanager.hasplugin("xdist") and not on_worker:
+    if hasattr(config, "workerinput"):
+        # a worker parses the command line again, without the options set here: it names the
+        # groups of its tests to the scheduler only if told that the run is ``loadgroup``
+        config.option.loadgroup = config.workerinput.get("loadgroup", config.option.loadgroup)
+    elif config.pluginmanager.hasplugin("xdist"):
         if config.option.numprocesses is None and not config.option.collectonly:
             config.option.numprocesses = "logical"
             if config.option.dist == "no":
                 config.option.dist = "loadgroup"
     return (yield)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node):
+    """Tell each worker whether the run is ``loadgroup`` (pytest-xdist's hook)."""
+    node.workerinput["loadgroup"] = node.config.option.dist == "loadgroup"
