@@ -6,9 +6,19 @@ pytest-xdist installed the suite runs in one process as before. This is a hook r
 ``-n`` in ``addopts`` so that those last two still work (``-n`` is an option of the plugin).
 Tests that share an expensive module fixture carry ``pytest.mark.xdist_group`` with their
 module's name, so that ``--dist loadgroup`` builds it on one worker only.
+
+The engine's kernels are compiled by numba on first use and cached on disk (``cache=True``),
+but a process reads the cache only where the file is already there: on a fresh machine both
+workers (and the processes tests start) would compile the same kernels at the same time. So
+plain ``pytest`` on several workers first compiles them into the cache, in two processes at
+once (tests/compile_kernels.py); with a warm cache that takes a few seconds.
 """
 
 from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -32,3 +42,19 @@ def pytest_cmdline_main(config):
 def pytest_configure_node(node):
     """Tell each worker whether the run is ``loadgroup`` (pytest-xdist's hook)."""
     node.workerinput["loadgroup"] = node.config.option.dist == "loadgroup"
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    """Before the workers start, compile the kernels most tests use (the whole suite only)."""
+    config = session.config
+    whole_suite = config.args_source == pytest.Config.ArgsSource.TESTPATHS
+    workers = getattr(config.option, "numprocesses", None)  # (an option of pytest-xdist)
+    if hasattr(config, "workerinput") or not whole_suite or not workers:
+        return
+    script = Path(__file__).with_name("compile_kernels.py")
+    runs = [
+        subprocess.Popen([sys.executable, str(script), kind]) for kind in ("plain", "granularity")
+    ]
+    for run in runs:
+        run.wait()
