@@ -360,8 +360,8 @@ def behaviour_classes(
         ...                    ((10,) * 5, np.array([[10, 0, 0, 0, 0]] * 8))]).tolist()
         [0, 0]
     """
-    if len(behaviours) == 0:
-        return np.zeros(0, dtype=np.int64)
+    if len(behaviours) <= 1:  # no behaviour, or one class
+        return np.zeros(len(behaviours), dtype=np.int64)
     # identical action arrays first (a converged population has few), then cyclic classes
     exact_of, firsts = _exact_classes(behaviours)
     group_of_exact, reps, links = _cyclic_groups(*_rotation_keys(behaviours, firsts, step))
