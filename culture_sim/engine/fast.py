@@ -59,8 +59,10 @@ from .kernels.layout import (
     Geometry,
     Library,
     Motion,
+    Recorders,
     Segments,
     Settings,
+    Windows,
 )
 from .kernels.library import pack_keys
 from .kernels.segments import repose_segment_keys
@@ -364,23 +366,18 @@ class FastEngine:
             np.empty((closing, *seen.shape[1:]), seen.dtype),
             np.empty((closing, 4)),
         )
+        rec = Recorders(active, a.start, windows, a.attend, imitators)
         done = fold_block(
             t0,
             T,
+            self.step,
             block.actions,
             block.errors,
-            active,
-            a.start,
-            windows,
-            a.attend,
             last_actions,
-            beh,
-            seen,
-            err,
-            imitators,
-            self.step,
+            rec,
+            Windows(beh, seen, err),
+            Windows(*out),
             codes,
-            *out,
         )
         if done != closing:
             raise RuntimeError(f"{done} windows ended inside the block, {closing} expected")

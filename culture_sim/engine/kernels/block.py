@@ -382,49 +382,47 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
 
 
 @nb.njit(cache=True)
-def fold_block(
-    t0,
-    T,
-    actions,
-    errors,
-    active,
-    start,
-    windows,
-    attend,
-    last_actions,
-    beh,
-    seen,
-    err,
-    imitators,
-    step,
-    codes,
-    out_beh,
-    out_seen,
-    out_err,
-):
-    """The model's per-block bookkeeping (``CultureModel._record``) in one pass.
+def fold_block(t0, T, step, actions, errors, last_actions, rec, open_w, closed, codes):
+    """The model's per-block bookkeeping (``CultureModel._record``) in one call.
 
-    For each active agent and each of its live ticks (inside one of its recorded windows):
-    the executed action into ``beh[i, offset]``, the model's previous action into
-    ``seen[i, offset]`` and the tick's errors (NaN as 0) added to ``err[i]`` tick by tick.
-    A window that ends inside the block (its boundary performed by the kernel, see
-    :class:`Crossings`) is copied out, in closing order (by tick, then agent), into the next
-    rows of ``out_beh``, ``out_seen`` and ``out_err``, and the next window's sums start at 0.
-    ``codes`` receives the imitators' action codes (``measures.action_codes``).
+    The block's ``actions`` and ``errors`` (:class:`.contract.Block`'s) folded into the
+    open windows ``open_w`` (:class:`.layout.Windows` of ``T`` ticks) of the recording
+    agents ``rec`` (:class:`.layout.Recorders`), the windows that end inside the block
+    copied out into ``closed`` (:func:`fold_windows`); ``codes`` receives the imitators'
+    action codes (:func:`action_codes`).
 
     Returns:
         The number of windows copied out.
     """
-    b = actions.shape[0]
-    nmax = actions.shape[2]
+    w = fold_windows(t0, T, actions, errors, last_actions, rec, open_w, closed)
+    action_codes(actions, rec.imitators, step, codes)
+    return w
+
+
+@nb.njit(cache=True)
+def fold_windows(t0, T, actions, errors, last_actions, rec, open_w, closed):
+    """Each recording agent's live ticks (inside one of its windows) into its open window.
+
+    The executed action into ``beh[i, offset]``, the model's previous action (the tick
+    before ``t0``: ``last_actions``) into ``seen[i, offset]`` and the tick's errors (NaN as
+    0) added to ``err[i]`` tick by tick. A window that ends inside the block (its boundary
+    performed by the kernel, see :class:`.layout.Crossings`) is copied out, in closing order
+    (by tick, then agent), into the next rows of ``closed``, and the next window's sums start
+    at 0.
+
+    Returns:
+        The number of windows copied out.
+    """
+    beh, seen, err = open_w.beh, open_w.seen, open_w.err
+    b, nmax = actions.shape[0], actions.shape[2]
     w = 0
     for k in range(b):
-        for a in range(active.shape[0]):
-            i = active[a]
-            d = t0 + k - start[i]
-            if d < 0 or d // T >= windows[i]:
+        for a in range(rec.active.shape[0]):
+            i = rec.active[a]
+            d = t0 + k - rec.start[i]
+            if d < 0 or d // T >= rec.windows[i]:
                 continue
-            j = attend[i]
+            j = rec.attend[i]
             if j < 0:
                 j = 0
             off = d % T
@@ -439,20 +437,27 @@ def fold_block(
                 if not np.isnan(e):
                     err[i, q] += e
             if off == T - 1 and k < b - 1:  # the window closes inside the block
-                for u in range(T):
-                    for q in range(nmax):
-                        out_beh[w, u, q] = beh[i, u, q]
-                        out_seen[w, u, q] = seen[i, u, q]
+                closed.beh[w] = beh[i]
+                closed.seen[w] = seen[i]
                 for q in range(4):
-                    out_err[w, q] = err[i, q]
+                    closed.err[w, q] = err[i, q]
                 w += 1
-    for k in range(b):
+    return w
+
+
+@nb.njit(cache=True)
+def action_codes(actions, imitators, step, codes):
+    """``codes[k, a]``: imitator ``imitators[a]``'s action at tick ``k`` as a code.
+
+    As ``measures.action_codes``: digit ``d_q + 1`` of each joint's step ``d_q``, first joint
+    least significant.
+    """
+    for k in range(actions.shape[0]):
         for a in range(imitators.shape[0]):
             i = imitators[a]
             c = 0
             wq = 1
-            for q in range(nmax):
+            for q in range(actions.shape[2]):
                 c += (actions[k, i, q] // step + 1) * wq
                 wq *= 3
             codes[k, a] = c
-    return w

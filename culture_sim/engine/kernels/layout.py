@@ -169,6 +169,24 @@ class Crossings(NamedTuple):
     acts: np.ndarray  # (M,) out: library actions
 
 
+class Windows(NamedTuple):
+    """Recorded windows of ``T`` ticks (``CultureModel._record``)."""
+
+    beh: np.ndarray  # (W, T, nmax) the executed actions
+    seen: np.ndarray  # (W, T, nmax) what was seen of the model
+    err: np.ndarray  # (W, 4) the error sums
+
+
+class Recorders(NamedTuple):
+    """Who records what while a block is folded into the open windows."""
+
+    active: np.ndarray  # the agents with a mode, in order
+    start: np.ndarray  # (N,) each agent's first tick
+    windows: np.ndarray  # (N,) windows each records
+    attend: np.ndarray  # (N,) its model (-1: none)
+    imitators: np.ndarray  # the agents whose action codes are wanted
+
+
 # Integer columns of a segment key row; the percepts' actions, states and the own state follow.
 S_EMB, S_NJ, S_R, S_NEXT, S_FIRST, S_LAST, S_COUNT = 0, 1, 2, 3, 4, 5, 6
 
