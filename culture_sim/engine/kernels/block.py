@@ -65,6 +65,14 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
         ``(ki, kf, ap)``: the library's pools (they may have moved; the rest of the library
         is changed in place). Three arrays, not the library: each array returned is boxed
         into a new Python object at every call.
+
+    Why one long kernel: the tick loop reads each NamedTuple's arrays once, here, and the
+    kernels it calls per imitator step (lookup, scoring, learning) are inlined into it. Cut
+    into called kernels, every call passes the ~80 arrays they read (about 120 ns a call, a
+    few tenths of a microsecond per imitator step, up to 1.5x on proprioceptive keys); cut
+    into inlined kernels, numba types every inlined body again at each call site, which
+    made the first compile about three times longer (45 s -> 136 s of CPU). So the loop
+    stays one function, in the commented steps below.
     """
     n_agents = ar.nj.shape[0]
     nmax = mo.state.shape[1]
