@@ -825,12 +825,12 @@ def test_overlapping_pauses_restore_the_collector_when_the_last_ends():
     assert gc.isenabled()
     first, second = paused_collection(), paused_collection()
     first.__enter__()
-    assert gc.get_freeze_count() > 0  # what existed before is not walked by a collection
+    assert not gc.isenabled()
     second.__enter__()
     first.__exit__(None, None, None)
-    assert not gc.isenabled() and gc.get_freeze_count() > 0
+    assert not gc.isenabled()
     second.__exit__(None, None, None)
-    assert gc.isenabled() and gc.get_freeze_count() == 0
+    assert gc.isenabled()
 
 
 def test_generational_records_one_demonstration_exposure_more(tmp_path):

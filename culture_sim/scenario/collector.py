@@ -7,9 +7,7 @@ free: a run owns its garbage until it ends, and reference counting frees the res
 10,000 arms that was about a tenth of a run's CPU time. :func:`paused_collection` turns
 automatic collection off for the span of a run, and back on when the last overlapping span
 ends (runs may execute in several threads of one process), whether it ends normally or by
-an exception. A collector that was already off stays off. The objects that exist when a
-pause begins are frozen (:func:`gc.freeze`) until it ends, so that a collection asked for
-meanwhile (a large run's, once it is done) walks only what the run made.
+an exception. A collector that was already off stays off.
 """
 
 from __future__ import annotations
@@ -36,14 +34,11 @@ def paused_collection() -> Iterator[None]:
         if _paused == 0:
             _restore = gc.isenabled()
             gc.disable()
-            gc.freeze()  # what exists now is no run's garbage: no collection walks it
         _paused += 1
     try:
         yield
     finally:
         with _lock:
             _paused -= 1
-            if _paused == 0:
-                gc.unfreeze()
-                if _restore:
-                    gc.enable()
+            if _paused == 0 and _restore:
+                gc.enable()
