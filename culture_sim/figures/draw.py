@@ -33,7 +33,6 @@ __all__ = [
 ]
 
 #: Graphs of at most this many nodes are drawn with the nodes' names.
-#: Graphs of at most this many nodes are drawn with the nodes' names.
 MAX_NAMED_NODES = 100
 PALETTE = [
     "#1f77b4",
@@ -54,18 +53,8 @@ def agent_color(k: int) -> str:
     return PALETTE[k % len(PALETTE)]
 
 
-#: Colours of the largest behaviour classes, in order of size (tab10 without grey).
-CLASS_COLORS = [
-    "#1f77b4",
-    "#ff7f0e",
-    "#2ca02c",
-    "#d62728",
-    "#9467bd",
-    "#8c564b",
-    "#e377c2",
-    "#bcbd22",
-    "#17becf",
-]
+#: Colours of the largest behaviour classes, in order of size (the palette without its grey).
+CLASS_COLORS = [c for c in PALETTE if c != "#7f7f7f"]
 #: Colour of an agent with no recorded behaviour yet, or outside the largest classes.
 UNCLASSED_COLOR = "#b0b0b0"
 
