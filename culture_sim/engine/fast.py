@@ -46,6 +46,7 @@ from .contract import (
     Block,
     Bounds,
     EngineArrays,
+    WindowBuffers,
 )
 from .kernels.block import fold_block, run_block
 from .kernels.geometry import repose_own
@@ -92,103 +93,46 @@ class FastEngine:
 
     def __init__(self, arrays: EngineArrays):
         self.arrays = a = arrays
-        n, nmax = a.n_agents, a.n_max
         self.step = int(a.step)
-        cos, sin = angle_table(self.step)
-        self._cos_list, self._sin_list = cos, sin
-        self.geometry = Geometry(
-            np.array(cos),
-            np.array(sin),
-            self.step,
-            *_correspondences(nmax),
-            EFFECT_TOLERANCE,
-            np.zeros(0, np.int64),
-            np.zeros((0, 0)),
-            np.zeros((0, 2 * nmax)),
-        )
+        self._cos_list, self._sin_list = angle_table(self.step)
+        self.geometry = _geometry(self._cos_list, self._sin_list, self.step, a.n_max)
         self._tabulated = 0  # embodiments in the action distance table
-        # all arm state in units of the step
-        hlen = np.array([0 if s is None else s.history for s in a.settings], np.int64)
-        hmax = int(hlen.max(initial=0))  # (no remembered ticks without the mechanism)
-        self.motion = Motion(
-            np.zeros((n, nmax), np.int64),
-            np.zeros((n, nmax), np.int64),
-            np.zeros((n, nmax), np.int64),
-            np.zeros((n, 2)),
-            np.zeros(n, np.int64),
-            np.full(n, -1, np.int64),
-            np.zeros((n, hmax, nmax), np.int64),
-            np.zeros((n, hmax, 2)),
-            np.zeros((n, hmax, nmax), np.int64),
-            np.zeros((n, hmax, 2)),
-        )
-        # settings (zeros for demonstrators)
-        wts, tau = np.zeros((n, 3)), np.zeros(n)
-        proprio, nprop, gen = np.zeros(n, np.bool_), np.zeros(n, np.int64), np.zeros(n, np.int64)
-        for i, s in enumerate(a.settings):
-            if s is None:
-                continue
-            wts[i] = (s.metric.action, s.metric.state, s.metric.effect)
-            tau[i] = s.looseness
-            proprio[i] = s.proprioception
-            nprop[i] = s.proposals
-            if s.generator not in BUILTIN_GENERATORS:
-                raise ValueError(f"the fast engine cannot run generator {s.generator!r}")
-            gen[i] = BUILTIN_GENERATORS.index(s.generator)
-        self.settings = Settings(
-            wts,
-            tau,
-            proprio,
-            nprop,
-            gen,
-            np.ones(n),
-            np.ones((n, 3)),
-            np.zeros(n, np.int64),
-            hlen,
-            *_mappings(a),
-        )
-        imi = np.array([s is not None for s in a.settings], bool)
-        exact = imi & (tau == 0)
+        self.settings = _settings(a)
+        self.motion = _motion(a.n_agents, a.n_max, int(self.settings.hlen.max(initial=0)))
         # embodiment ids, and whether the action distance table will hold the first ones
         self._emb_ids: dict[tuple[float, ...], int] = {}
         self._own_span_cache: dict[tuple[float, ...], float] = {}
-        self._refresh_embodiment(range(n))
+        self._refresh_embodiment(range(a.n_agents))
         tabulated = sum(3 ** len(x) for x in self._emb_ids) <= self.max_table_rows
-        # which key components are stored (column offsets; -1 = not stored)
-        widths_i = [
-            (exact & (wts[:, 0] > 0)).any(),
-            (exact & (wts[:, 1] > 0)).any(),
-            (imi & proprio).any(),
-        ]
-        ioff = np.full(3, -1, np.int64)
-        col = K_FIXED
-        for c, used in enumerate(widths_i):
-            if used:
-                ioff[c] = col
-                col += nmax
-        n_icols = col
-        weighs_action = (wts[:, 0] > 0).any()
-        widths_f = [
-            (2, (wts[:, 2] > 0).any()),
-            (2 * nmax, weighs_action and not tabulated),
-            (2 * nmax, (wts[:, 1] > 0).any()),
-            (2 * nmax, (imi & proprio & (tau > 0)).any()),
-        ]
-        foff = np.full(4, -1, np.int64)
-        col = 0
-        for c, (w, used) in enumerate(widths_f):
-            if used:
-                foff[c] = col
-                col += w
-        n_fcols = col
-        if weighs_action and tabulated:  # the table's poses stand for the keys' (upose)
-            foff[1] = POSE_IN_TABLE
-        # the pools are reserved at once for what a population's libraries usually reach:
-        # numpy's zeros of a large array are pages the system maps when first written, so the
-        # rows never used cost no memory, and the kernel seldom has to grow a pool (a copy:
-        # the old and the new pool at once, the new one written in full)
-        n_imi = int(imi.sum())
-        self.library = Library(
+        self.library = self._library(tabulated)
+        self.segments = _segments(a)
+        # scripts, packed on demand
+        self._script_refs: list = [None] * a.n_agents
+        self._scripts = (
+            np.zeros(a.n_agents, np.int64),
+            np.ones(a.n_agents, np.int64),
+            np.zeros((0, a.n_max), np.int64),
+        )
+        none = np.zeros(0, np.int64)
+        self._no_crossings = Crossings(none, none, np.zeros(0, np.bool_), none, none)
+        if a.known is not None and any(k is not None for k in a.known):
+            self._learn_known()
+
+    def _library(self, tabulated: bool) -> Library:
+        """Empty libraries whose key rows hold what some imitator uses (:func:`_key_columns`).
+
+        The pools are reserved at once for what a population's libraries usually reach:
+        numpy's zeros of a large array are pages the system maps when first written, so the
+        rows never used cost no memory, and the kernel seldom has to grow a pool (a copy:
+        the old and the new pool at once, the new one written in full).
+        """
+        a = self.arrays
+        n = a.n_agents
+        imitating = np.array([s is not None for s in a.settings], bool)
+        ioff, foff, n_icols, n_fcols = _key_columns(self.settings, imitating, a.n_max, tabulated)
+        keys = self.key_rows_reserved * int(imitating.sum())
+        actions = self.action_rows_reserved * int(imitating.sum())
+        return Library(
             np.zeros(n, np.int64),
             np.zeros(n, np.int64),
             np.zeros(n, np.int64),
@@ -196,18 +140,10 @@ class FastEngine:
             np.zeros(2, np.int64),
             ioff,
             foff,
-            np.zeros((self.key_rows_reserved * n_imi, n_icols), np.int32),
-            np.zeros((self.key_rows_reserved * n_imi, n_fcols)),
-            np.zeros((self.action_rows_reserved * n_imi, nmax), np.int8),
+            np.zeros((keys, n_icols), np.int32),
+            np.zeros((keys, n_fcols)),
+            np.zeros((actions, a.n_max), np.int8),
         )
-        self.segments = _segments(a)
-        # scripts, packed on demand
-        self._script_refs: list = [None] * n
-        self._scripts = (np.zeros(n, np.int64), np.ones(n, np.int64), np.zeros((0, nmax), np.int64))
-        none = np.zeros(0, np.int64)
-        self._no_crossings = Crossings(none, none, np.zeros(0, np.bool_), none, none)
-        if a.known is not None and any(k is not None for k in a.known):
-            self._learn_known()
 
     def _learn_known(self) -> None:
         """The libraries that start knowing a behaviour (``Imitator.learn_known``)."""
@@ -326,29 +262,21 @@ class FastEngine:
     def fold(
         self,
         t0: int,
-        T: int,
         block: Block,
         active: np.ndarray,
         windows: np.ndarray,
-        beh: np.ndarray,
-        seen: np.ndarray,
-        err: np.ndarray,
-        last_actions: np.ndarray,
+        open_windows: WindowBuffers,
         imitators: np.ndarray,
         closing: int = 0,
     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Fold a block into the model's open windows of ``T`` ticks (``OpenWindows.fold``).
+        """Fold a block into the model's open windows (``OpenWindows.fold``).
 
         Args:
             t0: The block's first tick.
-            T: Ticks per window.
             block: What :meth:`run` returned.
             active: The agents with a mode, in order.
             windows: ``(N,)`` windows each agent records.
-            beh: ``(N, T, n_max)`` the open windows' actions (written).
-            seen: ``(N, T, n_max)`` what each agent saw of its model (written).
-            err: ``(N, 4)`` the open windows' error sums (added to).
-            last_actions: ``(N, n_max)`` the actions of the tick before ``t0``.
+            open_windows: The windows' buffers (:class:`.contract.WindowBuffers`).
             imitators: The agents whose action codes are returned.
             closing: How many windows end inside the block (their boundaries were
                 :class:`.contract.Bounds` of :meth:`run`).
@@ -359,23 +287,23 @@ class FastEngine:
             n_max)`` and what they saw (the dtypes of ``beh`` and ``seen``) and their error
             sums ``(closing, 4)``.
         """
-        a = self.arrays
+        a, buf = self.arrays, open_windows
         codes = np.empty((block.actions.shape[0], len(imitators)), np.int64)
         out = (
-            np.empty((closing, *beh.shape[1:]), beh.dtype),
-            np.empty((closing, *seen.shape[1:]), seen.dtype),
+            np.empty((closing, *buf.beh.shape[1:]), buf.beh.dtype),
+            np.empty((closing, *buf.seen.shape[1:]), buf.seen.dtype),
             np.empty((closing, 4)),
         )
         rec = Recorders(active, a.start, windows, a.attend, imitators)
         done = fold_block(
             t0,
-            T,
+            buf.beh.shape[1],
             self.step,
             block.actions,
             block.errors,
-            last_actions,
+            buf.last_actions,
             rec,
-            Windows(beh, seen, err),
+            Windows(buf.beh, buf.seen, buf.err),
             Windows(*out),
             codes,
         )
@@ -423,28 +351,8 @@ class FastEngine:
         uniforms = np.ascontiguousarray(uniforms, dtype=np.float64)
         if uniforms.ndim != 2 or uniforms.shape[0] != b:
             uniforms = uniforms.reshape(b, -1)
-        arms = Arms(
-            np.ascontiguousarray(a.lengths),
-            a.n_joints,
-            a.mode,
-            a.attend,
-            a.start,
-            a.u_offset,
-            *self._scripts,
-            a.noise,
-            a.noise_offset,
-        )
-        if bounds is None:
-            cx = self._no_crossings
-        else:
-            m = len(bounds.agent)
-            cx = Crossings(
-                np.asarray(bounds.tick, np.int64),
-                np.asarray(bounds.agent, np.int64),
-                np.asarray(bounds.reset, np.bool_),
-                np.empty(m, np.int64),
-                np.empty(m, np.int64),
-            )
+        cx = self._crossings(bounds)
+        if bounds is not None:
             out.keys, out.library_actions = cx.keys, cx.acts
         self._pool_room()
         ki, kf, ap = run_block(
@@ -455,7 +363,7 @@ class FastEngine:
             out.states,
             out.tips,
             out.errors,
-            arms,
+            self._arms(),
             self.motion,
             self.settings,
             self.library,
@@ -465,6 +373,34 @@ class FastEngine:
         )
         self.library = self.library._replace(ki=ki, kf=kf, ap=ap)
         return out
+
+    def _arms(self) -> Arms:
+        """The arms as the kernel reads them: the model's control arrays and the scripts."""
+        a = self.arrays
+        return Arms(
+            np.ascontiguousarray(a.lengths),
+            a.n_joints,
+            a.mode,
+            a.attend,
+            a.start,
+            a.u_offset,
+            *self._scripts,
+            a.noise,
+            a.noise_offset,
+        )
+
+    def _crossings(self, bounds: Bounds | None) -> Crossings:
+        """The window boundaries the kernel performs, with room for the library sizes at them."""
+        if bounds is None:
+            return self._no_crossings
+        m = len(bounds.agent)
+        return Crossings(
+            np.asarray(bounds.tick, np.int64),
+            np.asarray(bounds.agent, np.int64),
+            np.asarray(bounds.reset, np.bool_),
+            np.empty(m, np.int64),
+            np.empty(m, np.int64),
+        )
 
     def _pool_room(self) -> None:
         """Keep the library pools from growing inside a block, where growing copies them.
@@ -526,6 +462,111 @@ class FastEngine:
             }
             self.segments = sg = sg._replace(**grow)
         return sg
+
+
+def _geometry(cos: list, sin: list, step: int, nmax: int) -> Geometry:
+    """The angle table and joint correspondences, without an action distance table yet."""
+    return Geometry(
+        np.array(cos),
+        np.array(sin),
+        step,
+        *_correspondences(nmax),
+        EFFECT_TOLERANCE,
+        np.zeros(0, np.int64),
+        np.zeros((0, 0)),
+        np.zeros((0, 2 * nmax)),
+    )
+
+
+def _motion(n: int, nmax: int, hmax: int) -> Motion:
+    """Every arm outstretched, in units of the step, with room for ``hmax`` remembered ticks."""
+    return Motion(
+        np.zeros((n, nmax), np.int64),
+        np.zeros((n, nmax), np.int64),
+        np.zeros((n, nmax), np.int64),
+        np.zeros((n, 2)),
+        np.zeros(n, np.int64),
+        np.full(n, -1, np.int64),
+        np.zeros((n, hmax, nmax), np.int64),
+        np.zeros((n, hmax, 2)),
+        np.zeros((n, hmax, nmax), np.int64),
+        np.zeros((n, hmax, 2)),
+    )
+
+
+def _settings(a: EngineArrays) -> Settings:
+    """The imitators' ALICE settings as arrays (zeros for demonstrators).
+
+    The embodiment's columns (``own_span``, ``spans``, ``emb``) are filled by
+    ``FastEngine._refresh_embodiment``.
+    """
+    n = a.n_agents
+    wts, tau = np.zeros((n, 3)), np.zeros(n)
+    proprio, nprop, gen = np.zeros(n, np.bool_), np.zeros(n, np.int64), np.zeros(n, np.int64)
+    hlen = np.array([0 if s is None else s.history for s in a.settings], np.int64)
+    for i, s in enumerate(a.settings):
+        if s is None:
+            continue
+        wts[i] = (s.metric.action, s.metric.state, s.metric.effect)
+        tau[i] = s.looseness
+        proprio[i] = s.proprioception
+        nprop[i] = s.proposals
+        if s.generator not in BUILTIN_GENERATORS:
+            raise ValueError(f"the fast engine cannot run generator {s.generator!r}")
+        gen[i] = BUILTIN_GENERATORS.index(s.generator)
+    return Settings(
+        wts,
+        tau,
+        proprio,
+        nprop,
+        gen,
+        np.ones(n),
+        np.ones((n, 3)),
+        np.zeros(n, np.int64),
+        hlen,
+        *_mappings(a),
+    )
+
+
+def _key_columns(
+    st: Settings, imitating: np.ndarray, nmax: int, tabulated: bool
+) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """``(ioff, foff, int columns, float columns)``: which key components are stored.
+
+    A component has columns (offsets in :class:`Library`; -1: not stored) when some imitator
+    uses it; the action pose's are the table's (``POSE_IN_TABLE``) when the action distance
+    table holds every embodiment's unit actions (``tabulated``).
+    """
+    wts, tau, proprio = st.wts, st.tau, st.proprio
+    exact = imitating & (tau == 0)
+    widths_i = [
+        (exact & (wts[:, 0] > 0)).any(),
+        (exact & (wts[:, 1] > 0)).any(),
+        (imitating & proprio).any(),
+    ]
+    ioff = np.full(3, -1, np.int64)
+    col = K_FIXED
+    for c, used in enumerate(widths_i):
+        if used:
+            ioff[c] = col
+            col += nmax
+    n_icols = col
+    weighs_action = (wts[:, 0] > 0).any()
+    widths_f = [
+        (2, (wts[:, 2] > 0).any()),
+        (2 * nmax, weighs_action and not tabulated),
+        (2 * nmax, (wts[:, 1] > 0).any()),
+        (2 * nmax, (imitating & proprio & (tau > 0)).any()),
+    ]
+    foff = np.full(4, -1, np.int64)
+    col = 0
+    for c, (w, used) in enumerate(widths_f):
+        if used:
+            foff[c] = col
+            col += w
+    if weighs_action and tabulated:  # the table's poses stand for the keys' (upose)
+        foff[1] = POSE_IN_TABLE
+    return ioff, foff, n_icols, col
 
 
 def _correspondences(nmax: int) -> tuple[np.ndarray, np.ndarray]:
