@@ -1,7 +1,8 @@
 """Engines: every arm of a model stepped through a block of ticks (the hot path).
 
 - :mod:`.contract`: what a model and an engine agree on (modes, :class:`EngineArrays` handed
-  over, :class:`Block` handed back, the built-in generating mechanisms).
+  over, :class:`Block` handed back, the open windows a compiled fold fills, the built-in
+  generating mechanisms).
 - :mod:`.reference`: :class:`ReferenceEngine`, plain Python, the definition.
 - :mod:`.fast`: ``FastEngine``, numba, the same numbers bit for bit, its kernels in
   :mod:`.kernels` (imported only when a fast engine is built: ``import culture_sim.engine``
@@ -20,6 +21,7 @@ from .contract import (
     Bounds,
     Engine,
     EngineArrays,
+    WindowBuffers,
     embodiment_spans,
 )
 from .reference import ReferenceEngine
@@ -35,6 +37,7 @@ __all__ = [
     "Engine",
     "EngineArrays",
     "ReferenceEngine",
+    "WindowBuffers",
     "embodiment_spans",
     "make_engine",
     "resolve_engine",

@@ -51,6 +51,7 @@ __all__ = [
     "Bounds",
     "Engine",
     "EngineArrays",
+    "WindowBuffers",
     "embodiment_spans",
     "NOISE_UNIFORMS",
     "perturb",
@@ -197,6 +198,23 @@ class Block:
     errors: np.ndarray
     keys: np.ndarray | None = None
     library_actions: np.ndarray | None = None
+
+
+@dataclass
+class WindowBuffers:
+    """The model's open windows, which an engine with a ``fold`` fills from a block.
+
+    Attributes:
+        beh: ``(N, T, n_max)`` each agent's actions at each tick of its window (written).
+        seen: ``(N, T, n_max)`` what it saw of its model (written; the dtype of ``beh``).
+        err: ``(N, 4)`` the windows' error sums (added to).
+        last_actions: ``(N, n_max)`` the actions of the tick before the block.
+    """
+
+    beh: np.ndarray
+    seen: np.ndarray
+    err: np.ndarray
+    last_actions: np.ndarray
 
 
 class Engine(Protocol):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import measures
-from ..engine import IDLE, Block
+from ..engine import IDLE, Block, WindowBuffers
 from .population import Population
 
 __all__ = ["OpenWindows"]
@@ -72,19 +72,8 @@ class OpenWindows:
             self._fold_numpy(t0, block, active, stage, ctl)
             return None
         # the compiled engine folds the block in one pass, the same numbers
-        codes, ended = fold(
-            t0,
-            self.pop.T,
-            block,
-            active,
-            stage.windows,
-            self.beh,
-            self.seen,
-            self.err,
-            self.last_actions,
-            self.pop.imitators,
-            ending,
-        )
+        buffers = WindowBuffers(self.beh, self.seen, self.err, self.last_actions)
+        codes, ended = fold(t0, block, active, stage.windows, buffers, self.pop.imitators, ending)
         self.last_actions = block.actions[-1].copy()
         self.convergence.update(t0, codes)
         if self.record_ticks:
