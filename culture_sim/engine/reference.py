@@ -118,39 +118,12 @@ class ReferenceEngine:
             np.full((b, n, 4), np.nan),
         )
         for k in range(b):
-            t = t0 + k
             new_action = np.zeros_like(self.prev_action)
             new_effect = np.zeros_like(self.prev_effect)
             for i in self.order:
-                nj = int(m.n_joints[i])
-                lengths = tuple(m.lengths[i, :nj].tolist())
-                st = self.state[i, :nj].tolist()
-                mode = m.mode[i]
-                if mode == IDLE:
-                    action = [0] * nj
-                elif mode == SCRIPTED:
-                    script = m.script[i]
-                    action = script[(t - m.start[i]) % len(script)].tolist()
-                elif self.imitators[i].settings.granularity.is_default:
-                    action, errors = self._imitate(i, t, uniforms[k], mode == LEARN)
-                    out.errors[k, i] = errors
-                else:
-                    action, errors = self._imitate_segment(i, t, uniforms[k], mode == LEARN)
-                    out.errors[k, i] = errors
-                if (
-                    mode != IDLE and mode != SCRIPTED and m.noise[i] > 0
-                ):  # what the arm does, not what it learned
-                    lo = int(m.noise_offset[i])
-                    digits = np.array(action) // self.step
-                    noisy = perturb(digits, uniforms[k, lo : lo + NOISE_UNIFORMS], m.noise[i])
-                    action = (noisy * self.step).tolist()
-                before = pose(lengths, st, self.cos, self.sin, self.step)[-1]
-                after_state = [(s + a) % 360 for s, a in zip(st, action, strict=True)]
-                after = pose(lengths, after_state, self.cos, self.sin, self.step)[-1]
-                new_action[i, :nj] = action
-                self.state[i, :nj] = after_state
-                new_effect[i] = (after[0] - before[0], after[1] - before[1])
-                out.tips[k, i] = after
+                action = self._action(i, t0 + k, uniforms[k], out.errors[k])
+                new_action[i, : len(action)] = action
+                new_effect[i], out.tips[k, i] = self._move(i, action)
             self.prev_action = new_action
             self.prev_state = self.state.copy()
             self.prev_effect = new_effect
@@ -161,6 +134,38 @@ class ReferenceEngine:
             out.actions[k] = new_action
             out.states[k] = self.state
         return out
+
+    def _action(self, i: int, t: int, u_row: np.ndarray, errors: np.ndarray) -> list:
+        """What arm ``i`` does at tick ``t`` (degrees); an imitator's errors go to ``errors[i]``."""
+        m = self.arrays
+        mode = m.mode[i]
+        if mode == IDLE:
+            return [0] * int(m.n_joints[i])
+        if mode == SCRIPTED:
+            script = m.script[i]
+            return script[(t - m.start[i]) % len(script)].tolist()
+        if self.imitators[i].settings.granularity.is_default:
+            action, errors[i] = self._imitate(i, t, u_row, mode == LEARN)
+        else:
+            action, errors[i] = self._imitate_segment(i, t, u_row, mode == LEARN)
+        if m.noise[i] > 0:  # what the arm does, not what it learned
+            lo = int(m.noise_offset[i])
+            digits = np.array(action) // self.step
+            noisy = perturb(digits, u_row[lo : lo + NOISE_UNIFORMS], m.noise[i])
+            action = (noisy * self.step).tolist()
+        return action
+
+    def _move(self, i: int, action: list) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Arm ``i`` performs ``action``: its new state; returns its effect and its tip."""
+        m = self.arrays
+        nj = int(m.n_joints[i])
+        lengths = tuple(m.lengths[i, :nj].tolist())
+        st = self.state[i, :nj].tolist()
+        before = pose(lengths, st, self.cos, self.sin, self.step)[-1]
+        after_state = [(s + a) % 360 for s, a in zip(st, action, strict=True)]
+        after = pose(lengths, after_state, self.cos, self.sin, self.step)[-1]
+        self.state[i, :nj] = after_state
+        return (after[0] - before[0], after[1] - before[1]), after
 
     def agent_rng(self, i: int) -> np.random.Generator:
         """Arm ``i``'s own generator, for registered generating mechanisms."""
