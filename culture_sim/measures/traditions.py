@@ -236,6 +236,21 @@ def _class_keys_nb(codes, base):  # pragma: no cover - compiled
     return periods, hashes
 
 
+def _class_keys_of(rest: np.ndarray, nj: np.ndarray, rows_of: dict, codes_of: dict) -> np.ndarray:
+    """The class keys (:func:`_class_keys`) of agents ``rest`` of a batch.
+
+    From the tick codes ``codes_of[n]`` of the agents ``rows_of[n]`` of each joint count ``n``.
+    """
+    keys = np.empty(rest.size, dtype=np.uint64)
+    position = np.empty(len(nj), dtype=np.int64)
+    for rows in rows_of.values():
+        position[rows] = np.arange(rows.size)
+    for n in np.unique(nj[rest]).tolist():
+        mine = np.nonzero(nj[rest] == n)[0]
+        keys[mine] = _class_keys(codes_of[n][position[rest[mine]]], n)
+    return keys
+
+
 def _class_keys(codes: np.ndarray, n_joints: int) -> np.ndarray:
     """A 64-bit key per row, equal for behaviours equal up to a cyclic shift or sharing a cycle.
 
@@ -414,15 +429,32 @@ class TraditionLabeller:
         A = beh.shape[0]
         if A == 0:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
-        T = beh.shape[1]
-        best_id = np.full(A, -1.0)  # best identity so far (same joint count)
-        best_disp = np.full(A, np.inf)  # best disparity so far (other joint counts)
-        best = np.full(A, -1, dtype=np.int64)
         rows_of = {int(n): np.nonzero(nj == n)[0] for n in np.unique(nj)}
         if tick_codes is not None and nj.max() <= 39:
             codes_of = {n: np.asarray(tick_codes)[rows] for n, rows in rows_of.items()}
         else:
             codes_of = {n: _tick_codes(beh[rows], n, self.step) for n, rows in rows_of.items()}
+        best = self._seeded_by_identity(codes_of, rows_of, A, beh.shape[1])
+        self._seeded_by_shape(best, beh, nj, lengths)
+        acquired = best >= 0
+        out = best.copy()  # seeded traditions have the codes 0 .. K-1
+        rest = np.nonzero(~acquired)[0]
+        if rest.size:
+            keys = _class_keys_of(rest, nj, rows_of, codes_of)
+            out[rest] = self._emergent_codes(keys, beh[rest], nj[rest], lengths[rest])
+        held = np.bincount(out, minlength=len(self.names))
+        if len(held) > len(self._held):
+            self._held = np.concatenate([self._held, np.zeros(len(held) - len(self._held), int)])
+        self._held[: len(held)] += held
+        return out, acquired
+
+    def _seeded_by_identity(self, codes_of: dict, rows_of: dict, A: int, T: int) -> np.ndarray:
+        """``(A,)`` the seeded tradition each agent acquired of its own joint count (-1: none).
+
+        The highest identity wins, then the first tradition.
+        """
+        best_id = np.full(A, -1.0)  # best identity so far
+        best = np.full(A, -1, dtype=np.int64)
         for k, (_, slen, sact) in enumerate(self._seed):
             sn = len(slen)
             if sn in rows_of and len(sact) == T:
@@ -432,46 +464,39 @@ class TraditionLabeller:
                 ok = (score >= self.acquired_identity) & (score > best_id[rows])
                 best_id[rows[ok]] = score[ok]
                 best[rows[ok]] = k
+        return best
+
+    def _seeded_by_shape(self, best: np.ndarray, beh, nj, lengths) -> None:
+        """The seeded traditions of other joint counts acquired by shape (``best`` is written).
+
+        For the agents no seed of their own count took; the lowest disparity wins, then the
+        first tradition.
+        """
         seed_joints = np.array([len(slen) for _, slen, _ in self._seed], dtype=np.int64)
-        # other joint counts: by shape, only for the agents no seed of their own count took
         cand = np.nonzero((best < 0) & (nj[:, None] != seed_joints[None, :]).any(axis=1))[0]
-        if cand.size:
-            P = T + 1
-            sstd, sstill = self._seed_std(P)
-            if sstd.shape[1] == P:
-                c, s_ = cos_sin_by_degree(self.step)
-                d = _seed_disparity_nb(  # (len(cand), K); the batch read as it is
-                    _as_is(beh),
-                    np.ascontiguousarray(lengths, dtype=float),
-                    np.ascontiguousarray(nj, dtype=np.int64),
-                    cand,
-                    c,
-                    s_,
-                    np.ascontiguousarray(sstd),
-                    sstill,
-                )
-                for k in range(len(self._seed)):
-                    other = nj[cand] != seed_joints[k]
-                    ok = other & (d[:, k] <= self.acquired_disparity) & (d[:, k] < best_disp[cand])
-                    best_disp[cand[ok]] = d[ok, k]
-                    best[cand[ok]] = k
-        acquired = best >= 0
-        out = best.copy()  # seeded traditions have the codes 0 .. K-1
-        rest = np.nonzero(~acquired)[0]
-        if rest.size:
-            keys = np.empty(rest.size, dtype=np.uint64)
-            position = np.empty(A, dtype=np.int64)
-            for rows in rows_of.values():
-                position[rows] = np.arange(rows.size)
-            for n in np.unique(nj[rest]).tolist():
-                mine = np.nonzero(nj[rest] == n)[0]
-                keys[mine] = _class_keys(codes_of[n][position[rest[mine]]], n)
-            out[rest] = self._emergent_codes(keys, beh[rest], nj[rest], lengths[rest])
-        held = np.bincount(out, minlength=len(self.names))
-        if len(held) > len(self._held):
-            self._held = np.concatenate([self._held, np.zeros(len(held) - len(self._held), int)])
-        self._held[: len(held)] += held
-        return out, acquired
+        if not cand.size:
+            return
+        P = beh.shape[1] + 1
+        sstd, sstill = self._seed_std(P)
+        if sstd.shape[1] != P:
+            return
+        c, s_ = cos_sin_by_degree(self.step)
+        d = _seed_disparity_nb(  # (len(cand), K); the batch read as it is
+            _as_is(beh),
+            np.ascontiguousarray(lengths, dtype=float),
+            np.ascontiguousarray(nj, dtype=np.int64),
+            cand,
+            c,
+            s_,
+            np.ascontiguousarray(sstd),
+            sstill,
+        )
+        best_disp = np.full(len(cand), np.inf)  # best disparity so far
+        for k in range(len(self._seed)):
+            other = nj[cand] != seed_joints[k]
+            ok = other & (d[:, k] <= self.acquired_disparity) & (d[:, k] < best_disp)
+            best_disp[ok] = d[ok, k]
+            best[cand[ok]] = k
 
     def _new_names(self, count: int) -> list[int]:
         """``count`` new emergent codes (their labels ``e<k>`` skip demonstrator ids)."""
@@ -500,34 +525,41 @@ class TraditionLabeller:
         )
         order = np.argsort(first, kind="stable")  # new classes in order of first holder
         codes = np.empty(len(uniq), dtype=np.int64)
-        mixed = len(set(self._rep_joints) | set(nj.tolist())) > 1
         # Across joint counts a new class joins an existing one of the same shape. To keep
         # this linear in the population, only classes shared in this batch (>= 2 holders,
         # the MAX_CANDIDATES most held) are compared, with the MAX_POOL most held classes
         # known (and those registered before them in this batch); other new classes are new.
         shared = np.zeros(len(uniq), dtype=bool)
-        if mixed:
+        if len(set(self._rep_joints) | set(nj.tolist())) > 1:
             many = np.nonzero(held >= 2)[0]
             shared[many[np.argsort(-held[many], kind="stable")][: self.MAX_CANDIDATES]] = True
         if shared.any():
-            reps = new[first[shared]]
-            std, still = _standardise_many(
-                traces_many(beh[reps], lengths[reps], nj[reps], self.step)
-            )
-            where = {int(u): j for j, u in enumerate(np.nonzero(shared)[0])}
-            pool = sorted(
-                range(len(self._rep_codes)), key=lambda r: -self._held[self._rep_codes[r]]
-            )
-            pool = pool[: self.MAX_POOL]
-        for u in order.tolist():
-            if not shared[u]:
-                continue
-            j = where[u]
+            joining = order[shared[order]]
+            reps = new[first[joining]]
+            codes[joining] = self._join_classes(beh[reps], nj[reps], lengths[reps])
+        plain = order[~shared[order]]
+        codes[plain] = self._new_names(len(plain))
+        where = np.searchsorted(self._keys, uniq)  # uniq: sorted, none of them known
+        self._keys = np.insert(self._keys, where, uniq)
+        self._codes = np.insert(self._codes, where, codes)
+        got[new] = codes[inv.ravel()]
+        return got
+
+    def _join_classes(self, beh, nj, lengths) -> list[int]:
+        """The codes of new classes shared across joint counts, one behaviour each, in order.
+
+        Each joins the first known class (of the most held, of another joint count) whose
+        trace is within ``threshold``, or is a new class the next ones are compared with.
+        """
+        std, still = _standardise_many(traces_many(beh, lengths, nj, self.step))
+        pool = sorted(range(len(self._rep_codes)), key=lambda r: -self._held[self._rep_codes[r]])
+        pool = pool[: self.MAX_POOL]
+        codes = []
+        for j, n in enumerate(nj.tolist()):
             others = [
                 r
                 for r in pool
-                if self._rep_joints[r] != nj[new[first[u]]]
-                and self._rep_std[r].shape == std[j].shape
+                if self._rep_joints[r] != n and self._rep_std[r].shape == std[j].shape
             ]
             code = None
             if others:
@@ -542,19 +574,13 @@ class TraditionLabeller:
                     code = self._rep_codes[others[int(hit[0])]]
             if code is None:
                 code = self._new_names(1)[0]
-                self._rep_joints.append(int(nj[new[first[u]]]))
+                self._rep_joints.append(n)
                 self._rep_std.append(std[j])
                 self._rep_still.append(bool(still[j]))
                 self._rep_codes.append(code)
                 pool.append(len(self._rep_codes) - 1)
-            codes[u] = code
-        plain = order[~shared[order]]
-        codes[plain] = self._new_names(len(plain))
-        where = np.searchsorted(self._keys, uniq)  # uniq: sorted, none of them known
-        self._keys = np.insert(self._keys, where, uniq)
-        self._codes = np.insert(self._codes, where, codes)
-        got[new] = codes[inv.ravel()]
-        return got
+            codes.append(code)
+        return codes
 
 
 def tradition_labels(
