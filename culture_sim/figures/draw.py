@@ -246,11 +246,7 @@ def draw_graph(
         highlight: Nodes ringed in black.
     """
     nodes = list(graph.nodes)
-    ax.set_xticks([])
-    ax.set_yticks([])
-    ax.set_aspect("equal", adjustable="box")
-    for side in ax.spines.values():
-        side.set_visible(False)
+    _bare_axes(ax)
     if not nodes:
         return
     node_colors = node_colors or {}
@@ -271,16 +267,7 @@ def draw_graph(
     )
     marked = [v for v in highlight if v in pos]
     if marked:
-        hxy = np.array([pos[v] for v in marked], dtype=float)
-        ax.scatter(
-            hxy[:, 0],
-            hxy[:, 1],
-            s=max(2.2 * size, 40),
-            facecolors="none",
-            edgecolors="black",
-            linewidths=1.0,
-            zorder=3,
-        )
+        _draw_rings(ax, np.array([pos[v] for v in marked], dtype=float), size)
     if labels is None:
         labels = len(nodes) <= MAX_NAMED_NODES
     if labels:
@@ -288,6 +275,28 @@ def draw_graph(
     pad = 0.12 * span
     ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
     ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
+
+
+def _bare_axes(ax) -> None:
+    """Axes without ticks or frame, at equal scale (a graph's coordinates mean nothing)."""
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_aspect("equal", adjustable="box")
+    for side in ax.spines.values():
+        side.set_visible(False)
+
+
+def _draw_rings(ax, xy: np.ndarray, size: float) -> None:
+    """Black rings around the nodes at ``xy`` (nodes drawn at marker size ``size``)."""
+    ax.scatter(
+        xy[:, 0],
+        xy[:, 1],
+        s=max(2.2 * size, 40),
+        facecolors="none",
+        edgecolors="black",
+        linewidths=1.0,
+        zorder=3,
+    )
 
 
 def _draw_arrows(ax, edges, pos, node_colors, edge_colors, edge_widths, radius, n_nodes) -> None:
