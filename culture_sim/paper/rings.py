@@ -47,20 +47,7 @@ def analyse_ring(
     ex, runs, ticks = tables["exposures"], tables["runs"], tables["ticks"]
     agents = list(dict.fromkeys(ex.agent))
     n = len(agents)
-    claim = Claim(
-        key,
-        title,
-        "With no overall model and the action metric, the arms of the "
-        "ring come to imitate each other and a stable behaviour emerges and is shared "
-        "(the arms settle into repeating a single action); different runs yield "
-        "different emergent behaviours.",
-        "per seed, converged = every arm repeats one action for at least 72 ticks "
-        "(runs.csv converged_tick) and all arms share it (one tradition); reproduced "
-        f"when at least {MOST:.0%} of the seeds converge and the converged runs "
-        f"show at least two different behaviours; partly when at least {SOME:.0%} "
-        "converge, or when most settle into a stable behaviour with a period up to "
-        "the ring's size; not reproduced otherwise.",
-    )
+    claim = _ring_claim(key, title)
     runs = runs.sort_values("run_id")
     conv = runs.converged_tick.to_numpy(float)
     converged = ~np.isnan(conv) & (runs.traditions.to_numpy(float) == 1)
@@ -103,6 +90,24 @@ def analyse_ring(
         for k, run in enumerate(order[:n_figures])
     ]
     return claim
+
+
+def _ring_claim(key: str, title: str) -> Claim:
+    """What §8.2 claims of rings, and how the claim is checked."""
+    return Claim(
+        key,
+        title,
+        "With no overall model and the action metric, the arms of the "
+        "ring come to imitate each other and a stable behaviour emerges and is shared "
+        "(the arms settle into repeating a single action); different runs yield "
+        "different emergent behaviours.",
+        "per seed, converged = every arm repeats one action for at least 72 ticks "
+        "(runs.csv converged_tick) and all arms share it (one tradition); reproduced "
+        f"when at least {MOST:.0%} of the seeds converge and the converged runs "
+        f"show at least two different behaviours; partly when at least {SOME:.0%} "
+        "converge, or when most settle into a stable behaviour with a period up to "
+        "the ring's size; not reproduced otherwise.",
+    )
 
 
 def _ring_runs(runs: pd.DataFrame, ticks: pd.DataFrame, agents: list[str]) -> tuple[list, list]:
