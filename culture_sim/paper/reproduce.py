@@ -30,6 +30,7 @@ import shutil
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..batch.executors import process_pool
@@ -130,6 +131,19 @@ def load_paper_scenario(
     return scenario
 
 
+@dataclass(frozen=True)
+class _RunSettings:
+    """What every sweep of a reproduction shares.
+
+    Reduced runs or not (``quick``), the model engine (default: the scenarios'), the folder
+    of the paper's scenarios (default ``scenarios/paper``).
+    """
+
+    quick: bool
+    engine: str | None = None
+    directory: str | Path | None = None
+
+
 def _sweeps(exp: Experiment) -> list[tuple[str, int | None]]:
     """``(folder name, master seed)`` of the experiment's sweeps (``None``: the file's seed)."""
     reruns = [(f"{exp.key}-seed{s}", s) for s in CHECK_SEEDS] if exp.key in SEED_CHECKED else []
@@ -171,10 +185,8 @@ def _run_sweep(
     seed: int | None,
     out: Path,
     *,
-    quick: bool,
+    settings: _RunSettings,
     executor: cf.Executor | None,
-    engine: str | None,
-    directory: str | Path | None,
     workers: int | None,
 ):
     """Run one of the experiment's sweeps into ``out/<name>``; return its summary."""
@@ -186,7 +198,13 @@ def _run_sweep(
             )
         shutil.rmtree(folder)
     return run_scenario(
-        load_paper_scenario(exp, quick, seed=seed, engine=engine, directory=directory),
+        load_paper_scenario(
+            exp,
+            settings.quick,
+            seed=seed,
+            engine=settings.engine,
+            directory=settings.directory,
+        ),
         folder,
         executor,
         workers=workers if executor is None else None,
@@ -217,21 +235,12 @@ def run_experiments(
     ``out/<key>-seed<N>``. One sweep after the other; without an ``executor``, each sweep
     runs on ``workers`` local processes (``1``: in this process; default: the runner's).
     """
+    settings = _RunSettings(quick, engine, directory)
     times = {}
     for exp in experiments:
         t0 = time.monotonic()
         summaries = [
-            _run_sweep(
-                exp,
-                name,
-                seed,
-                out,
-                quick=quick,
-                executor=executor,
-                engine=engine,
-                directory=directory,
-                workers=workers,
-            )
+            _run_sweep(exp, name, seed, out, settings=settings, executor=executor, workers=workers)
             for name, seed in _sweeps(exp)
         ]
         times[exp.key] = time.monotonic() - t0
@@ -245,9 +254,7 @@ def _drive_sweeps(
     pool: cf.Executor,
     then: Callable[[Experiment], None],
     *,
-    quick: bool,
-    engine: str | None,
-    directory: str | Path | None,
+    settings: _RunSettings,
     drivers: int,
     log: Callable = print,
 ) -> dict:
@@ -263,22 +270,25 @@ def _drive_sweeps(
     seeds = {(e.key, name): seed for e, _ in order for name, seed in _sweeps(e)}
 
     def run(exp: Experiment, name: str):
-        return _run_sweep(
-            exp,
-            name,
-            seeds[exp.key, name],
-            out,
-            quick=quick,
-            executor=pool,
-            engine=engine,
-            directory=directory,
-            workers=None,
-        )
+        seed = seeds[exp.key, name]
+        return _run_sweep(exp, name, seed, out, settings=settings, executor=pool, workers=None)
 
     driver = _SweepDriver(order, run, then, log)
+    _in_threads(driver.drive, max(1, drivers))
+    if driver.errors:
+        raise driver.errors[0]
+    return driver.times
+
+
+def _in_threads(target: Callable[[], None], count: int) -> None:
+    """Run ``target`` in ``count`` threads of this process until they all end.
+
+    A stop signal is raised here once every thread has ended (the sweeps stop at their
+    next look and write their manifests as interrupted).
+    """
     threads = [
-        threading.Thread(target=driver.drive, name=f"culture-sim-reproduce-{k}", daemon=True)
-        for k in range(max(1, drivers))
+        threading.Thread(target=target, name=f"culture-sim-reproduce-{k}", daemon=True)
+        for k in range(count)
     ]
     for t in threads:
         t.start()
@@ -288,13 +298,9 @@ def _drive_sweeps(
                 while t.is_alive():
                     t.join(0.5)  # in short waits: a stop signal reaches this thread
         except KeyboardInterrupt:
-            # each sweep stops at its next look and writes its manifest as interrupted
             for t in threads:
                 t.join()
             raise
-    if driver.errors:
-        raise driver.errors[0]
-    return driver.times
 
 
 class _SweepDriver:
@@ -429,16 +435,9 @@ def reproduce(
     print(f"culture-sim reproduce: {len(exps)} experiments into {out}/")
     fig_dir.mkdir(parents=True, exist_ok=True)
     with process_pool(workers) if workers > 1 else contextlib.nullcontext() as pool:
+        settings = _RunSettings(quick, engine, scenarios)
         times, analyses = _run_and_analyse(
-            exps,
-            out,
-            fig_dir,
-            pool,
-            quick=quick,
-            engine=engine,
-            scenarios=scenarios,
-            analyse_only=analyse_only,
-            workers=workers,
+            exps, out, fig_dir, pool, settings=settings, analyse_only=analyse_only, workers=workers
         )
         t_runs = time.monotonic() - t0
         claims, sections = _analysed(exps, analyses)
@@ -466,9 +465,7 @@ def _run_and_analyse(
     fig_dir: Path,
     pool: cf.Executor | None,
     *,
-    quick: bool,
-    engine: str | None,
-    scenarios: str | Path | None,
+    settings: _RunSettings,
     analyse_only: bool,
     workers: int,
 ) -> tuple[dict, dict[str, cf.Future]]:
@@ -494,23 +491,19 @@ def _run_and_analyse(
     elif pool is None:
         for e in exps:
             runs = run_experiments(
-                [e], out, quick=quick, engine=engine, directory=scenarios, workers=1
+                [e],
+                out,
+                quick=settings.quick,
+                engine=settings.engine,
+                directory=settings.directory,
+                workers=1,
             )
             times.update(runs)
             analyse_later(e)
     else:
-        order = sweep_order(exps, quick=quick, directory=scenarios)
+        order = sweep_order(exps, quick=settings.quick, directory=settings.directory)
         times.update(
-            _drive_sweeps(
-                order,
-                out,
-                pool,
-                analyse_later,
-                quick=quick,
-                engine=engine,
-                directory=scenarios,
-                drivers=workers,
-            )
+            _drive_sweeps(order, out, pool, analyse_later, settings=settings, drivers=workers)
         )
         times = {e.key: times[e.key] for e in exps}  # the report's order
     return times, analyses
