@@ -77,30 +77,38 @@ def learning_curves(res: Results):
         ax = fig.add_subplot(grid[r * (2 if ratio else 1), c])
         ax_ratio = fig.add_subplot(grid[r * 2 + 1, c], sharex=ax) if ratio else None
         means = _point_curves(ax, res, df, agent if not pooled else None, points, shown)
-        title = agent
-        if not pooled:
-            meta = res.exposures[res.exposures["agent"] == agent].iloc[0]
-            title = f"{agent} [{meta['lengths']}]"
-            if not is_nan(meta.get("generation", np.nan)):
-                title += f", generation {int(meta['generation'])}"
-        ax.set_title(title, fontsize=9)
+        ax.set_title(agent if pooled else _imitator_title(res, agent), fontsize=9)
         ax.set_ylabel("mean error per exposure")
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
         if k == 0:
-            handles, texts = ax.get_legend_handles_labels()
-            if len(points) > len(shown):
-                from matplotlib.lines import Line2D
-
-                handles.append(Line2D([], [], color="0.7", lw=0.6))
-                texts.append(f"{len(points) - len(shown)} other points")
-            ax.legend(handles, texts, fontsize=6 if len(handles) > 3 else 7, loc="upper right")
+            _points_legend(ax, len(points) - len(shown))
         if ratio:
             _ratio_panel(ax_ratio, means, shown)
         else:
             ax.set_xlabel("exposure")
     suptitle(fig, figure_title(res, "learning curves (mean ± std over replicates)"), fontsize=10)
     return fig
+
+
+def _imitator_title(res: Results, agent: str) -> str:
+    """An imitator's panel title: its name, arm, and generation when it has one."""
+    meta = res.exposures[res.exposures["agent"] == agent].iloc[0]
+    title = f"{agent} [{meta['lengths']}]"
+    if not is_nan(meta.get("generation", np.nan)):
+        title += f", generation {int(meta['generation'])}"
+    return title
+
+
+def _points_legend(ax, others: int) -> None:
+    """The legend of the points drawn on ``ax``, with a faint line for ``others`` not named."""
+    handles, texts = ax.get_legend_handles_labels()
+    if others > 0:
+        from matplotlib.lines import Line2D
+
+        handles.append(Line2D([], [], color="0.7", lw=0.6))
+        texts.append(f"{others} other points")
+    ax.legend(handles, texts, fontsize=6 if len(handles) > 3 else 7, loc="upper right")
 
 
 def _point_curves(ax, res: Results, df, agent, points: list, shown: list[int]) -> list:
@@ -218,14 +226,8 @@ def network(res: Results):
     """
     run_id = int(res.exposures["run_id"].min())
     first, graph = graph_records(res)
-    if graph is None:  # who attended to whom, from the records
-        graph = nx.DiGraph()
-        graph.add_nodes_from(first["agent"].unique())
-        graph.add_edges_from(
-            (m, a)
-            for a, m in zip(first["agent"], first["model"], strict=True)
-            if isinstance(m, str) and m and m != "nan"
-        )
+    if graph is None:
+        graph = _attended_graph(first)
     counts = first.dropna(subset=["model"]).groupby(["model", "agent"]).size()
     widths = {(u, v): float(counts.get((u, v), 0)) + 0.5 for u, v in graph.edges}
     meta = first.drop_duplicates("agent").set_index("agent")
@@ -246,18 +248,7 @@ def network(res: Results):
     width, height = (7.0, 2.6) if flat else (9.0, 7.5) if named else (6.0, 5.0)
     fig, ax = new_figure(width=width, height=height)
     draw_graph(ax, graph, pos, node_colors=colors, edge_widths=widths, highlight=demos)
-    from matplotlib.lines import Line2D
-
-    handles = [
-        Line2D([], [], ls="", marker="o", color=jcolor[j], label=f"{j} joints") for j in joints
-    ]
-    if demos:
-        handles.append(
-            Line2D([], [], ls="", marker="o", mfc="none", mec="black", label="demonstrator")
-        )
-    ax.legend(
-        handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False
-    )
+    _joints_legend(ax, jcolor, bool(demos))
     what = f"observation graph, run {run_id} (arrow u -> v: v observes u)"
     if res.sample is not None:
         what += (
@@ -266,3 +257,31 @@ def network(res: Results):
         )
     ax.set_title(figure_title(res, what, sampled=False), fontsize=9)
     return fig
+
+
+def _attended_graph(first) -> nx.DiGraph:
+    """Who attended to whom in a run's exposure records (``u -> v``: v watched u)."""
+    graph = nx.DiGraph()
+    graph.add_nodes_from(first["agent"].unique())
+    graph.add_edges_from(
+        (m, a)
+        for a, m in zip(first["agent"], first["model"], strict=True)
+        if isinstance(m, str) and m and m != "nan"
+    )
+    return graph
+
+
+def _joints_legend(ax, jcolor: dict, demonstrators: bool) -> None:
+    """The legend of a graph's node colours (``{joints: colour}``), and of its rings."""
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D([], [], ls="", marker="o", color=c, label=f"{j} joints") for j, c in jcolor.items()
+    ]
+    if demonstrators:
+        handles.append(
+            Line2D([], [], ls="", marker="o", mfc="none", mec="black", label="demonstrator")
+        )
+    ax.legend(
+        handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False
+    )
