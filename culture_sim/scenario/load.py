@@ -289,27 +289,8 @@ def load_scenario(
     raw = load_yaml(text, file=display)
     if not isinstance(raw, dict):
         validate_data(raw, file=display)  # raises the "not a mapping" error
-    raw = copy.deepcopy(raw)
-    for text_override in overrides or []:
-        try:
-            parts, value = parse_override(text_override)
-            set_path(raw, parts, value)
-        except ScenarioError as e:
-            raise e.with_file(display) from None
-    try:
-        scenario = validate_data(raw, file=display)
-    except ScenarioError as e:
-        set_paths = {format_path(parse_override(o)[0]): o for o in overrides or []}
-        origin = [
-            o
-            for p, o in set_paths.items()
-            if e.path == p or e.path.startswith(p + ".") or e.path.startswith(p + "[")
-        ]
-        if origin:
-            raise ScenarioError(
-                e.path, f"{e.expected} (set by --set {origin[0]})", e.got, file=display
-            ) from None
-        raise
+    raw = _overridden(raw, overrides or [], display)
+    scenario = _validated(raw, overrides or [], display)
     try:
         check_limits(scenario)
     except ScenarioError as e:
@@ -323,6 +304,36 @@ def load_scenario(
     if check:
         check_loaded(scenario)
     return scenario
+
+
+def _overridden(raw: dict, overrides: list[str], display: str) -> dict:
+    """A copy of the scenario's mapping with the ``PATH=VALUE`` overrides applied."""
+    raw = copy.deepcopy(raw)
+    for text_override in overrides:
+        try:
+            parts, value = parse_override(text_override)
+            set_path(raw, parts, value)
+        except ScenarioError as e:
+            raise e.with_file(display) from None
+    return raw
+
+
+def _validated(raw: dict, overrides: list[str], display: str) -> Scenario:
+    """The validated scenario; an error in a value an override set names the override."""
+    try:
+        return validate_data(raw, file=display)
+    except ScenarioError as e:
+        set_paths = {format_path(parse_override(o)[0]): o for o in overrides}
+        origin = [
+            o
+            for p, o in set_paths.items()
+            if e.path == p or e.path.startswith(p + ".") or e.path.startswith(p + "[")
+        ]
+        if origin:
+            raise ScenarioError(
+                e.path, f"{e.expected} (set by --set {origin[0]})", e.got, file=display
+            ) from None
+        raise
 
 
 def check_loaded(scenario: Scenario) -> None:
