@@ -125,6 +125,22 @@ def _add_run(sub) -> None:
         metavar="DIR",
         help="results folder (default reports/<scenario name>/)",
     )
+    _add_run_execution(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    p.add_argument(
+        "--no-plots", action="store_true", help="do not draw figures/ (culture-sim plot can, later)"
+    )
+    p.add_argument(
+        "--sweep",
+        default=None,
+        metavar="MODULE:FUNCTION",
+        help="a Python function returning a culture_sim.batch.Sweep, instead of a scenario file",
+    )
+    _add_set(p)
+
+
+def _add_run_execution(p) -> None:
+    """``run``'s options of how the runs execute: where, resuming a folder, a time limit."""
     p.add_argument(
         "--workers",
         type=int,
@@ -152,17 +168,6 @@ def _add_run(sub) -> None:
         metavar="SECONDS",
         help="stop a run that takes longer and record it as failed (default: no limit)",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
-    p.add_argument(
-        "--no-plots", action="store_true", help="do not draw figures/ (culture-sim plot can, later)"
-    )
-    p.add_argument(
-        "--sweep",
-        default=None,
-        metavar="MODULE:FUNCTION",
-        help="a Python function returning a culture_sim.batch.Sweep, instead of a scenario file",
-    )
-    _add_set(p)
 
 
 def _add_validate(sub) -> None:
