@@ -41,7 +41,7 @@ from ..figures import paper as pf
 from ..scenario.errors import ScenarioError
 from ..scenario.load import load_scenario
 from .claims import analyse as analyse_claim
-from .report import write_report
+from .report import Reproduction, write_report
 from .studies import STUDY_SECTIONS
 from .verdicts import (
     CHECK_SEEDS,
@@ -65,6 +65,7 @@ __all__ = [
     "run_experiments",
     "analyse",
     "write_report",
+    "Reproduction",
     "REPRODUCED",
     "PARTLY",
     "NOT_REPRODUCED",
@@ -442,19 +443,11 @@ def reproduce(
         t_runs = time.monotonic() - t0
         claims, sections = _analysed(exps, analyses)
     times["analysis and figures after the last run"] = time.monotonic() - t0 - t_runs
-    write_report(
-        claims,
-        report,
-        fig_dir,
-        quick=quick,
-        times=times,
-        total=time.monotonic() - t0,
-        workers=workers,
-        results=out,
-        engine=_engine_name(engine),
-        load=None if load0 is None else (load0, _load_average()),
-        sections=sections,
+    load = None if load0 is None else (load0, _load_average())
+    run = Reproduction(
+        quick, times, time.monotonic() - t0, workers, out, _engine_name(engine), load
     )
+    write_report(claims, report, fig_dir, run, sections)
     print(f"culture-sim reproduce: report {report} ({time.monotonic() - t0:.0f} s)")
     return 1 if any(_has_failed_runs(out / e.key / "runs.csv") for e in exps) else 0
 
