@@ -85,6 +85,28 @@ def _pair_nb(ta, tb):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _pattern_masks_nb(a, words):  # pragma: no cover - compiled
+    # (distinct, peq): the distinct elements of a, sorted, and peq[s, w], where the s-th
+    # of them stands in a, as the bits of `words` 64-bit words
+    m = a.shape[0]
+    one = np.uint64(1)
+    order = np.argsort(a)
+    sym = np.empty(m, dtype=np.int64)
+    distinct = np.empty(m, dtype=a.dtype)
+    k = -1
+    for r in range(m):
+        i = order[r]
+        if k < 0 or a[i] != distinct[k]:
+            k += 1
+            distinct[k] = a[i]
+        sym[i] = k
+    peq = np.zeros((k + 1, words), dtype=np.uint64)
+    for i in range(m):
+        peq[sym[i], i // 64] |= one << np.uint64(i % 64)
+    return distinct[: k + 1], peq
+
+
+@numba.njit(cache=True)
 def levenshtein_nb(a, b):  # pragma: no cover - compiled
     """:func:`~culture_sim.measures.metrics.levenshtein` of two int64 code arrays, compiled.
 
@@ -101,21 +123,7 @@ def levenshtein_nb(a, b):  # pragma: no cover - compiled
         return m
     words = (m + 63) // 64
     one, zero = np.uint64(1), np.uint64(0)
-    # peq[s, w]: where the s-th distinct element of a stands, word by word
-    order = np.argsort(a)
-    sym = np.empty(m, dtype=np.int64)
-    distinct = np.empty(m, dtype=a.dtype)
-    k = -1
-    for r in range(m):
-        i = order[r]
-        if k < 0 or a[i] != distinct[k]:
-            k += 1
-            distinct[k] = a[i]
-        sym[i] = k
-    distinct = distinct[: k + 1]
-    peq = np.zeros((k + 1, words), dtype=np.uint64)
-    for i in range(m):
-        peq[sym[i], i // 64] |= one << np.uint64(i % 64)
+    distinct, peq = _pattern_masks_nb(a, words)
     at = np.searchsorted(distinct, b)  # where each element of b stands among them
     pv = np.full(words, ~zero, dtype=np.uint64)
     mv = np.zeros(words, dtype=np.uint64)
