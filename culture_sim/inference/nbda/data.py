@@ -137,11 +137,7 @@ def read_user_data(
     path = Path(acquisitions)
     graph = read_network(network, undirected)
     header, rows = _csv_rows(path)
-    if "individual" not in header:
-        raise _bad(path, "individual", "a column named individual")
-    column = next((c for c in ("time", "order") if c in header), None)
-    if column is None:
-        raise _bad(path, "time", "a column named time (or order)")
+    column = _time_column(path, header)
     nodes = list(graph.nodes)
     times = _acquisition_times(path, header, rows, column, set(nodes), network)
     t = np.array([times.get(v, math.inf) for v in nodes])
@@ -156,15 +152,7 @@ def read_user_data(
             f"an end of the observation at or after the last {column}",
             f"{end:g} < {last:g}",
         )
-    notes = [
-        f"individuals: {len(nodes)} (network), of which {int((t == 0).sum())} "
-        f"knowledgeable from the start and {len(acquired)} acquired"
-    ]
-    unlisted = len(nodes) - len(times)
-    if unlisted:
-        notes.append(f"{unlisted} individual(s) of the network not in the CSV: never acquired")
-    if column == "order":
-        notes.append("an order only: OADA alone (TADA needs times)")
+    notes = _user_notes(t, len(times), column)
     d = Diffusion(
         nodes, _weights(graph, nodes), t, last if end is None else float(end), column == "time"
     )
@@ -172,6 +160,31 @@ def read_user_data(
     notes.append(TIES[ties])
     source = f"acquisitions {path}, network {network}" + (" (undirected)" if undirected else "")
     return Dataset({"": [d]}, source, notes, path.parent)
+
+
+def _time_column(path: Path, header) -> str:
+    """The acquisitions CSV's column of times (``time``, else ``order``); checks its columns."""
+    if "individual" not in header:
+        raise _bad(path, "individual", "a column named individual")
+    column = next((c for c in ("time", "order") if c in header), None)
+    if column is None:
+        raise _bad(path, "time", "a column named time (or order)")
+    return column
+
+
+def _user_notes(t: np.ndarray, listed: int, column: str) -> list[str]:
+    """What a user's diffusion holds (``t``: each individual's time, ``listed`` in the CSV)."""
+    acquired = int((np.isfinite(t) & (t > 0)).sum())
+    notes = [
+        f"individuals: {len(t)} (network), of which {int((t == 0).sum())} "
+        f"knowledgeable from the start and {acquired} acquired"
+    ]
+    unlisted = len(t) - listed
+    if unlisted:
+        notes.append(f"{unlisted} individual(s) of the network not in the CSV: never acquired")
+    if column == "order":
+        notes.append("an order only: OADA alone (TADA needs times)")
+    return notes
 
 
 def _acquisition_times(path: Path, header, rows, column: str, known: set, network) -> dict:
