@@ -154,31 +154,14 @@ def report_text(plan, history, info: dict) -> str:
         "",
         "## Posterior (last generation, 95 % credible intervals)",
         "",
-        "| parameter | prior | mean | median | 95 % interval | ESS |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in posterior_summary(history, plan.priors):
-        lines.append(
-            f"| `{r['parameter']}` | {r['prior']} | {r['mean']:.4g} | {r['median']:.4g} | "
-            f"[{r['low']:.4g}, {r['high']:.4g}] | {r['ess']:.0f} |"
-        )
-    lines += [
+        *_posterior_table(posterior_summary(history, plan.priors)),
         "",
         f"Runs used: {runs} ({calibration} of them for the calibration sample from the "
         "prior, which scales the distance).",
         "",
         "## Generations",
         "",
-        "| generation | epsilon | accepted / evaluated | acceptance rate | runs | ESS |",
-        "|---|---|---|---|---|---|",
-    ]
-    for _, g in gens.iterrows():
-        lines.append(
-            f"| {int(g['generation'])} | {g['epsilon']:.4g} | {int(g['particles'])} / "
-            f"{int(g['evaluations'])} | {g['acceptance_rate']:.1%} | {int(g['runs'])} | "
-            f"{g['ess']:.0f} |"
-        )
-    lines += [
+        *_generations_table(gens),
         "",
         "Files: `posterior.csv` (every generation's particles, weights summing to 1 per "
         "generation), `abc.db` (the sampler's history; `culture-sim infer --resume` continues "
@@ -186,3 +169,30 @@ def report_text(plan, history, info: dict) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _posterior_table(summary: list[dict]) -> list[str]:
+    """The rows of ``posterior_summary`` as a markdown table."""
+    return [
+        "| parameter | prior | mean | median | 95 % interval | ESS |",
+        "|---|---|---|---|---|---|",
+        *(
+            f"| `{r['parameter']}` | {r['prior']} | {r['mean']:.4g} | {r['median']:.4g} | "
+            f"[{r['low']:.4g}, {r['high']:.4g}] | {r['ess']:.0f} |"
+            for r in summary
+        ),
+    ]
+
+
+def _generations_table(gens) -> list[str]:
+    """Each generation's epsilon, acceptance, runs and ESS (``generations_frame``), a table."""
+    return [
+        "| generation | epsilon | accepted / evaluated | acceptance rate | runs | ESS |",
+        "|---|---|---|---|---|---|",
+        *(
+            f"| {int(g['generation'])} | {g['epsilon']:.4g} | {int(g['particles'])} / "
+            f"{int(g['evaluations'])} | {g['acceptance_rate']:.1%} | {int(g['runs'])} | "
+            f"{g['ess']:.0f} |"
+            for _, g in gens.iterrows()
+        ),
+    ]
