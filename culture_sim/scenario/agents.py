@@ -401,8 +401,30 @@ def behaviour_actions(text: str, lengths: list[float], step: int, path: str) -> 
         ScenarioError: A behaviour that does not parse, is too long or too deeply nested,
             or does not fit the arm or the step.
     """
+    actions = _resolved(text, path)
+    n = actions.shape[1] if lengths is None else len(lengths)
+    if actions.shape[1] != n:
+        raise ScenarioError(
+            path,
+            f"actions of {n} joint changes (one per segment of lengths "
+            f"{[float(x) for x in lengths]})",
+            f"actions of {actions.shape[1]}",
+        )
+    bad = np.flatnonzero(~np.all(np.isin(actions, (-step, 0, step)), axis=1))
+    if bad.size:
+        k = int(bad[0])
+        raise ScenarioError(
+            path,
+            f"joint changes in {{-{step}, 0, {step}}} (the step)",
+            f"action {k} = {actions[k].tolist()}",
+        )
+    return actions
+
+
+def _resolved(text: str, path: str) -> np.ndarray:
+    """The actions of behaviour ``text``; what stops it from resolving as a ScenarioError."""
     try:
-        actions = resolve_behaviour(text, max_actions=MAX_ACTIONS)
+        return resolve_behaviour(text, max_actions=MAX_ACTIONS)
     except RecursionError:
         raise ScenarioError(
             path, "a behaviour nested less deeply (groups within groups within ...)"
@@ -424,23 +446,6 @@ def behaviour_actions(text: str, lengths: list[float], step: int, path: str) -> 
             f"{e.expected}" + ("" if got else f" (at character {e.position})"),
             got,
         ) from None
-    n = actions.shape[1] if lengths is None else len(lengths)
-    if actions.shape[1] != n:
-        raise ScenarioError(
-            path,
-            f"actions of {n} joint changes (one per segment of lengths "
-            f"{[float(x) for x in lengths]})",
-            f"actions of {actions.shape[1]}",
-        )
-    bad = np.flatnonzero(~np.all(np.isin(actions, (-step, 0, step)), axis=1))
-    if bad.size:
-        k = int(bad[0])
-        raise ScenarioError(
-            path,
-            f"joint changes in {{-{step}, 0, {step}}} (the step)",
-            f"action {k} = {actions[k].tolist()}",
-        )
-    return actions
 
 
 def _set_initials(specs: list, initials: list, ticks: int, step: int) -> None:
