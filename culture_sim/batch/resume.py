@@ -62,25 +62,9 @@ def resumable(out: Path, digest: str, files: dict[str, str], tables=()) -> dict 
     headers_only = {f"{t}.csv" for t in tables} | {JOURNAL_NAME}
     if not f.exists() and set(entries) <= headers_only and not _holds_results(out):
         return None
-    try:
-        old = json.loads(f.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        old = None
-    except (OSError, ValueError, RecursionError) as exc:
-        raise ResultsFolderError(
-            f"{f} is unreadable ({type(exc).__name__}), so nothing tells which scenario "
-            f"the results in {out} are from: it cannot be resumed; choose another --out folder"
-        ) from None
-    package = old.get("package") if isinstance(old, dict) else None
-    scen = old.get("scenario") if isinstance(old, dict) else None
-    ours = isinstance(package, dict) and package.get("name") == "culture-sim"
-    if not ours or not isinstance(scen, dict) or not isinstance(scen.get("content_sha256"), str):
-        raise ResultsFolderError(
-            f"{out} holds files ({', '.join(entries[:4])}{', ...' if len(entries) > 4 else ''}) "
-            "without a manifest.json written by culture-sim that records the scenario's "
-            "content_sha256, so nothing tells which scenario they are from: it cannot be "
-            "resumed; choose another --out folder"
-        )
+    old = _manifest_or_none(f, out)
+    _check_ours(old, out, entries)
+    scen = old["scenario"]
     if scen["content_sha256"] != digest:
         raise ResultsFolderError(
             f"{out} holds the results of a different scenario (its resolved content differs "
@@ -96,6 +80,33 @@ def resumable(out: Path, digest: str, files: dict[str, str], tables=()) -> dict 
                 "scenarios; restore the file or choose another --out folder"
             )
     return old
+
+
+def _manifest_or_none(f: Path, out: Path) -> dict | None:
+    """The manifest ``f`` of folder ``out`` as read (``None`` when there is none)."""
+    try:
+        return json.loads(f.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, RecursionError) as exc:
+        raise ResultsFolderError(
+            f"{f} is unreadable ({type(exc).__name__}), so nothing tells which scenario "
+            f"the results in {out} are from: it cannot be resumed; choose another --out folder"
+        ) from None
+
+
+def _check_ours(old, out: Path, entries: list[str]) -> None:
+    """Raise unless ``old`` is a manifest of this tool that records a scenario's digest."""
+    package = old.get("package") if isinstance(old, dict) else None
+    scen = old.get("scenario") if isinstance(old, dict) else None
+    ours = isinstance(package, dict) and package.get("name") == "culture-sim"
+    if not ours or not isinstance(scen, dict) or not isinstance(scen.get("content_sha256"), str):
+        raise ResultsFolderError(
+            f"{out} holds files ({', '.join(entries[:4])}{', ...' if len(entries) > 4 else ''}) "
+            "without a manifest.json written by culture-sim that records the scenario's "
+            "content_sha256, so nothing tells which scenario they are from: it cannot be "
+            "resumed; choose another --out folder"
+        )
 
 
 def finished_parquet(out: Path, old: dict, tables) -> dict[str, Path] | None:
