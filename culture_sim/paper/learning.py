@@ -309,7 +309,7 @@ def _first_perfect(identity: np.ndarray) -> int | None:
 
 def analyse_s7_4_growth(tables: dict, fig_dir: Path) -> Claim:
     """§7.4 growth: the growing imitator reaches a perfect imitation of pattern (d)."""
-    ex, ticks = tables["exposures"], tables["ticks"]
+    ex = tables["exposures"]
     im = ex[ex.agent == "imitator0"]
     ident = pf.condition_matrix(ex, "imitator0", "action_identity_to_model")
     err = pf.condition_matrix(ex, "imitator0", "error")
@@ -347,18 +347,25 @@ def analyse_s7_4_growth(tables: dict, fig_dir: Path) -> Claim:
         "the arm [20,20,20] from exposure 21 (1-based), so we run 21 exposures where the paper "
         "shows 20."
     )
+    claim.figures.append(_growth_figure(tables, fig_dir))
+    return claim
+
+
+def _growth_figure(tables: dict, fig_dir: Path) -> tuple[str, str]:
+    """Fig. 8: the imitator's trace after each exposure of run 0."""
     fig = pf.development_grid(
-        ticks, ex, "imitator0", ncols=7, title="Fig. 8 (run 0): growing imitator, pattern (d)"
+        tables["ticks"],
+        tables["exposures"],
+        "imitator0",
+        ncols=7,
+        title="Fig. 8 (run 0): growing imitator, pattern (d)",
     )
     fig.savefig(fig_dir / "fig8_growth.png", dpi=FIGURE_DPI)
-    claim.figures.append(
-        (
-            "fig8_growth.png",
-            "Fig. 8: the imitator's trace after each exposure "
-            "(three previous ones fading), lengths in the titles",
-        )
+    return (
+        "fig8_growth.png",
+        "Fig. 8: the imitator's trace after each exposure "
+        "(three previous ones fading), lengths in the titles",
     )
-    return claim
 
 
 def analyse_s7_4_shrink(tables: dict, fig_dir: Path) -> Claim:
