@@ -96,30 +96,35 @@ def check_graph(sc: Scenario, specs, paths, graph) -> None:
                 "leaves such imitators out; a directed generator takes undirected: true)",
             )
     if generational:
-        demos = [s.id for s in specs if s.is_demonstrator]
-        if not demos:
-            raise ScenarioError(
-                "protocol",
-                "a demonstrator for the generational protocol "
-                "(an agent with a behaviour), or protocol: concurrent",
-            )
-        if not nx.is_directed_acyclic_graph(graph):
-            cycle = [u for u, _ in nx.find_cycle(graph)]
+        _check_generational(specs, paths, graph)
+
+
+def _check_generational(specs, paths, graph) -> None:
+    """A generational graph has a demonstrator, no cycle, and reaches every imitator."""
+    demos = [s.id for s in specs if s.is_demonstrator]
+    if not demos:
+        raise ScenarioError(
+            "protocol",
+            "a demonstrator for the generational protocol "
+            "(an agent with a behaviour), or protocol: concurrent",
+        )
+    if not nx.is_directed_acyclic_graph(graph):
+        cycle = [u for u, _ in nx.find_cycle(graph)]
+        raise ScenarioError(
+            "graph",
+            "a graph without cycles for the generational protocol (or protocol: concurrent)",
+            "the cycle " + " -> ".join(cycle + cycle[:1]),
+        )
+    reached = set(demos)
+    for d in demos:
+        reached |= nx.descendants(graph, d)
+    for s, p in zip(specs, paths, strict=True):
+        if s.id not in reached:
             raise ScenarioError(
                 "graph",
-                "a graph without cycles for the generational protocol (or protocol: concurrent)",
-                "the cycle " + " -> ".join(cycle + cycle[:1]),
+                f"a path from a demonstrator to imitator {s.id!r} "
+                f"({p}) for the generational protocol",
             )
-        reached = set(demos)
-        for d in demos:
-            reached |= nx.descendants(graph, d)
-        for s, p in zip(specs, paths, strict=True):
-            if s.id not in reached:
-                raise ScenarioError(
-                    "graph",
-                    f"a path from a demonstrator to imitator {s.id!r} "
-                    f"({p}) for the generational protocol",
-                )
 
 
 def check_correspondences(specs, graph, corr_paths: dict[int, str]) -> None:
