@@ -142,6 +142,26 @@ def read_observed(block, exposures: int, base: Path | None = None) -> tuple[dict
     """
     path = _observed_path(block.observed, base)
     stats = Statistics(block.statistics, exposures)
+    runs, source = _observed_runs(path)
+    for k, s in enumerate(block.statistics):
+        if isinstance(s, str):
+            _check_column(runs, s, k, source)
+    curves = {}
+    if stats.curves:
+        curves = _observed_curves(path, runs, block.statistics, exposures)
+    ids = runs["run_id"].tolist() if "run_id" in runs.columns else [None] * len(runs)
+    records = [
+        {
+            "run": {m: float(v) for m, v in zip(stats.measures, values, strict=True)},
+            "diffusion": curves.get(run_id, []),
+        }
+        for run_id, values in zip(ids, runs[stats.measures].itertuples(index=False), strict=True)
+    ]
+    return stats.of_runs(records), len(records)
+
+
+def _observed_runs(path: Path) -> tuple[pd.DataFrame, str]:
+    """The observed rows (a results folder's ok runs, or a CSV file's rows) and their file."""
     where = "inference.observed"
     if path.is_dir():
         try:
@@ -161,21 +181,7 @@ def read_observed(block, exposures: int, base: Path | None = None) -> tuple[dict
         raise ScenarioError(where, "an existing results folder or CSV file", str(path))
     if runs.empty:
         raise ScenarioError(where, f"at least one (ok) row in {source}", "none")
-    for k, s in enumerate(block.statistics):
-        if isinstance(s, str):
-            _check_column(runs, s, k, source)
-    curves = {}
-    if stats.curves:
-        curves = _observed_curves(path, runs, block.statistics, exposures)
-    ids = runs["run_id"].tolist() if "run_id" in runs.columns else [None] * len(runs)
-    records = [
-        {
-            "run": {m: float(v) for m, v in zip(stats.measures, values, strict=True)},
-            "diffusion": curves.get(run_id, []),
-        }
-        for run_id, values in zip(ids, runs[stats.measures].itertuples(index=False), strict=True)
-    ]
-    return stats.of_runs(records), len(records)
+    return runs, source
 
 
 def _check_column(runs, s: str, k: int, source: str) -> None:
