@@ -65,17 +65,29 @@ def draw_figures(folder: Path, plan, history, summaries: list[dict], gens) -> di
     frame, w = history.get_distribution(m=0, t=history.max_t)
     w = np.asarray(w, dtype=float)
     summaries = {r["parameter"]: r for r in summaries}
-    paths = list(plan.priors)
-    files = {}
+    fig = _marginals_figure(plan, frame, w, summaries, history.max_t)
+    files = {"marginals": _save(fig, folder / "posterior_marginals.png")}
+    fig = _pairs_figure(plan, frame, w, summaries)
+    files["pairs"] = _save(fig, folder / "posterior_pairs.png")
+    files["epsilon"] = _save(_epsilon_figure(gens), folder / "epsilon.png")
+    return files
 
+
+def _marginals_figure(plan, frame, w: np.ndarray, summaries: dict, generation: int):
+    """Each parameter's posterior (generation ``generation``) over its prior."""
+    paths = list(plan.priors)
     fig, axes = new_figure(1, len(paths), width=4.2 * len(paths), height=3.4, squeeze=False)
     for ax, path in zip(axes[0], paths, strict=True):
         prior = plan.priors[path]
         _marginal(ax, path, prior, frame[path].to_numpy(float), w, summaries[path])
     axes[0][0].legend(fontsize=8)
-    fig.suptitle(f"{plan.scenario.name}: posterior (generation {history.max_t}) and prior")
-    files["marginals"] = _save(fig, folder / "posterior_marginals.png")
+    fig.suptitle(f"{plan.scenario.name}: posterior (generation {generation}) and prior")
+    return fig
 
+
+def _pairs_figure(plan, frame, w: np.ndarray, summaries: dict):
+    """The posterior's particles for each pair of parameters, the marginals on the diagonal."""
+    paths = list(plan.priors)
     n = len(paths)
     fig, axes = new_figure(n, n, width=3.2 * n, height=3.2 * n, squeeze=False)
     sizes = 4 + 60 * w / w.max()
@@ -96,8 +108,11 @@ def draw_figures(folder: Path, plan, history, summaries: list[dict], gens) -> di
             ax.set_xlabel(pj)
             ax.set_ylabel(pi)
     fig.suptitle("posterior pairs (point size: weight)")
-    files["pairs"] = _save(fig, folder / "posterior_pairs.png")
+    return fig
 
+
+def _epsilon_figure(gens):
+    """Each generation's epsilon and acceptance rate."""
     fig, ax = new_figure(width=5.5, height=3.4)
     ax.plot(gens["generation"], gens["epsilon"], "o-", color="C0")
     ax.set_ylim(0, None)
@@ -109,8 +124,7 @@ def draw_figures(folder: Path, plan, history, summaries: list[dict], gens) -> di
     twin.set_ylabel("acceptance rate", color="C1")
     twin.set_ylim(0, 1.05)
     ax.set_title("epsilon and acceptance by generation")
-    files["epsilon"] = _save(fig, folder / "epsilon.png")
-    return files
+    return fig
 
 
 def _save(fig, path: Path) -> Path:
