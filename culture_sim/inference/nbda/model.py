@@ -394,22 +394,35 @@ def simulate(
     n = w.shape[0]
     times = np.full(n, math.inf)
     times[list(demonstrators)] = 0.0
-    knows = np.isfinite(times)
     if continuous:
-        now = 0.0
-        while not knows.all():
-            rate = np.where(knows, 0.0, lambda0 * (1.0 + s * (w @ knows.astype(float))))
-            now += rng.exponential(1.0 / rate.sum())
-            if now > end:
-                break
-            i = int(rng.choice(n, p=rate / rate.sum()))
-            times[i], knows[i] = now, True
+        _draw_exact_times(times, w, s, lambda0, end, rng)
     else:
-        for step in range(1, int(end) + 1):
-            rate = lambda0 * (1.0 + s * (w @ knows.astype(float)))
-            new = ~knows & (rng.random(n) < -np.expm1(-rate))
-            times[new] = step
-            knows |= new
+        _draw_discrete_times(times, w, s, lambda0, end, rng)
     names = individuals or [str(k) for k in range(n)]
     steps = None if continuous else np.arange(1.0, int(end) + 1)
     return Diffusion(names, w, times, float(end), True, steps)
+
+
+def _draw_exact_times(times: np.ndarray, w, s: float, lambda0: float, end: float, rng) -> None:
+    """``times`` drawn one acquisition at a time, the rates changing at each (written)."""
+    n = len(times)
+    knows = np.isfinite(times)
+    now = 0.0
+    while not knows.all():
+        rate = np.where(knows, 0.0, lambda0 * (1.0 + s * (w @ knows.astype(float))))
+        now += rng.exponential(1.0 / rate.sum())
+        if now > end:
+            break
+        i = int(rng.choice(n, p=rate / rate.sum()))
+        times[i], knows[i] = now, True
+
+
+def _draw_discrete_times(times: np.ndarray, w, s: float, lambda0: float, end: float, rng) -> None:
+    """``times`` drawn at the times ``1 .. end``, the rates as at the previous time (written)."""
+    n = len(times)
+    knows = np.isfinite(times)
+    for step in range(1, int(end) + 1):
+        rate = lambda0 * (1.0 + s * (w @ knows.astype(float)))
+        new = ~knows & (rng.random(n) < -np.expm1(-rate))
+        times[new] = step
+        knows |= new
