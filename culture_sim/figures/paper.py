@@ -198,24 +198,8 @@ def comparison_figure(
     fig = Figure(figsize=(4.6, 6.2), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     top = max(np.nanmax(a), np.nanmax(b)) * 1.05
-    for ax, m, label, color in (
-        (axes[0], a, label_a or agent_a, "C0"),
-        (axes[1], b, label_b or agent_b, "C3"),
-    ):
-        for run in m:
-            ax.plot(x, run, ":", color=color, lw=0.8, alpha=0.7)
-        ax.errorbar(
-            x,
-            np.nanmean(m, axis=0),
-            yerr=np.nanstd(m, axis=0),
-            color=color,
-            lw=2.4,
-            capsize=3,
-            elinewidth=1,
-        )
-        ax.set_ylim(0, top)
-        ax.set_ylabel(r"$\mu_{error}$")
-        ax.set_title(f"{label} ({m.shape[0]} runs)", fontsize=9)
+    _condition_panel(axes[0], x, a, label_a or agent_a, "C0", top)
+    _condition_panel(axes[1], x, b, label_b or agent_b, "C3", top)
     ratio = np.nanmean(a, axis=0) / np.nanmean(b, axis=0)
     axes[2].plot(x, ratio, "o-", color="k", lw=1.6, ms=3)
     axes[2].axhline(1.0, color="0.6", lw=0.8, ls="--")
@@ -227,6 +211,24 @@ def comparison_figure(
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
+
+
+def _condition_panel(ax, x: np.ndarray, m: np.ndarray, label: str, color: str, top: float) -> None:
+    """One condition of Figs. 5-7: its runs ``m`` dotted, their mean and standard deviation."""
+    for run in m:
+        ax.plot(x, run, ":", color=color, lw=0.8, alpha=0.7)
+    ax.errorbar(
+        x,
+        np.nanmean(m, axis=0),
+        yerr=np.nanstd(m, axis=0),
+        color=color,
+        lw=2.4,
+        capsize=3,
+        elinewidth=1,
+    )
+    ax.set_ylim(0, top)
+    ax.set_ylabel(r"$\mu_{error}$")
+    ax.set_title(f"{label} ({m.shape[0]} runs)", fontsize=9)
 
 
 # --- Figs. 8-9 -------------------------------------------------------------------------------
