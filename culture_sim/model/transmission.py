@@ -212,35 +212,37 @@ def choice_weights(
         Probabilities summing to 1, in model order.
     """
     w = np.asarray(weights, dtype=float)
-    c = settings.choice
     keep = None
     if settings.reads_classes and settings.naive == "ignore":
         performed = np.asarray(labels) >= 0
         if performed.any() and not performed.all():
             keep = performed
-    if c == "conformist":
+    if settings.choice == "conformist":
         return _conformist(settings.conformity, w, np.asarray(labels), keep)
+    if settings.choice == "uniform":
+        w = np.ones_like(w)
     with np.errstate(divide="ignore", over="ignore"):
-        if c == "weight":
-            factor, log_factor = 1.0, 0.0
-        elif c == "uniform":
-            w = np.ones_like(w)
-            factor, log_factor = 1.0, 0.0
-        elif c == "prestige":
-            v = np.asarray(prestige, dtype=float)
-            factor = v**settings.prestige_exponent
-            log_factor = settings.prestige_exponent * np.log(v)
-        elif c == "success":
-            e = -settings.selectivity * np.asarray(errors, dtype=float)
-            factor, log_factor = np.exp(e), e
-        else:  # payoff
-            v = np.asarray(payoffs, dtype=float)
-            factor, log_factor = v, np.log(v)
+        factor, log_factor = _model_factor(settings, prestige, errors, payoffs)
         if keep is not None:
             w = np.where(keep, w, 0.0)
         with np.errstate(over="ignore", invalid="ignore"):
             p = w * factor
         return _normalised(p, lambda: np.log(w) + log_factor)
+
+
+def _model_factor(settings: TransmissionSettings, prestige, errors, payoffs) -> tuple:
+    """``(factor, log factor)``: what the rule multiplies each model's edge weight by."""
+    c = settings.choice
+    if c in ("weight", "uniform"):
+        return 1.0, 0.0
+    if c == "prestige":
+        v = np.asarray(prestige, dtype=float)
+        return v**settings.prestige_exponent, settings.prestige_exponent * np.log(v)
+    if c == "success":
+        e = -settings.selectivity * np.asarray(errors, dtype=float)
+        return np.exp(e), e
+    v = np.asarray(payoffs, dtype=float)  # payoff
+    return v, np.log(v)
 
 
 def _conformist(
