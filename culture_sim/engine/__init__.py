@@ -4,9 +4,9 @@
   over, :class:`Block` handed back, the open windows a compiled fold fills, the built-in
   generating mechanisms).
 - :mod:`.reference`: :class:`ReferenceEngine`, plain Python, the definition.
-- :mod:`.fast`: ``FastEngine``, numba, the same numbers bit for bit, its kernels in
-  :mod:`.kernels` (imported only when a fast engine is built: ``import culture_sim.engine``
-  does not load numba).
+- :mod:`.fast`: ``FastEngine``, numba, the same numbers bit for bit, its arrays made by
+  :mod:`.fast_arrays`, its kernels in :mod:`.kernels` (imported only when a fast engine is
+  built: ``import culture_sim.engine`` does not load numba).
 """
 
 from __future__ import annotations

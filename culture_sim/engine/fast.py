@@ -27,7 +27,8 @@ joint order, means as ``sum / n``, strict ``<`` in every argmin). What differs i
   error, so candidates are scored on the weighted terms and all three terms are computed only
   for the executed action.
 
-numba is imported with this module, which the model imports only when it builds a fast engine;
+The arrays are made from the model's by :mod:`.fast_arrays`. numba is imported with this
+module, which the model imports only when it builds a fast engine;
 ``import culture_sim`` does not load it. Kernels are compiled once and cached on disk
 (``cache=True``).
 """
@@ -38,31 +39,31 @@ import operator
 
 import numpy as np
 
-from ..alice.library import EFFECT_TOLERANCE, pose, posed_distance
+from ..alice.library import pose, posed_distance
 from ..rabit.arm import angle_table
-from ..rabit.correspondence import correspondence_matrix, corresponding_joints
 from .contract import (
-    BUILTIN_GENERATORS,
     Block,
     Bounds,
     EngineArrays,
     WindowBuffers,
 )
+from .fast_arrays import (
+    action_distances,
+    empty_geometry,
+    key_columns,
+    resting_motion,
+    segment_state,
+    settings_arrays,
+)
 from .kernels.block import fold_block, run_block
 from .kernels.geometry import repose_own
 from .kernels.known import learn_known, learn_known_segments
 from .kernels.layout import (
-    K_FIXED,
-    POSE_IN_TABLE,
-    S_FIXED,
     Arms,
     Crossings,
-    Geometry,
     Library,
-    Motion,
     Recorders,
     Segments,
-    Settings,
     Windows,
 )
 from .kernels.library import pack_keys
@@ -95,17 +96,17 @@ class FastEngine:
         self.arrays = a = arrays
         self.step = int(a.step)
         self._cos_list, self._sin_list = angle_table(self.step)
-        self.geometry = _geometry(self._cos_list, self._sin_list, self.step, a.n_max)
+        self.geometry = empty_geometry(self._cos_list, self._sin_list, self.step, a.n_max)
         self._tabulated = 0  # embodiments in the action distance table
-        self.settings = _settings(a)
-        self.motion = _motion(a.n_agents, a.n_max, int(self.settings.hlen.max(initial=0)))
+        self.settings = settings_arrays(a)
+        self.motion = resting_motion(a.n_agents, a.n_max, int(self.settings.hlen.max(initial=0)))
         # embodiment ids, and whether the action distance table will hold the first ones
         self._emb_ids: dict[tuple[float, ...], int] = {}
         self._own_span_cache: dict[tuple[float, ...], float] = {}
         self._refresh_embodiment(range(a.n_agents))
         tabulated = sum(3 ** len(x) for x in self._emb_ids) <= self.max_table_rows
         self.library = self._library(tabulated)
-        self.segments = _segments(a)
+        self.segments = segment_state(a)
         # scripts, packed on demand
         self._script_refs: list = [None] * a.n_agents
         self._scripts = (
@@ -119,7 +120,7 @@ class FastEngine:
             self._learn_known()
 
     def _library(self, tabulated: bool) -> Library:
-        """Empty libraries whose key rows hold what some imitator uses (:func:`_key_columns`).
+        """Empty libraries whose key rows hold what some imitator uses (``key_columns``).
 
         The pools are reserved at once for what a population's libraries usually reach:
         numpy's zeros of a large array are pages the system maps when first written, so the
@@ -129,7 +130,7 @@ class FastEngine:
         a = self.arrays
         n = a.n_agents
         imitating = np.array([s is not None for s in a.settings], bool)
-        ioff, foff, n_icols, n_fcols = _key_columns(self.settings, imitating, a.n_max, tabulated)
+        ioff, foff, n_icols, n_fcols = key_columns(self.settings, imitating, a.n_max, tabulated)
         keys = self.key_rows_reserved * int(imitating.sum())
         actions = self.action_rows_reserved * int(imitating.sum())
         return Library(
@@ -436,7 +437,7 @@ class FastEngine:
         """
         embodiments = list(self._emb_ids)  # in id order (ids are given in insertion order)
         geo = self.geometry
-        eoff, dtab, upose = _action_distances(embodiments, geo, self.max_table_rows)
+        eoff, dtab, upose = action_distances(embodiments, geo, self.max_table_rows)
         if not len(dtab):
             upose = geo.upose
         self.geometry = geo._replace(eoff=eoff, dtab=dtab, upose=upose)
@@ -462,241 +463,3 @@ class FastEngine:
             }
             self.segments = sg = sg._replace(**grow)
         return sg
-
-
-def _geometry(cos: list, sin: list, step: int, nmax: int) -> Geometry:
-    """The angle table and joint correspondences, without an action distance table yet."""
-    return Geometry(
-        np.array(cos),
-        np.array(sin),
-        step,
-        *_correspondences(nmax),
-        EFFECT_TOLERANCE,
-        np.zeros(0, np.int64),
-        np.zeros((0, 0)),
-        np.zeros((0, 2 * nmax)),
-    )
-
-
-def _motion(n: int, nmax: int, hmax: int) -> Motion:
-    """Every arm outstretched, in units of the step, with room for ``hmax`` remembered ticks."""
-    return Motion(
-        np.zeros((n, nmax), np.int64),
-        np.zeros((n, nmax), np.int64),
-        np.zeros((n, nmax), np.int64),
-        np.zeros((n, 2)),
-        np.zeros(n, np.int64),
-        np.full(n, -1, np.int64),
-        np.zeros((n, hmax, nmax), np.int64),
-        np.zeros((n, hmax, 2)),
-        np.zeros((n, hmax, nmax), np.int64),
-        np.zeros((n, hmax, 2)),
-    )
-
-
-def _settings(a: EngineArrays) -> Settings:
-    """The imitators' ALICE settings as arrays (zeros for demonstrators).
-
-    The embodiment's columns (``own_span``, ``spans``, ``emb``) are filled by
-    ``FastEngine._refresh_embodiment``.
-    """
-    n = a.n_agents
-    wts, tau = np.zeros((n, 3)), np.zeros(n)
-    proprio, nprop, gen = np.zeros(n, np.bool_), np.zeros(n, np.int64), np.zeros(n, np.int64)
-    hlen = np.array([0 if s is None else s.history for s in a.settings], np.int64)
-    for i, s in enumerate(a.settings):
-        if s is None:
-            continue
-        wts[i] = (s.metric.action, s.metric.state, s.metric.effect)
-        tau[i] = s.looseness
-        proprio[i] = s.proprioception
-        nprop[i] = s.proposals
-        if s.generator not in BUILTIN_GENERATORS:
-            raise ValueError(f"the fast engine cannot run generator {s.generator!r}")
-        gen[i] = BUILTIN_GENERATORS.index(s.generator)
-    return Settings(
-        wts,
-        tau,
-        proprio,
-        nprop,
-        gen,
-        np.ones(n),
-        np.ones((n, 3)),
-        np.zeros(n, np.int64),
-        hlen,
-        *_mappings(a),
-    )
-
-
-def _key_columns(
-    st: Settings, imitating: np.ndarray, nmax: int, tabulated: bool
-) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """``(ioff, foff, int columns, float columns)``: which key components are stored.
-
-    A component has columns (offsets in :class:`Library`; -1: not stored) when some imitator
-    uses it; the action pose's are the table's (``POSE_IN_TABLE``) when the action distance
-    table holds every embodiment's unit actions (``tabulated``).
-    """
-    wts, tau, proprio = st.wts, st.tau, st.proprio
-    exact = imitating & (tau == 0)
-    widths_i = [
-        (exact & (wts[:, 0] > 0)).any(),
-        (exact & (wts[:, 1] > 0)).any(),
-        (imitating & proprio).any(),
-    ]
-    ioff = np.full(3, -1, np.int64)
-    col = K_FIXED
-    for c, used in enumerate(widths_i):
-        if used:
-            ioff[c] = col
-            col += nmax
-    n_icols = col
-    weighs_action = (wts[:, 0] > 0).any()
-    widths_f = [
-        (2, (wts[:, 2] > 0).any()),
-        (2 * nmax, weighs_action and not tabulated),
-        (2 * nmax, (wts[:, 1] > 0).any()),
-        (2 * nmax, (imitating & proprio & (tau > 0)).any()),
-    ]
-    foff = np.full(4, -1, np.int64)
-    col = 0
-    for c, (w, used) in enumerate(widths_f):
-        if used:
-            foff[c] = col
-            col += w
-    if weighs_action and tabulated:  # the table's poses stand for the keys' (upose)
-        foff[1] = POSE_IN_TABLE
-    return ioff, foff, n_icols, col
-
-
-def _correspondences(nmax: int) -> tuple[np.ndarray, np.ndarray]:
-    """Joint correspondences ``corr_a[na, nb, q]``, ``corr_b[na, nb, q]`` up to ``nmax``."""
-    corr_a = np.zeros((nmax + 1, nmax + 1, nmax), np.int64)
-    corr_b = np.zeros((nmax + 1, nmax + 1, nmax), np.int64)
-    for na in range(1, nmax + 1):
-        for nbj in range(1, nmax + 1):
-            ia, ib = corresponding_joints(na, nbj)
-            corr_a[na, nbj, : len(ia)] = ia
-            corr_b[na, nbj, : len(ib)] = ib
-    return corr_a, corr_b
-
-
-def _action_distances(
-    embodiments: list[tuple[float, ...]], geo: Geometry, max_rows: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(eoff, dtab, upose)`` of :class:`Geometry` for ``embodiments`` (lengths, in id order).
-
-    The table is made with numpy's elementwise operations, which are the kernel's
-    (``pose_into`` then ``distance_between_poses``) in the same order, so each entry is the number
-    the kernel would compute. Empty (no rows) beyond ``max_rows`` rows.
-    """
-    nj = np.array([len(x) for x in embodiments], np.int64)
-    eoff = np.concatenate([[0], np.cumsum(3**nj)[:-1]]).astype(np.int64)
-    rows = int((3**nj).sum())
-    nmax = geo.corr_a.shape[2]
-    if rows > max_rows:
-        return eoff, np.zeros((0, 0)), np.zeros((0, 2 * nmax))
-    n_angles = geo.cos.shape[0]
-    upose = np.zeros((rows, 2 * nmax))
-    poses = []  # (3**n, n, 2) joint ends of every unit action of each embodiment
-    for e, lengths in enumerate(embodiments):
-        codes = np.arange(3 ** len(lengths))
-        k = np.zeros(len(codes), np.int64)
-        x, y = np.zeros(len(codes)), np.zeros(len(codes))
-        pose = np.empty((len(codes), len(lengths), 2))
-        for q, length in enumerate(lengths):
-            k = (k + (codes // 3**q) % 3 - 1) % n_angles
-            x = x + length * geo.cos[k]
-            y = y + length * geo.sin[k]
-            pose[:, q, 0], pose[:, q, 1] = x, y
-        poses.append(pose)
-        upose[eoff[e] : eoff[e] + len(codes), : 2 * len(lengths)] = pose.reshape(len(codes), -1)
-    dtab = np.empty((rows, rows))
-    for e, (pa, na) in enumerate(zip(poses, nj, strict=True)):
-        for f, (pb, nf) in enumerate(zip(poses, nj, strict=True)):
-            total = np.zeros((len(pa), len(pb)))
-            for q in range(min(na, nf)):
-                ia = q if na == nf else geo.corr_a[na, nf, q]
-                ib = q if na == nf else geo.corr_b[na, nf, q]
-                dx = pa[:, None, ia, 0] - pb[None, :, ib, 0]
-                dy = pa[:, None, ia, 1] - pb[None, :, ib, 1]
-                total = total + np.sqrt(dx * dx + dy * dy)
-            dtab[eoff[e] : eoff[e] + len(pa), eoff[f] : eoff[f] + len(pb)] = total / min(na, nf)
-    return eoff, dtab, upose
-
-
-def _segments(a: EngineArrays) -> Segments | None:
-    """The granularity state (:class:`Segments`), ``None`` when no imitator reads segments."""
-    n, nmax = a.n_agents, a.n_max
-    gran = [None if s is None or s.granularity.is_default else s.granularity for s in a.settings]
-    if all(g is None for g in gran):
-        return None
-    gk, gk2, gend = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.bool_)
-    T = int(a.ticks_per_exposure)
-    for i, g in enumerate(gran):
-        if g is None:
-            continue
-        gk[i], gk2[i], gend[i] = g.model, g.imitator, g.match == "end"
-        length = -(-min(g.model, T) * g.imitator // g.model)  # the first segment's answer
-        nj = int(a.n_joints[i])
-        if a.settings[i].generator == "exhaustive" and length > 1 and 3 ** (nj * length) > 3**12:
-            raise ValueError(
-                f"exhaustive sequences of {length} actions of {nj} joints: "
-                f"{3 ** (nj * length)} candidates per segment is too many"
-            )
-    K, R2 = int(gk.max()), int(gk2.max())
-    M = max(K, R2)
-    return Segments(
-        gk,
-        gk2,
-        gend,
-        np.array([T], np.int64),
-        np.zeros((n, K, nmax), np.int64),
-        np.zeros((n, K, nmax), np.int64),
-        np.zeros((n, K, 2)),
-        np.zeros(1, np.int64),
-        np.zeros((n, R2, nmax), np.int64),
-        np.zeros((n, 4), np.int64),
-        np.full((n, 4), np.nan),
-        np.full(n, -1, np.int64),
-        np.full(n, -1, np.int64),
-        np.zeros(n, np.int64),
-        np.zeros(n, np.int64),
-        np.zeros(2, np.int64),
-        np.zeros((0, S_FIXED + (2 * K + 1) * nmax), np.int64),
-        np.zeros((0, 2 * K + 4 * K * nmax + 2 * nmax)),
-        np.zeros((0, 1 + R2 * nmax), np.int64),
-        np.zeros((11, M, nmax), np.int64),
-        np.zeros((10, K, 2 * nmax)),
-    )
-
-
-def _mappings(a: EngineArrays):
-    """``(cslot, creflect, cw, crow, cnrows)``: the imitators' correspondences as arrays.
-
-    One slot per imitator whose ``alice.correspondence`` is not App. A's rule; for each joint
-    count of a model it might watch, the row-normalised matrix, the compared rows and their
-    count (shapes no model of the imitator has are left empty).
-    """
-    n, nmax = a.n_agents, a.n_max
-    mapped = [
-        i for i, s in enumerate(a.settings) if s is not None and not s.correspondence.is_clamp
-    ]
-    slots = max(1, len(mapped))
-    cslot, creflect = np.full(n, -1, np.int64), np.zeros(n, np.bool_)
-    cw = np.zeros((slots, nmax + 1, nmax, nmax))
-    crow = np.zeros((slots, nmax + 1, nmax), np.int64)
-    cnrows = np.ones((slots, nmax + 1), np.int64)
-    for slot, i in enumerate(mapped):
-        corr, n_i = a.settings[i].correspondence, int(a.n_joints[i])
-        cslot[i], creflect[i] = slot, corr.reflect
-        for n_m in range(1, nmax + 1):
-            try:
-                w = correspondence_matrix(corr, n_i, n_m)
-            except ValueError:
-                continue
-            rows = np.flatnonzero(w.sum(axis=1) > 0)
-            cw[slot, n_m, :n_i, :n_m] = w
-            crow[slot, n_m, : len(rows)] = rows
-            cnrows[slot, n_m] = max(1, len(rows))
-    return cslot, creflect, cw, crow, cnrows
