@@ -210,13 +210,14 @@ def _edit_nb(aa, ab, ia, ib, step):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _compare_nb(beh, nj, traces, ref, ref_nj, ref_traces, ref_T, which, corr, step, edit):
-    # pragma: no cover - compiled
+def _compare_nb(rows, refs, which, corr, step, edit):  # pragma: no cover - compiled
     # per row a with which[a] >= 0, against reference r = which[a] (fidelity's compare):
     # trace distance, shape disparity, action identity (nan across joint counts), edit
     # distance count (corr[n, rn]: the corresponding joints' indices of n and rn joints);
-    # traces, ref_traces: each row's and each reference's trace (traces_nb), made once
-    # for all the comparisons they enter
+    # rows: (actions, joints, traces), refs: (actions, joints, traces, ticks), each trace
+    # (traces_nb) made once for all the comparisons it enters
+    beh, nj, traces = rows
+    ref, ref_nj, ref_traces, ref_T = refs
     A, T = beh.shape[0], beh.shape[1]
     out = np.full((A, 4), np.nan)
     for a in range(A):
@@ -356,7 +357,7 @@ def _compare(mine: tuple, refs: tuple, which, cos_sin, step: int, edit: bool) ->
     else:
         row_ref_nj = np.zeros(beh.shape[0], int)
     corr = _correspondences(nj, row_ref_nj)
-    return _compare_nb(beh, nj, traces, ref, ref_nj, ref_traces, ref_T, which, corr, step, edit)
+    return _compare_nb(mine, (ref, ref_nj, ref_traces, ref_T), which, corr, step, edit)
 
 
 def fidelity(
