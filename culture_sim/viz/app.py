@@ -47,46 +47,23 @@ def model_params(source, *, runs: int = 1, n_agents: int | None = None, defaults
     n = n_agents or 9
     params = {
         "source": source,
-        "looseness": {
-            "type": "SliderFloat",
-            "value": float(d.looseness),
-            "min": 0.0,
-            "max": 1.0,
-            "step": 0.05,
-            "label": "looseness",
-        },
-        "proposals": {
-            "type": "SliderInt",
-            "value": int(d.proposals),
-            "min": 1,
-            "max": 10,
-            "step": 1,
-            "label": "proposals per tick",
-        },
+        "looseness": _slider("SliderFloat", float(d.looseness), 0.0, 1.0, 0.05, "looseness"),
+        "proposals": _slider("SliderInt", int(d.proposals), 1, 10, 1, "proposals per tick"),
         "synchronize": {
             "type": "Checkbox",
             "value": bool(d.synchronize),
             "label": "synchronize (reset pose each exposure)",
         },
-        "sample": {
-            "type": "SliderInt",
-            "value": min(9, n),
-            "min": 1,
-            "max": max(1, min(25, n)),
-            "step": 1,
-            "label": "arms shown",
-        },
+        "sample": _slider("SliderInt", min(9, n), 1, max(1, min(25, n)), 1, "arms shown"),
     }
     if runs > 1:
-        params["run"] = {
-            "type": "SliderInt",
-            "value": 0,
-            "min": 0,
-            "max": runs - 1,
-            "step": 1,
-            "label": "run (sweep point x replicate)",
-        }
+        params["run"] = _slider("SliderInt", 0, 0, runs - 1, 1, "run (sweep point x replicate)")
     return params
+
+
+def _slider(kind: str, value, low, high, step, label: str) -> dict:
+    """A SolaraViz slider parameter (``kind``: ``SliderInt`` or ``SliderFloat``)."""
+    return {"type": kind, "value": value, "min": low, "max": high, "step": step, "label": label}
 
 
 @solara.component
