@@ -439,16 +439,20 @@ def outputs(folder: Path) -> dict[str, bytes]:
 def test_analyse_twice_on_the_same_folder_gives_the_same_bytes(tmp_path):
     pytest.importorskip("SALib")
     p = write(tmp_path, design=SOBOL | {"samples": 4}, replicates=2, alice={"proprioception": True})
-    out = run_and_analyse(tmp_path, p)
+    # two measures (one a share in [0, 1]): each other one adds rows of the same kinds and a
+    # figure to draw (figures are not compared)
+    measures = ("final_error", "consensus")
+    out = run_and_analyse(tmp_path, p, *measures)
+    again = ["analyse", str(out), *(a for m in measures for a in ("--measure", m))]
     first = outputs(out)
     assert "sensitivity.csv" in first and "summary.csv" in first
-    assert main(["analyse", str(out)]) == 0
+    assert main(again) == 0
     assert outputs(out) == first
-    assert main(["analyse", str(out), "--seed", "7"]) == 0
+    assert main([*again, "--seed", "7"]) == 0
     other = outputs(out)
     assert other["summary.csv"] == first["summary.csv"]  # t intervals: no resampling
     assert other["sensitivity.csv"] != first["sensitivity.csv"]  # SALib's bootstrap moved
-    assert main(["analyse", str(out), "--seed", "7"]) == 0
+    assert main([*again, "--seed", "7"]) == 0
     assert outputs(out) == other
 
 
