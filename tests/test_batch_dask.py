@@ -25,6 +25,8 @@ import dask  # noqa: E402 - after the skip
 
 TESTS = Path(__file__).parent
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+#: the ``dask`` command of this Python's environment, found on ``PATH`` or not
+DASK = [sys.executable, "-m", "dask"]
 
 pytestmark = pytest.mark.timeout(600)
 
@@ -153,7 +155,7 @@ def _external_cluster(tmp_path):
         procs.append(
             _start(
                 [
-                    "dask",
+                    *DASK,
                     "scheduler",
                     "--host",
                     "127.0.0.1",
@@ -179,7 +181,7 @@ def _external_cluster(tmp_path):
         procs.append(
             _start(
                 [
-                    "dask",
+                    *DASK,
                     "worker",
                     "--scheduler-file",
                     str(sched_file),
