@@ -19,7 +19,7 @@ from ..contract import (
 from .geometry import pose_any, pose_into, unit_code, wrap
 from .layout import K_ABASE, K_ACOUNT, uncounted
 from .library import add_action, add_key, lookup
-from .scoring import history_window, remember, score_candidates, score_candidates_beyond
+from .scoring import remember, score_candidates
 from .segments import segment_tick
 
 
@@ -87,7 +87,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     )
     state, prev_act, prev_state, prev_eff = mo.state, mo.prev_act, mo.prev_state, mo.prev_eff
     wts, tau, proprio, nprop, gen = st.wts, st.tau, st.proprio, st.nprop, st.gen
-    own_span, spans, emb, u_offset = st.own_span, st.spans, st.emb, ar.u_offset
+    own_span, spans, emb = st.own_span, st.spans, st.emb
     noise, noise_off = ar.noise, ar.noise_off
     kbase, kcount, kcap, nact, top, io, fo = (
         lib.kbase,
@@ -101,8 +101,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     ki, kf, ap = lib.ki, lib.kf, lib.ap
     step, eff_tol, corr_a, corr_b = geo.step, geo.eff_tol, geo.corr_a, geo.corr_b
     eoff, dtab, upose = geo.eoff, geo.dtab, geo.upose
-    hlen, cslot, creflect = st.hlen, st.cslot, st.creflect
-    cw, crow, cnrows = st.cw, st.crow, st.cnrows
+    hlen = st.hlen
     p_apose = np.zeros((n_agents, 2 * nmax))
     p_spose = np.zeros((n_agents, 2 * nmax))
     own = np.zeros((1, 2 * nmax))
@@ -113,6 +112,12 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     best_a = np.zeros((1, nmax), np.int64)
     best_s = np.zeros((1, 2 * nmax))
     after_p = np.zeros((1, 2 * nmax))
+    hw = (
+        np.zeros((1, nmax), np.int64),
+        np.zeros((1, 2 * nmax)),
+        np.zeros((1, nmax), np.int64),
+        np.zeros(4),
+    )
     scratch = (
         cand,
         cand_a,
@@ -122,14 +127,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
         np.zeros((1, 2 * nmax)),
         best_a,
         best_s,
-    )
-    scored = (cand, cand_a, after, cand_s, best_a, best_s)
-    cm = (cslot, creflect, cw, crow, cnrows)
-    hw = (
-        np.zeros((1, nmax), np.int64),
-        np.zeros((1, 2 * nmax)),
-        np.zeros((1, nmax), np.int64),
-        np.zeros(4),
+        hw,
     )
     new_act = np.zeros((n_agents, nmax), np.int64)
     new_eff = np.zeros((n_agents, 2))
@@ -143,6 +141,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     learn_act = np.zeros((n_agents, nmax), np.int64)
     learn_state = np.zeros((n_agents, nmax), np.int64)
     geo_rows = (p_apose, p_spose, eoff, emb, dtab, pidx)
+    seen = (own, p_apose, p_spose, pidx)
     # the arms someone imitates in this block
     watched = np.zeros(n_agents, np.bool_)
     for i in range(n_agents):
@@ -211,7 +210,6 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
                 explore = md == LEARN
                 j = attend[i]
                 m_n = nj[j]
-                ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
                 kb, ke = kbase[i], kbase[i] + kcount[i]
                 pj = pidx[j]
                 # 1. lookup
@@ -230,72 +228,9 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
                 if explore or n_known == 0:
                     n_props = nprop[i] if gen[i] == 0 else 3**n
                 # 3. scoring (under the imitator's correspondence, with its history window)
-                sy0 = -ey0 if creflect[i] else ey0
-                hist = hlen[i] > 0 and history_window(
-                    i, j, n, m_n, lengths, cos, sin, mo, prev_act, prev_eff, emb[j], hw
+                best, e, e_a, e_s, e_e = score_candidates(
+                    i, kt, (abase, n_known, n_props), ap, uniforms, ar, mo, st, geo, seen, scratch
                 )
-                if cslot[i] < 0 and not hist:  # the paper's metric
-                    best, e, e_a, e_s, e_e = score_candidates(
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        wts,
-                        n_known + n_props,
-                        ap,
-                        abase,
-                        n_known,
-                        gen[i] == 0,
-                        uniforms,
-                        kt,
-                        u_offset[i],
-                        state,
-                        own,
-                        ex0,
-                        ey0,
-                        p_apose,
-                        p_spose,
-                        lengths,
-                        cos,
-                        sin,
-                        corr_a,
-                        corr_b,
-                        scored,
-                        pj,
-                        eoff[emb[i]],
-                        dtab,
-                    )
-                else:  # a correspondence or the history window
-                    best, e, e_a, e_s, e_e = score_candidates_beyond(
-                        i,
-                        j,
-                        n,
-                        m_n,
-                        wts,
-                        n_known + n_props,
-                        ap,
-                        abase,
-                        n_known,
-                        gen[i] == 0,
-                        uniforms,
-                        kt,
-                        u_offset[i],
-                        state,
-                        own,
-                        ex0,
-                        sy0,
-                        p_apose,
-                        p_spose,
-                        lengths,
-                        cos,
-                        sin,
-                        corr_a,
-                        corr_b,
-                        scratch,
-                        cm,
-                        hist,
-                        hw,
-                    )
                 out_err[kt, i, 0] = e
                 out_err[kt, i, 1] = e_a
                 out_err[kt, i, 2] = e_s
