@@ -19,7 +19,7 @@ from ..contract import (
 from .geometry import pose_any, pose_into, unit_code, wrap
 from .layout import K_ABASE, K_ACOUNT, uncounted
 from .library import add_action, add_key, lookup
-from .scoring import remember, score_candidates
+from .scoring import history_window, remember, score_candidates
 from .segments import segment_tick
 
 
@@ -87,7 +87,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     )
     state, prev_act, prev_state, prev_eff = mo.state, mo.prev_act, mo.prev_state, mo.prev_eff
     wts, tau, proprio, nprop, gen = st.wts, st.tau, st.proprio, st.nprop, st.gen
-    own_span, spans, emb = st.own_span, st.spans, st.emb
+    own_span, spans, emb, u_offset = st.own_span, st.spans, st.emb, ar.u_offset
     noise, noise_off = ar.noise, ar.noise_off
     kbase, kcount, kcap, nact, top, io, fo = (
         lib.kbase,
@@ -105,30 +105,10 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     p_apose = np.zeros((n_agents, 2 * nmax))
     p_spose = np.zeros((n_agents, 2 * nmax))
     own = np.zeros((1, 2 * nmax))
-    cand = np.zeros((1, nmax), np.int64)
-    cand_a = np.zeros((1, 2 * nmax))
-    after = np.zeros((1, nmax), np.int64)
-    cand_s = np.zeros((1, 2 * nmax))
     best_a = np.zeros((1, nmax), np.int64)
     best_s = np.zeros((1, 2 * nmax))
     after_p = np.zeros((1, 2 * nmax))
-    hw = (
-        np.zeros((1, nmax), np.int64),
-        np.zeros((1, 2 * nmax)),
-        np.zeros((1, nmax), np.int64),
-        np.zeros(4),
-    )
-    scratch = (
-        cand,
-        cand_a,
-        after,
-        cand_s,
-        np.zeros((1, nmax), np.int64),
-        np.zeros((1, 2 * nmax)),
-        best_a,
-        best_s,
-        hw,
-    )
+    scratch = (np.zeros((5, nmax), np.int64), np.zeros((4, 2 * nmax)), np.zeros(4), best_a, best_s)
     new_act = np.zeros((n_agents, nmax), np.int64)
     new_eff = np.zeros((n_agents, 2))
     pidx = np.full(n_agents, -1, np.int64)  # each watched arm's action as a row of dtab
@@ -141,7 +121,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     learn_act = np.zeros((n_agents, nmax), np.int64)
     learn_state = np.zeros((n_agents, nmax), np.int64)
     geo_rows = (p_apose, p_spose, eoff, emb, dtab, pidx)
-    seen = (own, p_apose, p_spose, pidx)
+    arm = (lengths, state, own, p_apose, p_spose, prev_eff)
     # the arms someone imitates in this block
     watched = np.zeros(n_agents, np.bool_)
     for i in range(n_agents):
@@ -228,9 +208,13 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
                 if explore or n_known == 0:
                     n_props = nprop[i] if gen[i] == 0 else 3**n
                 # 3. scoring (under the imitator's correspondence, with its history window)
-                best, e, e_a, e_s, e_e = score_candidates(
-                    i, kt, (abase, n_known, n_props), ap, uniforms, ar, mo, st, geo, seen, scratch
+                hist = hlen[i] > 0 and history_window(
+                    i, j, n, m_n, lengths, mo, geo, emb[j], scratch
                 )
+                best, e, e_a, e_s, e_e = score_candidates(
+                    (i, j, n, m_n, kt, pj, hist), (abase, n_known, n_props, u_offset[i]), ap,
+                    uniforms, st, geo, arm, scratch,
+                )  # fmt: skip
                 out_err[kt, i, 0] = e
                 out_err[kt, i, 1] = e_a
                 out_err[kt, i, 2] = e_s

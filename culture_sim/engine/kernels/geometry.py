@@ -71,15 +71,15 @@ def distance_between_poses(a, ra, oa, na, b, rb, ob, nbj, corr_a, corr_b):
 
 
 @nb.njit(cache=True, inline="always")
-def imitator_distance(a, ra, na, b, nbj, corr_a, corr_b, slot, reflect, cw, crow, cnrows):
-    """Model pose ``a[ra]`` (``na`` joints) against imitator pose ``b[0]`` under its mapping.
+def imitator_distance(a, ra, na, b, rb, nbj, corr_a, corr_b, slot, reflect, cw, crow, cnrows):
+    """Model pose ``a[ra]`` (``na`` joints) against imitator pose ``b[rb]`` under its mapping.
 
     ``slot < 0``: App. A's rule (:func:`distance_between_poses`); else the correspondence matrix of
     ``slot`` (as ``library.corresponded_distance``: targets from the non-zero weights in column
     order, y negated when ``reflect``).
     """
     if slot < 0:
-        return distance_between_poses(a, ra, 0, na, b, 0, 0, nbj, corr_a, corr_b)
+        return distance_between_poses(a, ra, 0, na, b, rb, 0, nbj, corr_a, corr_b)
     nr = cnrows[slot, na]
     total = 0.0
     for k in range(nr):
@@ -93,8 +93,8 @@ def imitator_distance(a, ra, na, b, nbj, corr_a, corr_b, slot, reflect, cw, crow
                 ty = ty + w * a[ra, 2 * j + 1]
         if reflect:
             ty = -ty
-        dx = tx - b[0, 2 * i]
-        dy = ty - b[0, 2 * i + 1]
+        dx = tx - b[rb, 2 * i]
+        dy = ty - b[rb, 2 * i + 1]
         total = total + math.sqrt(dx * dx + dy * dy)
     return total / nr
 

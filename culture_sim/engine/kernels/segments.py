@@ -88,13 +88,13 @@ def segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, bound)
             tx, ty = nx_, ny_
         pose_any(lengths, i, n, oacc, 0, cos, sin, opose, 0, 0)
         ea = imitator_distance(
-            pm_pose, p, m_n, opose, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
+            pm_pose, p, m_n, opose, 0, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
         )
         if (tot0 + wa * ea) / npts >= bound:  # a lower bound of this point's total
             return True, tot0, tot1, tot2, tot3, es, dxa, dya
         ee = effect_distance(pm_eff[p, 0], pm_eff[p, 1], ox, oy)
         es = imitator_distance(
-            s_spose, v - 1, m_n, tmp, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
+            s_spose, v - 1, m_n, tmp, 0, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
         )
         tot0 = tot0 + (wa * ea + ws * es + we * ee)
         tot1 = tot1 + ea
@@ -389,7 +389,7 @@ def segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st,
                 w_tot[0, q] = ((wo[0, q] + sg.scr_i[7, 0, q]) % n_angles + n_angles) % n_angles
             pose_any(lengths, i, n, w_tot, 0, cos, sin, wo_pose, 0, 0)
             h_a = imitator_distance(
-                wm_pose, 0, m_n, wo_pose, n, geo.corr_a, geo.corr_b, st.cslot[i], st.creflect[i],
+                wm_pose, 0, m_n, wo_pose, 0, n, geo.corr_a, geo.corr_b, st.cslot[i], st.creflect[i],
                 st.cw, st.crow, st.cnrows,
             )  # fmt: skip
             h_e = effect_distance(wmx, wmy, wox + dxa, woy + dya)
