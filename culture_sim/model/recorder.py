@@ -379,19 +379,21 @@ class Recorder:
             )
             for col in fidelity_columns:
                 table[col].extend_array(cols[col], np.isnan(cols[col]))
-        phase = self._phase_identities(origin, c["nj"], tick_codes)
+        phase = self._phase_identities(origin, c["nj"], tick_codes, c["beh"].dtype)
         self.latest.phase_identity[c["idx"][last]] = phase[last]
         table["phase_identity_to_origin"].extend_array(phase, np.isnan(phase))
 
-    def _phase_identities(self, origin, nj, tick_codes) -> np.ndarray:
+    def _phase_identities(self, origin, nj, tick_codes, dtype) -> np.ndarray:
         """``phase_identity_to_origin`` of written windows (nan: no origin of their joints).
 
         ``origin``: each window's origin demonstrator (-1: none); ``tick_codes``: the
-        windows' action codes over their own joints (:func:`window_codes`).
+        windows' action codes over their own joints (:func:`window_codes`); ``dtype``: the
+        windows' actions' (the scripts' codes are read in it, so one compiled variant reads
+        both; a script holds the actions its demonstrator's windows recorded).
         """
         step, specs = self.pop.step, self.pop.specs
         demos, at = np.unique(origin[origin >= 0], return_inverse=True)
-        scripts = [np.asarray(specs[j].behaviour, dtype=np.int64) for j in demos.tolist()]
+        scripts = [np.asarray(specs[j].behaviour, dtype=dtype) for j in demos.tolist()]
         refs = [window_codes(a[None], [a.shape[1]], step)[0][0] for a in scripts]
         ref_joints = np.array([a.shape[1] for a in scripts], dtype=np.int64)
         which = np.full(len(origin), -1, dtype=np.int64)

@@ -74,8 +74,9 @@ def _watch_once(
             c = unit_code(prev_act, i, n)
             pj = geo.eoff[st.emb[i]] + c if c >= 0 else -1
         kb = lib.kbase[i]
+        # exploring, as a typed bool (a literal True would compile a second lookup)
         entry = lookup(
-            i, i, n, n, True, kb, kb + lib.kcount[i], ki, kf, lib.ioff, lib.foff, st.wts,
+            i, i, n, n, np.bool_(True), kb, kb + lib.kcount[i], ki, kf, lib.ioff, lib.foff, st.wts,
             st.spans, st.tau, st.own_span, st.proprio, st.emb, own, state, prev_act,
             prev_state, prev_eff, p_apose, p_spose, geo.eff_tol, geo.corr_a, geo.corr_b, pj,
             geo.dtab, geo.upose,
