@@ -199,5 +199,8 @@ S_FIXED = 7
 #: step that allocate nothing. Every array an inlined helper receives is a new reference,
 #: counted up and down with atomic operations at each call: in the kernel's loops over keys and
 #: candidates that cost about as much as the arithmetic. A function compiled this way is called
-#: (not inlined) and neither it nor the helpers inlined into it count references.
+#: (not inlined) and neither it nor the helpers inlined into it count references. A call still
+#: passes its arguments word by word (an array is several words, a NamedTuple all its arrays,
+#: whether the kernel reads them or not), so a kernel called at every step takes the arrays
+#: it reads grouped in small tuples, and a whole NamedTuple only where it reads most of it.
 uncounted = nb.njit(cache=True, _nrt=False)
