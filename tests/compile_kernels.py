@@ -5,7 +5,7 @@ most tests use. Both run two exposures of a demonstrator, a learner of another j
 learner that starts knowing a behaviour and one whose segments grow while its keys hold its
 own state (proprioception), for the block kernel's two kinds of imitators. The plain kind
 also compiles the kernels of the largest joint step (180 degrees) and of traditions labelled
-from int64 behaviours or traced from int8 windows, as the granularity kind's block kernel
+from int64 behaviours, int8 traces and int64 tick codes, as the granularity kind's block kernel
 takes longer to compile than the plain one's: each kind takes about half the compile time.
 tests/conftest.py runs both at once before the workers start, so that the kernels are
 compiled once, not by each worker and each process a test starts while they are missing.
@@ -19,7 +19,7 @@ import numpy as np
 
 from culture_sim import CultureModel
 from culture_sim.alice import AliceSettings
-from culture_sim.measures.traditions import traces_many, tradition_labels
+from culture_sim.measures.traditions import traces_many, tradition_labels, window_codes
 from culture_sim.model import AgentSpec, EmbodimentSchedule
 from culture_sim.rabit.behaviour import resolve_behaviour
 
@@ -46,6 +46,8 @@ def run(kind: str) -> None:
         tradition_labels([((30.0, 30.0), seed[:, :2])], seeds=[("d", ARM, seed)])
         # a class shared across joint counts: traced from the model's int8 windows as they are
         traces_many(seed[None].astype(np.int8), np.array([ARM]), np.array([3]))
+        # tick codes of int64 behaviours (the model's windows are int8 or int16)
+        window_codes(seed[None].astype(np.int64), np.array([3]), 10)
 
 
 if __name__ == "__main__":
