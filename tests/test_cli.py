@@ -478,7 +478,7 @@ def test_one_parser_owns_every_subcommand_and_its_options(capsys):
         for p in root.rglob("*.py")
         if "ArgumentParser(" in p.read_text(encoding="utf-8")
     )
-    assert builders == ["cli.py"]
+    assert builders == ["cli/parser.py"]
 
 
 def test_plot_redraws_a_results_folder(tmp_path):
