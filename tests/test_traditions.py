@@ -187,21 +187,23 @@ def _brute_period(row) -> int:
 )
 @settings(max_examples=200, deadline=None)
 def test_class_key_periods_agree_with_the_definition(rows):
-    from culture_sim.measures.traditions import _BASE, _class_keys_nb
+    from culture_sim.measures.emergent import _class_keys_nb
+    from culture_sim.measures.tick_codes import HASH_BASE
 
-    periods, _ = _class_keys_nb(np.array(rows, dtype=np.int64), _BASE)
+    periods, _ = _class_keys_nb(np.array(rows, dtype=np.int64), HASH_BASE)
     assert periods.tolist() == [_brute_period(r) for r in rows]
 
 
 @pytest.mark.timeout(120)  # a hang guard, not a benchmark: the quadratic search took minutes
 def test_class_keys_of_long_aperiodic_rows():
-    from culture_sim.measures.traditions import _BASE, _class_keys_nb
+    from culture_sim.measures.emergent import _class_keys_nb
+    from culture_sim.measures.tick_codes import HASH_BASE
 
     T = 100_000
     rows = np.zeros((40, T), dtype=np.int64)
     rows[:, -1] = 1  # 0...01: every shift q matches until the last tick (worst case)
     rows[1::2] = np.tile([2, 0, 1, 0], T // 4)  # and every other row has period 4
-    periods, hashes = _class_keys_nb(rows, _BASE)
+    periods, hashes = _class_keys_nb(rows, HASH_BASE)
     assert periods.tolist() == [T, 4] * 20
     assert len(set(hashes[::2].tolist())) == 1 and len(set(hashes[1::2].tolist())) == 1
 

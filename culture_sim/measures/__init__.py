@@ -10,7 +10,10 @@
   behaviours forms);
 - :mod:`~culture_sim.measures.diversity`: emergence and diversity of a run, across runs,
   and the survival of a tradition;
-- :mod:`~culture_sim.measures.traditions`: tradition labels of behaviours, as a run goes;
+- :mod:`~culture_sim.measures.traditions`: tradition labels of behaviours, as a run goes,
+  from :mod:`~culture_sim.measures.tick_codes` (tick codes, cyclic identity),
+  :mod:`~culture_sim.measures.trace_shapes` (traces and shape disparities of many behaviours)
+  and :mod:`~culture_sim.measures.emergent` (the emergent classes' keys and labels);
 - :mod:`~culture_sim.measures.diffusion`: diffusion curves and spread over the graph
   (``docs/diffusion.md``);
 - :mod:`~culture_sim.measures.acquisitions`: who acquired when and from whom, the path a
