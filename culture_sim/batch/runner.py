@@ -50,7 +50,7 @@ from pathlib import Path
 
 from ..scenario.load import check_loaded, load_scenario
 from .drive import drive
-from .errors import BatchError, SchedulerLost
+from .errors import SchedulerLost
 from .folder import ResultsFolder, check_empty, resolve_results_folder, write_points, writing
 from .formatting import RunOutput
 from .frames import write_parquet
@@ -82,15 +82,14 @@ def run_scenario(
     run_timeout: float | None = None,
     checked: bool = True,
 ) -> BatchSummary:
-    """Run every replicate of every sweep point and write the results folder.
+    """Run every replicate of every sweep point into the results folder: a :class:`BatchSummary`.
 
     Args:
         scenario: A scenario file, a loaded scenario (``load_scenario``) or a :class:`Sweep`.
-        out_dir: The results folder (default ``reports/<scenario name>``). It must be missing
-            or empty, unless ``resume``, and resolve inside the folder it is named in.
-        executor: Any ``concurrent.futures.Executor`` (kept open: it is the caller's).
-            Default: a process pool over all cores (see the module's doc), or in-process
-            for ``workers=1`` or a single run.
+        out_dir: The results folder (default ``reports/<scenario name>``): new or empty unless
+            ``resume``, inside the folder it is named in.
+        executor: Any ``concurrent.futures.Executor`` (the caller's: kept open); default a
+            process pool over all cores, or in-process for ``workers=1`` or a single run.
         workers: Local worker processes (default: every core).
         scheduler: Address of a Dask scheduler (``tcp://host:8786``).
         scheduler_file: A Dask scheduler file, instead of ``scheduler``.
@@ -101,28 +100,21 @@ def run_scenario(
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (local workers or Dask); a run still going then
             is stopped and recorded as failed, and the sweep goes on (default: no limit).
-        checked: Whether the loaded ``scenario`` was checked (``load_scenario``'s
-            ``check``; a :class:`Sweep`: not read). If not, it is checked here first, as
-            ``load_scenario`` would (a scenario file is loaded so).
-
-    Returns:
-        The :class:`BatchSummary`; its ``exit_code`` is 1 if some runs failed.
+        checked: Whether the loaded ``scenario`` was checked (``load_scenario``'s ``check``);
+            if not, it is checked here first (a file is loaded so; a :class:`Sweep`: unread).
 
     Raises:
-        ScenarioError: The check of a scenario not checked yet failed. Nothing is written.
-        ResultsFolderError: ``out_dir`` escapes its parent, is not empty (without
-            ``resume``), holds another sweep's results, or is being written by another
-            process. Nothing is written.
+        ScenarioError: A scenario not checked yet fails its check (nothing written).
+        ResultsFolderError: ``out_dir`` escapes its parent, is not empty (without ``resume``),
+            holds another sweep's results or another process writes it (nothing written).
         ResultsWriteError: The folder could not be written (disk full...).
-        RunInterrupted: SIGINT, SIGTERM or SIGHUP stopped the sweep (the folder is
-            resumable; its manifest says ``interrupted``).
+        RunInterrupted: SIGINT, SIGTERM or SIGHUP stopped the sweep (the folder is resumable;
+            its manifest says ``interrupted``).
         BatchError: The Dask scheduler cannot be reached or its workers differ.
     """
     t0 = time.monotonic()
-    if run_timeout is not None and not run_timeout > 0:
-        raise BatchError(f"--run-timeout: expected a number of seconds > 0, got {run_timeout}")
-    job = _job(_read_sweep(scenario, run_fn, overrides, checked), out_dir, resume, progress, t0)
     execution = Execution(executor, workers, scheduler, scheduler_file, max_in_flight, run_timeout)
+    job = _job(_read_sweep(scenario, run_fn, overrides, checked), out_dir, resume, progress, t0)
     return _run(job, execution)
 
 

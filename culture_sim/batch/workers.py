@@ -45,6 +45,9 @@ class Execution:
         scheduler_file: A Dask scheduler file, instead of ``scheduler``.
         max_in_flight: Runs submitted at once (default twice the workers).
         run_timeout: Seconds a run may take (default: no limit).
+
+    Raises:
+        BatchError: ``run_timeout`` is not a number of seconds > 0.
     """
 
     executor: cf.Executor | None = None
@@ -53,6 +56,11 @@ class Execution:
     scheduler_file: str | None = None
     max_in_flight: int | None = None
     run_timeout: float | None = None
+
+    def __post_init__(self):
+        limit = self.run_timeout
+        if limit is not None and not limit > 0:
+            raise BatchError(f"--run-timeout: expected a number of seconds > 0, got {limit}")
 
 
 class Workers:

@@ -290,11 +290,7 @@ class FastEngine:
         """
         a, buf = self.arrays, open_windows
         codes = np.empty((block.actions.shape[0], len(imitators)), np.int64)
-        out = (
-            np.empty((closing, *buf.beh.shape[1:]), buf.beh.dtype),
-            np.empty((closing, *buf.seen.shape[1:]), buf.seen.dtype),
-            np.empty((closing, 4)),
-        )
+        out = _closed_windows(buf, closing)
         rec = Recorders(active, a.start, windows, a.attend, imitators)
         done = fold_block(
             t0,
@@ -463,3 +459,16 @@ class FastEngine:
             }
             self.segments = sg = sg._replace(**grow)
         return sg
+
+
+def _closed_windows(buf: WindowBuffers, closing: int) -> tuple:
+    """The arrays :meth:`FastEngine.fold` fills with the ``closing`` windows that end.
+
+    Their actions and what they saw (of the dtypes of ``buf.beh`` and ``buf.seen``) and their
+    error sums ``(closing, 4)``.
+    """
+    return (
+        np.empty((closing, *buf.beh.shape[1:]), buf.beh.dtype),
+        np.empty((closing, *buf.seen.shape[1:]), buf.seen.dtype),
+        np.empty((closing, 4)),
+    )

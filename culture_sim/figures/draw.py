@@ -257,14 +257,7 @@ def draw_graph(
     edges = list(graph.edges)
     if edges:
         _draw_arrows(ax, edges, pos, node_colors, edge_colors, edge_widths, radius, len(nodes))
-    ax.scatter(
-        xy[:, 0],
-        xy[:, 1],
-        s=size,
-        zorder=2,
-        linewidths=0,
-        c=[node_colors.get(v, "0.55") for v in nodes],
-    )
+    _draw_nodes(ax, xy, size, [node_colors.get(v, "0.55") for v in nodes])
     marked = [v for v in highlight if v in pos]
     if marked:
         _draw_rings(ax, np.array([pos[v] for v in marked], dtype=float), size)
@@ -272,7 +265,11 @@ def draw_graph(
         labels = len(nodes) <= MAX_NAMED_NODES
     if labels:
         _draw_names(ax, nodes, xy)
-    pad = 0.12 * span
+    _fit_limits(ax, xy, 0.12 * span)
+
+
+def _fit_limits(ax, xy: np.ndarray, pad: float) -> None:
+    """The Axes' limits: the points ``xy`` and ``pad`` around them."""
     ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
     ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
 
@@ -284,6 +281,11 @@ def _bare_axes(ax) -> None:
     ax.set_aspect("equal", adjustable="box")
     for side in ax.spines.values():
         side.set_visible(False)
+
+
+def _draw_nodes(ax, xy: np.ndarray, size: float, colors: list) -> None:
+    """The nodes at ``xy``, one ``scatter`` call (marker size ``size``)."""
+    ax.scatter(xy[:, 0], xy[:, 1], s=size, zorder=2, linewidths=0, c=colors)
 
 
 def _draw_rings(ax, xy: np.ndarray, size: float) -> None:

@@ -441,20 +441,34 @@ def infer(
     plan = plan_inference(scenario)
     _pyabc()
     out = _folder(plan, out_dir, resume)
+    where = (workers, scheduler, scheduler_file)
+    abc, files = _infer_locked(plan, out, where, resume, progress, plots)
+    return _result(abc.history, plan, out, files, t0)
+
+
+def _infer_locked(plan, out, where: tuple, resume: bool, progress: bool, plots: bool):
+    """``(abc, files)``: the generations sampled on the sampler of ``where``, ``out`` locked.
+
+    ``where``: :func:`sampler_of`'s ``(workers, scheduler, scheduler_file)``.
+    """
     started = now()
     manifest = read_manifest(out) if resume else None
     lock = FolderLock(out)
     try:
-        np.random.seed(scenario.seed % 2**32)  # pyabc's draws in this process
+        np.random.seed(plan.scenario.seed % 2**32)  # pyabc's draws in this process
         with (
             stop_on_signals(),
-            sampler_of(workers, scheduler, scheduler_file) as (sampler, info),
+            sampler_of(*where) as (sampler, info),
         ):
             abc = _abc(plan, out, sampler, resume)
             files = _sample(abc, plan, out, info, manifest, started, progress, plots)
     finally:
         lock.release()
-    history = abc.history
+    return abc, files
+
+
+def _result(history, plan, out: Path, files: dict, t0: float) -> InferenceResult:
+    """What :func:`infer` returns, from the sampler's history (``t0``: when it started)."""
     return InferenceResult(
         out=out,
         files=files,

@@ -117,10 +117,8 @@ def levenshtein_nb(a, b):  # pragma: no cover - compiled
     if a.shape[0] > b.shape[0]:  # the shorter one as the bit vectors: fewer words
         a, b = b, a
     m, n = a.shape[0], b.shape[0]
-    if m == 0:
+    if m == 0:  # (n == 0 too: m <= n)
         return n
-    if n == 0:
-        return m
     words = (m + 63) // 64
     one, zero = np.uint64(1), np.uint64(0)
     distinct, peq = _pattern_masks_nb(a, words)
@@ -308,26 +306,40 @@ def fidelity_arrays(
         np.ascontiguousarray(lengths, dtype=float), beh, nj, np.full(A, T, np.int64), *cos_sin
     )
     mine = beh, nj, traces
-    out: dict[str, np.ndarray] = {}
-    # to the model: row a against models[a]
+    out = _to_model(mine, models, model_joints, model_lengths, cos_sin, int(step))
+    out |= _to_origin(mine, origin_of, origins, cos_sin, int(step))
+    return {c: out[c] for c in FIDELITY_COLUMNS}
+
+
+_COMPARED = ("trace_distance", "shape_disparity", "action_identity")
+
+
+def _to_model(mine: tuple, models, model_joints, model_lengths, cos_sin, step: int) -> dict:
+    """The ``*_to_model`` columns of :func:`fidelity_arrays`: row ``a`` against ``models[a]``."""
+    A = mine[0].shape[0]
     mj = np.asarray(model_joints, dtype=np.int64)
     seen = np.ascontiguousarray(models, dtype=np.int64)
     ml = np.ascontiguousarray(model_lengths, dtype=float)
     seen_T = np.full(A, seen.shape[1], dtype=np.int64)
     which = np.where(mj > 0, np.arange(A), -1)
-    got = _compare(mine, (seen, mj, ml, seen_T), which, cos_sin, int(step), False)
-    for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
-        out[f"{col}_to_model"] = _clean(got[:, c])
-    # to the origin: the origins stacked (each its own length), row a against origin_of[a]
+    got = _compare(mine, (seen, mj, ml, seen_T), which, cos_sin, step, False)
+    return {f"{col}_to_model": _clean(got[:, c]) for c, col in enumerate(_COMPARED)}
+
+
+def _to_origin(mine: tuple, origin_of, origins, cos_sin, step: int) -> dict:
+    """The ``*_to_origin`` columns of :func:`fidelity_arrays`: row ``a`` against its origin.
+
+    The origins are stacked (each its own length); ``origin_of[a]``: row ``a``'s (-1: none).
+    """
+    A, T = mine[0].shape[:2]
     ref, rn, rL, rT = _stack(origins)
     which = np.asarray(origin_of, dtype=np.int64)
-    got = _compare(mine, (ref, rn, rL, rT), which, cos_sin, int(step), True)
-    for c, col in enumerate(("trace_distance", "shape_disparity", "action_identity")):
-        out[f"{col}_to_origin"] = _clean(got[:, c])
+    got = _compare(mine, (ref, rn, rL, rT), which, cos_sin, step, True)
+    out = {f"{col}_to_origin": _clean(got[:, c]) for c, col in enumerate(_COMPARED)}
     longest = np.maximum(T, rT[which]) if len(origins) else np.zeros(A)
     edit = np.where(longest > 0, got[:, 3] / np.maximum(longest, 1), 0.0)
     out["action_edit_distance_to_origin"] = _clean(np.where(which >= 0, edit, np.nan))
-    return {c: out[c] for c in FIDELITY_COLUMNS}
+    return out
 
 
 def _stack(behaviours: Sequence[tuple[Sequence[float], np.ndarray]]) -> tuple:

@@ -141,7 +141,13 @@ class CultureModel(mesa.Model):
         self._place_arms(list(agents), graph, ticks_per_exposure)
         self.seeded = traditions(self.pop, acquired_identity, acquired_disparity)
         self.labeller = self.seeded.labeller
-        # what records the run, and who chooses whom to watch when windows turn
+        self._set_up_recording(record_ticks)
+        self._set_up_arms(engine)
+        self._set_up_schedule()
+
+    # --- set-up -----------------------------------------------------------------------
+    def _set_up_recording(self, record_ticks: bool) -> None:
+        """What records the run, and who chooses whom to watch when windows turn."""
         self.windows = OpenWindows(self.pop, self.max_period, self.stable_for, record_ticks)
         self.datacollector = self._data_collector()
         self.recorder = self._recorder()
@@ -150,11 +156,14 @@ class CultureModel(mesa.Model):
         self.attention = Attention(
             self.pop, self.network, self.graph, self.seeded, self.recorder, self.ctl, self.rng
         )
+        turnover = self.turnover
         renewal = None if turnover is None else Turnover(turnover, self.pop, self.rng)
         self.boundaries = Boundaries(
             self.pop, self.ctl, self.attention, self.recorder, self.windows, renewal
         )
-        # the arms as Mesa agents, stepped by the engine
+
+    def _set_up_arms(self, engine: str) -> None:
+        """The arms as Mesa agents, stepped by the engine; the model reporters' values."""
         self._agent_seed = int(self.rng.integers(2**63))
         self.arms = [ArmAgent(self, s, i) for i, s in enumerate(self.specs)]
         for a in self.arms:
@@ -163,7 +172,9 @@ class CultureModel(mesa.Model):
         self.reported_exposure: int | None = None  # the model reporters (before any round)
         self.reported_generation: int | None = None
         self.mean_error = self.traditions = self.consensus = self.majority_share = None
-        # the schedule of the run, and what it leaves
+
+    def _set_up_schedule(self) -> None:
+        """The schedule of the run, and what it leaves."""
         self.schedule = Schedule(self.pop, self.graph)
         self.stages, self.total_ticks = self.schedule.stages, self.schedule.total_ticks
         self.rounds = self.schedule.rounds
@@ -178,7 +189,6 @@ class CultureModel(mesa.Model):
         self.tick, self.stage = 0, None
         self._n_rounds_done, self._handled = 0, None
 
-    # --- set-up -----------------------------------------------------------------------
     def _check_settings(self, acquired_identity, acquired_disparity, stable_for) -> None:
         if self.step_by not in ("tick", "exposure"):
             raise ValueError(f"step_by must be 'tick' or 'exposure', got {self.step_by!r}")

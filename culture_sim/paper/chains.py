@@ -111,19 +111,23 @@ def analyse_chain_fig10(tables: dict, fig_dir: Path) -> Claim:
         else NOT_REPRODUCED
     )
     if variation.mean() < MOST:
-        claim.differences.append(
-            "The 2-DOF intermediate cannot draw pattern (b)'s loops: under the joint "
-            "correspondence of docs/alice.md §2 (3 vs 2 joints: r = round(1.5) = 2, joint 1 -> "
-            "joint 2 and joint 2 -> min(4, 3) = the tip) the action metric compares the "
-            "[30,30] arm's elbow with the model's second joint and its tip with the model's "
-            "tip, and the best matches of [10,10,0] and [0,10,0] draw a different figure; "
-            "the last arm copies that figure, not the original's (several equally good "
-            "matches exist, so seeds differ). The paper's Fig. 10 shows a closer likeness."
-        )
+        claim.differences.append(_NO_LOOPS_IN_2_DOF)
     claim.figures.append(
         _chain_figure(tables, fig_dir, "fig10_chain.png", "Fig. 10: 3-2-3 chain, pattern (b)")
     )
     return claim
+
+
+_NO_LOOPS_IN_2_DOF = (
+    "The 2-DOF intermediate cannot draw pattern (b)'s loops: under the joint "
+    "correspondence of docs/alice.md §2 (3 vs 2 joints: r = round(1.5) = 2, joint 1 -> "
+    "joint 2 and joint 2 -> min(4, 3) = the tip) the action metric compares the "
+    "[30,30] arm's elbow with the model's second joint and its tip with the model's "
+    "tip, and the best matches of [10,10,0] and [0,10,0] draw a different figure; "
+    "the last arm copies that figure, not the original's (several equally good "
+    "matches exist, so seeds differ). The paper's Fig. 10 shows a closer likeness."
+)
+"""The difference of Fig. 10 when the chain does not show variation."""
 
 
 def analyse_chain_fig11(tables: dict, fig_dir: Path) -> Claim:

@@ -373,10 +373,7 @@ def analyse_s7_4_shrink(tables: dict, fig_dir: Path) -> Claim:
     ex = tables["exposures"]
     ident = pf.condition_matrix(ex, "imitator0", "action_identity_to_model")
     err = pf.condition_matrix(ex, "imitator0", "error")
-    im = ex[(ex.agent == "imitator0") & (ex.run_id == ex.run_id.min())].sort_values("exposure")
-    sizes = np.array([pf.parse_vector(v)[0] for v in im.lengths])
-    changing = np.flatnonzero(sizes < sizes[0])
-    lo, hi = (int(changing[0]), int(changing[-1])) if len(changing) else (0, 0)
+    sizes, lo, hi = _shrinking(ex)
     claim = Claim(
         "7.4-shrink",
         "§7.4 shrinking and regrowing after learning (Fig. 9)",
@@ -409,17 +406,34 @@ def analyse_s7_4_shrink(tables: dict, fig_dir: Path) -> Claim:
     else:
         claim.verdict = NOT_REPRODUCED
     if not degraded.any():
-        claim.differences.append(
-            "Our imitator never loses the model's actions while it shrinks: the library entry "
-            "is found by the model's action (its key does not depend on the imitator's "
-            "lengths), and under the action metric the stored action stays the best candidate "
-            "at every size from [19,19,19] to [10,10,10], so no random proposal replaces it. "
-            "Only the error grows, because the metric is not normalised for size. There is "
-            "nothing to recover from; the paper's remark that the metric 'does not distinguish "
-            "well' at small sizes suggests its imitator did lose some actions."
-        )
+        claim.differences.append(_NOTHING_TO_RECOVER)
     claim.figures.append(_shrink_figure(tables, range(max(0, lo - 2), ident.shape[1]), fig_dir))
     return claim
+
+
+def _shrinking(ex) -> tuple[np.ndarray, int, int]:
+    """``(sizes, lo, hi)``: when run 0's imitator is smaller than at the start.
+
+    ``sizes``: its first segment's length in each exposure; ``lo``, ``hi``: the first and last
+    exposures (from 0) in which it is shorter (``0, 0``: none).
+    """
+    im = ex[(ex.agent == "imitator0") & (ex.run_id == ex.run_id.min())].sort_values("exposure")
+    sizes = np.array([pf.parse_vector(v)[0] for v in im.lengths])
+    changing = np.flatnonzero(sizes < sizes[0])
+    lo, hi = (int(changing[0]), int(changing[-1])) if len(changing) else (0, 0)
+    return sizes, lo, hi
+
+
+_NOTHING_TO_RECOVER = (
+    "Our imitator never loses the model's actions while it shrinks: the library entry "
+    "is found by the model's action (its key does not depend on the imitator's "
+    "lengths), and under the action metric the stored action stays the best candidate "
+    "at every size from [19,19,19] to [10,10,10], so no random proposal replaces it. "
+    "Only the error grows, because the metric is not normalised for size. There is "
+    "nothing to recover from; the paper's remark that the metric 'does not distinguish "
+    "well' at small sizes suggests its imitator did lose some actions."
+)
+"""The difference of §7.4 (shrinking) when no seed's imitator degraded."""
 
 
 def _shrink_figure(tables: dict, shown, fig_dir: Path) -> tuple[str, str]:
