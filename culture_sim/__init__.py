@@ -10,6 +10,8 @@ Examples:
     0.0
 """
 
+import importlib
+
 from .version import __version__ as __version__
 
 __all__ = [
@@ -41,8 +43,6 @@ def __getattr__(name):
     # Everything is loaded on first use (even numpy takes ~0.3 s to import), so that
     # `culture-sim --help` stays fast.
     if name in _RABIT:
-        import importlib
-
         return getattr(importlib.import_module(f".rabit.{_RABIT[name]}", __name__), name)
     if name == "CultureModel":
         from .model.model import CultureModel

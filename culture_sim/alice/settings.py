@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from ..rabit.correspondence import Correspondence
 from ..rabit.metrics import MetricWeights
+from .generators import GENERATORS
 
 __all__ = ["AliceSettings", "Granularity"]
 
@@ -109,8 +110,6 @@ class AliceSettings:
             raise ValueError(f"looseness must be in [0, 1], got {self.looseness}")
         if int(self.proposals) != self.proposals or self.proposals < 1:
             raise ValueError(f"proposals must be an integer >= 1, got {self.proposals}")
-        from .generators import GENERATORS
-
         if self.generator not in GENERATORS:
             raise ValueError(
                 f"unknown generator {self.generator!r}; expected one of {sorted(GENERATORS)}"

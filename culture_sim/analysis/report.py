@@ -12,6 +12,7 @@ import io
 import math
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from scipy import stats
 
@@ -441,8 +442,6 @@ def write_report(
 
 def _save_figures(folder: Folder, design, measures, summary, sens) -> list[tuple[str, Path]]:
     """Draw and write the report's figures into ``figures/``: ``[(name, path)]``."""
-    import matplotlib
-
     matplotlib.use("Agg", force=False)
     figures: list[tuple[str, Path]] = []
 

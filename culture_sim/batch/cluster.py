@@ -97,7 +97,7 @@ def connect(scheduler: str | None, scheduler_file: str | None):
         BatchError: As :func:`connect_dask`.
     """
     try:
-        import distributed
+        import distributed  # the [dask] extra
     except ImportError as exc:
         raise BatchError(
             "running on a Dask cluster needs the 'distributed' package: "

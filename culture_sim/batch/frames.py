@@ -14,6 +14,9 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 from .cells import cell
 from .errors import BatchError
 from .read import points_cells, read_typed, swept_types
@@ -53,9 +56,6 @@ def read_table(path: str | os.PathLike, table: str, columns=None, rows=None):
     Raises:
         FileNotFoundError: The folder has neither ``table.parquet`` nor ``table.csv``.
     """
-    import numpy as np
-    import pandas as pd
-
     folder = Path(path)
     pq = folder / f"{table}.parquet"
     if pq.is_file():
@@ -90,8 +90,6 @@ def _as_read_from_csv(frame, table: str):
     :data:`TEXT_COLUMNS` numbers where they all are (pandas' inference of a CSV column), and
     the parameters of ``points`` their text.
     """
-    import pandas as pd
-
     for col in frame.columns:
         s = frame[col]
         if table == "points" and col != "point_id":
@@ -138,7 +136,7 @@ def write_parquet(path: str | os.PathLike, tables: Sequence[str]) -> list[Path]:
         BatchError: pyarrow is not installed (``pip install 'culture-sim[parquet]'``).
     """
     try:
-        import pyarrow  # noqa: F401 - pandas writes Parquet through it
+        import pyarrow  # noqa: F401 - an optional extra; pandas writes Parquet through it
     except ImportError:
         raise BatchError(
             "output.format: parquet needs pyarrow, which is not installed: "

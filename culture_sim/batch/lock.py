@@ -11,6 +11,11 @@ from .errors import ResultsFolderError
 from .manifest import now
 from .safe_io import open_existing
 
+try:
+    import fcntl
+except ImportError:  # not POSIX (Windows): folders are not locked
+    fcntl = None
+
 __all__ = ["LOCK_NAME", "FolderLock"]
 
 #: The lock file of a results folder (held while a sweep writes it; see :class:`FolderLock`).
@@ -48,9 +53,7 @@ class FolderLock:
         self.file = self.path / LOCK_NAME
         self.made_file = not os.path.lexists(self.file)
         self._fh = open_existing(self.file, "r+")  # held until release(); never a link
-        try:
-            import fcntl
-        except ImportError:  # not POSIX: no lock
+        if fcntl is None:  # not POSIX: no lock
             return
         try:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)

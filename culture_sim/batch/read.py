@@ -24,6 +24,8 @@ import os
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
+import pandas as pd
+
 __all__ = [
     "COLUMN_TYPES",
     "ResultTables",
@@ -179,8 +181,6 @@ def points_cells(folder: Path) -> dict[str, list]:
         return {c: [r[k] for r in rows[1:]] for k, c in enumerate(head) if c not in COLUMN_TYPES}
     f = folder / "points.parquet"
     if f.is_file():
-        import pandas as pd
-
         frame = pd.read_parquet(f)
         return {
             c: ["" if pd.isna(v) else str(v) for v in frame[c]]
@@ -207,8 +207,6 @@ def read_typed(path: str | os.PathLike, swept: Mapping[str, str] | None = None):
         path: The file.
         swept: The types of the swept columns (:func:`swept_types`), if known.
     """
-    import pandas as pd
-
     path = Path(path)
     if path.suffix == ".parquet":
         return typed(pd.read_parquet(path), swept)

@@ -9,6 +9,7 @@ announces the run it starts, so that the driver times it from then.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
 import sys
@@ -49,9 +50,9 @@ def execute_announced(run_fn: Callable, spec, layout: TableLayout) -> RunOutput:
     worker's queue is not counted as running, nor is the one-time loading of the compiled
     kernels in a fresh worker process (:mod:`.warm`, imported first, as local workers do).
     """
-    from distributed import get_worker
+    from distributed import get_worker  # the [dask] extra: on Dask workers only
 
-    from . import warm  # noqa: F401 - loads the kernels once per worker process
+    from . import warm  # noqa: F401 - here, in the worker: importing it loads the kernels
 
     worker = get_worker()
     worker.log_event(START_TOPIC, {"run_id": spec.run_id, "worker": worker.address})
@@ -73,8 +74,6 @@ def worker_init(driver: int, starts) -> None:
     parent = os.getppid()
     if sys.platform.startswith("linux"):
         with contextlib.suppress(Exception):
-            import ctypes
-
             PR_SET_PDEATHSIG = 1
             ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
             if os.getppid() != parent:  # the parent died before the call

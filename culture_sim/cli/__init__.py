@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_INVALID
-    from ..batch.safe_io import PlantedLinkError
+    from ..batch.safe_io import PlantedLinkError  # here, not at the top: see the module's doc
 
     try:
         os.getcwd()

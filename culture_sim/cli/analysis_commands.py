@@ -1,6 +1,7 @@
 """The commands that read a results folder (or your data): plot, analyse, nbda.
 
-Each imports the layers it uses when it runs, not when this module is imported.
+Each imports the layers it uses when it runs, not when this module is imported, so that
+``culture-sim --help`` and ``validate`` load none of them (docs/architecture.md, Imports).
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
 """The commands that check or run a scenario: run, validate, schema, infer, view, reproduce.
 
-Each imports the layers it uses (and YAML) when it runs, not when this module is imported.
+Each imports the layers it uses (and YAML) when it runs, not when this module is imported, so
+that ``culture-sim --help`` loads none of them and ``validate`` neither the batch layer, Mesa,
+pandas nor the figures (the package's doc; docs/architecture.md, Imports).
 """
 
 from __future__ import annotations

@@ -69,6 +69,6 @@ def make_engine(engine: str, arrays: EngineArrays) -> Engine:
     name = resolve_engine(engine, [s.generator for s in imitators])
     if name == "reference":
         return ReferenceEngine(arrays)
-    from .fast import FastEngine
+    from .fast import FastEngine  # numba only to build one (`culture-sim validate` imports us)
 
     return FastEngine(arrays)

@@ -63,7 +63,7 @@ def learning_curves(res: Results):
     ratio = len(points) > 1
     ncols = min(len(agents), 3)
     nrows = -(-len(agents) // ncols)
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # matplotlib only to draw
 
     fig = Figure(
         figsize=(3.8 * ncols + 0.6, (2.9 + (1.3 if ratio else 0)) * nrows + 0.5),
@@ -104,7 +104,7 @@ def _points_legend(ax, others: int) -> None:
     """The legend of the points drawn on ``ax``, with a faint line for ``others`` not named."""
     handles, texts = ax.get_legend_handles_labels()
     if others > 0:
-        from matplotlib.lines import Line2D
+        from matplotlib.lines import Line2D  # matplotlib only to draw
 
         handles.append(Line2D([], [], color="0.7", lw=0.6))
         texts.append(f"{others} other points")
@@ -273,7 +273,7 @@ def _attended_graph(first) -> nx.DiGraph:
 
 def _joints_legend(ax, jcolor: dict, demonstrators: bool) -> None:
     """The legend of a graph's node colours (``{joints: colour}``), and of its rings."""
-    from matplotlib.lines import Line2D
+    from matplotlib.lines import Line2D  # matplotlib only to draw
 
     handles = [
         Line2D([], [], ls="", marker="o", color=c, label=f"{j} joints") for j, c in jcolor.items()

@@ -107,7 +107,7 @@ def new_figure(
     **kwargs,
 ):
     """A ``Figure`` (no pyplot) and its Axes, sized by the grid."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # matplotlib only to draw
 
     fig = Figure(
         figsize=(width or 3.6 * ncols + 0.6, height or 2.8 * nrows + 0.6), layout="constrained"
@@ -128,7 +128,7 @@ def figure_title(res: Results, what: str, *, sampled: bool = True) -> str:
 
 def import_figure_modules() -> None:
     """Ready matplotlib (the Agg backend) and register the figures of :data:`FIGURE_MODULES`."""
-    import matplotlib
+    import matplotlib  # only to draw (every run imports this module)
 
     matplotlib.use("Agg", force=False)
     import matplotlib.backends.backend_agg  # noqa: F401 - what save_figure draws on
@@ -233,7 +233,7 @@ def png_bytes(fig) -> bytes:
     draw and gives the same pixels. zlib level 1 instead of Pillow's default 6: the same
     image, written faster (a larger file).
     """
-    import matplotlib.image
+    import matplotlib.image  # matplotlib only to draw
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     fig.set_dpi(FIGURE_DPI)  # before the layout: text is measured at the file's resolution

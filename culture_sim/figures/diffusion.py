@@ -15,6 +15,10 @@ from __future__ import annotations
 
 import networkx as nx
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
+from matplotlib.lines import Line2D
 
 from ..batch.frames import read_table
 from .core import figure, figure_title, new_figure, suptitle
@@ -149,10 +153,6 @@ def diffusion_graph(res: Results):
 
 def _acquisition_panel(ax, fig, rows, graph, pos, demos: list) -> None:
     """The graph coloured by the exposure in which each imitator first acquired a tradition."""
-    from matplotlib import colormaps
-    from matplotlib.cm import ScalarMappable
-    from matplotlib.colors import Normalize
-
     acq = rows[(rows["role"] == "imitator") & (rows["acquired"].astype(str) == "True")]
     first = acq.groupby("agent")["exposure"].min().to_dict()
     cmap, norm = colormaps["viridis"], Normalize(0, max(int(rows["exposure"].max()), 1))
@@ -169,8 +169,6 @@ def _acquisition_panel(ax, fig, rows, graph, pos, demos: list) -> None:
 
 def _tradition_panel(ax, rows, graph, pos, demos: list) -> None:
     """The graph coloured by each arm's tradition in its last exposure."""
-    from matplotlib.lines import Line2D
-
     last = rows[rows["exposure"] == rows.groupby("agent")["exposure"].transform("max")]
     final = dict(zip(last["agent"], last["tradition"], strict=True))
     seeded = list(dict.fromkeys(rows.loc[rows["role"] == "demonstrator", "tradition"]))

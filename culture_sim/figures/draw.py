@@ -76,7 +76,7 @@ def draw_workspace(
 
     With ``limits``, also a square, equal-aspect view of it (one arm per Axes).
     """
-    from matplotlib.patches import Circle
+    from matplotlib.patches import Circle  # matplotlib only to draw
 
     r = float(reach) * margin
     ax.add_patch(Circle(at, reach, fill=False, ls=":", lw=0.6, color="0.75"))
@@ -101,7 +101,7 @@ def draw_arm(
     at=(0.0, 0.0),
 ) -> None:
     """The arm with ``lengths`` posed in ``state`` (degrees): base at ``at``, tip in red."""
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection  # matplotlib only to draw
     from matplotlib.colors import to_rgba
 
     pts = np.vstack([[0.0, 0.0], forward_kinematics(lengths, state)]) + np.asarray(at, float)
@@ -145,7 +145,7 @@ def draw_traces(
     The newest is drawn with opacity 1 (``oldest_alpha`` when there is only one); the
     others' opacity rises linearly from ``oldest_alpha``. Points are in the arm's frame.
     """
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection  # matplotlib only to draw
     from matplotlib.colors import to_rgba
 
     shift = np.asarray(at, dtype=float)
@@ -303,7 +303,7 @@ def _draw_rings(ax, xy: np.ndarray, size: float) -> None:
 
 def _draw_arrows(ax, edges, pos, node_colors, edge_colors, edge_widths, radius, n_nodes) -> None:
     """The arrows of :func:`draw_graph`: one ``quiver`` call per width, ends short of the nodes."""
-    from matplotlib.colors import to_rgba
+    from matplotlib.colors import to_rgba  # matplotlib only to draw
 
     src = np.array([pos[u] for u, _ in edges], dtype=float)
     dst = np.array([pos[v] for _, v in edges], dtype=float)

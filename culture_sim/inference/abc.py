@@ -70,7 +70,7 @@ _STOPPING = ("populations", "final_epsilon", "max_runs")
 def _pyabc():
     """pyabc, with its INFO logging (a line per step) turned down to warnings."""
     try:
-        import pyabc
+        import pyabc  # the [inference] extra
     except ImportError:
         raise ScenarioError(
             "inference", f"pyabc for culture-sim infer, which is not installed: {INSTALL_INFERENCE}"
@@ -217,7 +217,7 @@ def distance_function(kind: str, scale_file: Path, initial: dict | None = None):
     scaling.
     """
     pyabc = _pyabc()
-    from pyabc.distance import standard_deviation
+    from pyabc.distance import standard_deviation  # the [inference] extra
 
     if kind == "euclidean":
         return pyabc.PNormDistance(p=2)

@@ -47,7 +47,7 @@ def posterior_frame(history, paths):
 
 def generations_frame(history, replicates: int):
     """One row per generation: epsilon, particles, evaluations, runs, acceptance rate, ESS."""
-    from pyabc.weighted_statistics import effective_sample_size
+    from pyabc.weighted_statistics import effective_sample_size  # the [inference] extra
 
     pops = history.get_all_populations()
     rows = []
@@ -75,7 +75,7 @@ def calibration_runs(history, replicates: int) -> int:
 
 def posterior_summary(history, priors: dict) -> list[dict]:
     """Per parameter: prior, posterior mean, median, 95 % interval and ESS (last generation)."""
-    from pyabc.weighted_statistics import effective_sample_size, weighted_quantile
+    from pyabc.weighted_statistics import effective_sample_size, weighted_quantile  # [inference]
 
     if history.max_t < 0:
         return []

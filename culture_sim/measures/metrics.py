@@ -33,6 +33,7 @@ from functools import lru_cache
 
 import numba
 import numpy as np
+from scipy.spatial import procrustes
 
 from ..rabit.correspondence import corresponding_joints
 
@@ -181,8 +182,6 @@ def shape_disparity(ta: np.ndarray, tb: np.ndarray) -> float:
     sa, sb = standardise(a), standardise(b)
     if sa is None or sb is None:
         return _degenerate_disparity(sa is None, sb is None)
-    from scipy.spatial import procrustes  # here: 0.2 s of import that most runs never use
-
     return clean_float(min(1.0, max(0.0, procrustes(a, b)[2])))
 
 

@@ -10,6 +10,7 @@ __all__ = ["AgentSpec", "ArmAgent", "CultureModel", "EmbodimentSchedule", "RunRe
 
 
 def __getattr__(name):
+    # on first use: `culture-sim validate` reads the specs, and loads no Mesa
     if name == "ArmAgent":
         from .agents import ArmAgent
 

@@ -20,6 +20,7 @@ import weakref
 import mesa
 import numpy as np
 
+from ..rabit.arm import forward_kinematics
 from .specs import AgentSpec, EmbodimentSchedule
 
 __all__ = ["AgentSpec", "ArmAgent", "EmbodimentSchedule"]
@@ -81,8 +82,6 @@ class ArmAgent(mesa.Agent):
     @property
     def pose(self) -> np.ndarray:
         """The ``(x, y)`` end of every segment in the current state (last row: the tip)."""
-        from ..rabit.arm import forward_kinematics
-
         return forward_kinematics(self.lengths, self.state)
 
     @property

@@ -16,6 +16,8 @@ from functools import cached_property
 
 import networkx as nx
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import breadth_first_order
 
 from ..measures.classes import roots_nb, unite_nb
 
@@ -210,9 +212,6 @@ class ObservationGraph:
         if n_traditions == 1:  # one tradition reaches whom some demonstrator reaches
             out[0] = np.array([g is not None and g > 0 for g in generation])
             return out
-        from scipy.sparse import csr_matrix  # here: 0.2 s of import that one tradition skips
-        from scipy.sparse.csgraph import breadth_first_order
-
         n = self.n_agents
         adj = csr_matrix((np.ones(len(self.src)), (self.src, self.dst)), shape=(n, n))
         for j, k in seeds.items():

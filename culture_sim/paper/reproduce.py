@@ -393,13 +393,9 @@ def _done(value) -> cf.Future:
 
 
 def _engine_name(engine: str | None) -> str:
-    """What ``engine`` means here (``auto`` is the compiled engine when it is installed)."""
+    """What ``engine`` means here (``auto``: the compiled engine; numba is a dependency)."""
     if engine in ("fast", "reference"):
         return engine
-    try:
-        from ..engine.fast import FastEngine  # noqa: F401
-    except ImportError:
-        return "reference (auto; the compiled engine is not installed)"
     return "fast (auto: the compiled engine)"
 
 

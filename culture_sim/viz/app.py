@@ -23,6 +23,7 @@ import os
 from pathlib import Path
 
 import solara  # the [viz] extra
+import uvicorn
 from mesa.visualization import SolaraViz
 
 from ..alice.settings import AliceSettings
@@ -133,12 +134,11 @@ def serve(path, host: str = "127.0.0.1", port: int = 8765, *, log_level: str = "
     os.environ["SOLARA_APP"] = "culture_sim.viz.app"
     os.environ.setdefault("SOLARA_TELEMETRY_MIXPANEL_ENABLE", "False")
     os.environ["SERVER_NAME"], os.environ["SERVER_PORT"] = host, str(port)
-    import uvicorn
-    from solara.server import settings
+    from solara.server import settings  # after the environment above: read on import
 
     settings.telemetry.mixpanel_enable = False  # no calls home from a closed network
     print(f"culture-sim view: http://{host}:{port}  ({path.name}; Ctrl+C stops)", flush=True)
-    from solara.server.starlette import app as solara_app
+    from solara.server.starlette import app as solara_app  # reads SOLARA_APP on import
 
     app = OwnAddressOnly(solara_app, host, int(port))  # no DNS rebinding, no cross-site socket
     uvicorn.run(app, host=host, port=int(port), log_level=log_level)

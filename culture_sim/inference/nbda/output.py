@@ -167,7 +167,7 @@ def run_nbda(
 
 def profile_figure(fits: dict[str, list[Fit]]) -> bytes | None:
     """``nbda_profile.png``: each model's profile log-likelihood of ``s``, its 95 % interval."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # matplotlib only to draw
 
     panels = [(g, f) for g, rows in fits.items() for f in rows if f.profile is not None]
     if not panels:
