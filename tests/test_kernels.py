@@ -630,7 +630,7 @@ def _population_run(tmp_path, monkeypatch, n=400, ticks=12, spy_fold=None):
     moved, kernel = [], fast.run_block
 
     def spy(*args):
-        lib = args[10]
+        lib = args[6]  # run_block(ticks, uniforms, out, ar, mo, st, lib, ...)
         ki, kf, ap = kernel(*args)
         moved.append((ki is not lib.ki, kf is not lib.kf, ap is not lib.ap))
         return ki, kf, ap

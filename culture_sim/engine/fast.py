@@ -353,13 +353,9 @@ class FastEngine:
             out.keys, out.library_actions = cx.keys, cx.acts
         self._pool_room()
         ki, kf, ap = run_block(
-            t0,
-            t1,
+            (t0, t1),
             uniforms,
-            out.actions,
-            out.states,
-            out.tips,
-            out.errors,
+            (out.actions, out.states, out.tips, out.errors),
             self._arms(),
             self.motion,
             self.settings,

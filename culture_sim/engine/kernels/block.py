@@ -24,17 +24,55 @@ from .segments import segment_tick
 
 
 # --- the block kernel ---------------------------------------------------------------------
-@uncounted
-def pose_arms(
-    lengths, nj, state, own_all, observed, prev_act, prev_state, summed, cos, sin, geo_rows
-):
-    """A tick's poses: every arm's own (``own_all``) and what each watched arm did before.
+@nb.njit(cache=True, inline="always")
+def watched_arms(mode, attend):
+    """The arms someone imitates (an imitator's model), in agent order."""
+    watched = np.zeros(mode.shape[0], np.bool_)
+    for i in range(mode.shape[0]):
+        if (mode[i] == LEARN or mode[i] == EXPLOIT) and attend[i] >= 0:
+            watched[attend[i]] = True
+    return np.flatnonzero(watched)
 
-    ``geo_rows = (p_apose, p_spose, eoff, emb, dtab, pidx)``: the watched arms' previous
-    action and state posed, and that action as a row of ``dtab`` (``pidx``, -1: none).
-    ``summed``: an action may be the sum of several (granularity), posed as any digits.
+
+@nb.njit(cache=True, inline="always")
+def cross(kt, m, cx, lib, mo, sg):
+    """The window boundaries ``cx`` at tick ``kt`` of the block, from entry ``m`` on.
+
+    Each entry's library size is noted (its segment library's when it reads segments) and,
+    if asked, its arm restarts outstretched with no history.
+
+    Returns:
+        The first entry of a later tick.
     """
-    p_apose, p_spose, eoff, emb, dtab, pidx = geo_rows
+    while m < cx.tick.shape[0] and cx.tick[m] == kt:
+        i = cx.agent[m]
+        if sg is not None and sg.gk[i] > 0:
+            cx.keys[m], cx.acts[m] = sg.kcount[i], sg.nact[i]
+        else:
+            cx.keys[m], cx.acts[m] = lib.kcount[i], lib.nact[i]
+        if cx.reset[m]:
+            for q in range(mo.state.shape[1]):
+                mo.state[i, q] = 0
+            mo.hcnt[i] = 0
+        m += 1
+    return m
+
+
+@uncounted
+def pose_arms(observed, summed, arms, seen, tables, out):
+    """A tick's poses: every arm's own and what each watched arm (``observed``) did before.
+
+    ``arms = (lengths, nj, state)``, ``seen = (prev_act, prev_state)``: the arms and what they
+    did on the previous tick; ``tables = (cos, sin, eoff, emb, dtab)``: the angle and action
+    distance tables (:class:`.layout.Geometry`), the arms' embodiments. ``out = (own_all,
+    p_apose, p_spose, pidx)``: every arm's pose, the watched arms' previous action and state
+    posed, and that action as a row of ``dtab`` (``pidx``, -1: none). ``summed``: an action
+    may be the sum of several (granularity), posed as any digits.
+    """
+    lengths, nj, state = arms
+    prev_act, prev_state = seen
+    cos, sin, eoff, emb, dtab = tables
+    own_all, p_apose, p_spose, pidx = out
     for i in range(nj.shape[0]):
         pose_into(lengths, i, nj[i], state, i, cos, sin, own_all, i, 0)
     for jj in range(observed.shape[0]):
@@ -50,8 +88,11 @@ def pose_arms(
 
 
 @nb.njit(cache=True)
-def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st, lib, geo, sg, cx):
-    """Step every agent through ticks ``t0 .. t1 - 1`` (see ``ReferenceEngine.run``).
+def run_block(ticks, uniforms, out, ar, mo, st, lib, geo, sg, cx):
+    """Step every agent through ticks ``ticks = (t0, t1)``: ``t0 .. t1 - 1``.
+
+    As ``ReferenceEngine.run``; ``out = (actions, states, tips, errors)``: the block's arrays
+    (:class:`.contract.Block`'s), filled in.
 
     ``cx``: the window boundaries inside the block (:class:`Crossings`, possibly empty):
     before its tick, an entry's library size is noted and, if asked, its arm restarts
@@ -66,14 +107,23 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
         is changed in place). Three arrays, not the library: each array returned is boxed
         into a new Python object at every call.
 
-    Why one long kernel: the tick loop reads each NamedTuple's arrays once, here, and the
-    kernels it calls per imitator step (lookup, scoring, learning) are inlined into it. Cut
-    into called kernels, every call passes the ~80 arrays they read (about 120 ns a call, a
-    few tenths of a microsecond per imitator step, up to 1.5x on proprioceptive keys); cut
-    into inlined kernels, numba types every inlined body again at each call site, which
-    made the first compile about three times longer (45 s -> 136 s of CPU). So the loop
-    stays one function, in the commented steps below.
+    Why one long kernel: the tick loop reads each NamedTuple's arrays once, here. What an
+    imitator step computes is in called kernels compiled without reference counting
+    (:func:`.library.lookup`, :func:`.scoring.score_candidates`, :func:`.scoring.remember`,
+    :func:`.segments.segment_decide`), which take the arrays they read in small tuples built
+    outside the arms' loop. What remains of the loop writes this kernel's own arrays at every arm's
+    step (the scripted action, copy noise, applying the action and noting the learners) or
+    at every tick (learning, the commit): cut into kernels inlined here, each array they
+    receive is counted up and down at every call (atomic operations at every arm's step);
+    cut into called kernels, every call passes its arrays word by word (about 120 ns for
+    ~80 arrays); and an earlier cut of the whole loop into inlined kernels made the first
+    compile about three times longer (45 s -> 136 s of CPU), numba typing every inlined
+    body again at each call site. So the loop stays one function, in the commented steps
+    below; only the steps outside an arm's step (the watched arms, once per block; the
+    window boundaries, at their ticks) are kernels of their own.
     """
+    t0, t1 = ticks
+    out_act, out_state, out_tip, out_err = out
     n_agents = ar.nj.shape[0]
     nmax = mo.state.shape[1]
     n_angles = geo.cos.shape[0]
@@ -86,22 +136,11 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
         ar.script_pool,
     )
     state, prev_act, prev_state, prev_eff = mo.state, mo.prev_act, mo.prev_state, mo.prev_eff
-    wts, tau, proprio, nprop, gen = st.wts, st.tau, st.proprio, st.nprop, st.gen
-    own_span, spans, emb, u_offset = st.own_span, st.spans, st.emb, ar.u_offset
+    nprop, gen, emb, hlen, u_offset = st.nprop, st.gen, st.emb, st.hlen, ar.u_offset
     noise, noise_off = ar.noise, ar.noise_off
-    kbase, kcount, kcap, nact, top, io, fo = (
-        lib.kbase,
-        lib.kcount,
-        lib.kcap,
-        lib.nact,
-        lib.top,
-        lib.ioff,
-        lib.foff,
-    )
+    kbase, kcount, nact, top, io, fo = lib.kbase, lib.kcount, lib.nact, lib.top, lib.ioff, lib.foff
     ki, kf, ap = lib.ki, lib.kf, lib.ap
-    step, eff_tol, corr_a, corr_b = geo.step, geo.eff_tol, geo.corr_a, geo.corr_b
-    eoff, dtab, upose = geo.eoff, geo.dtab, geo.upose
-    hlen = st.hlen
+    step, eoff, dtab = geo.step, geo.eoff, geo.dtab
     p_apose = np.zeros((n_agents, 2 * nmax))
     p_spose = np.zeros((n_agents, 2 * nmax))
     own = np.zeros((1, 2 * nmax))
@@ -120,37 +159,25 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
     learn_entry = np.zeros(n_agents, np.int64)
     learn_act = np.zeros((n_agents, nmax), np.int64)
     learn_state = np.zeros((n_agents, nmax), np.int64)
-    geo_rows = (p_apose, p_spose, eoff, emb, dtab, pidx)
+    arms, tables = (lengths, nj, state), (cos, sin, eoff, emb, dtab)
+    posed = (own_all, p_apose, p_spose, pidx)
     arm = (lengths, state, own, p_apose, p_spose, prev_eff)
-    # the arms someone imitates in this block
-    watched = np.zeros(n_agents, np.bool_)
-    for i in range(n_agents):
-        if (mode[i] == LEARN or mode[i] == EXPLOIT) and attend[i] >= 0:
-            watched[attend[i]] = True
-    observed = np.flatnonzero(watched)
-    c_tick, c_agent, c_reset = cx.tick, cx.agent, cx.reset
+    seen = (prev_act, prev_state)
+    learned = (lengths, learn_state, own, p_apose, p_spose, prev_eff)  # a learner's arm
+    match = (st.wts, st.spans, st.tau, st.own_span, st.proprio, emb)  # a lookup's settings
+    keys = (ki, kf, io, fo)  # (made again when the pools move)
+    observed = watched_arms(mode, attend)
+    c_tick = cx.tick
     n_cross = c_tick.shape[0]
     m = 0
 
     for kt in range(t1 - t0):
         t = t0 + kt
-        while m < n_cross and c_tick[m] == kt:  # window boundaries at this tick
-            i = c_agent[m]
-            if sg is not None and sg.gk[i] > 0:
-                cx.keys[m], cx.acts[m] = sg.kcount[i], sg.nact[i]
-            else:
-                cx.keys[m], cx.acts[m] = kcount[i], nact[i]
-            if c_reset[m]:
-                for q in range(nmax):
-                    state[i, q] = 0
-                mo.hcnt[i] = 0
-            m += 1
+        if m < n_cross and c_tick[m] == kt:  # window boundaries at this tick
+            m = cross(kt, m, cx, lib, mo, sg)
         # every arm's pose, and what each watched arm did on the previous tick, posed once
         # (an arm's action may be the sum of several when an imitator reads segments)
-        pose_arms(
-            lengths, nj, state, own_all, observed, prev_act, prev_state, sg is not None, cos,
-            sin, geo_rows,
-        )  # fmt: skip
+        pose_arms(observed, sg is not None, arms, seen, tables, posed)
         for i in range(n_agents):
             n = nj[i]
             md = mode[i]
@@ -176,8 +203,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
                     best_a[0, q] = script_pool[r, q] if q < n else 0
             elif segmenting:  # granularity: a tick of the imitator's planned sequence
                 if sg is not None:  # always here; the test lets numba prune this for sg None
-                    explore = md == LEARN
-                    segment_tick(t, kt, i, explore, uniforms, ar, mo, own, st, geo, sg, best_a)
+                    segment_tick(t, i, (uniforms, kt), ar, mo, own, st, geo, sg, best_a)
                     for q in range(4):
                         out_err[kt, i, q] = sg.perr[i, q]
                     # copy noise, as below
@@ -193,11 +219,7 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
                 kb, ke = kbase[i], kbase[i] + kcount[i]
                 pj = pidx[j]
                 # 1. lookup
-                entry = lookup(
-                    i, j, n, m_n, explore, kb, ke, ki, kf, io, fo, wts, spans, tau, own_span,
-                    proprio, emb, own, state, prev_act, prev_state, prev_eff, p_apose, p_spose,
-                    eff_tol, corr_a, corr_b, pj, dtab, upose,
-                )  # fmt: skip
+                entry = lookup((i, j, n, m_n, explore, pj), (kb, ke), keys, match, arm, seen, geo)
                 # 2. candidates: the entry's actions, then the proposals
                 n_known = 0
                 abase = 0
@@ -229,11 +251,8 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
                         learn_act[i, q] = best_a[0, q]
                         learn_state[i, q] = state[i, q]
                 if hlen[i] > 0:  # remember the chosen action (as Imitator.step: before noise)
-                    remember(
-                        i, j, n, nmax, mo, prev_act, prev_eff, best_a,
-                        best_s[0, 2 * (n - 1)] - own_x, best_s[0, 2 * (n - 1) + 1] - own_y,
-                        hlen[i], emb[j],
-                    )  # fmt: skip
+                    eff = (best_s[0, 2 * (n - 1)] - own_x, best_s[0, 2 * (n - 1) + 1] - own_y)
+                    remember((i, j, n, hlen[i], emb[j]), mo, best_a, eff)
                 # 5. copy noise: what the arm does, not what it learned (contract.perturb,
                 # the same operations)
                 if noise[i] > 0.0:
@@ -281,13 +300,12 @@ def run_block(t0, t1, uniforms, out_act, out_state, out_tip, out_err, ar, mo, st
             for q in range(n):
                 best_a[0, q] = learn_act[i, q]
             if learn_entry[i] < 0:
-                ki, kf, ap = add_key(
-                    i, j, n, nj[j], emb[j], kbase, kcount, kcap, nact, top, io, fo, ki, kf, ap,
-                    prev_act, prev_state, prev_eff, learn_state, p_apose, p_spose, own, best_a,
-                    pidx[j],
-                )  # fmt: skip
+                who = (i, j, n, nj[j], emb[j], pidx[j])
+                ki, kf, ap = add_key(who, lib, (ki, kf, ap), learned, seen, best_a)
             else:  # a key's rows keep their order within the segment when the pools move
                 ap = add_action(i, kbase[i] + learn_entry[i], n, nact, top, ki, ap, best_a)
+        if n_learn > 0:
+            keys = (ki, kf, io, fo)
         n_learn = 0
         # commit: everyone perceives this tick's results on the next one
         for i in range(n_agents):

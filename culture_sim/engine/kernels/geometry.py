@@ -71,13 +71,22 @@ def distance_between_poses(a, ra, oa, na, b, rb, ob, nbj, corr_a, corr_b):
 
 
 @nb.njit(cache=True, inline="always")
-def imitator_distance(a, ra, na, b, rb, nbj, corr_a, corr_b, slot, reflect, cw, crow, cnrows):
+def mapping_of(st, i):
+    """Imitator ``i``'s ``mapping`` for :func:`imitator_distance`, from the settings ``st``."""
+    return st.cslot[i], st.creflect[i], st.cw, st.crow, st.cnrows
+
+
+@nb.njit(cache=True, inline="always")
+def imitator_distance(a, ra, na, b, rb, nbj, corr_a, corr_b, mapping):
     """Model pose ``a[ra]`` (``na`` joints) against imitator pose ``b[rb]`` under its mapping.
 
-    ``slot < 0``: App. A's rule (:func:`distance_between_poses`); else the correspondence matrix of
-    ``slot`` (as ``library.corresponded_distance``: targets from the non-zero weights in column
-    order, y negated when ``reflect``).
+    ``mapping = (slot, reflect, cw, crow, cnrows)``: the imitator's correspondence slot and
+    mirror, and the settings' matrices (:class:`.layout.Settings`). ``slot < 0``: App. A's
+    rule (:func:`distance_between_poses`); else the correspondence matrix of ``slot`` (as
+    ``library.corresponded_distance``: targets from the non-zero weights in column order, y
+    negated when ``reflect``).
     """
+    slot, reflect, cw, crow, cnrows = mapping
     if slot < 0:
         return distance_between_poses(a, ra, 0, na, b, rb, 0, nbj, corr_a, corr_b)
     nr = cnrows[slot, na]

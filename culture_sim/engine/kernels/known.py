@@ -36,6 +36,9 @@ def learn_known(which, acts, lengths, nj, st, lib, geo):
     state = np.zeros((n_agents, nmax), np.int64)
     own = np.zeros((1, 2 * nmax))
     best_a = np.zeros((1, nmax), np.int64)
+    # the learner's arm and what it watches, as a lookup reads them (library.py)
+    arm = (lengths, state, own, p_apose, p_spose, prev_eff)
+    work = (arm, (prev_act, prev_state), best_a)
     for k in range(which.shape[0]):
         i = which[k]
         n = nj[i]
@@ -44,21 +47,24 @@ def learn_known(which, acts, lengths, nj, st, lib, geo):
             held = lib.kcount[i] + lib.nact[i]
             for q in range(nmax):
                 state[i, q] = 0
-            ki, kf, ap = _watch_once(
-                i, k, n, acts, lengths, st, lib, geo, ki, kf, ap, prev_act, prev_state,
-                prev_eff, p_apose, p_spose, state, own, best_a,
-            )  # fmt: skip
+            ki, kf, ap = _watch_once(i, k, n, acts, st, lib, geo, (ki, kf, ap), work)
     return ki, kf, ap
 
 
 @nb.njit(cache=True)
-def _watch_once(
-    i, k, n, acts, lengths, st, lib, geo, ki, kf, ap, prev_act, prev_state, prev_eff, p_apose,
-    p_spose, state, own, best_a,
-):  # fmt: skip
-    """One watching of ``acts[k]`` by learner ``i`` (see :func:`learn_known`)."""
+def _watch_once(i, k, n, acts, st, lib, geo, pools, work):
+    """One watching of ``acts[k]`` by learner ``i`` (see :func:`learn_known`).
+
+    ``pools = (ki, kf, ap)``: the library's pools (returned, they may move); ``work = (arm,
+    seen, best_a)``: the learner's arm, what it watches and its action (:func:`learn_known`).
+    """
+    ki, kf, ap = pools
+    arm, seen, best_a = work
+    lengths, state, own, p_apose, p_spose, prev_eff = arm
+    prev_act, prev_state = seen
     cos, sin = geo.cos, geo.sin
     n_angles = cos.shape[0]
+    match = (st.wts, st.spans, st.tau, st.own_span, st.proprio, st.emb)
     for t in range(acts.shape[1]):
         for q in range(n):
             prev_act[i, q] = acts[k, t, q]
@@ -75,18 +81,11 @@ def _watch_once(
             pj = geo.eoff[st.emb[i]] + c if c >= 0 else -1
         kb = lib.kbase[i]
         # exploring, as a typed bool (a literal True would compile a second lookup)
-        entry = lookup(
-            i, i, n, n, np.bool_(True), kb, kb + lib.kcount[i], ki, kf, lib.ioff, lib.foff, st.wts,
-            st.spans, st.tau, st.own_span, st.proprio, st.emb, own, state, prev_act,
-            prev_state, prev_eff, p_apose, p_spose, geo.eff_tol, geo.corr_a, geo.corr_b, pj,
-            geo.dtab, geo.upose,
-        )  # fmt: skip
+        keys = (ki, kf, lib.ioff, lib.foff)
+        step = (i, i, n, n, np.bool_(True), pj)
+        entry = lookup(step, (kb, kb + lib.kcount[i]), keys, match, arm, seen, geo)
         if entry < 0:
-            ki, kf, ap = add_key(
-                i, i, n, n, st.emb[i], lib.kbase, lib.kcount, lib.kcap, lib.nact, lib.top,
-                lib.ioff, lib.foff, ki, kf, ap, prev_act, prev_state, prev_eff, state,
-                p_apose, p_spose, own, best_a, pj,
-            )  # fmt: skip
+            ki, kf, ap = add_key((i, i, n, n, st.emb[i], pj), lib, (ki, kf, ap), arm, seen, best_a)
         else:
             ap = add_action(i, entry, n, lib.nact, lib.top, ki, ap, best_a)
         for q in range(n):
@@ -105,6 +104,7 @@ def learn_known_segments(which, acts, lengths, nj, st, geo, sg):
     state = np.zeros((n_agents, nmax), np.int64)
     own = np.zeros((1, 2 * nmax))
     tip = np.zeros((1, 2 * nmax))
+    work = (state, own, tip)
     for k in range(which.shape[0]):
         i = which[k]
         held = -1
@@ -112,12 +112,16 @@ def learn_known_segments(which, acts, lengths, nj, st, geo, sg):
             held = sg.kcount[i] + sg.nact[i]
             for q in range(nmax):
                 state[i, q] = 0
-            _watch_segments_once(i, k, nj[i], acts, lengths, st, geo, sg, state, own, tip)
+            _watch_segments_once(i, k, nj[i], acts, lengths, st, geo, sg, work)
 
 
 @nb.njit(cache=True)
-def _watch_segments_once(i, k, n, acts, lengths, st, geo, sg, state, own, tip):
-    """One watching of ``acts[k]`` by segmenting learner ``i`` (:func:`learn_known_segments`)."""
+def _watch_segments_once(i, k, n, acts, lengths, st, geo, sg, work):
+    """One watching of ``acts[k]`` by segmenting learner ``i`` (:func:`learn_known_segments`).
+
+    ``work = (state, own, tip)``: the learner's state, its pose, the tip before an action.
+    """
+    state, own, tip = work
     nmax = lengths.shape[1]
     cos, sin = geo.cos, geo.sin
     n_angles = cos.shape[0]
@@ -142,8 +146,9 @@ def _watch_segments_once(i, k, n, acts, lengths, st, geo, sg, state, own, tip):
                 pose_any(lengths, i, n, s_st, v - 1, cos, sin, tip, 0, 0)
             s_eff[v, 0] = s_spose[v, 2 * (n - 1)] - tip[0, 2 * (n - 1)]
             s_eff[v, 1] = s_spose[v, 2 * (n - 1) + 1] - tip[0, 2 * (n - 1) + 1]
-        entry = segment_lookup(i, i, n, n, r, True, state, own, sg, st, geo)
+        seg = (i, i, n, n, r, r)
+        entry = segment_lookup(seg, True, state, own, sg, st, geo)
         n_known = sg.ki[entry, S_COUNT] if entry >= 0 else 0
-        segment_learn(i, i, n, n, r, r, entry, n_known, n_known, state, own, sg, st)
+        segment_learn(seg, entry, n_known, n_known, state, own, sg, st)
         for q in range(n):
             state[i, q] = s_st[r - 1, q]

@@ -25,37 +25,32 @@ from .layout import (
 
 
 # --- one ALICE step, in four parts -------------------------------------------------------
-# The helpers take arrays and scalars: the kernel unpacks the named tuples once per block.
+# A lookup's arguments, grouped as the block kernel holds them (the called ``lookup`` passes
+# its arguments word by word, so the tuples hold the arrays it reads and no more):
+# ``step = (i, j, n, m_n, explore, pj)``: imitator ``i`` (``n`` joints) watching ``j``
+# (``m_n``), whether it explores, ``j``'s action as a row of ``geo.dtab`` (-1: none);
+# ``rows = (kb, ke)``: the imitator's keys; ``keys = (ki, kf, ioff, foff)``: the key pools and
+# their columns (:class:`.layout.Library`); ``match = (wts, spans, tau, own_span, proprio,
+# emb)``: the settings a lookup reads (:class:`.layout.Settings`); ``arm``: the scorer's
+# ``(lengths, state, own, p_apose, p_spose, prev_eff)`` (:func:`.scoring.score_candidates`);
+# ``seen = (prev_act, prev_state)``: the watched arms' previous actions and states.
 @nb.njit(cache=True, inline="always")
-def exact_lookup(
-    kb,
-    ke,
-    ki,
-    kf,
-    io,
-    fo,
-    emb_j,
-    i,
-    j,
-    n,
-    m_n,
-    wa,
-    ws,
-    we,
-    is_prop,
-    prev_act,
-    prev_state,
-    ex,
-    ey,
-    state,
-    eff_tol,
-):
+def exact_lookup(step, rows, keys, match, arm, seen, geo):
     """Row of the first key in ``kb .. ke - 1`` equal to what model ``j`` did (-1: none).
 
     Equal on the embodiment and on every weighted component: actions and states joint by
-    joint, the effect ``(ex, ey)`` within ``eff_tol``, and with proprioception the imitator's
-    own state.
+    joint, the effect within ``geo.eff_tol``, and with proprioception the imitator's own
+    state.
     """
+    i, j, n, m_n = step[0], step[1], step[2], step[3]
+    kb, ke = rows
+    ki, kf, io, fo = keys
+    wts, emb, is_prop = match[0], match[5], match[4][i]
+    state, prev_eff = arm[1], arm[5]
+    prev_act, prev_state = seen
+    wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
+    ex, ey = prev_eff[j, 0], prev_eff[j, 1]
+    emb_j, eff_tol = emb[j], geo.eff_tol
     o_act, o_st, o_own, o_eff = io[0], io[1], io[2], fo[0]
     for r in range(kb, ke):
         if ki[r, K_EMB] != emb_j:
@@ -85,50 +80,31 @@ def exact_lookup(
 
 
 @nb.njit(cache=True, inline="always")
-def loose_lookup(
-    kb,
-    ke,
-    ki,
-    kf,
-    fo,
-    j,
-    n,
-    m_n,
-    wa,
-    ws,
-    we,
-    span_a,
-    span_s,
-    span_e,
-    th,
-    own_span,
-    explore,
-    filt,
-    own,
-    p_apose,
-    p_spose,
-    ex,
-    ey,
-    corr_a,
-    corr_b,
-    pj,
-    dtab,
-    upose,
-):
+def loose_lookup(step, rows, keys, match, arm, geo):
     """Row of the key in ``kb .. ke - 1`` nearest to what model ``j`` did (-1: none).
 
     Distances are the weighted metrics normalised by the model's spans; exploring, only
-    keys within the looseness ``th`` count (and with proprioception only keys made in an own
-    state within ``th``, ``filt``). Exploiting, the nearest key counts whatever its distance.
-    ``pj``: the model's action as a row of ``dtab`` (-1: not tabulated, posed instead); a
-    key's action pose is its table row's in ``upose`` if it has one, else its own.
+    keys within the looseness ``tau[i]`` count (and with proprioception only keys made in an
+    own state within it). Exploiting, the nearest key counts whatever its distance. ``pj``:
+    the model's action as a row of ``geo.dtab`` (-1: not tabulated, posed instead); a key's
+    action pose is its table row's in ``geo.upose`` if it has one, else its own.
     """
+    i, j, n, m_n, explore, pj = step
+    kb, ke = rows
+    ki, kf, fo = keys[0], keys[1], keys[3]
+    wts, spans, tau, own_span, proprio = match[0], match[1], match[2], match[3], match[4]
+    own, p_apose, p_spose, prev_eff = arm[2], arm[3], arm[4], arm[5]
+    corr_a, corr_b, dtab, upose = geo.corr_a, geo.corr_b, geo.dtab, geo.upose
+    wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
+    span_a, span_s, span_e = spans[j, 0], spans[j, 1], spans[j, 2]
+    th, own_sp, filt = tau[i], own_span[i], proprio[i] and explore
+    ex, ey = prev_eff[j, 0], prev_eff[j, 1]
     o_eff, o_apose, o_spose, o_opose = fo[0], fo[1], fo[2], fo[3]
     entry = -1
     best_d = np.inf
     for r in range(kb, ke):
         if filt:
-            od = distance_between_poses(own, 0, 0, n, kf, r, o_opose, n, corr_a, corr_b) / own_span
+            od = distance_between_poses(own, 0, 0, n, kf, r, o_opose, n, corr_a, corr_b) / own_sp
             if od > th:
                 continue
         kn = ki[r, K_NJ]
@@ -157,29 +133,18 @@ def loose_lookup(
 
 
 @uncounted
-def lookup(
-    i, j, n, m_n, explore, kb, ke, ki, kf, io, fo, wts, spans, tau, own_span, proprio, emb,
-    own, state, prev_act, prev_state, prev_eff, p_apose, p_spose, eff_tol, corr_a, corr_b, pj,
-    dtab, upose,
-):  # fmt: skip
+def lookup(step, rows, keys, match, arm, seen, geo):
     """Row of imitator ``i``'s key for what model ``j`` did (-1: none), rows ``kb .. ke - 1``.
 
-    Exploring with looseness 0, the first equal key (:func:`exact_lookup`); otherwise the
-    nearest (:func:`loose_lookup`). One call for both: an array passed to the calls of two
-    branches is counted at every step, whichever branch runs.
+    The arguments: see above. Exploring with looseness 0, the first equal key
+    (:func:`exact_lookup`); otherwise the nearest (:func:`loose_lookup`). One call for both:
+    an array passed to the calls of two branches is counted at every step, whichever branch
+    runs.
     """
-    wa, ws, we = wts[i, 0], wts[i, 1], wts[i, 2]
-    ex, ey = prev_eff[j, 0], prev_eff[j, 1]
-    if explore and tau[i] == 0.0:
-        return exact_lookup(
-            kb, ke, ki, kf, io, fo, emb[j], i, j, n, m_n, wa, ws, we, proprio[i], prev_act,
-            prev_state, ex, ey, state, eff_tol,
-        )  # fmt: skip
-    return loose_lookup(
-        kb, ke, ki, kf, fo, j, n, m_n, wa, ws, we, spans[j, 0], spans[j, 1], spans[j, 2],
-        tau[i], own_span[i], explore, proprio[i] and explore, own, p_apose, p_spose, ex, ey,
-        corr_a, corr_b, pj, dtab, upose,
-    )  # fmt: skip
+    i, explore = step[0], step[4]
+    if explore and match[2][i] == 0.0:
+        return exact_lookup(step, rows, keys, match, arm, seen, geo)
+    return loose_lookup(step, rows, keys, match, arm, geo)
 
 
 @nb.njit(cache=True)
@@ -247,40 +212,24 @@ def pose_columns(kf, fo, rows, width):
 
 
 @nb.njit(cache=True, inline="always")
-def add_key(
-    i,
-    j,
-    n,
-    m_n,
-    emb_j,
-    kbase,
-    kcount,
-    kcap,
-    nact,
-    top,
-    io,
-    fo,
-    ki,
-    kf,
-    ap,
-    prev_act,
-    prev_state,
-    prev_eff,
-    state,
-    p_apose,
-    p_spose,
-    own,
-    best_a,
-    pj,
-):
+def add_key(step, lib, pools, arm, seen, best_a):
     """A new key of agent ``i`` for what model ``j`` did, holding the executed ``best_a``.
 
-    ``pj``: the model's action as a row of the action distance table (-1: none; the key
-    then holds the action's pose).
+    ``step = (i, j, n, m_n, emb_j, pj)``: learner ``i`` (``n`` joints) of model ``j`` (``m_n``
+    joints, embodiment ``emb_j``), the model's action as a row of the action distance table
+    (``pj``, -1: none; the key then holds the action's pose). ``lib``: the library (its
+    ``ki, kf, ap`` may be stale: the pools are ``pools = (ki, kf, ap)``); ``arm`` and ``seen``
+    as a lookup's (see above), ``arm``'s state the one the learner chose its action in.
 
     Returns:
         ``(ki, kf, ap)``: the pools (they may have moved).
     """
+    i, j, n, m_n, emb_j, pj = step
+    ki, kf, ap = pools
+    kbase, kcount, kcap, nact, top = lib.kbase, lib.kcount, lib.kcap, lib.nact, lib.top
+    io, fo = lib.ioff, lib.foff
+    state, own, p_apose, p_spose, prev_eff = arm[1], arm[2], arm[3], arm[4], arm[5]
+    prev_act, prev_state = seen
     o_act, o_st, o_own = io[0], io[1], io[2]
     if kcount[i] == kcap[i]:  # move the key segment, doubled
         cap = max(INITIAL_KEYS, 2 * kcap[i])

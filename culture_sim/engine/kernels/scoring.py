@@ -21,6 +21,7 @@ import numpy as np
 from .geometry import (
     effect_distance,
     imitator_distance,
+    mapping_of,
     pose_into,
     unit_code,
     wrap,
@@ -85,8 +86,17 @@ def history_window(i, j, n, m_n, lengths, mo, geo, emb_j, scratch):
 
 
 @uncounted
-def remember(i, j, n, nmax, mo, prev_act, prev_eff, best_a, ex, ey, hlen_i, emb_j):
-    """Append this tick to imitator ``i``'s history memory, dropping the oldest when full."""
+def remember(step, mo, best_a, eff):
+    """Append this tick to imitator ``i``'s history memory, dropping the oldest when full.
+
+    ``step = (i, j, n, hlen_i, emb_j)``: imitator ``i`` (``n`` joints, a memory of ``hlen_i``
+    ticks) watching ``j`` (embodiment ``emb_j``); what it remembers: ``j``'s previous action
+    and effect (``mo``'s), its own chosen action ``best_a`` and the effect ``eff = (ex, ey)``.
+    """
+    i, j, n, hlen_i, emb_j = step
+    ex, ey = eff
+    nmax = mo.hmact.shape[2]
+    prev_act, prev_eff = mo.prev_act, mo.prev_eff
     hcnt, hmact, hmeff, hoact, hoeff = mo.hcnt, mo.hmact, mo.hmeff, mo.hoact, mo.hoeff
     k = hcnt[i]
     if k == hlen_i:
@@ -110,13 +120,15 @@ def remember(i, j, n, nmax, mo, prev_act, prev_eff, best_a, ex, ey, hlen_i, emb_
 
 
 @nb.njit(cache=True, inline="always")
-def fill_candidate(c, n, n_known, ap, abase, random, uniforms, kt, lo, cand, row):
+def fill_candidate(c, n, entry, ap, random, uniforms, kt, cand, row):
     """Candidate ``c`` of a step into ``cand[row]``: a known action, then the proposals.
 
-    The first ``n_known`` are the entry's actions at ``ap[abase:]``; the rest are proposals of
-    the generating mechanism: ``random``, digit ``floor(3u) - 1`` of ``uniforms[kt, lo:]``;
-    else (exhaustive) every action in table order, first joint most significant.
+    ``entry = (abase, n_known, n_props, lo)`` (:func:`score_candidates`): the first
+    ``n_known`` are the entry's actions at ``ap[abase:]``; the rest are proposals of the
+    generating mechanism: ``random``, digit ``floor(3u) - 1`` of ``uniforms[kt, lo:]``; else
+    (exhaustive) every action in table order, first joint most significant.
     """
+    abase, n_known, lo = entry[0], entry[1], entry[3]
     if c < n_known:
         for q in range(n):
             cand[row, q] = ap[abase + c, q]
@@ -132,22 +144,22 @@ def fill_candidate(c, n, n_known, ap, abase, random, uniforms, kt, lo, cand, row
 
 
 @nb.njit(cache=True, inline="always")
-def action_error(i, j, n, m_n, digits, drow, pj, st, geo, arm, scratch):
+def action_error(step, digits, drow, st, geo, arm, scratch):
     """Error of imitator ``i``'s action ``digits[drow]`` against model ``j``'s.
 
-    Under the imitator's correspondence (:func:`imitator_distance`); with App. A's rule and
-    ``pj >= 0`` (the model's action as a row of ``geo.dtab``) read from the table, at the
-    imitator's first row plus the action's code (the action is then a unit action).
+    ``step``: :func:`score_candidates`'s. Under the imitator's correspondence
+    (:func:`imitator_distance`); with App. A's rule and ``pj >= 0`` (the model's action as a
+    row of ``geo.dtab``) read from the table, at the imitator's first row plus the action's
+    code (the action is then a unit action).
     """
-    slot = st.cslot[i]
-    if pj >= 0 and slot < 0:
+    i, j, n, m_n, pj = step[0], step[1], step[2], step[3], step[5]
+    if pj >= 0 and st.cslot[i] < 0:
         return geo.dtab[pj, geo.eoff[st.emb[i]] + unit_code(digits, drow, n)]
     floats = scratch[1]
     pose_into(arm[0], i, n, digits, drow, geo.cos, geo.sin, floats, F_CPOSE, 0)
     return imitator_distance(
-        arm[3], j, m_n, floats, F_CPOSE, n, geo.corr_a, geo.corr_b, slot, st.creflect[i], st.cw,
-        st.crow, st.cnrows,
-    )  # fmt: skip
+        arm[3], j, m_n, floats, F_CPOSE, n, geo.corr_a, geo.corr_b, mapping_of(st, i)
+    )
 
 
 @nb.njit(cache=True, inline="always")
@@ -161,12 +173,12 @@ def pose_after(i, n, digits, drow, geo, arm, scratch, out, orow):
 
 
 @nb.njit(cache=True, inline="always")
-def state_error(i, j, n, m_n, pose, prow, st, geo, arm):
+def state_error(step, pose, prow, st, geo, arm):
     """Error of imitator ``i``'s state posed ``pose[prow]`` against model ``j``'s."""
+    i, j, n, m_n = step[0], step[1], step[2], step[3]
     return imitator_distance(
-        arm[4], j, m_n, pose, prow, n, geo.corr_a, geo.corr_b, st.cslot[i], st.creflect[i],
-        st.cw, st.crow, st.cnrows,
-    )  # fmt: skip
+        arm[4], j, m_n, pose, prow, n, geo.corr_a, geo.corr_b, mapping_of(st, i)
+    )
 
 
 @nb.njit(cache=True, inline="always")
@@ -195,9 +207,8 @@ def window_error(i, n, m_n, tip, wts, st, geo, arm, scratch):
             ints[I_WTOT, q] = wrap(ints[I_WODIG, q] + ints[I_CAND, q], geo.cos.shape[0])
         pose_into(arm[0], i, n, ints, I_WTOT, geo.cos, geo.sin, floats, F_WOPOSE, 0)
         h_a = imitator_distance(
-            floats, F_WMPOSE, m_n, floats, F_WOPOSE, n, geo.corr_a, geo.corr_b, st.cslot[i],
-            st.creflect[i], st.cw, st.crow, st.cnrows,
-        )  # fmt: skip
+            floats, F_WMPOSE, m_n, floats, F_WOPOSE, n, geo.corr_a, geo.corr_b, mapping_of(st, i)
+        )
     if we != 0.0:
         my = -w_sums[1] if st.creflect[i] else w_sums[1]
         h_e = effect_distance(
@@ -233,8 +244,8 @@ def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch):
     Returns:
         ``(best, e, e_action, e_state, e_effect)``: the winner's candidate index and errors.
     """
-    i, j, n, m_n, kt, pj, hist = step
-    abase, n_known, n_props, lo = entry
+    i, j, n, m_n, kt, hist = step[0], step[1], step[2], step[3], step[4], step[6]
+    n_known, n_props = entry[1], entry[2]
     ints, floats, best_a, best_s = scratch[0], scratch[1], scratch[3], scratch[4]
     own, prev_eff = arm[2], arm[5]
     ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
@@ -251,16 +262,16 @@ def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch):
     best_ee = 0.0
     posed_after = ws != 0.0 or we != 0.0
     for c in range(n_known + n_props):
-        fill_candidate(c, n, n_known, ap, abase, random, uniforms, kt, lo, ints, I_CAND)
+        fill_candidate(c, n, entry, ap, random, uniforms, kt, ints, I_CAND)
         e_a = 0.0
         e_s = 0.0
         e_e = 0.0
         if wa != 0.0:
-            e_a = action_error(i, j, n, m_n, ints, I_CAND, pj, st, geo, arm, scratch)
+            e_a = action_error(step, ints, I_CAND, st, geo, arm, scratch)
         if posed_after:
             pose_after(i, n, ints, I_CAND, geo, arm, scratch, floats, F_SPOSE)
             if ws != 0.0:
-                e_s = state_error(i, j, n, m_n, floats, F_SPOSE, st, geo, arm)
+                e_s = state_error(step, floats, F_SPOSE, st, geo, arm)
             if we != 0.0:
                 e_e = effect_error(ex0, ey0, floats, F_SPOSE, n, tip)
         e = wa * e_a + ws * e_s + we * e_e
@@ -282,11 +293,11 @@ def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch):
     # the executed action's three terms, whatever their weights: those with a weight were
     # computed in the loop, the others are computed now
     if wa == 0.0:
-        best_ea = action_error(i, j, n, m_n, best_a, 0, pj, st, geo, arm, scratch)
+        best_ea = action_error(step, best_a, 0, st, geo, arm, scratch)
     if not posed_after:
         pose_after(i, n, best_a, 0, geo, arm, scratch, best_s, 0)
     if ws == 0.0:
-        best_es = state_error(i, j, n, m_n, best_s, 0, st, geo, arm)
+        best_es = state_error(step, best_s, 0, st, geo, arm)
     if we == 0.0:
         best_ee = effect_error(ex0, ey0, best_s, 0, n, tip)
     return best, best_e, best_ea, best_es, best_ee

@@ -11,20 +11,25 @@ import math
 import numba as nb
 import numpy as np
 
+from ..contract import LEARN
 from .geometry import (
     distance_between_poses,
     effect_distance,
     imitator_distance,
+    mapping_of,
     pose_any,
     pose_into,
     wrap,
 )
-from .layout import S_COUNT, S_EMB, S_FIRST, S_FIXED, S_LAST, S_NEXT, S_NJ, S_R
+from .layout import S_COUNT, S_EMB, S_FIRST, S_FIXED, S_LAST, S_NEXT, S_NJ, S_R, uncounted
 
 
 @nb.njit(cache=True, inline="always")
-def segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, bound):
+def segment_error(seg, lengths, state, cand, sg, st, geo, bound):
     """``segments.sequence_error`` of ``cand[:r2]`` against the segment in ``sg``'s scratch.
+
+    ``seg = (i, j, n, m_n, r, r2)``: imitator ``i`` (``n`` joints) answering model ``j``'s
+    (``m_n``) segment of ``r`` actions with ``r2`` of its own.
 
     Also what the history window needs (``segments.sequence_sums``): the candidate's summed
     digits into ``sg.scr_i[7]``, its displacement and the state term at the end.
@@ -40,6 +45,7 @@ def segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, bound)
         dx, dy)``, the error and its three terms means over the aligned points; when
         ``stopped`` the candidate cannot be the best and the rest is not its.
     """
+    i, j, n, m_n, r, r2 = seg
     cos, sin = geo.cos, geo.sin
     n_angles = cos.shape[0]
     cur, oacc, csum = sg.scr_i[4], sg.scr_i[6], sg.scr_i[7]
@@ -51,8 +57,7 @@ def segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, bound)
         sg.scr_f[9],
     )
     wa, ws, we = st.wts[i, 0], st.wts[i, 1], st.wts[i, 2]
-    slot, refl = st.cslot[i], st.creflect[i]
-    cw, crow, cnrows, corr_a, corr_b = st.cw, st.crow, st.cnrows, geo.corr_a, geo.corr_b
+    mapping, corr_a, corr_b = mapping_of(st, i), geo.corr_a, geo.corr_b
     for q in range(n):
         cur[0, q] = state[i, q]
     pose_into(lengths, i, n, cur, 0, cos, sin, tmp, 0, 0)  # tmp: the posed current state
@@ -87,15 +92,11 @@ def segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, bound)
             dya = dya + (ny_ - ty)
             tx, ty = nx_, ny_
         pose_any(lengths, i, n, oacc, 0, cos, sin, opose, 0, 0)
-        ea = imitator_distance(
-            pm_pose, p, m_n, opose, 0, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
-        )
+        ea = imitator_distance(pm_pose, p, m_n, opose, 0, n, corr_a, corr_b, mapping)
         if (tot0 + wa * ea) / npts >= bound:  # a lower bound of this point's total
             return True, tot0, tot1, tot2, tot3, es, dxa, dya
         ee = effect_distance(pm_eff[p, 0], pm_eff[p, 1], ox, oy)
-        es = imitator_distance(
-            s_spose, v - 1, m_n, tmp, 0, n, corr_a, corr_b, slot, refl, cw, crow, cnrows
-        )
+        es = imitator_distance(s_spose, v - 1, m_n, tmp, 0, n, corr_a, corr_b, mapping)
         tot0 = tot0 + (wa * ea + ws * es + we * ee)
         tot1 = tot1 + ea
         tot2 = tot2 + es
@@ -108,12 +109,13 @@ def segment_error(i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, bound)
 
 
 @nb.njit(cache=True, inline="always")
-def model_points(i, j, m_n, r, lengths, sg, st, geo):
+def model_points(seg, lengths, sg, st, geo):
     """The model's side of every aligned point: its composite action posed, its displacement.
 
     Into ``sg.scr_f[8]`` (row ``p``: the pose of the actions summed since the previous point)
     and ``sg.scr_f[9]`` (row ``p``: their effects summed, y negated under ``mirror``).
     """
+    i, j, m_n, r = seg[0], seg[1], seg[3], seg[4]
     s_act, macc, s_eff = sg.scr_i[0], sg.scr_i[5], sg.scr_f[5]
     pm_pose, pm_eff = sg.scr_f[8], sg.scr_f[9]
     npts = 1 if sg.gend[i] else r
@@ -138,8 +140,9 @@ def model_points(i, j, m_n, r, lengths, sg, st, geo):
 
 
 @nb.njit(cache=True, inline="always")
-def segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo):
+def segment_lookup(seg, explore, state, own, sg, st, geo):
     """``SegmentLibrary.lookup``: the key row matching the segment in scratch (-1: none)."""
+    i, j, n, m_n, r = seg[0], seg[1], seg[2], seg[3], seg[4]
     ki, kf, nmax = sg.ki, sg.kf, sg.rec_act.shape[2]
     K = sg.rec_act.shape[1]
     s_act, s_st = sg.scr_i[0], sg.scr_i[1]
@@ -227,8 +230,9 @@ def add_sequence(sg, seq, r2, nmax):
 
 
 @nb.njit(cache=True, inline="always")
-def segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st):
+def segment_learn(seg, entry, best, n_known, state, own, sg, st):
     """Store the chosen sequence: a new key for the segment, or a new sequence of ``entry``."""
+    i, j, n, m_n, r, r2 = seg
     ki, kf, sq = sg.ki, sg.kf, sg.sq
     nmax, K = sg.rec_act.shape[2], sg.rec_act.shape[1]
     seq = sg.scr_i[3]
@@ -284,22 +288,15 @@ def segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st)
 
 
 @nb.njit(cache=True, inline="always")
-def segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st, geo, sg):
-    """``ReferenceEngine._imitate_segment``'s decision: read, look up, score, learn, plan.
+def read_segment(seg, k, lengths, sg, geo):
+    """Model ``j``'s last ``k`` actions (oldest first), their first ``r``, into the scratch.
 
-    The segment is model ``j``'s last ``k`` actions (oldest first), its first ``r``; the
-    candidates are the entry's sequences then the proposals (``random``: ``r'`` actions each
-    from ``uniforms[kt, lo:]``; exhaustive: every sequence, first action most significant).
-    With ``alice.history`` the window over the last ``h`` segments (``Imitator._segment_window``,
-    the memory in ``mo``'s history arrays, one entry per segment) adds its score.
+    Actions into ``sg.scr_i[0]``, states after them into ``scr_i[1]``, effects into
+    ``scr_f[5]``; the actions and states posed into ``scr_f[0]`` and ``scr_f[1]``.
     """
-    state = mo.state
-    cos, sin = geo.cos, geo.sin
-    n, m_n = nj[i], nj[j]
+    j, m_n, r = seg[1], seg[3], seg[4]
     nmax, K = sg.rec_act.shape[2], sg.rec_act.shape[1]
-    k, k2 = sg.gk[i], sg.gk2[i]
-    r2 = -(-r * k2 // k)
-    s_act, s_st, cand, bseq = sg.scr_i[0], sg.scr_i[1], sg.scr_i[2], sg.scr_i[3]
+    s_act, s_st = sg.scr_i[0], sg.scr_i[1]
     s_apose, s_spose, s_eff = sg.scr_f[0], sg.scr_f[1], sg.scr_f[5]
     for v in range(r):
         slot = ((sg.head[0] - k + v) % K + K) % K
@@ -308,13 +305,27 @@ def segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st,
             s_st[v, q] = sg.rec_state[j, slot, q]
         s_eff[v, 0] = sg.rec_eff[j, slot, 0]
         s_eff[v, 1] = sg.rec_eff[j, slot, 1]
-        pose_any(lengths, j, m_n, s_act, v, cos, sin, s_apose, v, 0)
-        pose_any(lengths, j, m_n, s_st, v, cos, sin, s_spose, v, 0)
-    # the history window: the remembered segments' sums, then this segment's
-    n_angles = cos.shape[0]
+        pose_any(lengths, j, m_n, s_act, v, geo.cos, geo.sin, s_apose, v, 0)
+        pose_any(lengths, j, m_n, s_st, v, geo.cos, geo.sin, s_spose, v, 0)
+
+
+@nb.njit(cache=True, inline="always")
+def segment_window(seg, lengths, mo, st, geo, sg):
+    """The history window's sums (``Imitator._segment_window``), one entry per segment.
+
+    The remembered segments' model actions and this segment's summed into ``sg.scr_i[8]``
+    (posed into ``scr_f[6]``), the own actions into ``scr_i[9]``; the memory restarts when
+    the model's embodiment changed.
+
+    Returns:
+        ``(hist, smx, smy, window)``: whether there is a window, this segment's displacement,
+        and ``window = (wmx, wmy, wox, woy)`` the window's model (with this segment; y
+        negated under ``mirror``) and own displacements.
+    """
+    i, j, n, m_n, r = seg[0], seg[1], seg[2], seg[3], seg[4]
+    s_act, s_eff = sg.scr_i[0], sg.scr_f[5]
+    wm, wo, wm_pose = sg.scr_i[8], sg.scr_i[9], sg.scr_f[6]
     hlen = st.hlen[i]
-    wm, wo, w_tot = sg.scr_i[8], sg.scr_i[9], sg.scr_i[10]
-    wm_pose, wo_pose = sg.scr_f[6], sg.scr_f[7]
     if hlen > 0 and mo.hcnt[i] > 0 and mo.hemb[i] != st.emb[j]:
         mo.hcnt[i] = 0  # the model's embodiment changed
     hist = hlen > 0 and mo.hcnt[i] > 0
@@ -344,9 +355,153 @@ def segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st,
         wmy = wmy + smy
         if st.cslot[i] >= 0 and st.creflect[i]:
             wmy = -wmy
-        pose_any(lengths, j, m_n, wm, 0, cos, sin, wm_pose, 0, 0)
-    model_points(i, j, m_n, r, lengths, sg, st, geo)
-    entry = segment_lookup(i, j, n, m_n, r, explore, state, own, sg, st, geo)
+        pose_any(lengths, j, m_n, wm, 0, geo.cos, geo.sin, wm_pose, 0, 0)
+    return hist, smx, smy, (wmx, wmy, wox, woy)
+
+
+@nb.njit(cache=True, inline="always")
+def fill_sequence(c, seg, n_known, srow, random, draws, sg):
+    """Candidate ``c`` of a decision into ``sg.scr_i[2]``: a known sequence, then proposals.
+
+    The first ``n_known`` follow the entry's list of sequences from row ``srow``; the rest are
+    proposals: ``random``, ``r'`` actions from ``draws = (uniforms, kt, lo)``'s
+    ``uniforms[kt, lo:]``; else (exhaustive) every sequence, first action most significant.
+
+    Returns:
+        The row of the next known sequence.
+    """
+    n, r2 = seg[2], seg[5]
+    cand, nmax = sg.scr_i[2], sg.rec_act.shape[2]
+    if c < n_known:
+        for u in range(r2):
+            for q in range(n):
+                cand[u, q] = sg.sq[srow, 1 + u * nmax + q]
+        return sg.sq[srow, 0]
+    if random:
+        uniforms, kt, lo = draws
+        base = lo + (c - n_known) * r2 * n
+        for u in range(r2):
+            for q in range(n):
+                cand[u, q] = int(math.floor(uniforms[kt, base + u * n + q] * 3)) - 1
+    else:
+        code = c - n_known
+        for u in range(r2 - 1, -1, -1):
+            for q in range(n - 1, -1, -1):
+                cand[u, q] = code % 3 - 1
+                code //= 3
+    return srow
+
+
+@nb.njit(cache=True, inline="always")
+def window_score(seg, lengths, window, ends, st, geo, sg):
+    """The history window closed by the candidate (as ``Imitator._segment_window_terms``).
+
+    ``window``: :func:`segment_window`'s; ``ends = (es_end, dxa, dya)``: the candidate's
+    state term at the end and displacement (:func:`segment_error`'s), its summed digits in
+    ``sg.scr_i[7]``.
+
+    Returns:
+        The window's weighted score.
+    """
+    i, n, m_n = seg[0], seg[2], seg[3]
+    wmx, wmy, wox, woy = window
+    es_end, dxa, dya = ends
+    n_angles = geo.cos.shape[0]
+    wo, csum, w_tot = sg.scr_i[9], sg.scr_i[7], sg.scr_i[10]
+    wm_pose, wo_pose = sg.scr_f[6], sg.scr_f[7]
+    for q in range(n):
+        w_tot[0, q] = ((wo[0, q] + csum[0, q]) % n_angles + n_angles) % n_angles
+    pose_any(lengths, i, n, w_tot, 0, geo.cos, geo.sin, wo_pose, 0, 0)
+    h_a = imitator_distance(
+        wm_pose, 0, m_n, wo_pose, 0, n, geo.corr_a, geo.corr_b, mapping_of(st, i)
+    )
+    h_e = effect_distance(wmx, wmy, wox + dxa, woy + dya)
+    return st.wts[i, 0] * h_a + st.wts[i, 1] * es_end + st.wts[i, 2] * h_e
+
+
+@nb.njit(cache=True, inline="always")
+def remember_segment(seg, moves, mo, st, sg):
+    """Append this segment and the chosen sequence (``sg.scr_i[3]``) to the history memory.
+
+    ``moves = (smx, smy, bdx, bdy)``: the segment's and the sequence's displacements. The
+    oldest entry is dropped when the memory holds ``alice.history`` segments.
+    """
+    i, j, n, m_n, r, r2 = seg
+    smx, smy, bdx, bdy = moves
+    nmax = sg.rec_act.shape[2]
+    s_act, bseq = sg.scr_i[0], sg.scr_i[3]
+    k_ = mo.hcnt[i]
+    if k_ == st.hlen[i]:
+        for h in range(k_ - 1):
+            for q in range(nmax):
+                mo.hmact[i, h, q] = mo.hmact[i, h + 1, q]
+                mo.hoact[i, h, q] = mo.hoact[i, h + 1, q]
+            for c in range(2):
+                mo.hmeff[i, h, c] = mo.hmeff[i, h + 1, c]
+                mo.hoeff[i, h, c] = mo.hoeff[i, h + 1, c]
+        k_ -= 1
+    for q in range(nmax):
+        mo.hmact[i, k_, q] = 0
+        mo.hoact[i, k_, q] = 0
+    for v in range(r):
+        for q in range(m_n):
+            mo.hmact[i, k_, q] += s_act[v, q]
+    for u in range(r2):
+        for q in range(n):
+            mo.hoact[i, k_, q] += bseq[u, q]
+    mo.hmeff[i, k_, 0] = smx
+    mo.hmeff[i, k_, 1] = smy
+    mo.hoeff[i, k_, 0] = bdx
+    mo.hoeff[i, k_, 1] = bdy
+    mo.hcnt[i] = k_ + 1
+    mo.hemb[i] = st.emb[j]
+
+
+@nb.njit(cache=True, inline="always")
+def store_plan(seg, errs, sg):
+    """The chosen sequence (``sg.scr_i[3]``) as imitator ``i``'s plan, with its errors.
+
+    ``errs = (e, e_action, e_state, e_effect)``, recorded at every tick of the segment.
+    """
+    i, r, r2 = seg[0], seg[4], seg[5]
+    bseq = sg.scr_i[3]
+    for u in range(r2):
+        for q in range(sg.rec_act.shape[2]):
+            sg.plan[i, u, q] = bseq[u, q]
+    sg.pmeta[i, 0] = r
+    sg.pmeta[i, 1] = r2
+    sg.pmeta[i, 2] = 0
+    sg.pmeta[i, 3] = 1
+    for q in range(4):
+        sg.perr[i, q] = errs[q]
+
+
+@uncounted
+def segment_decide(i, r, explore, draws, ar, mo, own, st, geo, sg):
+    """``ReferenceEngine._imitate_segment``'s decision: read, look up, score, learn, plan.
+
+    The segment is model ``j = ar.attend[i]``'s last ``k`` actions (oldest first), its first
+    ``r`` (:func:`read_segment`); the candidates are the entry's sequences then the proposals
+    (:func:`fill_sequence`, ``draws = (uniforms, kt)``: the block's uniforms and the tick's
+    row). With ``alice.history`` the window over the last ``h`` segments
+    (``Imitator._segment_window``, the memory in ``mo``'s history arrays, one entry per
+    segment) adds its score (:func:`segment_window`, :func:`window_score`).
+
+    A called kernel compiled without reference counting (:data:`.layout.uncounted`), as the
+    scorer of single actions: it allocates nothing, and the steps inlined into it pass the
+    named tuples at no cost.
+    """
+    j, lengths = ar.attend[i], ar.lengths
+    n, m_n = ar.nj[i], ar.nj[j]
+    nmax = sg.rec_act.shape[2]
+    k, k2 = sg.gk[i], sg.gk2[i]
+    r2 = -(-r * k2 // k)
+    seg = (i, j, n, m_n, r, r2)
+    cand, bseq = sg.scr_i[2], sg.scr_i[3]
+    read_segment(seg, k, lengths, sg, geo)
+    hist, smx, smy, window = segment_window(seg, lengths, mo, st, geo, sg)
+    model_points(seg, lengths, sg, st, geo)
+    entry = segment_lookup(seg, explore, mo.state, own, sg, st, geo)
     n_known = 0
     srow = -1
     if entry >= 0:
@@ -355,111 +510,50 @@ def segment_decide(i, j, r, explore, kt, uniforms, lo, lengths, nj, mo, own, st,
     n_props = 0
     if explore or n_known == 0:
         n_props = st.nprop[i] if st.gen[i] == 0 else 3 ** (n * r2)
+    random = st.gen[i] == 0
+    cands = (draws[0], draws[1], ar.u_offset[i])
     best = -1
     best_score = np.inf
-    best_e = np.inf
-    errs = (0.0, 0.0, 0.0)
+    errs = (np.inf, 0.0, 0.0, 0.0)
     bdx, bdy = 0.0, 0.0
-    wa, ws, we = st.wts[i, 0], st.wts[i, 1], st.wts[i, 2]
     for c in range(n_known + n_props):
-        if c < n_known:
-            for u in range(r2):
-                for q in range(n):
-                    cand[u, q] = sg.sq[srow, 1 + u * nmax + q]
-            srow = sg.sq[srow, 0]
-        elif st.gen[i] == 0:
-            base = lo + (c - n_known) * r2 * n
-            for u in range(r2):
-                for q in range(n):
-                    cand[u, q] = int(math.floor(uniforms[kt, base + u * n + q] * 3)) - 1
-        else:
-            code = c - n_known
-            for u in range(r2 - 1, -1, -1):
-                for q in range(n - 1, -1, -1):
-                    cand[u, q] = code % 3 - 1
-                    code //= 3
+        srow = fill_sequence(c, seg, n_known, srow, random, cands, sg)
         stopped, e, e_a, e_s, e_e, es_end, dxa, dya = segment_error(
-            i, j, n, m_n, r, r2, lengths, state, cand, sg, st, geo, best_score
+            seg, lengths, mo.state, cand, sg, st, geo, best_score
         )
         if stopped:  # its error alone reaches the best score: it cannot win
             continue
         score = e
-        if hist:  # the window closed by this candidate (as Imitator._segment_window_terms)
-            for q in range(n):
-                w_tot[0, q] = ((wo[0, q] + sg.scr_i[7, 0, q]) % n_angles + n_angles) % n_angles
-            pose_any(lengths, i, n, w_tot, 0, cos, sin, wo_pose, 0, 0)
-            h_a = imitator_distance(
-                wm_pose, 0, m_n, wo_pose, 0, n, geo.corr_a, geo.corr_b, st.cslot[i], st.creflect[i],
-                st.cw, st.crow, st.cnrows,
-            )  # fmt: skip
-            h_e = effect_distance(wmx, wmy, wox + dxa, woy + dya)
-            score = e + (wa * h_a + ws * es_end + we * h_e)
+        if hist:
+            score = e + window_score(seg, lengths, window, (es_end, dxa, dya), st, geo, sg)
         if score < best_score:
             best = c
             best_score = score
-            best_e = e
-            errs = (e_a, e_s, e_e)
+            errs = (e, e_a, e_s, e_e)
             bdx, bdy = dxa, dya
             for u in range(r2):
                 for q in range(nmax):
                     bseq[u, q] = cand[u, q] if q < n else 0
     if explore:
-        segment_learn(i, j, n, m_n, r, r2, entry, best, n_known, state, own, sg, st)
-    if hlen > 0:  # remember this segment and the chosen sequence, dropping the oldest
-        k_ = mo.hcnt[i]
-        if k_ == hlen:
-            for h in range(k_ - 1):
-                for q in range(nmax):
-                    mo.hmact[i, h, q] = mo.hmact[i, h + 1, q]
-                    mo.hoact[i, h, q] = mo.hoact[i, h + 1, q]
-                for c in range(2):
-                    mo.hmeff[i, h, c] = mo.hmeff[i, h + 1, c]
-                    mo.hoeff[i, h, c] = mo.hoeff[i, h + 1, c]
-            k_ -= 1
-        for q in range(nmax):
-            mo.hmact[i, k_, q] = 0
-            mo.hoact[i, k_, q] = 0
-        for v in range(r):
-            for q in range(m_n):
-                mo.hmact[i, k_, q] += s_act[v, q]
-        for u in range(r2):
-            for q in range(n):
-                mo.hoact[i, k_, q] += bseq[u, q]
-        mo.hmeff[i, k_, 0] = smx
-        mo.hmeff[i, k_, 1] = smy
-        mo.hoeff[i, k_, 0] = bdx
-        mo.hoeff[i, k_, 1] = bdy
-        mo.hcnt[i] = k_ + 1
-        mo.hemb[i] = st.emb[j]
-    for u in range(r2):
-        for q in range(nmax):
-            sg.plan[i, u, q] = bseq[u, q]
-    sg.pmeta[i, 0] = r
-    sg.pmeta[i, 1] = r2
-    sg.pmeta[i, 2] = 0
-    sg.pmeta[i, 3] = 1
-    sg.perr[i, 0] = best_e
-    sg.perr[i, 1] = errs[0]
-    sg.perr[i, 2] = errs[1]
-    sg.perr[i, 3] = errs[2]
+        segment_learn(seg, entry, best, n_known, mo.state, own, sg, st)
+    if st.hlen[i] > 0:  # remember this segment and the chosen sequence
+        remember_segment(seg, (smx, smy, bdx, bdy), mo, st, sg)
+    store_plan(seg, errs, sg)
 
 
 @nb.njit(cache=True, inline="always")
-def segment_tick(t, kt, i, explore, uniforms, ar, mo, own, st, geo, sg, best_a):
+def segment_tick(t, i, draws, ar, mo, own, st, geo, sg, best_a):
     """One tick of a segmenting imitator: decide at a segment's start, then play the plan.
 
-    Writes this tick's share of the sequence, summed, into ``best_a`` (zeros when the plan
-    is played out).
+    ``draws = (uniforms, kt)``: the block's uniforms and the tick's row. Writes this tick's
+    share of the sequence, summed, into ``best_a`` (zeros when the plan is played out).
     """
     T = sg.tpe[0]
     k = sg.gk[i]
     tau = ((t - ar.start[i]) % T + T) % T
     if tau % k == 0 or sg.pmeta[i, 3] == 0:
         r = k if k < T - tau else T - tau
-        segment_decide(
-            i, ar.attend[i], r, explore, kt, uniforms, ar.u_offset[i], ar.lengths, ar.nj, mo,
-            own, st, geo, sg,
-        )  # fmt: skip
+        segment_decide(i, r, ar.mode[i] == LEARN, draws, ar, mo, own, st, geo, sg)
     r, r2, v = sg.pmeta[i, 0], sg.pmeta[i, 1], sg.pmeta[i, 2]
     for q in range(best_a.shape[1]):
         best_a[0, q] = 0
