@@ -9,7 +9,7 @@
 # sequence search (3^(n k) candidates, App. B) gets some help; 5 replicates.
 # Read: exposures.csv per agent and point: library_keys, error (learning speed and final
 # error), trace and shape measures to the model (the character of the imitation).
-# Runs on the reference engine (the compiled one does not run granularity > 1).
+# Runs on the compiled engine (equal bit for bit to the reference engine, docs/alice.md).
 #
 #   culture-sim run scenarios/studies/granularity.yaml --workers 2
 name: study-granularity
