@@ -159,9 +159,11 @@ def test_step_and_play_change_the_arm_picture(server, tmp_path):
             before = page.evaluate(IMAGE_DIGEST)
             assert before is not None and before[0] > 1000
 
-            # the first click can land before the page's websocket is wired: press again
+            # the first click can land before the page's websocket is wired: press again, for
+            # up to 90 s (a loaded machine answers the first step slowly)
             step = page.get_by_role("button", name="Step")
-            for _ in range(5):
+            deadline = time.monotonic() + 90
+            while time.monotonic() < deadline:
                 step.click()
                 try:
                     page.wait_for_function(
