@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import csv
-import gc
 import json
 import os
 import shutil
@@ -492,24 +491,3 @@ def test_plot_redraws_a_results_folder(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "figures" / "learning_curves.png").is_file()
     assert (out / "figures" / "traces.png").is_file(), r.stderr
-
-
-def test_main_in_a_process_leaves_the_collector_alone(tmp_path):
-    # main() may run many times in one process (tests, notebooks): only the program, which
-    # exits next, freezes the objects it made
-    from culture_sim.cli import main
-
-    before = gc.get_freeze_count()
-    assert main(["validate", str(SCENARIOS / "chain.yaml")]) == 0
-    assert gc.get_freeze_count() == before
-
-
-def test_the_program_exits_with_the_command_exit_code(tmp_path, monkeypatch):
-    import culture_sim.cli as cli
-
-    monkeypatch.setattr(sys, "argv", ["culture-sim", "validate", str(tmp_path / "none.yaml")])
-    frozen = []
-    monkeypatch.setattr(cli.gc, "freeze", lambda: frozen.append(True))
-    with pytest.raises(SystemExit) as e:
-        cli.program()
-    assert e.value.code == 2 and frozen == [True]

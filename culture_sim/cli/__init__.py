@@ -38,7 +38,6 @@ even :class:`~culture_sim.batch.safe_io.PlantedLinkError` is imported in :func:`
 
 from __future__ import annotations
 
-import gc
 import os
 import sys
 
@@ -48,7 +47,7 @@ from .exits import EXIT_INVALID, EXIT_OK, CommandError
 from .parser import build_parser
 from .run_commands import describe
 
-__all__ = ["main", "program", "build_parser", "describe"]
+__all__ = ["main", "build_parser", "describe"]
 
 _COMMANDS = {**run_commands.COMMANDS, **analysis_commands.COMMANDS}
 
@@ -91,18 +90,3 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("CULTURE_SIM_DEBUG"):
             raise
         return _error(f"{type(e).__name__}: {e} (set CULTURE_SIM_DEBUG=1 for the traceback)")
-
-
-def program() -> None:
-    """The ``culture-sim`` program: :func:`main` on this process's command line, then exit.
-
-    Before the interpreter exits, the objects the command made are moved out of the cyclic
-    collector's reach (:func:`gc.freeze`): the interpreter's last collections would otherwise
-    walk every one of them (the modules, tables and compiled kernels of a run: about half a
-    second, ``docs/performance.md``) only to free memory the exit frees anyway. :func:`main`
-    itself leaves the collector alone, so that calling it in a long-lived process (tests, a
-    notebook) keeps every object collectable.
-    """
-    code = main()
-    gc.freeze()
-    sys.exit(code)
