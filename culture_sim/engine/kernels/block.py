@@ -233,10 +233,13 @@ def run_block(ticks, uniforms, out, ar, mo, st, lib, geo, sg, cx):
                 hist = hlen[i] > 0 and history_window(
                     i, j, n, m_n, lengths, mo, geo, emb[j], scratch
                 )
-                best, e, e_a, e_s, e_e = score_candidates(
-                    (i, j, n, m_n, kt, pj, hist), (abase, n_known, n_props, u_offset[i]), ap,
-                    uniforms, st, geo, arm, scratch,
-                )  # fmt: skip
+                on = (i, j, n, m_n, kt, pj, hist)
+                among = (abase, n_known, n_props, u_offset[i])
+                if st.cslot[i] < 0 and not hist:  # the paper's metric: a variant of its own
+                    scored = score_candidates(on, among, ap, uniforms, st, geo, arm, scratch, None)
+                else:
+                    scored = score_candidates(on, among, ap, uniforms, st, geo, arm, scratch, True)
+                best, e, e_a, e_s, e_e = scored
                 out_err[kt, i, 0] = e
                 out_err[kt, i, 1] = e_a
                 out_err[kt, i, 2] = e_s

@@ -144,22 +144,20 @@ def fill_candidate(c, n, entry, ap, random, uniforms, kt, cand, row):
 
 
 @nb.njit(cache=True, inline="always")
-def action_error(step, digits, drow, st, geo, arm, scratch):
+def action_error(step, digits, drow, first, mapping, geo, arm, scratch):
     """Error of imitator ``i``'s action ``digits[drow]`` against model ``j``'s.
 
-    ``step``: :func:`score_candidates`'s. Under the imitator's correspondence
-    (:func:`imitator_distance`); with App. A's rule and ``pj >= 0`` (the model's action as a
-    row of ``geo.dtab``) read from the table, at the imitator's first row plus the action's
-    code (the action is then a unit action).
+    ``step``: :func:`score_candidates`'s. Under the imitator's ``mapping``
+    (:func:`imitator_distance`); read from the action distance table when ``first >= 0``: at
+    row ``pj`` (the model's action), column ``first`` (the imitator's first row) plus the
+    action's code (the action is then a unit action).
     """
     i, j, n, m_n, pj = step[0], step[1], step[2], step[3], step[5]
-    if pj >= 0 and st.cslot[i] < 0:
-        return geo.dtab[pj, geo.eoff[st.emb[i]] + unit_code(digits, drow, n)]
+    if first >= 0:
+        return geo.dtab[pj, first + unit_code(digits, drow, n)]
     floats = scratch[1]
     pose_into(arm[0], i, n, digits, drow, geo.cos, geo.sin, floats, F_CPOSE, 0)
-    return imitator_distance(
-        arm[3], j, m_n, floats, F_CPOSE, n, geo.corr_a, geo.corr_b, mapping_of(st, i)
-    )
+    return imitator_distance(arm[3], j, m_n, floats, F_CPOSE, n, geo.corr_a, geo.corr_b, mapping)
 
 
 @nb.njit(cache=True, inline="always")
@@ -173,12 +171,10 @@ def pose_after(i, n, digits, drow, geo, arm, scratch, out, orow):
 
 
 @nb.njit(cache=True, inline="always")
-def state_error(step, pose, prow, st, geo, arm):
+def state_error(step, pose, prow, mapping, geo, arm):
     """Error of imitator ``i``'s state posed ``pose[prow]`` against model ``j``'s."""
-    i, j, n, m_n = step[0], step[1], step[2], step[3]
-    return imitator_distance(
-        arm[4], j, m_n, pose, prow, n, geo.corr_a, geo.corr_b, mapping_of(st, i)
-    )
+    j, n, m_n = step[1], step[2], step[3]
+    return imitator_distance(arm[4], j, m_n, pose, prow, n, geo.corr_a, geo.corr_b, mapping)
 
 
 @nb.njit(cache=True, inline="always")
@@ -190,7 +186,7 @@ def effect_error(ex0, ey0, pose, prow, n, tip):
 
 
 @nb.njit(cache=True, inline="always")
-def window_error(i, n, m_n, tip, wts, st, geo, arm, scratch):
+def window_error(i, n, m_n, tip, wts, mapping, geo, arm, scratch):
     """The history window's weighted error with the candidate (``scratch``'s ``I_CAND``).
 
     The window (:func:`history_window`) extended by the candidate: its summed own actions
@@ -207,10 +203,10 @@ def window_error(i, n, m_n, tip, wts, st, geo, arm, scratch):
             ints[I_WTOT, q] = wrap(ints[I_WODIG, q] + ints[I_CAND, q], geo.cos.shape[0])
         pose_into(arm[0], i, n, ints, I_WTOT, geo.cos, geo.sin, floats, F_WOPOSE, 0)
         h_a = imitator_distance(
-            floats, F_WMPOSE, m_n, floats, F_WOPOSE, n, geo.corr_a, geo.corr_b, mapping_of(st, i)
+            floats, F_WMPOSE, m_n, floats, F_WOPOSE, n, geo.corr_a, geo.corr_b, mapping
         )
     if we != 0.0:
-        my = -w_sums[1] if st.creflect[i] else w_sums[1]
+        my = -w_sums[1] if mapping[1] else w_sums[1]
         h_e = effect_distance(
             w_sums[0],
             my,
@@ -221,7 +217,7 @@ def window_error(i, n, m_n, tip, wts, st, geo, arm, scratch):
 
 
 @uncounted
-def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch):
+def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch, beyond_paper):
     """The candidate with the least error ``e(A)`` of an imitator step.
 
     ``step = (i, j, n, m_n, kt, pj, hist)``: imitator ``i`` (``n`` joints) watching ``j``
@@ -241,15 +237,29 @@ def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch):
     from the action distance table when the model's action has a row, :func:`action_error`);
     with the history window its score is added (:func:`window_error`).
 
+    ``beyond_paper``: ``None`` for a step under the paper's metric (App. A's rule, no history
+    window), else ``True``. numba compiles the two apart and drops the branch on it that
+    each does not take, so that the paper's steps run without the code of the
+    correspondences and of the window (about a sixth of the engine's time on the paper's
+    pair of arms).
+
     Returns:
         ``(best, e, e_action, e_state, e_effect)``: the winner's candidate index and errors.
     """
-    i, j, n, m_n, kt, hist = step[0], step[1], step[2], step[3], step[4], step[6]
+    i, j, n, m_n, kt, pj = step[0], step[1], step[2], step[3], step[4], step[5]
+    if beyond_paper is None:  # the paper's metric
+        mapping = (-1, False, st.cw, st.crow, st.cnrows)
+        hist = False
+    else:
+        mapping = mapping_of(st, i)
+        hist = step[6]
+    # the action term from the table: App. A's rule and the model's action has a row
+    first = geo.eoff[st.emb[i]] if pj >= 0 and mapping[0] < 0 else -1
     n_known, n_props = entry[1], entry[2]
     ints, floats, best_a, best_s = scratch[0], scratch[1], scratch[3], scratch[4]
     own, prev_eff = arm[2], arm[5]
     ex0, ey0 = prev_eff[j, 0], prev_eff[j, 1]
-    if st.creflect[i]:
+    if mapping[1]:
         ey0 = -ey0
     random = st.gen[i] == 0
     wa, ws, we = st.wts[i, 0], st.wts[i, 1], st.wts[i, 2]
@@ -267,17 +277,17 @@ def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch):
         e_s = 0.0
         e_e = 0.0
         if wa != 0.0:
-            e_a = action_error(step, ints, I_CAND, st, geo, arm, scratch)
+            e_a = action_error(step, ints, I_CAND, first, mapping, geo, arm, scratch)
         if posed_after:
             pose_after(i, n, ints, I_CAND, geo, arm, scratch, floats, F_SPOSE)
             if ws != 0.0:
-                e_s = state_error(step, floats, F_SPOSE, st, geo, arm)
+                e_s = state_error(step, floats, F_SPOSE, mapping, geo, arm)
             if we != 0.0:
                 e_e = effect_error(ex0, ey0, floats, F_SPOSE, n, tip)
         e = wa * e_a + ws * e_s + we * e_e
         score = e
         if hist:  # the window's score too
-            score = e + window_error(i, n, m_n, tip, (wa, ws, we, e_s), st, geo, arm, scratch)
+            score = e + window_error(i, n, m_n, tip, (wa, ws, we, e_s), mapping, geo, arm, scratch)
         if score < best_score:
             best = c
             best_score = score
@@ -293,11 +303,11 @@ def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch):
     # the executed action's three terms, whatever their weights: those with a weight were
     # computed in the loop, the others are computed now
     if wa == 0.0:
-        best_ea = action_error(step, best_a, 0, st, geo, arm, scratch)
+        best_ea = action_error(step, best_a, 0, first, mapping, geo, arm, scratch)
     if not posed_after:
         pose_after(i, n, best_a, 0, geo, arm, scratch, best_s, 0)
     if ws == 0.0:
-        best_es = state_error(step, best_s, 0, st, geo, arm)
+        best_es = state_error(step, best_s, 0, mapping, geo, arm)
     if we == 0.0:
         best_ee = effect_error(ex0, ey0, best_s, 0, n, tip)
     return best, best_e, best_ea, best_es, best_ee
