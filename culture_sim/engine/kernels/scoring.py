@@ -240,8 +240,7 @@ def score_candidates(step, entry, ap, uniforms, st, geo, arm, scratch, beyond_pa
     ``beyond_paper``: ``None`` for a step under the paper's metric (App. A's rule, no history
     window), else ``True``. numba compiles the two apart and drops the branch on it that
     each does not take, so that the paper's steps run without the code of the
-    correspondences and of the window (about a sixth of the engine's time on the paper's
-    pair of arms).
+    correspondences and of the window.
 
     Returns:
         ``(best, e, e_action, e_state, e_effect)``: the winner's candidate index and errors.
