@@ -438,7 +438,8 @@ def fewest_covering(n: int, level: float, alarm: float = ALARM) -> int:
 
 @pytest.mark.slow
 @pytest.mark.timeout(6 * 3600)
-def test_recovery_covers_the_truth_over_seeds(tmp_path):
+def test_recovery_covers_the_truth_over_seeds(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT))  # the repository's benchmarks package
     from benchmarks.bench_infer import TRUTH, coverage, coverage_table
 
     result = coverage(RECOVERIES, tmp_path)

@@ -916,9 +916,10 @@ def test_a_generators_graph_is_freed_without_the_cyclic_collector():
     assert left < 200  # not one (or more) dict per node
 
 
-def test_a_populations_arms_share_their_embodiments_lengths():
+def test_a_populations_arms_share_their_embodiments_lengths(monkeypatch):
     # a population of 10^6 arms has a few embodiments: one lengths tuple each, not one per arm
     # (the demonstrators' lengths equal the first embodiment's here)
+    monkeypatch.syspath_prepend(str(ROOT))  # the repository's benchmarks package
     from benchmarks.cli import population_scenario
 
     text = population_scenario(300, [[20, 20, 20], [12, 12, 12, 12, 12]], 3)
