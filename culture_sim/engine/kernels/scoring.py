@@ -85,6 +85,25 @@ def history_window(i, j, n, m_n, lengths, mo, geo, emb_j, scratch):
     return True
 
 
+@nb.njit(cache=True, inline="always")
+def history_slot(mo, i, hlen_i):
+    """The entry of imitator ``i``'s history memory to write next (``hlen_i`` entries at most).
+
+    When the memory is full, its entries move one down and the oldest is dropped.
+    """
+    k = mo.hcnt[i]
+    if k == hlen_i:
+        for kk in range(k - 1):
+            for q in range(mo.hmact.shape[2]):
+                mo.hmact[i, kk, q] = mo.hmact[i, kk + 1, q]
+                mo.hoact[i, kk, q] = mo.hoact[i, kk + 1, q]
+            for q in range(2):
+                mo.hmeff[i, kk, q] = mo.hmeff[i, kk + 1, q]
+                mo.hoeff[i, kk, q] = mo.hoeff[i, kk + 1, q]
+        k -= 1
+    return k
+
+
 @uncounted
 def remember(step, mo, best_a, eff):
     """Append this tick to imitator ``i``'s history memory, dropping the oldest when full.
@@ -98,16 +117,7 @@ def remember(step, mo, best_a, eff):
     nmax = mo.hmact.shape[2]
     prev_act, prev_eff = mo.prev_act, mo.prev_eff
     hcnt, hmact, hmeff, hoact, hoeff = mo.hcnt, mo.hmact, mo.hmeff, mo.hoact, mo.hoeff
-    k = hcnt[i]
-    if k == hlen_i:
-        for kk in range(k - 1):
-            for q in range(nmax):
-                hmact[i, kk, q] = hmact[i, kk + 1, q]
-                hoact[i, kk, q] = hoact[i, kk + 1, q]
-            for q in range(2):
-                hmeff[i, kk, q] = hmeff[i, kk + 1, q]
-                hoeff[i, kk, q] = hoeff[i, kk + 1, q]
-        k -= 1
+    k = history_slot(mo, i, hlen_i)
     for q in range(nmax):
         hmact[i, k, q] = prev_act[j, q]
         hoact[i, k, q] = best_a[0, q] if q < n else 0

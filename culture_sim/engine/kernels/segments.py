@@ -22,6 +22,7 @@ from .geometry import (
     wrap,
 )
 from .layout import S_COUNT, S_EMB, S_FIRST, S_FIXED, S_LAST, S_NEXT, S_NJ, S_R, uncounted
+from .scoring import history_slot
 
 
 @nb.njit(cache=True, inline="always")
@@ -430,16 +431,7 @@ def remember_segment(seg, moves, mo, st, sg):
     smx, smy, bdx, bdy = moves
     nmax = sg.rec_act.shape[2]
     s_act, bseq = sg.scr_i[0], sg.scr_i[3]
-    k_ = mo.hcnt[i]
-    if k_ == st.hlen[i]:
-        for h in range(k_ - 1):
-            for q in range(nmax):
-                mo.hmact[i, h, q] = mo.hmact[i, h + 1, q]
-                mo.hoact[i, h, q] = mo.hoact[i, h + 1, q]
-            for c in range(2):
-                mo.hmeff[i, h, c] = mo.hmeff[i, h + 1, c]
-                mo.hoeff[i, h, c] = mo.hoeff[i, h + 1, c]
-        k_ -= 1
+    k_ = history_slot(mo, i, st.hlen[i])
     for q in range(nmax):
         mo.hmact[i, k_, q] = 0
         mo.hoact[i, k_, q] = 0
